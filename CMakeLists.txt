@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.22)
+project(wmfc VERSION 0.1.0 LANGUAGES CXX)
+
+# ---- build settings -------------------------------------------------------------------------
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+set(WMFC_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
+option(WMFC_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# ---- dependencies (all from Debian's archive, see scripts/install_deps.sh) ----------------------
+find_package(Torch REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+if(WMFC_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+
+# LibTorch's ABI flag goes on every translation unit so that one precompiled header serves all.
+set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} ${TORCH_CXX_FLAGS}")
+add_compile_options(-Wall -Wextra)
+if(WMFC_SANITIZE)
+  add_compile_options(-fsanitize=${WMFC_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${WMFC_SANITIZE})
+endif()
+
+include(cmake/wmfc.cmake)
+
+# ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
+foreach(dir core models losses training calibration eval experiments)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
+add_subdirectory(cli)
+
+if(WMFC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

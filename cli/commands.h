@@ -1,0 +1,37 @@
+// The `wmfc` subcommands. Each cli/cmd_*.cpp adds its subcommand (options and defaults) to the
+// app and registers the action that runs it; `main` runs the action of the subcommand given.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace wmfc::cli {
+
+// Options shared by every subcommand.
+struct GlobalOptions {
+  std::string log_level = "info";
+  bool quiet = false;
+  std::string log_file;
+  int threads = 0;  // 0 = all cores
+};
+
+class Registry {
+ public:
+  // Adds a subcommand under `parent` whose `action` runs when it is the one given.
+  CLI::App* add(CLI::App& parent, const std::string& name, const std::string& description,
+                std::function<void()> action);
+  // Runs the action of the deepest subcommand that was parsed; false when none was.
+  bool run_selected() const;
+
+ private:
+  std::vector<std::pair<CLI::App*, std::function<void()>>> actions_;
+};
+
+void add_info_command(CLI::App& app, Registry& registry);
+void add_manifest_command(CLI::App& app, Registry& registry);
+
+}  // namespace wmfc::cli

@@ -1,0 +1,85 @@
+// wmfc: runtime failure classification with latent world models and conformal prediction.
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <exception>
+
+#include "cli/commands.h"
+#include "core/errors.h"
+#include "core/logging.h"
+#include "core/runtime.h"
+
+#ifndef WMFC_VERSION
+#define WMFC_VERSION "0.0.0"
+#endif
+
+namespace wmfc::cli {
+
+CLI::App* Registry::add(CLI::App& parent, const std::string& name, const std::string& description,
+                        std::function<void()> action) {
+  CLI::App* sub = parent.add_subcommand(name, description);
+  if (action) actions_.emplace_back(sub, std::move(action));
+  return sub;
+}
+
+bool Registry::run_selected() const {
+  for (const auto& [sub, action] : actions_) {
+    if (!sub->parsed()) continue;
+    bool child_parsed = false;
+    for (const auto* child : sub->get_subcommands({}))
+      child_parsed |= child->parsed();
+    if (child_parsed) continue;
+    action();
+    return true;
+  }
+  return false;
+}
+
+}  // namespace wmfc::cli
+
+int main(int argc, char** argv) {
+  using namespace wmfc;
+  CLI::App app{
+      "wmfc: runtime failure classification of inspection robots with latent world "
+      "models and conformal prediction",
+      "wmfc"};
+  app.set_version_flag("--version", std::string("wmfc ") + WMFC_VERSION);
+  app.option_defaults()->always_capture_default();
+  app.require_subcommand(1);
+  app.fallthrough();
+
+  cli::GlobalOptions global;
+  app.add_option("--log-level", global.log_level, "trace|debug|info|warn|error|off");
+  app.add_flag("-q,--quiet", global.quiet, "only warnings and errors, no progress bars");
+  app.add_option("--log-file", global.log_file, "also write the log to this file");
+  app.add_option("--threads", global.threads, "worker threads (0 = all cores)")
+      ->check(CLI::NonNegativeNumber);
+
+  cli::Registry registry;
+  cli::add_info_command(app, registry);
+  cli::add_manifest_command(app, registry);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::fprintf(stderr, "wmfc: error: %s\n", e.what());
+    std::fprintf(stderr, "run 'wmfc --help' for usage\n");
+    return static_cast<int>(ExitCode::kUsage);
+  }
+
+  try {
+    setup_logging({global.log_level, global.quiet, global.log_file});
+    set_threads(global.threads);
+    if (!registry.run_selected()) throw UsageError("no subcommand given");
+    return 0;
+  } catch (const Error& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "wmfc: error: %s\n", e.what());
+    return static_cast<int>(e.exit_code());
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "wmfc: error: %s\n", e.what());
+    return static_cast<int>(ExitCode::kRuntime);
+  }
+}

@@ -1,0 +1,1 @@
+// Translation unit that owns the shared precompiled header (cmake/wmfc.cmake).

@@ -1,0 +1,45 @@
+# Helpers that give every wmfc target the same flags and the shared LibTorch precompiled header.
+#
+# Every translation unit that includes <torch/torch.h> costs ~20 s to compile; with one
+# precompiled header reused by all targets it costs that once per build.
+
+add_library(wmfc_torch INTERFACE)
+target_include_directories(wmfc_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(wmfc_torch INTERFACE ${TORCH_LIBRARIES})
+
+add_library(wmfc_pch STATIC ${CMAKE_CURRENT_LIST_DIR}/pch.cpp)
+target_link_libraries(wmfc_pch PUBLIC wmfc_torch)
+target_precompile_headers(wmfc_pch PRIVATE <torch/torch.h>)
+
+# wmfc_library(NAME SOURCES a.cpp b.cpp PUBLIC_DEPS ... PRIVATE_DEPS ...)
+function(wmfc_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  target_precompile_headers(${name} REUSE_FROM wmfc_pch)
+endfunction()
+
+# wmfc_test(NAME SOURCES ... DEPS ... [LABEL unit|integration] [TIMEOUT s])
+# One GoogleTest executable; each test case becomes a ctest test carrying the label.
+function(wmfc_test name)
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  if(NOT ARG_LABEL)
+    set(ARG_LABEL unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    WMFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    WMFC_BINARY="$<TARGET_FILE:wmfc>")
+  target_precompile_headers(${name} REUSE_FROM wmfc_pch)
+  add_dependencies(${name} wmfc)
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()

@@ -1,0 +1,131 @@
+#include "core/artifacts.h"
+
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <system_error>
+#include <vector>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "core/errors.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temporary_beside(const fs::path& path) {
+  static thread_local std::mt19937_64 engine{std::random_device{}()};
+  std::ostringstream name;
+  name << "." << path.stem().string() << ".tmp-" << std::hex << engine()
+       << path.extension().string();
+  return path.parent_path() / name.str();
+}
+
+// fsync the file so that a crash after rename cannot leave an empty target.
+void sync_file(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) return;  // a folder artifact (frame folder) or a file already gone
+  ::fsync(fd);
+  ::close(fd);
+}
+
+}  // namespace
+
+void atomic_write_with(const fs::path& path,
+                       const std::function<void(const fs::path& tmp)>& write) {
+  const fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) throw RuntimeError(parent.string() + ": cannot create folder: " + ec.message());
+  const fs::path tmp = temporary_beside(parent / path.filename());
+  try {
+    write(tmp);
+    if (!fs::exists(tmp)) throw RuntimeError(path.string() + ": writer produced no file");
+    sync_file(tmp);
+    if (fs::is_directory(path) && fs::is_directory(tmp)) fs::remove_all(path);
+    fs::rename(tmp, path);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+}
+
+void atomic_write_text(const fs::path& path, std::string_view content) {
+  atomic_write_with(path, [&](const fs::path& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.flush();
+    if (!out) throw RuntimeError(path.string() + ": write failed");
+  });
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(path.string() + ": cannot open file");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+void check_format_version(const fs::path& file, const std::string& kind, int found, int supported) {
+  if (found > supported) {
+    throw DataError(file.string() + ": " + kind + " format version " + std::to_string(found) +
+                    " is newer than this wmfc reads (" + std::to_string(supported) + ")");
+  }
+  if (found < 1) {
+    throw DataError(file.string() + ": " + kind + " has no valid format version");
+  }
+}
+
+Hasher& Hasher::update(const void* data, std::size_t size) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::uint64_t h = state_;
+  for (std::size_t i = 0; i < size; ++i) {
+    h ^= bytes[i];
+    h *= 0x100000001b3ULL;
+  }
+  state_ = h;
+  return *this;
+}
+
+std::string Hasher::hex() const {
+  char buffer[17];
+  std::snprintf(buffer, sizeof(buffer), "%016llx", static_cast<unsigned long long>(state_));
+  return buffer;
+}
+
+std::string hash_text(std::string_view text) {
+  return Hasher().update(text).hex();
+}
+
+std::string hash_file(const fs::path& path) {
+  Hasher hasher;
+  auto add_file = [&](const fs::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw DataError(file.string() + ": cannot open file");
+    std::vector<char> buffer(1 << 16);
+    while (in) {
+      in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+      hasher.update(buffer.data(), static_cast<std::size_t>(in.gcount()));
+    }
+  };
+  if (fs::is_directory(path)) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(path)) {
+      if (entry.is_regular_file()) files.push_back(entry.path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& file : files) {
+      hasher.update(file.filename().string());
+      add_file(file);
+    }
+  } else {
+    add_file(path);
+  }
+  return hasher.hex();
+}
+
+}  // namespace wmfc

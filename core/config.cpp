@@ -1,0 +1,456 @@
+#include "core/config.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "core/errors.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+
+struct Config::State {
+  YAML::Node root;                                        // merged document
+  YAML::Node resolved = YAML::Node(YAML::NodeType::Map);  // every value read, defaults included
+  std::map<std::string, std::string> origin;   // key path → file (or "--set") that set it
+  std::map<std::string, fs::path> origin_dir;  // key path → folder of that file
+  std::map<std::string, int> origin_line;      // key path → line of the key in that file
+  std::set<std::string> read;                  // key paths some reader asked for
+  std::string top_file;
+};
+
+namespace {
+
+constexpr int kMaxBaseDepth = 16;
+
+std::string join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+
+// Records which file set every key path of `node`.
+// Merged maps are new nodes without marks, so lines are recorded here, from the source file.
+void record_origin(Config::State& state, const YAML::Node& node, const std::string& path,
+                   const std::string& file, const fs::path& dir) {
+  if (!path.empty()) {
+    state.origin[path] = file;
+    state.origin_dir[path] = dir;
+  }
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      const std::string child = join(path, kv.first.as<std::string>());
+      state.origin_line[child] = kv.first.Mark().line + 1;
+      record_origin(state, kv.second, child, file, dir);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      record_origin(state, node[i], path + "[" + std::to_string(i) + "]", file, dir);
+    }
+  }
+}
+
+// Deep merge: maps merge key by key, anything else in `over` replaces `base`.
+YAML::Node merge(const YAML::Node& base, const YAML::Node& over) {
+  if (!base.IsMap() || !over.IsMap()) return over;
+  YAML::Node out(YAML::NodeType::Map);
+  for (const auto& kv : base)
+    out[kv.first.as<std::string>()] = kv.second;
+  for (const auto& kv : over) {
+    const std::string key = kv.first.as<std::string>();
+    if (out[key].IsDefined() && out[key].IsMap() && kv.second.IsMap()) {
+      out[key] = merge(base[key], kv.second);
+    } else {
+      out[key] = kv.second;
+    }
+  }
+  return out;
+}
+
+YAML::Node parse_yaml(const std::string& text, const std::string& origin) {
+  try {
+    YAML::Node doc = YAML::Load(text);
+    if (doc.IsNull()) return YAML::Node(YAML::NodeType::Map);
+    if (!doc.IsMap()) {
+      throw ConfigError(origin + ":" + std::to_string(doc.Mark().line + 1) +
+                        ": the document must be a map of keys");
+    }
+    return doc;
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(origin + ":" + std::to_string(e.mark.line + 1) +
+                      ": malformed YAML: " + e.msg);
+  }
+}
+
+YAML::Node load_file(Config::State& state, const fs::path& path, int depth) {
+  if (depth > kMaxBaseDepth)
+    throw ConfigError(path.string() + ": `base:` chain is too deep (a cycle?)");
+  if (!fs::exists(path)) throw ConfigError(path.string() + ": config file not found");
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path.string() + ": cannot read config file");
+  std::stringstream text;
+  text << in.rdbuf();
+  YAML::Node doc = parse_yaml(text.str(), path.string());
+  YAML::Node base_doc(YAML::NodeType::Map);
+  if (doc["base"]) {
+    const YAML::Node base_key = doc["base"];
+    if (!base_key.IsScalar()) {
+      throw ConfigError(path.string() + ":" + std::to_string(base_key.Mark().line + 1) +
+                        ": base: must be a file name");
+    }
+    base_doc = load_file(state, path.parent_path() / base_key.as<std::string>(), depth + 1);
+    doc.remove("base");
+  }
+  record_origin(state, doc, "", path.string(), path.parent_path());
+  return merge(base_doc, doc);
+}
+
+std::string scalar_text(const YAML::Node& node) {
+  if (node.IsScalar()) return node.Scalar();
+  YAML::Emitter out;
+  out << YAML::Flow << node;
+  return out.c_str();
+}
+
+std::string format_number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+Config Config::load(const fs::path& path) {
+  Config config;
+  config.state_ = std::make_shared<State>();
+  config.state_->top_file = path.string();
+  config.state_->root = load_file(*config.state_, path, 0);
+  config.base_dir_ = path.parent_path();
+  return config;
+}
+
+Config Config::parse(const std::string& text, const std::string& origin) {
+  Config config;
+  config.state_ = std::make_shared<State>();
+  config.state_->top_file = origin;
+  config.state_->root = parse_yaml(text, origin);
+  record_origin(*config.state_, config.state_->root, "", origin, fs::current_path());
+  config.base_dir_ = fs::current_path();
+  return config;
+}
+
+void Config::set(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw UsageError("--set " + assignment + ": expected key.path=value");
+  }
+  const std::string key_path = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::ParserException& e) {
+    throw UsageError("--set " + assignment + ": malformed value: " + e.msg);
+  }
+  // Walk/create the maps along the path, then replace the leaf.
+  std::vector<std::string> parts;
+  std::stringstream split(key_path);
+  for (std::string part; std::getline(split, part, '.');) {
+    if (part.empty()) throw UsageError("--set " + assignment + ": empty key in path");
+    parts.push_back(part);
+  }
+  std::vector<YAML::Node> chain{state_->root};
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (!next.IsDefined() || !next.IsMap()) {
+      if (next.IsDefined() && !next.IsNull()) {
+        throw UsageError("--set " + assignment + ": " + parts[i] + " is not a map");
+      }
+      chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      next = chain.back()[parts[i]];
+    }
+    chain.push_back(next);
+  }
+  chain.back()[parts.back()] = value;
+  record_origin(*state_, value, key_path, "--set " + assignment, fs::current_path());
+}
+
+std::string Config::resolved_yaml() const {
+  YAML::Emitter out;
+  out << state_->resolved;
+  return std::string(out.c_str()) + "\n";
+}
+
+Section Config::root() const {
+  return Section(state_, state_->root, state_->resolved, "");
+}
+
+// ---- Section
+// -------------------------------------------------------------------------------------
+
+Section::Section(std::shared_ptr<Config::State> state, YAML::Node node, YAML::Node resolved,
+                 std::string path)
+    : state_(std::move(state)), node_(node), resolved_(resolved), path_(std::move(path)) {}
+
+std::string Section::full(const std::string& key) const {
+  return join(path_, key);
+}
+
+YAML::Node Section::value(const std::string& key) const {
+  // An absent key reads as an *undefined* node (a default YAML::Node is a defined null).
+  const YAML::Node absent(YAML::NodeType::Undefined);
+  state_->read.insert(full(key));
+  if (!node_.IsDefined() || !node_.IsMap()) return absent;
+  YAML::Node v = node_[key];
+  if (!v.IsDefined() || v.IsNull()) return absent;
+  return v;
+}
+
+std::string Section::where(const std::string& key) const {
+  // The most specific key path whose origin is known: its file and the line of its key.
+  std::string probe = full(key);
+  while (!probe.empty()) {
+    auto it = state_->origin.find(probe);
+    if (it != state_->origin.end()) {
+      if (it->second.rfind("--set", 0) == 0) return it->second;
+      auto line = state_->origin_line.find(probe);
+      return line == state_->origin_line.end() ? it->second
+                                               : it->second + ":" + std::to_string(line->second);
+    }
+    const auto cut = probe.find_last_of(".[");
+    probe = cut == std::string::npos ? "" : probe.substr(0, cut);
+  }
+  return state_->top_file;
+}
+
+void Section::fail(const std::string& key, const std::string& message) const {
+  throw ConfigError(where(key) + ": " + full(key) + ": " + message);
+}
+
+bool Section::has(const std::string& key) const {
+  return node_.IsDefined() && node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
+}
+
+double Section::number(const std::string& key, double fallback) const {
+  YAML::Node v = value(key);
+  double out = fallback;
+  if (v) {
+    if (!v.IsScalar()) fail(key, "must be a number, got " + scalar_text(v));
+    try {
+      out = v.as<double>();
+    } catch (const YAML::BadConversion&) {
+      fail(key, "must be a number, got '" + v.Scalar() + "'");
+    }
+    if (!std::isfinite(out)) fail(key, "must be finite, got " + v.Scalar());
+  }
+  resolved_[key] = out;
+  return out;
+}
+
+std::int64_t Section::integer(const std::string& key, std::int64_t fallback) const {
+  YAML::Node v = value(key);
+  std::int64_t out = fallback;
+  if (v) {
+    if (!v.IsScalar()) fail(key, "must be an integer, got " + scalar_text(v));
+    try {
+      out = v.as<long long>();
+    } catch (const YAML::BadConversion&) {
+      fail(key, "must be an integer, got '" + v.Scalar() + "'");
+    }
+  }
+  resolved_[key] = static_cast<long long>(out);
+  return out;
+}
+
+bool Section::boolean(const std::string& key, bool fallback) const {
+  YAML::Node v = value(key);
+  bool out = fallback;
+  if (v) {
+    if (!v.IsScalar()) fail(key, "must be true or false, got " + scalar_text(v));
+    try {
+      out = v.as<bool>();
+    } catch (const YAML::BadConversion&) {
+      fail(key, "must be true or false, got '" + v.Scalar() + "'");
+    }
+  }
+  resolved_[key] = out;
+  return out;
+}
+
+std::string Section::text(const std::string& key, const std::string& fallback) const {
+  YAML::Node v = value(key);
+  std::string out = fallback;
+  if (v) {
+    if (!v.IsScalar()) fail(key, "must be a string, got " + scalar_text(v));
+    out = v.Scalar();
+  }
+  resolved_[key] = out;
+  return out;
+}
+
+std::string Section::choice(const std::string& key, const std::string& fallback,
+                            const std::vector<std::string>& choices) const {
+  const std::string out = text(key, fallback);
+  for (const auto& c : choices) {
+    if (c == out) return out;
+  }
+  std::string list;
+  for (const auto& c : choices)
+    list += (list.empty() ? "" : "|") + c;
+  fail(key, "must be one of " + list + ", got '" + out + "'");
+}
+
+fs::path Section::path(const std::string& key, const std::string& fallback) const {
+  const bool given = has(key);
+  const std::string raw = text(key, fallback);
+  if (raw.empty()) return {};
+  fs::path p(raw);
+  if (p.is_absolute()) return p;
+  if (given) {
+    auto it = state_->origin_dir.find(full(key));
+    if (it != state_->origin_dir.end()) return (it->second / p).lexically_normal();
+  }
+  return p;
+}
+
+namespace {
+template <class T>
+std::vector<T> read_list(const Section& section, const YAML::Node& v, const std::string& key,
+                         const char* what) {
+  std::vector<T> out;
+  if (!v.IsSequence()) section.fail(key, std::string("must be a list of ") + what);
+  for (const auto& item : v) {
+    try {
+      out.push_back(item.as<T>());
+    } catch (const YAML::BadConversion&) {
+      section.fail(key, std::string("must be a list of ") + what + ", got " + scalar_text(v));
+    }
+  }
+  return out;
+}
+}  // namespace
+
+std::vector<double> Section::numbers(const std::string& key,
+                                     const std::vector<double>& fallback) const {
+  YAML::Node v = value(key);
+  std::vector<double> out = v ? read_list<double>(*this, v, key, "numbers") : fallback;
+  resolved_[key] = out;
+  resolved_[key].SetStyle(YAML::EmitterStyle::Flow);
+  return out;
+}
+
+std::vector<std::int64_t> Section::integers(const std::string& key,
+                                            const std::vector<std::int64_t>& fallback) const {
+  YAML::Node v = value(key);
+  std::vector<std::int64_t> out;
+  if (v) {
+    for (long long x : read_list<long long>(*this, v, key, "integers"))
+      out.push_back(x);
+  } else {
+    out = fallback;
+  }
+  std::vector<long long> emitted(out.begin(), out.end());
+  resolved_[key] = emitted;
+  resolved_[key].SetStyle(YAML::EmitterStyle::Flow);
+  return out;
+}
+
+std::vector<std::string> Section::texts(const std::string& key,
+                                        const std::vector<std::string>& fallback) const {
+  YAML::Node v = value(key);
+  std::vector<std::string> out = v ? read_list<std::string>(*this, v, key, "strings") : fallback;
+  resolved_[key] = out;
+  resolved_[key].SetStyle(YAML::EmitterStyle::Flow);
+  return out;
+}
+
+double Section::positive(const std::string& key, double fallback) const {
+  const double v = number(key, fallback);
+  if (!(v > 0)) fail(key, "must be > 0, got " + format_number(v));
+  return v;
+}
+
+double Section::non_negative(const std::string& key, double fallback) const {
+  const double v = number(key, fallback);
+  if (!(v >= 0)) fail(key, "must be >= 0, got " + format_number(v));
+  return v;
+}
+
+double Section::in_range(const std::string& key, double fallback, double lo, double hi) const {
+  const double v = number(key, fallback);
+  if (!(v >= lo && v <= hi)) {
+    fail(key, "must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " +
+                  format_number(v));
+  }
+  return v;
+}
+
+std::int64_t Section::positive_int(const std::string& key, std::int64_t fallback) const {
+  const std::int64_t v = integer(key, fallback);
+  if (v < 1) fail(key, "must be >= 1, got " + std::to_string(v));
+  return v;
+}
+
+std::int64_t Section::int_in_range(const std::string& key, std::int64_t fallback, std::int64_t lo,
+                                   std::int64_t hi) const {
+  const std::int64_t v = integer(key, fallback);
+  if (v < lo || v > hi) {
+    fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                  std::to_string(v));
+  }
+  return v;
+}
+
+Section Section::child(const std::string& key) const {
+  YAML::Node v = value(key);
+  if (v && !v.IsMap()) fail(key, "must be a map of keys, got " + scalar_text(v));
+  YAML::Node resolved = resolved_[key];
+  if (!resolved.IsMap()) resolved_[key] = YAML::Node(YAML::NodeType::Map);
+  return Section(state_, v ? v : YAML::Node(YAML::NodeType::Map), resolved_[key], full(key));
+}
+
+std::vector<Section> Section::children(const std::string& key) const {
+  YAML::Node v = value(key);
+  std::vector<Section> out;
+  if (!v) return out;
+  if (!v.IsSequence()) fail(key, "must be a list of maps");
+  resolved_[key] = YAML::Node(YAML::NodeType::Sequence);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string item_path = full(key) + "[" + std::to_string(i) + "]";
+    if (!v[i].IsMap()) {
+      throw ConfigError(where(key) + ": " + item_path + ": must be a map of keys");
+    }
+    state_->read.insert(item_path);
+    YAML::Node item_resolved(YAML::NodeType::Map);
+    resolved_[key].push_back(item_resolved);
+    out.push_back(Section(state_, v[i], resolved_[key][i], item_path));
+  }
+  return out;
+}
+
+std::vector<std::string> Section::keys() const {
+  std::vector<std::string> out;
+  if (!node_.IsDefined() || !node_.IsMap()) return out;
+  for (const auto& kv : node_)
+    out.push_back(kv.first.as<std::string>());
+  return out;
+}
+
+void Section::reject_unknown() const {
+  if (!node_.IsDefined() || !node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.as<std::string>();
+    const std::string path = full(key);
+    if (!state_->read.count(path)) fail(key, "unknown key");
+    if (kv.second.IsMap()) {
+      Section(state_, kv.second, YAML::Node(), path).reject_unknown();
+    } else if (kv.second.IsSequence()) {
+      for (std::size_t i = 0; i < kv.second.size(); ++i) {
+        const std::string item = path + "[" + std::to_string(i) + "]";
+        if (kv.second[i].IsMap() && state_->read.count(item)) {
+          Section(state_, kv.second[i], YAML::Node(), item).reject_unknown();
+        }
+      }
+    }
+  }
+}
+
+}  // namespace wmfc

@@ -1,0 +1,189 @@
+#include "core/manifest.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <set>
+#include <sstream>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "core/video.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+
+namespace {
+constexpr const char* kClassNames[] = {"success", "failure", "ood"};
+constexpr const char* kSplitNames[] = {"train", "val", "calib", "test"};
+
+[[noreturn]] void fail_at(const std::filesystem::path& file, const YAML::Node& at,
+                          const std::string& message) {
+  throw DataError(file.string() + ":" + std::to_string(at.Mark().line + 1) + ": " + message);
+}
+}  // namespace
+
+const char* to_string(VideoClass c) {
+  return kClassNames[static_cast<int>(c)];
+}
+const char* to_string(Split s) {
+  return kSplitNames[static_cast<int>(s)];
+}
+
+std::optional<VideoClass> parse_video_class(const std::string& text) {
+  for (int i = 0; i < 3; ++i) {
+    if (text == kClassNames[i]) return static_cast<VideoClass>(i);
+  }
+  return std::nullopt;
+}
+
+std::optional<Split> parse_split(const std::string& text) {
+  for (int i = 0; i < 4; ++i) {
+    if (text == kSplitNames[i]) return static_cast<Split>(i);
+  }
+  return std::nullopt;
+}
+
+std::vector<const ManifestEntry*> Manifest::select(Split split) const {
+  std::vector<const ManifestEntry*> out;
+  for (const auto& v : videos) {
+    if (v.split == split) out.push_back(&v);
+  }
+  return out;
+}
+
+std::vector<const ManifestEntry*> Manifest::select(Split split, VideoClass video_class) const {
+  std::vector<const ManifestEntry*> out;
+  for (const auto& v : videos) {
+    if (v.split == split && v.video_class == video_class) out.push_back(&v);
+  }
+  return out;
+}
+
+std::string Manifest::counts_table() const {
+  int counts[4][3] = {};
+  for (const auto& v : videos)
+    ++counts[static_cast<int>(v.split)][static_cast<int>(v.video_class)];
+  std::ostringstream out;
+  char line[128];
+  std::snprintf(line, sizeof(line), "%-6s %8s %8s %8s %8s\n", "split", "success", "failure", "ood",
+                "total");
+  out << line;
+  int totals[3] = {};
+  for (int s = 0; s < 4; ++s) {
+    std::snprintf(line, sizeof(line), "%-6s %8d %8d %8d %8d\n", kSplitNames[s], counts[s][0],
+                  counts[s][1], counts[s][2], counts[s][0] + counts[s][1] + counts[s][2]);
+    out << line;
+    for (int c = 0; c < 3; ++c)
+      totals[c] += counts[s][c];
+  }
+  std::snprintf(line, sizeof(line), "%-6s %8d %8d %8d %8d\n", "all", totals[0], totals[1],
+                totals[2], totals[0] + totals[1] + totals[2]);
+  out << line;
+  return out.str();
+}
+
+Manifest load_manifest(const fs::path& file, bool probe_videos) {
+  if (!fs::exists(file)) throw DataError(file.string() + ": manifest not found");
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(file.string());
+  } catch (const YAML::ParserException& e) {
+    throw DataError(file.string() + ":" + std::to_string(e.mark.line + 1) +
+                    ": malformed YAML: " + e.msg);
+  }
+  auto fail = [&](const YAML::Node& at, const std::string& message) { fail_at(file, at, message); };
+  if (!doc.IsMap()) throw DataError(file.string() + ": manifest must be a map with `videos:`");
+  const int version = doc["format_version"] ? doc["format_version"].as<int>(0) : 1;
+  check_format_version(file, "manifest", version, kManifestFormatVersion);
+  const YAML::Node videos = doc["videos"];
+  if (!videos || !videos.IsSequence()) fail(doc, "manifest has no `videos:` list");
+
+  Manifest manifest;
+  manifest.file = fs::absolute(file);
+  const fs::path root = manifest.file.parent_path();
+  std::set<std::string> ids;
+  static const std::set<std::string> kKnown = {"id",  "path",    "class",    "split",
+                                               "fps", "onset_s", "scenario", "severity"};
+  for (std::size_t i = 0; i < videos.size(); ++i) {
+    const YAML::Node v = videos[i];
+    const std::string where = "videos[" + std::to_string(i) + "]";
+    if (!v.IsMap()) fail(v, where + ": must be a map");
+    for (const auto& kv : v) {
+      if (!kKnown.count(kv.first.as<std::string>())) {
+        fail(kv.first, where + "." + kv.first.as<std::string>() + ": unknown key");
+      }
+    }
+    auto need = [&](const char* key) {
+      if (!v[key] || v[key].IsNull()) fail_at(file, v, where + ": missing `" + key + "`");
+      return v[key];
+    };
+    auto number = [&](const char* key) {
+      try {
+        return need(key).as<double>();
+      } catch (const YAML::BadConversion&) {
+        fail_at(file, v[key],
+                where + "." + key + ": must be a number, got '" + v[key].Scalar() + "'");
+      }
+    };
+    ManifestEntry e;
+    e.id = need("id").as<std::string>();
+    if (!ids.insert(e.id).second) fail(v, where + ": duplicate id '" + e.id + "'");
+    e.relative_path = need("path").as<std::string>();
+    e.path = (root / e.relative_path).lexically_normal();
+    const std::string cls = need("class").as<std::string>();
+    const auto parsed_class = parse_video_class(cls);
+    if (!parsed_class)
+      fail(v, where + " (" + e.id + "): unknown class '" + cls + "' (success|failure|ood)");
+    e.video_class = *parsed_class;
+    const std::string split = need("split").as<std::string>();
+    const auto parsed_split = parse_split(split);
+    if (!parsed_split)
+      fail(v, where + " (" + e.id + "): unknown split '" + split + "' (train|val|calib|test)");
+    e.split = *parsed_split;
+    e.fps = number("fps");
+    if (!(e.fps > 0)) fail(v, where + " (" + e.id + "): fps must be > 0");
+    e.onset_s = number("onset_s");
+    if (!(e.onset_s >= 0)) fail(v, where + " (" + e.id + "): onset_s must be >= 0");
+    if (v["scenario"]) e.scenario = v["scenario"].as<std::string>();
+    if (v["severity"]) {
+      e.severity = number("severity");
+      if (e.severity < 0 || e.severity > 1)
+        fail(v, where + " (" + e.id + "): severity must be in [0,1]");
+    }
+    if (!fs::exists(e.path))
+      fail(v, where + " (" + e.id + "): video not found: " + e.path.string());
+    if (probe_videos) {
+      const VideoInfo info = probe_video(e.path);
+      const double duration = info.frames / e.fps;
+      if (e.onset_s > duration) {
+        fail(v, where + " (" + e.id + "): onset_s " + std::to_string(e.onset_s) +
+                    " is after the end of the video (" + std::to_string(duration) + " s)");
+      }
+    }
+    manifest.videos.push_back(std::move(e));
+  }
+  if (manifest.videos.empty()) fail(videos, "manifest lists no videos");
+  return manifest;
+}
+
+void save_manifest(const Manifest& manifest, const fs::path& file) {
+  YAML::Emitter out;
+  out << YAML::BeginMap << YAML::Key << "format_version" << YAML::Value << kManifestFormatVersion;
+  out << YAML::Key << "videos" << YAML::Value << YAML::BeginSeq;
+  for (const auto& e : manifest.videos) {
+    out << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "id" << YAML::Value << e.id;
+    out << YAML::Key << "path" << YAML::Value << e.relative_path;
+    out << YAML::Key << "class" << YAML::Value << to_string(e.video_class);
+    out << YAML::Key << "split" << YAML::Value << to_string(e.split);
+    out << YAML::Key << "fps" << YAML::Value << e.fps;
+    out << YAML::Key << "onset_s" << YAML::Value << e.onset_s;
+    if (!e.scenario.empty()) out << YAML::Key << "scenario" << YAML::Value << e.scenario;
+    if (e.severity >= 0) out << YAML::Key << "severity" << YAML::Value << e.severity;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  atomic_write_text(file, std::string(out.c_str()) + "\n");
+}
+
+}  // namespace wmfc

@@ -1,0 +1,80 @@
+#include "core/runtime.h"
+
+#include <torch/torch.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/videoio/registry.hpp>
+
+#include <fstream>
+#include <thread>
+
+namespace wmfc {
+
+void set_threads(int threads) {
+  const int n =
+      threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  torch::set_num_threads(n);
+  cv::setNumThreads(n);
+}
+
+int threads_in_use() {
+  return torch::get_num_threads();
+}
+
+void seed_everything(std::uint64_t seed) {
+  torch::manual_seed(seed);
+  cv::theRNG().state = seed == 0 ? 0x1234abcdULL : seed;
+}
+
+std::string loaded_blas(bool* is_reference) {
+  // Make sure LibTorch has pulled in its BLAS, then read which file the loader mapped.
+  auto a = torch::ones({64, 64});
+  (void)torch::mm(a, a);
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  std::string found;
+  while (std::getline(maps, line)) {
+    const auto slash = line.find('/');
+    if (slash == std::string::npos) continue;
+    const std::string file = line.substr(slash);
+    if (file.find("openblas") != std::string::npos || file.find("libblas") != std::string::npos ||
+        file.find("blis") != std::string::npos || file.find("mkl") != std::string::npos) {
+      found = file;
+      if (file.find("openblas") != std::string::npos) break;
+    }
+  }
+  bool reference = found.empty() || (found.find("openblas") == std::string::npos &&
+                                     found.find("blis") == std::string::npos &&
+                                     found.find("mkl") == std::string::npos);
+  if (is_reference) *is_reference = reference;
+  if (found.empty()) return "unknown (no BLAS library mapped)";
+  std::string name = "reference BLAS (netlib)";
+  if (found.find("openblas") != std::string::npos) {
+    name = found.find("pthread") != std::string::npos  ? "OpenBLAS (pthread)"
+           : found.find("openmp") != std::string::npos ? "OpenBLAS (openmp)"
+                                                       : "OpenBLAS";
+  } else if (found.find("blis") != std::string::npos) {
+    name = "BLIS";
+  } else if (found.find("mkl") != std::string::npos) {
+    name = "MKL";
+  }
+  return name + ": " + found;
+}
+
+std::string torch_version() {
+  return TORCH_VERSION;
+}
+std::string opencv_version() {
+  return CV_VERSION;
+}
+
+std::string opencv_video_backends() {
+  std::string out;
+  for (auto api : cv::videoio_registry::getStreamBackends()) {
+    out += (out.empty() ? "" : ", ") + cv::videoio_registry::getBackendName(api);
+  }
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace wmfc

@@ -1,0 +1,26 @@
+// Process-wide runtime settings: thread counts and seeding, plus facts for `wmfc info`.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace wmfc {
+
+// Sets LibTorch's intra-op threads and OpenCV's threads. 0 = all cores (LibTorch here
+// defaults to one thread, so this must be called at start-up).
+void set_threads(int threads);
+int threads_in_use();
+
+// Seeds torch, OpenCV and the returned std engine seed source from one number.
+void seed_everything(std::uint64_t seed);
+
+// Which BLAS library the process actually loaded ("OpenBLAS (pthread):
+// /usr/lib/.../libopenblas.so.0" or "reference BLAS: ..."); `is_reference` is set when it is the
+// slow netlib one.
+std::string loaded_blas(bool* is_reference);
+
+std::string torch_version();
+std::string opencv_version();
+std::string opencv_video_backends();
+
+}  // namespace wmfc

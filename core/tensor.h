@@ -1,0 +1,19 @@
+// Conversions between OpenCV frames and LibTorch tensors.
+#pragma once
+
+#include <torch/types.h>
+
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace wmfc {
+
+// BGR CV_8UC3 frames (all the same size) → float [T,3,H,W] in [-1,1], RGB channel order.
+torch::Tensor frames_to_tensor(const std::vector<cv::Mat>& frames);
+// One frame → [3,H,W].
+torch::Tensor frame_to_tensor(const cv::Mat& frame);
+// [3,H,W] or [T,3,H,W] in [-1,1] (RGB) → BGR CV_8UC3 frames (values clamped).
+std::vector<cv::Mat> tensor_to_frames(const torch::Tensor& frames);
+
+}  // namespace wmfc

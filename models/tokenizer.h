@@ -1,0 +1,65 @@
+// The frozen video tokenizer (DESIGN §4): images ↔ latents at 1/16 resolution.
+//
+// Backends implement this interface: `native` (Haar patching + residual conv autoencoder, trained
+// once by `wmfc tokenizer train`, models/native_tokenizer.h) and `cosmos` (a port of
+// Cosmos-0.1-Tokenizer-CI16x16; not available in this build, see docs/models.md). Build one from
+// configuration with load_tokenizer (models/tokenizer_factory.h).
+//
+// A loaded tokenizer is frozen: eval() mode and no trainable parameters. Gradients still flow
+// through encode/decode to their *inputs* (the world model trains through the frozen decoder);
+// callers that only need values wrap calls in torch::NoGradGuard.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace wmfc {
+
+// The tokenizer's spatial downsampling factor: latents are at H/16 x W/16.
+constexpr std::int64_t kTokenizerStride = 16;
+
+struct LatentShape {
+  std::int64_t channels = 0;
+  std::int64_t height = 0;
+  std::int64_t width = 0;
+};
+
+class Tokenizer {
+ public:
+  virtual ~Tokenizer() = default;
+
+  // images [B,3,H,W] in [-1,1], H and W divisible by 16 → latents [B,C,H/16,W/16].
+  // Throws DataError naming the size when H or W is not divisible by 16.
+  virtual torch::Tensor encode(const torch::Tensor& images) = 0;
+  // latents [B,C,h,w] → images [B,3,16h,16w] in [-1,1] (not clamped).
+  virtual torch::Tensor decode(const torch::Tensor& latents) = 0;
+  // Feature maps of the encoder's stages, shallow to deep, for the `tokenizer` perceptual loss.
+  virtual std::vector<torch::Tensor> encoder_features(const torch::Tensor& images) = 0;
+
+  virtual LatentShape latent_shape(std::int64_t height, std::int64_t width) const = 0;
+  // Content hash of the weights and architecture (16 hex digits): keys latent caches, provenance.
+  virtual std::string content_hash() const = 0;
+  // "native" or "cosmos"; named in every log and report.
+  virtual std::string backend() const = 0;
+  // One line for logs: backend, architecture, hash.
+  virtual std::string description() const = 0;
+  virtual torch::Device device() const = 0;
+  virtual void to(torch::Device device) = 0;
+};
+
+// Input checks shared by the backends; `who` names the caller in the message.
+// images must be [B,3,H,W] with H and W multiples of 16, else DataError:
+//   "<who>: image size 100x64 (width x height) is not divisible by 16; use a resolution whose
+//    width and height are multiples of 16, e.g. 96x64"
+void check_tokenizer_images(const torch::Tensor& images, const std::string& who);
+// The same size rule for a bare (height, width).
+void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who);
+// latents must be [B,channels,h,w], else DataError naming the shape that arrived.
+void check_tokenizer_latents(const torch::Tensor& latents, std::int64_t channels,
+                             const std::string& who);
+
+}  // namespace wmfc

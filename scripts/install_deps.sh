@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs every Debian package wmfc needs (DESIGN §3) that is not installed yet.
+# When all are present it never touches apt, so a second run takes a moment.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  libtorch-dev libopenblas0-pthread
+  libopencv-dev ffmpeg
+  libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
+  libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev
+  curl
+  python3-matplotlib python3-numpy python3-skimage python3-sklearn
+)
+
+missing=()
+for pkg in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
+  [[ "$status" == "install ok installed" ]] || missing+=("$pkg")
+done
+
+if ((${#missing[@]} == 0)); then
+  echo "install_deps: all ${#packages[@]} packages present" >&2
+  exit 0
+fi
+
+echo "install_deps: installing ${missing[*]}" >&2
+sudo=""
+[[ $(id -u) -eq 0 ]] || sudo="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install_deps: done" >&2

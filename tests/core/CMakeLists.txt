@@ -1,0 +1,3 @@
+wmfc_test(test_core
+  SOURCES config_test.cpp artifacts_test.cpp video_test.cpp manifest_test.cpp
+  DEPS wmfc_core)

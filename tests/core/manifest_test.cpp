@@ -1,0 +1,126 @@
+#include "core/manifest.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include "core/errors.h"
+#include "core/video.h"
+#include "tests/core/test_util.h"
+
+namespace fs = std::filesystem;
+using wmfc::test::error_of;
+using wmfc::test::TempDir;
+
+namespace {
+
+// A manifest folder with two 10-frame videos (1 s at 10 fps).
+struct Fixture {
+  TempDir dir;
+  Fixture() {
+    std::vector<cv::Mat> frames(10, cv::Mat(32, 48, CV_8UC3, cv::Scalar(90, 120, 150)));
+    wmfc::write_video(dir.path / "videos" / "a.mp4", frames, 10);
+    wmfc::write_video(dir.path / "videos" / "b.mp4", frames, 10);
+  }
+  fs::path manifest(const std::string& entries) const {
+    return dir.write("manifest.yaml", "format_version: 1\nvideos:\n" + entries);
+  }
+};
+
+const std::string kGood =
+    "  - {id: a, path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0.5}\n"
+    "  - {id: b, path: videos/b.mp4, class: ood, split: test, fps: 10, onset_s: 0.2, scenario: "
+    "glare, severity: 0.4}\n";
+
+}  // namespace
+
+TEST(Manifest, LoadsValidManifestAndCounts) {
+  Fixture f;
+  const auto m = wmfc::load_manifest(f.manifest(kGood), true);
+  ASSERT_EQ(m.videos.size(), 2u);
+  EXPECT_EQ(m.videos[1].scenario, "glare");
+  EXPECT_DOUBLE_EQ(m.videos[1].severity, 0.4);
+  EXPECT_EQ(m.videos[0].path, f.dir.path / "videos" / "a.mp4");
+  EXPECT_EQ(m.select(wmfc::Split::kTest, wmfc::VideoClass::kOod).size(), 1u);
+  EXPECT_EQ(m.select(wmfc::Split::kCalib).size(), 0u);
+  EXPECT_NE(m.counts_table().find("train         1        0        0        1"), std::string::npos)
+      << m.counts_table();
+}
+
+TEST(Manifest, SaveLoadRoundTrip) {
+  Fixture f;
+  auto m = wmfc::load_manifest(f.manifest(kGood));
+  wmfc::save_manifest(m, f.dir.path / "copy.yaml");
+  auto back = wmfc::load_manifest(f.dir.path / "copy.yaml");
+  ASSERT_EQ(back.videos.size(), m.videos.size());
+  for (std::size_t i = 0; i < m.videos.size(); ++i) {
+    EXPECT_EQ(back.videos[i].id, m.videos[i].id);
+    EXPECT_EQ(back.videos[i].path, m.videos[i].path);
+    EXPECT_EQ(back.videos[i].video_class, m.videos[i].video_class);
+    EXPECT_EQ(back.videos[i].split, m.videos[i].split);
+    EXPECT_DOUBLE_EQ(back.videos[i].onset_s, m.videos[i].onset_s);
+    EXPECT_DOUBLE_EQ(back.videos[i].severity, m.videos[i].severity);
+  }
+}
+
+TEST(Manifest, ValidationFailuresNameTheEntry) {
+  Fixture f;
+  const std::string file = (f.dir.path / "manifest.yaml").string();
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::load_manifest(f.manifest(
+            "  - {id: a, path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0}\n"
+            "  - {id: a, path: videos/b.mp4, class: success, split: train, fps: 10, onset_s: "
+            "0}\n"));
+      }),
+      file + ":4: videos[1]: duplicate id 'a'");
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::load_manifest(f.manifest(
+            "  - {id: a, path: videos/a.mp4, class: win, split: train, fps: 10, onset_s: 0}\n"));
+      }),
+      file + ":3: videos[0] (a): unknown class 'win' (success|failure|ood)");
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::load_manifest(f.manifest(
+            "  - {id: a, path: videos/a.mp4, class: ood, split: dev, fps: 10, onset_s: 0}\n"));
+      }),
+      file + ":3: videos[0] (a): unknown split 'dev' (train|val|calib|test)");
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::load_manifest(f.manifest(
+            "  - {id: a, path: videos/zz.mp4, class: ood, split: test, fps: 10, onset_s: 0}\n"));
+      }),
+      file + ":3: videos[0] (a): video not found: " + (f.dir.path / "videos/zz.mp4").string());
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::load_manifest(f.manifest("  - {id: a, path: videos/a.mp4, class: ood, split: test, "
+                                       "fps: 10, onset_s: 3.5}\n"),
+                            true);
+      }),
+      file + ":3: videos[0] (a): onset_s 3.500000 is after the end of the video (1.000000 s)");
+  EXPECT_EQ(error_of([&] {
+              wmfc::load_manifest(f.manifest(
+                  "  - {id: a, path: videos/a.mp4, class: ood, split: test, onset_s: 0}\n"));
+            }),
+            file + ":3: videos[0]: missing `fps`");
+  EXPECT_EQ(error_of([&] {
+              wmfc::load_manifest(f.manifest(
+                  "  - {id: a, path: videos/a.mp4, class: ood, split: test, fps: 10, onset: 0}\n"));
+            }),
+            file + ":3: videos[0].onset: unknown key");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(f.manifest("")); }),
+            file + ":1: manifest has no `videos:` list");
+}
+
+TEST(Manifest, NewerFormatIsRefused) {
+  Fixture f;
+  const auto file = f.dir.write("manifest.yaml", "format_version: 9\nvideos: []\n");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(file); }),
+            file.string() + ": manifest format version 9 is newer than this wmfc reads (1)");
+}
+
+TEST(Manifest, MissingFile) {
+  EXPECT_EQ(error_of([] { wmfc::load_manifest("/nope/manifest.yaml"); }),
+            "/nope/manifest.yaml: manifest not found");
+}
