@@ -1,0 +1,308 @@
+#include "training/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "tests/core/test_util.h"
+#include "training/callbacks.h"
+#include "training/interrupt.h"
+
+namespace fs = std::filesystem;
+using wmfc::test::error_of;
+using wmfc::test::TempDir;
+
+namespace {
+
+// y = x·w + b + noise, learned by one Linear layer: small, seeded, with a known optimum.
+class RegressionTask : public wmfc::TrainingTask {
+ public:
+  explicit RegressionTask(std::int64_t n_train = 96, std::int64_t n_val = 32) {
+    torch::manual_seed(7);
+    model_ = torch::nn::Linear(4, 1);
+    const auto w = torch::tensor({{1.5}, {-2.0}, {0.5}, {3.0}});
+    x_train_ = torch::randn({n_train, 4});
+    y_train_ = x_train_.mm(w) + 0.7 + 0.05 * torch::randn({n_train, 1});
+    x_val_ = torch::randn({n_val, 4});
+    y_val_ = x_val_.mm(w) + 0.7 + 0.05 * torch::randn({n_val, 1});
+  }
+  torch::nn::Module& module() override { return *model_; }
+  std::int64_t size(wmfc::Phase phase) const override {
+    return (phase == wmfc::Phase::kTrain ? x_train_ : x_val_).size(0);
+  }
+  wmfc::Batch load(wmfc::Phase phase, const std::vector<std::int64_t>& indices) const override {
+    const auto idx = torch::tensor(indices);
+    const bool train = phase == wmfc::Phase::kTrain;
+    wmfc::Batch batch;
+    batch.tensors["x"] = (train ? x_train_ : x_val_).index_select(0, idx);
+    batch.tensors["y"] = (train ? y_train_ : y_val_).index_select(0, idx);
+    batch.size = static_cast<std::int64_t>(indices.size());
+    return batch;
+  }
+  wmfc::StepLoss loss(const wmfc::Batch& batch) override {
+    auto pred = model_->forward(batch.at("x"));
+    auto mse = (pred - batch.at("y")).pow(2).mean();
+    auto abs = (pred - batch.at("y")).abs().mean();
+    if (poison_at_step_ > 0 && ++calls_ == poison_at_step_) mse = mse * std::nan("");
+    return {mse * scale_, {{"mse", mse}, {"mae", abs}}};
+  }
+  std::string describe() const override { return "regression"; }
+  void to(torch::Device) override {}
+
+  torch::nn::Linear model_{nullptr};
+  double scale_ = 1.0;
+  int poison_at_step_ = 0;
+  int calls_ = 0;
+
+ private:
+  torch::Tensor x_train_, y_train_, x_val_, y_val_;
+};
+
+wmfc::TrainerOptions options(std::int64_t epochs) {
+  return wmfc::TrainerOptions().epochs(epochs).batch_size(16).lr(0.05).seed(3).architecture(
+      "linear4");
+}
+
+struct Run {
+  std::shared_ptr<wmfc::EarlyStopping> early;
+  std::shared_ptr<wmfc::ModelCheckpoint> checkpoint;
+  std::shared_ptr<wmfc::MetricsLogger> logger;
+};
+
+Run add_callbacks(wmfc::Trainer& trainer, const fs::path& dir, std::int64_t patience = 15) {
+  Run run{std::make_shared<wmfc::EarlyStopping>("val_loss", patience, 1e-5),
+          std::make_shared<wmfc::ModelCheckpoint>(dir), std::make_shared<wmfc::MetricsLogger>(dir)};
+  trainer.add_callback(run.early);
+  trainer.add_callback(run.logger);
+  trainer.add_callback(run.checkpoint);
+  return run;
+}
+
+// Raises the stop signal after `step` global steps, as SIGINT would.
+class StopAfter : public wmfc::Callback {
+ public:
+  explicit StopAfter(std::int64_t step) : step_(step) {}
+  std::string name() const override { return "stop_after"; }
+  void on_batch_end(wmfc::Trainer& trainer, const std::map<std::string, double>&) override {
+    if (trainer.global_step() == step_) wmfc::raise_stop_signal();
+  }
+
+ private:
+  std::int64_t step_;
+};
+
+// Records the gradient after clipping (grads survive optimizer.step()).
+class GradProbe : public wmfc::Callback {
+ public:
+  std::string name() const override { return "grad_probe"; }
+  void on_batch_end(wmfc::Trainer& trainer, const std::map<std::string, double>&) override {
+    double squared = 0;
+    for (const auto& p : trainer.task().module().parameters()) {
+      squared += p.grad().pow(2).sum().item<double>();
+      max_abs = std::max(max_abs, p.grad().abs().max().item<double>());
+    }
+    max_norm = std::max(max_norm, std::sqrt(squared));
+  }
+  double max_norm = 0;
+  double max_abs = 0;
+};
+
+torch::Tensor flat_weights(torch::nn::Module& m) {
+  std::vector<torch::Tensor> parts;
+  for (const auto& p : m.parameters())
+    parts.push_back(p.detach().flatten());
+  return torch::cat(parts);
+}
+
+}  // namespace
+
+TEST(Trainer, SeededRunLossFalls) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(8).lr(0.1));
+  auto run = add_callbacks(trainer, dir.path);
+  trainer.fit(task);
+  const auto& rows = run.logger->rows();
+  ASSERT_EQ(rows.size(), 8u);
+  EXPECT_LT(rows.back()["val_loss"].get<double>(), 0.1 * rows.front()["val_loss"].get<double>());
+  for (const char* key : {"train_loss", "train_mse", "train_mae", "val_loss", "val_mse", "lr",
+                          "grad_norm", "pairs_per_s", "epoch_time_s"}) {
+    EXPECT_TRUE(rows.back().contains(key)) << key;
+  }
+  EXPECT_TRUE(fs::exists(dir.path / "metrics.csv"));
+  EXPECT_TRUE(fs::exists(dir.path / "metrics.jsonl"));
+  EXPECT_TRUE(fs::exists(dir.path / "last.pt"));
+  EXPECT_EQ(run.checkpoint->best_model_path(), dir.path / "best.pt");
+}
+
+TEST(Trainer, TwoPlusTwoEpochsWithResumeEqualsFour) {
+  TempDir straight_dir, split_dir;
+  RegressionTask straight;
+  wmfc::Trainer full(options(4));
+  auto full_run = add_callbacks(full, straight_dir.path);
+  full.fit(straight);
+
+  {
+    RegressionTask first;
+    wmfc::Trainer part(options(2));
+    add_callbacks(part, split_dir.path);
+    part.fit(first);
+  }
+  RegressionTask resumed;
+  wmfc::Trainer rest(options(4));
+  auto rest_run = add_callbacks(rest, split_dir.path);
+  rest.fit(resumed, split_dir.path / "last.pt");
+
+  EXPECT_TRUE(torch::equal(flat_weights(straight.module()), flat_weights(resumed.module())));
+  ASSERT_EQ(rest_run.logger->rows().size(), 4u);
+  for (std::size_t e = 0; e < 4; ++e) {
+    EXPECT_EQ(rest_run.logger->rows()[e]["val_loss"], full_run.logger->rows()[e]["val_loss"]) << e;
+    EXPECT_EQ(rest_run.logger->rows()[e]["train_loss"], full_run.logger->rows()[e]["train_loss"])
+        << e;
+  }
+  EXPECT_EQ(rest_run.checkpoint->best_model_score(), full_run.checkpoint->best_model_score());
+}
+
+TEST(Trainer, InterruptMidEpochSavesAndResumesExactly) {
+  TempDir straight_dir, split_dir;
+  RegressionTask straight;
+  wmfc::Trainer full(options(3));
+  auto full_run = add_callbacks(full, straight_dir.path);
+  full.fit(straight);
+
+  {
+    RegressionTask first;
+    wmfc::Trainer part(options(3));
+    add_callbacks(part, split_dir.path);
+    part.add_callback(std::make_shared<StopAfter>(8));  // 6 batches per epoch: mid epoch 2
+    wmfc::clear_stop_signal();
+    EXPECT_EQ(error_of([&] { part.fit(first); }),
+              "interrupted at epoch 2 step 2; resume with --resume");
+    wmfc::clear_stop_signal();
+  }
+  RegressionTask resumed;
+  wmfc::Trainer rest(options(3));
+  auto rest_run = add_callbacks(rest, split_dir.path);
+  rest.fit(resumed, split_dir.path / "last.pt");
+  EXPECT_TRUE(torch::equal(flat_weights(straight.module()), flat_weights(resumed.module())));
+  ASSERT_EQ(rest_run.logger->rows().size(), 3u);
+  EXPECT_EQ(rest_run.logger->rows()[1]["train_loss"], full_run.logger->rows()[1]["train_loss"]);
+}
+
+TEST(Trainer, EarlyStoppingFiresOnPlateauAfterPatience) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(50).lr(0.0));  // lr 0: the validation loss never moves
+  auto run = add_callbacks(trainer, dir.path, /*patience=*/3);
+  trainer.fit(task);
+  EXPECT_EQ(trainer.epoch(), 4);  // epoch 1 sets the best, 2..4 fail to improve
+  EXPECT_EQ(run.early->stopped_epoch(), 4);
+  EXPECT_EQ(run.early->wait_count(), 3);
+  EXPECT_TRUE(trainer.stop_requested());
+}
+
+TEST(Trainer, BestCheckpointTracksMinimumValidationLoss) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(6).lr(0.3));  // a large step makes the loss bounce
+  auto run = add_callbacks(trainer, dir.path);
+  trainer.fit(task);
+  double best = 1e300;
+  for (const auto& row : run.logger->rows())
+    best = std::min(best, row["val_loss"].get<double>());
+  EXPECT_EQ(run.checkpoint->best_model_score(), best);
+
+  // Loading best.pt into a fresh model reproduces that validation loss.
+  RegressionTask reloaded;
+  wmfc::load_model_weights(dir.path / "best.pt", reloaded.module(), "linear4");
+  torch::NoGradGuard no_grad;
+  std::vector<std::int64_t> all(32);
+  std::iota(all.begin(), all.end(), 0);
+  const auto val = reloaded.load(wmfc::Phase::kVal, all);
+  EXPECT_NEAR(reloaded.loss(val).total.item<double>(), best, 1e-6);
+}
+
+TEST(Trainer, GradientClippingBoundsTheNorm) {
+  TempDir dir;
+  RegressionTask task;
+  task.scale_ = 1000.0;  // huge gradients
+  wmfc::Trainer trainer(options(1).clip_value(1.0));
+  auto probe = std::make_shared<GradProbe>();
+  trainer.add_callback(probe);
+  trainer.fit(task);
+  EXPECT_LE(probe->max_norm, 1.0 + 1e-5);
+
+  RegressionTask by_value;
+  by_value.scale_ = 1000.0;
+  wmfc::Trainer value_trainer(options(1).clip_mode("value").clip_value(0.25));
+  auto value_probe = std::make_shared<GradProbe>();
+  value_trainer.add_callback(value_probe);
+  value_trainer.fit(by_value);
+  EXPECT_LE(value_probe->max_abs, 0.25 + 1e-7);
+  EXPECT_GT(value_probe->max_abs, 0.2);
+}
+
+TEST(Trainer, NanLossStopsWithMessageAndKeepsBest) {
+  TempDir dir;
+  RegressionTask task;
+  task.poison_at_step_ = 9;  // second epoch (6 train steps + 2 val steps per epoch)
+  wmfc::Trainer trainer(options(4));
+  add_callbacks(trainer, dir.path);
+  EXPECT_EQ(error_of([&] { trainer.fit(task); }),
+            "non-finite loss at epoch 2 step 1 (global step 7): term 'mse' is NaN or Inf; best.pt "
+            "is left as it was");
+  ASSERT_TRUE(fs::exists(dir.path / "best.pt"));
+  // best.pt is the epoch-1 checkpoint, still loadable.
+  RegressionTask again;
+  wmfc::Trainer reload(options(1));
+  EXPECT_NO_THROW(reload.fit(again, dir.path / "best.pt"));
+}
+
+TEST(Trainer, CheckpointRoundTripRestoresCallbackState) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(3).lr(0.0));
+  auto run = add_callbacks(trainer, dir.path, 15);
+  trainer.fit(task);
+
+  RegressionTask again;
+  wmfc::Trainer reload(options(3).lr(0.0));
+  auto back = add_callbacks(reload, dir.path / "copy", 15);
+  reload.fit(again, dir.path / "last.pt");  // nothing left to train
+  EXPECT_EQ(reload.epoch(), 3);
+  EXPECT_EQ(back.early->wait_count(), run.early->wait_count());
+  EXPECT_EQ(back.early->best_score(), run.early->best_score());
+  EXPECT_EQ(back.logger->rows(), run.logger->rows());
+  EXPECT_EQ(back.checkpoint->best_model_score(), run.checkpoint->best_model_score());
+  EXPECT_TRUE(torch::equal(flat_weights(task.module()), flat_weights(again.module())));
+}
+
+TEST(Trainer, RefusesCheckpointOfAnotherArchitectureOrNewerFormat) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(1));
+  add_callbacks(trainer, dir.path);
+  trainer.fit(task);
+
+  RegressionTask other;
+  wmfc::Trainer mismatched(options(2).architecture("conv9"));
+  EXPECT_EQ(
+      error_of([&] { mismatched.fit(other, dir.path / "last.pt"); }),
+      (dir.path / "last.pt").string() +
+          ": checkpoint is of another architecture: it holds linear4, the config asks for conv9");
+
+  const auto junk = dir.write("junk.pt", "not a checkpoint");
+  wmfc::Trainer reader(options(2));
+  EXPECT_EQ(error_of([&] { reader.fit(other, junk); }),
+            junk.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
+}
+
+TEST(Trainer, EmptyTrainingSetIsDataError) {
+  RegressionTask task(0, 4);
+  wmfc::Trainer trainer(options(1));
+  EXPECT_EQ(error_of([&] { trainer.fit(task); }), "training set is empty: regression");
+}

@@ -1,0 +1,337 @@
+#include "training/trainer.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "training/interrupt.h"
+#include "training/loader.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+void write_string(torch::serialize::OutputArchive& archive, const std::string& key,
+                  const std::string& value) {
+  archive.write(key, c10::IValue(value));
+}
+
+std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
+                        const fs::path& file) {
+  c10::IValue value;
+  if (!archive.try_read(key, value) || !value.isString()) {
+    throw DataError(file.string() + ": not a wmfc checkpoint (no '" + key + "')");
+  }
+  return value.toStringRef();
+}
+
+}  // namespace
+
+Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) {
+  if (options_.epochs() < 1) throw ConfigError("train.epochs: must be >= 1");
+  if (options_.batch_size() < 1) throw ConfigError("train.batch_size: must be >= 1");
+}
+
+void Trainer::add_callback(std::shared_ptr<Callback> callback) {
+  callbacks_.push_back(std::move(callback));
+}
+
+void Trainer::request_stop(const std::string& reason) {
+  if (!stop_requested_) spdlog::info("stopping after this epoch: {}", reason);
+  stop_requested_ = true;
+  stop_reason_ = reason;
+}
+
+double Trainer::current_lr() const {
+  if (!optimizer_) return options_.lr();
+  return static_cast<torch::optim::AdamWOptions&>(optimizer_->param_groups().front().options())
+      .lr();
+}
+
+std::int64_t Trainer::batches_per_epoch() const {
+  return task_ ? (task_->size(Phase::kTrain) + options_.batch_size() - 1) / options_.batch_size()
+               : 0;
+}
+
+void Trainer::set_epoch_lr(std::int64_t epoch) {
+  double lr = options_.lr();
+  if (options_.schedule() == "cosine") {
+    const double progress = static_cast<double>(epoch) / static_cast<double>(options_.epochs());
+    lr = options_.min_lr() +
+         0.5 * (options_.lr() - options_.min_lr()) * (1 + std::cos(kPi * progress));
+  } else if (options_.schedule() == "step") {
+    lr = options_.lr() *
+         std::pow(options_.gamma(), static_cast<double>(epoch / options_.step_size()));
+  }
+  for (auto& group : optimizer_->param_groups()) {
+    static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+  }
+}
+
+std::vector<std::int64_t> Trainer::epoch_order(std::int64_t epoch, std::int64_t size) const {
+  std::vector<std::int64_t> order(static_cast<std::size_t>(size));
+  std::iota(order.begin(), order.end(), 0);
+  if (options_.shuffle()) {
+    std::mt19937_64 engine(options_.seed() * 1000003ULL + static_cast<std::uint64_t>(epoch));
+    std::shuffle(order.begin(), order.end(), engine);
+  }
+  return order;
+}
+
+double Trainer::clip_gradients() {
+  auto params = task_->module().parameters();
+  if (options_.clip_mode() == "norm") {
+    return torch::nn::utils::clip_grad_norm_(params, options_.clip_value());
+  }
+  double squared = 0;
+  for (const auto& p : params) {
+    if (p.grad().defined()) squared += p.grad().pow(2).sum().item<double>();
+  }
+  if (options_.clip_mode() == "value")
+    torch::nn::utils::clip_grad_value_(params, options_.clip_value());
+  return std::sqrt(squared);
+}
+
+void Trainer::check_finite(const StepLoss& loss) const {
+  auto fail = [&](const std::string& term) {
+    throw RuntimeError("non-finite loss at epoch " + std::to_string(epoch_ + 1) + " step " +
+                       std::to_string(step_in_epoch_ + 1) + " (global step " +
+                       std::to_string(global_step_ + 1) + "): term '" + term +
+                       "' is NaN or Inf; best.pt is left as it was");
+  };
+  for (const auto& [name, value] : loss.terms) {
+    if (!std::isfinite(value.item<double>())) fail(name);
+  }
+  if (!std::isfinite(loss.total.item<double>())) fail("total");
+}
+
+std::map<std::string, double> Trainer::validate() {
+  std::map<std::string, double> sums;
+  const std::int64_t n = task_->size(Phase::kVal);
+  if (n == 0) return sums;
+  torch::NoGradGuard no_grad;
+  task_->module().eval();
+  std::vector<std::int64_t> order(static_cast<std::size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  BatchLoader loader(*task_, Phase::kVal, order, options_.batch_size(),
+                     static_cast<int>(options_.val_workers()));
+  for (std::int64_t b = 0; b < loader.batches(); ++b) {
+    const Batch batch = loader.next();
+    const StepLoss loss = task_->loss(batch);
+    check_finite(loss);
+    sums["loss"] += loss.total.item<double>() * batch.size;
+    for (const auto& [name, value] : loss.terms)
+      sums[name] += value.item<double>() * batch.size;
+  }
+  for (auto& [name, value] : sums)
+    value /= static_cast<double>(n);
+  task_->module().train();
+  return sums;
+}
+
+void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
+  task_ = &task;
+  const std::int64_t n_train = task.size(Phase::kTrain);
+  if (n_train == 0) throw DataError("training set is empty: " + task.describe());
+  optimizer_ = std::make_unique<torch::optim::AdamW>(
+      task.module().parameters(),
+      torch::optim::AdamWOptions(options_.lr()).weight_decay(options_.weight_decay()));
+  if (!resume_from.empty()) load_checkpoint(resume_from);
+  spdlog::info("training {}: {} epochs, batch {}, lr {}, AdamW wd {}, clip {} {}", task.describe(),
+               options_.epochs(), options_.batch_size(), options_.lr(), options_.weight_decay(),
+               options_.clip_mode(), options_.clip_value());
+  for (auto& c : callbacks_)
+    c->on_fit_start(*this);
+  task.module().train();
+
+  while (epoch_ < options_.epochs() && !stop_requested_) {
+    set_epoch_lr(epoch_);
+    const auto order = epoch_order(epoch_, n_train);
+    BatchLoader loader(task, Phase::kTrain, order, options_.batch_size(),
+                       static_cast<int>(options_.train_workers()), step_in_epoch_);
+    auto started = std::chrono::steady_clock::now();
+    for (std::int64_t step = step_in_epoch_; step < loader.batches(); ++step) {
+      const Batch batch = loader.next();
+      const StepLoss loss = task.loss(batch);
+      check_finite(loss);
+      optimizer_->zero_grad();
+      loss.total.backward();
+      const double grad_norm = clip_gradients();
+      optimizer_->step();
+
+      std::map<std::string, double> terms{{"loss", loss.total.item<double>()}};
+      for (const auto& [name, value] : loss.terms)
+        terms[name] = value.item<double>();
+      for (const auto& [name, value] : terms)
+        sums_[name] += value * batch.size;
+      samples_ += static_cast<double>(batch.size);
+      grad_norm_sum_ += grad_norm;
+      ++step_in_epoch_;
+      ++global_step_;
+      for (auto& c : callbacks_)
+        c->on_batch_end(*this, terms);
+
+      if (stop_signal_received()) {
+        elapsed_s_ +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+        for (auto& c : callbacks_)
+          c->on_interrupt(*this);
+        throw Interrupted("interrupted at epoch " + std::to_string(epoch_ + 1) + " step " +
+                          std::to_string(step_in_epoch_) + "; resume with --resume");
+      }
+    }
+    elapsed_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+
+    EpochMetrics metrics;
+    metrics.epoch = epoch_ + 1;
+    for (const auto& [name, value] : sums_)
+      metrics.values["train_" + name] = value / samples_;
+    for (const auto& [name, value] : validate())
+      metrics.values["val_" + name] = value;
+    metrics.values["lr"] = current_lr();
+    metrics.values["grad_norm"] = grad_norm_sum_ / static_cast<double>(step_in_epoch_);
+    metrics.values["epoch_time_s"] = elapsed_s_;
+    metrics.values["pairs_per_s"] = elapsed_s_ > 0 ? samples_ / elapsed_s_ : 0.0;
+
+    ++epoch_;
+    step_in_epoch_ = 0;
+    sums_.clear();
+    samples_ = 0;
+    grad_norm_sum_ = 0;
+    elapsed_s_ = 0;
+    for (auto& c : callbacks_)
+      c->on_epoch_end(*this, metrics);
+    for (auto& c : callbacks_)
+      c->on_save_checkpoint(*this, metrics);
+  }
+  for (auto& c : callbacks_)
+    c->on_fit_end(*this);
+}
+
+void Trainer::save_checkpoint(const fs::path& path) const {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version",
+                torch::tensor(static_cast<std::int64_t>(kCheckpointFormatVersion)));
+  write_string(archive, "kind", "wmfc-training-checkpoint");
+  write_string(archive, "architecture", options_.architecture());
+  write_string(archive, "resolved_config", options_.resolved_config());
+
+  torch::serialize::OutputArchive model;
+  for (const auto& p : task_->module().named_parameters())
+    model.write(p.key(), p.value());
+  for (const auto& b : task_->module().named_buffers())
+    model.write(b.key(), b.value(), true);
+  archive.write("model", model);
+  torch::serialize::OutputArchive optimizer;
+  optimizer_->save(optimizer);
+  archive.write("optimizer", optimizer);
+
+  nlohmann::json state;
+  state["epoch"] = epoch_;
+  state["step_in_epoch"] = step_in_epoch_;
+  state["global_step"] = global_step_;
+  state["seed"] = options_.seed();
+  state["stop_requested"] = stop_requested_;
+  state["stop_reason"] = stop_reason_;
+  state["sums"] = sums_;
+  state["samples"] = samples_;
+  state["grad_norm_sum"] = grad_norm_sum_;
+  state["elapsed_s"] = elapsed_s_;
+  for (const auto& c : callbacks_)
+    state["callbacks"][c->name()] = c->state();
+  write_string(archive, "trainer_state", state.dump());
+
+  atomic_write_with(path, [&](const fs::path& tmp) { archive.save_to(tmp.string()); });
+}
+
+namespace {
+
+// Opens a training checkpoint and checks its format, kind and architecture.
+torch::serialize::InputArchive open_checkpoint(const fs::path& path,
+                                               const std::string& architecture) {
+  if (!fs::exists(path)) throw DataError(path.string() + ": checkpoint not found");
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path.string());
+  } catch (const c10::Error&) {
+    throw DataError(path.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
+  }
+  torch::Tensor version;
+  if (!archive.try_read("format_version", version)) {
+    throw DataError(path.string() + ": not a wmfc checkpoint (no format version)");
+  }
+  check_format_version(path, "checkpoint", static_cast<int>(version.item<std::int64_t>()),
+                       kCheckpointFormatVersion);
+  if (read_string(archive, "kind", path) != "wmfc-training-checkpoint") {
+    throw DataError(path.string() + ": not a training checkpoint");
+  }
+  const std::string found = read_string(archive, "architecture", path);
+  if (found != architecture) {
+    throw DataError(path.string() + ": checkpoint is of another architecture: it holds " + found +
+                    ", the config asks for " + architecture);
+  }
+  return archive;
+}
+
+void read_weights(torch::serialize::InputArchive& archive, const fs::path& path,
+                  torch::nn::Module& module) {
+  torch::serialize::InputArchive model;
+  archive.read("model", model);
+  torch::NoGradGuard no_grad;
+  for (auto& p : module.named_parameters()) {
+    torch::Tensor value;
+    if (!model.try_read(p.key(), value) || value.sizes() != p.value().sizes()) {
+      throw DataError(path.string() + ": parameter '" + p.key() + "' missing or of another shape");
+    }
+    p.value().copy_(value);
+  }
+  for (auto& b : module.named_buffers()) {
+    torch::Tensor value;
+    if (model.try_read(b.key(), value, true)) b.value().copy_(value);
+  }
+}
+
+}  // namespace
+
+std::string load_model_weights(const fs::path& path, torch::nn::Module& module,
+                               const std::string& architecture) {
+  auto archive = open_checkpoint(path, architecture);
+  read_weights(archive, path, module);
+  return read_string(archive, "resolved_config", path);
+}
+
+void Trainer::load_checkpoint(const fs::path& path) {
+  auto archive = open_checkpoint(path, options_.architecture());
+  read_weights(archive, path, task_->module());
+  torch::serialize::InputArchive optimizer;
+  archive.read("optimizer", optimizer);
+  optimizer_->load(optimizer);
+
+  const auto state = nlohmann::json::parse(read_string(archive, "trainer_state", path));
+  epoch_ = state.at("epoch");
+  step_in_epoch_ = state.at("step_in_epoch");
+  global_step_ = state.at("global_step");
+  stop_requested_ = state.at("stop_requested");
+  stop_reason_ = state.at("stop_reason");
+  sums_ = state.at("sums").get<std::map<std::string, double>>();
+  samples_ = state.at("samples");
+  grad_norm_sum_ = state.at("grad_norm_sum");
+  elapsed_s_ = state.at("elapsed_s");
+  for (auto& c : callbacks_) {
+    if (state.contains("callbacks") && state["callbacks"].contains(c->name())) {
+      c->load_state(state["callbacks"][c->name()]);
+    }
+  }
+  spdlog::info("resumed from {} at epoch {} step {}{}", path.string(), epoch_, step_in_epoch_,
+               stop_requested_ ? " (the run had already stopped: " + stop_reason_ + ")" : "");
+}
+
+}  // namespace wmfc
