@@ -1,0 +1,5 @@
+wmfc_library(wmfc_calibration
+  SOURCES
+    bands.cpp conformal.cpp frame_stats.cpp options.cpp scores.cpp statistics.cpp
+  PUBLIC_DEPS
+    wmfc_core)

@@ -1,0 +1,294 @@
+#include "calibration/bands.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kBandsKind = "wmfc-bands";
+constexpr std::uintmax_t kSizeBudget = 5u * 1024u * 1024u;  // the paper's "< 5 MB" CP artifacts
+
+const char* model_key(VideoClass model) {
+  if (model == VideoClass::kOod)
+    throw RuntimeError("bands exist for success and failure models only");
+  return to_string(model);
+}
+
+// Typed access to the JSON document with errors that name the file and the key path.
+class Reader {
+ public:
+  explicit Reader(fs::path file) : file_(std::move(file)) {}
+
+  const json& at(const json& node, const std::string& key, const std::string& path) const {
+    if (!node.is_object() || !node.contains(key))
+      fail(path + (path.empty() ? "" : ".") + key, "missing");
+    return node.at(key);
+  }
+  template <typename T>
+  T get(const json& node, const std::string& key, const std::string& path) const {
+    const json& value = at(node, key, path);
+    try {
+      return value.get<T>();
+    } catch (const json::exception&) {
+      fail(path + "." + key, "has the wrong type (" + std::string(value.type_name()) + ")");
+    }
+  }
+  [[noreturn]] void fail(const std::string& path, const std::string& message) const {
+    throw DataError(file_.string() + ": " + path + ": " + message);
+  }
+  const fs::path& file() const { return file_; }
+
+ private:
+  fs::path file_;
+};
+
+json threshold_json(const MetricBand& band, double q) {
+  const ConformalThreshold t = band.threshold(q);
+  json eta = t.infinite() ? json(nullptr) : json(t.eta);
+  return {{"quantile", q}, {"k", t.rank}, {"eta", eta}};
+}
+
+json band_json(const MetricBand& band, const std::vector<double>& quantiles,
+               const std::string& model) {
+  check_sorted_scores(band.scores, model + "/" + band.metric);
+  json thresholds = json::array();
+  for (double q : quantiles)
+    thresholds.push_back(threshold_json(band, q));
+  json out = {{"n", band.n()},
+              {"method", to_string(band.method)},
+              {"scores", band.scores},
+              {"thresholds", thresholds}};
+  if (!band.videos.empty()) out["videos"] = band.videos;
+  return out;
+}
+
+MetricBand band_from_json(const Reader& r, const json& node, const std::string& metric,
+                          const std::string& path) {
+  MetricBand band;
+  band.metric = metric;
+  const auto method = parse_quantile_method(r.get<std::string>(node, "method", path));
+  if (!method) r.fail(path + ".method", "must be conformal|empirical");
+  band.method = *method;
+  band.scores = r.get<std::vector<double>>(node, "scores", path);
+  if (node.contains("videos")) band.videos = r.get<std::vector<std::string>>(node, "videos", path);
+  try {
+    check_sorted_scores(band.scores, "scores");
+  } catch (const DataError& e) {
+    r.fail(path, e.what());
+  }
+  if (r.get<std::int64_t>(node, "n", path) != band.n()) {
+    r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
+  }
+  if (!band.videos.empty() && band.videos.size() != band.scores.size()) {
+    r.fail(path + ".videos", "must list one video per score");
+  }
+  // Thresholds are recomputed from the scores; the stored ones must agree (hand edits show).
+  for (const json& t : r.at(node, "thresholds", path)) {
+    const auto q = r.get<double>(t, "quantile", path + ".thresholds");
+    const std::int64_t k = threshold_rank(band.n(), q, band.method);
+    const json& eta = r.at(t, "eta", path + ".thresholds");
+    const bool agrees =
+        k > band.n()
+            ? eta.is_null()
+            : eta.is_number() && eta.get<double>() == band.scores[static_cast<std::size_t>(k - 1)];
+    if (!agrees || r.get<std::int64_t>(t, "k", path + ".thresholds") != k) {
+      r.fail(path + ".thresholds", "threshold at q=" + fmt::format("{}", q) +
+                                       " is not the order statistic s_(k) of the stored scores");
+    }
+  }
+  return band;
+}
+
+std::string stats_file_name(const fs::path& bands_file, const std::string& model,
+                            const std::string& name) {
+  return bands_file.stem().string() + "." + model + "." + name + ".stats";
+}
+
+}  // namespace
+
+ConformalThreshold MetricBand::threshold(double q) const {
+  return conformal_threshold(scores, q, method, metric);
+}
+
+double MetricBand::p_value(double score) const {
+  return conformal_p_value(scores, score);
+}
+
+MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
+                     QuantileMethod method) {
+  std::sort(video_scores.begin(), video_scores.end(), [](const auto& a, const auto& b) {
+    return a.second != b.second ? a.second < b.second : a.first < b.first;
+  });
+  MetricBand band;
+  band.metric = std::move(metric);
+  band.method = method;
+  for (auto& [video, score] : video_scores) {
+    band.videos.push_back(video);
+    band.scores.push_back(score);
+  }
+  check_sorted_scores(band.scores, band.metric);
+  return band;
+}
+
+const ModelBands& Bands::model(VideoClass model) const {
+  model_key(model);
+  return model == VideoClass::kSuccess ? success : failure;
+}
+
+const MetricBand& Bands::band(VideoClass model_class, const std::string& metric) const {
+  const auto& metrics = model(model_class).metrics;
+  const auto it = metrics.find(metric);
+  if (it == metrics.end()) {
+    throw DataError((file.empty() ? std::string("bands") : file.string()) + ": no " +
+                    model_key(model_class) + " band for metric '" + metric +
+                    "'; run `wmfc calibrate` with that metric");
+  }
+  return it->second;
+}
+
+const LatentStatistics& Bands::statistics(VideoClass model_class, const std::string& name) const {
+  const auto& stats = model(model_class).statistics;
+  const auto it = stats.find(name);
+  if (it == stats.end()) {
+    throw DataError((file.empty() ? std::string("bands") : file.string()) + ": no " +
+                    model_key(model_class) + " statistics '" + name + "'");
+  }
+  return it->second;
+}
+
+void write_bands(const Bands& bands, const fs::path& file) {
+  json doc = {{"format_version", kBandsFormatVersion},
+              {"kind", kBandsKind},
+              {"quantiles", bands.quantiles},
+              {"provenance",
+               {{"config", bands.provenance.config},
+                {"tokenizer", bands.provenance.tokenizer},
+                {"success_model", bands.provenance.success_model},
+                {"failure_model", bands.provenance.failure_model}}}};
+  std::uintmax_t total = 0;
+  for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+    const std::string key = model_key(c);
+    const ModelBands& m = bands.model(c);
+    json metrics = json::object();
+    for (const auto& [metric, band] : m.metrics)
+      metrics[metric] = band_json(band, bands.quantiles, key);
+    json statistics = json::object();
+    for (const auto& [name, stats] : m.statistics) {
+      const std::string sibling = stats_file_name(file, key, name);
+      const fs::path path = file.parent_path() / sibling;
+      stats.save(path);
+      total += fs::file_size(path);
+      statistics[name] = {{"file", sibling},
+                          {"hash", hash_file(path)},
+                          {"dim", stats.dim()},
+                          {"subspace_dims", stats.subspace_dims()},
+                          {"pca", !stats.full()},
+                          {"explained_variance", stats.explained_variance()},
+                          {"shrinkage", stats.shrinkage()},
+                          {"n_samples", stats.n_samples()}};
+    }
+    doc["models"][key] = {{"calibration", m.calibration},
+                          {"stats_split", m.stats_split},
+                          {"metrics", metrics},
+                          {"statistics", statistics}};
+  }
+  const std::string text = doc.dump(1) + "\n";
+  atomic_write_text(file, text);
+  total += text.size();
+  if (total > kSizeBudget) {
+    spdlog::warn(
+        "{}: bands and statistics take {:.1f} MB, above the 5 MB budget; lower "
+        "calibration.pca_dims",
+        file.string(), static_cast<double>(total) / (1024.0 * 1024.0));
+  }
+}
+
+Bands read_bands(const fs::path& file) {
+  const Reader r(file);
+  json doc;
+  try {
+    doc = json::parse(read_text(file));
+  } catch (const json::parse_error& e) {
+    throw DataError(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object() || doc.value("kind", std::string()) != kBandsKind) {
+    throw DataError(file.string() + ": not a wmfc bands file (kind is not '" + kBandsKind + "')");
+  }
+  check_format_version(file, "bands", r.get<int>(doc, "format_version", ""), kBandsFormatVersion);
+  Bands bands;
+  bands.file = file;
+  bands.quantiles = r.get<std::vector<double>>(doc, "quantiles", "");
+  const json& prov = r.at(doc, "provenance", "");
+  bands.provenance.config = r.get<std::string>(prov, "config", "provenance");
+  bands.provenance.tokenizer = r.get<std::string>(prov, "tokenizer", "provenance");
+  bands.provenance.success_model = r.get<std::string>(prov, "success_model", "provenance");
+  bands.provenance.failure_model = r.get<std::string>(prov, "failure_model", "provenance");
+  const json& models = r.at(doc, "models", "");
+  for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+    const std::string key = model_key(c);
+    const std::string path = "models." + key;
+    const json& node = r.at(models, key, "models");
+    ModelBands& m = c == VideoClass::kSuccess ? bands.success : bands.failure;
+    m.calibration = r.get<std::string>(node, "calibration", path);
+    m.stats_split = r.get<std::string>(node, "stats_split", path);
+    for (const auto& [metric, band] : r.at(node, "metrics", path).items()) {
+      m.metrics[metric] = band_from_json(r, band, metric, path + ".metrics." + metric);
+    }
+    for (const auto& [name, entry] : r.at(node, "statistics", path).items()) {
+      const std::string at = path + ".statistics." + name;
+      const fs::path sibling = file.parent_path() / r.get<std::string>(entry, "file", at);
+      if (!fs::exists(sibling)) r.fail(at, "statistics file " + sibling.string() + " not found");
+      const std::string recorded = r.get<std::string>(entry, "hash", at);
+      const std::string actual = hash_file(sibling);
+      if (recorded != actual) {
+        throw DataError(sibling.string() + ": content hash " + actual + " differs from the hash " +
+                        recorded + " that " + file.string() +
+                        " records: the statistics belong to another calibration");
+      }
+      m.statistics.emplace(name, LatentStatistics::load(sibling));
+    }
+  }
+  return bands;
+}
+
+void check_provenance(const Bands& bands, const Provenance& expected) {
+  struct Field {
+    const char* what;
+    const char* key;
+    const std::string& recorded;
+    const std::string& loaded;
+  };
+  const Field fields[] = {
+      {"config", "config", bands.provenance.config, expected.config},
+      {"tokenizer", "tokenizer", bands.provenance.tokenizer, expected.tokenizer},
+      {"success model", "success_model", bands.provenance.success_model, expected.success_model},
+      {"failure model", "failure_model", bands.provenance.failure_model, expected.failure_model},
+  };
+  std::string differences;
+  for (const Field& f : fields) {
+    if (f.loaded.empty() || f.loaded == f.recorded) continue;
+    if (!differences.empty()) differences += "; ";
+    differences += std::string("a different ") + f.what + " (" + f.key + " hash " +
+                   (f.recorded.empty() ? std::string("not recorded") : f.recorded) +
+                   " in the bands, " + f.loaded + " loaded)";
+  }
+  if (!differences.empty()) {
+    const std::string name = bands.file.empty() ? std::string("bands") : bands.file.string();
+    throw DataError(name + ": bands were calibrated with " + differences +
+                    "; run `wmfc calibrate` again");
+  }
+}
+
+}  // namespace wmfc

@@ -1,0 +1,84 @@
+// The bands artifact `bands.json` (DESIGN §6): per model (success | failure) × metric the sorted
+// calibration trajectory scores, the conformal thresholds at the configured quantiles, the latent
+// and frame statistics the distance scores use, and the provenance hashes `eval` checks.
+//
+// Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
+// `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
+// the reader refuses a sibling whose hash differs. Layout: docs/calibration.md.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "calibration/conformal.h"
+#include "calibration/statistics.h"
+#include "core/manifest.h"
+
+namespace wmfc {
+
+constexpr int kBandsFormatVersion = 1;
+
+// One model's calibration band for one metric.
+struct MetricBand {
+  std::string metric;  // score key, e.g. "latent_pred_error"
+  QuantileMethod method = QuantileMethod::kConformal;
+  std::vector<double> scores;       // per-trajectory scores, ascending, finite
+  std::vector<std::string> videos;  // calibration video ids, parallel to `scores`
+
+  std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
+  // η at level q with this band's method (+inf and a warning when the conformal rank exceeds n).
+  ConformalThreshold threshold(double q) const;
+  double p_value(double score) const;  // conformal p-value, conformal.h
+};
+
+// Sorts (video id, trajectory score) pairs by score (then id) into a band.
+MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
+                     QuantileMethod method);
+
+struct ModelBands {
+  std::string calibration;  // what was scored, e.g. "calib split, class success, 45 videos"
+  std::string stats_split;  // split the statistics were fitted on: "train" (default) | "calib"
+  std::map<std::string, MetricBand> metrics;           // by metric key
+  std::map<std::string, LatentStatistics> statistics;  // "latent", "frame_stats"
+};
+
+// Content hashes (core/artifacts.h) of what produced the scores. Empty = not recorded/checked.
+struct Provenance {
+  std::string config;     // the config sections that determine the scores
+  std::string tokenizer;  // Tokenizer::content_hash()
+  std::string success_model;
+  std::string failure_model;
+};
+
+struct Bands {
+  std::vector<double> quantiles;  // configured levels; thresholds are stored for these
+  Provenance provenance;
+  ModelBands success;
+  ModelBands failure;
+  std::filesystem::path file;  // set by read_bands (names the file in errors)
+
+  // model: kSuccess or kFailure. DataError naming the file when the band is missing.
+  const ModelBands& model(VideoClass model) const;
+  const MetricBand& band(VideoClass model, const std::string& metric) const;
+  const LatentStatistics& statistics(VideoClass model, const std::string& name) const;
+};
+
+// Writes the statistics siblings, then bands.json, each atomically. Warns above 5 MB in total.
+void write_bands(const Bands& bands, const std::filesystem::path& file);
+
+// Reads bands.json and its statistics siblings. DataError naming the file when it is not a bands
+// file, is newer than this wmfc reads, lacks a key, holds unsorted scores, thresholds that are not
+// the order statistics of its scores, or a sibling whose hash differs from the recorded one.
+Bands read_bands(const std::filesystem::path& file);
+
+// Refuses bands produced by another config/tokenizer/model: DataError
+//   "<file>: bands were calibrated with a different failure model (failure_model hash <a> in
+//    the bands, <b> loaded); run `wmfc calibrate` again"
+// listing every differing hash ("; "-separated). Fields left empty in `expected` are not checked.
+void check_provenance(const Bands& bands, const Provenance& expected);
+
+}  // namespace wmfc

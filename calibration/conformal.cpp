@@ -1,0 +1,111 @@
+#include "calibration/conformal.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/errors.h"
+
+namespace wmfc {
+
+namespace {
+
+std::string prefix(std::string_view what) {
+  return what.empty() ? std::string("calibration scores") : std::string(what);
+}
+
+void check_quantile(double q) {
+  if (!(q > 0.0 && q <= 1.0)) {
+    throw ConfigError(fmt::format("quantile must be in (0, 1], got {}", q));
+  }
+}
+
+}  // namespace
+
+const char* to_string(QuantileMethod method) {
+  return method == QuantileMethod::kConformal ? "conformal" : "empirical";
+}
+
+std::optional<QuantileMethod> parse_quantile_method(const std::string& text) {
+  if (text == "conformal") return QuantileMethod::kConformal;
+  if (text == "empirical") return QuantileMethod::kEmpirical;
+  return std::nullopt;
+}
+
+std::int64_t robust_ceil(double x) {
+  const double tolerance = 1e-9 * std::max(1.0, std::fabs(x));
+  return static_cast<std::int64_t>(std::ceil(x - tolerance));
+}
+
+std::int64_t threshold_rank(std::int64_t n, double q, QuantileMethod method) {
+  check_quantile(q);
+  if (n < 1) throw DataError("conformal threshold needs at least one calibration score, got 0");
+  const double nd = static_cast<double>(n);
+  if (method == QuantileMethod::kConformal) return robust_ceil((nd + 1.0) * q);
+  return std::max<std::int64_t>(1, robust_ceil(nd * q));
+}
+
+std::int64_t min_calibration_size(double q) {
+  check_quantile(q);
+  if (q == 1.0) return std::numeric_limits<std::int64_t>::max();
+  // (n+1) q <= n  <=>  n >= q / (1-q); step up past rounding at the boundary.
+  auto n = std::max<std::int64_t>(1, robust_ceil(q / (1.0 - q)) - 1);
+  while (threshold_rank(n, q, QuantileMethod::kConformal) > n)
+    ++n;
+  return n;
+}
+
+bool ConformalThreshold::infinite() const {
+  return std::isinf(eta);
+}
+
+void check_sorted_scores(const std::vector<double>& scores, std::string_view what) {
+  if (scores.empty()) throw DataError(prefix(what) + ": no calibration scores");
+  for (std::size_t i = 0; i < scores.size(); ++i) {
+    if (!std::isfinite(scores[i])) {
+      throw DataError(prefix(what) + ": calibration score " + std::to_string(i) +
+                      " is not finite (" + fmt::format("{}", scores[i]) + ")");
+    }
+    if (i > 0 && scores[i] < scores[i - 1]) {
+      throw DataError(prefix(what) + ": calibration scores are not sorted ascending at index " +
+                      std::to_string(i));
+    }
+  }
+}
+
+ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores, double q,
+                                       QuantileMethod method, std::string_view what) {
+  check_sorted_scores(sorted_scores, what);
+  const auto n = static_cast<std::int64_t>(sorted_scores.size());
+  ConformalThreshold out;
+  out.quantile = q;
+  out.rank = threshold_rank(n, q, method);
+  if (out.rank > n) {
+    out.eta = std::numeric_limits<double>::infinity();
+    const std::int64_t need = min_calibration_size(q);
+    spdlog::warn(
+        "{}: conformal threshold at q={} needs rank k=ceil((n+1)q)={} but there are only n={} "
+        "calibration scores: threshold is +inf and this detector never fires{}",
+        prefix(what), q, out.rank, n,
+        need == std::numeric_limits<std::int64_t>::max()
+            ? std::string(" (q=1 is never finite with the conformal rule; use "
+                          "quantile_method: empirical for the maximum)")
+            : " (needs n >= " + std::to_string(need) + ")");
+  } else {
+    out.eta = sorted_scores[static_cast<std::size_t>(out.rank - 1)];
+  }
+  return out;
+}
+
+double conformal_p_value(const std::vector<double>& sorted_scores, double s) {
+  check_sorted_scores(sorted_scores, {});
+  if (std::isnan(s)) throw DataError("conformal p-value of a NaN score");
+  const auto first_at_least = std::lower_bound(sorted_scores.begin(), sorted_scores.end(), s);
+  const auto at_least = static_cast<double>(sorted_scores.end() - first_at_least);
+  return (1.0 + at_least) / (static_cast<double>(sorted_scores.size()) + 1.0);
+}
+
+}  // namespace wmfc

@@ -1,0 +1,53 @@
+// Split-conformal thresholds and p-values on per-trajectory scores (DESIGN §4 "Conformal
+// threshold").
+//
+// Scores: higher = more anomalous. For n calibration scores sorted s_(1) <= ... <= s_(n) and a
+// level q = 1 - alpha the threshold is the exact order statistic eta = s_(k), never an interpolated
+// quantile (Angelopoulos & Bates, "A Gentle Introduction to Conformal Prediction", §1):
+//   conformal: k = ceil((n+1) q); k > n → eta = +inf (a warning: too few calibration videos)
+//   empirical: k = max(1, ceil(n q)); q = 1 → the maximum (the paper's 100 % rows)
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace wmfc {
+
+enum class QuantileMethod { kConformal, kEmpirical };
+
+const char* to_string(QuantileMethod method);  // "conformal" | "empirical"
+std::optional<QuantileMethod> parse_quantile_method(const std::string& text);
+
+// ceil(x) that ignores floating-point noise just above an integer: (99+1)*0.55 evaluates to
+// 55.00000000000001 and must give 55, while (45+1)*0.9 = 41.4 gives 42. Relative tolerance 1e-9.
+std::int64_t robust_ceil(double x);
+
+// The 1-based rank k of the order statistic used as threshold; may exceed n (conformal only).
+// Throws ConfigError unless 0 < q <= 1, DataError unless n >= 1.
+std::int64_t threshold_rank(std::int64_t n, double q, QuantileMethod method);
+
+// Smallest n for which the conformal rank ceil((n+1) q) is <= n (the threshold is finite).
+std::int64_t min_calibration_size(double q);
+
+struct ConformalThreshold {
+  double quantile = 0.0;
+  std::int64_t rank = 0;  // k, 1-based; > n when infinite
+  double eta = 0.0;       // s_(k), or +inf when k > n
+  bool infinite() const;
+};
+
+// `sorted_scores`: ascending, finite, non-empty (DataError otherwise). `what` names the band in the
+// warning logged when the threshold is +inf (e.g. "success/latent_pred_error").
+ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores, double q,
+                                       QuantileMethod method, std::string_view what = {});
+
+// Conformal p-value p = (1 + #{i: s_i >= s}) / (n + 1), in [1/(n+1), 1]. Larger = more typical.
+double conformal_p_value(const std::vector<double>& sorted_scores, double s);
+
+// Throws DataError (naming `what`) unless `scores` is non-empty, finite and ascending.
+void check_sorted_scores(const std::vector<double>& scores, std::string_view what);
+
+}  // namespace wmfc

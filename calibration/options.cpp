@@ -1,0 +1,76 @@
+#include "calibration/options.h"
+
+#include <fmt/format.h>
+#include <algorithm>
+
+#include "calibration/scores.h"
+#include "core/errors.h"
+
+namespace wmfc {
+
+std::vector<double> checked_quantiles(std::vector<double> quantiles,
+                                      const std::function<void(const std::string&)>& fail) {
+  if (quantiles.empty()) fail("needs at least one quantile");
+  for (double q : quantiles) {
+    if (!(q > 0.0 && q <= 1.0))
+      fail("each quantile must be in (0, 1], got " + fmt::format("{}", q));
+  }
+  std::sort(quantiles.begin(), quantiles.end());
+  if (std::adjacent_find(quantiles.begin(), quantiles.end()) != quantiles.end()) {
+    fail("quantiles must be distinct");
+  }
+  return quantiles;
+}
+
+CalibrationOptions calibration_options_from(const Section& s) {
+  CalibrationOptions o;
+  o.quantiles = checked_quantiles(s.numbers("quantiles", o.quantiles),
+                                  [&](const std::string& m) { s.fail("quantiles", m); });
+  o.quantile_method =
+      *parse_quantile_method(s.choice("quantile_method", "conformal", {"conformal", "empirical"}));
+  o.stats_split = *parse_split(s.choice("stats_split", "train", {"train", "calib"}));
+
+  const std::string dims = s.text("pca_dims", "64");
+  if (dims == "full") {
+    o.statistics.pca_dims = 0;
+  } else {
+    std::size_t used = 0;
+    long long k = 0;
+    try {
+      k = std::stoll(dims, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != dims.size() || k < 1) {
+      s.fail("pca_dims", "must be a positive integer or 'full', got '" + dims + "'");
+    }
+    o.statistics.pca_dims = k;
+  }
+  const std::string solver = s.choice("pca_solver", "auto", {"auto", "exact", "randomized"});
+  o.statistics.solver = solver == "exact"        ? PcaSolver::kExact
+                        : solver == "randomized" ? PcaSolver::kRandomized
+                                                 : PcaSolver::kAuto;
+  o.latent_std_window = s.int_in_range("latent_std_window", 8, 2, 100000);
+
+  std::vector<std::string> all;
+  for (Metric m : all_metrics())
+    all.push_back(metric_key(m));
+  o.metrics = s.texts("metrics", all);
+  if (o.metrics.empty()) s.fail("metrics", "needs at least one metric");
+  for (const auto& key : o.metrics) {
+    if (!parse_metric(key)) {
+      std::string list;
+      for (const auto& k : all)
+        list += (list.empty() ? "" : "|") + k;
+      s.fail("metrics", "unknown metric '" + key + "', expected one of " + list);
+    }
+  }
+  std::stable_sort(o.metrics.begin(), o.metrics.end(),
+                   [](const auto& a, const auto& b) { return metric_order(a) < metric_order(b); });
+  if (std::adjacent_find(o.metrics.begin(), o.metrics.end()) != o.metrics.end()) {
+    s.fail("metrics", "lists a metric twice");
+  }
+  return o;
+}
+
+}  // namespace wmfc

@@ -1,0 +1,42 @@
+// The `calibration:` config section → CalibrationOptions.
+//
+//   calibration:
+//     quantiles: [0.90, 0.95, 1.00]   # levels q = 1 - alpha whose thresholds bands.json stores
+//     quantile_method: conformal      # conformal: ceil((n+1)q)-th score | empirical: ceil(nq)-th
+//     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
+//     pca_dims: 64                    # PCA subspace for mahalanobis; full = no PCA (small dims)
+//     pca_solver: auto                # auto | exact | randomized
+//     latent_std_window: 8            # frames in the causal latent_std window
+//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eight
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calibration/conformal.h"
+#include "calibration/statistics.h"
+#include "core/config.h"
+#include "core/manifest.h"
+
+namespace wmfc {
+
+struct CalibrationOptions {
+  std::vector<double> quantiles = {0.90, 0.95, 1.00};
+  QuantileMethod quantile_method = QuantileMethod::kConformal;
+  Split stats_split = Split::kTrain;
+  LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
+  std::int64_t latent_std_window = 8;
+  std::vector<std::string> metrics;  // metric keys, table order
+};
+
+// Range and choice errors carry the Section's "file:line: calibration.key: ..." prefix.
+CalibrationOptions calibration_options_from(const Section& section);
+
+// Checks a list of quantile levels: each in (0, 1], no duplicates; sorted ascending on return.
+// `fail(message)` reports the problem (a Section::fail bound to the key, or a UsageError thrower).
+std::vector<double> checked_quantiles(std::vector<double> quantiles,
+                                      const std::function<void(const std::string&)>& fail);
+
+}  // namespace wmfc

@@ -1,0 +1,106 @@
+#include "calibration/scores.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <limits>
+
+#include "core/errors.h"
+
+namespace wmfc {
+
+namespace {
+
+struct MetricName {
+  Metric metric;
+  const char* key;
+  const char* label;
+};
+
+constexpr MetricName kMetricNames[] = {
+    {Metric::kReconstructionError, "reconstruction_error", "Reconstruct. error"},
+    {Metric::kLatentPredError, "latent_pred_error", "Latent pred. error"},
+    {Metric::kLatentStd, "latent_std", "Latent std dev."},
+    {Metric::kMahalanobis, "mahalanobis", "Mahalanobis"},
+    {Metric::kL2ToMean, "l2_to_mean", "Latent dist. (L2)"},
+    {Metric::kCosineToMean, "cosine_to_mean", "Latent cosine dist."},
+    {Metric::kTrainingLoss, "training_loss", "Training Loss"},
+    {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
+};
+
+const MetricName& name_of(Metric metric) {
+  return kMetricNames[static_cast<int>(metric)];
+}
+
+void check_not_nan(const std::vector<double>& scores) {
+  for (std::size_t i = 0; i < scores.size(); ++i) {
+    if (std::isnan(scores[i]))
+      throw DataError("score of frame pair " + std::to_string(i) + " is NaN");
+  }
+}
+
+}  // namespace
+
+const std::vector<Metric>& all_metrics() {
+  static const std::vector<Metric> metrics = [] {
+    std::vector<Metric> out;
+    for (const auto& m : kMetricNames)
+      out.push_back(m.metric);
+    return out;
+  }();
+  return metrics;
+}
+
+const char* metric_key(Metric metric) {
+  return name_of(metric).key;
+}
+const char* metric_label(Metric metric) {
+  return name_of(metric).label;
+}
+
+std::optional<Metric> parse_metric(const std::string& key) {
+  for (const auto& m : kMetricNames) {
+    if (key == m.key) return m.metric;
+  }
+  return std::nullopt;
+}
+
+std::string metric_label(const std::string& key) {
+  const auto metric = parse_metric(key);
+  return metric ? metric_label(*metric) : key;
+}
+
+int metric_order(const std::string& key) {
+  const auto metric = parse_metric(key);
+  return metric ? static_cast<int>(*metric) : static_cast<int>(std::size(kMetricNames));
+}
+
+torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Tensor& target) {
+  if (!predicted.defined() || !target.defined() || predicted.sizes() != target.sizes() ||
+      predicted.dim() < 1) {
+    throw DataError("mean_squared_error: expected two tensors [B,...] of equal shape, got " +
+                    (predicted.defined() ? c10::str(predicted.sizes()) : std::string("none")) +
+                    " and " + (target.defined() ? c10::str(target.sizes()) : std::string("none")));
+  }
+  const torch::Tensor diff = predicted.to(torch::kFloat64) - target.to(torch::kFloat64);
+  return diff.square().reshape({diff.size(0), -1}).mean(1);
+}
+
+std::vector<double> running_max(const std::vector<double>& pair_scores) {
+  check_not_nan(pair_scores);
+  std::vector<double> out(pair_scores.size());
+  double best = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < pair_scores.size(); ++i)
+    out[i] = best = std::max(best, pair_scores[i]);
+  return out;
+}
+
+double trajectory_score(const std::vector<double>& pair_scores) {
+  if (pair_scores.empty()) throw DataError("trajectory score of a video without frame pairs");
+  check_not_nan(pair_scores);
+  return *std::max_element(pair_scores.begin(), pair_scores.end());
+}
+
+}  // namespace wmfc

@@ -1,0 +1,53 @@
+// Anomaly scores (DESIGN §4 "Scores"): keys, table labels and the model-independent per-pair
+// formulas. Frame pair t = (x_t, x_{t+1}); higher = more anomalous; a trajectory's score is the
+// maximum over its pairs, and detection works on the running maximum.
+//
+// Which tensor feeds which score (the scoring loop lives with the world model):
+//   reconstruction_error  mean_squared_error(x̂_{t+1}, x_{t+1})            pixels in [-1,1]
+//   latent_pred_error     mean_squared_error(ẑ_{t+1}, z_{t+1})
+//   latent_std            latent_std_scores(z, window)                    statistics.h
+//   mahalanobis           LatentStatistics::mahalanobis(z_{t+1})          statistics.h
+//   l2_to_mean            LatentStatistics::l2_to_mean(z_{t+1})
+//   cosine_to_mean        LatentStatistics::cosine_to_mean(z_{t+1})
+//   training_loss         the composite loss of the pair (losses/)
+//   frame_stats           frame_stats_scores(frames, stats)               frame_stats.h (no model)
+#pragma once
+
+#include <torch/types.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace wmfc {
+
+enum class Metric {
+  kReconstructionError,
+  kLatentPredError,
+  kLatentStd,
+  kMahalanobis,
+  kL2ToMean,
+  kCosineToMean,
+  kTrainingLoss,
+  kFrameStats,  // baseline: frame statistics, no world model
+};
+
+// All metrics in table order (the paper's seven, then the baseline).
+const std::vector<Metric>& all_metrics();
+const char* metric_key(Metric metric);    // "latent_pred_error"
+const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables
+std::optional<Metric> parse_metric(const std::string& key);
+// Table label for a key; the key itself when it is not a known metric.
+std::string metric_label(const std::string& key);
+// Position in table order (unknown keys after all known ones).
+int metric_order(const std::string& key);
+
+// Per-sample mean squared error: predicted/target [B,...] of equal shape → [B] float64.
+torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Tensor& target);
+
+// Running maximum m_t = max(s_0 … s_t). DataError when a score is NaN.
+std::vector<double> running_max(const std::vector<double>& pair_scores);
+// A trajectory's score: the maximum over its pairs. DataError when empty or NaN.
+double trajectory_score(const std::vector<double>& pair_scores);
+
+}  // namespace wmfc

@@ -1,0 +1,21 @@
+#include "eval/options.h"
+
+#include "calibration/options.h"
+
+namespace wmfc {
+
+EvalOptions eval_options_from(const Section& s) {
+  EvalOptions o;
+  o.quantiles = checked_quantiles(s.numbers("quantiles", o.quantiles),
+                                  [&](const std::string& m) { s.fail("quantiles", m); });
+  if (s.has("detection_quantile")) {  // absent: 0.95 when evaluated, else the lowest level
+    o.tables.detection_quantile = s.in_range("detection_quantile", 0.95, 0.0, 1.0);
+    if (!(*o.tables.detection_quantile > 0.0)) {
+      s.fail("detection_quantile", "must be in (0, 1], got 0");
+    }
+  }
+  o.tables.readout = *parse_class_readout(s.choice("class_at", "detection", {"detection", "end"}));
+  return o;
+}
+
+}  // namespace wmfc

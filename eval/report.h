@@ -1,0 +1,63 @@
+// Result files of `wmfc eval` (formats in docs/calibration.md), every one written atomically:
+//   per_video.csv     one row per test video × metric × quantile: the whole evaluation; every
+//                     table below is a function of it (tables_from_per_video_csv)
+//   frame_scores.csv  every per-pair score, for the detection-band figures
+//   accuracy.*, detection_times.*, auroc.*, coverage.*   in md, tex (booktabs), csv and json
+//   report.md         all tables, as printed to stdout
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/manifest.h"
+#include "eval/decision.h"
+#include "eval/tables.h"
+
+namespace wmfc {
+
+constexpr int kPerVideoFormatVersion = 1;
+constexpr int kFrameScoresFormatVersion = 1;
+constexpr int kTablesFormatVersion = 1;
+
+void write_per_video_csv(const std::filesystem::path& file, const std::vector<PerVideoRow>& rows);
+// DataError naming file, line and column for anything that does not parse.
+std::vector<PerVideoRow> read_per_video_csv(const std::filesystem::path& file);
+// The tables from per_video.csv alone.
+EvalReport tables_from_per_video_csv(const std::filesystem::path& file,
+                                     const TableOptions& options);
+
+// One per-pair score of one model.
+struct FrameScoreRow {
+  std::string id;
+  VideoClass video_class = VideoClass::kSuccess;
+  std::string metric;
+  VideoClass model = VideoClass::kSuccess;  // which world model scored it (success | failure)
+  std::int64_t pair = 0;
+  std::int64_t frame = 0;  // PairTiming::frame_of_pair
+  double seconds = 0.0;    // PairTiming::seconds_of_pair
+  double score = 0.0;
+};
+
+// Appends one row per pair of `pair_scores`.
+void append_frame_scores(std::vector<FrameScoreRow>& rows, const ManifestEntry& video,
+                         const std::string& metric, VideoClass model,
+                         const std::vector<double>& pair_scores, const PairTiming& timing);
+void write_frame_scores_csv(const std::filesystem::path& file,
+                            const std::vector<FrameScoreRow>& rows);
+
+enum class ReportTable { kAccuracy, kDetectionTimes, kAuroc, kCoverage };
+enum class TableFormat { kMarkdown, kLatex, kCsv, kJson };
+
+// File stem of a table: "accuracy", "detection_times", "auroc", "coverage".
+const char* table_stem(ReportTable table);
+std::string render_table(const EvalReport& report, ReportTable table, TableFormat format);
+
+// Every table in Markdown, with a header line naming the test set and the class readout.
+std::string report_markdown(const EvalReport& report);
+
+// Writes the four tables in four formats and report.md into `folder`; returns the files.
+std::vector<std::filesystem::path> write_report(const EvalReport& report,
+                                                const std::filesystem::path& folder);
+
+}  // namespace wmfc

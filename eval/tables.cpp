@@ -1,0 +1,356 @@
+#include "eval/tables.h"
+
+#include <fmt/format.h>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "calibration/scores.h"
+#include "core/errors.h"
+
+namespace wmfc {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kPaperDetectionQuantile = 0.95;
+
+bool same_quantile(double a, double b) {
+  return std::fabs(a - b) <= 1e-9;
+}
+
+std::string row_name(const PerVideoRow& r) {
+  return "video '" + r.id + "', metric '" + r.metric + "', q=" + fmt::format("{}", r.quantile);
+}
+
+// Rows of one (metric, quantile), in input order.
+struct Group {
+  std::string metric;
+  double quantile;
+  std::vector<const PerVideoRow*> rows;
+};
+
+std::vector<Group> group_rows(const std::vector<PerVideoRow>& rows,
+                              std::vector<std::string>& metrics, std::vector<double>& quantiles) {
+  for (const auto& r : rows) {
+    if (std::find(metrics.begin(), metrics.end(), r.metric) == metrics.end())
+      metrics.push_back(r.metric);
+    if (std::none_of(quantiles.begin(), quantiles.end(),
+                     [&](double q) { return same_quantile(q, r.quantile); })) {
+      quantiles.push_back(r.quantile);
+    }
+  }
+  std::stable_sort(metrics.begin(), metrics.end(), [](const auto& a, const auto& b) {
+    return std::make_tuple(metric_order(a), a) < std::make_tuple(metric_order(b), b);
+  });
+  std::sort(quantiles.begin(), quantiles.end());
+  std::vector<Group> groups;
+  for (const auto& m : metrics) {
+    for (double q : quantiles)
+      groups.push_back({m, q, {}});
+  }
+  for (const auto& r : rows) {
+    const auto mi = std::find(metrics.begin(), metrics.end(), r.metric) - metrics.begin();
+    const auto qi = std::find_if(quantiles.begin(), quantiles.end(),
+                                 [&](double q) { return same_quantile(q, r.quantile); }) -
+                    quantiles.begin();
+    groups[static_cast<std::size_t>(mi) * quantiles.size() + static_cast<std::size_t>(qi)]
+        .rows.push_back(&r);
+  }
+  return groups;
+}
+
+void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& groups) {
+  if (rows.empty()) throw DataError("per-video results: no rows");
+  std::set<std::tuple<std::string, std::string, long long>> seen;
+  std::map<std::pair<std::string, std::string>, std::pair<double, double>> scores;
+  for (const auto& r : rows) {
+    const auto key = std::make_tuple(r.id, r.metric, std::llround(r.quantile * 1e9));
+    if (!seen.insert(key).second)
+      throw DataError("per-video results: " + row_name(r) + " appears twice");
+    if (r.fired_success() == std::isnan(r.t_success_s) ||
+        r.fired_failure() == std::isnan(r.t_failure_s)) {
+      throw DataError("per-video results: " + row_name(r) +
+                      ": a detector's firing time must be given exactly when its score exceeds "
+                      "its threshold");
+    }
+    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric),
+                                               std::make_pair(r.score_success, r.score_failure));
+    if (!inserted && it->second != std::make_pair(r.score_success, r.score_failure)) {
+      throw DataError("per-video results: " + row_name(r) +
+                      ": trajectory scores differ from the same video's row at another quantile");
+    }
+  }
+  std::set<std::string> reference;
+  for (const auto* r : groups.front().rows)
+    reference.insert(r->id);
+  for (const auto& g : groups) {
+    std::set<std::string> ids;
+    for (const auto* r : g.rows)
+      ids.insert(r->id);
+    if (ids != reference) {
+      throw DataError("per-video results: metric '" + g.metric +
+                      "' at q=" + fmt::format("{}", g.quantile) + " covers " +
+                      std::to_string(ids.size()) + " videos, metric '" + groups.front().metric +
+                      "' at q=" + fmt::format("{}", groups.front().quantile) + " covers " +
+                      std::to_string(reference.size()) + "; every table needs the same videos");
+    }
+  }
+}
+
+AccuracyRow accuracy_row(const Group& g, ClassReadout readout) {
+  AccuracyRow row;
+  row.metric = g.metric;
+  for (const auto* r : g.rows) {
+    const VideoClass decided = r->decision(readout);
+    ++row.videos;
+    if (r->undecided) ++row.undecided;
+    switch (r->video_class) {
+      case VideoClass::kOod:
+        row.ood_by_success.total++, row.ood_by_failure.total++, row.ood_total.total++;
+        row.ood_by_success.hits += r->fired_success();
+        row.ood_by_failure.hits += r->fired_failure();
+        row.ood_total.hits += decided == VideoClass::kOod;
+        break;
+      case VideoClass::kFailure:
+        row.failure_total.total++;
+        row.failure_total.hits += decided == VideoClass::kFailure;
+        break;
+      case VideoClass::kSuccess:
+        row.success_total.total++;
+        row.success_total.hits += decided == VideoClass::kSuccess;
+        break;
+    }
+  }
+  return row;
+}
+
+DetectionRow detection_row(const Group& g) {
+  std::vector<double> ood_s, ood_f, succ_f, fail_s;
+  std::int64_t n_ood = 0, n_succ = 0, n_fail = 0;
+  for (const auto* r : g.rows) {
+    switch (r->video_class) {
+      case VideoClass::kOod:
+        ++n_ood;
+        if (r->fired_success()) ood_s.push_back(r->t_success_s - r->onset_s);
+        if (r->fired_failure()) ood_f.push_back(r->t_failure_s - r->onset_s);
+        break;
+      case VideoClass::kSuccess:
+        ++n_succ;
+        if (r->fired_failure()) succ_f.push_back(r->t_failure_s - r->onset_s);
+        break;
+      case VideoClass::kFailure:
+        ++n_fail;
+        if (r->fired_success()) fail_s.push_back(r->t_success_s - r->onset_s);
+        break;
+    }
+  }
+  DetectionRow row;
+  row.metric = g.metric;
+  row.ood_by_success = mean_and_standard_error(ood_s, n_ood);
+  row.ood_by_failure = mean_and_standard_error(ood_f, n_ood);
+  row.success_by_failure = mean_and_standard_error(succ_f, n_succ);
+  row.failure_by_success = mean_and_standard_error(fail_s, n_fail);
+  return row;
+}
+
+AurocRow auroc_row(const Group& g) {
+  std::vector<double> s_succ, s_fail, s_ood, f_succ, f_fail, f_ood;
+  for (const auto* r : g.rows) {
+    switch (r->video_class) {
+      case VideoClass::kSuccess:
+        s_succ.push_back(r->score_success), f_succ.push_back(r->score_failure);
+        break;
+      case VideoClass::kFailure:
+        s_fail.push_back(r->score_success), f_fail.push_back(r->score_failure);
+        break;
+      case VideoClass::kOod:
+        s_ood.push_back(r->score_success), f_ood.push_back(r->score_failure);
+        break;
+    }
+  }
+  auto joined = [](std::vector<double> a, const std::vector<double>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  AurocRow row;
+  row.metric = g.metric;
+  row.success_vs_ood = auroc(s_succ, s_ood);
+  row.success_vs_failure = auroc(s_succ, s_fail);
+  row.success_vs_rest = auroc(s_succ, joined(s_fail, s_ood));
+  row.failure_vs_ood = auroc(f_fail, f_ood);
+  row.failure_vs_success = auroc(f_fail, f_succ);
+  row.failure_vs_rest = auroc(f_fail, joined(f_succ, f_ood));
+  return row;
+}
+
+CoverageRow coverage_row(const Group& g) {
+  CoverageRow row;
+  row.metric = g.metric;
+  for (const auto* r : g.rows) {
+    CoverageCell* cell = r->video_class == VideoClass::kSuccess   ? &row.success
+                         : r->video_class == VideoClass::kFailure ? &row.failure
+                                                                  : nullptr;
+    if (!cell) continue;
+    const bool own_fired =
+        r->video_class == VideoClass::kSuccess ? r->fired_success() : r->fired_failure();
+    cell->total++;
+    cell->covered += !own_fired;
+  }
+  const PerVideoRow& any = *g.rows.front();
+  for (auto [cell, n] :
+       {std::make_pair(&row.success, any.n_success), std::make_pair(&row.failure, any.n_failure)}) {
+    cell->n_calibration = n;
+    cell->band_low = g.quantile;
+    cell->band_high = g.quantile + 1.0 / (static_cast<double>(n) + 1.0);
+  }
+  return row;
+}
+
+}  // namespace
+
+bool PerVideoRow::fired_success() const {
+  return score_success > eta_success;
+}
+bool PerVideoRow::fired_failure() const {
+  return score_failure > eta_failure;
+}
+
+PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
+  PerVideoRow r;
+  r.id = video.id;
+  r.video_class = video.video_class;
+  r.scenario = video.scenario;
+  r.fps = video.fps;
+  r.onset_s = video.onset_s;
+  r.metric = d.metric;
+  r.quantile = d.quantile;
+  r.method = d.method;
+  r.pairs = d.pairs;
+  r.n_success = d.n_success;
+  r.n_failure = d.n_failure;
+  r.eta_success = d.eta_success.eta;
+  r.eta_failure = d.eta_failure.eta;
+  r.score_success = d.score_success;
+  r.score_failure = d.score_failure;
+  r.p_success = d.p_success;
+  r.p_failure = d.p_failure;
+  r.t_success_s = d.success.seconds;
+  r.t_failure_s = d.failure.seconds;
+  r.k_hat_s = d.detection.seconds;
+  r.k_hat_frame = d.detection.frame;
+  r.decision_at_detection = d.at_detection;
+  r.decision_at_end = d.at_end;
+  r.undecided = d.undecided;
+  return r;
+}
+
+double Rate::percent() const {
+  return total == 0 ? kNaN : 100.0 * static_cast<double>(hits) / static_cast<double>(total);
+}
+
+MeanSe mean_and_standard_error(const std::vector<double>& values, std::int64_t total) {
+  MeanSe out;
+  out.count = static_cast<std::int64_t>(values.size());
+  out.total = total;
+  out.mean = out.se = kNaN;
+  if (values.empty()) return out;
+  double sum = 0.0;
+  for (double v : values)
+    sum += v;
+  out.mean = sum / static_cast<double>(values.size());
+  if (values.size() < 2) return out;
+  double squares = 0.0;
+  for (double v : values)
+    squares += (v - out.mean) * (v - out.mean);
+  const double n = static_cast<double>(values.size());
+  out.se = std::sqrt(squares / (n - 1.0)) / std::sqrt(n);
+  return out;
+}
+
+double auroc(const std::vector<double>& negatives, const std::vector<double>& positives) {
+  if (negatives.empty() || positives.empty()) return kNaN;
+  std::vector<std::pair<double, bool>> all;  // (score, is positive)
+  for (double s : negatives)
+    all.emplace_back(s, false);
+  for (double s : positives)
+    all.emplace_back(s, true);
+  for (const auto& [s, positive] : all) {
+    if (std::isnan(s)) throw DataError("AUROC of a NaN score");
+  }
+  std::sort(all.begin(), all.end());
+  double positive_rank_sum = 0.0;
+  for (std::size_t i = 0; i < all.size();) {
+    std::size_t j = i;
+    while (j < all.size() && all[j].first == all[i].first)
+      ++j;
+    const double average_rank = 0.5 * static_cast<double>(i + 1 + j);  // ranks i+1 … j
+    for (std::size_t t = i; t < j; ++t) {
+      if (all[t].second) positive_rank_sum += average_rank;
+    }
+    i = j;
+  }
+  const double np = static_cast<double>(positives.size());
+  const double nn = static_cast<double>(negatives.size());
+  return (positive_rank_sum - np * (np + 1.0) / 2.0) / (np * nn);
+}
+
+double CoverageCell::coverage() const {
+  return total == 0 ? kNaN : static_cast<double>(covered) / static_cast<double>(total);
+}
+
+bool CoverageCell::inside() const {
+  const double c = coverage();
+  return c >= band_low - 1e-12 && c <= band_high + 1e-12;
+}
+
+EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options) {
+  EvalReport report;
+  report.readout = options.readout;
+  const std::vector<Group> groups = group_rows(rows, report.metrics, report.quantiles);
+  validate(rows, groups);
+
+  for (const auto* r : groups.front().rows) {
+    report.videos_success += r->video_class == VideoClass::kSuccess;
+    report.videos_failure += r->video_class == VideoClass::kFailure;
+    report.videos_ood += r->video_class == VideoClass::kOod;
+  }
+  double detection_q = report.quantiles.front();
+  if (options.detection_quantile) {
+    detection_q = *options.detection_quantile;
+  } else {
+    for (double q : report.quantiles) {
+      if (same_quantile(q, kPaperDetectionQuantile)) detection_q = q;
+    }
+  }
+  if (std::none_of(report.quantiles.begin(), report.quantiles.end(),
+                   [&](double q) { return same_quantile(q, detection_q); })) {
+    std::string have;
+    for (double q : report.quantiles)
+      have += (have.empty() ? "" : ", ") + fmt::format("{}", q);
+    throw DataError(
+        "per-video results: detection-time table at q=" + fmt::format("{}", detection_q) +
+        " requested, but only q = " + have + " were evaluated");
+  }
+
+  for (double q : report.quantiles) {
+    AccuracyTable accuracy{q, {}};
+    CoverageTable coverage{q, {}};
+    for (const auto& g : groups) {
+      if (!same_quantile(g.quantile, q)) continue;
+      accuracy.rows.push_back(accuracy_row(g, options.readout));
+      coverage.rows.push_back(coverage_row(g));
+      if (same_quantile(q, detection_q)) report.detection.rows.push_back(detection_row(g));
+      if (q == report.quantiles.front()) report.auroc.push_back(auroc_row(g));
+    }
+    report.accuracy.push_back(std::move(accuracy));
+    report.coverage.push_back(std::move(coverage));
+  }
+  report.detection.quantile = detection_q;
+  return report;
+}
+
+}  // namespace wmfc

@@ -1,0 +1,155 @@
+// The evaluation tables (DESIGN §4 "Tables"), computed from per-video results alone, so that
+// `per_video.csv` regenerates every table:
+//   accuracy        per quantile: OOD (Succ), OOD (Fail), OOD (Total), Fail (Total), Succ (Total)
+//   detection time  at one quantile: mean ± standard error of k̂ − k_human (seconds)
+//   AUROC           per metric and model, on the trajectory scores
+//   coverage        per class, against the conformal band [q, q + 1/(n+1)]
+// plus the count of (0,0) decisions.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/manifest.h"
+#include "eval/decision.h"
+
+namespace wmfc {
+
+// One row of per_video.csv: one test video × metric × quantile (format in docs/calibration.md).
+struct PerVideoRow {
+  std::string id;
+  VideoClass video_class = VideoClass::kSuccess;  // ground truth
+  std::string scenario;
+  double fps = 0.0;
+  double onset_s = 0.0;  // k_human: when a human observer can tell the class
+  std::string metric;
+  double quantile = 0.0;
+  QuantileMethod method = QuantileMethod::kConformal;
+  std::int64_t pairs = 0;
+  std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
+  double eta_success = 0.0, eta_failure = 0.0;  // may be +inf
+  double score_success = 0.0, score_failure = 0.0;
+  double p_success = 0.0, p_failure = 0.0;
+  double t_success_s = 0.0, t_failure_s = 0.0;  // first firing of each detector; NaN = never
+  double k_hat_s = 0.0;                         // NaN = neither fired
+  std::int64_t k_hat_frame = -1;
+  VideoClass decision_at_detection = VideoClass::kSuccess;
+  VideoClass decision_at_end = VideoClass::kSuccess;
+  bool undecided = false;  // (0,0), resolved by p-values
+
+  VideoClass decision(ClassReadout readout) const {
+    return readout == ClassReadout::kAtDetection ? decision_at_detection : decision_at_end;
+  }
+  bool fired_success() const;  // D_s = score_success > eta_success
+  bool fired_failure() const;
+};
+
+PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& decision);
+
+// hits / total as a percentage; NaN when total = 0.
+struct Rate {
+  std::int64_t hits = 0;
+  std::int64_t total = 0;
+  double percent() const;
+};
+
+struct AccuracyRow {
+  std::string metric;
+  Rate ood_by_success;         // OOD (Succ): OOD videos with D_s = 1
+  Rate ood_by_failure;         // OOD (Fail): OOD videos with D_f = 1
+  Rate ood_total;              // OOD (Total): OOD videos classified OOD
+  Rate failure_total;          // Fail (Total): failure videos classified failure
+  Rate success_total;          // Succ (Total): success videos classified success
+  std::int64_t undecided = 0;  // (0,0) decisions over all test videos
+  std::int64_t videos = 0;
+};
+
+struct AccuracyTable {
+  double quantile = 0.0;
+  std::vector<AccuracyRow> rows;
+};
+
+// Mean ± standard error (sample std with n−1, over √n) of k̂ − k_human over the videos where
+// the detector fired; se is NaN for count < 2, mean NaN for count 0.
+struct MeanSe {
+  double mean = 0.0;
+  double se = 0.0;
+  std::int64_t count = 0;  // videos where the detector fired
+  std::int64_t total = 0;  // videos of that class
+};
+MeanSe mean_and_standard_error(const std::vector<double>& values, std::int64_t total);
+
+struct DetectionRow {
+  std::string metric;
+  MeanSe ood_by_success;      // OOD (Succ): OOD videos, success-model detector
+  MeanSe ood_by_failure;      // OOD (Fail): OOD videos, failure-model detector
+  MeanSe success_by_failure;  // Success (Fail): success videos, failure-model detector
+  MeanSe failure_by_success;  // Failure (Succ): failure videos, success-model detector
+};
+
+struct DetectionTable {
+  double quantile = 0.0;
+  std::vector<DetectionRow> rows;
+};
+
+// Rank-based AUROC (Mann–Whitney U / (n_pos n_neg), tied scores get average ranks), equal to
+// sklearn.metrics.roc_auc_score; higher positive scores = better. NaN when a side is empty.
+double auroc(const std::vector<double>& negatives, const std::vector<double>& positives);
+
+// Each model's own class is the negative (nominal) class.
+struct AurocRow {
+  std::string metric;
+  double success_vs_ood = 0, success_vs_failure = 0, success_vs_rest = 0;  // success model
+  double failure_vs_ood = 0, failure_vs_success = 0, failure_vs_rest = 0;  // failure model
+};
+
+// Share of a model's own-class test videos inside its band (score <= η), and the conformal band
+// [q, q + 1/(n+1)] that exchangeable data would fall in (in expectation; a finite test set
+// scatters around it).
+struct CoverageCell {
+  std::int64_t covered = 0;
+  std::int64_t total = 0;
+  std::int64_t n_calibration = 0;
+  double band_low = 0.0, band_high = 0.0;
+  double coverage() const;  // NaN when total = 0
+  bool inside() const;
+};
+
+struct CoverageRow {
+  std::string metric;
+  CoverageCell success;  // success test videos, success model
+  CoverageCell failure;  // failure test videos, failure model
+};
+
+struct CoverageTable {
+  double quantile = 0.0;
+  std::vector<CoverageRow> rows;
+};
+
+struct TableOptions {
+  ClassReadout readout = ClassReadout::kAtDetection;
+  // Quantile of the detection-time table; unset: 0.95 when evaluated (the paper's), else the
+  // lowest quantile present.
+  std::optional<double> detection_quantile;
+};
+
+struct EvalReport {
+  ClassReadout readout = ClassReadout::kAtDetection;
+  std::vector<double> quantiles;     // ascending
+  std::vector<std::string> metrics;  // table order
+  std::int64_t videos_success = 0, videos_failure = 0, videos_ood = 0;
+  std::vector<AccuracyTable> accuracy;  // one per quantile
+  DetectionTable detection;
+  std::vector<AurocRow> auroc;
+  std::vector<CoverageTable> coverage;  // one per quantile
+};
+
+// DataError when rows repeat a (video, metric, quantile), when the (metric, quantile) groups do
+// not cover the same videos, when a video's trajectory score differs between quantiles, or when
+// the detection quantile was not evaluated.
+EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options);
+
+}  // namespace wmfc

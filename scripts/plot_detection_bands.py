@@ -1,0 +1,136 @@
+#!/usr/bin/python3
+"""Score over time against the conformal threshold for example videos (the paper's
+detection-band figure): a column per video, a row per model.
+
+    scripts/plot_detection_bands.py --frame-scores runs/x/frame_scores.csv
+        --per-video runs/x/per_video.csv [--bands runs/x/bands.json] [--metric latent_pred_error]
+        [--quantile 0.95] [--videos s003 o017] [--out runs/x/detection_bands_latent_pred_error.png]
+
+Each panel shows the per-pair score (thin), its running maximum (thick, what the detector
+tests), η (dashed), the human onset k_human (dotted grey) and the detector's first firing k̂
+(solid red). Default videos: the first success and the first OOD video in the files.
+"""
+import argparse
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import wmfc_plotting as wp  # noqa: E402
+
+MODELS = ("success", "failure")
+
+
+def series(frame_rows, video, metric, model):
+    points = [(int(r["pair"]), wp.number(r["time_s"]), wp.number(r["score"]))
+              for r in frame_rows
+              if r["id"] == video and r["metric"] == metric and r["model"] == model]
+    points.sort()
+    return [p[1] for p in points], [p[2] for p in points]
+
+
+def running_max(values):
+    out, best = [], -math.inf
+    for v in values:
+        best = max(best, v)
+        out.append(best)
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frame-scores", required=True, help="frame_scores.csv of a wmfc eval run")
+    parser.add_argument("--per-video", required=True, help="per_video.csv of the same run")
+    parser.add_argument("--bands", help="bands.json, for η when --quantile was not evaluated")
+    parser.add_argument("--metric", default="latent_pred_error", help="metric key")
+    parser.add_argument("--quantile", type=float, default=0.95, help="level of η (default 0.95)")
+    parser.add_argument("--videos", nargs="*", help="video ids (default: a success and an OOD one)")
+    parser.add_argument("--out", help="PNG path (default: detection_bands_<metric>.png beside "
+                                      "--per-video)")
+    args = parser.parse_args(argv)
+
+    try:
+        frame_rows = wp.read_wmfc_csv(args.frame_scores, "frame_scores")
+        rows = wp.read_wmfc_csv(args.per_video, "per_video")
+        bands = wp.read_bands(args.bands) if args.bands else None
+    except wp.DataError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 3
+    info = {}
+    for r in rows:
+        if r["metric"] == args.metric:
+            info.setdefault(r["id"], r)
+        if r["metric"] == args.metric and wp.same_quantile(wp.number(r["quantile"]), args.quantile):
+            info[r["id"]] = r
+    scored = sorted({r["id"] for r in frame_rows if r["metric"] == args.metric})
+    if not scored:
+        print(f"error: {args.frame_scores}: no scores for metric '{args.metric}'", file=sys.stderr)
+        return 3
+    videos = args.videos
+    if not videos:
+        videos = []
+        for wanted in ("success", "ood"):
+            match = [v for v in scored if v in info and info[v]["class"] == wanted]
+            if match:
+                videos.append(match[0])
+        videos = videos or scored[:2]
+    for v in videos:
+        if v not in scored:
+            print(f"error: {args.frame_scores}: no '{args.metric}' scores for video '{v}'",
+                  file=sys.stderr)
+            return 3
+
+    etas = wp.thresholds_from_rows(rows, args.metric, args.quantile)
+    if etas is None and bands:
+        etas = tuple(wp.band_threshold(bands, m, args.metric, args.quantile) for m in MODELS)
+    if etas is None:
+        print(f"error: no threshold for '{args.metric}' at q={args.quantile:g}: it was not "
+              "evaluated; pass --bands", file=sys.stderr)
+        return 3
+
+    fig, axes = plt.subplots(2, len(videos), figsize=(4.6 * len(videos), 5.8), squeeze=False)
+    for col, video in enumerate(videos):
+        meta = info.get(video)
+        for row, model in enumerate(MODELS):
+            ax = axes[row][col]
+            times, scores = series(frame_rows, video, args.metric, model)
+            peak = running_max(scores)
+            eta = etas[row]
+            ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6, label="pair score")
+            ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
+            if eta is not None and math.isfinite(eta):
+                ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
+                           label=f"η at q={args.quantile:g}")
+                fired = [t for t, m in zip(times, peak) if m > eta]
+                if fired:
+                    ax.axvline(fired[0], color="tab:red", linewidth=1.5,
+                               label=f"k̂ = {fired[0]:.2f} s")
+            elif eta is not None:
+                ax.text(0.98, 0.95, "η = +inf", ha="right", va="top", transform=ax.transAxes)
+            if meta is not None:
+                ax.axvline(wp.number(meta["onset_s"]), color="0.5", linestyle=":", linewidth=1.5,
+                           label="k_human")
+            title = f"{video}"
+            if meta is not None:
+                title += f" ({meta['class']}) with {model} model"
+                if row == 0:
+                    title += f"\ndecision: {meta['decision_at_detection']}"
+            ax.set_title(title, fontsize=9)
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel(wp.metric_label(args.metric))
+            ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    out = args.out or os.path.join(os.path.dirname(os.path.abspath(args.per_video)),
+                                   f"detection_bands_{args.metric}.png")
+    wp.save_figure(fig, out)
+    print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,204 @@
+#include "calibration/bands.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "tests/calibration/test_helpers.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using wmfc::Bands;
+using wmfc::QuantileMethod;
+using wmfc::VideoClass;
+using wmfc::testing::error_of;
+using wmfc::testing::TempDir;
+
+namespace {
+
+Bands sample_bands() {
+  torch::manual_seed(9);
+  Bands b;
+  b.quantiles = {0.9, 0.95, 1.0};
+  b.provenance = {"c0ffee0000000001", "70ce000000000002", "5ucce55000000003", "fa11000000000004"};
+  std::vector<std::pair<std::string, double>> s, f;
+  for (int i = 0; i < 12; ++i)
+    s.emplace_back("s" + std::to_string(i), 0.1 * ((i * 7) % 12));
+  for (int i = 0; i < 25; ++i)
+    f.emplace_back("f" + std::to_string(i), 1.0 + 0.5 * ((i * 3) % 25));
+  b.success.calibration = "calib split, class success, 12 videos";
+  b.success.stats_split = "train";
+  b.success.metrics["latent_pred_error"] =
+      wmfc::make_band("latent_pred_error", s, QuantileMethod::kConformal);
+  b.success.metrics["mahalanobis"] = wmfc::make_band("mahalanobis", f, QuantileMethod::kEmpirical);
+  b.success.statistics["latent"] =
+      wmfc::LatentStatistics::fit(torch::randn({40, 30}), wmfc::LatentStatsOptions{6});
+  b.success.statistics["frame_stats"] =
+      wmfc::LatentStatistics::fit(torch::rand({40, 7}), wmfc::LatentStatsOptions{0});
+  b.failure.calibration = "calib split, class failure, 25 videos";
+  b.failure.stats_split = "train";
+  b.failure.metrics["latent_pred_error"] =
+      wmfc::make_band("latent_pred_error", f, QuantileMethod::kConformal);
+  b.failure.metrics["mahalanobis"] = wmfc::make_band("mahalanobis", s, QuantileMethod::kEmpirical);
+  b.failure.statistics["latent"] =
+      wmfc::LatentStatistics::fit(torch::randn({40, 30}) + 1.0, wmfc::LatentStatsOptions{6});
+  return b;
+}
+
+}  // namespace
+
+TEST(MetricBand, MakeBandSortsScoresWithTheirVideos) {
+  const auto band = wmfc::make_band("l2_to_mean", {{"b", 3.0}, {"a", 1.0}, {"c", 2.0}, {"d", 1.0}},
+                                    QuantileMethod::kConformal);
+  EXPECT_EQ(band.scores, (std::vector<double>{1.0, 1.0, 2.0, 3.0}));
+  EXPECT_EQ(band.videos, (std::vector<std::string>{"a", "d", "c", "b"}));
+  EXPECT_EQ(band.n(), 4);
+  EXPECT_EQ(band.threshold(0.5).eta, 2.0);  // k = ceil(5 * 0.5) = 3
+  EXPECT_DOUBLE_EQ(band.p_value(2.0), 3.0 / 5.0);
+}
+
+TEST(Bands, RoundTripKeepsEverything) {
+  TempDir dir;
+  const Bands b = sample_bands();
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  EXPECT_TRUE(fs::exists(dir.path / "bands.success.latent.stats"));
+  EXPECT_TRUE(fs::exists(dir.path / "bands.success.frame_stats.stats"));
+  EXPECT_TRUE(fs::exists(dir.path / "bands.failure.latent.stats"));
+
+  const Bands r = wmfc::read_bands(file);
+  EXPECT_EQ(r.file, file);
+  EXPECT_EQ(r.quantiles, b.quantiles);
+  EXPECT_EQ(r.provenance.config, b.provenance.config);
+  EXPECT_EQ(r.provenance.tokenizer, b.provenance.tokenizer);
+  EXPECT_EQ(r.provenance.success_model, b.provenance.success_model);
+  EXPECT_EQ(r.provenance.failure_model, b.provenance.failure_model);
+  for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+    EXPECT_EQ(r.model(c).calibration, b.model(c).calibration);
+    EXPECT_EQ(r.model(c).stats_split, "train");
+    ASSERT_EQ(r.model(c).metrics.size(), 2u);
+    for (const auto& [metric, band] : b.model(c).metrics) {
+      const auto& got = r.band(c, metric);
+      EXPECT_EQ(got.metric, metric);
+      EXPECT_EQ(got.method, band.method);
+      EXPECT_EQ(got.scores, band.scores);  // bit-exact through JSON
+      EXPECT_EQ(got.videos, band.videos);
+    }
+    for (const auto& [name, stats] : b.model(c).statistics) {
+      const auto& got = r.statistics(c, name);
+      const torch::Tensor q = torch::randn({5, stats.dim()});
+      EXPECT_TRUE(torch::equal(got.mahalanobis(q), stats.mahalanobis(q))) << name;
+      EXPECT_EQ(got.shrinkage(), stats.shrinkage());
+    }
+  }
+  // Stored thresholds: conformal n = 12, q = 0.9 → k = 12 (finite); q = 0.95 → k = 13 → null.
+  const json doc = json::parse(wmfc::read_text(file));
+  const json& t = doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"];
+  EXPECT_EQ(t[0]["k"], 12);
+  EXPECT_EQ(t[0]["eta"].get<double>(),
+            r.band(VideoClass::kSuccess, "latent_pred_error").scores[11]);
+  EXPECT_EQ(t[1]["k"], 13);
+  EXPECT_TRUE(t[1]["eta"].is_null());
+  EXPECT_EQ(doc["models"]["success"]["statistics"]["latent"]["subspace_dims"], 6);
+  EXPECT_EQ(doc["format_version"], wmfc::kBandsFormatVersion);
+  std::uintmax_t total = 0;
+  for (const auto& e : fs::directory_iterator(dir.path))
+    total += e.file_size();
+  EXPECT_LT(total, 5u * 1024u * 1024u);
+}
+
+TEST(Bands, RefusesBandsOfAnotherModel) {
+  TempDir dir;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(sample_bands(), file);
+  const Bands r = wmfc::read_bands(file);
+  wmfc::Provenance same = r.provenance;
+  EXPECT_NO_THROW(wmfc::check_provenance(r, same));
+  EXPECT_NO_THROW(wmfc::check_provenance(r, {}));  // nothing to compare
+
+  wmfc::Provenance other = same;
+  other.failure_model = "0123456789abcdef";
+  EXPECT_EQ(error_of([&] { wmfc::check_provenance(r, other); }),
+            file.string() +
+                ": bands were calibrated with a different failure model (failure_model hash "
+                "fa11000000000004 in the bands, 0123456789abcdef loaded); run `wmfc calibrate` "
+                "again");
+  other.tokenizer = "ffffffffffffffff";
+  EXPECT_EQ(error_of([&] { wmfc::check_provenance(r, other); }),
+            file.string() +
+                ": bands were calibrated with a different tokenizer (tokenizer hash "
+                "70ce000000000002 in the bands, ffffffffffffffff loaded); a different failure "
+                "model (failure_model hash fa11000000000004 in the bands, 0123456789abcdef "
+                "loaded); run `wmfc calibrate` again");
+  EXPECT_THROW(wmfc::check_provenance(r, other), wmfc::DataError);
+}
+
+TEST(Bands, RefusesANewerFormat) {
+  TempDir dir;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(sample_bands(), file);
+  json doc = json::parse(wmfc::read_text(file));
+  doc["format_version"] = wmfc::kBandsFormatVersion + 1;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() + ": bands format version 2 is newer than this wmfc reads (1)");
+}
+
+TEST(Bands, RefusesDamagedFiles) {
+  TempDir dir;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(sample_bands(), file);
+  const std::string original = wmfc::read_text(file);
+
+  // A statistics sibling from another calibration.
+  const fs::path sibling = dir.path / "bands.failure.latent.stats";
+  const std::string sibling_bytes = wmfc::read_text(sibling);
+  wmfc::LatentStatistics::fit(torch::randn({40, 30}), wmfc::LatentStatsOptions{6}).save(sibling);
+  const std::string message = error_of([&] { wmfc::read_bands(file); });
+  EXPECT_EQ(message.rfind(sibling.string() + ": content hash ", 0), 0u) << message;
+  EXPECT_NE(message.find(" that " + file.string() +
+                         " records: the statistics belong to another calibration"),
+            std::string::npos)
+      << message;
+  wmfc::atomic_write_text(sibling, sibling_bytes);
+  EXPECT_NO_THROW(wmfc::read_bands(file));
+
+  // A hand-edited threshold.
+  json doc = json::parse(original);
+  doc["models"]["failure"]["metrics"]["latent_pred_error"]["thresholds"][0]["eta"] = 0.5;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.failure.metrics.latent_pred_error.thresholds: threshold at q=0.9 is "
+                "not the order statistic s_(k) of the stored scores");
+
+  // Unsorted scores, a missing key, not a bands file.
+  doc = json::parse(original);
+  doc["models"]["success"]["metrics"]["mahalanobis"]["scores"][0] = 1e9;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.mahalanobis: scores: calibration scores are not sorted "
+                "ascending at index 1");
+  doc = json::parse(original);
+  doc["models"].erase("failure");
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }), file.string() + ": models.failure: missing");
+  wmfc::atomic_write_text(file, "{\"format_version\": 1}");
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() + ": not a wmfc bands file (kind is not 'wmfc-bands')");
+}
+
+TEST(Bands, MissingBandIsADataError) {
+  Bands b = sample_bands();
+  b.file = "run/bands.json";
+  EXPECT_EQ(error_of([&] { b.band(VideoClass::kFailure, "cosine_to_mean"); }),
+            "run/bands.json: no failure band for metric 'cosine_to_mean'; run `wmfc calibrate` "
+            "with that metric");
+  EXPECT_EQ(error_of([&] { b.statistics(VideoClass::kFailure, "frame_stats"); }),
+            "run/bands.json: no failure statistics 'frame_stats'");
+}

@@ -1,0 +1,124 @@
+#!/usr/bin/python3
+"""Golden values for tests/calibration and tests/eval from independent oracles.
+
+Ledoit-Wolf (shrinkage, covariance, squared Mahalanobis), PCA + Ledoit-Wolf, and AUROC come from
+scikit-learn; latent_std, l2/cosine to the mean from NumPy. Run with the system Python, which has
+scikit-learn (python3-sklearn):
+
+    /usr/bin/python3 tests/calibration/make_golden.py   # rewrites tests/calibration/golden.json
+"""
+import json
+import os
+
+import numpy as np
+import sklearn
+from sklearn.covariance import LedoitWolf
+from sklearn.decomposition import PCA
+from sklearn.metrics import roc_auc_score
+
+
+def ledoit_wolf_case(name, x, queries):
+    lw = LedoitWolf(assume_centered=False).fit(x)
+    mean = x.mean(axis=0)
+    diff = queries - mean
+    cosine = 1.0 - (queries @ mean) / np.maximum(
+        np.linalg.norm(queries, axis=1) * np.linalg.norm(mean), 1e-8)
+    return {
+        "name": name,
+        "samples": x.tolist(),
+        "queries": queries.tolist(),
+        "shrinkage": float(lw.shrinkage_),
+        "location": lw.location_.tolist(),
+        "covariance": lw.covariance_.tolist(),
+        "mahalanobis": lw.mahalanobis(queries).tolist(),  # squared distances
+        "l2_to_mean": np.linalg.norm(diff, axis=1).tolist(),
+        "cosine_to_mean": cosine.tolist(),
+    }
+
+
+def pca_case(name, x, queries, k):
+    pca = PCA(n_components=k, svd_solver="full").fit(x)
+    y = pca.transform(x)
+    lw = LedoitWolf(assume_centered=False).fit(y)
+    return {
+        "name": name,
+        "samples": x.tolist(),
+        "queries": queries.tolist(),
+        "pca_dims": k,
+        "shrinkage": float(lw.shrinkage_),
+        "explained_variance": float(pca.explained_variance_ratio_.sum()),
+        "mahalanobis": lw.mahalanobis(pca.transform(queries)).tolist(),
+    }
+
+
+def latent_std_case(z, window):
+    t = z.shape[0]
+    flat = z.reshape(t, -1)
+    out = []
+    for pair in range(t - 1):
+        last = pair + 1
+        first = max(0, last + 1 - window)
+        out.append(float(flat[first:last + 1].std(axis=0, ddof=0).mean()))
+    return {"latents": z.tolist(), "window": window, "scores": out}
+
+
+def main():
+    rng = np.random.default_rng(20240611)
+    cases = []
+    # Correlated Gaussian, more samples than dims.
+    a = rng.normal(size=(5, 5))
+    x = rng.normal(size=(40, 5)) @ a + np.array([1.0, -2.0, 0.5, 3.0, 0.0])
+    cases.append(ledoit_wolf_case("correlated_40x5", x, rng.normal(size=(6, 5)) @ a))
+    # More dims than samples: heavy shrinkage.
+    x = rng.normal(size=(8, 12)) * np.linspace(0.5, 3.0, 12)
+    cases.append(ledoit_wolf_case("wide_8x12", x, rng.normal(size=(4, 12))))
+    # Features on very different scales (as the frame-statistics baseline has).
+    x = rng.normal(size=(50, 4)) * np.array([0.01, 0.1, 1.0, 5.0]) + np.array([0.5, 0.2, 6.0, 0.0])
+    cases.append(ledoit_wolf_case("scales_50x4", x, x[:5] + 0.05))
+    # One feature: sklearn returns shrinkage 0.
+    x = rng.normal(size=(30, 1)) * 2.0 + 1.0
+    cases.append(ledoit_wolf_case("single_30x1", x, np.array([[0.0], [1.0], [5.0]])))
+
+    # Low rank + noise with a clear spectral gap, so the 3-dim subspace is well defined.
+    basis = np.linalg.qr(rng.normal(size=(10, 3)))[0]
+    x = (rng.normal(size=(60, 3)) * np.array([6.0, 4.0, 2.5])) @ basis.T
+    x += 0.1 * rng.normal(size=(60, 10)) + 2.0
+    queries = (rng.normal(size=(5, 3)) * 4.0) @ basis.T + 0.1 * rng.normal(size=(5, 10)) + 2.0
+    pca = pca_case("lowrank_60x10_k3", x, queries, 3)
+
+    auroc = []
+    for name, n_neg, n_pos, shift, decimals in [
+        ("separated", 20, 15, 2.0, 6),
+        ("overlapping_ties", 25, 30, 0.4, 1),
+        ("heavy_ties", 12, 9, 0.0, 0),
+    ]:
+        neg = np.round(rng.normal(size=n_neg), decimals)
+        pos = np.round(rng.normal(size=n_pos) + shift, decimals)
+        labels = np.r_[np.zeros(n_neg), np.ones(n_pos)]
+        auroc.append({
+            "name": name,
+            "negatives": neg.tolist(),
+            "positives": pos.tolist(),
+            "auroc": float(roc_auc_score(labels, np.r_[neg, pos])),
+        })
+
+    z = rng.normal(size=(7, 2, 2, 3))
+    golden = {
+        "generator": "tests/calibration/make_golden.py",
+        "sklearn_version": sklearn.__version__,
+        "numpy_version": np.__version__,
+        "ledoit_wolf": cases,
+        "pca_ledoit_wolf": pca,
+        "auroc": auroc,
+        "latent_std": latent_std_case(z, 3),
+    }
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "golden.json")
+    with open(out + ".tmp", "w") as f:
+        json.dump(golden, f, indent=1)
+        f.write("\n")
+    os.replace(out + ".tmp", out)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

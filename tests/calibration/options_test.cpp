@@ -1,0 +1,65 @@
+#include "calibration/options.h"
+
+#include <gtest/gtest.h>
+
+#include "calibration/scores.h"
+#include "core/errors.h"
+#include "tests/calibration/test_helpers.h"
+
+using wmfc::Config;
+using wmfc::testing::error_of;
+
+namespace {
+
+wmfc::CalibrationOptions parse(const std::string& yaml) {
+  return wmfc::calibration_options_from(Config::parse(yaml, "t.yaml").root().child("calibration"));
+}
+
+}  // namespace
+
+TEST(CalibrationOptions, Defaults) {
+  const auto o = parse("seed: 1\n");
+  EXPECT_EQ(o.quantiles, (std::vector<double>{0.90, 0.95, 1.00}));
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
+  EXPECT_EQ(o.stats_split, wmfc::Split::kTrain);
+  EXPECT_EQ(o.statistics.pca_dims, 64);
+  EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
+  EXPECT_EQ(o.latent_std_window, 8);
+  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size());
+  EXPECT_EQ(o.metrics.front(), "reconstruction_error");
+  EXPECT_EQ(o.metrics.back(), "frame_stats");
+}
+
+TEST(CalibrationOptions, ReadsEveryKey) {
+  const auto o = parse(
+      "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: empirical\n  stats_split: calib\n"
+      "  pca_dims: full\n  pca_solver: randomized\n  latent_std_window: 4\n"
+      "  metrics: [mahalanobis, latent_pred_error]\n");
+  EXPECT_EQ(o.quantiles, (std::vector<double>{0.9, 1.0}));  // sorted
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(o.stats_split, wmfc::Split::kCalib);
+  EXPECT_EQ(o.statistics.pca_dims, 0);
+  EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kRandomized);
+  EXPECT_EQ(o.latent_std_window, 4);
+  EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
+  EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
+}
+
+TEST(CalibrationOptions, ExactErrors) {
+  EXPECT_EQ(error_of([] { parse("calibration:\n  quantiles: [0.9, 1.2]\n"); }),
+            "t.yaml:2: calibration.quantiles: each quantile must be in (0, 1], got 1.2");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  quantiles: [0.9, 0.9]\n"); }),
+            "t.yaml:2: calibration.quantiles: quantiles must be distinct");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  pca_dims: lots\n"); }),
+            "t.yaml:2: calibration.pca_dims: must be a positive integer or 'full', got 'lots'");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  pca_dims: 0\n"); }),
+            "t.yaml:2: calibration.pca_dims: must be a positive integer or 'full', got '0'");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  quantile_method: split\n"); }),
+            "t.yaml:2: calibration.quantile_method: must be one of conformal|empirical, got "
+            "'split'");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [latent_pred_error, psnr]\n"); }),
+            "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
+            "reconstruction_error|latent_pred_error|latent_std|mahalanobis|l2_to_mean|"
+            "cosine_to_mean|training_loss|frame_stats");
+  EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
+}

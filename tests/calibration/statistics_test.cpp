@@ -1,0 +1,235 @@
+#include "calibration/statistics.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "tests/calibration/test_helpers.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using wmfc::LatentStatistics;
+using wmfc::LatentStatsOptions;
+using wmfc::PcaSolver;
+using wmfc::testing::error_of;
+using wmfc::testing::TempDir;
+
+namespace {
+
+const json& golden() {
+  static const json g =
+      json::parse(wmfc::read_text(fs::path(WMFC_SOURCE_DIR) / "tests/calibration/golden.json"));
+  return g;
+}
+
+torch::Tensor matrix(const json& rows) {
+  const auto n = static_cast<std::int64_t>(rows.size());
+  const auto d = static_cast<std::int64_t>(rows.at(0).size());
+  torch::Tensor t = torch::empty({n, d}, torch::kFloat64);
+  auto a = t.accessor<double, 2>();
+  for (std::int64_t i = 0; i < n; ++i) {
+    for (std::int64_t j = 0; j < d; ++j)
+      a[i][j] = rows.at(i).at(j).get<double>();
+  }
+  return t;
+}
+
+std::vector<double> values(const torch::Tensor& t) {
+  const torch::Tensor c = t.to(torch::kFloat64).contiguous();
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+void expect_close(const std::vector<double>& got, const json& want, double rel,
+                  const std::string& what) {
+  ASSERT_EQ(got.size(), want.size()) << what;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    const double w = want.at(i).get<double>();
+    EXPECT_NEAR(got[i], w, rel * std::max(1.0, std::fabs(w))) << what << "[" << i << "]";
+  }
+}
+
+fs::path temp_file(const std::string& name) {
+  static const TempDir dir("wmfc-stats");
+  return dir.path / name;
+}
+
+}  // namespace
+
+// sklearn.covariance.LedoitWolf(assume_centered=False): shrinkage, location and covariance.
+TEST(LedoitWolf, MatchesScikitLearn) {
+  for (const json& c : golden().at("ledoit_wolf")) {
+    const std::string name = c.at("name");
+    const auto fit = wmfc::ledoit_wolf(matrix(c.at("samples")));
+    EXPECT_NEAR(fit.shrinkage, c.at("shrinkage").get<double>(), 1e-12) << name;
+    expect_close(values(fit.location), c.at("location"), 1e-12, name + " location");
+    json covariance = json::array();
+    for (const json& row : c.at("covariance")) {
+      for (const json& v : row)
+        covariance.push_back(v);
+    }
+    expect_close(values(fit.covariance.flatten()), covariance, 1e-11, name + " covariance");
+  }
+}
+
+// Full space (pca_dims: full): squared Mahalanobis equals LedoitWolf.mahalanobis; l2 and cosine
+// to the mean equal NumPy's.
+TEST(LatentStatistics, FullSpaceMatchesScikitLearn) {
+  for (const json& c : golden().at("ledoit_wolf")) {
+    const std::string name = c.at("name");
+    const auto stats = LatentStatistics::fit(matrix(c.at("samples")), LatentStatsOptions{0});
+    EXPECT_TRUE(stats.full());
+    EXPECT_NEAR(stats.shrinkage(), c.at("shrinkage").get<double>(), 1e-12) << name;
+    EXPECT_DOUBLE_EQ(stats.explained_variance(), 1.0);
+    const torch::Tensor q = matrix(c.at("queries"));
+    expect_close(values(stats.mahalanobis(q)), c.at("mahalanobis"), 1e-9, name + " mahalanobis");
+    expect_close(values(stats.l2_to_mean(q)), c.at("l2_to_mean"), 1e-12, name + " l2");
+    expect_close(values(stats.cosine_to_mean(q)), c.at("cosine_to_mean"), 1e-12, name + " cos");
+  }
+}
+
+// PCA(3) then Ledoit–Wolf in the subspace = sklearn PCA + LedoitWolf (the float32 basis costs
+// ~1e-7 relative).
+TEST(LatentStatistics, PcaSubspaceMatchesScikitLearn) {
+  const json& c = golden().at("pca_ledoit_wolf");
+  const torch::Tensor x = matrix(c.at("samples"));
+  const torch::Tensor q = matrix(c.at("queries"));
+  for (PcaSolver solver : {PcaSolver::kExact, PcaSolver::kRandomized, PcaSolver::kAuto}) {
+    const auto stats = LatentStatistics::fit(x, LatentStatsOptions{3, solver, 11});
+    EXPECT_FALSE(stats.full());
+    EXPECT_EQ(stats.subspace_dims(), 3);
+    EXPECT_EQ(stats.dim(), 10);
+    EXPECT_EQ(stats.n_samples(), 60);
+    EXPECT_NEAR(stats.shrinkage(), c.at("shrinkage").get<double>(), 1e-6);
+    EXPECT_NEAR(stats.explained_variance(), c.at("explained_variance").get<double>(), 1e-6);
+    expect_close(values(stats.mahalanobis(q)), c.at("mahalanobis"), 1e-5, "pca mahalanobis");
+    // The basis is orthonormal and already float32-representable.
+    const torch::Tensor gram = stats.basis().t().matmul(stats.basis());
+    EXPECT_TRUE(torch::allclose(gram, torch::eye(3, torch::kFloat64), 0, 1e-6));
+    EXPECT_TRUE(torch::equal(stats.basis(), stats.basis().to(torch::kFloat32).to(torch::kFloat64)));
+  }
+}
+
+TEST(LatentStatistics, ClampsPcaDimsToTheSampleRank) {
+  torch::manual_seed(3);
+  const auto stats = LatentStatistics::fit(torch::randn({6, 20}), LatentStatsOptions{16});
+  EXPECT_EQ(stats.subspace_dims(), 5);
+  EXPECT_NEAR(stats.explained_variance(), 1.0, 1e-6);  // 6 centred samples span 5 dims
+}
+
+TEST(LatentStatistics, MahalanobisOfTheMeanIsZeroAndGrowsAway) {
+  torch::manual_seed(4);
+  const torch::Tensor x = torch::randn({200, 8}, torch::kFloat64) * 2.0 + 1.0;
+  const auto stats = LatentStatistics::fit(x, LatentStatsOptions{4});
+  const torch::Tensor mean = x.mean(0);
+  EXPECT_NEAR(stats.mahalanobis(mean).item<double>(), 0.0, 1e-20);
+  EXPECT_NEAR(stats.l2_to_mean(mean).item<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(stats.cosine_to_mean(mean).item<double>(), 0.0, 1e-12);
+  const torch::Tensor far = mean + 10.0 * stats.basis().select(1, 0);
+  EXPECT_GT(stats.mahalanobis(far).item<double>(),
+            stats.mahalanobis(x.select(0, 0)).item<double>());
+  // Accepts [B, C, h, w] latents, flattened per sample.
+  EXPECT_EQ(stats.mahalanobis(x.slice(0, 0, 3).reshape({3, 2, 2, 2})).size(0), 3);
+}
+
+TEST(LatentStatistics, RejectsBadInput) {
+  EXPECT_EQ(error_of([] {
+              LatentStatistics::fit(torch::ones({1, 4}), {});
+            }),
+            "latent statistics: needs at least 2 samples, got 1");
+  EXPECT_EQ(error_of([] {
+              LatentStatistics::fit(torch::ones({5, 4}), LatentStatsOptions{0});
+            }),
+            "latent statistics: the shrunk covariance (4 dims, 5 samples, shrinkage 0) is not "
+            "positive definite: are the samples all identical?");
+  EXPECT_EQ(error_of([] {
+              LatentStatistics::fit(torch::randn({30, 1100}), LatentStatsOptions{0});
+            }),
+            "pca_dims: full space keeps a D x D covariance; D = 1100 exceeds 1024, set pca_dims "
+            "to at most 29");
+  const auto stats = LatentStatistics::fit(torch::randn({30, 4}), LatentStatsOptions{0});
+  EXPECT_EQ(error_of([&] {
+              stats.mahalanobis(torch::zeros({2, 5}));
+            }),
+            "latent statistics: expected latents of 4 dims, got 5");
+  EXPECT_EQ(error_of([] {
+              torch::Tensor x = torch::randn({10, 3});
+              x[2][1] = NAN;
+              LatentStatistics::fit(x, {});
+            }),
+            "latent statistics: samples contain NaN or Inf");
+}
+
+TEST(LatentStatistics, SaveLoadRoundTripIsExact) {
+  torch::manual_seed(5);
+  const torch::Tensor x = torch::randn({50, 12});
+  const torch::Tensor q = torch::randn({7, 12});
+  for (std::int64_t k : {0, 5}) {
+    const auto stats = LatentStatistics::fit(x, LatentStatsOptions{k});
+    const fs::path file = temp_file("round-" + std::to_string(k) + ".stats");
+    stats.save(file);
+    const auto loaded = LatentStatistics::load(file);
+    EXPECT_EQ(loaded.full(), stats.full());
+    EXPECT_EQ(loaded.dim(), 12);
+    EXPECT_EQ(loaded.subspace_dims(), k == 0 ? 12 : 5);
+    EXPECT_EQ(loaded.n_samples(), 50);
+    EXPECT_EQ(loaded.shrinkage(), stats.shrinkage());
+    EXPECT_EQ(loaded.explained_variance(), stats.explained_variance());
+    EXPECT_TRUE(torch::equal(loaded.mahalanobis(q), stats.mahalanobis(q)));
+    EXPECT_TRUE(torch::equal(loaded.cosine_to_mean(q), stats.cosine_to_mean(q)));
+    EXPECT_TRUE(torch::equal(loaded.l2_to_mean(q), stats.l2_to_mean(q)));
+  }
+}
+
+TEST(LatentStatistics, LoadRefusesDamagedOrNewerFiles) {
+  const auto stats = LatentStatistics::fit(torch::randn({20, 6}), LatentStatsOptions{3});
+  const fs::path file = temp_file("damaged.stats");
+  stats.save(file);
+  std::string bytes = wmfc::read_text(file);
+
+  wmfc::atomic_write_text(file, bytes.substr(0, bytes.size() - 9));
+  EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
+            file.string() + ": statistics file is truncated");
+
+  std::string newer = bytes;
+  newer[8] = 2;  // the u32 format version after the 8-byte magic
+  wmfc::atomic_write_text(file, newer);
+  EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
+            file.string() + ": statistics format version 2 is newer than this wmfc reads (1)");
+
+  wmfc::atomic_write_text(file, "not statistics at all");
+  EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
+            file.string() + ": not a wmfc statistics file");
+}
+
+// latent_std: population std over the causal window, averaged over dims (NumPy oracle).
+TEST(LatentStd, MatchesNumPy) {
+  const json& c = golden().at("latent_std");
+  const json& z = c.at("latents");  // [7, 2, 2, 3]
+  torch::Tensor t = torch::empty({7, 2, 2, 3}, torch::kFloat64);
+  auto a = t.accessor<double, 4>();
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 2; ++j)
+      for (int k = 0; k < 2; ++k)
+        for (int l = 0; l < 3; ++l)
+          a[i][j][k][l] = z[i][j][k][l].get<double>();
+  const auto scores = wmfc::latent_std_scores(t, c.at("window").get<std::int64_t>());
+  expect_close(scores, c.at("scores"), 1e-12, "latent_std");
+}
+
+TEST(LatentStd, HandComputedWindow) {
+  // One dim: z = 0, 2, 4, 4; w = 2 → pairs see {0,2}, {2,4}, {4,4} → std 1, 1, 0.
+  const torch::Tensor z = torch::tensor({0.0, 2.0, 4.0, 4.0}).reshape({4, 1});
+  EXPECT_EQ(wmfc::latent_std_scores(z, 2), (std::vector<double>{1.0, 1.0, 0.0}));
+  // w = 8 > T: pair 0 sees {0,2}, pair 1 {0,2,4} (std sqrt(8/3)), pair 2 {0,2,4,4}.
+  const auto wide = wmfc::latent_std_scores(z, 8);
+  EXPECT_DOUBLE_EQ(wide[0], 1.0);
+  EXPECT_DOUBLE_EQ(wide[1], std::sqrt(8.0 / 3.0));
+  EXPECT_DOUBLE_EQ(wide[2], std::sqrt(2.75));
+  EXPECT_EQ(error_of([&] { wmfc::latent_std_scores(z, 1); }),
+            "latent_std window must be >= 2 frames, got 1");
+}

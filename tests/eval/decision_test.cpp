@@ -1,0 +1,166 @@
+#include "eval/decision.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/errors.h"
+#include "tests/calibration/test_helpers.h"
+
+using wmfc::Action;
+using wmfc::combine_detectors;
+using wmfc::DecisionFunction;
+using wmfc::PairTiming;
+using wmfc::QuantileMethod;
+using wmfc::VideoClass;
+using wmfc::testing::error_of;
+
+namespace {
+
+// Success band 1..9 and failure band 10..90 (n = 9): at q = 0.9, k = ceil(10 · 0.9) = 9, so
+// η_s = 9 and η_f = 90.
+wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_error") {
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 1; i <= 9; ++i)
+    scores.emplace_back("v" + std::to_string(i), step * i);
+  return wmfc::make_band(metric, scores, QuantileMethod::kConformal);
+}
+
+const DecisionFunction& decision() {
+  static const DecisionFunction d(band(1.0), band(10.0), 0.9);
+  return d;
+}
+
+const PairTiming kTiming{10.0, 2};  // 10 fps, skip 2: pair t is decided at frame 2(t+1)
+
+}  // namespace
+
+TEST(CombineDetectors, EveryBranch) {
+  bool undecided = true;
+  EXPECT_EQ(combine_detectors(false, true, 0.1, 0.9, &undecided), VideoClass::kSuccess);
+  EXPECT_FALSE(undecided);
+  EXPECT_EQ(combine_detectors(true, false, 0.9, 0.1, &undecided), VideoClass::kFailure);
+  EXPECT_FALSE(undecided);
+  EXPECT_EQ(combine_detectors(true, true, 0.9, 0.9, &undecided), VideoClass::kOod);
+  EXPECT_FALSE(undecided);
+  // (0,0): the larger conformal p-value decides, a tie goes to success.
+  EXPECT_EQ(combine_detectors(false, false, 0.6, 0.2, &undecided), VideoClass::kSuccess);
+  EXPECT_TRUE(undecided);
+  EXPECT_EQ(combine_detectors(false, false, 0.2, 0.6, &undecided), VideoClass::kFailure);
+  EXPECT_TRUE(undecided);
+  EXPECT_EQ(combine_detectors(false, false, 0.5, 0.5, &undecided), VideoClass::kSuccess);
+  EXPECT_TRUE(undecided);
+}
+
+TEST(Actions, MapClassesToTheLiveMonitorsActions) {
+  EXPECT_EQ(wmfc::action_for(VideoClass::kSuccess), Action::kProceed);
+  EXPECT_EQ(wmfc::action_for(VideoClass::kFailure), Action::kRevisitLater);
+  EXPECT_EQ(wmfc::action_for(VideoClass::kOod), Action::kZoomAndRetry);
+  EXPECT_STREQ(wmfc::to_string(Action::kProceed), "proceed");
+  EXPECT_STREQ(wmfc::to_string(Action::kRevisitLater), "revisit_later");
+  EXPECT_STREQ(wmfc::to_string(Action::kZoomAndRetry), "zoom_and_retry");
+}
+
+TEST(PairTiming, PairIsDecidedWhenItsSecondFrameArrives) {
+  EXPECT_EQ(kTiming.frame_of_pair(0), 2);
+  EXPECT_EQ(kTiming.frame_of_pair(4), 10);
+  EXPECT_DOUBLE_EQ(kTiming.seconds_of_pair(4), 1.0);
+}
+
+TEST(DecisionFunction, ThresholdsFromTheBands) {
+  EXPECT_EQ(decision().eta_success().eta, 9.0);
+  EXPECT_EQ(decision().eta_failure().eta, 90.0);
+}
+
+// Failure detector fires first (pair 1), success detector later (pair 2): read at k̂ the video
+// is a success, on the whole trajectory it is OOD.
+TEST(DecisionFunction, ClassIsReadAtTheFirstDetection) {
+  const auto d = decision().decide({1, 5, 10, 3}, {20, 95, 0, 0}, kTiming);
+  EXPECT_EQ(d.pairs, 4);
+  EXPECT_EQ(d.score_success, 10.0);
+  EXPECT_EQ(d.score_failure, 95.0);
+  EXPECT_EQ(d.success.pair, 2);
+  EXPECT_EQ(d.success.frame, 6);
+  EXPECT_DOUBLE_EQ(d.success.seconds, 0.6);
+  EXPECT_EQ(d.failure.pair, 1);
+  EXPECT_DOUBLE_EQ(d.failure.seconds, 0.4);
+  EXPECT_EQ(d.detection.pair, 1);
+  EXPECT_EQ(d.detection.frame, 4);
+  EXPECT_DOUBLE_EQ(d.detection.seconds, 0.4);
+  EXPECT_EQ(d.at_detection, VideoClass::kSuccess);
+  EXPECT_EQ(d.at_end, VideoClass::kOod);
+  EXPECT_EQ(d.decision(wmfc::ClassReadout::kAtEnd), VideoClass::kOod);
+  EXPECT_FALSE(d.undecided);
+  EXPECT_DOUBLE_EQ(d.p_success, 1.0 / 10.0);  // 10 exceeds every success calibration score
+  EXPECT_DOUBLE_EQ(d.p_failure, 1.0 / 10.0);
+  EXPECT_EQ(d.n_success, 9);
+  EXPECT_EQ(d.metric, "latent_pred_error");
+  EXPECT_EQ(d.quantile, 0.9);
+}
+
+TEST(DecisionFunction, BothFiringOnOnePairIsOod) {
+  const auto d = decision().decide({1, 20, 0}, {5, 100, 0}, kTiming);
+  EXPECT_EQ(d.detection.pair, 1);
+  EXPECT_EQ(d.at_detection, VideoClass::kOod);
+  EXPECT_EQ(d.at_end, VideoClass::kOod);
+}
+
+TEST(DecisionFunction, KnownFailureAndSuccess) {
+  const auto failure = decision().decide({2, 9.5, 1}, {10, 20, 30}, kTiming);  // 9.5 > 9
+  EXPECT_EQ(failure.at_detection, VideoClass::kFailure);
+  EXPECT_EQ(failure.at_end, VideoClass::kFailure);
+  EXPECT_EQ(failure.detection.pair, 1);
+  EXPECT_FALSE(failure.failure.fired());
+  const auto success = decision().decide({2, 3, 1}, {10, 91, 30}, kTiming);
+  EXPECT_EQ(success.at_detection, VideoClass::kSuccess);
+  EXPECT_EQ(success.at_end, VideoClass::kSuccess);
+}
+
+// Scores equal to η do not fire (D = ℓ > η, strictly).
+TEST(DecisionFunction, NeitherFiresThenPValuesDecide) {
+  // ℓ_s = 9 → p_s = (1+1)/10; ℓ_f = 15 → p_f = (1+8)/10 → failure.
+  const auto f = decision().decide({9, 9, 9}, {15, 0, 0}, kTiming);
+  EXPECT_TRUE(f.undecided);
+  EXPECT_FALSE(f.detection.fired());
+  EXPECT_EQ(f.detection.frame, -1);
+  EXPECT_TRUE(std::isnan(f.detection.seconds));
+  EXPECT_DOUBLE_EQ(f.p_success, 0.2);
+  EXPECT_DOUBLE_EQ(f.p_failure, 0.9);
+  EXPECT_EQ(f.at_detection, VideoClass::kFailure);
+  EXPECT_EQ(f.at_end, VideoClass::kFailure);
+  // ℓ_s = 5 → p_s = 6/10; ℓ_f = 50 → p_f = 6/10: a tie → success.
+  const auto tie = decision().decide({5}, {50}, kTiming);
+  EXPECT_TRUE(tie.undecided);
+  EXPECT_DOUBLE_EQ(tie.p_success, tie.p_failure);
+  EXPECT_EQ(tie.at_detection, VideoClass::kSuccess);
+}
+
+TEST(DecisionFunction, InfiniteThresholdNeverFires) {
+  const DecisionFunction d(band(1.0), band(10.0), 0.95);  // n = 9 < 19: both +inf
+  EXPECT_TRUE(d.eta_success().infinite());
+  const auto r = d.decide({1e30}, {1e30}, kTiming);
+  EXPECT_FALSE(r.success.fired());
+  EXPECT_TRUE(r.undecided);
+}
+
+TEST(DecisionFunction, RejectsMismatchedInput) {
+  EXPECT_EQ(error_of([] {
+              decision().decide({1, 2}, {1}, kTiming);
+            }),
+            "latent_pred_error: the two models scored 2 and 1 frame pairs; expected the same, "
+            "non-zero number");
+  EXPECT_EQ(error_of([] { decision().decide({}, {}, kTiming); }),
+            "latent_pred_error: the two models scored 0 and 0 frame pairs; expected the same, "
+            "non-zero number");
+  EXPECT_EQ(error_of([] {
+              decision().decide({1, NAN}, {1, 2}, kTiming);
+            }),
+            "score of frame pair 1 is NaN");
+  EXPECT_EQ(error_of([] {
+              decision().decide({1}, {1}, PairTiming{0.0, 1});
+            }),
+            "latent_pred_error: frame timing needs fps > 0 and skip >= 1, got fps 0, skip 1");
+  EXPECT_EQ(error_of([] { DecisionFunction(band(1.0), band(1.0, "mahalanobis"), 0.9); }),
+            "decision function: success band is for 'latent_pred_error', failure band for "
+            "'mahalanobis'");
+}

@@ -1,0 +1,235 @@
+#include "eval/report.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "eval/csv.h"
+#include "tests/calibration/test_helpers.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using wmfc::ReportTable;
+using wmfc::TableFormat;
+using wmfc::testing::error_of;
+using wmfc::testing::TempDir;
+
+namespace {
+
+const fs::path kCsv = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data/per_video_small.csv";
+
+bool same(double a, double b) {
+  return (std::isnan(a) && std::isnan(b)) || a == b;
+}
+
+wmfc::EvalReport small_report() {
+  return wmfc::tables_from_per_video_csv(kCsv, wmfc::TableOptions{});
+}
+
+}  // namespace
+
+TEST(Csv, FieldsQuoteAndNumbersRoundTrip) {
+  EXPECT_EQ(wmfc::csv_field("plain"), "plain");
+  EXPECT_EQ(wmfc::csv_field("a,b"), "\"a,b\"");
+  EXPECT_EQ(wmfc::csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(wmfc::csv_number(0.1), "0.1");
+  EXPECT_EQ(wmfc::csv_number(NAN), "");
+  EXPECT_EQ(wmfc::csv_number(INFINITY), "inf");
+  EXPECT_EQ(std::stod(wmfc::csv_number(1.0 / 3.0)), 1.0 / 3.0);
+}
+
+TEST(PerVideoCsv, RoundTripIsExact) {
+  TempDir dir;
+  auto rows = wmfc::read_per_video_csv(kCsv);
+  ASSERT_EQ(rows.size(), 32u);
+  rows[0].scenario = "glare, strong \"sun\"";  // needs quoting
+  rows[0].score_success = 1.0 / 3.0;
+  rows[0].eta_success = 0.4;  // 1/3 < 0.4: D_s stays 0
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::write_per_video_csv(file, rows);
+  const auto back = wmfc::read_per_video_csv(file);
+  ASSERT_EQ(back.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto &a = rows[i], &b = back[i];
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.video_class, b.video_class);
+    EXPECT_EQ(a.scenario, b.scenario);
+    EXPECT_EQ(a.metric, b.metric);
+    EXPECT_EQ(a.quantile, b.quantile);
+    EXPECT_EQ(a.method, b.method);
+    EXPECT_EQ(a.pairs, b.pairs);
+    EXPECT_EQ(a.n_success, b.n_success);
+    EXPECT_EQ(a.n_failure, b.n_failure);
+    for (auto [x, y] : {std::pair{a.fps, b.fps},
+                        {a.onset_s, b.onset_s},
+                        {a.eta_success, b.eta_success},
+                        {a.eta_failure, b.eta_failure},
+                        {a.score_success, b.score_success},
+                        {a.score_failure, b.score_failure},
+                        {a.p_success, b.p_success},
+                        {a.p_failure, b.p_failure},
+                        {a.t_success_s, b.t_success_s},
+                        {a.t_failure_s, b.t_failure_s},
+                        {a.k_hat_s, b.k_hat_s}}) {
+      EXPECT_TRUE(same(x, y)) << i << ": " << x << " vs " << y;
+    }
+    EXPECT_EQ(a.k_hat_frame, b.k_hat_frame);
+    EXPECT_EQ(a.decision_at_detection, b.decision_at_detection);
+    EXPECT_EQ(a.decision_at_end, b.decision_at_end);
+    EXPECT_EQ(a.undecided, b.undecided);
+  }
+  EXPECT_TRUE(std::isinf(back[8].eta_failure));  // latent_pred_error at q = 0.95
+}
+
+TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
+  TempDir dir;
+  const fs::path file = dir.path / "per_video.csv";
+  std::string text = wmfc::read_text(kCsv);
+  wmfc::atomic_write_text(file,
+                          "# wmfc per_video format_version 2\n" + text.substr(text.find('\n') + 1));
+  EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
+            file.string() + ": per_video format version 2 is newer than this wmfc reads (1)");
+  wmfc::atomic_write_text(file, "# wmfc frame_scores format_version 1\nid\n");
+  EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
+            file.string() + ": is a wmfc frame_scores file, expected per_video");
+  std::string bad = text;
+  bad.replace(bad.find(",0.5,3.0,"), 9, ",0.5x,3.0,");
+  wmfc::atomic_write_text(file, bad);
+  EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
+            file.string() + ":3: column 'score_success': expected a number, got '0.5x'");
+  std::string ragged = text + "s9,success\n";
+  wmfc::atomic_write_text(file, ragged);
+  EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
+            file.string() + ":35: expected 24 fields, got 2");
+  std::string klass = text;
+  klass.replace(klass.find("s2,success"), 10, "s2,succes");
+  wmfc::atomic_write_text(file, klass);
+  EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
+            file.string() + ":4: column 'class': expected success|failure|ood, got 'succes'");
+}
+
+// The tables regenerate from per_video.csv alone: write → read → same tables.
+TEST(Report, TablesRegenerateFromTheCsv) {
+  TempDir dir;
+  const auto report = small_report();
+  wmfc::write_per_video_csv(dir.path / "per_video.csv", wmfc::read_per_video_csv(kCsv));
+  const auto again =
+      wmfc::tables_from_per_video_csv(dir.path / "per_video.csv", wmfc::TableOptions{});
+  for (auto t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes, ReportTable::kAuroc,
+                 ReportTable::kCoverage}) {
+    EXPECT_EQ(wmfc::render_table(report, t, TableFormat::kJson),
+              wmfc::render_table(again, t, TableFormat::kJson));
+  }
+}
+
+TEST(Report, MarkdownTables) {
+  const auto report = small_report();
+  const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
+  EXPECT_NE(md.find("### Accuracy (%) at q = 0.90"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Metric             | OOD (Succ) | OOD (Fail) | OOD (Total) | Fail (Total) | "
+                    "Succ (Total) | (0,0) |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| Latent pred. error | **100.00** | 66.67      | 33.33       | **100.00**   | "
+                    "**100.00**   | 2     |"),
+            std::string::npos)
+      << md;
+  const std::string times =
+      wmfc::render_table(report, ReportTable::kDetectionTimes, TableFormat::kMarkdown);
+  EXPECT_NE(times.find("| Latent pred. error | -0.650 ± 0.150 (2/3) | – "), std::string::npos)
+      << times;
+  EXPECT_NE(times.find("| Mahalanobis        | -1.667 ± 0.167 (3/3) | -1.667 ± 0.167 (3/3) | "
+                       "-3.000 ± 0.000 (3/3) | -2.500 ± 0.000 (2/2) |"),
+            std::string::npos)
+      << times;
+  const std::string all = wmfc::report_markdown(report);
+  EXPECT_EQ(all.rfind("## wmfc evaluation: 3 success, 2 failure, 3 OOD test videos; class read at "
+                      "the detection time k̂\n",
+                      0),
+            0u)
+      << all;
+  EXPECT_NE(all.find("(0,0) decisions (inside both bands, labelled by the larger conformal "
+                     "p-value): 8 over all metrics and quantiles"),
+            std::string::npos);
+}
+
+TEST(Report, LatexTablesUseBooktabs) {
+  const auto report = small_report();
+  const std::string tex = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kLatex);
+  EXPECT_NE(tex.find("\\begin{tabular}{@{}lccccc@{}}\n\\toprule\nMetric & OOD (Succ) & OOD (Fail) "
+                     "& OOD (Total) & Fail (Total) & Succ (Total) \\\\\n\\midrule\n"),
+            std::string::npos)
+      << tex;
+  EXPECT_NE(tex.find("Latent pred. error & \\textbf{100.00} & 66.67 & 33.33 & \\textbf{100.00} & "
+                     "\\textbf{100.00} \\\\\n"),
+            std::string::npos)
+      << tex;
+  EXPECT_NE(tex.find("\\caption{90\\% threshold}"), std::string::npos);
+  EXPECT_NE(tex.find("\\caption{95\\% threshold}"), std::string::npos);
+  EXPECT_NE(tex.find("\\bottomrule\n\\end{tabular}"), std::string::npos);
+  const std::string times =
+      wmfc::render_table(report, ReportTable::kDetectionTimes, TableFormat::kLatex);
+  EXPECT_NE(times.find("Latent pred. error & $-0.650 \\pm 0.150$ (2) & -- & -- & -- \\\\"),
+            std::string::npos)
+      << times;
+}
+
+TEST(Report, CsvAndJsonCarryTheNumbers) {
+  const auto report = small_report();
+  TempDir dir;
+  const fs::path csv = dir.path / "accuracy.csv";
+  wmfc::atomic_write_text(csv,
+                          wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kCsv));
+  const auto doc = wmfc::read_csv(csv, "accuracy", wmfc::kTablesFormatVersion);
+  ASSERT_EQ(doc.rows.size(), 4u);  // 2 quantiles × 2 metrics
+  EXPECT_EQ(doc.rows[0][doc.column("metric")], "latent_pred_error");
+  EXPECT_DOUBLE_EQ(doc.number(0, doc.column("ood_fail")), 200.0 / 3.0);
+  EXPECT_EQ(doc.integer(0, doc.column("ood_total_hits")), 1);
+  EXPECT_EQ(doc.integer(2, doc.column("undecided")), 6);
+
+  const json times =
+      json::parse(wmfc::render_table(report, ReportTable::kDetectionTimes, TableFormat::kJson));
+  EXPECT_EQ(times["kind"], "wmfc-detection-times");
+  EXPECT_EQ(times["quantile"], 0.95);
+  EXPECT_DOUBLE_EQ(times["rows"][0]["ood_succ"]["mean"].get<double>(), -0.65);
+  EXPECT_TRUE(times["rows"][0]["ood_fail"]["mean"].is_null());  // NaN → null
+  const json auroc =
+      json::parse(wmfc::render_table(report, ReportTable::kAuroc, TableFormat::kJson));
+  EXPECT_DOUBLE_EQ(auroc["rows"][0]["success_vs_failure"].get<double>(), 5.0 / 6.0);
+  const json coverage =
+      json::parse(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kJson));
+  EXPECT_EQ(coverage["tables"][0]["rows"][0]["success"]["inside"], false);
+}
+
+TEST(Report, WritesEveryFile) {
+  TempDir dir;
+  const auto files = wmfc::write_report(small_report(), dir.path);
+  EXPECT_EQ(files.size(), 17u);
+  for (const char* name : {"accuracy.md", "accuracy.tex", "accuracy.csv", "accuracy.json",
+                           "detection_times.md", "detection_times.tex", "detection_times.csv",
+                           "detection_times.json", "auroc.md", "coverage.tex", "report.md"}) {
+    EXPECT_TRUE(fs::exists(dir.path / name)) << name;
+  }
+}
+
+TEST(FrameScoresCsv, OneRowPerPair) {
+  TempDir dir;
+  wmfc::ManifestEntry video;
+  video.id = "o7";
+  video.video_class = wmfc::VideoClass::kOod;
+  std::vector<wmfc::FrameScoreRow> rows;
+  wmfc::append_frame_scores(rows, video, "latent_std", wmfc::VideoClass::kFailure, {0.5, 0.25},
+                            wmfc::PairTiming{5.0, 3});
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].frame, 6);
+  EXPECT_DOUBLE_EQ(rows[1].seconds, 1.2);
+  const fs::path file = dir.path / "frame_scores.csv";
+  wmfc::write_frame_scores_csv(file, rows);
+  EXPECT_EQ(wmfc::read_text(file),
+            "# wmfc frame_scores format_version 1\nid,class,metric,model,pair,frame,time_s,score\n"
+            "o7,ood,latent_std,failure,0,3,0.6,0.5\no7,ood,latent_std,failure,1,6,1.2,0.25\n");
+}
