@@ -51,15 +51,33 @@ torch::Tensor fix_signs(const torch::Tensor& basis) {
   return basis * torch::where(pivots < 0, -1.0, 1.0);
 }
 
-// Top-k right singular vectors of the centred data [N,D] → [D,k].
+// Top-k principal directions of the centred data [N,D] → [D,k], and k (lowered when the data
+// has fewer non-zero components).
 torch::Tensor top_components(const torch::Tensor& centred, std::int64_t k, PcaSolver solver,
                              std::uint64_t seed) {
   const std::int64_t n = centred.size(0), d = centred.size(1);
   const bool exact = solver == PcaSolver::kExact ||
                      (solver == PcaSolver::kAuto && std::min(n, d) <= kExactPcaLimit);
-  torch::Tensor vh;
+  torch::Tensor basis;
   if (exact) {
-    vh = std::get<2>(torch::linalg::svd(centred, /*full_matrices=*/false, c10::nullopt));
+    // Eigen-decomposition of the smaller of XᵀX [D,D] and XXᵀ [N,N]: the same directions as the
+    // SVD of X, several times faster than LAPACK's gesdd on the wide matrices latents give.
+    if (d <= n) {
+      const auto [values, vectors] = torch::linalg::eigh(centred.t().matmul(centred), "L");
+      basis = vectors.flip({1}).slice(1, 0, k);
+    } else {
+      const auto [values, vectors] = torch::linalg::eigh(centred.matmul(centred.t()), "L");
+      const torch::Tensor top = values.flip({0}).slice(0, 0, k);
+      const double floor = 1e-12 * std::max(1.0, top[0].item<double>());
+      const std::int64_t usable = (top > floor).sum().item<std::int64_t>();
+      if (usable < k) {
+        spdlog::warn("latent statistics: only {} of {} principal components are non-zero", usable,
+                     k);
+      }
+      // v_i = Xᵀ u_i / σ_i with σ_i² the eigenvalue of XXᵀ.
+      basis = centred.t().matmul(vectors.flip({1}).slice(1, 0, usable)) /
+              top.slice(0, 0, usable).sqrt();
+    }
   } else {
     // Randomized range finder with power iterations (Halko et al. 2011, Alg. 4.4).
     const std::int64_t p = std::min(k + kOversampling, std::min(n, d));
@@ -71,9 +89,11 @@ torch::Tensor top_components(const torch::Tensor& centred, std::int64_t k, PcaSo
       q = std::get<0>(torch::linalg::qr(centred.matmul(q), "reduced"));
     }
     const torch::Tensor b = q.t().matmul(centred);  // [p,D]
-    vh = std::get<2>(torch::linalg::svd(b, /*full_matrices=*/false, c10::nullopt));
+    const torch::Tensor vh =
+        std::get<2>(torch::linalg::svd(b, /*full_matrices=*/false, c10::nullopt));
+    basis = vh.slice(0, 0, k).t();
   }
-  return fix_signs(vh.slice(0, 0, k).t().contiguous());
+  return fix_signs(basis.contiguous());
 }
 
 template <typename T>

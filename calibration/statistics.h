@@ -18,8 +18,8 @@
 namespace wmfc {
 
 enum class PcaSolver {
-  kAuto,        // exact SVD when min(N, D) <= kExactPcaLimit, randomized otherwise
-  kExact,       // thin SVD of the centred data
+  kAuto,        // exact when min(N, D) <= kExactPcaLimit, randomized otherwise
+  kExact,       // eigen-decomposition of the smaller of XᵀX and XXᵀ (X centred)
   kRandomized,  // randomized subspace iteration (Halko, Martinsson & Tropp 2011), seeded
 };
 

@@ -85,6 +85,12 @@ def main():
     x += 0.1 * rng.normal(size=(60, 10)) + 2.0
     queries = (rng.normal(size=(5, 3)) * 4.0) @ basis.T + 0.1 * rng.normal(size=(5, 10)) + 2.0
     pca = pca_case("lowrank_60x10_k3", x, queries, 3)
+    # More dims than samples (latents are wide): the N x N Gram path.
+    basis = np.linalg.qr(rng.normal(size=(40, 4)))[0]
+    x = (rng.normal(size=(15, 4)) * np.array([8.0, 5.0, 3.0, 2.0])) @ basis.T
+    x += 0.05 * rng.normal(size=(15, 40)) - 1.0
+    queries = (rng.normal(size=(4, 4)) * 4.0) @ basis.T + 0.05 * rng.normal(size=(4, 40)) - 1.0
+    pca_wide = pca_case("lowrank_15x40_k4", x, queries, 4)
 
     auroc = []
     for name, n_neg, n_pos, shift, decimals in [
@@ -109,6 +115,7 @@ def main():
         "numpy_version": np.__version__,
         "ledoit_wolf": cases,
         "pca_ledoit_wolf": pca,
+        "pca_ledoit_wolf_wide": pca_wide,
         "auroc": auroc,
         "latent_std": latent_std_case(z, 3),
     }

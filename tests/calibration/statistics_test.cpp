@@ -94,23 +94,29 @@ TEST(LatentStatistics, FullSpaceMatchesScikitLearn) {
 
 // PCA(3) then Ledoit–Wolf in the subspace = sklearn PCA + LedoitWolf (the float32 basis costs
 // ~1e-7 relative).
+// Both exact paths (XᵀX for N >= D, the Gram matrix XXᵀ for wide data) and the randomized one.
 TEST(LatentStatistics, PcaSubspaceMatchesScikitLearn) {
-  const json& c = golden().at("pca_ledoit_wolf");
-  const torch::Tensor x = matrix(c.at("samples"));
-  const torch::Tensor q = matrix(c.at("queries"));
-  for (PcaSolver solver : {PcaSolver::kExact, PcaSolver::kRandomized, PcaSolver::kAuto}) {
-    const auto stats = LatentStatistics::fit(x, LatentStatsOptions{3, solver, 11});
-    EXPECT_FALSE(stats.full());
-    EXPECT_EQ(stats.subspace_dims(), 3);
-    EXPECT_EQ(stats.dim(), 10);
-    EXPECT_EQ(stats.n_samples(), 60);
-    EXPECT_NEAR(stats.shrinkage(), c.at("shrinkage").get<double>(), 1e-6);
-    EXPECT_NEAR(stats.explained_variance(), c.at("explained_variance").get<double>(), 1e-6);
-    expect_close(values(stats.mahalanobis(q)), c.at("mahalanobis"), 1e-5, "pca mahalanobis");
-    // The basis is orthonormal and already float32-representable.
-    const torch::Tensor gram = stats.basis().t().matmul(stats.basis());
-    EXPECT_TRUE(torch::allclose(gram, torch::eye(3, torch::kFloat64), 0, 1e-6));
-    EXPECT_TRUE(torch::equal(stats.basis(), stats.basis().to(torch::kFloat32).to(torch::kFloat64)));
+  for (const char* name : {"pca_ledoit_wolf", "pca_ledoit_wolf_wide"}) {
+    const json& c = golden().at(name);
+    const torch::Tensor x = matrix(c.at("samples"));
+    const torch::Tensor q = matrix(c.at("queries"));
+    const std::int64_t k = c.at("pca_dims");
+    for (PcaSolver solver : {PcaSolver::kExact, PcaSolver::kRandomized, PcaSolver::kAuto}) {
+      SCOPED_TRACE(name);
+      const auto stats = LatentStatistics::fit(x, LatentStatsOptions{k, solver, 11});
+      EXPECT_FALSE(stats.full());
+      EXPECT_EQ(stats.subspace_dims(), k);
+      EXPECT_EQ(stats.dim(), x.size(1));
+      EXPECT_EQ(stats.n_samples(), x.size(0));
+      EXPECT_NEAR(stats.shrinkage(), c.at("shrinkage").get<double>(), 1e-6);
+      EXPECT_NEAR(stats.explained_variance(), c.at("explained_variance").get<double>(), 1e-6);
+      expect_close(values(stats.mahalanobis(q)), c.at("mahalanobis"), 1e-5, "pca mahalanobis");
+      // The basis is orthonormal and already float32-representable.
+      const torch::Tensor gram = stats.basis().t().matmul(stats.basis());
+      EXPECT_TRUE(torch::allclose(gram, torch::eye(k, torch::kFloat64), 0, 1e-6));
+      EXPECT_TRUE(
+          torch::equal(stats.basis(), stats.basis().to(torch::kFloat32).to(torch::kFloat64)));
+    }
   }
 }
 
