@@ -33,5 +33,13 @@ class Registry {
 
 void add_info_command(CLI::App& app, Registry& registry);
 void add_manifest_command(CLI::App& app, Registry& registry);
+void add_train_command(CLI::App& app, Registry& registry);
+void add_tokenizer_command(CLI::App& app, Registry& registry);
+void add_synth_command(CLI::App& app, Registry& registry);
+void add_encode_command(CLI::App& app, Registry& registry);
+void add_bench_command(CLI::App& app, Registry& registry);
+void add_bench_losses_command(CLI::App& app, Registry& registry);
+// The `wmfc bench` parent (created on first use): `bench losses`, `bench train` … attach to it.
+CLI::App* bench_command(CLI::App& app, Registry& registry);
 
 }  // namespace wmfc::cli

@@ -58,6 +58,12 @@ int main(int argc, char** argv) {
   cli::Registry registry;
   cli::add_info_command(app, registry);
   cli::add_manifest_command(app, registry);
+  cli::add_tokenizer_command(app, registry);
+  cli::add_train_command(app, registry);
+  cli::add_synth_command(app, registry);
+  cli::add_encode_command(app, registry);
+  cli::add_bench_command(app, registry);
+  cli::add_bench_losses_command(app, registry);
 
   try {
     app.parse(argc, argv);

@@ -20,10 +20,11 @@ function(wmfc_library name)
   target_precompile_headers(${name} REUSE_FROM wmfc_pch)
 endfunction()
 
-# wmfc_test(NAME SOURCES ... DEPS ... [LABEL unit|integration] [TIMEOUT s])
+# wmfc_test(NAME SOURCES ... DEPS ... [LABEL unit|integration] [TIMEOUT s] [USES_BINARY])
 # One GoogleTest executable; each test case becomes a ctest test carrying the label.
+# USES_BINARY: the tests run build/wmfc (WMFC_BINARY), so it is built first.
 function(wmfc_test name)
-  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "USES_BINARY" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
   if(NOT ARG_LABEL)
     set(ARG_LABEL unit)
   endif()
@@ -37,7 +38,9 @@ function(wmfc_test name)
     WMFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     WMFC_BINARY="$<TARGET_FILE:wmfc>")
   target_precompile_headers(${name} REUSE_FROM wmfc_pch)
-  add_dependencies(${name} wmfc)
+  if(ARG_USES_BINARY)
+    add_dependencies(${name} wmfc)
+  endif()
   gtest_discover_tests(${name}
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
     PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}

@@ -1,5 +1,6 @@
 #include "core/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -171,6 +172,44 @@ void Config::set(const std::string& assignment) {
   }
   chain.back()[parts.back()] = value;
   record_origin(*state_, value, key_path, "--set " + assignment, fs::current_path());
+}
+
+namespace {
+void flatten(const YAML::Node& node, const std::string& path,
+             std::map<std::string, std::string>& out) {
+  if (node.IsMap()) {
+    for (const auto& kv : node)
+      flatten(kv.second, join(path, kv.first.as<std::string>()), out);
+  } else if (node.IsSequence() && node.size() > 0 && node[0].IsMap()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      flatten(node[i], path + "[" + std::to_string(i) + "]", out);
+    }
+  } else {
+    out[path] = scalar_text(node);
+  }
+}
+}  // namespace
+
+std::vector<std::string> Config::differences(const std::string& yaml_a, const std::string& yaml_b,
+                                             const std::vector<std::string>& ignore) {
+  std::map<std::string, std::string> a, b;
+  flatten(parse_yaml(yaml_a, "a"), "", a);
+  flatten(parse_yaml(yaml_b, "b"), "", b);
+  std::set<std::string> keys;
+  for (const auto& kv : a)
+    keys.insert(kv.first);
+  for (const auto& kv : b)
+    keys.insert(kv.first);
+  std::vector<std::string> out;
+  for (const auto& key : keys) {
+    if (std::find(ignore.begin(), ignore.end(), key) != ignore.end()) continue;
+    const auto ia = a.find(key);
+    const auto ib = b.find(key);
+    const std::string va = ia == a.end() ? "(absent)" : ia->second;
+    const std::string vb = ib == b.end() ? "(absent)" : ib->second;
+    if (va != vb) out.push_back(key + ": " + va + " → " + vb);
+  }
+  return out;
 }
 
 std::string Config::resolved_yaml() const {

@@ -32,6 +32,10 @@ class Config {
 
   // Emits the resolved document: every key that was read, with the value used (defaults included).
   std::string resolved_yaml() const;
+  // Keys whose values differ between two resolved documents ("train.lr: 0.001 → 0.002"),
+  // ignoring the key paths in `ignore`. Used to check that --resume continues the same run.
+  static std::vector<std::string> differences(const std::string& yaml_a, const std::string& yaml_b,
+                                              const std::vector<std::string>& ignore = {});
   // Directory of the top-level file; relative paths in the config resolve against it.
   const std::filesystem::path& base_dir() const { return base_dir_; }
 

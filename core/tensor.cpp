@@ -25,6 +25,27 @@ torch::Tensor frames_to_tensor(const std::vector<cv::Mat>& frames) {
   return out;
 }
 
+torch::Tensor frames_to_bytes(const std::vector<cv::Mat>& frames) {
+  if (frames.empty()) throw DataError("frames_to_bytes: no frames");
+  const cv::Size size = frames.front().size();
+  auto out =
+      torch::empty({static_cast<long>(frames.size()), 3, size.height, size.width}, torch::kUInt8);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const cv::Mat& f = frames[i];
+    if (f.size() != size || f.type() != CV_8UC3) {
+      throw DataError("frames_to_bytes: frame " + std::to_string(i) + " differs in size or type");
+    }
+    cv::Mat contiguous = f.isContinuous() ? f : f.clone();
+    auto hwc = torch::from_blob(contiguous.data, {size.height, size.width, 3}, torch::kUInt8);
+    out[static_cast<long>(i)].copy_(hwc.flip({2}).permute({2, 0, 1}));
+  }
+  return out;
+}
+
+torch::Tensor bytes_to_unit(const torch::Tensor& bytes) {
+  return bytes.to(torch::kFloat32).div(127.5).sub(1.0);
+}
+
 std::vector<cv::Mat> tensor_to_frames(const torch::Tensor& frames) {
   torch::Tensor batch = frames.dim() == 3 ? frames.unsqueeze(0) : frames;
   TORCH_CHECK(batch.dim() == 4 && batch.size(1) == 3, "tensor_to_frames: expected [T,3,H,W], got ",

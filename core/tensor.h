@@ -16,4 +16,9 @@ torch::Tensor frame_to_tensor(const cv::Mat& frame);
 // [3,H,W] or [T,3,H,W] in [-1,1] (RGB) → BGR CV_8UC3 frames (values clamped).
 std::vector<cv::Mat> tensor_to_frames(const torch::Tensor& frames);
 
+// Compact storage for frames held in memory (datasets): BGR frames → [T,3,H,W] uint8, RGB.
+torch::Tensor frames_to_bytes(const std::vector<cv::Mat>& frames);
+// uint8 [...,3,H,W] (RGB) → float in [-1,1], the tokenizer's input range.
+torch::Tensor bytes_to_unit(const torch::Tensor& bytes);
+
 }  // namespace wmfc

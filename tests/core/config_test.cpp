@@ -156,3 +156,10 @@ TEST(Config, ListOfMapsIsReadAndChecked) {
   EXPECT_EQ(error_of([&] { c.root().reject_unknown(); }),
             "s.yaml:3: scenarios[1].wieght: unknown key");
 }
+
+TEST(Config, DifferencesListChangedKeys) {
+  const auto diff = Config::differences("train: {lr: 0.1, epochs: 2}\ndata: {skip: 1}\n",
+                                        "train: {lr: 0.2, epochs: 4}\nloss: {w: 1}\ndata: {skip: 1}\n",
+                                        {"train.epochs"});
+  EXPECT_EQ(diff, (std::vector<std::string>{"loss.w: (absent) → 1", "train.lr: 0.1 → 0.2"}));
+}

@@ -1,0 +1,44 @@
+#include "cli/bench.h"
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <vector>
+
+#include "core/errors.h"
+
+namespace wmfc::cli {
+
+Timing time_calls(int repeats, const std::function<void()>& call) {
+  call();
+  std::vector<double> wall, cpu;
+  for (int i = 0; i < repeats; ++i) {
+    const std::clock_t cpu_start = std::clock();
+    const auto start = std::chrono::steady_clock::now();
+    call();
+    wall.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
+    cpu.push_back(1e3 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC);
+  }
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall.front(), wall[wall.size() / 2], cpu[cpu.size() / 2]};
+}
+
+std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
+                                                       const std::string& option) {
+  const auto x = text.find('x');
+  try {
+    std::size_t used_w = 0, used_h = 0;
+    if (x != std::string::npos) {
+      const std::int64_t w = std::stoll(text.substr(0, x), &used_w);
+      const std::int64_t h = std::stoll(text.substr(x + 1), &used_h);
+      if (used_w == x && used_h == text.size() - x - 1 && w > 0 && h > 0) return {w, h};
+    }
+  } catch (const std::exception&) {
+  }
+  throw UsageError(option + ": expected WIDTHxHEIGHT, got '" + text + "'");
+}
+
+}  // namespace wmfc::cli

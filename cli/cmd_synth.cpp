@@ -1,0 +1,177 @@
+// `wmfc synth`: the gauge-inspection simulator (experiments/synth), plus two helpers for
+// photo-backed scenes: `synth dials` finds the dial in each photo of a folder and writes the
+// CSV, `synth check-dials` draws a CSV's outlines on a contact sheet for checking by eye.
+#include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "core/artifacts.h"
+#include "core/config.h"
+#include "core/errors.h"
+#include "core/runtime.h"
+#include "experiments/synth/dataset.h"
+#include "experiments/synth/options.h"
+#include "experiments/synth/photos.h"
+
+namespace wmfc::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct SynthArgs {
+  std::string config = "experiments/synth.yaml";
+  std::string out;
+  std::int64_t seed = -1;
+  std::string scale;
+  std::string contact_sheet;
+  std::vector<std::string> set;
+};
+
+struct DialArgs {
+  std::string photos;
+  std::string out;
+  std::string circles;
+  std::string sheet;
+};
+
+void write_png(const fs::path& path, const cv::Mat& image) {
+  atomic_write_with(path, [&](const fs::path& tmp) {
+    if (!cv::imwrite(tmp.string(), image))
+      throw RuntimeError(path.string() + ": cannot write image");
+  });
+}
+
+void run_synth(const SynthArgs& a, const CLI::App& app) {
+  if (a.out.empty()) throw UsageError("synth: --out DIR is required");
+  if (app.count("--config") == 0 && !fs::exists(a.config)) {
+    throw UsageError("synth: no --config given and " + a.config +
+                     " is not here; run from the wmfc source folder or pass --config");
+  }
+  Config config = Config::load(a.config);
+  for (const auto& s : a.set)
+    config.set(s);
+  synth::SynthOptions options = synth::synth_options_from(config.root());
+  config.root().reject_unknown();
+  if (a.seed >= 0) options.seed = static_cast<std::uint64_t>(a.seed);
+  if (!a.scale.empty()) {
+    if (!options.scales.count(a.scale)) {
+      std::string names;
+      for (const auto& [n, _] : options.scales)
+        names += (names.empty() ? "" : "|") + n;
+      throw UsageError("--scale: unknown scale '" + a.scale + "' (" + names + ")");
+    }
+    options.scale = a.scale;
+  }
+  const synth::RenderOptions render = options.render_for_scale();
+  spdlog::info("synth: scale {} ({} videos, {}x{} at {} fps, {} s), seed {}, photo share {}",
+               options.scale, options.selected_scale().total(), render.frame.width,
+               render.frame.height, render.fps, render.duration_s, options.seed,
+               options.photos.fraction);
+  const synth::DatasetSummary s =
+      synth::generate_dataset(options, a.out, threads_in_use(), a.contact_sheet);
+  const Manifest m = load_manifest(fs::path(a.out) / "manifest.yaml");
+  std::printf(
+      "wrote %d videos (%d frames) to %s in %.1f s; %d photo-backed, %d photo draws fell back to "
+      "procedural scenes\n",
+      s.videos, s.frames, a.out.c_str(), s.seconds, s.photo_backed, s.photo_fallbacks);
+  std::printf("%s", m.counts_table().c_str());
+  for (const auto& [name, n] : s.per_scenario)
+    std::printf("  %-12s %d\n", name.c_str(), n);
+  if (!a.contact_sheet.empty()) std::printf("contact sheet: %s\n", a.contact_sheet.c_str());
+}
+
+void run_dials(const DialArgs& a) {
+  const fs::path folder(a.photos);
+  if (!fs::is_directory(folder)) throw DataError(folder.string() + ": photo folder not found");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(folder)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png"))
+      files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw DataError(folder.string() + ": no .jpg/.png photos");
+  std::vector<synth::PhotoDial> found;
+  std::string missing;
+  for (const auto& f : files) {
+    const cv::Mat image = cv::imread(f.string(), cv::IMREAD_COLOR);
+    if (image.empty()) throw DataError(f.string() + ": cannot decode photo");
+    const auto dial = synth::detect_dial(image);
+    if (!dial) {
+      missing += "# " + f.filename().string() + ": no dial found, annotate by hand\n";
+      spdlog::warn("{}: no dial found", f.string());
+      continue;
+    }
+    synth::PhotoDial p;
+    p.file = f.filename().string();
+    p.path = f;
+    p.size = image.size();
+    p.dial = *dial;
+    found.push_back(p);
+  }
+  atomic_write_text(a.out, synth::photo_csv(found) + missing);
+  std::printf("%s: dial outlines of %zu of %zu photos\n", a.out.c_str(), found.size(),
+              files.size());
+  if (!a.sheet.empty()) {
+    write_png(a.sheet, synth::photo_sheet(found));
+    std::printf("sheet: %s\n", a.sheet.c_str());
+  }
+}
+
+void run_check_dials(const DialArgs& a) {
+  const fs::path folder(a.photos);
+  const fs::path circles = a.circles.empty() ? folder / "dials.csv" : fs::path(a.circles);
+  const synth::PhotoLibrary library =
+      synth::load_photo_library(folder, circles, "photos", "--circles");
+  std::printf("%s: %zu photos, every outline inside its image\n", circles.string().c_str(),
+              library.photos.size());
+  if (!a.sheet.empty()) {
+    write_png(a.sheet, synth::photo_sheet(library.photos));
+    std::printf("sheet: %s\n", a.sheet.c_str());
+  }
+}
+
+}  // namespace
+
+void add_synth_command(CLI::App& app, Registry& registry) {
+  static SynthArgs args;
+  static DialArgs dials;
+  static DialArgs check;
+  static CLI::App* synth = nullptr;
+  synth = registry.add(
+      app, "synth",
+      "generate the simulated gauge-inspection data set (videos, manifest, ground truth)",
+      [] { run_synth(args, *synth); });
+  synth->add_option("--config", args.config, "simulator config (section `synth`)");
+  synth->add_option("--out", args.out, "output folder (replaced only when complete)");
+  synth->add_option("--seed", args.seed, "global seed (-1 = the config's `seed`)");
+  synth->add_option("--scale", args.scale,
+                    "data-set size: micro|quick|paper (empty = synth.scale)");
+  synth->add_option("--contact-sheet", args.contact_sheet,
+                    "also write a PNG of first/middle/last frames of a few videos per scenario");
+  synth->add_option("--set", args.set, "override a config key, e.g. synth.photos.fraction=0")
+      ->take_all();
+
+  CLI::App* d =
+      registry.add(*synth, "dials", "find the dial in each photo of a folder and write the CSV",
+                   [] { run_dials(dials); });
+  d->add_option("photos", dials.photos, "folder of .jpg/.png photos")->required();
+  d->add_option("--out", dials.out, "CSV to write (file,cx,cy,rx,ry,angle_deg)")->required();
+  d->add_option("--sheet", dials.sheet, "also write a PNG with the found outlines drawn");
+
+  CLI::App* c =
+      registry.add(*synth, "check-dials", "validate a photo folder's dial CSV and draw it",
+                   [] { run_check_dials(check); });
+  c->add_option("photos", check.photos, "folder of photos")->required();
+  c->add_option("--circles", check.circles, "dial CSV (empty = PHOTOS/dials.csv)");
+  c->add_option("--sheet", check.sheet, "PNG with the outlines drawn");
+}
+
+}  // namespace wmfc::cli

@@ -1,0 +1,65 @@
+# The gauge-inspection simulator: `wmfc synth --config experiments/synth.yaml --out DIR`.
+# docs/simulator.md explains every key; values here are the defaults.
+seed: 20240611
+
+synth:
+  scale: paper                  # paper (257 videos) | quick (30) | micro (9 short ones)
+  resolution: [640, 360]        # [1200, 700] is the paper's camera
+  fps: 10
+  duration_s: 10
+  video_format: mp4             # mp4 | avi | png (a folder of frames per video)
+  severity_exponent: 2          # severity = u^2, u uniform: subtle cases are common
+  wide_angle_max_deg: 75        # view angle of the most severe wide_angle video
+  contact_sheet_videos: 3       # videos per scenario on --contact-sheet
+
+  scenarios:                    # failure / OOD videos cycle through these lists
+    failure: [out_of_view, occlusion, wide_angle]
+    ood: [shadow, glare, blur, low_light]
+
+  photos:                       # photo-backed scenes; relative paths are from this file
+    folder: assets/real-gauges
+    circles: assets/real-gauges/dials.csv
+    fraction: 0.3               # share of videos drawn on a real photo (0 = procedural only)
+
+  onset:                        # when an observer can tell the class (fractions of frame height)
+    central_fraction: 0.15      # success: dial centre this close to the frame centre,
+    readable_size: 0.15         #   dial radius at least this,
+    edge_margin: 0.02           #   whole dial inside the frame with this margin,
+    success_max_angle_deg: 35   #   and seen at no more than this angle
+    hidden_fraction: 0.10       # out_of_view: PTZ at its end stop, more than this of the dial outside
+    occluded_fraction: 0.20     # occlusion: this much of the dial covered ...
+    needle_occluded_fraction: 0.5  # ... or this much of the needle
+    wide_angle_deg: 45          # wide_angle: view angle at least this
+    ood_strength: 0.25          # OOD: perturbation strength at least this
+    judge_visible: 0.5          # dial fraction in view needed to judge occlusion/angle/shadow/glare
+
+  nuisance:                     # on every video, whatever its class
+    read_noise_min: 1.0         # sensor noise std (8-bit levels at 360 px height)
+    read_noise_max: 4.0
+    jpeg_rate: 0.5              # share of videos JPEG-compressed before the mp4 encoder (all are mp4)
+    jpeg_quality_min: 40        # their JPEG quality range (max 0 = never)
+    jpeg_quality_max: 90
+    exposure_drift: 0.08        # slow auto-exposure drift amplitude
+    vignette_max: 0.35
+    minor_occluder_rate: 0.2    # small object near the dial covering < 6 % of it
+    background_shadow_rate: 0.15  # a shadow crossing the scene but not the dial
+    motion_blur: true           # blur from camera motion within the exposure
+
+  scales:
+    paper:
+      train: {success: 14, failure: 14}
+      val:   {success: 6,  failure: 6}
+      calib: {success: 45, failure: 37}
+      test:  {success: 45, failure: 37, ood: 53}
+    quick:
+      train: {success: 2, failure: 3}
+      val:   {success: 1, failure: 1}
+      calib: {success: 5, failure: 4}
+      test:  {success: 5, failure: 4, ood: 5}
+    micro:
+      duration_s: 2
+      resolution: [320, 180]
+      train: {success: 1, failure: 1}
+      val:   {success: 1, failure: 1}
+      calib: {success: 1, failure: 1}
+      test:  {success: 1, failure: 1, ood: 1}

@@ -1,0 +1,277 @@
+#include "experiments/synth/dataset.h"
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "core/video.h"
+#include "experiments/synth/random.h"
+
+namespace wmfc::synth {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Removes a folder when the scope is left without `keep()` (a failed or interrupted run).
+class TempFolder {
+ public:
+  explicit TempFolder(fs::path path) : path_(std::move(path)) {}
+  ~TempFolder() {
+    if (path_.empty()) return;
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  void keep() { path_.clear(); }
+
+ private:
+  fs::path path_;
+};
+
+// OpenCV's own thread pool would fight the video workers for the same cores.
+class OpenCvThreads {
+ public:
+  explicit OpenCvThreads(int n) : previous_(cv::getNumThreads()) { cv::setNumThreads(n); }
+  ~OpenCvThreads() { cv::setNumThreads(previous_); }
+
+ private:
+  int previous_;
+};
+
+std::string truth_csv(const std::vector<FrameTruth>& truth) {
+  std::string out =
+      "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,perturbation,"
+      "dial_x,dial_y,dial_radius,dial_inside,at_limit\n";
+  char line[256];
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    const FrameTruth& f = truth[k];
+    std::snprintf(line, sizeof(line), "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d\n", k, f.t,
+                  f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction, f.view_angle_deg,
+                  f.perturbation, f.dial_center.x, f.dial_center.y, f.dial_radius, f.dial_inside ? 1 : 0,
+                  f.at_limit ? 1 : 0);
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
+  const ScaleOptions& scale = options.selected_scale();
+  std::vector<PlannedVideo> out;
+  int index = 0;
+  std::size_t failures = 0, oods = 0;
+  for (int split = 0; split < 4; ++split) {
+    const SplitCounts& c = scale.splits[static_cast<std::size_t>(split)];
+    const int counts[3] = {c.success, c.failure, c.ood};
+    for (int cls = 0; cls < 3; ++cls) {
+      for (int i = 0; i < counts[cls]; ++i) {
+        PlannedVideo v;
+        v.split = static_cast<Split>(split);
+        v.video_class = static_cast<VideoClass>(cls);
+        if (cls == 0) {
+          v.spec.scenario = Scenario::kSuccess;
+        } else if (cls == 1) {
+          v.spec.scenario = options.failure_scenarios[failures++ % options.failure_scenarios.size()];
+        } else {
+          v.spec.scenario = options.ood_scenarios[oods++ % options.ood_scenarios.size()];
+        }
+        v.spec.seed = mix_seed(options.seed, static_cast<std::uint64_t>(index));
+        Rng draw(mix_seed(v.spec.seed, 0x5e7e));
+        const double u = draw.uniform();
+        v.spec.severity = cls == 0 ? 0.0 : std::pow(u, options.severity_exponent);
+        v.spec.photo_backed = options.photos.fraction > 0 && draw.chance(options.photos.fraction) &&
+                              v.spec.scenario != Scenario::kWideAngle;
+        char id[32];
+        std::snprintf(id, sizeof(id), "v%03d", index);
+        v.spec.id = id;
+        out.push_back(v);
+        ++index;
+      }
+    }
+  }
+  return out;
+}
+
+cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
+  const int per_row = 2, label = 18, gap = 6;
+  int tile_height = tile_width * 9 / 16;
+  if (!videos.empty() && !videos.front().frames.empty()) {
+    const cv::Mat& f = videos.front().frames.front();
+    tile_height = tile_width * f.rows / std::max(1, f.cols);
+  }
+  const int row_width = 3 * tile_width + 2;
+  const int rows = std::max(1, static_cast<int>((videos.size() + per_row - 1) / per_row));
+  cv::Mat sheet(rows * (tile_height + label + gap), per_row * (row_width + gap), CV_8UC3, cv::Scalar(32, 32, 32));
+  for (std::size_t i = 0; i < videos.size(); ++i) {
+    const SheetVideo& v = videos[i];
+    const int x0 = static_cast<int>(i % per_row) * (row_width + gap);
+    const int y0 = static_cast<int>(i / per_row) * (tile_height + label + gap);
+    char text[256];
+    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", v.id.c_str(), v.scenario.c_str(), v.severity,
+                  v.onset_s, v.scene.c_str());
+    cv::putText(sheet, text, cv::Point(x0 + 3, y0 + 13), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(230, 230, 230), 1,
+                cv::LINE_AA);
+    for (std::size_t k = 0; k < v.frames.size() && k < 3; ++k) {
+      cv::Mat tile;
+      cv::resize(v.frames[k], tile, cv::Size(tile_width, tile_height), 0, 0, cv::INTER_AREA);
+      tile.copyTo(sheet(cv::Rect(x0 + static_cast<int>(k) * (tile_width + 1), y0 + label, tile_width, tile_height)));
+    }
+  }
+  return sheet;
+}
+
+DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out_arg, int threads,
+                                const fs::path& sheet_path) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<PlannedVideo> plan = plan_dataset(options);
+  const RenderOptions render = options.render_for_scale();
+  std::optional<PhotoLibrary> photos;
+  if (options.photos.fraction > 0) photos = load_photo_library(options.photos.folder, options.photos.circles);
+
+  fs::path out = fs::absolute(out_arg).lexically_normal();
+  if (out.filename().empty()) out = out.parent_path();
+  if (fs::exists(out)) {
+    if (!fs::is_directory(out)) throw UsageError(out.string() + ": exists and is not a folder");
+    if (!fs::is_empty(out) && !fs::exists(out / "manifest.yaml")) {
+      throw UsageError(out.string() + ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
+    }
+  }
+  const fs::path parent = out.parent_path();
+  fs::create_directories(parent);
+  const std::string tag = std::to_string(static_cast<long>(::getpid()));
+  const fs::path tmp = parent / ("." + out.filename().string() + ".synth-partial-" + tag);
+  fs::remove_all(tmp);
+  fs::create_directories(tmp / "videos");
+  fs::create_directories(tmp / "truth");
+  TempFolder guard(tmp);
+
+  // A few videos per scenario go on the contact sheet.
+  std::vector<int> sheet_slot(plan.size(), -1);
+  std::map<Scenario, int> taken;
+  int slots = 0;
+  if (!sheet_path.empty()) {
+    for (Scenario s : {Scenario::kSuccess, Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle,
+                       Scenario::kShadow, Scenario::kGlare, Scenario::kBlur, Scenario::kLowLight}) {
+      for (std::size_t i = 0; i < plan.size(); ++i) {
+        if (plan[i].spec.scenario == s && taken[s] < options.contact_sheet_videos) {
+          sheet_slot[i] = slots++;
+          ++taken[s];
+        }
+      }
+    }
+  }
+  std::vector<SheetVideo> sheet(static_cast<std::size_t>(slots));
+
+  Manifest manifest;
+  manifest.videos.resize(plan.size());
+  std::vector<std::string> scene_rows(plan.size());
+  std::vector<int> photo_used(plan.size(), 0);
+  DatasetSummary summary;
+  {
+    OpenCvThreads single(1);
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const int workers = std::max(1, std::min(static_cast<int>(plan.size()), threads > 0 ? threads : static_cast<int>(hw)));
+    std::atomic<std::size_t> next{0};
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;
+    std::mutex mutex;
+    Progress progress("synth", static_cast<std::int64_t>(plan.size()), "videos");
+    auto work = [&] {
+      while (!failed) {
+        const std::size_t i = next++;
+        if (i >= plan.size()) break;
+        try {
+          const PlannedVideo& p = plan[i];
+          RenderedVideo video = render_video(p.spec, render, photos ? &*photos : nullptr);
+          const std::string rel = "videos/" + p.spec.id + options.video_extension;
+          write_video(tmp / rel, video.frames, render.fps);
+          atomic_write_text(tmp / "truth" / (p.spec.id + ".csv"), truth_csv(video.truth));
+          ManifestEntry e;
+          e.id = p.spec.id;
+          e.relative_path = rel;
+          e.path = out / rel;
+          e.video_class = p.video_class;
+          e.split = p.split;
+          e.fps = render.fps;
+          e.onset_s = video.onset_s;
+          e.scenario = to_string(p.spec.scenario);
+          e.severity = p.video_class == VideoClass::kSuccess ? -1.0 : std::round(p.spec.severity * 1000) / 1000;
+          manifest.videos[i] = e;
+          scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," + (video.photo ? "1" : "0") + "," +
+                          std::to_string(video.attempts) + "\n";
+          photo_used[i] = video.photo ? 1 : (p.spec.photo_backed ? -1 : 0);
+          if (sheet_slot[i] >= 0) {
+            SheetVideo& s = sheet[static_cast<std::size_t>(sheet_slot[i])];
+            s.id = p.spec.id;
+            s.scenario = e.scenario;
+            s.severity = p.spec.severity;
+            s.onset_s = video.onset_s;
+            s.scene = video.scene;
+            const std::size_t n = video.frames.size();
+            s.frames = {video.frames.front().clone(), video.frames[n / 2].clone(), video.frames.back().clone()};
+          }
+          std::lock_guard<std::mutex> lock(mutex);
+          summary.frames += static_cast<int>(video.truth.size());
+          progress.advance();
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (!error) error = std::current_exception();
+          failed = true;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+    progress.finish();
+  }
+
+  save_manifest(manifest, tmp / "manifest.yaml");
+  std::string scenes = "id,scenario,scene,photo,draws\n";
+  for (const auto& row : scene_rows) scenes += row;
+  atomic_write_text(tmp / "scenes.csv", scenes);
+
+  // Swap the finished folder in.
+  if (fs::exists(out)) {
+    const fs::path old = parent / ("." + out.filename().string() + ".synth-old-" + tag);
+    fs::remove_all(old);
+    fs::rename(out, old);
+    fs::rename(tmp, out);
+    fs::remove_all(old);
+  } else {
+    fs::rename(tmp, out);
+  }
+  guard.keep();
+
+  if (!sheet_path.empty()) {
+    const cv::Mat image = contact_sheet(sheet);
+    atomic_write_with(sheet_path, [&](const fs::path& t) {
+      if (!cv::imwrite(t.string(), image)) throw RuntimeError(sheet_path.string() + ": cannot write contact sheet");
+    });
+  }
+  summary.videos = static_cast<int>(plan.size());
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    summary.photo_backed += photo_used[i] == 1 ? 1 : 0;
+    summary.photo_fallbacks += photo_used[i] == -1 ? 1 : 0;
+    ++summary.per_scenario[to_string(plan[i].spec.scenario)];
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+}  // namespace wmfc::synth

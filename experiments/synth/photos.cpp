@@ -1,0 +1,260 @@
+#include "experiments/synth/photos.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "core/errors.h"
+
+namespace wmfc::synth {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream in(line);
+  for (std::string field; std::getline(in, field, ',');) out.push_back(trim(field));
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+std::string format(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+// Half extents of the axis-aligned box around a rotated ellipse.
+cv::Point2d half_extent(const Ellipse& e) {
+  const double c = std::cos(e.angle), s = std::sin(e.angle);
+  return {std::sqrt(e.rx * e.rx * c * c + e.ry * e.ry * s * s),
+          std::sqrt(e.rx * e.rx * s * s + e.ry * e.ry * c * c)};
+}
+
+// Distance of a point from an ellipse's outline, measured along its radius (pixels).
+double outline_residual(const cv::RotatedRect& e, const cv::Point2f& p) {
+  const double a = e.angle * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+  const double dx = p.x - e.center.x, dy = p.y - e.center.y;
+  const double x = (ca * dx + sa * dy) / (0.5 * e.size.width);
+  const double y = (-sa * dx + ca * dy) / (0.5 * e.size.height);
+  return std::abs(std::sqrt(x * x + y * y) - 1.0) * 0.25 * (e.size.width + e.size.height);
+}
+
+}  // namespace
+
+PhotoLibrary load_photo_library(const fs::path& folder, const fs::path& circles,
+                                const std::string& folder_key, const std::string& csv_key) {
+  if (!fs::is_directory(folder)) {
+    throw DataError(folder.string() + ": photo folder not found (" + folder_key + ")");
+  }
+  if (!fs::is_regular_file(circles)) {
+    throw DataError(folder.string() + ": photo folder has no dial CSV: " + circles.string() +
+                    " not found (" + csv_key + ")");
+  }
+  std::ifstream in(circles);
+  if (!in) throw DataError(circles.string() + ": cannot read dial CSV (" + csv_key + ")");
+
+  PhotoLibrary library;
+  library.folder = folder;
+  library.circles = circles;
+  std::set<std::string> seen;
+  int columns = 0;
+  int line_no = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    const std::string text = trim(line);
+    if (text.empty() || text[0] == '#') continue;
+    const std::string where = circles.string() + ":" + std::to_string(line_no) + ": ";
+    const auto fields = split_csv(text);
+    if (columns == 0) {
+      if (text == "file,cx,cy,r") {
+        columns = 4;
+      } else if (text == "file,cx,cy,rx,ry,angle_deg") {
+        columns = 6;
+      } else {
+        throw DataError(where + "header must be 'file,cx,cy,r' or 'file,cx,cy,rx,ry,angle_deg', got '" +
+                        text + "'");
+      }
+      continue;
+    }
+    if (static_cast<int>(fields.size()) != columns) {
+      throw DataError(where + "expected " + std::to_string(columns) + " fields, got " +
+                      std::to_string(fields.size()));
+    }
+    static const char* kNames[] = {"file", "cx", "cy", "rx", "ry", "angle_deg"};
+    auto number = [&](int i, const char* name) {
+      try {
+        std::size_t used = 0;
+        const double v = std::stod(fields[static_cast<std::size_t>(i)], &used);
+        if (used != fields[static_cast<std::size_t>(i)].size() || !std::isfinite(v)) throw 0;
+        return v;
+      } catch (...) {
+        throw DataError(where + name + " must be a number, got '" +
+                        fields[static_cast<std::size_t>(i)] + "'");
+      }
+    };
+    PhotoDial photo;
+    photo.file = fields[0];
+    if (photo.file.empty()) throw DataError(where + "file is empty");
+    if (!seen.insert(photo.file).second) throw DataError(where + photo.file + " is listed twice");
+    photo.dial.center = {number(1, kNames[1]), number(2, kNames[2])};
+    if (columns == 4) {
+      photo.dial.rx = photo.dial.ry = number(3, "r");
+      if (!(photo.dial.rx > 0)) throw DataError(where + "r must be > 0, got " + fields[3]);
+    } else {
+      photo.dial.rx = number(3, kNames[3]);
+      photo.dial.ry = number(4, kNames[4]);
+      photo.dial.angle = number(5, kNames[5]) * M_PI / 180.0;
+      if (!(photo.dial.rx > 0)) throw DataError(where + "rx must be > 0, got " + fields[3]);
+      if (!(photo.dial.ry > 0)) throw DataError(where + "ry must be > 0, got " + fields[4]);
+    }
+    photo.path = folder / photo.file;
+    if (!fs::is_regular_file(photo.path)) {
+      throw DataError(where + "photo not found: " + photo.path.string());
+    }
+    const cv::Mat image = cv::imread(photo.path.string(), cv::IMREAD_COLOR);
+    if (image.empty()) throw DataError(photo.path.string() + ": cannot decode photo");
+    photo.size = image.size();
+    const cv::Point2d half = half_extent(photo.dial);
+    const cv::Point2d& c = photo.dial.center;
+    if (c.x - half.x < 0 || c.y - half.y < 0 || c.x + half.x > photo.size.width ||
+        c.y + half.y > photo.size.height) {
+      std::string circle = "cx " + format(c.x) + ", cy " + format(c.y);
+      circle += columns == 4 ? ", r " + format(photo.dial.rx)
+                             : ", rx " + format(photo.dial.rx) + ", ry " + format(photo.dial.ry);
+      throw DataError(where + photo.file + ": dial circle (" + circle + ") is not inside the " +
+                      std::to_string(photo.size.width) + "x" + std::to_string(photo.size.height) +
+                      " image");
+    }
+    const double minor = std::min(photo.dial.rx, photo.dial.ry);
+    photo.view_angle_deg = std::acos(minor / photo.dial.major()) * 180.0 / M_PI;
+    library.photos.push_back(std::move(photo));
+  }
+  if (columns == 0 || library.photos.empty()) {
+    throw DataError(circles.string() + ": lists no photos (" + csv_key + ")");
+  }
+  return library;
+}
+
+cv::Mat load_photo(const PhotoDial& photo) {
+  cv::Mat image = cv::imread(photo.path.string(), cv::IMREAD_COLOR);
+  if (image.empty()) throw DataError(photo.path.string() + ": cannot decode photo");
+  if (image.size() != photo.size) {
+    throw DataError(photo.path.string() + ": photo changed size since it was validated");
+  }
+  return image;
+}
+
+std::optional<Ellipse> detect_dial(const cv::Mat& image) {
+  cv::Mat grey;
+  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  constexpr double kScale = 0.5;
+  cv::Mat small;
+  cv::resize(grey, small, cv::Size(), kScale, kScale, cv::INTER_AREA);
+  cv::medianBlur(small, small, 5);
+  std::vector<cv::Vec3f> circles;
+  const int short_side = std::min(small.rows, small.cols);
+  cv::HoughCircles(small, circles, cv::HOUGH_GRADIENT, 1.5, short_side / 4.0, 120, 60,
+                   short_side / 10, static_cast<int>(short_side * 0.6));
+  if (circles.empty()) return std::nullopt;
+  const double cx = circles[0][0] / kScale, cy = circles[0][1] / kScale, r = circles[0][2] / kScale;
+
+  // Refine to an ellipse: on each ray the strongest radial gradient near the circle.
+  cv::Mat blurred, gx, gy;
+  cv::GaussianBlur(grey, blurred, cv::Size(0, 0), 2.0);
+  cv::Sobel(blurred, gx, CV_32F, 1, 0);
+  cv::Sobel(blurred, gy, CV_32F, 0, 1);
+  std::vector<cv::Point2f> points;
+  for (int k = 0; k < 180; ++k) {
+    const double theta = 2.0 * M_PI * k / 180.0, dx = std::cos(theta), dy = std::sin(theta);
+    double best = 40.0;  // weaker edges are texture, not the bezel
+    cv::Point2f best_point(-1, -1);
+    for (double rr = 0.8 * r; rr <= 1.25 * r; rr += 1.0) {
+      const int x = cvRound(cx + rr * dx), y = cvRound(cy + rr * dy);
+      if (x < 1 || y < 1 || x >= grey.cols - 1 || y >= grey.rows - 1) continue;
+      const double m = std::abs(gx.at<float>(y, x) * dx + gy.at<float>(y, x) * dy);
+      if (m > best) {
+        best = m;
+        best_point = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
+      }
+    }
+    if (best_point.x >= 0) points.push_back(best_point);
+  }
+  Ellipse out;
+  out.center = {cx, cy};
+  out.rx = out.ry = r;
+  if (points.size() < 20) return out;
+  cv::RotatedRect fit = cv::fitEllipse(points);
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    const double tolerance = std::max(3.0, 0.04 * r * (3.0 - 0.5 * iteration));
+    std::vector<cv::Point2f> kept;
+    for (const auto& p : points) {
+      if (outline_residual(fit, p) < tolerance) kept.push_back(p);
+    }
+    if (kept.size() < 20) break;
+    points = kept;
+    fit = cv::fitEllipse(points);
+  }
+  out.center = {fit.center.x, fit.center.y};
+  out.rx = 0.5 * fit.size.width;
+  out.ry = 0.5 * fit.size.height;
+  out.angle = fit.angle * M_PI / 180.0;
+  return out;
+}
+
+std::string photo_csv(const std::vector<PhotoDial>& photos) {
+  std::string out = "file,cx,cy,rx,ry,angle_deg\n";
+  char line[256];
+  for (const auto& p : photos) {
+    std::snprintf(line, sizeof(line), "%s,%.1f,%.1f,%.1f,%.1f,%.1f\n", p.file.c_str(),
+                  p.dial.center.x, p.dial.center.y, p.dial.rx, p.dial.ry,
+                  p.dial.angle * 180.0 / M_PI);
+    out += line;
+  }
+  return out;
+}
+
+cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns, int tile_width) {
+  const int tile_height = tile_width;  // square tiles hold portrait and landscape photos
+  const int n = static_cast<int>(photos.size());
+  const int rows = std::max(1, (n + columns - 1) / columns);
+  cv::Mat sheet(rows * tile_height, columns * tile_width, CV_8UC3, cv::Scalar(40, 40, 40));
+  for (int i = 0; i < n; ++i) {
+    const PhotoDial& p = photos[static_cast<std::size_t>(i)];
+    cv::Mat image = cv::imread(p.path.string(), cv::IMREAD_COLOR);
+    if (image.empty()) continue;
+    const int thickness = std::max(2, image.cols / 250);
+    std::vector<cv::Point> outline;
+    for (const auto& q : p.dial.outline(90)) outline.emplace_back(cvRound(q.x), cvRound(q.y));
+    cv::polylines(image, outline, true, cv::Scalar(0, 255, 0), thickness, cv::LINE_AA);
+    const cv::Point c(cvRound(p.dial.center.x), cvRound(p.dial.center.y));
+    cv::drawMarker(image, c, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6 * thickness, thickness);
+    const double s = std::min(1.0 * tile_width / image.cols, 1.0 * tile_height / image.rows);
+    cv::Mat tile;
+    cv::resize(image, tile, cv::Size(), s, s, cv::INTER_AREA);
+    cv::Mat cell = sheet(cv::Rect((i % columns) * tile_width, (i / columns) * tile_height,
+                                  tile_width, tile_height));
+    tile.copyTo(cell(cv::Rect((tile_width - tile.cols) / 2, (tile_height - tile.rows) / 2,
+                              tile.cols, tile.rows)));
+    char label[128];
+    std::snprintf(label, sizeof(label), "%s %.0fdeg", p.file.c_str(), p.view_angle_deg);
+    cv::putText(cell, label, cv::Point(4, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+  }
+  return sheet;
+}
+
+}  // namespace wmfc::synth

@@ -1,0 +1,89 @@
+#include "losses/perceptual.h"
+
+#include <string>
+
+#include "core/errors.h"
+
+namespace wmfc {
+
+torch::Tensor normalize_channels(const torch::Tensor& features) {
+  // LPIPS divides by (‖x‖ + 1e-10); clamping the norm instead keeps the gradient finite where a
+  // whole feature vector is zero (common after a ReLU) and differs by < 1e-10 elsewhere.
+  return torch::nn::functional::normalize(
+      features, torch::nn::functional::NormalizeFuncOptions().p(2).dim(1).eps(1e-10));
+}
+
+torch::Tensor lpips_distance(const std::vector<torch::Tensor>& a,
+                             const std::vector<torch::Tensor>& b,
+                             const std::vector<torch::Tensor>& weights) {
+  if (a.size() != b.size() || a.empty() || (!weights.empty() && weights.size() != a.size())) {
+    throw RuntimeError(
+        "lpips distance: expected the same number of feature maps for both images "
+        "(and of weights), got " +
+        std::to_string(a.size()) + ", " + std::to_string(b.size()) + " and " +
+        std::to_string(weights.size()));
+  }
+  torch::Tensor total;
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    if (a[l].dim() != 4 || a[l].sizes() != b[l].sizes()) {
+      throw RuntimeError("lpips distance: feature maps " + std::to_string(l) +
+                         " differ in shape or are not [B,C,H,W]");
+    }
+    torch::Tensor diff = (normalize_channels(a[l]) - normalize_channels(b[l])).square();
+    if (!weights.empty()) diff = diff * weights[l].view({1, -1, 1, 1});
+    const torch::Tensor layer = diff.sum(1).mean(std::vector<std::int64_t>{1, 2});
+    total = total.defined() ? total + layer : layer;
+  }
+  return total;
+}
+
+PerceptualLossImpl::PerceptualLossImpl(PerceptualLossOptions options,
+                                       std::shared_ptr<Tokenizer> tokenizer)
+    : options_(std::move(options)), tokenizer_(std::move(tokenizer)) {
+  if (options_.backend() == PerceptualBackend::kTokenizer) {
+    if (!tokenizer_) {
+      throw RuntimeError("perceptual loss: the tokenizer backend needs the frozen tokenizer");
+    }
+    return;
+  }
+  if (options_.lpips_weights().empty()) {
+    throw DataError(
+        "perceptual loss: the lpips backend needs a weights file "
+        "(loss.perceptual.lpips_weights; convert the public LPIPS weights with "
+        "scripts/convert_lpips_weights.py, see docs/losses.md)");
+  }
+  lpips = register_module("lpips", Lpips(LpipsOptions().net(options_.lpips_net())));
+  load_lpips_weights(lpips, options_.lpips_weights());
+}
+
+std::string PerceptualLossImpl::name() const {
+  if (options_.backend() == PerceptualBackend::kTokenizer) {
+    return "tokenizer (" + tokenizer_->backend() + ")";
+  }
+  return "lpips (" + options_.lpips_net() + ")";
+}
+
+std::vector<torch::Tensor> PerceptualLossImpl::features(const torch::Tensor& images) {
+  if (options_.backend() == PerceptualBackend::kTokenizer)
+    return tokenizer_->encoder_features(images);
+  return lpips->taps(images);
+}
+
+torch::Tensor PerceptualLossImpl::forward(const torch::Tensor& pred, const torch::Tensor& target) {
+  if (pred.sizes() != target.sizes()) {
+    throw RuntimeError("perceptual loss: prediction and target differ in shape");
+  }
+  std::vector<torch::Tensor> target_features;
+  {
+    // A data target needs no graph; one that requires grad (tests, other uses) keeps it.
+    torch::AutoGradMode grad_mode(torch::GradMode::is_enabled() && target.requires_grad());
+    target_features = features(target);
+  }
+  const std::vector<torch::Tensor> pred_features = features(pred);
+  if (options_.backend() == PerceptualBackend::kTokenizer) {
+    return lpips_distance(pred_features, target_features);
+  }
+  return lpips_distance(pred_features, target_features, lpips->channel_weights());
+}
+
+}  // namespace wmfc

@@ -1,0 +1,65 @@
+// Perceptual distance LPIPS(x̂_{t+1}, x_{t+1}) of L_hyb (DESIGN §4), two backends:
+//   tokenizer (default)  LPIPS-style distance on the frozen tokenizer's encoder stages with
+//                        uniform weights (LPIPS's `lpips=False` variant); needs no ImageNet
+//                        weights.
+//   lpips                AlexNet or VGG16 trunk with the LPIPS v0.1 lin layers, weights from a file
+//                        the user supplies (losses/lpips.h, docs/losses.md).
+// name() says which one is in use; every log and report shows it.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "losses/lpips.h"
+#include "models/tokenizer.h"
+
+namespace wmfc {
+
+// Features unit-normalised over channels (dim 1): x / max(‖x‖₂, 1e-10), so a zero feature
+// vector stays zero and has a finite gradient.
+torch::Tensor normalize_channels(const torch::Tensor& features);
+
+// Zhang et al. 2018, eq. 1: d = Σ_l mean_hw Σ_c w_lc (x̂_lhwc − ŷ_lhwc)² over unit-normalised
+// feature maps a[l], b[l] ([B,C_l,H_l,W_l]); `weights[l]` is [C_l], empty → all ones. → [B].
+torch::Tensor lpips_distance(const std::vector<torch::Tensor>& a,
+                             const std::vector<torch::Tensor>& b,
+                             const std::vector<torch::Tensor>& weights = {});
+
+enum class PerceptualBackend { kTokenizer, kLpips };
+
+struct PerceptualLossOptions {
+  TORCH_ARG(PerceptualBackend, backend) = PerceptualBackend::kTokenizer;
+  TORCH_ARG(std::string, lpips_net) = "alex";            // lpips backend: "alex" | "vgg"
+  TORCH_ARG(std::filesystem::path, lpips_weights) = {};  // lpips backend: the converted weights
+};
+
+class PerceptualLossImpl : public torch::nn::Module {
+ public:
+  // The tokenizer backend uses `tokenizer` (RuntimeError when null); the lpips backend loads its
+  // weights file (DataError as load_lpips_weights) and ignores `tokenizer`.
+  explicit PerceptualLossImpl(PerceptualLossOptions options = {},
+                              std::shared_ptr<Tokenizer> tokenizer = nullptr);
+
+  // pred, target: [B,3,H,W] in [-1,1] → [B], ≥ 0, 0 when pred == target, symmetric.
+  // Differentiable w.r.t. both (a target that does not require grad builds no graph).
+  // Tokenizer backend: H, W multiples of 16; lpips: H, W ≥ 32.
+  torch::Tensor forward(const torch::Tensor& pred, const torch::Tensor& target);
+
+  // "tokenizer (native)" or "lpips (alex)".
+  std::string name() const;
+  const PerceptualLossOptions& options() const { return options_; }
+
+  Lpips lpips{nullptr};  // lpips backend only
+
+ private:
+  std::vector<torch::Tensor> features(const torch::Tensor& images);
+  PerceptualLossOptions options_;
+  std::shared_ptr<Tokenizer> tokenizer_;
+};
+TORCH_MODULE(PerceptualLoss);
+
+}  // namespace wmfc

@@ -1,0 +1,33 @@
+// Building blocks shared by the native tokenizer and the latent world model.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+
+namespace wmfc {
+
+struct ResidualBlockOptions {
+  explicit ResidualBlockOptions(std::int64_t channels) : channels_(channels) {}
+  TORCH_ARG(std::int64_t, channels);
+  // Scale of the second convolution's initial weights; 0 makes the block start as the identity.
+  TORCH_ARG(double, init_scale) = 0.1;
+};
+
+// Pre-activation residual block without normalisation (cheap on CPU):
+//   y = x + conv2(silu(conv1(silu(x)))),  both convolutions 3x3, same width, [B,C,H,W] → [B,C,H,W].
+class ResidualBlockImpl : public torch::nn::Module {
+ public:
+  explicit ResidualBlockImpl(const ResidualBlockOptions& options);
+  torch::Tensor forward(const torch::Tensor& x);
+
+  ResidualBlockOptions options;
+  torch::nn::Conv2d conv1{nullptr};
+  torch::nn::Conv2d conv2{nullptr};
+};
+TORCH_MODULE(ResidualBlock);
+
+// A 3x3 "same" convolution from `in` to `out` channels.
+torch::nn::Conv2d conv3x3(std::int64_t in, std::int64_t out);
+
+}  // namespace wmfc

@@ -1,0 +1,43 @@
+#include "models/tokenizer.h"
+
+#include <algorithm>
+
+#include "core/errors.h"
+
+namespace wmfc {
+namespace {
+
+std::int64_t nearest_multiple(std::int64_t v) {
+  return std::max(kTokenizerStride,
+                  (v + kTokenizerStride / 2) / kTokenizerStride * kTokenizerStride);
+}
+
+}  // namespace
+
+void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who) {
+  if (height > 0 && width > 0 && height % kTokenizerStride == 0 && width % kTokenizerStride == 0) {
+    return;
+  }
+  throw DataError(who + ": image size " + std::to_string(width) + "x" + std::to_string(height) +
+                  " (width x height) is not divisible by 16; use a resolution whose width and "
+                  "height are multiples of 16, e.g. " +
+                  std::to_string(nearest_multiple(width)) + "x" +
+                  std::to_string(nearest_multiple(height)));
+}
+
+void check_tokenizer_images(const torch::Tensor& images, const std::string& who) {
+  if (images.dim() != 4 || images.size(1) != 3) {
+    throw DataError(who + ": expected images [B,3,H,W], got " + c10::str(images.sizes()));
+  }
+  check_tokenizer_size(images.size(2), images.size(3), who);
+}
+
+void check_tokenizer_latents(const torch::Tensor& latents, std::int64_t channels,
+                             const std::string& who) {
+  if (latents.dim() != 4 || latents.size(1) != channels) {
+    throw DataError(who + ": expected latents [B," + std::to_string(channels) + ",h,w], got " +
+                    c10::str(latents.sizes()));
+  }
+}
+
+}  // namespace wmfc

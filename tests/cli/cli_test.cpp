@@ -1,0 +1,51 @@
+// The `wmfc` binary: help, version, info, and how errors reach the user.
+#include <gtest/gtest.h>
+
+#include "tests/cli/run_wmfc.h"
+#include "tests/core/test_util.h"
+
+using wmfc::test::run_wmfc;
+using wmfc::test::TempDir;
+
+TEST(Cli, VersionAndHelpListEveryDefault) {
+  auto version = run_wmfc("--version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.output.rfind("wmfc ", 0), 0u) << version.output;
+  auto help = run_wmfc("train --help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.output.find("--resume"), std::string::npos) << help.output;
+  EXPECT_NE(run_wmfc("--help").output.find("--threads INT:NONNEGATIVE=0"), std::string::npos);
+}
+
+TEST(Cli, InfoReportsThreadsAndOpenBlas) {
+  auto info = run_wmfc("info --threads 2");
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  EXPECT_NE(info.output.find("threads     2"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("OpenBLAS"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("FFMPEG"), std::string::npos) << info.output;
+}
+
+TEST(Cli, UnknownOptionIsUsageError) {
+  auto r = run_wmfc("info --frobnicate");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("wmfc: error: "), std::string::npos) << r.output;
+}
+
+TEST(Cli, BadConfigIsOneLineWithFileLineAndKey) {
+  TempDir dir;
+  const auto config = dir.write("bad.yaml", "data:\n  manifest: m.yaml\ntrain:\n  lr: -1\n");
+  auto r = run_wmfc("train -c " + config.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "wmfc: error: " + config.string() + ":4: train.lr: must be > 0, got -1\n");
+
+  const auto typo = dir.write("typo.yaml", "data:\n  manifest: m.yaml\ntrian:\n  lr: 1\n");
+  r = run_wmfc("train -c " + typo.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "wmfc: error: " + typo.string() + ":3: trian: unknown key\n");
+}
+
+TEST(Cli, MissingManifestIsDataError) {
+  auto r = run_wmfc("manifest check /no/such/manifest.yaml");
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.output, "wmfc: error: /no/such/manifest.yaml: manifest not found\n");
+}

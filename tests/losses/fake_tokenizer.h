@@ -1,0 +1,57 @@
+// A stand-in for the frozen tokenizer in loss tests: fixed, seeded random convolutions with
+// downsampling (H/2, H/4, H/8 stages, then H/16 latents), smooth activations so that finite
+// differences are valid, and no trainable parameters.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "models/tokenizer.h"
+
+namespace wmfc::testing {
+
+class FakeTokenizer final : public Tokenizer {
+ public:
+  explicit FakeTokenizer(torch::Dtype dtype = torch::kFloat32, std::uint64_t seed = 7) {
+    torch::manual_seed(seed);
+    const std::vector<std::int64_t> widths{3, 8, 16, 16};
+    for (std::size_t i = 0; i + 1 < widths.size(); ++i) {
+      torch::Tensor w = torch::randn({widths[i + 1], widths[i], 3, 3}) / (3.0 * widths[i]);
+      weights_.push_back(w.to(dtype));
+    }
+    to_latent_ = (torch::randn({4, 16, 2, 2}) / 8.0).to(dtype);
+  }
+
+  torch::Tensor encode(const torch::Tensor& images) override {
+    return torch::conv2d(encoder_features(images).back(), to_latent_, {}, 2);
+  }
+  torch::Tensor decode(const torch::Tensor& latents) override {
+    return torch::upsample_nearest2d(latents.narrow(1, 0, 3),
+                                     {latents.size(2) * 16, latents.size(3) * 16});
+  }
+  std::vector<torch::Tensor> encoder_features(const torch::Tensor& images) override {
+    std::vector<torch::Tensor> out;
+    torch::Tensor h = images;
+    for (const auto& w : weights_) {
+      h = torch::tanh(torch::conv2d(h, w, {}, 2, 1));
+      out.push_back(h);
+    }
+    return out;
+  }
+  LatentShape latent_shape(std::int64_t height, std::int64_t width) const override {
+    return {4, height / 16, width / 16};
+  }
+  std::string content_hash() const override { return "0000000000000000"; }
+  std::string backend() const override { return "fake"; }
+  std::string description() const override { return "fake tokenizer for tests"; }
+  torch::Device device() const override { return torch::kCPU; }
+  void to(torch::Device) override {}
+
+ private:
+  std::vector<torch::Tensor> weights_;
+  torch::Tensor to_latent_;
+};
+
+}  // namespace wmfc::testing

@@ -1,0 +1,106 @@
+#include "training/pair_dataset.h"
+
+#include <gtest/gtest.h>
+
+#include "core/errors.h"
+#include "tests/core/test_util.h"
+
+using wmfc::test::error_of;
+
+namespace {
+
+wmfc::VideoSample video(const std::string& id, std::int64_t frames, float offset) {
+  wmfc::VideoSample v;
+  v.id = id;
+  // Latent of frame t is filled with offset + t: every pair is identifiable.
+  v.latents = (torch::arange(frames).to(torch::kFloat32) + offset)
+                  .view({frames, 1, 1, 1})
+                  .expand({frames, 2, 3, 4})
+                  .contiguous();
+  v.frames = torch::full({frames, 3, 16, 16}, 255, torch::kUInt8);
+  return v;
+}
+
+wmfc::Manifest manifest_with(int train_success, int val_success) {
+  wmfc::Manifest m;
+  m.file = "/data/manifest.yaml";
+  for (int i = 0; i < train_success; ++i) {
+    wmfc::ManifestEntry e;
+    e.id = "t" + std::to_string(i);
+    m.videos.push_back(e);
+  }
+  for (int i = 0; i < val_success; ++i) {
+    wmfc::ManifestEntry e;
+    e.id = "v" + std::to_string(i);
+    e.split = wmfc::Split::kVal;
+    m.videos.push_back(e);
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST(PairDataset, PairsAreConsecutiveFramesOfOneVideo) {
+  wmfc::PairDataset dataset;
+  dataset.add(video("a", 4, 0));
+  dataset.add(video("b", 3, 100));
+  ASSERT_EQ(dataset.size(), 3 + 2);
+  const auto batch = dataset.collate({0, 4});
+  EXPECT_EQ(batch.size, 2);
+  EXPECT_EQ(batch.at("z_t").sizes(), (std::vector<std::int64_t>{2, 2, 3, 4}));
+  EXPECT_EQ(batch.at("z_t")[0][0][0][0].item<float>(), 0.0f);
+  EXPECT_EQ(batch.at("z_next")[0][0][0][0].item<float>(), 1.0f);
+  EXPECT_EQ(batch.at("z_t")[1][0][0][0].item<float>(), 101.0f);
+  EXPECT_EQ(batch.at("z_next")[1][0][0][0].item<float>(), 102.0f);
+  EXPECT_EQ(batch.at("x_next").sizes(), (std::vector<std::int64_t>{2, 3, 16, 16}));
+  EXPECT_FLOAT_EQ(batch.at("x_next").max().item<float>(), 1.0f);
+}
+
+TEST(PairDataset, HistoryStacksOldestFirst) {
+  wmfc::PairDataset dataset(3);
+  dataset.add(video("a", 5, 0));
+  ASSERT_EQ(dataset.size(), 2);  // t = 2, 3
+  const auto batch = dataset.collate({1});
+  EXPECT_EQ(batch.at("z_t").sizes(), (std::vector<std::int64_t>{1, 3, 2, 3, 4}));
+  EXPECT_EQ(batch.at("z_t")[0][0][0][0][0].item<float>(), 1.0f);
+  EXPECT_EQ(batch.at("z_t")[0][2][0][0][0].item<float>(), 3.0f);
+  EXPECT_EQ(batch.at("z_next")[0][0][0][0].item<float>(), 4.0f);
+}
+
+TEST(PairDataset, TooShortOrMismatchedVideoIsDataError) {
+  wmfc::PairDataset dataset(2);
+  EXPECT_EQ(error_of([&] { dataset.add(video("short", 2, 0)); }),
+            "short: 2 frames, a pair with history 2 needs at least 3");
+  auto bad = video("bad", 5, 0);
+  bad.frames = bad.frames.slice(0, 0, 4);
+  EXPECT_EQ(error_of([&] { dataset.add(bad); }),
+            "bad: 4 frames but 5 latents (stale latent cache?)");
+}
+
+TEST(SplitVideos, UsesValSplitWhenPresent) {
+  const auto m = manifest_with(3, 2);
+  const auto split = wmfc::split_videos(m, wmfc::VideoClass::kSuccess, 0.3, 1);
+  EXPECT_EQ(split.train.size(), 3u);
+  EXPECT_EQ(split.val.size(), 2u);
+}
+
+TEST(SplitVideos, HoldsOutAFractionByVideoDeterministically) {
+  const auto m = manifest_with(10, 0);
+  const auto a = wmfc::split_videos(m, wmfc::VideoClass::kSuccess, 0.3, 5);
+  const auto b = wmfc::split_videos(m, wmfc::VideoClass::kSuccess, 0.3, 5);
+  EXPECT_EQ(a.train.size(), 7u);
+  EXPECT_EQ(a.val.size(), 3u);
+  EXPECT_EQ(a.val, b.val);
+  for (const auto* v : a.val)
+    EXPECT_EQ(std::count(a.train.begin(), a.train.end(), v), 0);
+}
+
+TEST(SplitVideos, EmptyClassIsDataError) {
+  const auto m = manifest_with(2, 0);
+  EXPECT_EQ(error_of([&] { wmfc::split_videos(m, wmfc::VideoClass::kFailure, 0.3, 1); }),
+            "no train-split failure videos in /data/manifest.yaml");
+  const auto one = manifest_with(1, 0);
+  EXPECT_EQ(error_of([&] { wmfc::split_videos(one, wmfc::VideoClass::kSuccess, 0.3, 1); }),
+            "one train-split video and no val split for success videos in /data/manifest.yaml: at "
+            "least two are needed to hold one out for validation");
+}

@@ -1,0 +1,60 @@
+// Frame pairs (z_t, z_{t+1}) with their frames (x_t, x_{t+1}) at model resolution, over a set of
+// videos held in memory: latents as float32 from the latent cache, frames as uint8.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/manifest.h"
+#include "models/data_options.h"
+#include "training/task.h"
+
+namespace wmfc {
+
+class LatentCache;
+
+struct VideoSample {
+  std::string id;
+  torch::Tensor latents;  // [T,C,h,w] float32
+  torch::Tensor frames;   // [T,3,H,W] uint8 RGB; undefined when the dataset needs no frames
+};
+
+class PairDataset {
+ public:
+  // `history` = k latents per input (k = 1: the paper). Pairs start at t = k-1.
+  explicit PairDataset(std::int64_t history = 1);
+
+  void add(VideoSample video);
+  std::int64_t size() const { return static_cast<std::int64_t>(pairs_.size()); }
+  std::int64_t videos() const { return static_cast<std::int64_t>(videos_.size()); }
+
+  // Batch tensors: "z_t" [B,C,h,w] (k = 1) or [B,k,C,h,w] (oldest first); "z_next" [B,C,h,w];
+  // with frames also "x_t", "x_next" [B,3,H,W] float in [-1,1].
+  Batch collate(const std::vector<std::int64_t>& indices) const;
+
+ private:
+  std::int64_t history_;
+  std::vector<VideoSample> videos_;
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;  // (video, t)
+};
+
+// Reads `entries` into a dataset: latents from `cache` (encoding what is missing), frames decoded
+// at the model resolution when `with_frames`. DataError when a video's frame and latent counts
+// disagree or a video has fewer than history + 1 frames.
+PairDataset load_pair_dataset(const std::vector<const ManifestEntry*>& entries, LatentCache& cache,
+                              const DataOptions& data, std::int64_t history, bool with_frames);
+
+// Splits the train videos of one class into train/val by video: the manifest's val split when it
+// has one for that class, else a seeded `val_fraction` of the train videos (at least one each).
+struct VideoSplit {
+  std::vector<const ManifestEntry*> train;
+  std::vector<const ManifestEntry*> val;
+};
+VideoSplit split_videos(const Manifest& manifest, VideoClass video_class, double val_fraction,
+                        std::uint64_t seed);
+
+}  // namespace wmfc

@@ -1,0 +1,47 @@
+// The `train` config section, shared by `wmfc train` and `wmfc tokenizer train`:
+//
+//   train:
+//     class: success            # success | failure (world models; ignored by the tokenizer)
+//     out: runs/success         # run folder (DESIGN §6)
+//     epochs: 10
+//     batch_size: 32
+//     lr: 0.001
+//     weight_decay: 0.0001      # AdamW
+//     clip: {mode: norm, value: 1.0}                # norm | value | none
+//     schedule: {kind: none, step_size: 10, gamma: 0.5, min_lr: 0.0}   # none | cosine | step
+//     early_stopping: {patience: 15, min_delta: 0.00001}
+//     val_split: 0.3            # share of train videos held out when the manifest has no val split
+//     workers: {train: 3, val: 1}
+//     device: auto              # auto (CUDA when available, else CPU) | cpu | cuda
+#pragma once
+
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/manifest.h"
+#include "training/trainer.h"
+
+namespace wmfc {
+
+class Section;
+
+struct TrainRunOptions {
+  VideoClass video_class = VideoClass::kSuccess;
+  std::filesystem::path out;
+  TrainerOptions trainer;
+  std::int64_t patience = 15;
+  double min_delta = 1e-5;
+  double val_split = 0.3;
+  std::string device = "auto";
+};
+
+// `default_out` names the run folder when train.out is not set.
+TrainRunOptions train_options_from(const Section& section, std::uint64_t seed,
+                                   const std::string& default_out);
+
+// auto → CUDA when available, else CPU. ConfigError for cuda on a machine without it.
+torch::Device resolve_device(const std::string& device);
+
+}  // namespace wmfc
