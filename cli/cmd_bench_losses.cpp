@@ -2,15 +2,12 @@
 // on synthetic frames, per part, without the decoder (the prediction is a leaf tensor).
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
-#include <chrono>
 #include <cstdio>
-#include <ctime>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "cli/bench.h"
 #include "cli/commands.h"
 #include "core/config.h"
 #include "core/errors.h"
@@ -29,30 +26,6 @@ struct LossesBenchArgs {
   int batch = 32;
   int repeats = 5;
 };
-
-struct Timing {
-  double best_ms = 0;
-  double median_ms = 0;
-  double cpu_ms = 0;  // median process CPU time (all threads): the work, on a shared machine
-};
-
-// `repeats` timed calls after one warm-up.
-Timing time_calls(int repeats, const std::function<void()>& call) {
-  call();
-  std::vector<double> wall, cpu;
-  for (int i = 0; i < repeats; ++i) {
-    const std::clock_t cpu_start = std::clock();
-    const auto start = std::chrono::steady_clock::now();
-    call();
-    wall.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-            .count());
-    cpu.push_back(1e3 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC);
-  }
-  std::sort(wall.begin(), wall.end());
-  std::sort(cpu.begin(), cpu.end());
-  return {wall.front(), wall[wall.size() / 2], cpu[cpu.size() / 2]};
-}
 
 void print_timing(const std::string& what, const Timing& t) {
   std::printf("  %-44s %8.1f (%8.1f) ms   cpu %8.1f ms\n", what.c_str(), t.best_ms, t.median_ms,
@@ -74,18 +47,7 @@ void bench_losses(const LossesBenchArgs& args) {
   } else if (!args.overrides.empty()) {
     throw UsageError("--set needs --config");
   }
-  const auto x = args.resolution.find('x');
-  std::int64_t width = 0, height = 0;
-  try {
-    if (x != std::string::npos) {
-      width = std::stoll(args.resolution.substr(0, x));
-      height = std::stoll(args.resolution.substr(x + 1));
-    }
-  } catch (const std::exception&) {
-  }
-  if (width <= 0 || height <= 0) {
-    throw UsageError("--resolution: expected WIDTHxHEIGHT, got '" + args.resolution + "'");
-  }
+  const auto [width, height] = parse_resolution(args.resolution, "--resolution");
 
   torch::manual_seed(0);
   // Speed does not depend on the weights: an untrained native tokenizer of the configured
