@@ -61,10 +61,8 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
   if (a.seed >= 0) options.seed = static_cast<std::uint64_t>(a.seed);
   if (!a.scale.empty()) {
     if (!options.scales.count(a.scale)) {
-      std::string names;
-      for (const auto& [n, _] : options.scales)
-        names += (names.empty() ? "" : "|") + n;
-      throw UsageError("--scale: unknown scale '" + a.scale + "' (" + names + ")");
+      throw UsageError("--scale: unknown scale '" + a.scale + "' (" +
+                       synth::scale_names(options.scales) + ")");
     }
     options.scale = a.scale;
   }

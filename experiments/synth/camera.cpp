@@ -30,8 +30,12 @@ void aim_at(const cv::Vec3d& from, const cv::Vec3d& target, double* pan, double*
   *pan = std::atan2(d[0], d[2]);
 }
 
-double focal_for_hfov(double hfov, int width) { return 0.5 * width / std::tan(0.5 * hfov); }
-double hfov_for_focal(double focal, int width) { return 2.0 * std::atan(0.5 * width / focal); }
+double focal_for_hfov(double hfov, int width) {
+  return 0.5 * width / std::tan(0.5 * hfov);
+}
+double hfov_for_focal(double focal, int width) {
+  return 2.0 * std::atan(0.5 * width / focal);
+}
 
 cv::Point2d project(const cv::Matx33d& h, const cv::Point2d& p) {
   const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
@@ -79,7 +83,8 @@ cv::Point2d Ellipse::at(double theta, double scale) const {
 
 std::vector<cv::Point2d> Ellipse::outline(int n, double scale) const {
   std::vector<cv::Point2d> out(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) out[static_cast<std::size_t>(i)] = at(2.0 * M_PI * i / n, scale);
+  for (int i = 0; i < n; ++i)
+    out[static_cast<std::size_t>(i)] = at(2.0 * M_PI * i / n, scale);
   return out;
 }
 

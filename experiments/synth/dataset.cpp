@@ -1,11 +1,12 @@
 #include "experiments/synth/dataset.h"
 
+#include <spdlog/spdlog.h>
+#include <unistd.h>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
-#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -53,15 +54,16 @@ class OpenCvThreads {
 
 std::string truth_csv(const std::vector<FrameTruth>& truth) {
   std::string out =
-      "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,perturbation,"
+      "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,"
+      "perturbation,"
       "dial_x,dial_y,dial_radius,dial_inside,at_limit\n";
   char line[256];
   for (std::size_t k = 0; k < truth.size(); ++k) {
     const FrameTruth& f = truth[k];
-    std::snprintf(line, sizeof(line), "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d\n", k, f.t,
-                  f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction, f.view_angle_deg,
-                  f.perturbation, f.dial_center.x, f.dial_center.y, f.dial_radius, f.dial_inside ? 1 : 0,
-                  f.at_limit ? 1 : 0);
+    std::snprintf(line, sizeof(line), "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d\n", k,
+                  f.t, f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction,
+                  f.view_angle_deg, f.perturbation, f.dial_center.x, f.dial_center.y, f.dial_radius,
+                  f.dial_inside ? 1 : 0, f.at_limit ? 1 : 0);
     out += line;
   }
   return out;
@@ -74,10 +76,13 @@ std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
   std::vector<PlannedVideo> out;
   int index = 0;
   std::size_t failures = 0, oods = 0;
+  double photo_quota[3] = {0, 0, 0};  // running photo-backed quota per class (error diffusion)
+  int photo_given[3] = {0, 0, 0};
   for (int split = 0; split < 4; ++split) {
     const SplitCounts& c = scale.splits[static_cast<std::size_t>(split)];
     const int counts[3] = {c.success, c.failure, c.ood};
     for (int cls = 0; cls < 3; ++cls) {
+      std::vector<PlannedVideo> group;
       for (int i = 0; i < counts[cls]; ++i) {
         PlannedVideo v;
         v.split = static_cast<Split>(split);
@@ -85,7 +90,8 @@ std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
         if (cls == 0) {
           v.spec.scenario = Scenario::kSuccess;
         } else if (cls == 1) {
-          v.spec.scenario = options.failure_scenarios[failures++ % options.failure_scenarios.size()];
+          v.spec.scenario =
+              options.failure_scenarios[failures++ % options.failure_scenarios.size()];
         } else {
           v.spec.scenario = options.ood_scenarios[oods++ % options.ood_scenarios.size()];
         }
@@ -93,14 +99,30 @@ std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
         Rng draw(mix_seed(v.spec.seed, 0x5e7e));
         const double u = draw.uniform();
         v.spec.severity = cls == 0 ? 0.0 : std::pow(u, options.severity_exponent);
-        v.spec.photo_backed = options.photos.fraction > 0 && draw.chance(options.photos.fraction) &&
-                              v.spec.scenario != Scenario::kWideAngle;
         char id[32];
         std::snprintf(id, sizeof(id), "v%03d", index);
         v.spec.id = id;
-        out.push_back(v);
+        group.push_back(v);
         ++index;
       }
+      // Photo-backed videos: exactly the configured share of each class (wide_angle is
+      // never photo-backed, renderer.h), spread over the splits, chosen by a seeded shuffle.
+      photo_quota[cls] += options.photos.fraction * counts[cls];
+      const int want = static_cast<int>(std::lround(photo_quota[cls])) - photo_given[cls];
+      std::vector<std::size_t> able;
+      for (std::size_t i = 0; i < group.size(); ++i) {
+        if (group[i].spec.scenario != Scenario::kWideAngle) able.push_back(i);
+      }
+      Rng shuffle(mix_seed(options.seed, 0x9090 + static_cast<std::uint64_t>(split * 3 + cls)));
+      for (std::size_t i = able.size(); i > 1; --i) {
+        std::swap(able[i - 1],
+                  able[static_cast<std::size_t>(shuffle.integer(0, static_cast<int>(i) - 1))]);
+      }
+      const int take = std::max(0, std::min(want, static_cast<int>(able.size())));
+      for (int k = 0; k < take; ++k)
+        group[able[static_cast<std::size_t>(k)]].spec.photo_backed = true;
+      photo_given[cls] += take;
+      out.insert(out.end(), group.begin(), group.end());
     }
   }
   return out;
@@ -115,20 +137,22 @@ cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
   }
   const int row_width = 3 * tile_width + 2;
   const int rows = std::max(1, static_cast<int>((videos.size() + per_row - 1) / per_row));
-  cv::Mat sheet(rows * (tile_height + label + gap), per_row * (row_width + gap), CV_8UC3, cv::Scalar(32, 32, 32));
+  cv::Mat sheet(rows * (tile_height + label + gap), per_row * (row_width + gap), CV_8UC3,
+                cv::Scalar(32, 32, 32));
   for (std::size_t i = 0; i < videos.size(); ++i) {
     const SheetVideo& v = videos[i];
     const int x0 = static_cast<int>(i % per_row) * (row_width + gap);
     const int y0 = static_cast<int>(i / per_row) * (tile_height + label + gap);
     char text[256];
-    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", v.id.c_str(), v.scenario.c_str(), v.severity,
-                  v.onset_s, v.scene.c_str());
-    cv::putText(sheet, text, cv::Point(x0 + 3, y0 + 13), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(230, 230, 230), 1,
-                cv::LINE_AA);
+    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", v.id.c_str(),
+                  v.scenario.c_str(), v.severity, v.onset_s, v.scene.c_str());
+    cv::putText(sheet, text, cv::Point(x0 + 3, y0 + 13), cv::FONT_HERSHEY_SIMPLEX, 0.42,
+                cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
     for (std::size_t k = 0; k < v.frames.size() && k < 3; ++k) {
       cv::Mat tile;
       cv::resize(v.frames[k], tile, cv::Size(tile_width, tile_height), 0, 0, cv::INTER_AREA);
-      tile.copyTo(sheet(cv::Rect(x0 + static_cast<int>(k) * (tile_width + 1), y0 + label, tile_width, tile_height)));
+      tile.copyTo(sheet(cv::Rect(x0 + static_cast<int>(k) * (tile_width + 1), y0 + label,
+                                 tile_width, tile_height)));
     }
   }
   return sheet;
@@ -140,14 +164,16 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   const std::vector<PlannedVideo> plan = plan_dataset(options);
   const RenderOptions render = options.render_for_scale();
   std::optional<PhotoLibrary> photos;
-  if (options.photos.fraction > 0) photos = load_photo_library(options.photos.folder, options.photos.circles);
+  if (options.photos.fraction > 0)
+    photos = load_photo_library(options.photos.folder, options.photos.circles);
 
   fs::path out = fs::absolute(out_arg).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
   if (fs::exists(out)) {
     if (!fs::is_directory(out)) throw UsageError(out.string() + ": exists and is not a folder");
     if (!fs::is_empty(out) && !fs::exists(out / "manifest.yaml")) {
-      throw UsageError(out.string() + ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
+      throw UsageError(out.string() +
+                       ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
     }
   }
   const fs::path parent = out.parent_path();
@@ -164,8 +190,9 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   std::map<Scenario, int> taken;
   int slots = 0;
   if (!sheet_path.empty()) {
-    for (Scenario s : {Scenario::kSuccess, Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle,
-                       Scenario::kShadow, Scenario::kGlare, Scenario::kBlur, Scenario::kLowLight}) {
+    for (Scenario s :
+         {Scenario::kSuccess, Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle,
+          Scenario::kShadow, Scenario::kGlare, Scenario::kBlur, Scenario::kLowLight}) {
       for (std::size_t i = 0; i < plan.size(); ++i) {
         if (plan[i].spec.scenario == s && taken[s] < options.contact_sheet_videos) {
           sheet_slot[i] = slots++;
@@ -184,7 +211,8 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   {
     OpenCvThreads single(1);
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    const int workers = std::max(1, std::min(static_cast<int>(plan.size()), threads > 0 ? threads : static_cast<int>(hw)));
+    const int workers = std::max(
+        1, std::min(static_cast<int>(plan.size()), threads > 0 ? threads : static_cast<int>(hw)));
     std::atomic<std::size_t> next{0};
     std::atomic<bool> failed{false};
     std::exception_ptr error;
@@ -209,10 +237,12 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
           e.fps = render.fps;
           e.onset_s = video.onset_s;
           e.scenario = to_string(p.spec.scenario);
-          e.severity = p.video_class == VideoClass::kSuccess ? -1.0 : std::round(p.spec.severity * 1000) / 1000;
+          e.severity = p.video_class == VideoClass::kSuccess
+                           ? -1.0
+                           : std::round(p.spec.severity * 1000) / 1000;
           manifest.videos[i] = e;
-          scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," + (video.photo ? "1" : "0") + "," +
-                          std::to_string(video.attempts) + "\n";
+          scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," +
+                          (video.photo ? "1" : "0") + "," + std::to_string(video.attempts) + "\n";
           photo_used[i] = video.photo ? 1 : (p.spec.photo_backed ? -1 : 0);
           if (sheet_slot[i] >= 0) {
             SheetVideo& s = sheet[static_cast<std::size_t>(sheet_slot[i])];
@@ -222,7 +252,8 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
             s.onset_s = video.onset_s;
             s.scene = video.scene;
             const std::size_t n = video.frames.size();
-            s.frames = {video.frames.front().clone(), video.frames[n / 2].clone(), video.frames.back().clone()};
+            s.frames = {video.frames.front().clone(), video.frames[n / 2].clone(),
+                        video.frames.back().clone()};
           }
           std::lock_guard<std::mutex> lock(mutex);
           summary.frames += static_cast<int>(video.truth.size());
@@ -235,15 +266,18 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
       }
     };
     std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(work);
-    for (auto& t : pool) t.join();
+    for (int w = 0; w < workers; ++w)
+      pool.emplace_back(work);
+    for (auto& t : pool)
+      t.join();
     if (error) std::rethrow_exception(error);
     progress.finish();
   }
 
   save_manifest(manifest, tmp / "manifest.yaml");
   std::string scenes = "id,scenario,scene,photo,draws\n";
-  for (const auto& row : scene_rows) scenes += row;
+  for (const auto& row : scene_rows)
+    scenes += row;
   atomic_write_text(tmp / "scenes.csv", scenes);
 
   // Swap the finished folder in.
@@ -261,7 +295,8 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   if (!sheet_path.empty()) {
     const cv::Mat image = contact_sheet(sheet);
     atomic_write_with(sheet_path, [&](const fs::path& t) {
-      if (!cv::imwrite(t.string(), image)) throw RuntimeError(sheet_path.string() + ": cannot write contact sheet");
+      if (!cv::imwrite(t.string(), image))
+        throw RuntimeError(sheet_path.string() + ": cannot write contact sheet");
     });
   }
   summary.videos = static_cast<int>(plan.size());

@@ -29,8 +29,9 @@ struct PlannedVideo {
 
 // The videos of the selected scale in manifest order: splits train, val, calib, test; within a
 // split success, failure, ood. Failure and OOD videos cycle through their scenario lists
-// (continuing across splits); severity = u^k; each video's seed = mix(global seed, index), so a
-// video does not depend on which thread renders it or when.
+// (continuing across splits); severity = u^k; exactly `photos.fraction` of each class is
+// photo-backed (never wide_angle); each video's seed = mix(global seed, index), so a video does
+// not depend on which thread renders it or when.
 std::vector<PlannedVideo> plan_dataset(const SynthOptions& options);
 
 struct DatasetSummary {

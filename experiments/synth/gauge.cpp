@@ -14,7 +14,9 @@ const cv::Scalar kWhite(245, 245, 245), kCream(205, 232, 244), kLightGrey(222, 2
 const cv::Scalar kInkDark(25, 25, 25), kInkLight(240, 240, 240);
 const cv::Scalar kRed(40, 40, 200), kGreen(60, 165, 60), kAmber(40, 195, 235);
 
-double clamp01(double v) { return v < 0 ? 0 : (v > 1 ? 1 : v); }
+double clamp01(double v) {
+  return v < 0 ? 0 : (v > 1 ? 1 : v);
+}
 
 std::string value_label(double v) {
   char buf[32];
@@ -50,12 +52,18 @@ GaugeStyle random_gauge_style(Rng& rng, double radius) {
   s.bezel_kind = rng.integer(0, 3);
   s.bezel_width = rng.uniform(0.05, 0.16);
   switch (s.bezel_kind) {
-    case 0: s.bezel_colour = cv::Scalar(200, 200, 198); break;
-    case 1: s.bezel_colour = cv::Scalar(40, 40, 42); break;
-    case 2: s.bezel_colour = cv::Scalar(60, 150, 195); break;
+    case 0:
+      s.bezel_colour = cv::Scalar(200, 200, 198);
+      break;
+    case 1:
+      s.bezel_colour = cv::Scalar(40, 40, 42);
+      break;
+    case 2:
+      s.bezel_colour = cv::Scalar(60, 150, 195);
+      break;
     default: {
-      const std::vector<cv::Scalar> paints = {{40, 40, 170}, {150, 85, 35}, {120, 120, 118},
-                                              {60, 110, 50}, {30, 30, 30}};
+      const std::vector<cv::Scalar> paints = {
+          {40, 40, 170}, {150, 85, 35}, {120, 120, 118}, {60, 110, 50}, {30, 30, 30}};
       s.bezel_colour = rng.pick(paints);
     }
   }
@@ -91,12 +99,13 @@ GaugeStyle random_gauge_style(Rng& rng, double radius) {
   s.numerals = rng.chance(0.92);
   s.numeral_radius = s.tick_radius - s.major_length - rng.uniform(0.09, 0.15);
   s.numeral_height = rng.uniform(0.08, 0.13);
-  const std::vector<double> full = {1, 1.6, 2.5, 4, 6, 10, 16, 25, 40, 60, 100, 160, 250, 400, 1000};
+  const std::vector<double> full = {1,  1.6, 2.5, 4,   6,   10,  16,  25,
+                                    40, 60,  100, 160, 250, 400, 1000};
   s.full_scale = rng.pick(full);
   const std::vector<std::string> units = {"bar", "psi", "kPa", "MPa", "bar", "kg/cm2", "C"};
   s.units = rng.pick(units);
-  const std::vector<std::string> brands = {"", "", "WIKA-LIKE", "PROCESS", "NUOVA", "ACME",
-                                           "EN 837-1", "CL 1.6", "HYDRA"};
+  const std::vector<std::string> brands = {"",     "",         "WIKA-LIKE", "PROCESS", "NUOVA",
+                                           "ACME", "EN 837-1", "CL 1.6",    "HYDRA"};
   s.brand = rng.pick(brands);
   s.inner_scale = rng.chance(0.25);
   s.inner_colour = dark_face ? cv::Scalar(80, 200, 255) : kRed;
@@ -117,7 +126,7 @@ GaugeStyle random_gauge_style(Rng& rng, double radius) {
   if (dark_face) {
     s.needle_colour = needle < 0.6 ? cv::Scalar(235, 235, 235) : cv::Scalar(30, 120, 245);
   } else {
-    s.needle_colour = needle < 0.6 ? cv::Scalar(20, 20, 22)
+    s.needle_colour = needle < 0.6   ? cv::Scalar(20, 20, 22)
                       : needle < 0.9 ? kRed
                                      : cv::Scalar(30, 120, 245);
   }
@@ -146,7 +155,8 @@ void paint_gauge(Painter& p, const GaugeStyle& s, const cv::Point2d& c) {
             const double t = clamp01((rr - rf) / (r - rf));
             const double facing = std::cos(std::atan2(d.y, d.x) - light);
             double v = 0.72 + 0.28 * facing * (1.0 - 2.0 * t);
-            if (shiny) v += 0.35 * std::exp(-std::pow((t - 0.35) / 0.12, 2)) * std::max(0.0, facing);
+            if (shiny)
+              v += 0.35 * std::exp(-std::pow((t - 0.35) / 0.12, 2)) * std::max(0.0, facing);
             *out = scale_colour(s.bezel_colour, v);
             (*out)[3] = clamp01((r - rr) / aa + 0.5);
             return true;
@@ -165,7 +175,8 @@ void paint_gauge(Painter& p, const GaugeStyle& s, const cv::Point2d& c) {
 
   const double rt = s.tick_radius * rf;
   for (const Band& b : s.bands) {
-    p.polygon(annulus_sector(c, rt - 0.07 * rf, rt, s.angle_of(b.from), s.angle_of(b.to)), b.colour);
+    p.polygon(annulus_sector(c, rt - 0.07 * rf, rt, s.angle_of(b.from), s.angle_of(b.to)),
+              b.colour);
   }
   if (s.tick_arc) {
     std::vector<cv::Point2d> arc;
@@ -211,12 +222,13 @@ void paint_gauge(Painter& p, const GaugeStyle& s, const cv::Point2d& c) {
     drag.needle_kind = 0;
     drag.needle_width = 0.025;
     drag.needle_length = s.tick_radius - 0.02;
-    for (const auto& poly : needle_polygons(drag, c, s.max_pointer_value)) p.polygon(poly, kRed);
+    for (const auto& poly : needle_polygons(drag, c, s.max_pointer_value))
+      p.polygon(poly, kRed);
   }
 }
 
 std::vector<std::vector<cv::Point2d>> needle_polygons(const GaugeStyle& s, const cv::Point2d& c,
-                                                     double value) {
+                                                      double value) {
   const double rf = s.face_radius();
   const double len = s.needle_length * rf, w = s.needle_width * rf;
   std::vector<std::vector<cv::Point2d>> local;
@@ -251,7 +263,8 @@ std::vector<std::vector<cv::Point2d>> needle_polygons(const GaugeStyle& s, const
   for (const auto& poly : local) {
     std::vector<cv::Point2d> q;
     q.reserve(poly.size());
-    for (const auto& v : poly) q.push_back(c + cv::Point2d(ca * v.x - sa * v.y, sa * v.x + ca * v.y));
+    for (const auto& v : poly)
+      q.push_back(c + cv::Point2d(ca * v.x - sa * v.y, sa * v.x + ca * v.y));
     out.push_back(std::move(q));
   }
   return out;
@@ -263,7 +276,8 @@ std::vector<cv::Point2d> needle_axis(const GaugeStyle& s, const cv::Point2d& c, 
   const double a = s.angle_of(value);
   const cv::Point2d dir(std::cos(a), std::sin(a));
   std::vector<cv::Point2d> out;
-  for (int i = 0; i < n; ++i) out.push_back(c + (0.15 + 0.85 * i / (n - 1.0)) * len * dir);
+  for (int i = 0; i < n; ++i)
+    out.push_back(c + (0.15 + 0.85 * i / (n - 1.0)) * len * dir);
   return out;
 }
 

@@ -19,16 +19,16 @@ struct Band {
 };
 
 struct GaugeStyle {
-  double radius = 60.0;         // outer bezel radius (world units); the dial outline
-  double bezel_width = 0.1;     // fraction of radius
-  int bezel_kind = 0;           // 0 chrome, 1 black, 2 brass, 3 painted
+  double radius = 60.0;      // outer bezel radius (world units); the dial outline
+  double bezel_width = 0.1;  // fraction of radius
+  int bezel_kind = 0;        // 0 chrome, 1 black, 2 brass, 3 painted
   cv::Scalar bezel_colour;
   cv::Scalar face_colour;
-  cv::Scalar ink_colour;        // ticks and numerals
-  double sweep = 270.0;         // degrees of the scale
-  int major_ticks = 10;         // intervals
+  cv::Scalar ink_colour;  // ticks and numerals
+  double sweep = 270.0;   // degrees of the scale
+  int major_ticks = 10;   // intervals
   int minor_per_major = 5;
-  double tick_radius = 0.88;    // fraction of the face radius
+  double tick_radius = 0.88;  // fraction of the face radius
   double major_length = 0.15, minor_length = 0.07;
   double major_width = 0.025, minor_width = 0.01;
   bool tick_arc = false;
@@ -38,7 +38,7 @@ struct GaugeStyle {
   double full_scale = 10.0;
   std::string units = "bar";
   std::string brand;
-  bool inner_scale = false;     // a second, inner scale in another colour (e.g. psi over kPa)
+  bool inner_scale = false;  // a second, inner scale in another colour (e.g. psi over kPa)
   cv::Scalar inner_colour;
   std::vector<Band> bands;
   bool max_pointer = false;
@@ -50,7 +50,7 @@ struct GaugeStyle {
   cv::Scalar needle_colour;
   double hub_radius = 0.07;
   cv::Scalar hub_colour;
-  int font = 0;                 // cv::HersheyFonts
+  int font = 0;  // cv::HersheyFonts
 
   double face_radius() const { return radius * (1.0 - bezel_width); }
   // Dial angle (rad, image convention: from +x toward +y) of a scale fraction in [0,1].

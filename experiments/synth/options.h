@@ -28,9 +28,9 @@ struct ScaleOptions {
 };
 
 struct PhotoOptions {
-  std::filesystem::path folder;       // photos (empty = procedural scenes only)
-  std::filesystem::path circles;      // CSV with each photo's dial outline (photos.h)
-  double fraction = 0.0;              // share of videos backed by a photo (synth.yaml: 0.3)
+  std::filesystem::path folder;   // photos (empty = procedural scenes only)
+  std::filesystem::path circles;  // CSV with each photo's dial outline (photos.h)
+  double fraction = 0.0;          // share of videos backed by a photo (synth.yaml: 0.3)
 };
 
 struct SynthOptions {
@@ -38,12 +38,12 @@ struct SynthOptions {
   std::string scale = "paper";
   std::map<std::string, ScaleOptions> scales;  // paper, quick, micro (+ any the config adds)
   RenderOptions render;
-  std::vector<Scenario> failure_scenarios;     // failure videos cycle through these
+  std::vector<Scenario> failure_scenarios;  // failure videos cycle through these
   std::vector<Scenario> ood_scenarios;
-  double severity_exponent = 2.0;              // severity = u^k, u ~ U(0,1): subtle cases common
+  double severity_exponent = 2.0;  // severity = u^k, u ~ U(0,1): subtle cases common
   PhotoOptions photos;
   std::string video_extension = ".mp4";
-  int contact_sheet_videos = 3;                // per scenario
+  int contact_sheet_videos = 3;  // per scenario
 
   // The render options of the selected scale (frame size and duration overrides applied).
   RenderOptions render_for_scale() const;
@@ -52,6 +52,9 @@ struct SynthOptions {
 
 // Reads the top-level `seed` and the `synth` section. Range errors name file, line and key.
 SynthOptions synth_options_from(const Section& root);
+
+// "micro|paper|quick": the names of the scales, for messages.
+std::string scale_names(const std::map<std::string, ScaleOptions>& scales);
 
 // The built-in sizes: the paper's split (its listed counts, which add to 257 videos although the
 // paper's text says 290), about a tenth of it, and a few short videos.

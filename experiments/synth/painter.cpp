@@ -54,7 +54,8 @@ void Painter::polygon(const std::vector<cv::Point2d>& points, const cv::Scalar& 
 
 void Painter::polyline(const std::vector<cv::Point2d>& points, bool closed,
                        const cv::Scalar& colour, double width) {
-  for (std::size_t i = 0; i + 1 < points.size(); ++i) line(points[i], points[i + 1], colour, width);
+  for (std::size_t i = 0; i + 1 < points.size(); ++i)
+    line(points[i], points[i + 1], colour, width);
   if (closed && points.size() > 2) line(points.back(), points.front(), colour, width);
 }
 
@@ -163,7 +164,8 @@ void Painter::shade_lines(const cv::Rect2d& box, bool along_y,
     const cv::Point2d w = to_world({u + 0.5, u + 0.5});
     if (!shade_line(along_y ? w.y : w.x, &c)) continue;
     const double t = std::max(0.0, std::min(1.0, c[3]));
-    cv::Mat line = along_y ? image_(cv::Rect(x0, u, x1 - x0, 1)) : image_(cv::Rect(u, y0, 1, y1 - y0));
+    cv::Mat line =
+        along_y ? image_(cv::Rect(x0, u, x1 - x0, 1)) : image_(cv::Rect(u, y0, 1, y1 - y0));
     const cv::Scalar colour(c[0], c[1], c[2]);
     if (t >= 0.999) {
       line.setTo(colour);

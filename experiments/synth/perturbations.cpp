@@ -17,7 +17,9 @@ std::vector<cv::Point2d> Occluder::at(double t) const {
   const cv::Point2d shift = direction * (travel * ramp(t, t_in, t_move));
   std::vector<cv::Point2d> out(shape.size());
   double rot = 0;
-  if (swing > 0) rot = swing * std::sin(2 * M_PI * swing_freq * t) * (0.3 + 0.7 * std::exp(-std::max(0.0, t - t_in - t_move)));
+  if (swing > 0)
+    rot = swing * std::sin(2 * M_PI * swing_freq * t) *
+          (0.3 + 0.7 * std::exp(-std::max(0.0, t - t_in - t_move)));
   cv::Point2d pivot = shape.empty() ? cv::Point2d() : shape.front();
   const double c = std::cos(rot), s = std::sin(rot);
   for (std::size_t i = 0; i < shape.size(); ++i) {
@@ -30,7 +32,8 @@ std::vector<cv::Point2d> Occluder::at(double t) const {
 std::vector<cv::Point2d> ShadowCaster::at(double t) const {
   const cv::Point2d shift = direction * (travel * ramp(t, t_in, t_move));
   std::vector<cv::Point2d> out(shape);
-  for (auto& p : out) p += shift;
+  for (auto& p : out)
+    p += shift;
   return out;
 }
 
@@ -98,7 +101,8 @@ void apply_blur(cv::Mat& image, BlurModel::Kind kind, double sigma_px, double an
   const cv::Point2d c(0.5 * (size - 1), 0.5 * (size - 1));
   const cv::Point2d d(0.5 * len * std::cos(angle), 0.5 * len * std::sin(angle));
   cv::line(k, cv::Point(cvRound((c.x - d.x) * 16), cvRound((c.y - d.y) * 16)),
-           cv::Point(cvRound((c.x + d.x) * 16), cvRound((c.y + d.y) * 16)), cv::Scalar(1.0), 1, cv::LINE_AA, 4);
+           cv::Point(cvRound((c.x + d.x) * 16), cvRound((c.y + d.y) * 16)), cv::Scalar(1.0), 1,
+           cv::LINE_AA, 4);
   const double s = cv::sum(k)[0];
   if (s <= 0) return;
   k /= s;

@@ -17,13 +17,13 @@ double ramp(double t, double t0, double duration);
 
 // A flat object on (just in front of) the plane that slides in along `direction`.
 struct Occluder {
-  std::vector<cv::Point2d> shape;  // world, at its start position
-  cv::Point2d direction{1, 0};     // unit
-  double travel = 0;               // world units moved by the end of the slide
-  double t_in = 0, t_move = 0;     // the slide starts at t_in and lasts t_move (0: in place)
+  std::vector<cv::Point2d> shape;    // world, at its start position
+  cv::Point2d direction{1, 0};       // unit
+  double travel = 0;                 // world units moved by the end of the slide
+  double t_in = 0, t_move = 0;       // the slide starts at t_in and lasts t_move (0: in place)
   double swing = 0, swing_freq = 0;  // rad, Hz: a hanging tag sways about its top
   cv::Scalar colour, edge_colour;
-  bool string = false;             // a hanging tag: draw its string up from the top edge
+  bool string = false;  // a hanging tag: draw its string up from the top edge
 
   std::vector<cv::Point2d> at(double t) const;
 };
@@ -33,8 +33,8 @@ struct ShadowCaster {
   std::vector<cv::Point2d> shape;
   cv::Point2d direction{1, 0};
   double travel = 0, t_in = 0, t_move = 0;
-  double darkness = 0.5;           // fraction of light removed in the core of the shadow
-  double softness = 5;             // world units
+  double darkness = 0.5;  // fraction of light removed in the core of the shadow
+  double softness = 5;    // world units
 
   std::vector<cv::Point2d> at(double t) const;
   double transmission(const std::vector<cv::Point2d>& shape_now, const cv::Point2d& p) const;
@@ -43,18 +43,17 @@ struct ShadowCaster {
 // Signed distance from p to a simple polygon's outline, > 0 inside.
 double signed_distance(const std::vector<cv::Point2d>& polygon, const cv::Point2d& p);
 
-
 // Specular highlight on the dial glass: an elliptical Gaussian of added intensity (1 = white),
 // confined to the glass, moving against the camera's aim (a reflection), plus a veiling haze
 // over the whole frame.
 struct Highlight {
-  cv::Point2d centre;              // world, relative to the dial centre
-  double a = 10, b = 5, angle = 0; // world units, rad
-  double peak = 0.1;               // added intensity at the centre once ramped in
-  double haze = 0;                 // added to every pixel, fraction of peak
+  cv::Point2d centre;               // world, relative to the dial centre
+  double a = 10, b = 5, angle = 0;  // world units, rad
+  double peak = 0.1;                // added intensity at the centre once ramped in
+  double haze = 0;                  // added to every pixel, fraction of peak
   double t_in = 0, t_ramp = 0;
-  double parallax = 0;             // world units per rad of aim offset
-  Ellipse glass;                   // where the reflection can be
+  double parallax = 0;  // world units per rad of aim offset
+  Ellipse glass;        // where the reflection can be
 
   // Caches the trigonometry of `angle` and `glass`; call after setting them.
   void prepare();
@@ -70,8 +69,8 @@ struct Highlight {
 
 struct BlurModel {
   enum Kind { kNone, kDefocus, kMotion } kind = kNone;
-  double sigma = 0;                // final effective sigma, fraction of frame height
-  double angle = 0;                // motion blur direction, rad
+  double sigma = 0;  // final effective sigma, fraction of frame height
+  double angle = 0;  // motion blur direction, rad
   double t_in = 0, t_ramp = 0;
   double hunt_amp = 0, hunt_freq = 1;  // focus hunting / vibration modulation
 
@@ -80,7 +79,7 @@ struct BlurModel {
 };
 
 struct LowLight {
-  double level = 1.0;              // light remaining once dimmed, (0, 1]
+  double level = 1.0;  // light remaining once dimmed, (0, 1]
   double t_in = 0, t_ramp = 0;
   double light(double t) const { return 1.0 - (1.0 - level) * ramp(t, t_in, t_ramp); }
 };

@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <set>
@@ -26,7 +27,8 @@ std::string trim(const std::string& s) {
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out;
   std::stringstream in(line);
-  for (std::string field; std::getline(in, field, ',');) out.push_back(trim(field));
+  for (std::string field; std::getline(in, field, ',');)
+    out.push_back(trim(field));
   if (!line.empty() && line.back() == ',') out.emplace_back();
   return out;
 }
@@ -42,6 +44,72 @@ cv::Point2d half_extent(const Ellipse& e) {
   const double c = std::cos(e.angle), s = std::sin(e.angle);
   return {std::sqrt(e.rx * e.rx * c * c + e.ry * e.ry * s * s),
           std::sqrt(e.rx * e.rx * s * s + e.ry * e.ry * c * c)};
+}
+
+std::uint32_t read_be(const std::string& b, std::size_t at, int n) {
+  std::uint32_t v = 0;
+  for (int i = 0; i < n; ++i)
+    v = (v << 8) | static_cast<unsigned char>(b[at + static_cast<std::size_t>(i)]);
+  return v;
+}
+
+// EXIF orientation (1-8) in a JPEG APP1 segment; 0 when the segment is not EXIF (e.g. XMP).
+int exif_orientation(const std::string& seg) {
+  if (seg.size() < 14 || seg.compare(0, 6, std::string("Exif\0\0", 6)) != 0) return 0;
+  const std::size_t tiff = 6;
+  const bool little = seg[tiff] == 'I';
+  auto u = [&](std::size_t at, int n) -> std::uint32_t {
+    if (at + static_cast<std::size_t>(n) > seg.size()) return 0;
+    std::uint32_t v = 0;
+    for (int i = 0; i < n; ++i) {
+      const int k = little ? n - 1 - i : i;
+      v = (v << 8) | static_cast<unsigned char>(seg[at + static_cast<std::size_t>(k)]);
+    }
+    return v;
+  };
+  const std::size_t ifd = tiff + u(tiff + 4, 4);
+  const std::uint32_t entries = u(ifd, 2);
+  for (std::uint32_t i = 0; i < entries && i < 512; ++i) {
+    const std::size_t e = ifd + 2 + 12 * i;
+    if (u(e, 2) == 0x0112) return static_cast<int>(u(e + 8, 2));
+  }
+  return 1;
+}
+
+// Size of an image as decoded (EXIF rotation applied), from its header when it is a JPEG or a
+// PNG (no decoding), else by decoding it. Empty size when unreadable.
+cv::Size decoded_size(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(1 << 16, '\0');
+  in.read(&head[0], static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.size() > 24 && head.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0) {
+    return {static_cast<int>(read_be(head, 16, 4)), static_cast<int>(read_be(head, 20, 4))};
+  }
+  if (head.size() > 4 && static_cast<unsigned char>(head[0]) == 0xFF &&
+      static_cast<unsigned char>(head[1]) == 0xD8) {
+    int orientation = 1;
+    std::size_t at = 2;
+    while (at + 9 < head.size()) {
+      if (static_cast<unsigned char>(head[at]) != 0xFF) break;
+      const int marker = static_cast<unsigned char>(head[at + 1]);
+      const std::uint32_t len = read_be(head, at + 2, 2);
+      if (marker == 0xE1) {
+        const int o = exif_orientation(head.substr(at + 4, len >= 2 ? len - 2 : 0));
+        if (o > 0) orientation = o;
+      }
+      const bool sof =
+          marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) {
+        const int h = static_cast<int>(read_be(head, at + 5, 2)),
+                  w = static_cast<int>(read_be(head, at + 7, 2));
+        return orientation >= 5 ? cv::Size(h, w) : cv::Size(w, h);
+      }
+      at += 2 + len;
+    }
+  }
+  const cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
+  return image.empty() ? cv::Size() : image.size();
 }
 
 // Distance of a point from an ellipse's outline, measured along its radius (pixels).
@@ -85,7 +153,8 @@ PhotoLibrary load_photo_library(const fs::path& folder, const fs::path& circles,
       } else if (text == "file,cx,cy,rx,ry,angle_deg") {
         columns = 6;
       } else {
-        throw DataError(where + "header must be 'file,cx,cy,r' or 'file,cx,cy,rx,ry,angle_deg', got '" +
+        throw DataError(where +
+                        "header must be 'file,cx,cy,r' or 'file,cx,cy,rx,ry,angle_deg', got '" +
                         text + "'");
       }
       continue;
@@ -125,9 +194,8 @@ PhotoLibrary load_photo_library(const fs::path& folder, const fs::path& circles,
     if (!fs::is_regular_file(photo.path)) {
       throw DataError(where + "photo not found: " + photo.path.string());
     }
-    const cv::Mat image = cv::imread(photo.path.string(), cv::IMREAD_COLOR);
-    if (image.empty()) throw DataError(photo.path.string() + ": cannot decode photo");
-    photo.size = image.size();
+    photo.size = decoded_size(photo.path);
+    if (photo.size.area() <= 0) throw DataError(photo.path.string() + ": cannot decode photo");
     const cv::Point2d half = half_extent(photo.dial);
     const cv::Point2d& c = photo.dial.center;
     if (c.x - half.x < 0 || c.y - half.y < 0 || c.x + half.x > photo.size.width ||
@@ -153,7 +221,9 @@ cv::Mat load_photo(const PhotoDial& photo) {
   cv::Mat image = cv::imread(photo.path.string(), cv::IMREAD_COLOR);
   if (image.empty()) throw DataError(photo.path.string() + ": cannot decode photo");
   if (image.size() != photo.size) {
-    throw DataError(photo.path.string() + ": photo changed size since it was validated");
+    throw DataError(photo.path.string() + ": decodes to " + std::to_string(image.cols) + "x" +
+                    std::to_string(image.rows) + ", its header says " +
+                    std::to_string(photo.size.width) + "x" + std::to_string(photo.size.height));
   }
   return image;
 }
@@ -238,15 +308,16 @@ cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns, int tile_
     if (image.empty()) continue;
     const int thickness = std::max(2, image.cols / 250);
     std::vector<cv::Point> outline;
-    for (const auto& q : p.dial.outline(90)) outline.emplace_back(cvRound(q.x), cvRound(q.y));
+    for (const auto& q : p.dial.outline(90))
+      outline.emplace_back(cvRound(q.x), cvRound(q.y));
     cv::polylines(image, outline, true, cv::Scalar(0, 255, 0), thickness, cv::LINE_AA);
     const cv::Point c(cvRound(p.dial.center.x), cvRound(p.dial.center.y));
     cv::drawMarker(image, c, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6 * thickness, thickness);
     const double s = std::min(1.0 * tile_width / image.cols, 1.0 * tile_height / image.rows);
     cv::Mat tile;
     cv::resize(image, tile, cv::Size(), s, s, cv::INTER_AREA);
-    cv::Mat cell = sheet(cv::Rect((i % columns) * tile_width, (i / columns) * tile_height,
-                                  tile_width, tile_height));
+    cv::Mat cell = sheet(
+        cv::Rect((i % columns) * tile_width, (i / columns) * tile_height, tile_width, tile_height));
     tile.copyTo(cell(cv::Rect((tile_width - tile.cols) / 2, (tile_height - tile.rows) / 2,
                               tile.cols, tile.rows)));
     char label[128];

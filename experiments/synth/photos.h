@@ -18,10 +18,10 @@
 namespace wmfc::synth {
 
 struct PhotoDial {
-  std::string file;              // as written in the CSV
-  std::filesystem::path path;    // folder / file
-  cv::Size size;                 // decoded image size
-  Ellipse dial;                  // photo pixels
+  std::string file;            // as written in the CSV
+  std::filesystem::path path;  // folder / file
+  cv::Size size;               // decoded image size
+  Ellipse dial;                // photo pixels
   // View angle of the dial in the photo, from the outline's axis ratio: acos(minor / major)
   // (orthographic approximation), degrees.
   double view_angle_deg = 0.0;

@@ -11,7 +11,9 @@ std::uint64_t splitmix(std::uint64_t& x) {
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
   return z ^ (z >> 31);
 }
-std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+std::uint64_t rotl(std::uint64_t x, int k) {
+  return (x << k) | (x >> (64 - k));
+}
 }  // namespace
 
 std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) {
@@ -22,7 +24,8 @@ std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) {
 
 Rng::Rng(std::uint64_t seed) {
   std::uint64_t x = seed;
-  for (auto& s : s_) s = splitmix(x);
+  for (auto& s : s_)
+    s = splitmix(x);
 }
 
 std::uint64_t Rng::next() {
@@ -37,9 +40,13 @@ std::uint64_t Rng::next() {
   return result;
 }
 
-double Rng::uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+double Rng::uniform() {
+  return static_cast<double>(next() >> 11) * 0x1.0p-53;
+}
 
-double Rng::uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+double Rng::uniform(double lo, double hi) {
+  return lo + (hi - lo) * uniform();
+}
 
 int Rng::integer(int lo, int hi) {
   if (hi <= lo) return lo;
@@ -54,10 +61,16 @@ double Rng::normal(double mean, double sd) {
   return mean + sd * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
 }
 
-bool Rng::chance(double p) { return uniform() < p; }
+bool Rng::chance(double p) {
+  return uniform() < p;
+}
 
-double Rng::sign() { return (next() >> 63) ? 1.0 : -1.0; }
+double Rng::sign() {
+  return (next() >> 63) ? 1.0 : -1.0;
+}
 
-Rng Rng::fork(std::uint64_t stream) { return Rng(mix_seed(next(), stream)); }
+Rng Rng::fork(std::uint64_t stream) {
+  return Rng(mix_seed(next(), stream));
+}
 
 }  // namespace wmfc::synth

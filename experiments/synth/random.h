@@ -19,12 +19,12 @@ class Rng {
   explicit Rng(std::uint64_t seed);
 
   std::uint64_t next();
-  double uniform();                              // [0, 1)
-  double uniform(double lo, double hi);          // [lo, hi)
-  int integer(int lo, int hi);                   // [lo, hi], inclusive
+  double uniform();                                   // [0, 1)
+  double uniform(double lo, double hi);               // [lo, hi)
+  int integer(int lo, int hi);                        // [lo, hi], inclusive
   double normal(double mean = 0.0, double sd = 1.0);  // Box-Muller
-  bool chance(double p);                         // true with probability p
-  double sign();                                 // -1 or +1
+  bool chance(double p);                              // true with probability p
+  double sign();                                      // -1 or +1
   // An independent stream, e.g. one per scene component, so adding draws to one component does
   // not shift the draws of another.
   Rng fork(std::uint64_t stream);

@@ -1,8 +1,8 @@
 #include "experiments/synth/renderer.h"
 
+#include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -22,9 +22,9 @@ int RenderOptions::frames() const {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-constexpr int kPhotoAttempts = 8;
-constexpr int kMaxAttempts = 40;
-constexpr double kPhotoMargin = 3.0;   // photo pixels kept clear at the photo's border
+constexpr int kPhotoAttempts = 20;
+constexpr int kMaxAttempts = 60;
+constexpr double kPhotoMargin = 3.0;  // photo pixels kept clear at the photo's border
 
 struct Sinusoid {
   double amp = 0, freq = 0, phase = 0;
@@ -37,18 +37,18 @@ struct Plan {
   bool photo = false;
   int photo_index = -1;
   ProceduralScene procedural;
-  Ellipse dial;                     // world
-  double base_angle_deg = 0;        // photo: the dial's own angle in the photo
+  Ellipse dial;               // world
+  double base_angle_deg = 0;  // photo: the dial's own angle in the photo
   double reading = 0.5;
-  std::vector<Sinusoid> flicker;    // needle, fractions of the scale
+  std::vector<Sinusoid> flicker;  // needle, fractions of the scale
   Trajectory trajectory;
-  cv::Point2d final_aim;            // pan, tilt at the end (for reflections)
+  cv::Point2d final_aim;  // pan, tilt at the end (for reflections)
   std::vector<Occluder> occluders;
   std::vector<ShadowCaster> shadows;
   std::vector<Highlight> highlights;
   BlurModel blur;
   LowLight low_light;
-  double af_gain = 0;               // focus breathing: sigma (px at 360p) per unit of dlog(f)/dt
+  double af_gain = 0;  // focus breathing: sigma (px at 360p) per unit of dlog(f)/dt
   // Nuisance
   double exposure0 = 1;
   std::vector<Sinusoid> exposure_drift;
@@ -56,14 +56,16 @@ struct Plan {
   cv::Scalar white_balance{1, 1, 1};
   double read_noise = 2, shot_noise = 0.01;
   int jpeg_quality = 0;
-  double exposure_time = 0.05;      // s, for motion blur
-  cv::Rect2d view_bounds;           // procedural: world area any frame sees
+  double exposure_time = 0.05;  // s, for motion blur
+  cv::Rect2d view_bounds;       // procedural: world area any frame sees
   int coarse_factor = 4;
   // Ground-truth sampling of the dial.
   std::vector<cv::Point2d> samples, outline;
 };
 
-double clamp01(double v) { return v < 0 ? 0 : (v > 1 ? 1 : v); }
+double clamp01(double v) {
+  return v < 0 ? 0 : (v > 1 ? 1 : v);
+}
 
 constexpr double kPhotoEndSizeMax = 0.45;  // closest zoom on a photo (dial radius / frame height)
 
@@ -80,7 +82,9 @@ double photo_end_size_min(const PhotoDial& p, cv::Size frame) {
 
 // Pixels per world unit of a procedural scene's fine layer: the dial's radius at 45 % of the
 // frame height, a little more than the closest zoom the operator uses.
-double fine_resolution(const RenderOptions& o, double dial_radius) { return 0.45 * o.frame.height / dial_radius; }
+double fine_resolution(const RenderOptions& o, double dial_radius) {
+  return 0.45 * o.frame.height / dial_radius;
+}
 
 std::vector<cv::Point2d> dial_samples(const Ellipse& e) {
   std::vector<cv::Point2d> out;
@@ -111,13 +115,15 @@ bool inside(const std::vector<cv::Point2d>& poly, const cv::Point2d& p) {
 double coverage(const std::vector<cv::Point2d>& poly, const std::vector<cv::Point2d>& samples) {
   if (samples.empty()) return 0;
   int n = 0;
-  for (const auto& s : samples) n += inside(poly, s) ? 1 : 0;
+  for (const auto& s : samples)
+    n += inside(poly, s) ? 1 : 0;
   return static_cast<double>(n) / samples.size();
 }
 
 double reading_at(const Plan& plan, double t) {
   double v = plan.reading;
-  for (const auto& s : plan.flicker) v += s.at(t);
+  for (const auto& s : plan.flicker)
+    v += s.at(t);
   return std::max(0.0, std::min(1.0, v));
 }
 
@@ -143,10 +149,12 @@ double perturbation_at(const Plan& plan, double t, const CameraPose& pose, int h
   if (!plan.shadows.empty()) {
     double dark = 0;
     std::vector<std::vector<cv::Point2d>> shapes;
-    for (const auto& s : plan.shadows) shapes.push_back(s.at(t));
+    for (const auto& s : plan.shadows)
+      shapes.push_back(s.at(t));
     for (const auto& p : plan.samples) {
       double tr = 1;
-      for (std::size_t i = 0; i < shapes.size(); ++i) tr *= plan.shadows[i].transmission(shapes[i], p);
+      for (std::size_t i = 0; i < shapes.size(); ++i)
+        tr *= plan.shadows[i].transmission(shapes[i], p);
       dark += 1 - tr;
     }
     strength = std::max(strength, dark / plan.samples.size() / 0.6);
@@ -154,10 +162,12 @@ double perturbation_at(const Plan& plan, double t, const CameraPose& pose, int h
   if (!plan.highlights.empty()) {
     const cv::Point2d off = aim_offset(plan, pose);
     double added = 0, haze = 0;
-    for (const auto& h : plan.highlights) haze += h.haze * h.level(t);
+    for (const auto& h : plan.highlights)
+      haze += h.haze * h.level(t);
     for (const auto& p : plan.samples) {
       double v = haze;
-      for (const auto& h : plan.highlights) v += h.value(p, t, off);
+      for (const auto& h : plan.highlights)
+        v += h.value(p, t, off);
       added += std::min(1.0, v);
     }
     strength = std::max(strength, added / plan.samples.size() / 0.4);
@@ -177,12 +187,15 @@ FrameTruth truth_at(const Plan& plan, double t, const RenderOptions& o) {
   const auto px = project(h, plan.samples, &front);
   int visible = 0;
   for (std::size_t i = 0; i < px.size(); ++i) {
-    if (front[i] && px[i].x >= 0 && px[i].y >= 0 && px[i].x < o.frame.width && px[i].y < o.frame.height) ++visible;
+    if (front[i] && px[i].x >= 0 && px[i].y >= 0 && px[i].x < o.frame.width &&
+        px[i].y < o.frame.height)
+      ++visible;
   }
   f.visible_fraction = static_cast<double>(visible) / px.size();
   int covered = 0;
   std::vector<std::vector<cv::Point2d>> shapes;
-  for (const auto& oc : plan.occluders) shapes.push_back(oc.at(t));
+  for (const auto& oc : plan.occluders)
+    shapes.push_back(oc.at(t));
   for (const auto& s : plan.samples) {
     for (const auto& poly : shapes) {
       if (inside(poly, s)) {
@@ -213,7 +226,8 @@ FrameTruth truth_at(const Plan& plan, double t, const RenderOptions& o) {
   const double m = o.onset.edge_margin * o.frame.height;
   f.dial_inside = true;
   for (std::size_t i = 0; i < outline.size(); ++i) {
-    f.dial_radius = std::max(f.dial_radius, std::hypot(outline[i].x - f.dial_center.x, outline[i].y - f.dial_center.y));
+    f.dial_radius = std::max(
+        f.dial_radius, std::hypot(outline[i].x - f.dial_center.x, outline[i].y - f.dial_center.y));
     if (!ofront[i] || outline[i].x < m || outline[i].y < m || outline[i].x > o.frame.width - m ||
         outline[i].y > o.frame.height - m) {
       f.dial_inside = false;
@@ -227,7 +241,8 @@ std::vector<FrameTruth> all_truth(const Plan& plan, const RenderOptions& o) {
   std::vector<FrameTruth> out;
   const int n = o.frames();
   out.reserve(static_cast<std::size_t>(n));
-  for (int k = 0; k < n; ++k) out.push_back(truth_at(plan, k / o.fps, o));
+  for (int k = 0; k < n; ++k)
+    out.push_back(truth_at(plan, k / o.fps, o));
   return out;
 }
 
@@ -238,15 +253,18 @@ std::vector<FrameTruth> all_truth(const Plan& plan, const RenderOptions& o) {
 // at which `measure` reaches `target` (bisection; measure grows with travel up to `mid`).
 // Grows the shape when even centred it falls short. Returns false if it never reaches.
 template <class Measure>
-bool place_on_path(std::vector<cv::Point2d>* shape, const cv::Point2d& dir, double dial_extent, double target,
-                   const Measure& measure, double* travel, std::vector<cv::Point2d>* start) {
+bool place_on_path(std::vector<cv::Point2d>* shape, const cv::Point2d& dir, double dial_extent,
+                   double target, const Measure& measure, double* travel,
+                   std::vector<cv::Point2d>* start) {
   for (int grow = 0; grow < 8; ++grow) {
     double ext = 0;
-    for (const auto& p : *shape) ext = std::max(ext, p.x * dir.x + p.y * dir.y);
+    for (const auto& p : *shape)
+      ext = std::max(ext, p.x * dir.x + p.y * dir.y);
     const double mid = dial_extent + ext * 1.02 + 1e-6;
     auto at = [&](double mu) {
       std::vector<cv::Point2d> s(*shape);
-      for (auto& p : s) p += dir * (mu - mid);
+      for (auto& p : s)
+        p += dir * (mu - mid);
       return s;
     };
     if (measure(at(mid)) >= target) {
@@ -259,7 +277,8 @@ bool place_on_path(std::vector<cv::Point2d>* shape, const cv::Point2d& dir, doub
       *start = at(0);
       return true;
     }
-    for (auto& p : *shape) p *= 1.25;
+    for (auto& p : *shape)
+      p *= 1.25;
   }
   return false;
 }
@@ -281,22 +300,27 @@ std::vector<cv::Point2d> blob_shape(Rng& rng, double radius, double aspect) {
   const int n = 16;
   const double a0 = rng.uniform(0, 2 * M_PI), rot = rng.uniform(0, M_PI);
   std::vector<double> wiggle(3);
-  for (auto& w : wiggle) w = rng.uniform(0, 2 * M_PI);
+  for (auto& w : wiggle)
+    w = rng.uniform(0, 2 * M_PI);
   for (int i = 0; i < n; ++i) {
     const double a = a0 + 2 * M_PI * i / n;
-    const double r = radius * (1 + 0.15 * std::sin(2 * a + wiggle[0]) + 0.1 * std::sin(3 * a + wiggle[1]) +
-                               0.06 * std::sin(5 * a + wiggle[2]));
+    const double r =
+        radius * (1 + 0.15 * std::sin(2 * a + wiggle[0]) + 0.1 * std::sin(3 * a + wiggle[1]) +
+                  0.06 * std::sin(5 * a + wiggle[2]));
     const cv::Point2d q(r * std::cos(a), aspect * r * std::sin(a));
-    out.emplace_back(std::cos(rot) * q.x - std::sin(rot) * q.y, std::sin(rot) * q.x + std::cos(rot) * q.y);
+    out.emplace_back(std::cos(rot) * q.x - std::sin(rot) * q.y,
+                     std::sin(rot) * q.x + std::cos(rot) * q.y);
   }
   return out;
 }
 
 cv::Scalar occluder_colour(Rng& rng, int kind) {
-  static const std::vector<cv::Scalar> cables = {{25, 25, 25}, {20, 110, 230}, {90, 90, 90}, {30, 30, 160}};
-  static const std::vector<cv::Scalar> tags = {{30, 200, 240}, {40, 40, 200}, {230, 230, 230}, {60, 160, 60}};
-  static const std::vector<cv::Scalar> blobs = {{200, 120, 60}, {40, 170, 220}, {60, 60, 70}, {70, 120, 60},
-                                                {130, 150, 190}};
+  static const std::vector<cv::Scalar> cables = {
+      {25, 25, 25}, {20, 110, 230}, {90, 90, 90}, {30, 30, 160}};
+  static const std::vector<cv::Scalar> tags = {
+      {30, 200, 240}, {40, 40, 200}, {230, 230, 230}, {60, 160, 60}};
+  static const std::vector<cv::Scalar> blobs = {
+      {200, 120, 60}, {40, 170, 220}, {60, 60, 70}, {70, 120, 60}, {130, 150, 190}};
   return kind == 0 ? rng.pick(cables) : kind == 1 ? rng.pick(tags) : rng.pick(blobs);
 }
 
@@ -312,8 +336,8 @@ void entry_timing(Rng& rng, double T, double static_share, double* t_in, double*
 
 // An occluder that reaches `target` of the dial (or of the needle when `needle`), or, for a
 // harmless one, `target` of the dial while keeping off the needle.
-std::optional<Occluder> make_occluder(Rng& rng, const Plan& plan, double T, double target, bool needle,
-                                      bool harmless) {
+std::optional<Occluder> make_occluder(Rng& rng, const Plan& plan, double T, double target,
+                                      bool needle, bool harmless) {
   const double r = plan.dial.major();
   const bool has_needle = !plan.photo && plan.procedural.layout;
   const double needle_angle = has_needle ? plan.procedural.gauge.angle_of(plan.reading) : 0.0;
@@ -353,12 +377,16 @@ std::optional<Occluder> make_occluder(Rng& rng, const Plan& plan, double T, doub
       oc.swing_freq = rng.uniform(0.4, 1.2);
       break;
     }
-    default: shape = blob_shape(rng, r * (needle ? rng.uniform(0.25, 0.45) : rng.uniform(0.35, 0.8)), rng.uniform(0.5, 1.0));
+    default:
+      shape = blob_shape(rng, r * (needle ? rng.uniform(0.25, 0.45) : rng.uniform(0.35, 0.8)),
+                         rng.uniform(0.5, 1.0));
   }
   const auto samples = plan.samples;
   std::vector<cv::Point2d> axis;
   if (has_needle) axis = needle_axis(plan.procedural.gauge, plan.dial.center, plan.reading, 24);
-  auto measure = [&](const std::vector<cv::Point2d>& s) { return needle ? coverage(s, axis) : coverage(s, samples); };
+  auto measure = [&](const std::vector<cv::Point2d>& s) {
+    return needle ? coverage(s, axis) : coverage(s, samples);
+  };
   double travel = 0;
   std::vector<cv::Point2d> start;
   if (!place_on_path(&shape, dir, r, target, measure, &travel, &start)) return std::nullopt;
@@ -375,8 +403,8 @@ std::optional<Occluder> make_occluder(Rng& rng, const Plan& plan, double T, doub
   return oc;
 }
 
-std::optional<ShadowCaster> make_shadow(Rng& rng, const Plan& plan, double T, double target_strength,
-                                        double static_share) {
+std::optional<ShadowCaster> make_shadow(Rng& rng, const Plan& plan, double T,
+                                        double target_strength, double static_share) {
   const double r = plan.dial.major();
   ShadowCaster sc;
   sc.softness = r * rng.uniform(0.04, 0.4);
@@ -391,11 +419,13 @@ std::optional<ShadowCaster> make_shadow(Rng& rng, const Plan& plan, double T, do
   } else if (kind == 2) {
     shape = rect_shape(r * 20, r * rng.uniform(0.5, 1.6), a + M_PI / 2);  // a beam or pipe
   } else {
-    shape = blob_shape(rng, r * rng.uniform(0.9, 2.0), rng.uniform(0.6, 1.0));  // a head and shoulder
+    shape =
+        blob_shape(rng, r * rng.uniform(0.9, 2.0), rng.uniform(0.6, 1.0));  // a head and shoulder
   }
   auto measure = [&](const std::vector<cv::Point2d>& s) {
     double dark = 0;
-    for (const auto& p : plan.samples) dark += 1 - sc.transmission(s, p);
+    for (const auto& p : plan.samples)
+      dark += 1 - sc.transmission(s, p);
     return dark / plan.samples.size() / 0.6;
   };
   double travel = 0;
@@ -421,7 +451,8 @@ Highlight make_highlight(Rng& rng, const Plan& plan, double T, double target_str
   h.glass = plan.dial;
   h.glass.rx *= 0.9;
   h.glass.ry *= 0.9;
-  const double ca = rng.uniform(0, 2 * M_PI), cr = r * std::sqrt(rng.uniform()) * (weak ? 0.6 : 0.45);
+  const double ca = rng.uniform(0, 2 * M_PI),
+               cr = r * std::sqrt(rng.uniform()) * (weak ? 0.6 : 0.45);
   h.centre = {cr * std::cos(ca), cr * std::sin(ca)};
   h.angle = rng.uniform(0, M_PI);
   h.a = r * (weak ? rng.uniform(0.08, 0.25) : rng.uniform(0.25, 0.7));
@@ -438,7 +469,8 @@ Highlight make_highlight(Rng& rng, const Plan& plan, double T, double target_str
   // Peak (added intensity) that gives the target strength at the dial once settled.
   auto strength = [&](const Highlight& g) {
     double added = 0;
-    for (const auto& p : plan.samples) added += std::min(1.0, g.value(p, 1e9, {0, 0}) + g.haze * g.peak);
+    for (const auto& p : plan.samples)
+      added += std::min(1.0, g.value(p, 1e9, {0, 0}) + g.haze * g.peak);
     return added / plan.samples.size() / 0.4;
   };
   for (int grow = 0; grow < 10; ++grow) {
@@ -459,10 +491,12 @@ Highlight make_highlight(Rng& rng, const Plan& plan, double T, double target_str
 // 0.72 x long side (about a 69 degree phone camera).
 cv::Vec3d photo_camera(const PhotoDial& p, double* focal) {
   *focal = 0.72 * std::max(p.size.width, p.size.height);
-  return {0.5 * (p.size.width - 1) - p.dial.center.x, 0.5 * (p.size.height - 1) - p.dial.center.y, -*focal};
+  return {0.5 * (p.size.width - 1) - p.dial.center.x, 0.5 * (p.size.height - 1) - p.dial.center.y,
+          -*focal};
 }
 
-bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary* photos, cv::Rect2d* bounds) {
+bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary* photos,
+                   cv::Rect2d* bounds) {
   const int n = o.frames();
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   std::vector<cv::Point2d> corners;
@@ -470,8 +504,9 @@ bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary*
   if (plan.photo) {
     const PhotoDial& p = photos->photos[static_cast<std::size_t>(plan.photo_index)];
     // World = photo pixels relative to the dial centre.
-    photo_rect = cv::Rect2d(-p.dial.center.x - 0.5 + kPhotoMargin, -p.dial.center.y - 0.5 + kPhotoMargin,
-                            p.size.width - 2 * kPhotoMargin, p.size.height - 2 * kPhotoMargin);
+    photo_rect =
+        cv::Rect2d(-p.dial.center.x - 0.5 + kPhotoMargin, -p.dial.center.y - 0.5 + kPhotoMargin,
+                   p.size.width - 2 * kPhotoMargin, p.size.height - 2 * kPhotoMargin);
   }
   for (int k = 0; k < n; ++k) {
     for (int j = -1; j <= 1; ++j) {
@@ -479,10 +514,15 @@ bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary*
       if (!frame_footprint(plan.trajectory.at(t), o.frame, &corners)) return false;
       for (const auto& c : corners) {
         if (plan.photo && !photo_rect.contains(c)) {
-          spdlog::trace("footprint leaves photo at t={:.2f}: corner ({:.0f},{:.0f}) rect ({:.0f},{:.0f},{:.0f},{:.0f}) focal {:.0f}", t, c.x, c.y, photo_rect.x, photo_rect.y, photo_rect.width, photo_rect.height, plan.trajectory.at(t).focal);
+          spdlog::trace(
+              "footprint leaves photo at t={:.2f}: corner ({:.0f},{:.0f}) rect "
+              "({:.0f},{:.0f},{:.0f},{:.0f}) focal {:.0f}",
+              t, c.x, c.y, photo_rect.x, photo_rect.y, photo_rect.width, photo_rect.height,
+              plan.trajectory.at(t).focal);
           return false;
         }
-        x0 = std::min(x0, c.x), y0 = std::min(y0, c.y), x1 = std::max(x1, c.x), y1 = std::max(y1, c.y);
+        x0 = std::min(x0, c.x), y0 = std::min(y0, c.y), x1 = std::max(x1, c.x),
+        y1 = std::max(y1, c.y);
       }
     }
   }
@@ -490,8 +530,9 @@ bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary*
   return true;
 }
 
-std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, const PhotoLibrary* photos,
-                              Rng& rng, bool use_photo, std::string* why) {
+std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
+                              const PhotoLibrary* photos, Rng& rng, bool use_photo,
+                              std::string* why) {
   auto reject = [&](const char* reason) {
     *why = reason;
     return std::nullopt;
@@ -501,7 +542,8 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
   const double T = o.duration_s;
   const double s = spec.severity;
   const OnsetRules& rules = o.onset;
-  const bool success_like = spec.scenario == Scenario::kSuccess || class_of(spec.scenario) == VideoClass::kOod;
+  const bool success_like =
+      spec.scenario == Scenario::kSuccess || class_of(spec.scenario) == VideoClass::kOod;
   const double aspect = static_cast<double>(o.frame.width) / o.frame.height;
 
   OperatorRequest req;
@@ -519,11 +561,13 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
       if (success_like && !straight_enough) continue;
       // Every scenario but out_of_view ends centred on the dial: the photo must have room.
       const PhotoDial& p = photos->photos[i];
-      if (spec.scenario != Scenario::kOutOfView && photo_end_size_min(p, o.frame) > 0.97 * kPhotoEndSizeMax) {
+      if (spec.scenario != Scenario::kOutOfView &&
+          photo_end_size_min(p, o.frame) > 0.97 * kPhotoEndSizeMax) {
         continue;
       }
       // out_of_view needs room to zoom in on a dial that ends at the frame's edge.
-      const double whole = std::max(aspect * p.dial.major() / p.size.width, p.dial.major() / p.size.height);
+      const double whole =
+          std::max(aspect * p.dial.major() / p.size.width, p.dial.major() / p.size.height);
       if (spec.scenario == Scenario::kOutOfView && 1.3 * whole > 0.4) continue;
       ok.push_back(static_cast<int>(i));
     }
@@ -556,7 +600,8 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
   // Robot base: where it is at the start and end (view angle).
   const double straight_max = (rules.success_max_angle_deg - 3) * kDeg;
   if (spec.scenario == Scenario::kWideAngle) {
-    const double angle = (rules.wide_angle_deg + 2 + s * (o.wide_angle_max_deg - rules.wide_angle_deg - 2)) * kDeg;
+    const double angle =
+        (rules.wide_angle_deg + 2 + s * (o.wide_angle_max_deg - rules.wide_angle_deg - 2)) * kDeg;
     double alpha = angle;
     if (plan.photo) {
       const double c = std::cos(angle) / std::cos(plan.base_angle_deg * kDeg);
@@ -567,7 +612,9 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     req.orbit0 = rng.chance(0.4) ? req.orbit1 : req.orbit1 * rng.uniform(0.0, 0.9);
   } else if (!plan.photo) {
     req.orbit1 = std::max(-straight_max, std::min(straight_max, rng.normal(0, 10 * kDeg)));
-    req.orbit0 = rng.chance(0.5) ? req.orbit1 : std::max(-straight_max, std::min(straight_max, rng.normal(0, 12 * kDeg)));
+    req.orbit0 = rng.chance(0.5)
+                     ? req.orbit1
+                     : std::max(-straight_max, std::min(straight_max, rng.normal(0, 12 * kDeg)));
   }
 
   // How big the dial appears at the start and at the end.
@@ -577,15 +624,18 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     const double w = photo->size.width, h = photo->size.height, m = kPhotoMargin + 4;
     const double start_min = std::max(aspect * r / (w - 2 * m), r / (h - 2 * m)) * 1.12;
     const bool needs_centre = spec.scenario != Scenario::kOutOfView;
-    const double end_min = needs_centre ? photo_end_size_min(*photo, o.frame) : std::max(0.2, 1.15 * start_min);
+    const double end_min =
+        needs_centre ? photo_end_size_min(*photo, o.frame) : std::max(0.2, 1.15 * start_min);
     if (end_min > kPhotoEndSizeMax) return reject("dial too large or too near the photo's edge");
     req.end_size = rng.uniform(end_min, kPhotoEndSizeMax);
     if (start_min >= req.end_size) return reject("no room to zoom in the photo");
     req.start_size = rng.uniform(start_min, start_min + 0.5 * (req.end_size - start_min));
     // Start by looking at a random part of the photo.
     // Half the start view in photo pixels, with room for roll and perspective.
-    const double hw = 1.08 * aspect * r / (2 * req.start_size), hh = 1.08 * r / (2 * req.start_size);
-    if (w - 2 * m - 2 * hw <= 0 || h - 2 * m - 2 * hh <= 0) return reject("no room to zoom in the photo");
+    const double hw = 1.08 * aspect * r / (2 * req.start_size),
+                 hh = 1.08 * r / (2 * req.start_size);
+    if (w - 2 * m - 2 * hw <= 0 || h - 2 * m - 2 * hh <= 0)
+      return reject("no room to zoom in the photo");
     double x = rng.uniform(m + hw, w - m - hw), y = rng.uniform(m + hh, h - m - hh);
     if (spec.scenario == Scenario::kOutOfView) {
       // Come from the roomier side, so the end stop leaves the view inside the photo.
@@ -601,6 +651,7 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     double pan_dial = 0, tilt_dial = 0, pan_start = 0, tilt_start = 0;
     aim_at(cam, {0, 0, 0}, &pan_dial, &tilt_dial);
     aim_at(cam, {x - g.x, y - g.y, 0}, &pan_start, &tilt_start);
+    if (spec.scenario == Scenario::kOutOfView) req.calm = 0.5;
     plan.trajectory = operator_trajectory(rng, req);
     const cv::Point2d e0(pan_start - pan_dial, tilt_start - tilt_dial);
     plan.trajectory.moves.front().delta -= e0 - plan.trajectory.error0;
@@ -622,7 +673,8 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
   plan.exposure0 = nrng.uniform(0.88, 1.12);
   const double drift = nrng.uniform(0.2, 1.0) * nu.exposure_drift;
   for (int i = 0; i < 3; ++i) {
-    plan.exposure_drift.push_back({drift / 3 * nrng.uniform(0.5, 1.5), nrng.uniform(0.03, 0.3), nrng.uniform(0, 2 * M_PI)});
+    plan.exposure_drift.push_back(
+        {drift / 3 * nrng.uniform(0.5, 1.5), nrng.uniform(0.03, 0.3), nrng.uniform(0, 2 * M_PI)});
   }
   plan.vignette = nrng.uniform(0, nu.vignette_max);
   plan.white_balance = {nrng.uniform(0.95, 1.05), 1.0, nrng.uniform(0.95, 1.05)};
@@ -633,16 +685,23 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
   plan.exposure_time = nrng.uniform(0.3, 0.9) / o.fps;
   plan.af_gain = nrng.uniform(0.2, 0.6);
   if (!plan.photo) {
-    plan.flicker.push_back({nrng.uniform(0.0005, 0.004), nrng.uniform(2, 6), nrng.uniform(0, 2 * M_PI)});
-    plan.flicker.push_back({nrng.uniform(0.0005, 0.003), nrng.uniform(6, 11), nrng.uniform(0, 2 * M_PI)});
-    if (nrng.chance(0.3)) plan.flicker.push_back({nrng.uniform(0.002, 0.008), nrng.uniform(0.5, 2), nrng.uniform(0, 2 * M_PI)});
+    plan.flicker.push_back(
+        {nrng.uniform(0.0005, 0.004), nrng.uniform(2, 6), nrng.uniform(0, 2 * M_PI)});
+    plan.flicker.push_back(
+        {nrng.uniform(0.0005, 0.003), nrng.uniform(6, 11), nrng.uniform(0, 2 * M_PI)});
+    if (nrng.chance(0.3))
+      plan.flicker.push_back(
+          {nrng.uniform(0.002, 0.008), nrng.uniform(0.5, 2), nrng.uniform(0, 2 * M_PI)});
   }
-  if (!plan.photo || nrng.chance(0.5)) plan.highlights.push_back(make_highlight(nrng, plan, T, 0, true));
+  if (!plan.photo || nrng.chance(0.5))
+    plan.highlights.push_back(make_highlight(nrng, plan, T, 0, true));
   if (spec.scenario != Scenario::kOcclusion && nrng.chance(nu.minor_occluder_rate)) {
-    if (auto oc = make_occluder(nrng, plan, T, nrng.uniform(0.005, 0.06), false, true)) plan.occluders.push_back(*oc);
+    if (auto oc = make_occluder(nrng, plan, T, nrng.uniform(0.005, 0.06), false, true))
+      plan.occluders.push_back(*oc);
   }
   if (spec.scenario != Scenario::kShadow && nrng.chance(nu.background_shadow_rate)) {
-    if (auto sc = make_shadow(nrng, plan, T, nrng.uniform(0.0, 0.08), 0.3)) plan.shadows.push_back(*sc);
+    if (auto sc = make_shadow(nrng, plan, T, nrng.uniform(0.0, 0.08), 0.3))
+      plan.shadows.push_back(*sc);
   }
 
   // The scenario itself.
@@ -650,13 +709,15 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
   const double ood_target = std::min(0.95, rules.ood_strength + 0.05 + 0.7 * s);
   switch (spec.scenario) {
     case Scenario::kSuccess:
-    case Scenario::kWideAngle: break;
+    case Scenario::kWideAngle:
+      break;
     case Scenario::kOutOfView: {
       Trajectory& tr = plan.trajectory;
       int axis = srng.chance(0.7) ? 0 : 1;
       if (plan.photo) {
         // The end stop sits on the axis the operator mostly moves along.
-        const double vfov0 = hfov_for_focal(tr.at(0).focal, o.frame.width) * o.frame.height / o.frame.width;
+        const double vfov0 =
+            hfov_for_focal(tr.at(0).focal, o.frame.width) * o.frame.height / o.frame.width;
         axis = std::abs(tr.error0.x) / (vfov0 * aspect) >= std::abs(tr.error0.y) / vfov0 ? 0 : 1;
       }
       const double e0 = axis == 0 ? tr.error0.x : tr.error0.y;
@@ -667,16 +728,22 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
       double lo = 0, hi = 1.5 * hfov1;
       for (int it = 0; it < 30; ++it) {
         const double d = 0.5 * (lo + hi);
-        tr.limit_axis = axis, tr.limit_value = final_angle + side * d, tr.limit_side = side, tr.limit_hit = -1;
+        tr.limit_axis = axis, tr.limit_value = final_angle + side * d, tr.limit_side = side,
+        tr.limit_hit = -1;
         tr.limit_bounce = 0;
         (truth_at(plan, T, o).visible_fraction > want ? lo : hi) = d;
       }
       const double limit = final_angle + side * hi;
+      tr.limit_axis = -1;
       // The approach must come from beyond the end stop.
       const double start_angle = (axis == 0 ? tr.at(0).pan : tr.at(0).tilt);
       const double hfov0 = hfov_for_focal(tr.at(0).focal, o.frame.width);
+      if (plan.photo && side * (start_angle - limit) < 0.15 * hfov0) {
+        return reject("the photo view does not start beyond the end stop");
+      }
       if (side * (start_angle - limit) < 0.15 * hfov0) {
-        const double shift = side * (0.15 * hfov0 + srng.uniform(0.0, 0.3) * hfov0) - (start_angle - limit);
+        const double shift =
+            side * (0.15 * hfov0 + srng.uniform(0.0, 0.3) * hfov0) - (start_angle - limit);
         cv::Point2d add = axis == 0 ? cv::Point2d(shift, 0) : cv::Point2d(0, shift);
         tr.error0 += add;
         tr.moves.front().delta -= add;
@@ -687,8 +754,9 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     }
     case Scenario::kOcclusion: {
       const bool needle = !plan.photo && srng.chance(0.3);
-      const double target = needle ? std::min(0.95, rules.needle_occluded_fraction + 0.08 + 0.42 * s)
-                                   : std::min(0.9, rules.occluded_fraction + 0.05 + 0.5 * s);
+      const double target = needle
+                                ? std::min(0.95, rules.needle_occluded_fraction + 0.08 + 0.42 * s)
+                                : std::min(0.9, rules.occluded_fraction + 0.05 + 0.5 * s);
       auto oc = make_occluder(srng, plan, T, target, needle, false);
       if (!oc) return reject("occluder cannot reach its coverage");
       plan.occluders.push_back(*oc);
@@ -700,12 +768,15 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
       plan.shadows.push_back(*sc);
       break;
     }
-    case Scenario::kGlare: plan.highlights.push_back(make_highlight(srng, plan, T, ood_target, false)); break;
+    case Scenario::kGlare:
+      plan.highlights.push_back(make_highlight(srng, plan, T, ood_target, false));
+      break;
     case Scenario::kBlur: {
       BlurModel& b = plan.blur;
       b.kind = srng.chance(0.6) ? BlurModel::kDefocus : BlurModel::kMotion;
       b.angle = srng.uniform(0, M_PI);
-      b.hunt_amp = b.kind == BlurModel::kMotion ? srng.uniform(0.1, 0.4) : (srng.chance(0.4) ? srng.uniform(0.1, 0.3) : 0.0);
+      b.hunt_amp = b.kind == BlurModel::kMotion ? srng.uniform(0.1, 0.4)
+                                                : (srng.chance(0.4) ? srng.uniform(0.1, 0.3) : 0.0);
       b.hunt_freq = srng.uniform(0.3, 2.0);
       b.sigma = ood_target * 0.02 / (1.0 - b.hunt_amp) * 1.02;
       entry_timing(srng, T, 0.4, &b.t_in, &b.t_ramp);
@@ -714,7 +785,8 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     case Scenario::kLowLight: {
       plan.low_light.level = 1.0 - 0.8 * ood_target;
       entry_timing(srng, T, 0.4, &plan.low_light.t_in, &plan.low_light.t_ramp);
-      if (plan.low_light.t_ramp > 0) plan.low_light.t_ramp = std::min(srng.uniform(0.05, 2.0), 0.85 * T - plan.low_light.t_in);
+      if (plan.low_light.t_ramp > 0)
+        plan.low_light.t_ramp = std::min(srng.uniform(0.05, 2.0), 0.85 * T - plan.low_light.t_in);
       break;
     }
   }
@@ -736,15 +808,18 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o, con
     const CameraPose end = plan.trajectory.at(T);
     plan.final_aim = {end.pan, end.tilt};
   }
-  if (!fits) return reject(plan.photo ? "view leaves the photo" : "view reaches the wall's horizon");
+  if (!fits)
+    return reject(plan.photo ? "view leaves the photo" : "view reaches the wall's horizon");
   if (!plan.photo) {
     const double fine_ppu = fine_resolution(o, plan.dial.major());
     const double cap = 7.0e6 * (o.frame.height / 360.0) * (o.frame.height / 360.0);
     const double margin = 0.03 * std::max(bounds.width, bounds.height);
-    bounds = cv::Rect2d(bounds.x - margin, bounds.y - margin, bounds.width + 2 * margin, bounds.height + 2 * margin);
+    bounds = cv::Rect2d(bounds.x - margin, bounds.y - margin, bounds.width + 2 * margin,
+                        bounds.height + 2 * margin);
     plan.coarse_factor = 4;
     if (bounds.area() * std::pow(fine_ppu / 4, 2) > cap) plan.coarse_factor = 8;
-    if (bounds.area() * std::pow(fine_ppu / plan.coarse_factor, 2) > cap) return reject("view covers too much wall");
+    if (bounds.area() * std::pow(fine_ppu / plan.coarse_factor, 2) > cap)
+      return reject("view covers too much wall");
     plan.view_bounds = bounds;
   }
   return plan;
@@ -783,32 +858,41 @@ cv::Mat compose(const Scene& scene, const cv::Matx33d& h, cv::Size frame) {
       // Skip the base when the fine layer (inside its feathered border) fills the frame.
       const cv::Rect2d r = fine->world_rect();
       const double feather = 16.0 / fine->px_per_unit * (1 << lf);
-      const cv::Rect2d core(r.x + feather, r.y + feather, r.width - 2 * feather, r.height - 2 * feather);
+      const cv::Rect2d core(r.x + feather, r.y + feather, r.width - 2 * feather,
+                            r.height - 2 * feather);
       base_needed = false;
-      for (const auto& p : project(hinv, std::vector<cv::Point2d>{{0, 0}, {1.0 * frame.width, 0},
-                                                                   {1.0 * frame.width, 1.0 * frame.height},
-                                                                   {0, 1.0 * frame.height}})) {
+      for (const auto& p :
+           project(hinv, std::vector<cv::Point2d>{{0, 0},
+                                                  {1.0 * frame.width, 0},
+                                                  {1.0 * frame.width, 1.0 * frame.height},
+                                                  {0, 1.0 * frame.height}})) {
         if (!core.contains(p)) base_needed = true;
       }
     }
   }
   if (base_needed) {
-    cv::warpPerspective(base.levels[static_cast<std::size_t>(l0)], out, h * base.world_to_level(l0).inv(), frame,
-                        cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::warpPerspective(base.levels[static_cast<std::size_t>(l0)], out,
+                        h * base.world_to_level(l0).inv(), frame, cv::INTER_LINEAR,
+                        cv::BORDER_REPLICATE);
   }
   if (!use_fine) return out;
   const cv::Rect2d r = fine->world_rect();
-  const auto quad = project(h, std::vector<cv::Point2d>{r.tl(), {r.x + r.width, r.y}, r.br(), {r.x, r.y + r.height}});
+  const auto quad = project(
+      h, std::vector<cv::Point2d>{r.tl(), {r.x + r.width, r.y}, r.br(), {r.x, r.y + r.height}});
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const auto& q : quad) x0 = std::min(x0, q.x), y0 = std::min(y0, q.y), x1 = std::max(x1, q.x), y1 = std::max(y1, q.y);
-  const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1e6, x0))), static_cast<int>(std::floor(std::max(-1e6, y0)))),
-                                cv::Point(static_cast<int>(std::ceil(std::min(1e6, x1))) + 1, static_cast<int>(std::ceil(std::min(1e6, y1))) + 1)) &
+  for (const auto& q : quad)
+    x0 = std::min(x0, q.x), y0 = std::min(y0, q.y), x1 = std::max(x1, q.x), y1 = std::max(y1, q.y);
+  const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1e6, x0))),
+                                          static_cast<int>(std::floor(std::max(-1e6, y0)))),
+                                cv::Point(static_cast<int>(std::ceil(std::min(1e6, x1))) + 1,
+                                          static_cast<int>(std::ceil(std::min(1e6, y1))) + 1)) &
                        cv::Rect(0, 0, frame.width, frame.height);
   if (roi.area() <= 0) return out;
   const cv::Matx33d shift(1, 0, -roi.x, 0, 1, -roi.y, 0, 0, 1);
   cv::Mat patch;
-  cv::warpPerspective(fine->levels[static_cast<std::size_t>(lf)], patch, shift * h * fine->world_to_level(lf).inv(), roi.size(),
-                      cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0, 0, 0, 0));
+  cv::warpPerspective(fine->levels[static_cast<std::size_t>(lf)], patch,
+                      shift * h * fine->world_to_level(lf).inv(), roi.size(), cv::INTER_LINEAR,
+                      cv::BORDER_CONSTANT, cv::Scalar(0, 0, 0, 0));
   if (!base_needed && roi.size() == frame) {
     cv::cvtColor(patch, out, cv::COLOR_BGRA2BGR);
     return out;
@@ -827,13 +911,15 @@ cv::Mat compose(const Scene& scene, const cv::Matx33d& h, cv::Size frame) {
         o[x] = cv::Vec3b(p[x][0], p[x][1], p[x][2]);
         continue;
       }
-      for (int c = 0; c < 3; ++c) o[x][c] = static_cast<uchar>((o[x][c] * (255 - a) + p[x][c] * a + 127) / 255);
+      for (int c = 0; c < 3; ++c)
+        o[x][c] = static_cast<uchar>((o[x][c] * (255 - a) + p[x][c] * a + 127) / 255);
     }
   }
   return out;
 }
 
-void fill_projected(cv::Mat& img, const cv::Matx33d& h, const std::vector<cv::Point2d>& poly, const cv::Scalar& colour) {
+void fill_projected(cv::Mat& img, const cv::Matx33d& h, const std::vector<cv::Point2d>& poly,
+                    const cv::Scalar& colour) {
   std::vector<cv::Point> px;
   for (const auto& q : project(h, poly)) {
     px.emplace_back(static_cast<int>(std::lround(std::max(-1e5, std::min(1e5, q.x)) * 16)),
@@ -846,7 +932,8 @@ void fill_projected(cv::Mat& img, const cv::Matx33d& h, const std::vector<cv::Po
 
 std::vector<cv::Point2d> shrink(const std::vector<cv::Point2d>& poly, double amount) {
   cv::Point2d c(0, 0);
-  for (const auto& p : poly) c += p;
+  for (const auto& p : poly)
+    c += p;
   c *= 1.0 / poly.size();
   std::vector<cv::Point2d> out;
   for (const auto& p : poly) {
@@ -864,21 +951,24 @@ void draw_dynamic(cv::Mat& img, const cv::Matx33d& h, const Plan& plan, double t
     // A faint needle shadow on the face, then the needle and its hub.
     const cv::Point2d off(0.012 * g.radius, 0.02 * g.radius);
     const auto c = project(h, plan.dial.center);
-    const double rad = std::abs(project(h, plan.dial.center + cv::Point2d(g.radius, 0)).x - c.x) + 4;
-    const cv::Rect roi = cv::Rect(static_cast<int>(c.x - rad), static_cast<int>(c.y - rad), static_cast<int>(2 * rad),
-                                  static_cast<int>(2 * rad)) &
+    const double rad =
+        std::abs(project(h, plan.dial.center + cv::Point2d(g.radius, 0)).x - c.x) + 4;
+    const cv::Rect roi = cv::Rect(static_cast<int>(c.x - rad), static_cast<int>(c.y - rad),
+                                  static_cast<int>(2 * rad), static_cast<int>(2 * rad)) &
                          cv::Rect(0, 0, img.cols, img.rows);
     if (roi.area() > 0) {
       cv::Mat shade = img(roi).clone();
       const cv::Matx33d to_roi = cv::Matx33d(1, 0, -roi.x, 0, 1, -roi.y, 0, 0, 1) * h;
       for (auto poly : needle_polygons(g, plan.dial.center, v)) {
-        for (auto& p : poly) p += off;
+        for (auto& p : poly)
+          p += off;
         fill_projected(shade, to_roi, poly, cv::Scalar(0, 0, 0));
       }
       cv::Mat dst = img(roi);
       cv::addWeighted(dst, 0.75, shade, 0.25, 0, dst);
     }
-    for (const auto& poly : needle_polygons(g, plan.dial.center, v)) fill_projected(img, h, poly, g.needle_colour);
+    for (const auto& poly : needle_polygons(g, plan.dial.center, v))
+      fill_projected(img, h, poly, g.needle_colour);
     fill_projected(img, h, hub_polygon(g, plan.dial.center), g.hub_colour);
   }
   const double r = plan.dial.major();
@@ -886,8 +976,9 @@ void draw_dynamic(cv::Mat& img, const cv::Matx33d& h, const Plan& plan, double t
     const auto poly = oc.at(t);
     if (oc.string) {
       const cv::Point2d top = poly.front();
-      fill_projected(img, h, {top + cv::Point2d(-0.012 * r, -4 * r), top + cv::Point2d(0.012 * r, -4 * r),
-                              top + cv::Point2d(0.012 * r, 0), top + cv::Point2d(-0.012 * r, 0)},
+      fill_projected(img, h,
+                     {top + cv::Point2d(-0.012 * r, -4 * r), top + cv::Point2d(0.012 * r, -4 * r),
+                      top + cv::Point2d(0.012 * r, 0), top + cv::Point2d(-0.012 * r, 0)},
                      cv::Scalar(40, 40, 40));
     }
     fill_projected(img, h, poly, oc.edge_colour);
@@ -910,11 +1001,13 @@ cv::Mat world_map(const cv::Matx33d& hinv, cv::Size frame, int step, const Fn& f
   }
   cv::Mat out;
   const cv::Mat m = (cv::Mat_<double>(2, 3) << 1.0 / step, 0, 0, 0, 1.0 / step, 0);
-  cv::warpAffine(grid, out, m, frame, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  cv::warpAffine(grid, out, m, frame, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
   return out;
 }
 
-std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const RenderOptions& o, std::uint64_t seed) {
+std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const RenderOptions& o,
+                                   std::uint64_t seed) {
   const cv::Size fs = o.frame;
   const double hs = fs.height / 360.0;
   const int n = o.frames();
@@ -929,7 +1022,8 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
       cv::Vec3f* row = lens.ptr<cv::Vec3f>(y);
       for (int x = 0; x < fs.width; ++x) {
         const double v = 1.0 - plan.vignette * ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
-        for (int c = 0; c < 3; ++c) row[x][c] = static_cast<float>(v * plan.white_balance[c]);
+        for (int c = 0; c < 3; ++c)
+          row[x][c] = static_cast<float>(v * plan.white_balance[c]);
       }
     }
   }
@@ -941,8 +1035,11 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
     cv::RNG cv_rng(mix_seed(seed, 100 + static_cast<std::uint64_t>(i)));
     cv_rng.fill(bank[static_cast<std::size_t>(i)], cv::RNG::NORMAL, 0.0, 1.0);
   }
-  const std::vector<cv::Point2d> probe = {{0.5 * fs.width, 0.5 * fs.height}, {0, 0}, {1.0 * fs.width, 0},
-                                          {0, 1.0 * fs.height}, {1.0 * fs.width, 1.0 * fs.height}};
+  const std::vector<cv::Point2d> probe = {{0.5 * fs.width, 0.5 * fs.height},
+                                          {0, 0},
+                                          {1.0 * fs.width, 0},
+                                          {0, 1.0 * fs.height},
+                                          {1.0 * fs.width, 1.0 * fs.height}};
   std::vector<int> jpeg = {cv::IMWRITE_JPEG_QUALITY, plan.jpeg_quality};
   std::vector<uchar> buffer;
   for (int k = 0; k < n; ++k) {
@@ -956,7 +1053,8 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
       const auto world = project(h0.inv(), probe);
       const auto moved = project(h1, world);
       double d = 0;
-      for (std::size_t i = 0; i < probe.size(); ++i) d = std::max(d, std::hypot(moved[i].x - probe[i].x, moved[i].y - probe[i].y));
+      for (std::size_t i = 0; i < probe.size(); ++i)
+        d = std::max(d, std::hypot(moved[i].x - probe[i].x, moved[i].y - probe[i].y));
       subs = std::max(1, std::min(4, static_cast<int>(std::ceil(d / 5.0))));
     }
     cv::Mat acc;
@@ -964,9 +1062,10 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
     // Moving frames are blurred anyway: their sub-frame samples are drawn at half size.
     const bool half = subs > 1;
     const cv::Size work = half ? cv::Size(fs.width / 2, fs.height / 2) : fs;
-    const cv::Matx33d to_work = half ? cv::Matx33d(0.5 * work.width / (0.5 * fs.width), 0, -0.25, 0,
-                                                   0.5 * work.height / (0.5 * fs.height), -0.25, 0, 0, 1)
-                                     : cv::Matx33d::eye();
+    const cv::Matx33d to_work =
+        half ? cv::Matx33d(0.5 * work.width / (0.5 * fs.width), 0, -0.25, 0,
+                           0.5 * work.height / (0.5 * fs.height), -0.25, 0, 0, 1)
+             : cv::Matx33d::eye();
     for (int j = 0; j < subs; ++j) {
       const double ts = subs == 1 ? t : t - 0.5 * e + e * (j + 0.5) / subs;
       const cv::Matx33d h = plane_to_frame(plan.trajectory.at(ts), fs);
@@ -992,10 +1091,12 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
     const cv::Matx33d hinv = h_mid.inv();
     if (!plan.shadows.empty()) {
       std::vector<std::vector<cv::Point2d>> shapes;
-      for (const auto& s : plan.shadows) shapes.push_back(s.at(t));
+      for (const auto& s : plan.shadows)
+        shapes.push_back(s.at(t));
       const cv::Mat tr = world_map(hinv, fs, 6, [&](const cv::Point2d& p) {
         double v = 1;
-        for (std::size_t i = 0; i < shapes.size(); ++i) v *= plan.shadows[i].transmission(shapes[i], p);
+        for (std::size_t i = 0; i < shapes.size(); ++i)
+          v *= plan.shadows[i].transmission(shapes[i], p);
         return v;
       });
       cv::Mat tr3;
@@ -1003,25 +1104,33 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
       cv::multiply(acc, tr3, acc);
     }
     double exposure = plan.exposure0;
-    for (const auto& d : plan.exposure_drift) exposure *= 1.0 + d.at(t);
+    for (const auto& d : plan.exposure_drift)
+      exposure *= 1.0 + d.at(t);
     const double light = plan.low_light.light(t);
     cv::multiply(acc, lens, acc, exposure * light);
     if (!plan.highlights.empty()) {
       const cv::Point2d off = aim_offset(plan, pose);
       double haze = 0;
-      for (const auto& hl : plan.highlights) haze += hl.haze * hl.level(t);
+      for (const auto& hl : plan.highlights)
+        haze += hl.haze * hl.level(t);
       // Reflections live on the glass: evaluate only around the projected dial.
       const auto glass = project(h_mid, plan.dial.outline(24));
       double gx0 = 1e300, gy0 = 1e300, gx1 = -1e300, gy1 = -1e300;
-      for (const auto& q : glass) gx0 = std::min(gx0, q.x), gy0 = std::min(gy0, q.y), gx1 = std::max(gx1, q.x), gy1 = std::max(gy1, q.y);
-      const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1.0, gx0))), static_cast<int>(std::floor(std::max(-1.0, gy0)))),
-                                    cv::Point(static_cast<int>(std::ceil(std::min(1e5, gx1))) + 1, static_cast<int>(std::ceil(std::min(1e5, gy1))) + 1)) &
-                           cv::Rect(0, 0, fs.width, fs.height);
+      for (const auto& q : glass)
+        gx0 = std::min(gx0, q.x), gy0 = std::min(gy0, q.y), gx1 = std::max(gx1, q.x),
+        gy1 = std::max(gy1, q.y);
+      const cv::Rect roi =
+          cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(-1.0, gx0))),
+                             static_cast<int>(std::floor(std::max(-1.0, gy0)))),
+                   cv::Point(static_cast<int>(std::ceil(std::min(1e5, gx1))) + 1,
+                             static_cast<int>(std::ceil(std::min(1e5, gy1))) + 1)) &
+          cv::Rect(0, 0, fs.width, fs.height);
       if (roi.width > 2 && roi.height > 2) {
         const cv::Matx33d roi_inv = hinv * cv::Matx33d(1, 0, roi.x, 0, 1, roi.y, 0, 0, 1);
         const cv::Mat add = world_map(roi_inv, roi.size(), 3, [&](const cv::Point2d& p) {
           double v = 0;
-          for (const auto& hl : plan.highlights) v += hl.value(p, t, off);
+          for (const auto& hl : plan.highlights)
+            v += hl.value(p, t, off);
           return 255.0 * v;
         });
         cv::Mat add3;
@@ -1051,15 +1160,22 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
     const double gain = 1.0 / std::sqrt(light);
     const cv::Rect r0(rng.integer(0, pad - 1), rng.integer(0, pad - 1), fs.width, fs.height);
     const cv::Rect r1(rng.integer(0, pad - 1), rng.integer(0, pad - 1), fs.width, fs.height);
-    const double w0 = rng.uniform(0.3, 0.95);
-    cv::Mat noise;
-    cv::addWeighted(bank[0](r0), w0, bank[1](r1), std::sqrt(1 - w0 * w0), 0, noise);
-    cv::Mat sigma = acc * plan.shot_noise;
-    sigma += cv::Scalar::all(plan.read_noise * gain * hs);
-    cv::multiply(noise, sigma, noise);
-    acc += noise;
-    cv::Mat out;
-    acc.convertTo(out, CV_8UC3);
+    const float w0 = static_cast<float>(rng.uniform(0.3, 0.95));
+    const float w1 = std::sqrt(1.0f - w0 * w0);
+    const float read = static_cast<float>(plan.read_noise * gain * hs);
+    const float shot = static_cast<float>(plan.shot_noise);
+    // One pass: value + (read + shot * value) * noise, rounded and clamped to 8 bits.
+    cv::Mat out(fs, CV_8UC3);
+    for (int y = 0; y < fs.height; ++y) {
+      const float* a = acc.ptr<float>(y);
+      const float* n0 = bank[0].ptr<float>(y + r0.y) + 3 * r0.x;
+      const float* n1 = bank[1].ptr<float>(y + r1.y) + 3 * r1.x;
+      uchar* o = out.ptr<uchar>(y);
+      for (int x = 0; x < 3 * fs.width; ++x) {
+        const float v = a[x] + (read + shot * a[x]) * (w0 * n0[x] + w1 * n1[x]);
+        o[x] = static_cast<uchar>(v <= 0.0f ? 0.0f : (v >= 255.0f ? 255.0f : v + 0.5f));
+      }
+    }
     if (plan.jpeg_quality > 0) {
       cv::imencode(".jpg", out, buffer, jpeg);
       out = cv::imdecode(buffer, cv::IMREAD_COLOR);
@@ -1071,16 +1187,17 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
 
 }  // namespace
 
-RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options, const PhotoLibrary* photos,
-                           bool pixels) {
+RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
+                           const PhotoLibrary* photos, bool pixels) {
   const bool photos_available = photos != nullptr && !photos->photos.empty();
   std::string last_reason = "no feasible draw";
   for (int attempt = 0; attempt < kMaxAttempts; ++attempt) {
     // An oblique view of a flat photo would skew the photo's own 3-D content: wide_angle is
     // always procedural.
-    const bool use_photo = spec.photo_backed && spec.scenario != Scenario::kWideAngle && photos_available &&
-                           attempt < kPhotoAttempts;
-    if (spec.photo_backed && spec.scenario != Scenario::kWideAngle && photos_available && attempt == kPhotoAttempts) {
+    const bool use_photo = spec.photo_backed && spec.scenario != Scenario::kWideAngle &&
+                           photos_available && attempt < kPhotoAttempts;
+    if (spec.photo_backed && spec.scenario != Scenario::kWideAngle && photos_available &&
+        attempt == kPhotoAttempts) {
       spdlog::debug("{}: no photo fits {} after {} draws; using a procedural scene", spec.id,
                     to_string(spec.scenario), kPhotoAttempts);
     }
@@ -1095,7 +1212,8 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options, 
     std::string why;
     if (!scenario_holds(video.truth, spec.scenario, options.onset, options.frame, &why)) {
       last_reason = why;
-      spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, plan->photo ? "photo" : "procedural", why);
+      spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, plan->photo ? "photo" : "procedural",
+                    why);
       continue;
     }
     video.onset_frame = onset_frame(video.truth, spec.scenario, options.onset, options.frame);
@@ -1111,16 +1229,18 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options, 
         scene = photo_scene(p, load_photo(p));
       } else {
         const double fine_ppu = fine_resolution(options, plan->dial.major());
-        scene = paint_procedural_scene(plan->procedural, plan->view_bounds, fine_ppu, plan->coarse_factor,
-                                       mix_seed(spec.seed, 1000 + static_cast<std::uint64_t>(attempt)));
+        scene = paint_procedural_scene(
+            plan->procedural, plan->view_bounds, fine_ppu, plan->coarse_factor,
+            mix_seed(spec.seed, 1000 + static_cast<std::uint64_t>(attempt)));
       }
-      video.frames = render_frames(*plan, scene, options, mix_seed(spec.seed, 2000 + static_cast<std::uint64_t>(attempt)));
+      video.frames = render_frames(*plan, scene, options,
+                                   mix_seed(spec.seed, 2000 + static_cast<std::uint64_t>(attempt)));
     }
     return video;
   }
-  throw RuntimeError(spec.id + ": could not draw a " + to_string(spec.scenario) + " video of severity " +
-                     std::to_string(spec.severity) + " in " + std::to_string(kMaxAttempts) +
-                     " tries (last: " + last_reason + ")");
+  throw RuntimeError(spec.id + ": could not draw a " + to_string(spec.scenario) +
+                     " video of severity " + std::to_string(spec.severity) + " in " +
+                     std::to_string(kMaxAttempts) + " tries (last: " + last_reason + ")");
 }
 
 }  // namespace wmfc::synth

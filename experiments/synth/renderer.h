@@ -18,20 +18,20 @@ namespace wmfc::synth {
 // class away). Pixel quantities are for a 360-pixel-high frame and scale with the height.
 struct NuisanceOptions {
   double read_noise_min = 1.0, read_noise_max = 4.0;  // sensor noise std, 8-bit levels
-  int jpeg_quality_min = 40, jpeg_quality_max = 90;    // per-video JPEG quality; 0 = off
-  double jpeg_rate = 0.5;             // share of videos JPEG-compressed before the mp4 encoder
-  double exposure_drift = 0.08;       // amplitude of the slow auto-exposure drift
+  int jpeg_quality_min = 40, jpeg_quality_max = 90;   // per-video JPEG quality; 0 = off
+  double jpeg_rate = 0.5;        // share of videos JPEG-compressed before the mp4 encoder
+  double exposure_drift = 0.08;  // amplitude of the slow auto-exposure drift
   double vignette_max = 0.35;
-  double minor_occluder_rate = 0.2;   // small object near the dial covering < 6 % of it
+  double minor_occluder_rate = 0.2;      // small object near the dial covering < 6 % of it
   double background_shadow_rate = 0.15;  // a shadow that crosses the scene but not the dial
-  bool motion_blur = true;            // blur from camera motion during the exposure
+  bool motion_blur = true;               // blur from camera motion during the exposure
 };
 
 struct RenderOptions {
   cv::Size frame{640, 360};
   double fps = 10.0;
   double duration_s = 10.0;
-  double wide_angle_max_deg = 75.0;   // the most oblique wide_angle view (severity 1)
+  double wide_angle_max_deg = 75.0;  // the most oblique wide_angle view (severity 1)
   OnsetRules onset;
   NuisanceOptions nuisance;
   int frames() const;
@@ -40,19 +40,19 @@ struct RenderOptions {
 struct VideoSpec {
   std::string id;
   Scenario scenario = Scenario::kSuccess;
-  double severity = 0.0;              // [0,1]; 0 = subtle
+  double severity = 0.0;  // [0,1]; 0 = subtle
   std::uint64_t seed = 0;
-  bool photo_backed = false;          // try a photo-backed scene first
+  bool photo_backed = false;  // try a photo-backed scene first
 };
 
 struct RenderedVideo {
-  std::vector<cv::Mat> frames;        // BGR, options.frame size; empty when pixels were not asked
-  std::vector<FrameTruth> truth;      // one per frame
+  std::vector<cv::Mat> frames;    // BGR, options.frame size; empty when pixels were not asked
+  std::vector<FrameTruth> truth;  // one per frame
   int onset_frame = 0;
   double onset_s = 0.0;
-  std::string scene;                  // "procedural:<wall>" or the photo's file name
+  std::string scene;  // "procedural:<wall>" or the photo's file name
   bool photo = false;
-  int attempts = 1;                   // draws needed until the video showed its scenario
+  int attempts = 1;  // draws needed until the video showed its scenario
 };
 
 // Deterministic in (spec, options, photos). A draw whose ground truth does not show the

@@ -14,7 +14,9 @@ bool covered(const FrameTruth& f, const OnsetRules& r) {
 }
 }  // namespace
 
-const char* to_string(Scenario s) { return kNames[static_cast<int>(s)]; }
+const char* to_string(Scenario s) {
+  return kNames[static_cast<int>(s)];
+}
 
 std::optional<Scenario> parse_scenario(const std::string& text) {
   for (int i = 0; i < 8; ++i) {
@@ -25,11 +27,14 @@ std::optional<Scenario> parse_scenario(const std::string& text) {
 
 VideoClass class_of(Scenario s) {
   switch (s) {
-    case Scenario::kSuccess: return VideoClass::kSuccess;
+    case Scenario::kSuccess:
+      return VideoClass::kSuccess;
     case Scenario::kOutOfView:
     case Scenario::kOcclusion:
-    case Scenario::kWideAngle: return VideoClass::kFailure;
-    default: return VideoClass::kOod;
+    case Scenario::kWideAngle:
+      return VideoClass::kFailure;
+    default:
+      return VideoClass::kOod;
   }
 }
 
@@ -46,35 +51,47 @@ const std::vector<std::string>& ood_scenario_names() {
 bool success_view(const FrameTruth& f, const OnsetRules& r, cv::Size frame) {
   const double h = frame.height;
   const cv::Point2d c(0.5 * frame.width, 0.5 * h);
-  return f.dial_inside && std::hypot(f.dial_center.x - c.x, f.dial_center.y - c.y) <= r.central_fraction * h &&
-         f.dial_radius >= r.readable_size * h && f.view_angle_deg <= r.success_max_angle_deg && !covered(f, r) &&
-         !f.at_limit;
+  return f.dial_inside &&
+         std::hypot(f.dial_center.x - c.x, f.dial_center.y - c.y) <= r.central_fraction * h &&
+         f.dial_radius >= r.readable_size * h && f.view_angle_deg <= r.success_max_angle_deg &&
+         !covered(f, r) && !f.at_limit;
 }
 
-int onset_frame(const std::vector<FrameTruth>& truth, Scenario s, const OnsetRules& r, cv::Size frame) {
+int onset_frame(const std::vector<FrameTruth>& truth, Scenario s, const OnsetRules& r,
+                cv::Size frame) {
   for (std::size_t k = 0; k < truth.size(); ++k) {
     const FrameTruth& f = truth[k];
     const bool judged = f.visible_fraction >= r.judge_visible;
     bool hit = false;
     switch (s) {
-      case Scenario::kSuccess: hit = success_view(f, r, frame); break;
+      case Scenario::kSuccess:
+        hit = success_view(f, r, frame);
+        break;
       case Scenario::kOutOfView:
         hit = f.at_limit && 1.0 - f.visible_fraction > r.hidden_fraction;
         break;
-      case Scenario::kOcclusion: hit = judged && covered(f, r); break;
-      case Scenario::kWideAngle: hit = judged && f.view_angle_deg >= r.wide_angle_deg; break;
+      case Scenario::kOcclusion:
+        hit = judged && covered(f, r);
+        break;
+      case Scenario::kWideAngle:
+        hit = judged && f.view_angle_deg >= r.wide_angle_deg;
+        break;
       case Scenario::kShadow:
-      case Scenario::kGlare: hit = judged && f.perturbation >= r.ood_strength; break;
+      case Scenario::kGlare:
+        hit = judged && f.perturbation >= r.ood_strength;
+        break;
       case Scenario::kBlur:
-      case Scenario::kLowLight: hit = f.perturbation >= r.ood_strength; break;
+      case Scenario::kLowLight:
+        hit = f.perturbation >= r.ood_strength;
+        break;
     }
     if (hit) return static_cast<int>(k);
   }
   return -1;
 }
 
-bool scenario_holds(const std::vector<FrameTruth>& truth, Scenario s, const OnsetRules& r, cv::Size frame,
-                    std::string* why) {
+bool scenario_holds(const std::vector<FrameTruth>& truth, Scenario s, const OnsetRules& r,
+                    cv::Size frame, std::string* why) {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
     return false;
@@ -92,7 +109,8 @@ bool scenario_holds(const std::vector<FrameTruth>& truth, Scenario s, const Onse
   }
   const bool ood = class_of(s) == VideoClass::kOod;
   // Every scenario has exactly one problem: the others must stay below their thresholds.
-  if (s != Scenario::kWideAngle && max_angle > r.success_max_angle_deg) return fail("view angle too wide");
+  if (s != Scenario::kWideAngle && max_angle > r.success_max_angle_deg)
+    return fail("view angle too wide");
   if (s != Scenario::kOcclusion &&
       (max_occluded >= r.occluded_fraction || max_needle >= r.needle_occluded_fraction)) {
     return fail("occluded");
@@ -109,7 +127,8 @@ bool scenario_holds(const std::vector<FrameTruth>& truth, Scenario s, const Onse
       }
       break;
     case Scenario::kOcclusion:
-      if (!covered(last, r) || last.visible_fraction < r.judge_visible) return fail("not occluded at the end");
+      if (!covered(last, r) || last.visible_fraction < r.judge_visible)
+        return fail("not occluded at the end");
       break;
     case Scenario::kWideAngle:
       if (last.view_angle_deg < r.wide_angle_deg || last.visible_fraction < r.judge_visible) {

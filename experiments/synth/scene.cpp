@@ -66,7 +66,7 @@ struct ProceduralLayout {
   double floor_y = 1200;
   cv::Scalar floor_colour;
   bool safety_line = false;
-  std::vector<Pipe> pipes;      // includes the gauge's stem and main pipe
+  std::vector<Pipe> pipes;  // includes the gauge's stem and main pipe
   std::vector<Box> boxes;
   std::vector<Sign> signs;
   std::vector<Wheel> wheels;
@@ -100,9 +100,9 @@ cv::Scalar jitter_colour(Rng& rng, const cv::Scalar& c, double amount) {
 }
 
 const std::vector<cv::Scalar>& pipe_paints() {
-  static const std::vector<cv::Scalar> p = {
-      {50, 150, 200},  {60, 110, 50},  {40, 40, 160},  {150, 110, 50}, {180, 180, 175},
-      {90, 90, 90},    {30, 180, 220}, {120, 120, 60}, {200, 200, 200}};
+  static const std::vector<cv::Scalar> p = {{50, 150, 200}, {60, 110, 50},   {40, 40, 160},
+                                            {150, 110, 50}, {180, 180, 175}, {90, 90, 90},
+                                            {30, 180, 220}, {120, 120, 60},  {200, 200, 200}};
   return p;
 }
 
@@ -132,7 +132,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   L.wall = static_cast<Wall>(wall);
   switch (L.wall) {
     case Wall::kConcrete: {
-      const std::vector<cv::Scalar> c = {{150, 150, 148}, {168, 170, 172}, {118, 124, 128}, {135, 145, 150}};
+      const std::vector<cv::Scalar> c = {
+          {150, 150, 148}, {168, 170, 172}, {118, 124, 128}, {135, 145, 150}};
       L.wall_colour = rng.pick(c);
       out.wall_name = "concrete";
       break;
@@ -146,7 +147,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
       break;
     }
     case Wall::kCladding: {
-      const std::vector<cv::Scalar> c = {{172, 172, 168}, {150, 130, 110}, {215, 215, 210}, {110, 130, 100}};
+      const std::vector<cv::Scalar> c = {
+          {172, 172, 168}, {150, 130, 110}, {215, 215, 210}, {110, 130, 100}};
       L.wall_colour = rng.pick(c);
       L.pattern_a = rng.uniform(60, 120);
       out.wall_name = "metal cladding";
@@ -174,7 +176,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   L.wall_colour = jitter_colour(rng, L.wall_colour, 0.08);
   L.has_floor = rng.chance(0.6);
   L.floor_y = radius + rng.uniform(500, 1500);
-  const std::vector<cv::Scalar> floors = {{110, 110, 105}, {70, 120, 80}, {60, 100, 150}, {90, 90, 95}};
+  const std::vector<cv::Scalar> floors = {
+      {110, 110, 105}, {70, 120, 80}, {60, 100, 150}, {90, 90, 95}};
   L.floor_colour = jitter_colour(rng, rng.pick(floors), 0.1);
   L.safety_line = rng.chance(0.5);
 
@@ -186,7 +189,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   Pipe main;
   main.radius = rng.uniform(25, 110);
   main.colour = jitter_colour(rng, rng.pick(pipe_paints()), 0.1);
-  main.finish = rng.chance(0.3) ? Finish::kSteel : (rng.chance(0.15) ? Finish::kCladding : Finish::kPainted);
+  main.finish =
+      rng.chance(0.3) ? Finish::kSteel : (rng.chance(0.15) ? Finish::kCladding : Finish::kPainted);
   main.flange_spacing = rng.chance(0.6) ? rng.uniform(900, 2500) : 0;
   main.flange_phase = rng.uniform(0, 2500);
   const double span = 9000;
@@ -211,13 +215,14 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
     case Mount::kPanel: {
       const double w = radius * rng.uniform(3.0, 7.0), h = radius * rng.uniform(3.0, 6.0);
       L.panel = cv::Rect2d(-w * rng.uniform(0.3, 0.7), -h * rng.uniform(0.3, 0.6), w, h);
-      const std::vector<cv::Scalar> c = {{170, 170, 165}, {140, 120, 100}, {200, 205, 210}, {60, 60, 62}};
+      const std::vector<cv::Scalar> c = {
+          {170, 170, 165}, {140, 120, 100}, {200, 205, 210}, {60, 60, 62}};
       L.panel_colour = jitter_colour(rng, rng.pick(c), 0.08);
       break;
     }
     case Mount::kBracket: {
-      L.pipes.push_back({{0, 0}, {0, radius + rng.uniform(2, 8) * radius}, stem_r, stem_colour,
-                         Finish::kSteel});
+      L.pipes.push_back(
+          {{0, 0}, {0, radius + rng.uniform(2, 8) * radius}, stem_r, stem_colour, Finish::kSteel});
       break;
     }
   }
@@ -230,7 +235,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
     Pipe p;
     p.radius = rng.uniform(15, 160);
     p.colour = jitter_colour(rng, rng.pick(pipe_paints()), 0.1);
-    p.finish = rng.chance(0.25) ? Finish::kSteel : (rng.chance(0.2) ? Finish::kCladding : Finish::kPainted);
+    p.finish = rng.chance(0.25) ? Finish::kSteel
+                                : (rng.chance(0.2) ? Finish::kCladding : Finish::kPainted);
     p.flange_spacing = rng.chance(0.5) ? rng.uniform(800, 2500) : 0;
     p.flange_phase = rng.uniform(0, 2500);
     for (int attempt = 0; attempt < 10; ++attempt) {
@@ -248,11 +254,13 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
           const double along = rng.uniform(-1500, 1500);
           w.c = p.vertical() ? cv::Point2d(p.a.x, along) : cv::Point2d(along, p.a.y);
           w.radius = rng.uniform(1.2, 2.5) * p.radius;
-          const std::vector<cv::Scalar> wc = {{30, 30, 180}, {20, 180, 230}, {30, 30, 30}, {60, 120, 40}};
+          const std::vector<cv::Scalar> wc = {
+              {30, 30, 180}, {20, 180, 230}, {30, 30, 30}, {60, 120, 40}};
           w.colour = rng.pick(wc);
           w.phase = rng.uniform(0, M_PI);
-          if (clear_of_gauge(cv::Rect2d(w.c.x - w.radius, w.c.y - w.radius, 2 * w.radius, 2 * w.radius),
-                             radius, 1.4)) {
+          if (clear_of_gauge(
+                  cv::Rect2d(w.c.x - w.radius, w.c.y - w.radius, 2 * w.radius, 2 * w.radius),
+                  radius, 1.4)) {
             L.wheels.push_back(w);
           }
         }
@@ -264,8 +272,8 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   const int n_boxes = rng.integer(0, 4);
   const std::vector<cv::Scalar> box_colours = {{190, 195, 200}, {160, 160, 158}, {140, 110, 60},
                                                {60, 60, 60},    {120, 150, 170}, {200, 200, 180}};
-  const std::vector<std::string> labels = {"JB-101", "MCC 4", "P-204", "LCP-2", "PUMP 3", "400V",
-                                           "FIRE", "E-STOP", "TB-07", "V-12"};
+  const std::vector<std::string> labels = {"JB-101", "MCC 4", "P-204",  "LCP-2", "PUMP 3",
+                                           "400V",   "FIRE",  "E-STOP", "TB-07", "V-12"};
   for (int i = 0; i < n_boxes; ++i) {
     Box b;
     const double w = rng.uniform(200, 900), h = rng.uniform(200, 1000);
@@ -279,11 +287,12 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   }
   const int n_signs = rng.integer(0, 3);
   const std::vector<std::string> texts = {"DANGER", "CAUTION", "HIGH PRESSURE", "P-101", "NO ENTRY",
-                                          "STEAM", "AIR", "WATER", "EXIT", "PPE"};
+                                          "STEAM",  "AIR",     "WATER",         "EXIT",  "PPE"};
   for (int i = 0; i < n_signs; ++i) {
     Sign s;
     const double w = rng.uniform(150, 600);
-    s.r = cv::Rect2d(rng.uniform(-3000, 3000), rng.uniform(-2000, 1200), w, w * rng.uniform(0.3, 0.6));
+    s.r = cv::Rect2d(rng.uniform(-3000, 3000), rng.uniform(-2000, 1200), w,
+                     w * rng.uniform(0.3, 0.6));
     if (!clear_of_gauge(s.r, radius, 1.6)) continue;
     const int kind = rng.integer(0, 3);
     const cv::Scalar bg[] = {{20, 200, 240}, {150, 80, 20}, {30, 30, 190}, {240, 240, 240}};
@@ -311,19 +320,23 @@ ProceduralScene random_procedural_scene(Rng& rng, double radius) {
   }
   const int n_streaks = rng.integer(0, 8);
   for (int i = 0; i < n_streaks; ++i) {
-    L.streaks.push_back({{rng.uniform(-3000, 3000), rng.uniform(-2500, 500)}, rng.uniform(200, 1500)});
+    L.streaks.push_back(
+        {{rng.uniform(-3000, 3000), rng.uniform(-2500, 500)}, rng.uniform(200, 1500)});
   }
   L.tray = rng.chance(0.4);
   L.tray_y = -radius - rng.uniform(400, 1400);
   L.tray_height = rng.uniform(60, 150);
-  const std::vector<cv::Scalar> cable = {{30, 30, 30}, {40, 40, 40}, {30, 60, 160}, {140, 90, 30}, {60, 60, 60}};
-  for (int i = rng.integer(2, 6); i > 0; --i) L.cables.push_back(rng.pick(cable));
+  const std::vector<cv::Scalar> cable = {
+      {30, 30, 30}, {40, 40, 40}, {30, 60, 160}, {140, 90, 30}, {60, 60, 60}};
+  for (int i = rng.integer(2, 6); i > 0; --i)
+    L.cables.push_back(rng.pick(cable));
 
   // Lighting: overall level, a gradient, lamp pools and a colour temperature.
   L.brightness = rng.uniform(0.7, 1.15);
   L.gradient = {rng.normal(0, 0.12), rng.normal(0, 0.12)};
   for (int i = rng.integer(0, 3); i > 0; --i) {
-    L.lights.push_back({{rng.uniform(-3000, 3000), rng.uniform(-2500, 500)}, rng.uniform(500, 1800),
+    L.lights.push_back({{rng.uniform(-3000, 3000), rng.uniform(-2500, 500)},
+                        rng.uniform(500, 1800),
                         rng.uniform(0.15, 0.5)});
   }
   const double warm = rng.uniform(-1, 1);
@@ -341,8 +354,10 @@ namespace {
 double cylinder(double s, Finish finish) {
   const double body = std::sqrt(std::max(0.0, 1.0 - s * s));
   double v = 0.45 + 0.5 * body * (1.0 - 0.35 * s);
-  if (finish != Finish::kPainted) v += 0.35 * std::exp(-std::pow((s + 0.4) / 0.14, 2));
-  else v += 0.12 * std::exp(-std::pow((s + 0.4) / 0.2, 2));
+  if (finish != Finish::kPainted)
+    v += 0.35 * std::exp(-std::pow((s + 0.4) / 0.14, 2));
+  else
+    v += 0.12 * std::exp(-std::pow((s + 0.4) / 0.2, 2));
   return v;
 }
 
@@ -351,7 +366,8 @@ void paint_pipe(Painter& p, const Pipe& pipe) {
   if (!p.touches(box)) return;
   const bool vertical = pipe.vertical();
   const double axis = vertical ? pipe.a.x : pipe.a.y;
-  const cv::Scalar colour = pipe.finish == Finish::kCladding ? cv::Scalar(190, 192, 195) : pipe.colour;
+  const cv::Scalar colour =
+      pipe.finish == Finish::kCladding ? cv::Scalar(190, 192, 195) : pipe.colour;
   const double aa = 1.0 / p.px_per_unit();
   const cv::Rect2d clipped = box & p.world_bounds();
   // The shading depends only on the distance across the axis: one colour per line.
@@ -365,7 +381,8 @@ void paint_pipe(Painter& p, const Pipe& pipe) {
   const double lo = vertical ? std::min(pipe.a.y, pipe.b.y) : std::min(pipe.a.x, pipe.b.x);
   const double hi = vertical ? std::max(pipe.a.y, pipe.b.y) : std::max(pipe.a.x, pipe.b.x);
   const cv::Rect2d vis = p.world_bounds();
-  const double vis_lo = vertical ? vis.y : vis.x, vis_hi = vertical ? vis.y + vis.height : vis.x + vis.width;
+  const double vis_lo = vertical ? vis.y : vis.x,
+               vis_hi = vertical ? vis.y + vis.height : vis.x + vis.width;
   auto across = [&](double along, double half_len, double r, const cv::Scalar& c) {
     const cv::Rect2d r2 = vertical ? cv::Rect2d(axis - r, along - half_len, 2 * r, 2 * half_len)
                                    : cv::Rect2d(along - half_len, axis - r, 2 * half_len, 2 * r);
@@ -392,8 +409,8 @@ void paint_pipe(Painter& p, const Pipe& pipe) {
       for (int k = -1; k <= 1; k += 2) {
         for (int j = 0; j < 3; ++j) {
           const double off = (j - 1) * 0.8 * fr;
-          const cv::Point2d bolt = vertical ? cv::Point2d(axis + off, s + k * hl)
-                                            : cv::Point2d(s + k * hl, axis + off);
+          const cv::Point2d bolt =
+              vertical ? cv::Point2d(axis + off, s + k * hl) : cv::Point2d(s + k * hl, axis + off);
           p.disc(bolt, std::max(2.0, 0.06 * fr), cv::Scalar(70, 70, 70));
         }
       }
@@ -402,7 +419,8 @@ void paint_pipe(Painter& p, const Pipe& pipe) {
 }
 
 void paint_wheel(Painter& p, const Wheel& w) {
-  if (!p.touches(cv::Rect2d(w.c.x - w.radius, w.c.y - w.radius, 2 * w.radius, 2 * w.radius))) return;
+  if (!p.touches(cv::Rect2d(w.c.x - w.radius, w.c.y - w.radius, 2 * w.radius, 2 * w.radius)))
+    return;
   const double t = 0.12 * w.radius;
   p.disc(w.c, 0.35 * w.radius, cv::Scalar(80, 80, 80));
   std::vector<cv::Point2d> rim;
@@ -412,7 +430,8 @@ void paint_wheel(Painter& p, const Wheel& w) {
   }
   for (int k = 0; k < 4; ++k) {
     const double a = w.phase + k * M_PI / 2;
-    p.line(w.c, w.c + (w.radius - t) * cv::Point2d(std::cos(a), std::sin(a)), scale_colour(w.colour, 0.8), 0.6 * t);
+    p.line(w.c, w.c + (w.radius - t) * cv::Point2d(std::cos(a), std::sin(a)),
+           scale_colour(w.colour, 0.8), 0.6 * t);
   }
   p.polyline(rim, false, w.colour, t);
   p.polyline(rim, false, scale_colour(w.colour, 1.25), 0.3 * t);
@@ -423,7 +442,11 @@ void paint_box(Painter& p, const Box& b) {
   if (!p.touches(cv::Rect2d(b.r.x - 50, b.r.y - 50, b.r.width + 100, b.r.height + 1000))) return;
   if (b.conduit) {
     const double cx = b.r.x + 0.5 * b.r.width;
-    paint_pipe(p, {{cx, b.r.y + b.r.height}, {cx, b.r.y + b.r.height + 6000}, 12, cv::Scalar(120, 120, 120), Finish::kSteel});
+    paint_pipe(p, {{cx, b.r.y + b.r.height},
+                   {cx, b.r.y + b.r.height + 6000},
+                   12,
+                   cv::Scalar(120, 120, 120),
+                   Finish::kSteel});
   }
   p.rect(b.r, b.colour);
   const double e = std::min(b.r.width, b.r.height) * 0.03 + 4;
@@ -431,19 +454,23 @@ void paint_box(Painter& p, const Box& b) {
   p.rect(cv::Rect2d(b.r.x, b.r.y, e, b.r.height), scale_colour(b.colour, 1.1));
   p.rect(cv::Rect2d(b.r.x, b.r.y + b.r.height - e, b.r.width, e), scale_colour(b.colour, 0.65));
   p.rect(cv::Rect2d(b.r.x + b.r.width - e, b.r.y, e, b.r.height), scale_colour(b.colour, 0.75));
-  p.line({b.r.x + 0.5 * b.r.width, b.r.y + 2 * e}, {b.r.x + 0.5 * b.r.width, b.r.y + b.r.height - 2 * e},
-         scale_colour(b.colour, 0.6), 2.5);
-  p.rect(cv::Rect2d(b.r.x + 0.5 * b.r.width + 15, b.r.y + 0.45 * b.r.height, 14, 60), cv::Scalar(40, 40, 40));
-  const cv::Rect2d plate(b.r.x + 0.12 * b.r.width, b.r.y + 0.1 * b.r.height, 0.3 * b.r.width, 0.08 * b.r.height);
+  p.line({b.r.x + 0.5 * b.r.width, b.r.y + 2 * e},
+         {b.r.x + 0.5 * b.r.width, b.r.y + b.r.height - 2 * e}, scale_colour(b.colour, 0.6), 2.5);
+  p.rect(cv::Rect2d(b.r.x + 0.5 * b.r.width + 15, b.r.y + 0.45 * b.r.height, 14, 60),
+         cv::Scalar(40, 40, 40));
+  const cv::Rect2d plate(b.r.x + 0.12 * b.r.width, b.r.y + 0.1 * b.r.height, 0.3 * b.r.width,
+                         0.08 * b.r.height);
   p.rect(plate, cv::Scalar(235, 235, 235));
   p.text(b.label, {plate.x + 0.5 * plate.width, plate.y + 0.5 * plate.height}, 0.55 * plate.height,
          cv::Scalar(30, 30, 30), 0.12);
   if (b.warning) {
     const double s = 0.22 * std::min(b.r.width, b.r.height);
     const cv::Point2d c(b.r.x + 0.7 * b.r.width, b.r.y + 0.25 * b.r.height);
-    p.polygon({c + cv::Point2d(0, -s * 0.6), c + cv::Point2d(0.55 * s, 0.4 * s), c + cv::Point2d(-0.55 * s, 0.4 * s)},
+    p.polygon({c + cv::Point2d(0, -s * 0.6), c + cv::Point2d(0.55 * s, 0.4 * s),
+               c + cv::Point2d(-0.55 * s, 0.4 * s)},
               cv::Scalar(20, 20, 20));
-    p.polygon({c + cv::Point2d(0, -s * 0.45), c + cv::Point2d(0.43 * s, 0.32 * s), c + cv::Point2d(-0.43 * s, 0.32 * s)},
+    p.polygon({c + cv::Point2d(0, -s * 0.45), c + cv::Point2d(0.43 * s, 0.32 * s),
+               c + cv::Point2d(-0.43 * s, 0.32 * s)},
               cv::Scalar(20, 200, 245));
     p.text("!", c + cv::Point2d(0, 0.05 * s), 0.35 * s, cv::Scalar(20, 20, 20), 0.2);
   }
@@ -453,8 +480,10 @@ void paint_sign(Painter& p, const Sign& s) {
   if (!p.touches(s.r)) return;
   p.rect(s.r, s.background);
   const double e = 0.06 * s.r.height;
-  p.polyline({s.r.tl(), {s.r.x + s.r.width, s.r.y}, s.r.br(), {s.r.x, s.r.y + s.r.height}}, true, s.ink, e);
-  const double h = std::min(0.45 * s.r.height, 1.6 * s.r.width / std::max<std::size_t>(1, s.text.size()) / 1.1);
+  p.polyline({s.r.tl(), {s.r.x + s.r.width, s.r.y}, s.r.br(), {s.r.x, s.r.y + s.r.height}}, true,
+             s.ink, e);
+  const double h =
+      std::min(0.45 * s.r.height, 1.6 * s.r.width / std::max<std::size_t>(1, s.text.size()) / 1.1);
   p.text(s.text, {s.r.x + 0.5 * s.r.width, s.r.y + 0.5 * s.r.height}, h, s.ink, 0.14);
 }
 
@@ -494,10 +523,12 @@ void paint_wall(Painter& p, const ProceduralLayout& L, bool fine, std::uint64_t 
   }
   cv::merge(ch, img);
   const cv::Rect2d vis = p.world_bounds();
-  const cv::Scalar dark = scale_colour(L.wall_colour, 0.72), light = scale_colour(L.wall_colour, 1.12);
+  const cv::Scalar dark = scale_colour(L.wall_colour, 0.72),
+                   light = scale_colour(L.wall_colour, 1.12);
   switch (L.wall) {
     case Wall::kBlocks: {
-      for (double y = std::floor(vis.y / L.pattern_b) * L.pattern_b; y < vis.y + vis.height; y += L.pattern_b) {
+      for (double y = std::floor(vis.y / L.pattern_b) * L.pattern_b; y < vis.y + vis.height;
+           y += L.pattern_b) {
         p.line({vis.x, y}, {vis.x + vis.width, y}, dark, 9);
         const int row = static_cast<int>(std::floor(y / L.pattern_b));
         const double shift = (row % 2 == 0) ? 0.0 : 0.5 * L.pattern_a;
@@ -509,7 +540,8 @@ void paint_wall(Painter& p, const ProceduralLayout& L, bool fine, std::uint64_t 
       break;
     }
     case Wall::kCladding: {
-      for (double x = std::floor(vis.x / L.pattern_a) * L.pattern_a; x < vis.x + vis.width; x += L.pattern_a) {
+      for (double x = std::floor(vis.x / L.pattern_a) * L.pattern_a; x < vis.x + vis.width;
+           x += L.pattern_a) {
         p.line({x, vis.y}, {x, vis.y + vis.height}, dark, 0.18 * L.pattern_a);
         p.line({x + 0.25 * L.pattern_a, vis.y}, {x + 0.25 * L.pattern_a, vis.y + vis.height}, light,
                0.12 * L.pattern_a);
@@ -525,10 +557,12 @@ void paint_wall(Painter& p, const ProceduralLayout& L, bool fine, std::uint64_t 
       break;
     }
     case Wall::kTiles: {
-      for (double y = std::floor(vis.y / L.pattern_a) * L.pattern_a; y < vis.y + vis.height; y += L.pattern_a) {
+      for (double y = std::floor(vis.y / L.pattern_a) * L.pattern_a; y < vis.y + vis.height;
+           y += L.pattern_a) {
         p.line({vis.x, y}, {vis.x + vis.width, y}, dark, 3);
       }
-      for (double x = std::floor(vis.x / L.pattern_a) * L.pattern_a; x < vis.x + vis.width; x += L.pattern_a) {
+      for (double x = std::floor(vis.x / L.pattern_a) * L.pattern_a; x < vis.x + vis.width;
+           x += L.pattern_a) {
         p.line({x, vis.y}, {x, vis.y + vis.height}, dark, 3);
       }
       break;
@@ -542,14 +576,31 @@ void paint_wall(Painter& p, const ProceduralLayout& L, bool fine, std::uint64_t 
       break;
     }
   }
+  // Grime streaks running down from a point: darkening that fades downward and sideways
+  // (a separable profile, applied as a multiplicative factor).
   for (const auto& [top, len] : L.streaks) {
     const double w = 30 + 0.05 * len;
-    p.shade(cv::Rect2d(top.x - w, top.y, 2 * w, len), [&](const cv::Point2d& q, cv::Scalar* out) {
-      const double u = (q.y - top.y) / len, d = (q.x - top.x) / w;
-      *out = scale_colour(L.wall_colour, 0.6);
-      (*out)[3] = 0.35 * (1 - u) * std::exp(-4 * d * d);
-      return true;
-    });
+    const cv::Point2d a = p.to_px({top.x - w, top.y}), b = p.to_px({top.x + w, top.y + len});
+    const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(a.x), static_cast<int>(a.y)),
+                                  cv::Point(static_cast<int>(b.x) + 1, static_cast<int>(b.y) + 1)) &
+                         cv::Rect(0, 0, img.cols, img.rows);
+    if (roi.width < 2 || roi.height < 2) continue;
+    cv::Mat down(roi.height, 1, CV_32F), across(1, roi.width, CV_32F);
+    for (int y = 0; y < roi.height; ++y) {
+      const double u = (p.to_world({0, roi.y + y + 0.5}).y - top.y) / len;
+      down.at<float>(y) = static_cast<float>(0.4 * 0.35 * std::max(0.0, 1 - u));
+    }
+    for (int x = 0; x < roi.width; ++x) {
+      const double d = (p.to_world({roi.x + x + 0.5, 0}).x - top.x) / w;
+      across.at<float>(x) = static_cast<float>(std::exp(-4 * d * d));
+    }
+    cv::Mat dark = down * across;  // outer product
+    cv::Mat factor;
+    dark.convertTo(factor, CV_8U, -128.0, 128.0);
+    cv::Mat factor3;
+    cv::merge(std::vector<cv::Mat>{factor, factor, factor}, factor3);
+    cv::Mat target = img(roi);
+    cv::multiply(target, factor3, target, 1.0 / 128.0);
   }
   if (L.has_floor && vis.y + vis.height > L.floor_y) {
     const cv::Rect2d floor(vis.x, L.floor_y, vis.width, vis.y + vis.height - L.floor_y + 10);
@@ -559,14 +610,16 @@ void paint_wall(Painter& p, const ProceduralLayout& L, bool fine, std::uint64_t 
       return true;
     });
     p.rect(cv::Rect2d(vis.x, L.floor_y - 80, vis.width, 80), scale_colour(L.wall_colour, 0.6));
-    if (L.safety_line) p.rect(cv::Rect2d(vis.x, L.floor_y + 300, vis.width, 80), cv::Scalar(20, 190, 235));
+    if (L.safety_line)
+      p.rect(cv::Rect2d(vis.x, L.floor_y + 300, vis.width, 80), cv::Scalar(20, 190, 235));
   }
 }
 
 // Soft drop shadows of everything that stands off the wall.
 void paint_shadows(Painter& p, const ProceduralLayout& L, const GaugeStyle& gauge) {
   const double k = 4.0;
-  cv::Mat mask(std::max(1, p.image().rows / 4), std::max(1, p.image().cols / 4), CV_8U, cv::Scalar(0));
+  cv::Mat mask(std::max(1, p.image().rows / 4), std::max(1, p.image().cols / 4), CV_8U,
+               cv::Scalar(0));
   Painter m(mask, p.origin(), p.px_per_unit() / k);
   auto off = [&](double standoff) { return L.shadow_offset * standoff; };
   for (const auto& pipe : L.pipes) {
@@ -579,10 +632,13 @@ void paint_shadows(Painter& p, const ProceduralLayout& L, const GaugeStyle& gaug
     const cv::Point2d o = off(std::min(250.0, 0.3 * std::min(b.r.width, b.r.height)));
     m.rect(cv::Rect2d(b.r.x + o.x, b.r.y + o.y, b.r.width, b.r.height), cv::Scalar(255));
   }
-  for (const auto& w : L.wheels) m.disc(w.c + off(w.radius), w.radius * 0.9, cv::Scalar(180));
-  for (const auto& g : L.small_gauges) m.disc(g.c + off(g.style.radius * 0.8), g.style.radius, cv::Scalar(255));
+  for (const auto& w : L.wheels)
+    m.disc(w.c + off(w.radius), w.radius * 0.9, cv::Scalar(180));
+  for (const auto& g : L.small_gauges)
+    m.disc(g.c + off(g.style.radius * 0.8), g.style.radius, cv::Scalar(255));
   if (L.mount == Mount::kPanel) {
-    m.rect(cv::Rect2d(L.panel.x + off(40).x, L.panel.y + off(40).y, L.panel.width, L.panel.height), cv::Scalar(255));
+    m.rect(cv::Rect2d(L.panel.x + off(40).x, L.panel.y + off(40).y, L.panel.width, L.panel.height),
+           cv::Scalar(255));
   }
   m.disc(off(gauge.radius * 0.9), gauge.radius * 1.02, cv::Scalar(255));
   const double sigma = std::max(0.6, L.shadow_blur * m.px_per_unit());
@@ -607,7 +663,8 @@ void paint_lighting(Painter& p, const ProceduralLayout& L) {
       const cv::Point2d w = p.to_world({(x + 0.5) * img.cols / gw, (y + 0.5) * img.rows / gh});
       double v = L.brightness * (1.0 + L.gradient.x * w.x / 1000.0 + L.gradient.y * w.y / 1000.0);
       for (const auto& light : L.lights) {
-        const double d2 = (w.x - light.c.x) * (w.x - light.c.x) + (w.y - light.c.y) * (w.y - light.c.y);
+        const double d2 =
+            (w.x - light.c.x) * (w.x - light.c.x) + (w.y - light.c.y) * (w.y - light.c.y);
         v *= 1.0 + light.gain * std::exp(-0.5 * d2 / (light.sigma * light.sigma));
       }
       v = std::max(0.3, std::min(1.6, v));
@@ -622,12 +679,13 @@ void paint_lighting(Painter& p, const ProceduralLayout& L) {
 }
 
 void paint_small_gauge(Painter& p, const SmallGauge& g) {
-  if (!p.touches(cv::Rect2d(g.c.x - 1.2 * g.style.radius, g.c.y - 1.2 * g.style.radius, 2.4 * g.style.radius,
-                            2.4 * g.style.radius))) {
+  if (!p.touches(cv::Rect2d(g.c.x - 1.2 * g.style.radius, g.c.y - 1.2 * g.style.radius,
+                            2.4 * g.style.radius, 2.4 * g.style.radius))) {
     return;
   }
   paint_gauge(p, g.style, g.c);
-  for (const auto& poly : needle_polygons(g.style, g.c, g.value)) p.polygon(poly, g.style.needle_colour);
+  for (const auto& poly : needle_polygons(g.style, g.c, g.value))
+    p.polygon(poly, g.style.needle_colour);
   p.polygon(hub_polygon(g.style, g.c), g.style.hub_colour);
 }
 
@@ -641,23 +699,32 @@ void paint_all(Painter& p, const ProceduralScene& scene, bool fine, std::uint64_
     p.rect(L.panel, L.panel_colour);
     const double e = 6;
     p.rect(cv::Rect2d(L.panel.x, L.panel.y, L.panel.width, e), scale_colour(L.panel_colour, 1.2));
-    p.rect(cv::Rect2d(L.panel.x, L.panel.y + L.panel.height - e, L.panel.width, e), scale_colour(L.panel_colour, 0.6));
+    p.rect(cv::Rect2d(L.panel.x, L.panel.y + L.panel.height - e, L.panel.width, e),
+           scale_colour(L.panel_colour, 0.6));
     for (int i = 0; i < 4; ++i) {
-      const cv::Point2d c(L.panel.x + (i % 2 ? L.panel.width - 20 : 20), L.panel.y + (i / 2 ? L.panel.height - 20 : 20));
+      const cv::Point2d c(L.panel.x + (i % 2 ? L.panel.width - 20 : 20),
+                          L.panel.y + (i / 2 ? L.panel.height - 20 : 20));
       p.disc(c, 5, scale_colour(L.panel_colour, 0.5));
     }
   }
-  for (const auto& b : L.boxes) paint_box(p, b);
-  for (const auto& s : L.signs) paint_sign(p, s);
-  for (const auto& pipe : L.pipes) paint_pipe(p, pipe);
-  for (const auto& w : L.wheels) paint_wheel(p, w);
-  for (const auto& sg : L.small_gauges) paint_small_gauge(p, sg);
+  for (const auto& b : L.boxes)
+    paint_box(p, b);
+  for (const auto& s : L.signs)
+    paint_sign(p, s);
+  for (const auto& pipe : L.pipes)
+    paint_pipe(p, pipe);
+  for (const auto& w : L.wheels)
+    paint_wheel(p, w);
+  for (const auto& sg : L.small_gauges)
+    paint_small_gauge(p, sg);
   if (L.mount != Mount::kPanel && !L.pipes.empty()) {
     // Hex socket under the gauge and, sometimes, a ball valve with its lever on the stem.
-    const Pipe& stem = L.mount == Mount::kPipeBelow || L.mount == Mount::kPipeBeside ? L.pipes[1] : L.pipes[0];
+    const Pipe& stem =
+        L.mount == Mount::kPipeBelow || L.mount == Mount::kPipeBeside ? L.pipes[1] : L.pipes[0];
     const double r = stem.radius;
     p.rect(cv::Rect2d(-1.9 * r, g.radius * 0.92, 3.8 * r, 2.2 * r), scale_colour(stem.colour, 0.8));
-    p.rect(cv::Rect2d(-1.2 * r, g.radius * 0.92, 0.8 * r, 2.2 * r), scale_colour(stem.colour, 1.15));
+    p.rect(cv::Rect2d(-1.2 * r, g.radius * 0.92, 0.8 * r, 2.2 * r),
+           scale_colour(stem.colour, 1.15));
     if (L.stem_valve) {
       const double y = g.radius + 4.5 * r;
       p.rect(cv::Rect2d(-2.2 * r, y, 4.4 * r, 3.0 * r), cv::Scalar(170, 170, 170));
@@ -715,12 +782,15 @@ Scene paint_procedural_scene(const ProceduralScene& ps, const cv::Rect2d& view_b
   cv::Rect2d want(-5.5 * r, -3.4 * r, 11.0 * r, 6.8 * r);
   const cv::Rect2d all = want | view_bounds;
   const cv::Point2d coarse_origin(std::floor(all.x / step) * step, std::floor(all.y / step) * step);
-  const int coarse_w = static_cast<int>(std::ceil((all.x + all.width - coarse_origin.x) / step)) + 1;
-  const int coarse_h = static_cast<int>(std::ceil((all.y + all.height - coarse_origin.y) / step)) + 1;
+  const int coarse_w =
+      static_cast<int>(std::ceil((all.x + all.width - coarse_origin.x) / step)) + 1;
+  const int coarse_h =
+      static_cast<int>(std::ceil((all.y + all.height - coarse_origin.y) / step)) + 1;
   const int cells_x = static_cast<int>(std::ceil(want.width / step));
   const int cells_y = static_cast<int>(std::ceil(want.height / step));
-  const cv::Point2d fine_origin(coarse_origin.x + std::floor((want.x - coarse_origin.x) / step) * step,
-                                coarse_origin.y + std::floor((want.y - coarse_origin.y) / step) * step);
+  const cv::Point2d fine_origin(
+      coarse_origin.x + std::floor((want.x - coarse_origin.x) / step) * step,
+      coarse_origin.y + std::floor((want.y - coarse_origin.y) / step) * step);
   Scene scene;
   scene.source = "procedural:" + ps.wall_name;
   scene.dial.rx = scene.dial.ry = r;
@@ -756,7 +826,8 @@ Scene paint_procedural_scene(const ProceduralScene& ps, const cv::Rect2d& view_b
       const uchar* al = a.ptr<uchar>(y - fy);
       for (int x = dst.x; x < dst.x + dst.width; ++x) {
         const int t = al[x - fx];
-        for (int k = 0; k < 3; ++k) c[x][k] = static_cast<uchar>((c[x][k] * (255 - t) + s[x - fx][k] * t + 127) / 255);
+        for (int k = 0; k < 3; ++k)
+          c[x][k] = static_cast<uchar>((c[x][k] * (255 - t) + s[x - fx][k] * t + 127) / 255);
       }
     }
   }

@@ -36,10 +36,10 @@ struct Scene {
   std::vector<SceneLayer> layers;  // [0] opaque and complete; [1] optional, finer, with alpha
   Ellipse dial;                    // the target dial's outline on the plane
   bool photo = false;
-  std::string source;              // "procedural:<wall kind>" or the photo's file name
-  double base_view_angle_deg = 0;  // photo: the dial's own angle in the photo
-  std::optional<GaugeStyle> gauge; // procedural: drives the per-frame needle
-  double reading = 0.5;            // needle position, fraction of the scale
+  std::string source;               // "procedural:<wall kind>" or the photo's file name
+  double base_view_angle_deg = 0;   // photo: the dial's own angle in the photo
+  std::optional<GaugeStyle> gauge;  // procedural: drives the per-frame needle
+  double reading = 0.5;             // needle position, fraction of the scale
 };
 
 // The layout of a procedural scene (no pixels yet), world units mm, target dial at the origin.

@@ -35,10 +35,12 @@ double Trajectory::raw_angle(int axis, double t) const {
   double pan = 0, tilt = 0;
   aim_at(c, target, &pan, &tilt);
   cv::Point2d e = error0;
-  for (const auto& m : moves) e += m.delta * ease((t - m.t0) / std::max(1e-6, m.duration));
+  for (const auto& m : moves)
+    e += m.delta * ease((t - m.t0) / std::max(1e-6, m.duration));
   if (t > settle) e += drift * (t - settle);
   double log_f = log_focal0;
-  for (const auto& z : zooms) log_f += z.delta * ease((t - z.t0) / std::max(1e-6, z.duration));
+  for (const auto& z : zooms)
+    log_f += z.delta * ease((t - z.t0) / std::max(1e-6, z.duration));
   const double hfov = hfov_for_focal(std::exp(log_f), frame.width);
   for (const auto& w : wobbles) {
     e.x += w.amp_pan * hfov * std::sin(2 * M_PI * w.freq * t + w.phase_pan);
@@ -58,7 +60,8 @@ CameraPose Trajectory::at(double t) const {
   pose.pan = raw_angle(0, t);
   pose.tilt = raw_angle(1, t);
   double log_f = log_focal0;
-  for (const auto& z : zooms) log_f += z.delta * ease((t - z.t0) / std::max(1e-6, z.duration));
+  for (const auto& z : zooms)
+    log_f += z.delta * ease((t - z.t0) / std::max(1e-6, z.duration));
   pose.focal = std::exp(log_f);
   pose.roll = roll0 + roll_amp * std::sin(2 * M_PI * roll_freq * t);
   if (limit_axis >= 0) {
@@ -125,7 +128,8 @@ Trajectory operator_trajectory(Rng& rng, const OperatorRequest& q) {
   const double zoom_start = t + rng.uniform(0.3, 1.1) * d1;
   t += d1 + rng.uniform(0.02, 0.08) * T / speed;
   const double d2 = rng.uniform(0.05, 0.12) * T / speed;
-  const cv::Point2d r1 = calm * cv::Point2d(rng.normal(0, 0.025) * hfov0, rng.normal(0, 0.02) * hfov0);
+  const cv::Point2d r1 =
+      calm * cv::Point2d(rng.normal(0, 0.025) * hfov0, rng.normal(0, 0.02) * hfov0);
   tr.moves.push_back({t, d2, r1 - after1});
   double aim_done = t + d2;
   cv::Point2d error = r1;
@@ -139,7 +143,8 @@ Trajectory operator_trajectory(Rng& rng, const OperatorRequest& q) {
     tr.zooms.push_back({tz, dz1, part * total});
     tz += dz1 + rng.uniform(0.03, 0.1) * T / speed;
     const double hfov_mid = hfov_for_focal(std::exp(std::log(f0) + part * total), q.frame.width);
-    const cv::Point2d r_mid = calm * cv::Point2d(rng.normal(0, 0.015) * hfov_mid, rng.normal(0, 0.012) * hfov_mid);
+    const cv::Point2d r_mid =
+        calm * cv::Point2d(rng.normal(0, 0.015) * hfov_mid, rng.normal(0, 0.012) * hfov_mid);
     const double tm = std::max(tz - 0.02 * T, aim_done);
     tr.moves.push_back({tm, 0.06 * T / speed, r_mid - error});
     error = r_mid;
@@ -162,7 +167,8 @@ Trajectory operator_trajectory(Rng& rng, const OperatorRequest& q) {
   // Final fine correction at full zoom.
   const double t3 = std::max(tz, aim_done) + rng.uniform(0.01, 0.05) * T;
   const double d3 = rng.uniform(0.04, 0.1) * T / speed;
-  const cv::Point2d r2 = calm * cv::Point2d(rng.normal(0, 0.012) * hfov1, rng.normal(0, 0.01) * hfov1);
+  const cv::Point2d r2 =
+      calm * cv::Point2d(rng.normal(0, 0.012) * hfov1, rng.normal(0, 0.01) * hfov1);
   tr.moves.push_back({t3, d3, r2 - error});
   tr.settle = t3 + d3;
 
@@ -170,8 +176,10 @@ Trajectory operator_trajectory(Rng& rng, const OperatorRequest& q) {
   const double limit = 0.8 * T;
   if (tr.settle > limit) {
     const double k = limit / tr.settle;
-    for (auto& m : tr.moves) m.t0 *= k, m.duration *= k;
-    for (auto& z : tr.zooms) z.t0 *= k, z.duration *= k;
+    for (auto& m : tr.moves)
+      m.t0 *= k, m.duration *= k;
+    for (auto& z : tr.zooms)
+      z.t0 *= k, z.duration *= k;
     tr.settle = limit;
   }
   for (const auto& m : tr.moves) {

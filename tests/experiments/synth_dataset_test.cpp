@@ -12,21 +12,13 @@
 #include "core/manifest.h"
 #include "core/video.h"
 #include "experiments/synth/dataset.h"
+#include "experiments/synth/photos.h"
+#include "tests/experiments/temp_dir.h"
 
 namespace wmfc::synth {
 namespace {
 namespace fs = std::filesystem;
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("wmfc-dataset-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using testing::TempDir;
 
 SynthOptions micro_options(const std::string& extra = "") {
   const fs::path config = fs::path(WMFC_SOURCE_DIR) / "experiments/synth.yaml";
@@ -60,7 +52,8 @@ TEST(SynthDataset, MicroScaleIsDeterministicAndComplete) {
   ASSERT_EQ(m.videos.size(), 9u);
   for (const auto& e : m.videos) {
     SCOPED_TRACE(e.id);
-    EXPECT_EQ(read_text(dir.path / "a/truth" / (e.id + ".csv")), read_text(dir.path / "b/truth" / (e.id + ".csv")));
+    EXPECT_EQ(read_text(dir.path / "a/truth" / (e.id + ".csv")),
+              read_text(dir.path / "b/truth" / (e.id + ".csv")));
     EXPECT_EQ(hash_file(e.path), hash_file(dir.path / "b" / e.relative_path));
     const VideoClip clip = read_video(e.path);
     EXPECT_EQ(clip.frames.size(), 20u);
@@ -84,6 +77,41 @@ TEST(SynthDataset, MicroScaleIsDeterministicAndComplete) {
   EXPECT_FALSE(leftovers(dir.path));
 }
 
+// Every video of the paper-scale plan (shipped config, photos included) can be drawn and shows
+// its scenario; checked on the ground truth only, so it runs in about a second.
+TEST(SynthDataset, EveryPaperVideoCanBeDrawn) {
+  SynthOptions o = micro_options("synth.scale=paper");
+  const auto plan = plan_dataset(o);
+  ASSERT_EQ(plan.size(), 257u);
+  const PhotoLibrary photos = load_photo_library(o.photos.folder, o.photos.circles);
+  const RenderOptions r = o.render_for_scale();
+  ASSERT_EQ(r.frame, cv::Size(640, 360));
+  int photo = 0, asked = 0, redraws = 0;
+  int per_class[3] = {}, photo_class[3] = {};
+  for (const auto& p : plan) {
+    SCOPED_TRACE(p.spec.id + " " + to_string(p.spec.scenario));
+    const RenderedVideo v = render_video(p.spec, r, &photos, false);
+    EXPECT_TRUE(scenario_holds(v.truth, p.spec.scenario, r.onset, r.frame));
+    EXPECT_GE(v.onset_s, 0.0);
+    EXPECT_LE(v.onset_s, r.duration_s);
+    photo += v.photo ? 1 : 0;
+    asked += p.spec.photo_backed ? 1 : 0;
+    redraws += v.attempts - 1;
+    ++per_class[static_cast<int>(p.video_class)];
+    photo_class[static_cast<int>(p.video_class)] += v.photo ? 1 : 0;
+  }
+  // No class is told apart by being photo-backed: the shares stay close.
+  for (int c = 0; c < 3; ++c) {
+    const double share = static_cast<double>(photo_class[c]) / per_class[c];
+    EXPECT_GT(share, 0.15) << "class " << c;
+    EXPECT_LT(share, 0.40) << "class " << c;
+  }
+  // 30 % of each class asks for a photo (never wide_angle); most get one.
+  EXPECT_EQ(asked, 33 + 28 + 16);
+  EXPECT_GT(photo, asked / 2);
+  EXPECT_LT(redraws, 3 * 257);
+}
+
 TEST(SynthDataset, BadInputLeavesNothingBehind) {
   TempDir dir;
   fs::create_directories(dir.path / "photos");
@@ -93,8 +121,9 @@ TEST(SynthDataset, BadInputLeavesNothingBehind) {
     generate_dataset(o, dir.path / "out", 2);
     FAIL() << "expected a DataError";
   } catch (const DataError& e) {
-    EXPECT_EQ(std::string(e.what()), (dir.path / "photos").string() + ": photo folder has no dial CSV: " +
-                                         o.photos.circles.string() + " not found (synth.photos.circles)");
+    EXPECT_EQ(std::string(e.what()),
+              (dir.path / "photos").string() + ": photo folder has no dial CSV: " +
+                  o.photos.circles.string() + " not found (synth.photos.circles)");
   }
   EXPECT_FALSE(fs::exists(dir.path / "out"));
   EXPECT_FALSE(leftovers(dir.path));
@@ -106,15 +135,18 @@ TEST(SynthDataset, BadInputLeavesNothingBehind) {
     FAIL() << "expected a UsageError";
   } catch (const UsageError& e) {
     EXPECT_EQ(std::string(e.what()),
-              (dir.path / "mine").string() + ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
+              (dir.path / "mine").string() +
+                  ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
   }
   EXPECT_EQ(read_text(dir.path / "mine/notes.txt"), "keep");
   EXPECT_FALSE(leftovers(dir.path));
 }
 
 int run(const std::string& args, std::string* err) {
-  const std::string log = (fs::temp_directory_path() / ("wmfc-cli-" + std::to_string(::getpid()) + ".log")).string();
-  const int rc = std::system((std::string(WMFC_BINARY) + " " + args + " > /dev/null 2> " + log).c_str());
+  const std::string log =
+      (fs::temp_directory_path() / ("wmfc-cli-" + std::to_string(::getpid()) + ".log")).string();
+  const int rc =
+      std::system((std::string(WMFC_BINARY) + " " + args + " > /dev/null 2> " + log).c_str());
   *err = read_text(log);
   fs::remove(log);
   return WEXITSTATUS(rc);
@@ -125,14 +157,21 @@ TEST(SynthCli, BadConfigValuesExitWithUsageErrorAndWriteNothing) {
   const std::string config = (fs::path(WMFC_SOURCE_DIR) / "experiments/synth.yaml").string();
   const std::string out = (dir.path / "out").string();
   std::string err;
-  EXPECT_EQ(run("synth --config " + config + " --out " + out + " --set 'synth.scenarios.failure=[smoke]'", &err), 2);
-  EXPECT_NE(err.find("synth.scenarios.failure: unknown scenario 'smoke' (out_of_view|occlusion|wide_angle)"),
-            std::string::npos)
+  EXPECT_EQ(
+      run("synth --config " + config + " --out " + out + " --set 'synth.scenarios.failure=[smoke]'",
+          &err),
+      2);
+  EXPECT_NE(
+      err.find(
+          "synth.scenarios.failure: unknown scenario 'smoke' (out_of_view|occlusion|wide_angle)"),
+      std::string::npos)
       << err;
-  EXPECT_EQ(run("synth --config " + config + " --out " + out + " --set synth.scales.micro.test.ood=-1 --scale micro",
+  EXPECT_EQ(run("synth --config " + config + " --out " + out +
+                    " --set synth.scales.micro.test.ood=-1 --scale micro",
                 &err),
             2);
-  EXPECT_NE(err.find("synth.scales.micro.test.ood: must be >= 0, got -1"), std::string::npos) << err;
+  EXPECT_NE(err.find("synth.scales.micro.test.ood: must be >= 0, got -1"), std::string::npos)
+      << err;
   EXPECT_EQ(run("synth --config " + config + " --out " + out + " --scale big", &err), 2);
   EXPECT_NE(err.find("--scale: unknown scale 'big' (micro|paper|quick)"), std::string::npos) << err;
   EXPECT_EQ(run("synth --config " + config + " --scale micro", &err), 2);

@@ -75,12 +75,15 @@ TEST(SynthPlan, PaperScaleHasThePapersSplit) {
   }
   const int expected[4][3] = {{14, 14, 0}, {6, 6, 0}, {45, 37, 0}, {45, 37, 53}};
   for (int s = 0; s < 4; ++s) {
-    for (int c = 0; c < 3; ++c) EXPECT_EQ(counts[s][c], expected[s][c]) << "split " << s << " class " << c;
+    for (int c = 0; c < 3; ++c)
+      EXPECT_EQ(counts[s][c], expected[s][c]) << "split " << s << " class " << c;
   }
   EXPECT_EQ(ids.size(), 257u);
   EXPECT_EQ(seeds.size(), 257u);
   // 94 failure videos spread over three scenarios, 53 OOD over four.
-  EXPECT_EQ(scenarios[Scenario::kOutOfView] + scenarios[Scenario::kOcclusion] + scenarios[Scenario::kWideAngle], 94);
+  EXPECT_EQ(scenarios[Scenario::kOutOfView] + scenarios[Scenario::kOcclusion] +
+                scenarios[Scenario::kWideAngle],
+            94);
   for (Scenario s : {Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle}) {
     EXPECT_GE(scenarios[s], 31);
     EXPECT_LE(scenarios[s], 32);
@@ -100,14 +103,16 @@ TEST(SynthPlan, QuickHasEveryClassInEverySplitAndOodOnlyInTest) {
   EXPECT_GE(plan.size(), 25u);
   EXPECT_LE(plan.size(), 35u);
   int counts[4][3] = {};
-  for (const auto& v : plan) ++counts[static_cast<int>(v.split)][static_cast<int>(v.video_class)];
+  for (const auto& v : plan)
+    ++counts[static_cast<int>(v.split)][static_cast<int>(v.video_class)];
   for (int s = 0; s < 4; ++s) {
     EXPECT_GT(counts[s][0], 0);
     EXPECT_GT(counts[s][1], 0);
     EXPECT_EQ(counts[s][2] > 0, s == static_cast<int>(Split::kTest));
   }
   std::set<Scenario> seen;
-  for (const auto& v : plan) seen.insert(v.spec.scenario);
+  for (const auto& v : plan)
+    seen.insert(v.spec.scenario);
   EXPECT_EQ(seen.size(), 8u);  // every scenario appears
 }
 
@@ -143,15 +148,18 @@ TEST(SynthOptions, DefaultsAndOverrides) {
 
 TEST(SynthOptions, BadValuesNameTheKey) {
   EXPECT_EQ(config_error("synth:\n  scenarios:\n    failure: [out_of_view, smoke]\n"),
-            "synth.yaml:3: synth.scenarios.failure: unknown scenario 'smoke' (out_of_view|occlusion|wide_angle)");
+            "synth.yaml:3: synth.scenarios.failure: unknown scenario 'smoke' "
+            "(out_of_view|occlusion|wide_angle)");
   EXPECT_EQ(config_error("synth:\n  scenarios:\n    ood: [glare, occlusion]\n"),
-            "synth.yaml:3: synth.scenarios.ood: unknown scenario 'occlusion' (shadow|glare|blur|low_light)");
+            "synth.yaml:3: synth.scenarios.ood: unknown scenario 'occlusion' "
+            "(shadow|glare|blur|low_light)");
   EXPECT_EQ(config_error("synth:\n  scales:\n    paper:\n      val: {success: -3}\n"),
             "synth.yaml:4: synth.scales.paper.val.success: must be >= 0, got -3");
   EXPECT_EQ(config_error("synth:\n  scale: huge\n"),
             "synth.yaml:2: synth.scale: unknown scale 'huge' (micro|paper|quick)");
   EXPECT_EQ(config_error("synth:\n  resolution: [641, 360]\n"),
-            "synth.yaml:2: synth.resolution: width and height must be even (video codecs), got [641, 360]");
+            "synth.yaml:2: synth.resolution: width and height must be even (video codecs), got "
+            "[641, 360]");
   EXPECT_EQ(config_error("synth:\n  photos: {fraction: 1.5}\n"),
             "synth.yaml:2: synth.photos.fraction: must be in [0, 1], got 1.5");
   EXPECT_EQ(config_error("synth:\n  onset: {wide_angle_deg: 30}\n"),
@@ -172,8 +180,9 @@ FrameTruth frame(double visible, bool inside, double radius, double angle = 10) 
 TEST(SynthOnset, RulesPickTheFirstFrameThatShowsTheClass) {
   const OnsetRules rules;
   const cv::Size size(320, 180);
-  std::vector<FrameTruth> truth = {frame(0.0, false, 10), frame(0.6, false, 20), frame(1.0, true, 20),
-                                   frame(1.0, true, 40), frame(1.0, true, 60)};
+  std::vector<FrameTruth> truth = {frame(0.0, false, 10), frame(0.6, false, 20),
+                                   frame(1.0, true, 20), frame(1.0, true, 40),
+                                   frame(1.0, true, 60)};
   // Readable needs radius >= 0.15 * 180 = 27 px.
   EXPECT_EQ(onset_frame(truth, Scenario::kSuccess, rules, size), 3);
   truth[3].dial_center = {160 + 0.2 * 180, 90};  // not central

@@ -10,22 +10,12 @@
 
 #include "core/errors.h"
 #include "experiments/synth/photos.h"
+#include "tests/experiments/temp_dir.h"
 
 namespace wmfc::synth {
 namespace {
 namespace fs = std::filesystem;
-
-// A temporary folder removed at the end of the test.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("wmfc-photos-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using testing::TempDir;
 
 cv::Mat gauge_photo(cv::Size size, cv::Point centre, int radius) {
   cv::Mat img(size, CV_8UC3, cv::Scalar(35, 35, 40));
@@ -34,8 +24,10 @@ cv::Mat gauge_photo(cv::Size size, cv::Point centre, int radius) {
   rng.fill(noise, cv::RNG::UNIFORM, 0, 20);
   img += noise;
   cv::circle(img, centre, radius, cv::Scalar(190, 190, 190), cv::FILLED, cv::LINE_AA);
-  cv::circle(img, centre, static_cast<int>(radius * 0.88), cv::Scalar(245, 245, 245), cv::FILLED, cv::LINE_AA);
-  cv::line(img, centre, centre + cv::Point(radius / 2, -radius / 2), cv::Scalar(20, 20, 20), 4, cv::LINE_AA);
+  cv::circle(img, centre, static_cast<int>(radius * 0.88), cv::Scalar(245, 245, 245), cv::FILLED,
+             cv::LINE_AA);
+  cv::line(img, centre, centre + cv::Point(radius / 2, -radius / 2), cv::Scalar(20, 20, 20), 4,
+           cv::LINE_AA);
   return img;
 }
 
@@ -76,21 +68,27 @@ TEST(SynthPhotos, BadFolderOrCsvNamesTheFileAndTheProblem) {
   const std::string d = dir.path.string();
   EXPECT_EQ(data_error(dir.path / "missing", dir.path / "x.csv"),
             d + "/missing: photo folder not found (synth.photos.folder)");
-  EXPECT_EQ(data_error(dir.path, dir.path / "dials.csv"),
-            d + ": photo folder has no dial CSV: " + d + "/dials.csv not found (synth.photos.circles)");
+  EXPECT_EQ(
+      data_error(dir.path, dir.path / "dials.csv"),
+      d + ": photo folder has no dial CSV: " + d + "/dials.csv not found (synth.photos.circles)");
   write(dir.path / "c.csv", "file,cx,cy,r\nnope.png,10,10,5\n");
-  EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"), d + "/c.csv:2: photo not found: " + d + "/nope.png");
-  write(dir.path / "c.csv", "file,cx,cy,r\na.png,350,150,80\n");
   EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"),
-            d + "/c.csv:2: a.png: dial circle (cx 350, cy 150, r 80) is not inside the 400x300 image");
+            d + "/c.csv:2: photo not found: " + d + "/nope.png");
+  write(dir.path / "c.csv", "file,cx,cy,r\na.png,350,150,80\n");
+  EXPECT_EQ(
+      data_error(dir.path, dir.path / "c.csv"),
+      d + "/c.csv:2: a.png: dial circle (cx 350, cy 150, r 80) is not inside the 400x300 image");
   write(dir.path / "c.csv", "file,cx,cy,rx,ry,angle_deg\na.png,200,150,80,200,0\n");
   EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"),
-            d + "/c.csv:2: a.png: dial circle (cx 200, cy 150, rx 80, ry 200) is not inside the 400x300 image");
+            d + "/c.csv:2: a.png: dial circle (cx 200, cy 150, rx 80, ry 200) is not inside the "
+                "400x300 image");
   write(dir.path / "c.csv", "name,x,y\n");
   EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"),
-            d + "/c.csv:1: header must be 'file,cx,cy,r' or 'file,cx,cy,rx,ry,angle_deg', got 'name,x,y'");
+            d + "/c.csv:1: header must be 'file,cx,cy,r' or 'file,cx,cy,rx,ry,angle_deg', got "
+                "'name,x,y'");
   write(dir.path / "c.csv", "file,cx,cy,r\na.png,abc,150,80\n");
-  EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"), d + "/c.csv:2: cx must be a number, got 'abc'");
+  EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"),
+            d + "/c.csv:2: cx must be a number, got 'abc'");
   write(dir.path / "c.csv", "file,cx,cy,r\na.png,200,150\n");
   EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"), d + "/c.csv:2: expected 4 fields, got 3");
   write(dir.path / "c.csv", "file,cx,cy,r\na.png,200,150,-4\n");
@@ -98,7 +96,8 @@ TEST(SynthPhotos, BadFolderOrCsvNamesTheFileAndTheProblem) {
   write(dir.path / "c.csv", "file,cx,cy,r\na.png,200,150,40\na.png,200,150,40\n");
   EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"), d + "/c.csv:3: a.png is listed twice");
   write(dir.path / "c.csv", "# nothing yet\nfile,cx,cy,r\n");
-  EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"), d + "/c.csv: lists no photos (synth.photos.circles)");
+  EXPECT_EQ(data_error(dir.path, dir.path / "c.csv"),
+            d + "/c.csv: lists no photos (synth.photos.circles)");
 }
 
 TEST(SynthPhotos, DetectDialFindsADrawnGauge) {

@@ -13,10 +13,12 @@
 #include "experiments/synth/camera.h"
 #include "experiments/synth/renderer.h"
 #include "experiments/synth/trajectory.h"
+#include "tests/experiments/temp_dir.h"
 
 namespace wmfc::synth {
 namespace {
 namespace fs = std::filesystem;
+using testing::TempDir;
 
 RenderOptions micro() {
   RenderOptions o;
@@ -36,7 +38,8 @@ VideoSpec spec(Scenario s, std::uint64_t seed, double severity = 0.3) {
 }
 
 double centre_offset(const FrameTruth& f, cv::Size size) {
-  return std::hypot(f.dial_center.x - 0.5 * size.width, f.dial_center.y - 0.5 * size.height) / size.height;
+  return std::hypot(f.dial_center.x - 0.5 * size.width, f.dial_center.y - 0.5 * size.height) /
+         size.height;
 }
 
 // Mean grey level inside a circle (or an annulus from r0 to r1) of a frame.
@@ -64,7 +67,8 @@ TEST(SynthTrajectory, EaseIsMinimumJerk) {
   EXPECT_DOUBLE_EQ(ease(0), 0);
   EXPECT_DOUBLE_EQ(ease(1), 1);
   EXPECT_DOUBLE_EQ(ease(0.5), 0.5);
-  EXPECT_NEAR(ease(0.25), 10 * std::pow(0.25, 3) - 15 * std::pow(0.25, 4) + 6 * std::pow(0.25, 5), 1e-15);
+  EXPECT_NEAR(ease(0.25), 10 * std::pow(0.25, 3) - 15 * std::pow(0.25, 4) + 6 * std::pow(0.25, 5),
+              1e-15);
   EXPECT_DOUBLE_EQ(ease(-1), 0);
   EXPECT_DOUBLE_EQ(ease(2), 1);
 }
@@ -110,8 +114,9 @@ TEST(SynthRender, EveryScenarioShowsItsProblemAndNothingElse) {
       for (const auto& f : v.truth) {
         max_angle = std::max(max_angle, f.view_angle_deg);
         max_perturbation = std::max(max_perturbation, f.perturbation);
-        max_occluded = std::max(max_occluded, std::max(f.occluded_fraction / r.occluded_fraction,
-                                                       f.needle_occluded_fraction / r.needle_occluded_fraction));
+        max_occluded = std::max(max_occluded,
+                                std::max(f.occluded_fraction / r.occluded_fraction,
+                                         f.needle_occluded_fraction / r.needle_occluded_fraction));
         limit = limit || f.at_limit;
       }
       const bool ood = class_of(s) == VideoClass::kOod;
@@ -131,10 +136,13 @@ TEST(SynthRender, EveryScenarioShowsItsProblemAndNothingElse) {
                                 centre_offset(last, o.frame) <= r.central_fraction &&
                                 last.dial_radius >= r.readable_size * o.frame.height;
       switch (s) {
-        case Scenario::kSuccess: EXPECT_TRUE(ends_centred); break;
+        case Scenario::kSuccess:
+          EXPECT_TRUE(ends_centred);
+          break;
         case Scenario::kOutOfView:
           EXPECT_TRUE(last.at_limit);
-          EXPECT_LT(last.visible_fraction, 1.0 - r.hidden_fraction);  // not fully visible at the end
+          EXPECT_LT(last.visible_fraction,
+                    1.0 - r.hidden_fraction);  // not fully visible at the end
           break;
         case Scenario::kOcclusion:
           EXPECT_TRUE(last.occluded_fraction >= r.occluded_fraction ||
@@ -224,23 +232,15 @@ TEST(SynthRender, OodPerturbationsShowInThePixels) {
   const RenderedVideo occ = render(Scenario::kOcclusion);
   cv::Mat diff;
   cv::absdiff(occ.frames.back(), b, diff);
-  EXPECT_GT(cv::mean(diff, [&] {
-              cv::Mat m(b.size(), CV_8U, cv::Scalar(0));
-              cv::circle(m, f.dial_center, static_cast<int>(f.dial_radius), cv::Scalar(255), cv::FILLED);
-              return m;
-            }())[0],
+  EXPECT_GT(cv::mean(diff,
+                     [&] {
+                       cv::Mat m(b.size(), CV_8U, cv::Scalar(0));
+                       cv::circle(m, f.dial_center, static_cast<int>(f.dial_radius),
+                                  cv::Scalar(255), cv::FILLED);
+                       return m;
+                     }())[0],
             8.0 * occ.truth.back().occluded_fraction);
 }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("wmfc-render-" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // Photo-backed scenes look at the annotated dial: a bright disc on a dark photo must end up
 // where the ground truth puts the dial.
@@ -270,7 +270,8 @@ TEST(SynthRender, PhotoBackedSceneCropsAroundTheAnnotatedDial) {
     const FrameTruth& f = v.truth.back();
     EXPECT_LE(centre_offset(f, o.frame), o.onset.central_fraction);
     EXPECT_GT(mean_in(v.frames.back(), f.dial_center, 0, 0.7 * f.dial_radius), 170);
-    EXPECT_LT(mean_in(v.frames.back(), f.dial_center, 1.25 * f.dial_radius, 1.45 * f.dial_radius), 90);
+    EXPECT_LT(mean_in(v.frames.back(), f.dial_center, 1.25 * f.dial_radius, 1.45 * f.dial_radius),
+              90);
     EXPECT_DOUBLE_EQ(f.view_angle_deg, 0.0);  // a circle: the photo looks straight at it
   }
 }
