@@ -1,5 +1,5 @@
 wmfc_library(wmfc_calibration
   SOURCES
-    bands.cpp conformal.cpp frame_stats.cpp options.cpp scores.cpp statistics.cpp
+    bands.cpp conformal.cpp frame_stats.cpp options.cpp scorer.cpp scores.cpp statistics.cpp
   PUBLIC_DEPS
-    wmfc_core)
+    wmfc_core wmfc_models wmfc_losses)

@@ -176,7 +176,8 @@ void write_bands(const Bands& bands, const fs::path& file) {
                {{"config", bands.provenance.config},
                 {"tokenizer", bands.provenance.tokenizer},
                 {"success_model", bands.provenance.success_model},
-                {"failure_model", bands.provenance.failure_model}}}};
+                {"failure_model", bands.provenance.failure_model}}},
+              {"experiment", bands.experiment}};
   std::uintmax_t total = 0;
   for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
     const std::string key = model_key(c);
@@ -235,6 +236,7 @@ Bands read_bands(const fs::path& file) {
   bands.provenance.tokenizer = r.get<std::string>(prov, "tokenizer", "provenance");
   bands.provenance.success_model = r.get<std::string>(prov, "success_model", "provenance");
   bands.provenance.failure_model = r.get<std::string>(prov, "failure_model", "provenance");
+  bands.experiment = doc.value("experiment", std::string());
   const json& models = r.at(doc, "models", "");
   for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
     const std::string key = model_key(c);

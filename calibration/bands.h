@@ -57,6 +57,9 @@ struct Provenance {
 struct Bands {
   std::vector<double> quantiles;  // configured levels; thresholds are stored for these
   Provenance provenance;
+  // The resolved experiment (YAML, absolute paths) that produced the bands: `wmfc monitor` and
+  // `wmfc serve` load the tokenizer and both models from it. Empty when not recorded.
+  std::string experiment;
   ModelBands success;
   ModelBands failure;
   std::filesystem::path file;  // set by read_bands (names the file in errors)

@@ -9,12 +9,38 @@
 namespace wmfc::cli {
 namespace fs = std::filesystem;
 
+namespace {
+
+// A YAML double-quoted scalar holding `text`.
+std::string yaml_quoted(const std::string& text) {
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+void read_calibration(const Section& s, CalibrationRun& run) {
+  run.options = calibration_options_from(s);
+  run.success_run = s.path("success_run", "../runs/paper/success");
+  run.failure_run = s.path("failure_run", "../runs/paper/failure");
+  run.bands = s.path("bands", "../runs/paper/bands.json");
+}
+
+}  // namespace
+
 Experiment load_experiment(const fs::path& file, const std::vector<std::string>& overrides) {
-  Experiment e;
-  e.config = Config::load(file);
-  e.file = file;
+  Config config = Config::load(file);
   for (const auto& assignment : overrides)
-    e.config.set(assignment);
+    config.set(assignment);
+  return experiment_from(std::move(config), file);
+}
+
+Experiment experiment_from(Config config, const fs::path& file) {
+  Experiment e;
+  e.config = std::move(config);
+  e.file = file;
   const Section root = e.config.root();
   e.seed = static_cast<std::uint64_t>(root.int_in_range("seed", 0, 0, 1LL << 53));
   e.data = data_options_from(root.child("data"));
@@ -24,8 +50,35 @@ Experiment load_experiment(const fs::path& file, const std::vector<std::string>&
       world_model_options_from(root.child("world_model"), e.tokenizer.native.latent_channels());
   e.loss = loss_options_from(root.child("loss"));
   e.train = train_options_from(root.child("train"), e.seed, "runs/world_model");
+  if (root.has("calibration")) read_calibration(root.child("calibration"), e.calibration);
+  e.calibration.options.statistics.seed = e.seed;
+  if (root.has("eval")) {
+    const Section s = root.child("eval");
+    e.eval.options = eval_options_from(s);
+    e.eval.out = s.path("out", "../runs/paper/eval");
+  }
   root.reject_unknown();
   return e;
+}
+
+void make_paths_absolute(Experiment& e) {
+  const auto fix = [&](fs::path& path, const std::string& key) {
+    if (path.empty()) return;
+    path = fs::absolute(path).lexically_normal();
+    e.config.set(key + "=" + yaml_quoted(path.string()));
+  };
+  fix(e.data.manifest, "data.manifest");
+  fix(e.cache.dir, "cache.dir");
+  fix(e.tokenizer.checkpoint, "tokenizer.checkpoint");
+  if (!e.loss.perceptual().lpips_weights().empty()) {
+    fs::path weights = e.loss.perceptual().lpips_weights();
+    fix(weights, "loss.perceptual.lpips_weights");
+    e.loss.perceptual().lpips_weights(weights);
+  }
+  fix(e.calibration.success_run, "calibration.success_run");
+  fix(e.calibration.failure_run, "calibration.failure_run");
+  fix(e.calibration.bands, "calibration.bands");
+  fix(e.eval.out, "eval.out");
 }
 
 void add_experiment_options(CLI::App* command, std::string& config,

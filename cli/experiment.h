@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "calibration/options.h"
 #include "core/config.h"
+#include "eval/options.h"
 #include "losses/composite.h"
 #include "models/data_options.h"
 #include "models/tokenizer_factory.h"
@@ -18,6 +20,24 @@
 #include "training/train_options.h"
 
 namespace wmfc::cli {
+
+// `calibration:` beyond the scoring options: which runs to calibrate and where the bands go.
+//   calibration:
+//     success_run: ../runs/paper/success   # run folders of `wmfc train` (best.pt is used)
+//     failure_run: ../runs/paper/failure
+//     bands: ../runs/paper/bands.json      # written by calibrate, read by eval/monitor/serve
+struct CalibrationRun {
+  CalibrationOptions options;
+  std::filesystem::path success_run;
+  std::filesystem::path failure_run;
+  std::filesystem::path bands;
+};
+
+// `eval:` beyond the table options: `out`, the folder the results go to.
+struct EvalRun {
+  EvalOptions options;
+  std::filesystem::path out;
+};
 
 struct Experiment {
   Config config;
@@ -29,11 +49,20 @@ struct Experiment {
   WorldModelOptions world_model;
   LossOptions loss;
   TrainRunOptions train;
+  CalibrationRun calibration;  // defaults unless the config has a `calibration` section
+  EvalRun eval;                // defaults unless the config has an `eval` section
 };
 
 // Loads `file`, applies `overrides` (key.path=value), reads every section and rejects unknown keys.
 Experiment load_experiment(const std::filesystem::path& file,
                            const std::vector<std::string>& overrides);
+
+// Reads an already parsed configuration (e.g. the one recorded in bands.json).
+Experiment experiment_from(Config config, const std::filesystem::path& file);
+
+// Rewrites every path of `e` as an absolute path, in the options and in e.config, so that the
+// resolved document can be used from any working directory (bands.json records it).
+void make_paths_absolute(Experiment& e);
 
 // Adds the `-c,--config` and `--set` options every experiment command takes.
 void add_experiment_options(CLI::App* command, std::string& config,

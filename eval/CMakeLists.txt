@@ -1,5 +1,5 @@
 wmfc_library(wmfc_eval
   SOURCES
-    csv.cpp decision.cpp options.cpp report.cpp tables.cpp
+    csv.cpp decision.cpp live.cpp options.cpp report.cpp tables.cpp
   PUBLIC_DEPS
     wmfc_core wmfc_calibration)

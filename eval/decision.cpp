@@ -7,28 +7,9 @@
 #include <limits>
 #include <utility>
 
-#include "calibration/scores.h"
 #include "core/errors.h"
 
 namespace wmfc {
-
-namespace {
-
-Firing first_firing(const std::vector<double>& running, double eta, const PairTiming& timing) {
-  Firing out;
-  out.seconds = std::numeric_limits<double>::quiet_NaN();
-  for (std::size_t t = 0; t < running.size(); ++t) {
-    if (running[t] > eta) {
-      out.pair = static_cast<std::int64_t>(t);
-      out.frame = timing.frame_of_pair(out.pair);
-      out.seconds = timing.seconds_of_pair(out.pair);
-      break;
-    }
-  }
-  return out;
-}
-
-}  // namespace
 
 const char* to_string(ClassReadout readout) {
   return readout == ClassReadout::kAtDetection ? "detection" : "end";
@@ -105,45 +86,60 @@ VideoDecision DecisionFunction::decide(const std::vector<double>& pair_scores_su
                     std::to_string(pair_scores_failure.size()) +
                     " frame pairs; expected the same, non-zero number");
   }
+  RunningDecision running(*this, timing);
+  for (std::size_t t = 0; t < pair_scores_success.size(); ++t) {
+    running.push(pair_scores_success[t], pair_scores_failure[t]);
+  }
+  return running.current();
+}
+
+RunningDecision::RunningDecision(const DecisionFunction& function, const PairTiming& timing)
+    : function_(&function), timing_(timing) {
   if (!(timing.fps > 0.0) || timing.skip < 1) {
     throw DataError(fmt::format("{}: frame timing needs fps > 0 and skip >= 1, got fps {}, skip {}",
-                                success_.metric, timing.fps, timing.skip));
+                                function.metric(), timing.fps, timing.skip));
   }
-  VideoDecision d;
-  d.metric = success_.metric;
-  d.quantile = quantile_;
-  d.method = success_.method;
-  d.pairs = static_cast<std::int64_t>(pair_scores_success.size());
-  d.eta_success = eta_success_;
-  d.eta_failure = eta_failure_;
-  d.n_success = success_.n();
-  d.n_failure = failure_.n();
+  const double never = std::numeric_limits<double>::quiet_NaN();
+  d_.metric = function.metric();
+  d_.quantile = function.quantile();
+  d_.method = function.success_band().method;
+  d_.eta_success = function.eta_success();
+  d_.eta_failure = function.eta_failure();
+  d_.n_success = function.success_band().n();
+  d_.n_failure = function.failure_band().n();
+  d_.success.seconds = d_.failure.seconds = d_.detection.seconds = never;
+}
 
-  const std::vector<double> max_s = running_max(pair_scores_success);
-  const std::vector<double> max_f = running_max(pair_scores_failure);
-  d.score_success = max_s.back();
-  d.score_failure = max_f.back();
-  d.p_success = success_.p_value(d.score_success);
-  d.p_failure = failure_.p_value(d.score_failure);
-  d.success = first_firing(max_s, eta_success_.eta, timing);
-  d.failure = first_firing(max_f, eta_failure_.eta, timing);
-
-  d.at_end = combine_detectors(d.success.fired(), d.failure.fired(), d.p_success, d.p_failure,
-                               &d.undecided);
-  if (!d.success.fired() && !d.failure.fired()) {
-    d.detection = d.success;  // never
-    d.at_detection = d.at_end;
-  } else {
-    const bool success_first =
-        d.success.fired() && (!d.failure.fired() || d.success.pair <= d.failure.pair);
-    d.detection = success_first ? d.success : d.failure;
-    // The running maxima are non-decreasing, so a detector "fires at k̂" iff it fired by then.
-    const std::int64_t k = d.detection.pair;
-    const bool s_at_k = d.success.fired() && d.success.pair <= k;
-    const bool f_at_k = d.failure.fired() && d.failure.pair <= k;
-    d.at_detection = combine_detectors(s_at_k, f_at_k, d.p_success, d.p_failure);
+void RunningDecision::push(double score_success, double score_failure) {
+  if (std::isnan(score_success) || std::isnan(score_failure)) {
+    throw DataError(fmt::format("{}: frame pair {} has a NaN score (success {}, failure {})",
+                                d_.metric, d_.pairs, score_success, score_failure));
   }
-  return d;
+  const std::int64_t t = d_.pairs++;
+  d_.score_success = t == 0 ? score_success : std::max(d_.score_success, score_success);
+  d_.score_failure = t == 0 ? score_failure : std::max(d_.score_failure, score_failure);
+  const auto fire = [&](Firing& firing, double running_max, double eta) {
+    if (firing.fired() || !(running_max > eta)) return;
+    firing.pair = t;
+    firing.frame = timing_.frame_of_pair(t);
+    firing.seconds = timing_.seconds_of_pair(t);
+  };
+  fire(d_.success, d_.score_success, d_.eta_success.eta);
+  fire(d_.failure, d_.score_failure, d_.eta_failure.eta);
+  d_.p_success = function_->success_band().p_value(d_.score_success);
+  d_.p_failure = function_->failure_band().p_value(d_.score_failure);
+
+  d_.at_end = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success,
+                                d_.p_failure, &d_.undecided);
+  if (!d_.success.fired() && !d_.failure.fired()) {
+    d_.at_detection = d_.at_end;
+  } else if (!d_.detection.fired()) {
+    // k̂ is this pair: read the class from the detectors that fire here (the running maxima
+    // are non-decreasing, so a detector "fires at k̂" iff it has fired by then).
+    d_.detection = d_.success.fired() ? d_.success : d_.failure;
+    d_.at_detection = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success,
+                                        d_.p_failure);
+  }
 }
 
 }  // namespace wmfc

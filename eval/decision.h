@@ -89,6 +89,9 @@ class DecisionFunction {
   const ConformalThreshold& eta_success() const { return eta_success_; }
   const ConformalThreshold& eta_failure() const { return eta_failure_; }
   double quantile() const { return quantile_; }
+  const std::string& metric() const { return success_.metric; }
+  const MetricBand& success_band() const { return success_; }
+  const MetricBand& failure_band() const { return failure_; }
 
  private:
   MetricBand success_;
@@ -96,6 +99,27 @@ class DecisionFunction {
   double quantile_;
   ConformalThreshold eta_success_;
   ConformalThreshold eta_failure_;
+};
+
+// The same decision, one frame pair at a time (live monitoring): after pushing the pairs of a
+// video, current() equals DecisionFunction::decide on them — decide is implemented this way.
+// Before either detector fires, current().at_detection is the provisional (0,0) reading.
+class RunningDecision {
+ public:
+  // `function` must outlive this object.
+  RunningDecision(const DecisionFunction& function, const PairTiming& timing);
+
+  // The next pair's scores from the success and the failure model; DataError when one is NaN.
+  void push(double score_success, double score_failure);
+  // The decision over the pairs pushed so far (pairs = 0: nothing pushed yet).
+  const VideoDecision& current() const { return d_; }
+  // Whether a detector has fired, i.e. k̂ is known.
+  bool decided() const { return d_.detection.fired(); }
+
+ private:
+  const DecisionFunction* function_;
+  PairTiming timing_;
+  VideoDecision d_;
 };
 
 }  // namespace wmfc

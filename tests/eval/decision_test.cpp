@@ -155,7 +155,7 @@ TEST(DecisionFunction, RejectsMismatchedInput) {
   EXPECT_EQ(error_of([] {
               decision().decide({1, NAN}, {1, 2}, kTiming);
             }),
-            "score of frame pair 1 is NaN");
+            "latent_pred_error: frame pair 1 has a NaN score (success nan, failure 2)");
   EXPECT_EQ(error_of([] {
               decision().decide({1}, {1}, PairTiming{0.0, 1});
             }),

@@ -1,0 +1,179 @@
+#include "calibration/scorer.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "calibration/scores.h"
+#include "core/errors.h"
+#include "core/tensor.h"
+
+namespace wmfc {
+
+namespace {
+
+std::vector<double> to_vector(const torch::Tensor& values) {
+  const torch::Tensor v = values.detach().to(torch::kCPU, torch::kFloat64).contiguous().reshape(-1);
+  return std::vector<double>(v.data_ptr<double>(), v.data_ptr<double>() + v.numel());
+}
+
+bool uses(const std::vector<std::string>& metrics, Metric metric) {
+  return std::find(metrics.begin(), metrics.end(), metric_key(metric)) != metrics.end();
+}
+
+}  // namespace
+
+PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
+                       std::vector<std::string> metrics, std::int64_t latent_std_window,
+                       std::int64_t batch_size)
+    : model_(std::move(model)),
+      tokenizer_(std::move(tokenizer)),
+      loss_(std::move(loss)),
+      metrics_(std::move(metrics)),
+      latent_std_window_(latent_std_window),
+      batch_size_(std::max<std::int64_t>(1, batch_size)) {
+  for (const auto& key : metrics_) {
+    if (!parse_metric(key)) throw RuntimeError("scorer: unknown metric '" + key + "'");
+  }
+  model_->eval();
+  if (loss_) loss_->eval();
+}
+
+void PairScorer::set_latent_statistics(LatentStatistics statistics) {
+  latent_stats_ = std::move(statistics);
+}
+
+void PairScorer::set_frame_statistics(LatentStatistics statistics) {
+  frame_stats_ = std::move(statistics);
+}
+
+bool PairScorer::needs_frames() const {
+  return uses(metrics_, Metric::kReconstructionError) || uses(metrics_, Metric::kTrainingLoss);
+}
+
+bool PairScorer::needs_frame_features() const { return uses(metrics_, Metric::kFrameStats); }
+
+bool PairScorer::needs_latent_statistics() const {
+  return uses(metrics_, Metric::kMahalanobis) || uses(metrics_, Metric::kL2ToMean) ||
+         uses(metrics_, Metric::kCosineToMean);
+}
+
+PairScores PairScorer::score_pairs(const PairBatch& batch) const {
+  torch::NoGradGuard no_grad;
+  const torch::Device device = tokenizer_->device();
+  const torch::Tensor z_next = batch.next_latent.to(device);
+  const std::int64_t b = z_next.size(0);
+  PairScores out;
+
+  const torch::Tensor predicted = model_->forward(batch.history.to(device)).next_latent;
+  torch::Tensor frame;
+  torch::Tensor next_frame;
+  if (needs_frames()) {
+    if (!batch.next_frame.defined()) throw RuntimeError("scorer: the frames were not loaded");
+    frame = tokenizer_->decode(predicted);
+    next_frame = batch.next_frame.to(device);
+  }
+  const auto flat = [&](const torch::Tensor& z) { return z.reshape({b, -1}); };
+  const auto stats = [&]() -> const LatentStatistics& {
+    if (!latent_stats_) throw RuntimeError("scorer: latent statistics were not set");
+    return *latent_stats_;
+  };
+
+  for (const auto& key : metrics_) {
+    switch (*parse_metric(key)) {
+      case Metric::kReconstructionError:
+        out[key] = to_vector(mean_squared_error(frame, next_frame));
+        break;
+      case Metric::kLatentPredError:
+        out[key] = to_vector(mean_squared_error(predicted, z_next));
+        break;
+      case Metric::kLatentStd:
+        if (static_cast<std::int64_t>(batch.latent_std.size()) != b) {
+          throw RuntimeError("scorer: latent_std needs one value per pair");
+        }
+        out[key] = batch.latent_std;
+        break;
+      case Metric::kMahalanobis:
+        out[key] = to_vector(stats().mahalanobis(flat(z_next)));
+        break;
+      case Metric::kL2ToMean:
+        out[key] = to_vector(stats().l2_to_mean(flat(z_next)));
+        break;
+      case Metric::kCosineToMean:
+        out[key] = to_vector(stats().cosine_to_mean(flat(z_next)));
+        break;
+      case Metric::kTrainingLoss: {
+        LossInputs inputs;
+        inputs.predicted_frame = frame;
+        inputs.next_frame = next_frame;
+        inputs.current_frame = batch.current_frame.to(device);
+        inputs.predicted_latent = predicted;
+        inputs.next_latent = z_next;
+        out[key] = to_vector(loss_->forward(inputs, Reduction::kNone).total);
+        break;
+      }
+      case Metric::kFrameStats: {
+        if (!frame_stats_) throw RuntimeError("scorer: frame statistics were not set");
+        if (!batch.next_frame_features.defined()) {
+          throw RuntimeError("scorer: frame_stats needs the frame features");
+        }
+        out[key] = to_vector(frame_stats_->mahalanobis(batch.next_frame_features));
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+torch::Tensor PairScorer::history_of(const torch::Tensor& latents, std::int64_t t) const {
+  const std::int64_t k = history();
+  if (k == 1) return latents[t];
+  std::vector<torch::Tensor> steps;
+  for (std::int64_t i = t - k + 1; i <= t; ++i)
+    steps.push_back(latents[std::max<std::int64_t>(0, i)]);
+  return torch::stack(steps);
+}
+
+PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Tensor& frames,
+                                   const torch::Tensor& features) const {
+  if (!latents.defined() || latents.dim() != 4 || latents.size(0) < 2) {
+    throw DataError("scoring needs latents [T,C,h,w] with T >= 2 frames, got " +
+                    (latents.defined() ? c10::str(latents.sizes()) : std::string("none")));
+  }
+  const std::int64_t pairs = latents.size(0) - 1;
+  if (needs_frames() && (!frames.defined() || frames.size(0) != latents.size(0))) {
+    throw DataError("scoring: " + std::to_string(latents.size(0)) + " latents but " +
+                    std::to_string(frames.defined() ? frames.size(0) : 0) +
+                    " frames (stale latent cache?)");
+  }
+  const bool std_needed = uses(metrics_, Metric::kLatentStd);
+  const std::vector<double> stds =
+      std_needed ? latent_std_scores(latents, latent_std_window_) : std::vector<double>{};
+
+  PairScores out;
+  for (std::int64_t t0 = 0; t0 < pairs; t0 += batch_size_) {
+    const std::int64_t t1 = std::min(pairs, t0 + batch_size_);
+    PairBatch batch;
+    if (history() == 1) {
+      batch.history = latents.slice(0, t0, t1);
+    } else {
+      std::vector<torch::Tensor> rows;
+      for (std::int64_t t = t0; t < t1; ++t)
+        rows.push_back(history_of(latents, t));
+      batch.history = torch::stack(rows);
+    }
+    batch.next_latent = latents.slice(0, t0 + 1, t1 + 1);
+    if (needs_frames()) {
+      batch.current_frame = bytes_to_unit(frames.slice(0, t0, t1));
+      batch.next_frame = bytes_to_unit(frames.slice(0, t0 + 1, t1 + 1));
+    }
+    if (needs_frame_features()) batch.next_frame_features = features.slice(0, t0 + 1, t1 + 1);
+    if (std_needed) batch.latent_std.assign(stds.begin() + t0, stds.begin() + t1);
+    for (auto& [key, values] : score_pairs(batch)) {
+      auto& all = out[key];
+      all.insert(all.end(), values.begin(), values.end());
+    }
+  }
+  return out;
+}
+
+}  // namespace wmfc

@@ -1,0 +1,82 @@
+// The per-pair anomaly scores of one world model (DESIGN §4 "Scores"): the single implementation
+// behind `wmfc calibrate`, `wmfc eval`, `wmfc monitor` and `wmfc serve`.
+//
+// For frame pair t (x_t, x_{t+1}): ẑ_{t+1} = W(z_t), x̂_{t+1} = D(ẑ_{t+1}) through the frozen
+// decoder, and each requested metric of scores.h. A whole video is scored in batches of pairs;
+// the live monitor scores one pair at a time through the same score_pairs().
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibration/statistics.h"
+#include "losses/composite.h"
+#include "models/tokenizer.h"
+#include "models/world_model.h"
+
+namespace wmfc {
+
+// A batch of B frame pairs. Fields a scorer's metrics do not use may stay undefined.
+struct PairBatch {
+  torch::Tensor history;              // [B,C,h,w] (k = 1) or [B,k,C,h,w], oldest first: z_t last
+  torch::Tensor next_latent;          // z_{t+1}, [B,C,h,w]
+  torch::Tensor current_frame;        // x_t, [B,3,H,W] in [-1,1]
+  torch::Tensor next_frame;           // x_{t+1}, [B,3,H,W] in [-1,1]
+  torch::Tensor next_frame_features;  // frame statistics of x_{t+1}, [B,7] float64
+  std::vector<double> latent_std;     // latent_std of each pair (depends on the window only)
+};
+
+// Per metric key, one score per frame pair.
+using PairScores = std::map<std::string, std::vector<double>>;
+
+class PairScorer {
+ public:
+  // `metrics`: score keys (scores.h). `loss` is only used by training_loss.
+  PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
+             std::vector<std::string> metrics, std::int64_t latent_std_window,
+             std::int64_t batch_size = 32);
+
+  // Statistics the distance scores need (mahalanobis, l2_to_mean, cosine_to_mean: latent;
+  // frame_stats: frame). RuntimeError at scoring time when a needed one is missing.
+  void set_latent_statistics(LatentStatistics statistics);
+  void set_frame_statistics(LatentStatistics statistics);
+
+  bool needs_frames() const;          // reconstruction_error, training_loss
+  bool needs_frame_features() const;  // frame_stats
+  bool needs_latent_statistics() const;
+  const std::vector<std::string>& metrics() const { return metrics_; }
+  std::int64_t history() const { return model_->options.history(); }
+  std::int64_t latent_std_window() const { return latent_std_window_; }
+
+  // Scores of one batch of pairs: per metric, B values.
+  PairScores score_pairs(const PairBatch& batch) const;
+
+  // Scores of one video's T−1 pairs. latents [T,C,h,w] float32 (T >= 2); frames [T,3,H,W]
+  // uint8 RGB when needs_frames(); features [T,7] when needs_frame_features(). With history
+  // k > 1 the first pairs see z_0 repeated in place of the latents before the video started.
+  PairScores score_video(const torch::Tensor& latents, const torch::Tensor& frames,
+                         const torch::Tensor& features) const;
+
+  // The history input of pair t from latents [T,...]: z_{t-k+1} … z_t, clamped at z_0.
+  torch::Tensor history_of(const torch::Tensor& latents, std::int64_t t) const;
+
+ private:
+  // Forward passes in eval mode under NoGradGuard do not change the modules, so scoring is
+  // const (and safe from several threads); LibTorch's forward() is not const-qualified.
+  mutable WorldModel model_;
+  std::shared_ptr<Tokenizer> tokenizer_;
+  mutable CompositeLoss loss_;
+  std::vector<std::string> metrics_;
+  std::int64_t latent_std_window_;
+  std::int64_t batch_size_;
+  std::optional<LatentStatistics> latent_stats_;
+  std::optional<LatentStatistics> frame_stats_;
+};
+
+}  // namespace wmfc

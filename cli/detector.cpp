@@ -1,0 +1,133 @@
+#include "cli/detector.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <utility>
+
+#include "calibration/frame_stats.h"
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "core/tensor.h"
+#include "core/video.h"
+#include "models/tokenizer_factory.h"
+#include "training/trainer.h"
+#include "training/world_model_task.h"
+
+namespace wmfc::cli {
+namespace fs = std::filesystem;
+
+PairScorer& DetectorModels::scorer(VideoClass model) const {
+  return model == VideoClass::kFailure ? *failure : *success;
+}
+
+fs::path best_checkpoint(const fs::path& run) {
+  const fs::path best = run / "best.pt";
+  if (!fs::exists(best)) {
+    throw UsageError(run.string() + ": no trained world model (best.pt) in this run folder; run " +
+                     "`wmfc train` first or set calibration.success_run / failure_run");
+  }
+  return best;
+}
+
+std::string scoring_config_hash(const Experiment& e) {
+  const CalibrationOptions& c = e.calibration.options;
+  std::string metrics;
+  for (const auto& m : c.metrics)
+    metrics += m + ",";
+  const LossOptions& l = e.loss;
+  const std::string text = fmt::format(
+      "data {}x{} skip {} trim {}\ntokenizer {}\nworld_model {} {} {} {}\n"
+      "loss mse {} ssim {} cross {} m {} w {} hyb {} lat {} perc {} {} {} centre {} {}x{}\n"
+      "calibration {} {} pca {} solver {} window {} metrics {}\n",
+      e.data.width, e.data.height, e.data.skip, e.data.trim_frames, e.tokenizer.backend,
+      e.world_model.width(), e.world_model.depth(), e.world_model.history(),
+      e.world_model.residual(), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
+      l.cross_margin(), l.cross_weight(), l.hybrid_weight(), l.latent_weight(),
+      l.perceptual_weight(), static_cast<int>(l.perceptual().backend()), l.perceptual().lpips_net(),
+      l.centre_weight(), l.centre_width(), l.centre_height(), to_string(c.quantile_method),
+      to_string(c.stats_split), c.statistics.pca_dims, static_cast<int>(c.statistics.solver),
+      c.latent_std_window, metrics);
+  return hash_text(text);
+}
+
+namespace {
+
+std::shared_ptr<PairScorer> load_scorer(const Experiment& e, const std::shared_ptr<Tokenizer>& tok,
+                                        VideoClass model_class, const fs::path& run,
+                                        const std::vector<std::string>& metrics,
+                                        std::string& hash) {
+  const fs::path checkpoint = best_checkpoint(run);
+  WorldModel model(e.world_model);
+  const std::string resolved =
+      load_model_weights(checkpoint, *model, world_model_architecture(e.world_model, *tok));
+  // The run must have trained the class it is used for.
+  const Config trained = Config::parse(resolved, checkpoint.string());
+  const std::string trained_class = trained.root().child("train").text("class", "");
+  if (trained_class != to_string(model_class)) {
+    throw UsageError(checkpoint.string() + ": this is the world model of class '" +
+                     trained_class + "', but it is configured as the " + to_string(model_class) +
+                     " model");
+  }
+  model->to(tok->device());
+  hash = hash_file(checkpoint);
+  spdlog::info("{} model: {} (hash {})", to_string(model_class), checkpoint.string(), hash);
+  return std::make_shared<PairScorer>(model, tok, CompositeLoss(e.loss, tok), metrics,
+                                      e.calibration.options.latent_std_window,
+                                      e.cache.batch_size);
+}
+
+}  // namespace
+
+DetectorModels load_detector_models(const Experiment& e, const std::vector<std::string>& metrics) {
+  DetectorModels m;
+  m.tokenizer = load_tokenizer(e.tokenizer);
+  spdlog::info("tokenizer: {}", m.tokenizer->description());
+  m.provenance.config = scoring_config_hash(e);
+  m.provenance.tokenizer = m.tokenizer->content_hash();
+  m.success = load_scorer(e, m.tokenizer, VideoClass::kSuccess, e.calibration.success_run,
+                          metrics, m.provenance.success_model);
+  m.failure = load_scorer(e, m.tokenizer, VideoClass::kFailure, e.calibration.failure_run,
+                          metrics, m.provenance.failure_model);
+  return m;
+}
+
+void attach_statistics(DetectorModels& models, const Bands& bands) {
+  for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+    PairScorer& scorer = models.scorer(c);
+    if (scorer.needs_latent_statistics()) {
+      scorer.set_latent_statistics(bands.statistics(c, "latent"));
+    }
+    if (scorer.needs_frame_features()) {
+      scorer.set_frame_statistics(bands.statistics(c, "frame_stats"));
+    }
+  }
+}
+
+Experiment experiment_of(const Bands& bands) {
+  if (bands.experiment.empty()) {
+    throw DataError(bands.file.string() +
+                    ": records no experiment; run `wmfc calibrate` again with this wmfc");
+  }
+  return experiment_from(
+      Config::parse(bands.experiment, bands.file.string() + " (recorded experiment)"), bands.file);
+}
+
+ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
+                                const DataOptions& data, bool frames, bool features) {
+  ScoringVideo v;
+  v.latents = cache.latents(entry);
+  if (frames || features) {
+    const VideoClip clip = read_video(entry.path, data.read_options());
+    if (static_cast<std::int64_t>(clip.frames.size()) != v.latents.size(0)) {
+      throw DataError(entry.path.string() + ": " + std::to_string(clip.frames.size()) +
+                      " frames but " + std::to_string(v.latents.size(0)) +
+                      " cached latents (stale latent cache?)");
+    }
+    if (frames) v.frames = frames_to_bytes(clip.frames);
+    if (features) v.features = frame_stats_features(clip.frames);
+  }
+  return v;
+}
+
+}  // namespace wmfc::cli

@@ -1,0 +1,55 @@
+// Setup shared by `wmfc calibrate`, `eval`, `monitor` and `serve`: the frozen tokenizer and the
+// two trained world models of an experiment, each wrapped in a PairScorer, plus the provenance
+// hashes that tie a bands file to exactly these models.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calibration/bands.h"
+#include "calibration/scorer.h"
+#include "cli/experiment.h"
+#include "core/manifest.h"
+#include "models/latent_cache.h"
+
+namespace wmfc::cli {
+
+struct DetectorModels {
+  std::shared_ptr<Tokenizer> tokenizer;
+  std::shared_ptr<PairScorer> success;
+  std::shared_ptr<PairScorer> failure;
+  Provenance provenance;  // hashes of the config sections, tokenizer and checkpoints loaded
+
+  PairScorer& scorer(VideoClass model) const;
+};
+
+// The best.pt of a `wmfc train` run folder; UsageError naming the folder when it is missing.
+std::filesystem::path best_checkpoint(const std::filesystem::path& run);
+
+// Hash of everything that determines the scores: resolution, skip, trim, tokenizer backend,
+// world-model architecture, loss weights and the calibration scoring options.
+std::string scoring_config_hash(const Experiment& e);
+
+// Loads the tokenizer and both runs' best.pt (architecture checked) into scorers of `metrics`.
+DetectorModels load_detector_models(const Experiment& e, const std::vector<std::string>& metrics);
+
+// Hands the bands' statistics to the scorers that need them.
+void attach_statistics(DetectorModels& models, const Bands& bands);
+
+// The experiment recorded in a bands file (for monitor and serve). DataError naming the file
+// when it records none.
+Experiment experiment_of(const Bands& bands);
+
+// One video, ready for PairScorer::score_video.
+struct ScoringVideo {
+  torch::Tensor latents;   // [T,C,h,w] float32
+  torch::Tensor frames;    // [T,3,H,W] uint8, or undefined
+  torch::Tensor features;  // [T,7] float64 frame statistics, or undefined
+};
+ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
+                                const DataOptions& data, bool frames, bool features);
+
+}  // namespace wmfc::cli

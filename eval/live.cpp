@@ -1,0 +1,120 @@
+#include "eval/live.h"
+
+#include <algorithm>
+#include <deque>
+#include <utility>
+
+#include "calibration/frame_stats.h"
+#include "calibration/statistics.h"
+#include "core/errors.h"
+#include "core/tensor.h"
+#include "core/video.h"
+
+namespace wmfc {
+
+struct LiveClassifier::Kept {
+  std::deque<torch::Tensor> latents;  // [C,h,w], the newest last
+  torch::Tensor frame;                // the newest kept frame, [1,3,H,W] uint8 RGB
+};
+
+const char* live_state_name(const std::optional<VideoClass>& decided) {
+  return decided ? to_string(*decided) : "pending";
+}
+
+LiveClassifier::LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
+                               std::shared_ptr<const PairScorer> success,
+                               std::shared_ptr<const PairScorer> failure,
+                               DecisionFunction function, LiveOptions options)
+    : tokenizer_(std::move(tokenizer)),
+      success_(std::move(success)),
+      failure_(std::move(failure)),
+      function_(std::move(function)),
+      options_(options),
+      kept_(std::make_shared<Kept>()) {
+  check_tokenizer_size(options_.height, options_.width, "live classifier");
+  running_ = std::make_unique<RunningDecision>(function_, options_.timing);
+}
+
+std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
+  if (frame.empty() || frame.type() != CV_8UC3) {
+    throw DataError("frame " + std::to_string(frames_seen_) +
+                    ": expected an 8-bit 3-channel image, got " +
+                    (frame.empty() ? std::string("an empty image") : "OpenCV type " +
+                                                                         std::to_string(frame.type())));
+  }
+  const std::int64_t index = frames_seen_++;
+  if (index % options_.timing.skip != 0) return std::nullopt;
+
+  torch::NoGradGuard no_grad;
+  const cv::Mat resized = frame.cols == options_.width && frame.rows == options_.height
+                              ? frame
+                              : compress_frame(frame, options_.width, options_.height);
+  const torch::Tensor bytes = frames_to_bytes({resized});
+  const torch::Tensor latent = tokenizer_->encode(bytes_to_unit(bytes).to(tokenizer_->device()))
+                                   .to(torch::kCPU)
+                                   .squeeze(0);
+  Kept& kept = *kept_;
+  const torch::Tensor previous_frame = kept.frame;
+  kept.latents.push_back(latent);
+  kept.frame = bytes;
+  const std::size_t keep = static_cast<std::size_t>(
+      std::max(success_->history(), success_->latent_std_window()) + 1);
+  while (kept.latents.size() > keep)
+    kept.latents.pop_front();
+  if (!previous_frame.defined()) return std::nullopt;
+
+  // The pair (previous kept frame, this frame), exactly as score_video builds it.
+  const torch::Tensor window = torch::stack(std::vector<torch::Tensor>(kept.latents.begin(),
+                                                                       kept.latents.end()));
+  const std::int64_t last = window.size(0) - 1;  // z_{t+1}
+  PairBatch batch;
+  batch.history = success_->history_of(window, last - 1).unsqueeze(0);
+  batch.next_latent = window.slice(0, last, last + 1);
+  if (success_->needs_frames() || failure_->needs_frames()) {
+    batch.current_frame = bytes_to_unit(previous_frame);
+    batch.next_frame = bytes_to_unit(bytes);
+  }
+  if (success_->needs_frame_features() || failure_->needs_frame_features()) {
+    batch.next_frame_features = frame_stats_features({resized});
+  }
+  const std::int64_t w = success_->latent_std_window();
+  const std::int64_t n = std::min<std::int64_t>(w, window.size(0));
+  batch.latent_std = {latent_std_scores(window.slice(0, window.size(0) - n), w).back()};
+
+  const std::string& metric = function_.metric();
+  const double s = success_->score_pairs(batch).at(metric).at(0);
+  const double f = failure_->score_pairs(batch).at(metric).at(0);
+  running_->push(s, f);
+  ++pairs_;
+  last_success_ = s;
+  last_failure_ = f;
+  return update(s, f);
+}
+
+LiveUpdate LiveClassifier::update(double s, double f) const {
+  LiveUpdate u;
+  u.decision = running_->current();
+  u.pair = u.decision.pairs - 1;
+  u.frame = options_.timing.frame_of_pair(u.pair);
+  u.seconds = options_.timing.seconds_of_pair(u.pair);
+  u.score_success = s;
+  u.score_failure = f;
+  std::optional<VideoClass> decided;
+  if (running_->decided()) decided = u.decision.at_end;
+  u.state = live_state_name(decided);
+  if (decided) u.action = action_for(*decided);
+  return u;
+}
+
+LiveUpdate LiveClassifier::finish() const {
+  if (pairs_ == 0) {
+    throw DataError("live classification needs at least two kept frames, got " +
+                    std::to_string(kept_->latents.size()));
+  }
+  LiveUpdate u = update(last_success_, last_failure_);
+  u.state = to_string(u.decision.at_end);
+  u.action = action_for(u.decision.at_end);
+  return u;
+}
+
+}  // namespace wmfc

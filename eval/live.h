@@ -1,0 +1,78 @@
+// Live classification of one inspection, frame by frame (`wmfc monitor`, `wmfc serve`): each
+// arriving frame is resized to the model resolution and encoded; every completed frame pair is
+// scored by both world models (calibration/scorer.h, the scoring `wmfc eval` uses) and fed to a
+// RunningDecision (eval/decision.h, the decision `wmfc eval` uses), so a video monitored live and
+// the same video evaluated offline reach the same decision at the same frame.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "calibration/scorer.h"
+#include "eval/decision.h"
+#include "models/tokenizer.h"
+
+namespace wmfc {
+
+struct LiveOptions {
+  int width = 256;   // model resolution (the bands' data.resolution)
+  int height = 144;
+  PairTiming timing;  // fps of the source and data.skip: every skip-th frame is kept
+};
+
+// The state after one frame pair.
+struct LiveUpdate {
+  std::int64_t pair = 0;    // pair index t (kept frames t, t+1)
+  std::int64_t frame = 0;   // source frame that completed the pair, PairTiming::frame_of_pair
+  double seconds = 0.0;     // PairTiming::seconds_of_pair
+  double score_success = 0, score_failure = 0;  // this pair's scores
+  VideoDecision decision;   // over the pairs so far (running maxima, thresholds, p-values)
+  // "pending" until a detector fires; then the class read at k̂, updated as the second detector
+  // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
+  std::string state;
+  std::optional<Action> action;  // set once the state is not pending
+};
+
+class LiveClassifier {
+ public:
+  // The scorers must score `function.metric()`; they and the tokenizer are shared, read-only.
+  LiveClassifier(std::shared_ptr<Tokenizer> tokenizer, std::shared_ptr<const PairScorer> success,
+                 std::shared_ptr<const PairScorer> failure, DecisionFunction function,
+                 LiveOptions options);
+
+  // One source frame (8-bit BGR, any size; DataError otherwise). Frames that data.skip drops
+  // and the very first kept frame return nothing; every other kept frame completes a pair.
+  std::optional<LiveUpdate> push(const cv::Mat& frame);
+
+  // The end of the stream: the decision over every pair, with the (0,0) rule applied when
+  // neither detector fired. DataError when fewer than two frames were kept.
+  LiveUpdate finish() const;
+
+  // Source frames seen so far.
+  std::int64_t frames_seen() const { return frames_seen_; }
+  const DecisionFunction& function() const { return function_; }
+
+ private:
+  struct Kept;  // the kept frames and latents the next pair needs
+  LiveUpdate update(double s, double f) const;
+
+  std::shared_ptr<Tokenizer> tokenizer_;
+  std::shared_ptr<const PairScorer> success_;
+  std::shared_ptr<const PairScorer> failure_;
+  DecisionFunction function_;
+  LiveOptions options_;
+  std::unique_ptr<RunningDecision> running_;
+  std::shared_ptr<Kept> kept_;
+  std::int64_t frames_seen_ = 0;
+  std::int64_t pairs_ = 0;
+  double last_success_ = 0, last_failure_ = 0;
+};
+
+// State names: "pending" | "success" | "failure" | "ood".
+const char* live_state_name(const std::optional<VideoClass>& decided);
+
+}  // namespace wmfc
