@@ -12,3 +12,8 @@ target_link_libraries(wmfc PRIVATE ${WMFC_CLI_LIBS} CLI11::CLI11)
 target_precompile_headers(wmfc REUSE_FROM wmfc_pch)
 # The binary lands at build/wmfc, the path the README and scripts use.
 set_target_properties(wmfc PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# cpp-httplib (Debian's libcpp-httplib-dev) is a compiled library; its pkg-config file carries the
+# feature macros the library was built with, which must match the header's.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(wmfc PRIVATE PkgConfig::HTTPLIB)

@@ -62,8 +62,11 @@ int main(int argc, char** argv) {
   cli::add_train_command(app, registry);
   cli::add_synth_command(app, registry);
   cli::add_encode_command(app, registry);
+  cli::add_monitor_command(app, registry);
+  cli::add_serve_command(app, registry);
   cli::add_bench_command(app, registry);
   cli::add_bench_losses_command(app, registry);
+  cli::add_bench_monitor_command(app, registry);
 
   try {
     app.parse(argc, argv);

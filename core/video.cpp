@@ -20,15 +20,6 @@ bool is_image(const fs::path& p) {
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
 }
 
-std::vector<fs::path> frame_files(const fs::path& folder) {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(folder)) {
-    if (entry.is_regular_file() && is_image(entry.path())) files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
 void check_options(const fs::path& path, const VideoReadOptions& o) {
   if (o.skip < 1)
     throw DataError(path.string() + ": frame skip must be >= 1, got " + std::to_string(o.skip));
@@ -67,6 +58,15 @@ struct FrameSink {
 };
 
 }  // namespace
+
+std::vector<fs::path> frame_files(const fs::path& folder) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (entry.is_regular_file() && is_image(entry.path())) files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
 
 cv::Mat compress_frame(const cv::Mat& frame, int width, int height) {
   if (frame.cols == width && frame.rows == height) return frame.clone();

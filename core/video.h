@@ -29,6 +29,9 @@ struct VideoClip {
 // has zero frames or frames of changing size.
 VideoClip read_video(const std::filesystem::path& path, const VideoReadOptions& options = {});
 
+// The .png/.jpg frames of a frame folder, sorted by name (the order read_video uses).
+std::vector<std::filesystem::path> frame_files(const std::filesystem::path& folder);
+
 // Basic facts about a video without decoding every frame (frame folders: counts the files).
 struct VideoInfo {
   int frames = 0;

@@ -1,0 +1,85 @@
+// `wmfc serve`: the live detector over HTTP (cpp-httplib). POST /classify answers the decision on
+// the posted frames, GET /healthz and GET /metrics report the server (docs/runtime.md).
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+
+#include "cli/commands.h"
+#include "cli/live.h"
+#include "cli/live_server.h"
+#include "training/interrupt.h"
+
+namespace wmfc::cli {
+namespace {
+
+struct ServeArgs {
+  DetectorArgs detector;
+  ServeOptions server;
+  double max_body_mb = 64;
+};
+
+void serve(ServeArgs args) {
+  install_stop_signals();
+  const LiveDetector detector = load_live_detector(args.detector);
+  args.server.max_body_bytes = static_cast<std::size_t>(args.max_body_mb * (1 << 20));
+  LiveServer server(detector, args.server);
+  const int port = server.bind();
+  // The address on stdout, so that a caller that asked for port 0 learns the port.
+  std::printf("%s\n", nlohmann::json({{"event", "listening"},
+                                      {"host", args.server.host},
+                                      {"port", port},
+                                      {"url", fmt::format("http://{}:{}", args.server.host, port)}})
+                          .dump()
+                          .c_str());
+  std::fflush(stdout);
+  spdlog::info("serving {} on http://{}:{} ({} workers, queue {}); SIGINT or SIGTERM stops",
+               args.detector.bands, args.server.host, port, args.server.workers, args.server.queue);
+
+  // stop() is only heard once listen() runs, so the watcher repeats it until listen() returns.
+  std::atomic<bool> done{false};
+  std::thread watcher([&] {
+    while (!done.load()) {
+      if (stop_signal_received()) server.stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  server.listen();
+  done.store(true);
+  watcher.join();
+  std::fprintf(stderr, "wmfc serve: stopped%s; peak resident memory %.0f MiB\n",
+               stop_signal_received() ? " on a stop signal" : "",
+               static_cast<double>(peak_resident_bytes()) / (1 << 20));
+}
+
+}  // namespace
+
+void add_serve_command(CLI::App& app, Registry& registry) {
+  static ServeArgs args;
+  CLI::App* command = registry.add(
+      app, "serve", "classify posted inspections over HTTP (POST /classify)", [] { serve(args); });
+  add_detector_options(command, args.detector);
+  command->add_option("--host", args.server.host, "address to bind (loopback by default)");
+  command->add_option("--port", args.server.port, "TCP port (0 = any free port)")
+      ->check(CLI::Range(0, 65535));
+  command->add_option("--workers", args.server.workers, "classifications run in parallel")
+      ->check(CLI::PositiveNumber);
+  command
+      ->add_option("--queue", args.server.queue,
+                   "requests that wait for a worker; beyond it /classify answers 503")
+      ->check(CLI::NonNegativeNumber);
+  command->add_option("--max-body-mb", args.max_body_mb, "largest request body (MiB); beyond: 413")
+      ->check(CLI::PositiveNumber);
+  command->add_option("--max-frames", args.server.max_frames, "most frames per request")
+      ->check(CLI::Range(2, 1 << 20));
+  command
+      ->add_option("--fps", args.server.fps,
+                   "frame rate of posted frames when the request gives none (?fps=)")
+      ->check(CLI::PositiveNumber);
+}
+
+}  // namespace wmfc::cli

@@ -1,0 +1,153 @@
+#include "cli/frame_source.h"
+
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
+#include "cli/bench.h"
+#include "core/errors.h"
+#include "core/video.h"
+#include "training/interrupt.h"
+
+namespace wmfc::cli {
+namespace fs = std::filesystem;
+
+RawFrameFormat parse_raw_size(const std::string& text, const std::string& option) {
+  const auto [width, height] = parse_resolution(text, option);
+  RawFrameFormat raw;
+  raw.width = static_cast<int>(width);
+  raw.height = static_cast<int>(height);
+  return raw;
+}
+
+namespace {
+
+// Gray and BGRA captures become BGR, the frame type LiveClassifier takes (as in read_video).
+cv::Mat to_bgr(const cv::Mat& frame) {
+  cv::Mat bgr = frame;
+  if (frame.channels() == 1) cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);
+  if (frame.channels() == 4) cv::cvtColor(frame, bgr, cv::COLOR_BGRA2BGR);
+  return bgr;
+}
+
+class CaptureSource final : public FrameSource {
+ public:
+  CaptureSource(std::string spec, int api) : name_(std::move(spec)) {
+    capture_.open(name_, api);
+    if (!capture_.isOpened()) {
+      throw DataError(name_ + ": cannot open as a video, camera or stream (OpenCV back ends: " +
+                      "FFmpeg for files and URLs, V4L2 for /dev/video*)");
+    }
+    fps_ = capture_.get(cv::CAP_PROP_FPS);
+    if (!(fps_ > 0) || fps_ > 1000) fps_ = 0;  // cameras and streams often report none
+  }
+  std::optional<cv::Mat> next() override {
+    cv::Mat frame;
+    if (!capture_.read(frame) || frame.empty()) return std::nullopt;
+    return to_bgr(frame);
+  }
+  double fps() const override { return fps_; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  std::string name_;
+  cv::VideoCapture capture_;
+  double fps_ = 0;
+};
+
+class FolderSource final : public FrameSource {
+ public:
+  explicit FolderSource(std::string spec) : name_(std::move(spec)), files_(frame_files(name_)) {
+    if (files_.empty()) throw DataError(name_ + ": folder holds no .png/.jpg frames");
+  }
+  std::optional<cv::Mat> next() override {
+    if (index_ >= files_.size()) return std::nullopt;
+    const fs::path& file = files_[index_];
+    cv::Mat frame = cv::imread(file.string(), cv::IMREAD_COLOR);
+    if (frame.empty()) {
+      throw DataError(file.string() + ": frame " + std::to_string(index_) + " cannot be decoded");
+    }
+    ++index_;
+    return frame;
+  }
+  double fps() const override { return 0; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  std::string name_;
+  std::vector<fs::path> files_;
+  std::size_t index_ = 0;
+};
+
+class RawStdinSource final : public FrameSource {
+ public:
+  explicit RawStdinSource(const RawFrameFormat& raw) : raw_(raw) {
+    if (raw_.pixel_format == "bgr24" || raw_.pixel_format == "rgb24") {
+      channels_ = 3;
+    } else if (raw_.pixel_format == "gray8") {
+      channels_ = 1;
+    } else {
+      throw UsageError("--raw-format: expected bgr24, rgb24 or gray8, got '" + raw_.pixel_format +
+                       "'");
+    }
+    if (raw_.width <= 0 || raw_.height <= 0) {
+      throw UsageError("--source -: raw frames on stdin need --raw-size WIDTHxHEIGHT");
+    }
+  }
+  std::optional<cv::Mat> next() override {
+    cv::Mat frame(raw_.height, raw_.width, channels_ == 3 ? CV_8UC3 : CV_8UC1);
+    const std::size_t size = frame.total() * frame.elemSize();
+    std::size_t got = 0;
+    while (got < size) {
+      const ssize_t n = ::read(STDIN_FILENO, frame.data + got, size - got);
+      if (n == 0) break;
+      if (n < 0) {
+        if (errno == EINTR && !stop_signal_received()) continue;
+        if (errno == EINTR) return std::nullopt;
+        throw DataError(name_ + ": cannot read frame " + std::to_string(index_) + ": " +
+                        std::strerror(errno));
+      }
+      got += static_cast<std::size_t>(n);
+    }
+    if (got == 0) return std::nullopt;
+    if (got < size) {
+      throw DataError(name_ + ": the stream ended inside frame " + std::to_string(index_) + " (" +
+                      std::to_string(got) + " of " + std::to_string(size) + " bytes of a " +
+                      std::to_string(raw_.width) + "x" + std::to_string(raw_.height) + " " +
+                      raw_.pixel_format + " frame)");
+    }
+    ++index_;
+    if (raw_.pixel_format == "rgb24") cv::cvtColor(frame, frame, cv::COLOR_RGB2BGR);
+    return to_bgr(frame);
+  }
+  double fps() const override { return 0; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  RawFrameFormat raw_;
+  std::string name_ = "stdin";
+  int channels_ = 3;
+  std::int64_t index_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw) {
+  if (spec == "-") return std::make_unique<RawStdinSource>(raw);
+  if (spec.find("://") != std::string::npos) {
+    return std::make_unique<CaptureSource>(spec, cv::CAP_ANY);
+  }
+  if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
+  if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);
+  if (spec.rfind("/dev/", 0) == 0) return std::make_unique<CaptureSource>(spec, cv::CAP_V4L2);
+  return std::make_unique<CaptureSource>(spec, cv::CAP_FFMPEG);
+}
+
+}  // namespace wmfc::cli

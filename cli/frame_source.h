@@ -1,0 +1,41 @@
+// Where `wmfc monitor` reads frames from, one at a time, as they arrive: a video file, a folder
+// of .png/.jpg frames, a camera device (/dev/videoN), a stream URL OpenCV opens (rtsp://, http://)
+// or raw frames on standard input ("-"; layout in docs/runtime.md).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace wmfc::cli {
+
+// Raw frames on stdin: width·height·channels bytes per frame, rows top to bottom, no header.
+struct RawFrameFormat {
+  int width = 0;  // > 0
+  int height = 0;
+  std::string pixel_format = "bgr24";  // bgr24 | rgb24 | gray8
+};
+
+// "640x360" → {640, 360}; UsageError naming `option` otherwise.
+RawFrameFormat parse_raw_size(const std::string& text, const std::string& option);
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame as 8-bit BGR, or nothing at the end of the stream (also when a stop signal
+  // interrupted a blocking read). DataError naming the source when a frame is broken.
+  virtual std::optional<cv::Mat> next() = 0;
+  // Frames per second the source reports; 0 when it has none (stdin, frame folders).
+  virtual double fps() const = 0;
+  // The source as the user gave it, for messages.
+  virtual const std::string& name() const = 0;
+};
+
+// `spec`: "-" for stdin (`raw` gives the layout), a path to a video file, a frame folder or a
+// /dev/videoN device, or a URL with "://". DataError naming `spec` when it cannot be opened;
+// UsageError when "-" is given without a raw size.
+std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw);
+
+}  // namespace wmfc::cli

@@ -1,0 +1,244 @@
+// `wmfc monitor` end to end on a tiny untrained detector (tests/cli/live_fixture.h): the decision
+// and detection frame of the offline (`wmfc eval`) path, stdin raw frames, --until-decision, each
+// action, errors, SIGINT.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <memory>
+
+#include "tests/cli/live_fixture.h"
+#include "tests/cli/spawn.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using wmfc::test::fixture_frames;
+using wmfc::test::json_lines;
+using wmfc::test::LiveFixture;
+using wmfc::test::read_file;
+using wmfc::test::shell_output;
+using wmfc::test::wait_until;
+
+namespace {
+
+class Monitor : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fixture_ = new LiveFixture();
+    const fs::path& dir = fixture_->dir;
+    video_ = dir / "inspection.avi";
+    wmfc::write_video(video_, fixture_frames(12), 10.0);
+    // What the binary will decode: the same FFmpeg decoder, no resize.
+    decoded_ = new std::vector<cv::Mat>(wmfc::read_video(video_).frames);
+    raw_ = dir / "inspection.bgr24";
+    std::ofstream raw(raw_, std::ios::binary);
+    for (const cv::Mat& f : *decoded_)
+      raw.write(reinterpret_cast<const char*>(f.data), static_cast<std::streamsize>(f.total() * 3));
+  }
+  static void TearDownTestSuite() {
+    delete decoded_;
+    delete fixture_;
+  }
+
+  // stdout of `wmfc monitor <arguments>`; the exit code in `code`, stderr in `err`.
+  static std::string monitor(const std::string& arguments, int* code = nullptr,
+                             std::string* err = nullptr) {
+    const fs::path err_file = fixture_->dir / "monitor.err";
+    const std::string out = shell_output(
+        std::string(WMFC_BINARY) + " monitor " + arguments + " 2>" + err_file.string(), code);
+    if (err) *err = read_file(err_file);
+    return out;
+  }
+
+  static std::vector<json> without_latency(std::vector<json> lines) {
+    for (json& j : lines)
+      j.erase("latency_ms");
+    return lines;
+  }
+
+  static LiveFixture* fixture_;
+  static fs::path video_, raw_;
+  static std::vector<cv::Mat>* decoded_;
+};
+
+LiveFixture* Monitor::fixture_ = nullptr;
+fs::path Monitor::video_;
+fs::path Monitor::raw_;
+std::vector<cv::Mat>* Monitor::decoded_ = nullptr;
+
+TEST_F(Monitor, VideoFileReachesTheOfflineDecisionAtTheSameFrame) {
+  const auto [s, f] = fixture_->offline_scores(*decoded_);
+  ASSERT_EQ(s.size(), 11u);
+  std::vector<double> sorted_s = s, sorted_f = f;
+  std::sort(sorted_s.begin(), sorted_s.end());
+  std::sort(sorted_f.begin(), sorted_f.end());
+  // Thresholds midway between two scores: live and offline scores agree to ~1e-7, not bit for bit.
+  const fs::path bands = fixture_->write_bands("mid.json", (sorted_s[5] + sorted_s[6]) / 2,
+                                               (sorted_f[9] + sorted_f[10]) / 2);
+  const wmfc::Bands read = wmfc::read_bands(bands);
+  const wmfc::DecisionFunction function(read.band(wmfc::VideoClass::kSuccess, "latent_pred_error"),
+                                        read.band(wmfc::VideoClass::kFailure, "latent_pred_error"),
+                                        0.9);
+  const wmfc::VideoDecision expected = function.decide(s, f, wmfc::PairTiming{10.0, 1});
+  ASSERT_TRUE(expected.detection.fired());
+
+  int code = -1;
+  std::string err;
+  const auto lines = json_lines(
+      monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  ASSERT_EQ(lines.size(), 12u) << err;
+  for (std::size_t t = 0; t < 11; ++t) {
+    const json& j = lines[t];
+    EXPECT_EQ(j.at("event"), "pair");
+    EXPECT_EQ(j.at("pair"), t);
+    EXPECT_EQ(j.at("frame"), t + 1);
+    EXPECT_NEAR(j.at("time_s").get<double>(), 0.1 * static_cast<double>(t + 1), 1e-12);
+    EXPECT_NEAR(j.at("score_success").get<double>(), s[t], 1e-5 * (1 + s[t]));
+    EXPECT_NEAR(j.at("score_failure").get<double>(), f[t], 1e-5 * (1 + f[t]));
+    const bool decided = static_cast<std::int64_t>(t) >= expected.detection.pair;
+    EXPECT_EQ(j.at("state") == "pending", !decided) << j;
+    EXPECT_EQ(j.at("action").is_null(), !decided) << j;
+    EXPECT_GE(j.at("latency_ms").get<double>(), 0.0);
+  }
+  const json& final = lines.back();
+  EXPECT_EQ(final.at("event"), "final");
+  EXPECT_EQ(final.at("decision"), wmfc::to_string(expected.at_end));
+  EXPECT_EQ(final.at("action"), wmfc::to_string(wmfc::action_for(expected.at_end)));
+  EXPECT_EQ(final.at("decision_at_detection"), wmfc::to_string(expected.at_detection));
+  EXPECT_EQ(final.at("detection").at("frame"), expected.detection.frame);
+  EXPECT_EQ(final.at("detection").at("pair"), expected.detection.pair);
+  EXPECT_EQ(final.at("undecided"), expected.undecided);
+  EXPECT_EQ(final.at("frames"), 12);
+  EXPECT_EQ(final.at("pairs"), 11);
+  EXPECT_DOUBLE_EQ(final.at("eta_success").get<double>(), expected.eta_success.eta);
+  EXPECT_DOUBLE_EQ(final.at("p_success").get<double>(), expected.p_success);
+  // The latency summary on stderr.
+  EXPECT_NE(err.find("latency frame arrival -> decision line: p50"), std::string::npos) << err;
+  EXPECT_NE(err.find("p99"), std::string::npos) << err;
+}
+
+TEST_F(Monitor, RawFramesOnStdinGiveTheLinesOfTheVideoFile) {
+  const fs::path bands = fixture_->write_bands("stdin.json", 1e-3, 1e9);
+  int code = -1;
+  std::string err;
+  const auto from_file = json_lines(
+      monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  const auto from_stdin = json_lines(monitor(
+      "--bands " + bands.string() + " --source - --raw-size 96x48 --fps 10 < " + raw_.string(),
+      &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  ASSERT_EQ(from_stdin.size(), 12u);
+  EXPECT_EQ(without_latency(from_stdin), without_latency(from_file));
+}
+
+TEST_F(Monitor, UntilDecisionStopsAtTheFirstDecidingPair) {
+  // η_s below every score, η_f above: the success model flags the first pair → known failure.
+  const fs::path bands = fixture_->write_bands("fail.json", 0.0, 1e9);
+  int code = -1;
+  const auto lines = json_lines(monitor(
+      "--bands " + bands.string() + " --source " + video_.string() + " --until-decision", &code));
+  ASSERT_EQ(code, 0);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0].at("state"), "failure");
+  EXPECT_EQ(lines[0].at("action"), "revisit_later");
+  EXPECT_EQ(lines[1].at("event"), "final");
+  EXPECT_EQ(lines[1].at("frames"), 2);
+  EXPECT_EQ(lines[1].at("decision"), "failure");
+  EXPECT_EQ(lines[1].at("detection").at("frame"), 1);
+}
+
+TEST_F(Monitor, EachClassEndsWithItsAction) {
+  struct Case {
+    double eta_s, eta_f;
+    const char* decision;
+    const char* action;
+    bool undecided;
+  };
+  for (const Case& c : {Case{1e9, 0.0, "success", "proceed", false},
+                        Case{0.0, 1e9, "failure", "revisit_later", false},
+                        Case{0.0, 0.0, "ood", "zoom_and_retry", false},
+                        Case{1e9, 1e9, "success", "proceed", true}}) {
+    const fs::path bands =
+        fixture_->write_bands(std::string(c.decision) + ".json", c.eta_s, c.eta_f);
+    int code = -1;
+    const auto lines =
+        json_lines(monitor("--bands " + bands.string() + " --source " + video_.string(), &code));
+    ASSERT_EQ(code, 0) << c.decision;
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ(lines.back().at("decision"), c.decision);
+    EXPECT_EQ(lines.back().at("action"), c.action);
+    EXPECT_EQ(lines.back().at("undecided"), c.undecided);
+    // The (0,0) case stays pending on every pair and is resolved only at the end.
+    EXPECT_EQ(lines.front().at("state"), c.undecided ? "pending" : c.decision);
+    if (c.undecided) {
+      EXPECT_TRUE(lines.back().at("detection").is_null());
+    }
+  }
+}
+
+TEST_F(Monitor, ReportsBadSourcesAndOptions) {
+  const fs::path bands = fixture_->write_bands("errors.json", 1.0, 1.0);
+  int code = -1;
+  std::string err;
+  monitor("--bands " + bands.string() + " --source /nonexistent/video.mp4", &code, &err);
+  EXPECT_EQ(code, 3);
+  EXPECT_NE(err.find("/nonexistent/video.mp4: no such video, frame folder or device"),
+            std::string::npos)
+      << err;
+  monitor("--bands " + bands.string() + " --source - < " + raw_.string(), &code, &err);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find("need --raw-size WIDTHxHEIGHT"), std::string::npos) << err;
+  monitor("--bands " + bands.string() + " --source - --raw-size 96x48 < " + raw_.string(), &code,
+          &err);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find("stdin: the source reports no frame rate; give --fps"), std::string::npos)
+      << err;
+  // 100 bytes are not a 96x48 frame.
+  const fs::path truncated = fixture_->tmp.write("truncated.bgr24", read_file(raw_).substr(0, 100));
+  monitor(
+      "--bands " + bands.string() + " --source - --raw-size 96x48 --fps 10 < " + truncated.string(),
+      &code, &err);
+  EXPECT_EQ(code, 3);
+  EXPECT_NE(err.find("stdin: the stream ended inside frame 0 (100 of 13824 bytes"),
+            std::string::npos)
+      << err;
+  monitor("--bands " + bands.string() + " --metric latent_std --source " + video_.string(), &code,
+          &err);
+  EXPECT_EQ(code, 3);
+  EXPECT_NE(err.find("no success band for metric 'latent_std'"), std::string::npos) << err;
+}
+
+TEST_F(Monitor, SigintEndsTheStreamWithTheFinalLine) {
+  const fs::path bands = fixture_->write_bands("sigint.json", 1e9, 1e9);
+  int pipe_fds[2];
+  ASSERT_EQ(::pipe(pipe_fds), 0);
+  const fs::path out = fixture_->dir / "sigint.out";
+  const wmfc::test::Child child = wmfc::test::spawn_wmfc(
+      {"monitor", "--bands", bands.string(), "--source", "-", "--raw-size", "96x48", "--fps", "10"},
+      pipe_fds[0], out, fixture_->dir / "sigint.err");
+  ::close(pipe_fds[0]);
+  // Three frames, then the camera keeps the stream open without sending more.
+  const std::string raw = read_file(raw_);
+  const std::size_t frame_bytes = 96 * 48 * 3;
+  ASSERT_EQ(::write(pipe_fds[1], raw.data(), 3 * frame_bytes),
+            static_cast<ssize_t>(3 * frame_bytes));
+  ASSERT_TRUE(wait_until([&] { return json_lines(read_file(out)).size() == 2; }, 30))
+      << read_file(fixture_->dir / "sigint.err");
+  ::kill(child.pid, SIGINT);
+  const int code = wmfc::test::wait_exit(child, 10);
+  ::close(pipe_fds[1]);
+  EXPECT_EQ(code, 0) << read_file(fixture_->dir / "sigint.err");
+  const auto lines = json_lines(read_file(out));
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines.back().at("event"), "final");
+  EXPECT_EQ(lines.back().at("frames"), 3);
+  EXPECT_EQ(lines.back().at("undecided"), true);
+  EXPECT_NE(read_file(fixture_->dir / "sigint.err").find("interrupted"), std::string::npos);
+}
+
+}  // namespace

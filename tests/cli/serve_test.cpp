@@ -1,0 +1,246 @@
+// `wmfc serve` end to end with curl on loopback: the decision `wmfc monitor` prints as its final
+// line, malformed requests answered 4xx with a JSON error while the server stays up, a burst of
+// concurrent requests, the 503 bound, /healthz, /metrics, and a clean stop on SIGINT.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <memory>
+#include <thread>
+
+#include "tests/cli/live_fixture.h"
+#include "tests/cli/spawn.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using wmfc::test::Child;
+using wmfc::test::fixture_frames;
+using wmfc::test::json_lines;
+using wmfc::test::LiveFixture;
+using wmfc::test::read_file;
+using wmfc::test::shell_output;
+using wmfc::test::wait_until;
+
+namespace {
+
+struct Reply {
+  int status = 0;
+  std::string body;
+  json body_json() const { return json::parse(body); }
+};
+
+// A started `wmfc serve`, stopped with SIGINT at the end of its scope.
+struct Server {
+  Child child;
+  int port = 0;
+  Server(const LiveFixture& fixture, const fs::path& bands, const std::string& name,
+         const std::vector<std::string>& extra) {
+    std::vector<std::string> args{"serve", "--bands", bands.string(), "--port", "0"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    child = wmfc::test::spawn_wmfc(args, -1, fixture.dir / (name + ".out"),
+                                   fixture.dir / (name + ".err"));
+    const bool up = wait_until([&] { return !json_lines(read_file(child.out)).empty(); }, 60);
+    EXPECT_TRUE(up) << read_file(child.err);
+    if (up) port = json_lines(read_file(child.out)).front().at("port");
+  }
+  // Sends SIGINT; the exit code.
+  int stop() {
+    if (child.pid < 0) return -1;
+    ::kill(child.pid, SIGINT);
+    const int code = wmfc::test::wait_exit(child, 20);
+    child.pid = -1;
+    return code;
+  }
+  ~Server() { stop(); }
+
+  std::string url(const std::string& path) const {
+    return "http://127.0.0.1:" + std::to_string(port) + path;
+  }
+  // curl with `arguments` against `path`.
+  Reply curl(const std::string& path, const std::string& arguments = "") const {
+    const std::string out =
+        shell_output("curl -s -S -w '\\n%{http_code}' " + arguments + " '" + url(path) + "'");
+    Reply r;
+    const auto cut = out.rfind('\n');
+    if (cut == std::string::npos) return r;
+    r.body = out.substr(0, cut);
+    r.status = std::atoi(out.c_str() + cut + 1);
+    return r;
+  }
+};
+
+class Serve : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fixture_ = new LiveFixture();
+    const fs::path& dir = fixture_->dir;
+    frames_ = dir / "frames";
+    fs::create_directories(frames_);
+    const auto frames = fixture_frames(6);
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      cv::imwrite((frames_ / ("frame" + std::to_string(i) + ".png")).string(), frames[i]);
+    cv::imwrite((dir / "small.png").string(), fixture_frames(1, 64, 32).front());
+    fixture_->tmp.write("notes.txt", "not an image\n");
+    // 2 MiB of incompressible noise: above the 1 MiB body limit the servers run with.
+    cv::Mat noise(1024, 1024, CV_8UC3);
+    cv::RNG(1).fill(noise, cv::RNG::UNIFORM, 0, 255);
+    cv::imwrite((dir / "large.png").string(), noise);
+    bands_ = new fs::path(fixture_->write_bands("bands.json", 0.0, 1e9));
+    server_ = new Server(*fixture_, *bands_, "serve",
+                         {"--workers", "2", "--queue", "16", "--max-body-mb", "1"});
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    delete bands_;
+    delete fixture_;
+  }
+
+  static std::string frame_args(int n) {
+    std::string args;
+    for (int i = 0; i < n; ++i)
+      args += " -F frame=@" + (frames_ / ("frame" + std::to_string(i) + ".png")).string();
+    return args;
+  }
+
+  static void expect_error(const Reply& r, int status, const std::string& message) {
+    EXPECT_EQ(r.status, status) << r.body;
+    json j;
+    ASSERT_NO_THROW(j = r.body_json()) << r.body;
+    EXPECT_EQ(j.at("status"), status);
+    EXPECT_NE(j.at("error").get<std::string>().find(message), std::string::npos) << r.body;
+    EXPECT_EQ(server_->curl("/healthz").status, 200) << "the server went down";
+  }
+
+  static LiveFixture* fixture_;
+  static fs::path frames_;
+  static fs::path* bands_;
+  static Server* server_;
+};
+
+LiveFixture* Serve::fixture_ = nullptr;
+fs::path Serve::frames_;
+fs::path* Serve::bands_ = nullptr;
+Server* Serve::server_ = nullptr;
+
+TEST_F(Serve, ClassifyAnswersTheFinalLineOfMonitor) {
+  ASSERT_GT(server_->port, 0);
+  const Reply r = server_->curl("/classify?fps=10", frame_args(6));
+  ASSERT_EQ(r.status, 200) << r.body;
+  const std::string monitored =
+      shell_output(std::string(WMFC_BINARY) + " --quiet monitor --bands " + bands_->string() +
+                   " --source " + frames_.string() + " --fps 10 2>/dev/null");
+  const auto lines = json_lines(monitored);
+  ASSERT_EQ(lines.size(), 6u) << monitored;
+  EXPECT_EQ(r.body_json(), lines.back());
+  EXPECT_EQ(r.body_json().at("decision"), "failure");
+  EXPECT_EQ(r.body_json().at("action"), "revisit_later");
+  // Two frames are enough; the frame rate defaults to the server's --fps (10).
+  const Reply two = server_->curl("/classify", frame_args(2));
+  ASSERT_EQ(two.status, 200) << two.body;
+  EXPECT_EQ(two.body_json().at("pairs"), 1);
+  EXPECT_DOUBLE_EQ(two.body_json().at("detection").at("time_s").get<double>(), 0.1);
+}
+
+TEST_F(Serve, MalformedRequestsGetJsonErrorsAndTheServerStaysUp) {
+  expect_error(server_->curl("/classify", frame_args(1)), 400,
+               "a decision needs two or more frames, got 1");
+  expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
+                                              (fixture_->dir / "notes.txt").string()),
+               400, "part 1 ('frame', file 'notes.txt'): not a decodable JPEG or PNG image");
+  expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
+                                              (fixture_->dir / "small.png").string()),
+               400, "64x32 frame, but the first frame is 96x48");
+  expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
+                                              (fixture_->dir / "large.png").string()),
+               413, "request body too large");
+  expect_error(server_->curl("/classify", "--data-binary @" + (frames_ / "frame0.png").string() +
+                                              " -H 'Content-Type: image/png'"),
+               415, "expected a multipart/form-data body");
+  expect_error(server_->curl("/classify?fps=-3", frame_args(2)), 400,
+               "fps: expected a number > 0, got '-3'");
+  expect_error(server_->curl("/nothing"), 404, "no such endpoint");
+}
+
+TEST_F(Serve, BurstOfConcurrentRequestsIsServed) {
+  const int n = 10;
+  std::vector<Reply> replies(n);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < n; ++i) {
+    threads.emplace_back([&, i] {
+      replies[static_cast<std::size_t>(i)] = server_->curl("/classify?fps=10", frame_args(6));
+    });
+  }
+  for (auto& t : threads)
+    t.join();
+  const Reply single = server_->curl("/classify?fps=10", frame_args(6));
+  for (const Reply& r : replies) {
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.body_json(), single.body_json());
+  }
+}
+
+TEST_F(Serve, HealthzAndPrometheusMetrics) {
+  const Reply health = server_->curl("/healthz");
+  ASSERT_EQ(health.status, 200);
+  EXPECT_EQ(health.body_json().at("status"), "ok");
+  EXPECT_EQ(health.body_json().at("metric"), "latent_pred_error");
+  server_->curl("/classify", frame_args(2));
+  server_->curl("/classify", frame_args(1));
+  const Reply metrics = server_->curl("/metrics");
+  ASSERT_EQ(metrics.status, 200);
+  for (const char* line :
+       {"wmfc_http_requests_total{path=\"/classify\",code=\"200\"}",
+        "wmfc_http_requests_total{path=\"/classify\",code=\"400\"}",
+        "wmfc_classify_seconds_bucket{le=\"+Inf\"}", "wmfc_classify_seconds_count",
+        "wmfc_http_errors_total", "wmfc_classify_rejected_total 0"}) {
+    EXPECT_NE(metrics.body.find(line), std::string::npos) << line << "\n" << metrics.body;
+  }
+}
+
+TEST_F(Serve, RequestsBeyondTheQueueAreTurnedAway) {
+  // One worker, no queue, requests of 60 frames that take a while: of a concurrent burst, some
+  // are answered 503 and the rest are decided.
+  Server narrow(*fixture_, *bands_, "narrow", {"--workers", "1", "--queue", "0"});
+  ASSERT_GT(narrow.port, 0);
+  std::string args;
+  for (int i = 0; i < 60; ++i)
+    args += " -F frame=@" + (frames_ / ("frame" + std::to_string(i % 6) + ".png")).string();
+  const int n = 6;
+  std::vector<Reply> replies(n);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < n; ++i)
+    threads.emplace_back(
+        [&, i] { replies[static_cast<std::size_t>(i)] = narrow.curl("/classify", args); });
+  for (auto& t : threads)
+    t.join();
+  int ok = 0, busy = 0;
+  for (const Reply& r : replies) {
+    if (r.status == 200) ++ok;
+    if (r.status == 503) {
+      ++busy;
+      EXPECT_NE(r.body_json().at("error").get<std::string>().find("busy"), std::string::npos);
+    }
+  }
+  EXPECT_EQ(ok + busy, n);
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(busy, 1);
+  EXPECT_NE(
+      narrow.curl("/metrics").body.find("wmfc_classify_rejected_total " + std::to_string(busy)),
+      std::string::npos);
+  EXPECT_EQ(narrow.stop(), 0);
+}
+
+TEST_F(Serve, SigintStopsTheServerCleanly) {
+  Server s(*fixture_, *bands_, "sigint", {});
+  ASSERT_GT(s.port, 0);
+  ASSERT_EQ(s.curl("/classify", frame_args(3)).status, 200);
+  EXPECT_EQ(s.stop(), 0);
+  EXPECT_NE(read_file(s.child.err).find("stopped on a stop signal"), std::string::npos)
+      << read_file(s.child.err);
+  // Nothing listens any more.
+  int code = 0;
+  shell_output("curl -s -o /dev/null '" + s.url("/healthz") + "'", &code);
+  EXPECT_NE(code, 0);
+}
+
+}  // namespace

@@ -1,0 +1,253 @@
+// LiveClassifier (eval/live.h) against the offline path `wmfc eval` takes: a video pushed frame by
+// frame reaches the decision PairScorer::score_video + DecisionFunction::decide reach on the same
+// frames, at the same frame pair, with the same scores.
+#include "eval/live.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "calibration/frame_stats.h"
+#include "core/errors.h"
+#include "core/tensor.h"
+#include "core/video.h"
+#include "models/native_tokenizer.h"
+#include "tests/eval/live_frames.h"
+
+namespace {
+
+using wmfc::Action;
+using wmfc::DecisionFunction;
+using wmfc::LiveClassifier;
+using wmfc::LiveOptions;
+using wmfc::LiveUpdate;
+using wmfc::PairScorer;
+using wmfc::PairTiming;
+using wmfc::VideoClass;
+using wmfc::VideoDecision;
+
+constexpr int kWidth = 64;
+constexpr int kHeight = 32;
+
+std::shared_ptr<wmfc::Tokenizer> tiny_tokenizer() {
+  torch::manual_seed(1);
+  wmfc::NativeAutoencoderOptions o;
+  o.latent_channels(4).widths({8, 8, 8}).blocks({1, 1, 1});
+  return std::make_shared<wmfc::NativeTokenizer>(wmfc::NativeAutoencoder(o));
+}
+
+std::shared_ptr<PairScorer> scorer(const std::shared_ptr<wmfc::Tokenizer>& tokenizer, int seed,
+                                   const std::vector<std::string>& metrics,
+                                   std::int64_t history = 1) {
+  torch::manual_seed(seed);
+  wmfc::WorldModel model(
+      wmfc::WorldModelOptions().latent_channels(4).width(8).depth(1).history(history));
+  return std::make_shared<PairScorer>(model, tokenizer,
+                                      wmfc::CompositeLoss(wmfc::LossOptions(), tokenizer), metrics,
+                                      /*latent_std_window=*/3, /*batch_size=*/4);
+}
+
+std::vector<cv::Mat> video(int frames) {
+  return wmfc::test::moving_bar_frames(frames);
+}
+
+// Nine calibration scores all equal to `eta`: at q = 0.9 the threshold is eta (k = 9 of n = 9).
+wmfc::MetricBand band_at(const std::string& metric, double eta) {
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 0; i < 9; ++i)
+    scores.emplace_back("c" + std::to_string(i), eta);
+  return wmfc::make_band(metric, scores, wmfc::QuantileMethod::kConformal);
+}
+
+struct Offline {
+  std::vector<double> success, failure;  // per pair
+};
+
+// The offline path: the kept frames resized as read_video does, encoded in one batch, scored as
+// one video.
+Offline score_offline(const std::vector<cv::Mat>& frames, std::int64_t skip,
+                      const std::shared_ptr<wmfc::Tokenizer>& tokenizer, const PairScorer& s,
+                      const PairScorer& f, const std::string& metric) {
+  torch::NoGradGuard no_grad;
+  std::vector<cv::Mat> kept;
+  for (std::size_t i = 0; i < frames.size(); i += static_cast<std::size_t>(skip))
+    kept.push_back(wmfc::compress_frame(frames[i], kWidth, kHeight));
+  const torch::Tensor bytes = wmfc::frames_to_bytes(kept);
+  const torch::Tensor latents = tokenizer->encode(wmfc::bytes_to_unit(bytes));
+  const torch::Tensor features = wmfc::frame_stats_features(kept);
+  return {s.score_video(latents, bytes, features).at(metric),
+          f.score_video(latents, bytes, features).at(metric)};
+}
+
+struct Live {
+  std::vector<LiveUpdate> updates;
+  LiveUpdate final;
+};
+
+Live run_live(const std::vector<cv::Mat>& frames, LiveClassifier& classifier) {
+  Live live;
+  for (const cv::Mat& frame : frames) {
+    if (auto u = classifier.push(frame)) live.updates.push_back(*u);
+  }
+  live.final = classifier.finish();
+  return live;
+}
+
+void expect_same_decision(const VideoDecision& live, const VideoDecision& offline) {
+  EXPECT_EQ(live.pairs, offline.pairs);
+  EXPECT_EQ(live.at_end, offline.at_end);
+  EXPECT_EQ(live.at_detection, offline.at_detection);
+  EXPECT_EQ(live.undecided, offline.undecided);
+  EXPECT_EQ(live.detection.pair, offline.detection.pair);
+  EXPECT_EQ(live.detection.frame, offline.detection.frame);
+  EXPECT_EQ(live.success.pair, offline.success.pair);
+  EXPECT_EQ(live.failure.pair, offline.failure.pair);
+  EXPECT_NEAR(live.score_success, offline.score_success, 1e-5 * (1 + offline.score_success));
+  EXPECT_NEAR(live.score_failure, offline.score_failure, 1e-5 * (1 + offline.score_failure));
+  EXPECT_DOUBLE_EQ(live.p_success, offline.p_success);
+  EXPECT_DOUBLE_EQ(live.p_failure, offline.p_failure);
+}
+
+struct Case {
+  std::string metric;
+  std::int64_t skip;
+  std::int64_t history;
+};
+
+class LiveMatchesOffline : public ::testing::TestWithParam<Case> {};
+
+TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
+  const Case c = GetParam();
+  const auto tokenizer = tiny_tokenizer();
+  const auto s = scorer(tokenizer, 2, {c.metric}, c.history);
+  const auto f = scorer(tokenizer, 3, {c.metric}, c.history);
+  const std::vector<cv::Mat> frames = video(13);
+  const Offline offline = score_offline(frames, c.skip, tokenizer, *s, *f, c.metric);
+  ASSERT_GE(offline.success.size(), 4u);
+
+  // Thresholds inside the score range, so that each detector fires part-way (or not at all).
+  std::vector<double> sorted_s = offline.success, sorted_f = offline.failure;
+  std::sort(sorted_s.begin(), sorted_s.end());
+  std::sort(sorted_f.begin(), sorted_f.end());
+  // Midway between two scores: live and offline scores agree to ~1e-7, not bit for bit.
+  const std::size_t m = sorted_s.size() / 2, n = sorted_f.size();
+  const DecisionFunction function(band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2),
+                                  band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2), 0.9);
+  const PairTiming timing{10.0, c.skip};
+  const VideoDecision expected = function.decide(offline.success, offline.failure, timing);
+  ASSERT_TRUE(expected.detection.fired());
+
+  LiveClassifier classifier(tokenizer, s, f, function, LiveOptions{kWidth, kHeight, timing});
+  const Live live = run_live(frames, classifier);
+  ASSERT_EQ(live.updates.size(), offline.success.size());
+  for (std::size_t t = 0; t < live.updates.size(); ++t) {
+    const LiveUpdate& u = live.updates[t];
+    EXPECT_EQ(u.pair, static_cast<std::int64_t>(t));
+    EXPECT_EQ(u.frame, timing.frame_of_pair(u.pair));
+    EXPECT_NEAR(u.score_success, offline.success[t], 1e-5 * (1 + offline.success[t])) << t;
+    EXPECT_NEAR(u.score_failure, offline.failure[t], 1e-5 * (1 + offline.failure[t])) << t;
+    // Pending until k̂, decided from k̂ on.
+    EXPECT_EQ(u.state == "pending", u.pair < expected.detection.pair) << t;
+    EXPECT_EQ(u.action.has_value(), u.pair >= expected.detection.pair) << t;
+  }
+  expect_same_decision(live.final.decision, expected);
+  EXPECT_EQ(live.final.state, wmfc::to_string(expected.at_end));
+  // The live decision at k̂ is the class eval reads at detection.
+  const LiveUpdate& at_detection = live.updates[static_cast<std::size_t>(expected.detection.pair)];
+  EXPECT_EQ(at_detection.state, wmfc::to_string(expected.at_detection));
+}
+
+INSTANTIATE_TEST_SUITE_P(Metrics, LiveMatchesOffline,
+                         ::testing::Values(Case{"latent_pred_error", 1, 1},
+                                           Case{"latent_pred_error", 2, 1},
+                                           Case{"reconstruction_error", 1, 1},
+                                           Case{"latent_std", 1, 1},
+                                           Case{"latent_pred_error", 1, 2}),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           return info.param.metric + "_skip" + std::to_string(info.param.skip) +
+                                  "_history" + std::to_string(info.param.history);
+                         });
+
+// Thresholds far below or above every score force each (D_s, D_f) outcome.
+struct ActionCase {
+  double eta_success, eta_failure;
+  VideoClass decision;
+  Action action;
+  bool undecided;
+};
+
+class LiveActions : public ::testing::TestWithParam<ActionCase> {};
+
+TEST_P(LiveActions, EachClassGivesItsAction) {
+  const ActionCase c = GetParam();
+  const auto tokenizer = tiny_tokenizer();
+  const std::string metric = "latent_pred_error";
+  const auto s = scorer(tokenizer, 2, {metric});
+  const auto f = scorer(tokenizer, 3, {metric});
+  const DecisionFunction function(band_at(metric, c.eta_success), band_at(metric, c.eta_failure),
+                                  0.9);
+  LiveClassifier classifier(tokenizer, s, f, function,
+                            LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
+  const Live live = run_live(video(4), classifier);
+  ASSERT_EQ(live.updates.size(), 3u);
+  EXPECT_EQ(live.final.decision.at_end, c.decision);
+  EXPECT_EQ(live.final.decision.undecided, c.undecided);
+  EXPECT_EQ(live.final.state, wmfc::to_string(c.decision));
+  ASSERT_TRUE(live.final.action.has_value());
+  EXPECT_EQ(*live.final.action, c.action);
+  if (c.undecided) {
+    // Neither detector fired: pending on every pair, the (0,0) rule only at the end.
+    for (const LiveUpdate& u : live.updates) {
+      EXPECT_EQ(u.state, "pending");
+      EXPECT_FALSE(u.action.has_value());
+    }
+  } else {
+    // Scores are > 0 = η on the first pair already.
+    EXPECT_EQ(live.updates.front().state, wmfc::to_string(c.decision));
+    EXPECT_EQ(live.updates.front().action, c.action);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Classes, LiveActions,
+    ::testing::Values(ActionCase{1e9, 0.0, VideoClass::kSuccess, Action::kProceed, false},
+                      ActionCase{0.0, 1e9, VideoClass::kFailure, Action::kRevisitLater, false},
+                      ActionCase{0.0, 0.0, VideoClass::kOod, Action::kZoomAndRetry, false},
+                      // (0,0): equal bands give equal p-values, and a tie goes to success.
+                      ActionCase{1e9, 1e9, VideoClass::kSuccess, Action::kProceed, true}),
+    [](const ::testing::TestParamInfo<ActionCase>& info) {
+      return std::string(wmfc::to_string(info.param.decision)) +
+             (info.param.undecided ? "_undecided" : "");
+    });
+
+TEST(LiveClassifier, RefusesBadFramesAndTooShortStreams) {
+  const auto tokenizer = tiny_tokenizer();
+  const auto s = scorer(tokenizer, 2, {"latent_pred_error"});
+  const auto f = scorer(tokenizer, 3, {"latent_pred_error"});
+  const DecisionFunction function(band_at("latent_pred_error", 1.0),
+                                  band_at("latent_pred_error", 1.0), 0.9);
+  LiveClassifier classifier(tokenizer, s, f, function,
+                            LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
+  try {
+    classifier.push(cv::Mat(32, 64, CV_8UC1));
+    FAIL() << "a gray frame was accepted";
+  } catch (const wmfc::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 0: expected an 8-bit 3-channel image"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(classifier.push(video(1).front()).has_value());
+  try {
+    classifier.finish();
+    FAIL() << "one kept frame was decided";
+  } catch (const wmfc::DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("needs at least two kept frames"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
