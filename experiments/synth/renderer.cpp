@@ -1047,6 +1047,7 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
     const double e = plan.exposure_time;
     // Sub-frame samples over the exposure so camera motion blurs naturally.
     int subs = 1;
+    double motion = 0;  // frame pixels moved during the exposure
     if (o.nuisance.motion_blur) {
       const cv::Matx33d h0 = plane_to_frame(plan.trajectory.at(t - 0.5 * e), fs);
       const cv::Matx33d h1 = plane_to_frame(plan.trajectory.at(t + 0.5 * e), fs);
@@ -1056,6 +1057,7 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
       for (std::size_t i = 0; i < probe.size(); ++i)
         d = std::max(d, std::hypot(moved[i].x - probe[i].x, moved[i].y - probe[i].y));
       subs = std::max(1, std::min(4, static_cast<int>(std::ceil(d / 5.0))));
+      motion = d;
     }
     cv::Mat acc;
     cv::Matx33d h_mid;
@@ -1083,6 +1085,9 @@ std::vector<cv::Mat> render_frames(const Plan& plan, const Scene& scene, const R
       }
     }
     if (half) {
+      // Smooth the steps between the sub-frame copies (their spacing, at half size).
+      const double spacing = 0.5 * motion / subs;
+      if (spacing > 1.0) cv::GaussianBlur(acc, acc, cv::Size(0, 0), 0.5 * spacing);
       cv::Mat full;
       cv::resize(acc, full, fs, 0, 0, cv::INTER_LINEAR);
       acc = full;
