@@ -50,7 +50,9 @@ bool PairScorer::needs_frames() const {
   return uses(metrics_, Metric::kReconstructionError) || uses(metrics_, Metric::kTrainingLoss);
 }
 
-bool PairScorer::needs_frame_features() const { return uses(metrics_, Metric::kFrameStats); }
+bool PairScorer::needs_frame_features() const {
+  return uses(metrics_, Metric::kFrameStats);
+}
 
 bool PairScorer::needs_latent_statistics() const {
   return uses(metrics_, Metric::kMahalanobis) || uses(metrics_, Metric::kL2ToMean) ||

@@ -37,6 +37,8 @@ void add_train_command(CLI::App& app, Registry& registry);
 void add_tokenizer_command(CLI::App& app, Registry& registry);
 void add_synth_command(CLI::App& app, Registry& registry);
 void add_encode_command(CLI::App& app, Registry& registry);
+void add_calibrate_command(CLI::App& app, Registry& registry);
+void add_eval_command(CLI::App& app, Registry& registry);
 void add_monitor_command(CLI::App& app, Registry& registry);
 void add_serve_command(CLI::App& app, Registry& registry);
 void add_bench_command(CLI::App& app, Registry& registry);

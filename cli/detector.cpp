@@ -65,16 +65,14 @@ std::shared_ptr<PairScorer> load_scorer(const Experiment& e, const std::shared_p
   const Config trained = Config::parse(resolved, checkpoint.string());
   const std::string trained_class = trained.root().child("train").text("class", "");
   if (trained_class != to_string(model_class)) {
-    throw UsageError(checkpoint.string() + ": this is the world model of class '" +
-                     trained_class + "', but it is configured as the " + to_string(model_class) +
-                     " model");
+    throw UsageError(checkpoint.string() + ": this is the world model of class '" + trained_class +
+                     "', but it is configured as the " + to_string(model_class) + " model");
   }
   model->to(tok->device());
   hash = hash_file(checkpoint);
   spdlog::info("{} model: {} (hash {})", to_string(model_class), checkpoint.string(), hash);
   return std::make_shared<PairScorer>(model, tok, CompositeLoss(e.loss, tok), metrics,
-                                      e.calibration.options.latent_std_window,
-                                      e.cache.batch_size);
+                                      e.calibration.options.latent_std_window, e.cache.batch_size);
 }
 
 }  // namespace
@@ -85,10 +83,10 @@ DetectorModels load_detector_models(const Experiment& e, const std::vector<std::
   spdlog::info("tokenizer: {}", m.tokenizer->description());
   m.provenance.config = scoring_config_hash(e);
   m.provenance.tokenizer = m.tokenizer->content_hash();
-  m.success = load_scorer(e, m.tokenizer, VideoClass::kSuccess, e.calibration.success_run,
-                          metrics, m.provenance.success_model);
-  m.failure = load_scorer(e, m.tokenizer, VideoClass::kFailure, e.calibration.failure_run,
-                          metrics, m.provenance.failure_model);
+  m.success = load_scorer(e, m.tokenizer, VideoClass::kSuccess, e.calibration.success_run, metrics,
+                          m.provenance.success_model);
+  m.failure = load_scorer(e, m.tokenizer, VideoClass::kFailure, e.calibration.failure_run, metrics,
+                          m.provenance.failure_model);
   return m;
 }
 

@@ -62,6 +62,8 @@ int main(int argc, char** argv) {
   cli::add_train_command(app, registry);
   cli::add_synth_command(app, registry);
   cli::add_encode_command(app, registry);
+  cli::add_calibrate_command(app, registry);
+  cli::add_eval_command(app, registry);
   cli::add_monitor_command(app, registry);
   cli::add_serve_command(app, registry);
   cli::add_bench_command(app, registry);

@@ -129,16 +129,16 @@ void RunningDecision::push(double score_success, double score_failure) {
   d_.p_success = function_->success_band().p_value(d_.score_success);
   d_.p_failure = function_->failure_band().p_value(d_.score_failure);
 
-  d_.at_end = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success,
-                                d_.p_failure, &d_.undecided);
+  d_.at_end = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success, d_.p_failure,
+                                &d_.undecided);
   if (!d_.success.fired() && !d_.failure.fired()) {
     d_.at_detection = d_.at_end;
   } else if (!d_.detection.fired()) {
     // k̂ is this pair: read the class from the detectors that fire here (the running maxima
     // are non-decreasing, so a detector "fires at k̂" iff it has fired by then).
     d_.detection = d_.success.fired() ? d_.success : d_.failure;
-    d_.at_detection = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success,
-                                        d_.p_failure);
+    d_.at_detection =
+        combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success, d_.p_failure);
   }
 }
 

@@ -23,8 +23,8 @@ const char* live_state_name(const std::optional<VideoClass>& decided) {
 
 LiveClassifier::LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
                                std::shared_ptr<const PairScorer> success,
-                               std::shared_ptr<const PairScorer> failure,
-                               DecisionFunction function, LiveOptions options)
+                               std::shared_ptr<const PairScorer> failure, DecisionFunction function,
+                               LiveOptions options)
     : tokenizer_(std::move(tokenizer)),
       success_(std::move(success)),
       failure_(std::move(failure)),
@@ -39,8 +39,8 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   if (frame.empty() || frame.type() != CV_8UC3) {
     throw DataError("frame " + std::to_string(frames_seen_) +
                     ": expected an 8-bit 3-channel image, got " +
-                    (frame.empty() ? std::string("an empty image") : "OpenCV type " +
-                                                                         std::to_string(frame.type())));
+                    (frame.empty() ? std::string("an empty image")
+                                   : "OpenCV type " + std::to_string(frame.type())));
   }
   const std::int64_t index = frames_seen_++;
   if (index % options_.timing.skip != 0) return std::nullopt;
@@ -50,22 +50,21 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
                               ? frame
                               : compress_frame(frame, options_.width, options_.height);
   const torch::Tensor bytes = frames_to_bytes({resized});
-  const torch::Tensor latent = tokenizer_->encode(bytes_to_unit(bytes).to(tokenizer_->device()))
-                                   .to(torch::kCPU)
-                                   .squeeze(0);
+  const torch::Tensor latent =
+      tokenizer_->encode(bytes_to_unit(bytes).to(tokenizer_->device())).to(torch::kCPU).squeeze(0);
   Kept& kept = *kept_;
   const torch::Tensor previous_frame = kept.frame;
   kept.latents.push_back(latent);
   kept.frame = bytes;
-  const std::size_t keep = static_cast<std::size_t>(
-      std::max(success_->history(), success_->latent_std_window()) + 1);
+  const std::size_t keep =
+      static_cast<std::size_t>(std::max(success_->history(), success_->latent_std_window()) + 1);
   while (kept.latents.size() > keep)
     kept.latents.pop_front();
   if (!previous_frame.defined()) return std::nullopt;
 
   // The pair (previous kept frame, this frame), exactly as score_video builds it.
-  const torch::Tensor window = torch::stack(std::vector<torch::Tensor>(kept.latents.begin(),
-                                                                       kept.latents.end()));
+  const torch::Tensor window =
+      torch::stack(std::vector<torch::Tensor>(kept.latents.begin(), kept.latents.end()));
   const std::int64_t last = window.size(0) - 1;  // z_{t+1}
   PairBatch batch;
   batch.history = success_->history_of(window, last - 1).unsqueeze(0);

@@ -19,18 +19,18 @@
 namespace wmfc {
 
 struct LiveOptions {
-  int width = 256;   // model resolution (the bands' data.resolution)
+  int width = 256;  // model resolution (the bands' data.resolution)
   int height = 144;
   PairTiming timing;  // fps of the source and data.skip: every skip-th frame is kept
 };
 
 // The state after one frame pair.
 struct LiveUpdate {
-  std::int64_t pair = 0;    // pair index t (kept frames t, t+1)
-  std::int64_t frame = 0;   // source frame that completed the pair, PairTiming::frame_of_pair
-  double seconds = 0.0;     // PairTiming::seconds_of_pair
+  std::int64_t pair = 0;   // pair index t (kept frames t, t+1)
+  std::int64_t frame = 0;  // source frame that completed the pair, PairTiming::frame_of_pair
+  double seconds = 0.0;    // PairTiming::seconds_of_pair
   double score_success = 0, score_failure = 0;  // this pair's scores
-  VideoDecision decision;   // over the pairs so far (running maxima, thresholds, p-values)
+  VideoDecision decision;  // over the pairs so far (running maxima, thresholds, p-values)
   // "pending" until a detector fires; then the class read at k̂, updated as the second detector
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
   std::string state;

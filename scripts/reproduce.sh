@@ -32,9 +32,6 @@ data=data/$scale
 runs=runs/$scale
 say() { printf '\n== %s\n' "$*" >&2; }
 
-# has_stage SUBCOMMAND...: whether this build of wmfc has the subcommand.
-has_stage() { "$wmfc" "$@" --help >/dev/null 2>&1; }
-
 # fresh OUTPUT INPUT...: whether OUTPUT exists and is newer than every INPUT.
 fresh() {
   local out=$1
@@ -72,15 +69,28 @@ run_resolution() {
     fi
   done
 
-  for stage in calibrate eval; do
-    say "$stage ($tag)"
-    if has_stage "$stage"; then
-      "$wmfc" "$stage" -c experiments/paper.yaml "${sets[@]}" --set "eval.out=$out/eval" \
-        --set "calibration.success_run=$out/success" --set "calibration.failure_run=$out/failure"
-    else
-      echo "stage '$stage': not built yet in this version of wmfc" >&2
-    fi
-  done
+  local eval_sets=("${sets[@]}" --set "calibration.success_run=$out/success"
+                   --set "calibration.failure_run=$out/failure"
+                   --set "calibration.bands=$out/bands.json" --set "eval.out=$out/eval")
+  say "calibrate ($tag)"
+  if fresh "$out/bands.json" "$out/success/best.pt" "$out/failure/best.pt" experiments/paper.yaml; then
+    echo "up to date: $out/bands.json" >&2
+  else
+    "$wmfc" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
+  fi
+
+  say "eval ($tag)"
+  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml; then
+    echo "up to date: $out/eval/per_video.csv" >&2
+  else
+    "$wmfc" eval -c experiments/paper.yaml "${eval_sets[@]}" --quantile 0.9 0.95 1.0 >&2
+  fi
+
+  say "figures ($tag)"
+  /usr/bin/python3 scripts/plot_distributions.py --per-video "$out/eval/per_video.csv" \
+    --bands "$out/bands.json" --quantile 0.95 --out-dir "$out/eval" >&2
+  /usr/bin/python3 scripts/plot_detection_bands.py --frame-scores "$out/eval/frame_scores.csv" \
+    --per-video "$out/eval/per_video.csv" --bands "$out/bands.json" --quantile 0.95 >&2
 }
 
 say "simulator data ($scale) → $data"

@@ -1,10 +1,13 @@
-// End to end at micro scale: synth → tokenizer train → encode → train (with --resume), through
-// the `wmfc` binary exactly as a user runs it.
+// End to end at micro scale: synth → tokenizer train → encode → train (with --resume) →
+// calibrate → eval, through the `wmfc` binary exactly as a user runs it.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <sstream>
+#include <vector>
 
 #include "tests/cli/run_wmfc.h"
 #include "tests/core/test_util.h"
@@ -28,6 +31,50 @@ int count_lines(const fs::path& file) {
   for (std::string line; std::getline(in, line);)
     ++n;
   return n;
+}
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream s(line);
+  for (std::string field; std::getline(s, field, ',');)
+    fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+// A wmfc CSV file (comment line skipped) as rows of column → text.
+std::vector<std::map<std::string, std::string>> read_csv_rows(const fs::path& file) {
+  std::ifstream in(file);
+  std::vector<std::string> header;
+  std::vector<std::map<std::string, std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto fields = split_csv_line(line);
+    if (header.empty()) {
+      header = fields;
+      continue;
+    }
+    EXPECT_EQ(fields.size(), header.size()) << file << ": " << line;
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < fields.size(); ++i)
+      row[header[i]] = fields[i];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+double number(const std::string& text) {
+  return text == "inf" ? std::numeric_limits<double>::infinity() : std::stod(text);
+}
+
+// The hybrid decision of the paper (DESIGN §4), recomputed from a per_video.csv row.
+std::string expected_decision(const std::map<std::string, std::string>& r) {
+  const bool ds = number(r.at("score_success")) > number(r.at("eta_success"));
+  const bool df = number(r.at("score_failure")) > number(r.at("eta_failure"));
+  if (ds && df) return "ood";
+  if (ds) return "failure";
+  if (df) return "success";
+  return number(r.at("p_failure")) > number(r.at("p_success")) ? "failure" : "success";
 }
 
 }  // namespace
@@ -94,4 +141,62 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(read(dir.path / "failure/config.resolved.yaml").find("class: failure"),
             std::string::npos);
+
+  // Calibration bands from both models, then the test split through the hybrid decision.
+  const std::string eval_sets =
+      sets + " --set calibration.success_run=" + out +
+      " --set calibration.failure_run=" + (dir.path / "failure").string() +
+      " --set calibration.bands=" + (dir.path / "bands.json").string() +
+      " --set eval.out=" + (dir.path / "eval").string();
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + eval_sets);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir.path / "bands.json"));
+  EXPECT_NE(r.output.find("| Latent pred. error | success | 1 |"), std::string::npos) << r.output;
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --quantile 0.9 0.95 1.0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* stem : {"accuracy", "detection_times", "auroc", "coverage"}) {
+    for (const char* ext : {".md", ".tex", ".csv", ".json"}) {
+      EXPECT_TRUE(fs::exists(dir.path / "eval" / (std::string(stem) + ext))) << stem << ext;
+    }
+  }
+  EXPECT_NE(r.output.find(read(dir.path / "eval/accuracy.md")), std::string::npos) << r.output;
+
+  // Every decision follows the rule, and the accuracy table is what per_video.csv implies:
+  // micro scale has one test video per class, 8 metrics, 3 quantiles.
+  const auto videos = read_csv_rows(dir.path / "eval/per_video.csv");
+  ASSERT_EQ(videos.size(), 3u * 8u * 3u);
+  std::map<std::pair<std::string, std::string>, std::map<std::string, int>> hits;
+  for (const auto& v : videos) {
+    EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
+    auto& h = hits[{v.at("quantile"), v.at("metric")}];
+    h["succ"] += v.at("class") == "success" && v.at("decision_at_end") == "success";
+    h["fail"] += v.at("class") == "failure" && v.at("decision_at_end") == "failure";
+    h["ood"] += v.at("class") == "ood" && v.at("decision_at_end") == "ood";
+    h["ood_succ"] +=
+        v.at("class") == "ood" && number(v.at("score_success")) > number(v.at("eta_success"));
+  }
+  const auto accuracy = read_csv_rows(dir.path / "eval/accuracy.csv");
+  ASSERT_EQ(accuracy.size(), 8u * 3u);
+  for (const auto& a : accuracy) {
+    const auto& h = hits.at({a.at("quantile"), a.at("metric")});
+    EXPECT_EQ(std::stoi(a.at("succ_total_hits")), h.at("succ")) << a.at("metric");
+    EXPECT_EQ(std::stoi(a.at("fail_total_hits")), h.at("fail")) << a.at("metric");
+    EXPECT_EQ(std::stoi(a.at("ood_total_hits")), h.at("ood")) << a.at("metric");
+    EXPECT_EQ(std::stoi(a.at("ood_succ_hits")), h.at("ood_succ")) << a.at("metric");
+    EXPECT_DOUBLE_EQ(std::stod(a.at("succ_total")), 100.0 * h.at("succ"));
+    EXPECT_EQ(a.at("videos"), "3");
+  }
+
+  // Bands calibrated with another failure model are refused.
+  r = run_wmfc(
+      "--quiet train -c " + experiments + "/failure.yaml" + sets +
+      " --set seed=7 --set train.epochs=1 --set train.out=" + (dir.path / "failure2").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --set calibration.failure_run=" + (dir.path / "failure2").string());
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("bands were calibrated with a different failure model"),
+            std::string::npos)
+      << r.output;
 }

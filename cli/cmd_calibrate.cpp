@@ -1,0 +1,151 @@
+// `wmfc calibrate --config experiments/paper.yaml`: fits each model's latent and frame statistics
+// on its own training split, scores the success calibration set with the success model and the
+// failure calibration set with the failure model, and writes the conformal bands (bands.json).
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+
+#include "calibration/frame_stats.h"
+#include "calibration/scores.h"
+#include "cli/commands.h"
+#include "cli/detector.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "core/video.h"
+
+namespace wmfc::cli {
+namespace {
+
+std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split, VideoClass c,
+                                           const std::string& purpose) {
+  auto entries = manifest.select(split, c);
+  if (entries.empty()) {
+    throw DataError(manifest.file.string() + ": no " + to_string(split) + " videos of class " +
+                    to_string(c) + " to " + purpose + "\n" + manifest.counts_table());
+  }
+  return entries;
+}
+
+// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, and the
+// same for their frame statistics (full space: 7 dims).
+void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
+                    LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model) {
+  const bool latent = scorer.needs_latent_statistics();
+  const bool frames = scorer.needs_frame_features();
+  if (!latent && !frames) return;
+  std::vector<torch::Tensor> latents;
+  std::vector<torch::Tensor> features;
+  Progress progress(fmt::format("{} statistics", to_string(model)),
+                    static_cast<std::int64_t>(videos.size()), "videos");
+  for (const ManifestEntry* entry : videos) {
+    if (latent) latents.push_back(cache.latents(*entry).flatten(1));
+    if (frames) {
+      features.push_back(
+          frame_stats_features(read_video(entry->path, e.data.read_options()).frames));
+    }
+    progress.advance();
+  }
+  progress.finish();
+  if (latent) {
+    const LatentStatistics stats =
+        LatentStatistics::fit(torch::cat(latents), e.calibration.options.statistics);
+    spdlog::info(
+        "{} latent statistics: {} samples of {} dims, PCA {} dims keeping {:.1f}% of the "
+        "variance, Ledoit-Wolf shrinkage rho = {:.4f}",
+        to_string(model), stats.n_samples(), stats.dim(), stats.subspace_dims(),
+        100.0 * stats.explained_variance(), stats.shrinkage());
+    scorer.set_latent_statistics(stats);
+    bands.statistics["latent"] = stats;
+  }
+  if (frames) {
+    LatentStatsOptions full;
+    full.pca_dims = 0;
+    const LatentStatistics stats = LatentStatistics::fit(torch::cat(features), full);
+    spdlog::info("{} frame statistics: {} frames, Ledoit-Wolf shrinkage rho = {:.4f}",
+                 to_string(model), stats.n_samples(), stats.shrinkage());
+    scorer.set_frame_statistics(stats);
+    bands.statistics["frame_stats"] = stats;
+  }
+}
+
+std::string thresholds_table(const Bands& bands) {
+  std::string out = "| Metric | Model | n |";
+  std::string rule = "|---|---|---:|";
+  for (double q : bands.quantiles) {
+    out += fmt::format(" η@{:.2f} |", q);
+    rule += "---:|";
+  }
+  out += "\n" + rule + "\n";
+  for (const auto& metric : bands.success.metrics) {
+    for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+      const MetricBand& band = bands.band(c, metric.first);
+      out += fmt::format("| {} | {} | {} |", metric_label(metric.first), to_string(c), band.n());
+      for (double q : bands.quantiles)
+        out += fmt::format(" {:.6g} |", band.threshold(q).eta);
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app, Registry& registry) {
+  static std::string config_path;
+  static std::vector<std::string> overrides;
+  CLI::App* command = registry.add(
+      app, "calibrate", "score the calibration sets and write the conformal bands (bands.json)",
+      [] {
+        const auto start = std::chrono::steady_clock::now();
+        Experiment e = load_experiment(config_path, overrides);
+        make_paths_absolute(e);
+        const CalibrationOptions& c = e.calibration.options;
+        const Manifest manifest = load_manifest(e.data.manifest);
+        DetectorModels models = load_detector_models(e, c.metrics);
+        LatentCache cache(e.cache, models.tokenizer, e.data.read_options());
+
+        Bands bands;
+        bands.quantiles = c.quantiles;
+        bands.provenance = models.provenance;
+        bands.experiment = e.config.resolved_yaml();
+        for (VideoClass model : {VideoClass::kSuccess, VideoClass::kFailure}) {
+          const auto stats_videos = required(manifest, c.stats_split, model, "fit statistics on");
+          const auto calib_videos = required(manifest, Split::kCalib, model, "calibrate on");
+          std::vector<const ManifestEntry*> all = stats_videos;
+          all.insert(all.end(), calib_videos.begin(), calib_videos.end());
+          cache.ensure(all);
+
+          PairScorer& scorer = models.scorer(model);
+          ModelBands& mb = model == VideoClass::kSuccess ? bands.success : bands.failure;
+          mb.stats_split = to_string(c.stats_split);
+          mb.calibration = fmt::format("calib split, class {}, {} videos", to_string(model),
+                                       calib_videos.size());
+          fit_statistics(e, stats_videos, cache, scorer, mb, model);
+
+          std::map<std::string, std::vector<std::pair<std::string, double>>> scores;
+          Progress progress(fmt::format("{} calibration", to_string(model)),
+                            static_cast<std::int64_t>(calib_videos.size()), "videos");
+          for (const ManifestEntry* entry : calib_videos) {
+            const ScoringVideo v = load_scoring_video(*entry, cache, e.data, scorer.needs_frames(),
+                                                      scorer.needs_frame_features());
+            for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features))
+              scores[metric].emplace_back(entry->id, trajectory_score(pairs));
+            progress.advance();
+          }
+          progress.finish();
+          for (auto& [metric, video_scores] : scores)
+            mb.metrics[metric] = make_band(metric, std::move(video_scores), c.quantile_method);
+        }
+        write_bands(bands, e.calibration.bands);
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::printf("%s", thresholds_table(bands).c_str());
+        std::printf("wrote %s (%.1f s)\n", e.calibration.bands.string().c_str(), seconds);
+      });
+  add_experiment_options(command, config_path, overrides);
+}
+
+}  // namespace wmfc::cli

@@ -1,0 +1,115 @@
+// `wmfc eval --config experiments/paper.yaml [--quantile 0.9 …]`: scores every test video with
+// both world models, applies the hybrid decision per metric and quantile, and writes the
+// per-video results, the per-pair scores and the paper's tables into eval.out; prints the tables.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "calibration/scores.h"
+#include "cli/commands.h"
+#include "cli/detector.h"
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "eval/report.h"
+
+namespace wmfc::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+// The configured metrics; each must have a band for both models.
+std::vector<std::string> evaluated_metrics(const Experiment& e, const Bands& bands) {
+  for (const auto& metric : e.calibration.options.metrics) {
+    bands.band(VideoClass::kSuccess, metric);
+    bands.band(VideoClass::kFailure, metric);
+  }
+  return e.calibration.options.metrics;
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app, Registry& registry) {
+  static std::string config_path;
+  static std::vector<std::string> overrides;
+  static std::vector<double> quantiles;
+  CLI::App* command = registry.add(
+      app, "eval", "classify the test videos and write the accuracy and detection-time tables", [] {
+        const auto start = std::chrono::steady_clock::now();
+        Experiment e = load_experiment(config_path, overrides);
+        make_paths_absolute(e);
+        EvalOptions& options = e.eval.options;
+        if (!quantiles.empty()) {
+          options.quantiles = checked_quantiles(
+              quantiles, [](const std::string& m) { throw UsageError("--quantile: " + m); });
+        }
+        const Bands bands = read_bands(e.calibration.bands);
+        const std::vector<std::string> metrics = evaluated_metrics(e, bands);
+        DetectorModels models = load_detector_models(e, metrics);
+        check_provenance(bands, models.provenance);
+        attach_statistics(models, bands);
+
+        const Manifest manifest = load_manifest(e.data.manifest);
+        const std::vector<const ManifestEntry*> test = manifest.select(Split::kTest);
+        if (test.empty()) {
+          throw DataError(manifest.file.string() + ": the test split is empty\n" +
+                          manifest.counts_table());
+        }
+        LatentCache cache(e.cache, models.tokenizer, e.data.read_options());
+        cache.ensure(test);
+
+        std::vector<std::pair<std::string, std::vector<DecisionFunction>>> functions;
+        for (const auto& metric : metrics) {
+          std::vector<DecisionFunction> per_quantile;
+          for (double q : options.quantiles) {
+            per_quantile.emplace_back(bands.band(VideoClass::kSuccess, metric),
+                                      bands.band(VideoClass::kFailure, metric), q);
+          }
+          functions.emplace_back(metric, std::move(per_quantile));
+        }
+
+        const bool frames = models.success->needs_frames();
+        const bool features = models.success->needs_frame_features();
+        std::vector<PerVideoRow> rows;
+        std::vector<FrameScoreRow> frame_rows;
+        Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
+        for (const ManifestEntry* entry : test) {
+          const ScoringVideo v = load_scoring_video(*entry, cache, e.data, frames, features);
+          const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
+          const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
+          const PairTiming timing{entry->fps, e.data.skip};
+          for (const auto& [metric, per_quantile] : functions) {
+            append_frame_scores(frame_rows, *entry, metric, VideoClass::kSuccess, s.at(metric),
+                                timing);
+            append_frame_scores(frame_rows, *entry, metric, VideoClass::kFailure, f.at(metric),
+                                timing);
+            for (const DecisionFunction& function : per_quantile) {
+              rows.push_back(
+                  per_video_row(*entry, function.decide(s.at(metric), f.at(metric), timing)));
+            }
+          }
+          progress.advance();
+        }
+        progress.finish();
+
+        const fs::path& out = e.eval.out;
+        fs::create_directories(out);
+        atomic_write_text(out / "config.resolved.yaml", e.config.resolved_yaml());
+        write_per_video_csv(out / "per_video.csv", rows);
+        write_frame_scores_csv(out / "frame_scores.csv", frame_rows);
+        const EvalReport report = build_report(rows, options.tables);
+        write_report(report, out);
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::printf("%s", report_markdown(report).c_str());
+        std::printf("\nwrote %s (per_video.csv, frame_scores.csv, tables; %.1f s)\n",
+                    out.string().c_str(), seconds);
+      });
+  add_experiment_options(command, config_path, overrides);
+  command->add_option("--quantile", quantiles,
+                      "levels q to evaluate (repeatable; default: eval.quantiles)");
+}
+
+}  // namespace wmfc::cli

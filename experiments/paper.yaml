@@ -1,0 +1,23 @@
+# Calibration and evaluation of the main job (DESIGN §4): conformal bands from the two trained
+# world models (success.yaml, failure.yaml), then the hybrid decision on the test split.
+#   wmfc calibrate --config experiments/paper.yaml
+#   wmfc eval --config experiments/paper.yaml --quantile 0.9 0.95 1.0
+base: common.yaml
+
+calibration:
+  success_run: ../runs/paper/success
+  failure_run: ../runs/paper/failure
+  bands: ../runs/paper/bands.json
+  quantiles: [0.90, 0.95, 1.00]
+  quantile_method: conformal   # k = ceil((n+1)q); `empirical` gives ceil(nq) (the paper's 100 % rows)
+  stats_split: train           # μ, Σ̂, PCA from each model's training split; `calib` = the paper
+  pca_dims: 64
+  latent_std_window: 8
+
+eval:
+  out: ../runs/paper/eval
+  quantiles: [0.90, 0.95, 1.00]
+  detection_quantile: 0.95     # the paper's detection-time table
+  # The paper's accuracy tables read both detectors over the whole trajectory (OOD needs both
+  # to fire, at any time); `detection` reads the class at the first firing k̂ (docs/calibration.md).
+  class_at: end

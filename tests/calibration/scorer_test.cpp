@@ -1,0 +1,163 @@
+// PairScorer: each score against its definition (DESIGN §4), computed here from the models' own
+// outputs; batching invariance; history padding; missing inputs.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "calibration/scorer.h"
+#include "calibration/scores.h"
+#include "core/tensor.h"
+#include "models/native_tokenizer.h"
+#include "tests/calibration/test_helpers.h"
+
+namespace wmfc {
+namespace {
+
+using testing::error_of;
+
+const std::vector<std::string> kModelMetrics = {
+    "reconstruction_error", "latent_pred_error", "latent_std",   "mahalanobis",
+    "l2_to_mean",           "cosine_to_mean",    "training_loss"};
+
+struct Fixture {
+  std::shared_ptr<Tokenizer> tokenizer;
+  torch::Tensor frames;   // [T,3,32,64] uint8
+  torch::Tensor latents;  // [T,4,2,4]
+};
+
+Fixture make_fixture(std::int64_t frames = 7) {
+  torch::manual_seed(3);
+  NativeAutoencoderOptions options;
+  options.latent_channels(4).widths({8, 8, 8}).blocks({1, 1, 1});
+  Fixture f;
+  f.tokenizer = std::make_shared<NativeTokenizer>(NativeAutoencoder(options));
+  f.frames = torch::randint(0, 256, {frames, 3, 32, 64}, torch::kUInt8);
+  torch::NoGradGuard no_grad;
+  f.latents = f.tokenizer->encode(bytes_to_unit(f.frames));
+  return f;
+}
+
+WorldModel trained_looking_model(std::int64_t history = 1) {
+  torch::manual_seed(5);
+  WorldModel model(WorldModelOptions().latent_channels(4).width(8).depth(1).history(history));
+  // The last convolution starts at zero (ẑ = z_t); perturb it so f(z) matters.
+  torch::NoGradGuard no_grad;
+  model->conv_out->weight.normal_(0.0, 0.1);
+  return model;
+}
+
+PairScorer make_scorer(const Fixture& f, WorldModel model, std::int64_t batch = 32,
+                       std::vector<std::string> metrics = kModelMetrics) {
+  PairScorer scorer(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), metrics,
+                    /*latent_std_window=*/3, batch);
+  LatentStatsOptions stats;
+  stats.pca_dims = 4;
+  scorer.set_latent_statistics(LatentStatistics::fit(f.latents.flatten(1), stats));
+  return scorer;
+}
+
+TEST(PairScorer, EveryScoreMatchesItsDefinition) {
+  const Fixture f = make_fixture();
+  WorldModel model = trained_looking_model();
+  PairScorer scorer = make_scorer(f, model);
+  const PairScores scores = scorer.score_video(f.latents, f.frames, {});
+  const std::int64_t pairs = f.latents.size(0) - 1;
+  for (const auto& key : kModelMetrics)
+    ASSERT_EQ(static_cast<std::int64_t>(scores.at(key).size()), pairs) << key;
+
+  torch::NoGradGuard no_grad;
+  model->eval();
+  const torch::Tensor z_t = f.latents.slice(0, 0, pairs);
+  const torch::Tensor z_next = f.latents.slice(0, 1);
+  const torch::Tensor predicted = model->forward(z_t).next_latent;
+  const torch::Tensor decoded = f.tokenizer->decode(predicted);
+  const torch::Tensor x_next = bytes_to_unit(f.frames.slice(0, 1));
+  LatentStatsOptions stats_options;
+  stats_options.pca_dims = 4;
+  const LatentStatistics stats = LatentStatistics::fit(f.latents.flatten(1), stats_options);
+  CompositeLoss loss(LossOptions(), f.tokenizer);
+  LossInputs inputs{decoded, x_next, bytes_to_unit(f.frames.slice(0, 0, pairs)), predicted, z_next};
+  const torch::Tensor training = loss->forward(inputs, Reduction::kNone).total;
+  const std::vector<double> stds = latent_std_scores(f.latents, 3);
+
+  for (std::int64_t t = 0; t < pairs; ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    const double latent = (predicted[t] - z_next[t]).square().mean().item<double>();
+    const double pixels = (decoded[t] - x_next[t]).square().mean().item<double>();
+    const torch::Tensor zn = z_next[t].flatten().to(torch::kFloat64);
+    const torch::Tensor mu = stats.mean();
+    EXPECT_NEAR(scores.at("latent_pred_error")[i], latent, 1e-6 * (1 + latent));
+    EXPECT_NEAR(scores.at("reconstruction_error")[i], pixels, 1e-6 * (1 + pixels));
+    EXPECT_NEAR(scores.at("l2_to_mean")[i], (zn - mu).norm().item<double>(), 1e-6);
+    const double cosine = (zn * mu).sum().item<double>() / (zn.norm() * mu.norm()).item<double>();
+    EXPECT_NEAR(scores.at("cosine_to_mean")[i], 1.0 - cosine, 1e-6);
+    EXPECT_NEAR(scores.at("mahalanobis")[i], stats.mahalanobis(zn.unsqueeze(0)).item<double>(),
+                1e-9);
+    EXPECT_NEAR(scores.at("training_loss")[i], training[t].item<double>(), 1e-5);
+    EXPECT_DOUBLE_EQ(scores.at("latent_std")[i], stds[i]);
+  }
+}
+
+TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {
+  // The residual model's last layer starts at zero, so ẑ_{t+1} = z_t exactly.
+  const Fixture f = make_fixture();
+  torch::manual_seed(1);
+  WorldModel model(WorldModelOptions().latent_channels(4).width(8).depth(1));
+  const PairScores scores =
+      make_scorer(f, model, 32, {"latent_pred_error"}).score_video(f.latents, {}, {});
+  for (std::int64_t t = 0; t + 1 < f.latents.size(0); ++t) {
+    const double change = (f.latents[t + 1] - f.latents[t]).square().mean().item<double>();
+    EXPECT_NEAR(scores.at("latent_pred_error")[static_cast<std::size_t>(t)], change,
+                1e-7 * (1 + change));
+  }
+}
+
+TEST(PairScorer, BatchSizeDoesNotChangeTheScores) {
+  const Fixture f = make_fixture(9);
+  WorldModel model = trained_looking_model();
+  const PairScores whole = make_scorer(f, model, 32).score_video(f.latents, f.frames, {});
+  const PairScores small = make_scorer(f, model, 3).score_video(f.latents, f.frames, {});
+  const PairScores single = make_scorer(f, model, 1).score_video(f.latents, f.frames, {});
+  for (const auto& key : kModelMetrics) {
+    for (std::size_t i = 0; i < whole.at(key).size(); ++i) {
+      const double tolerance = 1e-5 * (1 + std::abs(whole.at(key)[i]));
+      EXPECT_NEAR(small.at(key)[i], whole.at(key)[i], tolerance) << key << " pair " << i;
+      EXPECT_NEAR(single.at(key)[i], whole.at(key)[i], tolerance) << key << " pair " << i;
+    }
+  }
+}
+
+TEST(PairScorer, HistoryBeforeTheFirstFrameRepeatsTheFirstLatent) {
+  const Fixture f = make_fixture(5);
+  PairScorer scorer = make_scorer(f, trained_looking_model(2), 32, {"latent_pred_error"});
+  const torch::Tensor h0 = scorer.history_of(f.latents, 0);
+  ASSERT_EQ(h0.sizes(), (std::vector<std::int64_t>{2, 4, 2, 4}));
+  EXPECT_TRUE(torch::equal(h0[0], f.latents[0]));
+  EXPECT_TRUE(torch::equal(h0[1], f.latents[0]));
+  const torch::Tensor h3 = scorer.history_of(f.latents, 3);
+  EXPECT_TRUE(torch::equal(h3[0], f.latents[2]));
+  EXPECT_TRUE(torch::equal(h3[1], f.latents[3]));
+  EXPECT_EQ(scorer.score_video(f.latents, {}, {}).at("latent_pred_error").size(), 4u);
+}
+
+TEST(PairScorer, MissingInputsAreClearErrors) {
+  const Fixture f = make_fixture(4);
+  WorldModel model = trained_looking_model();
+  EXPECT_EQ(error_of([&] { make_scorer(f, model).score_video(f.latents.slice(0, 0, 1), {}, {}); }),
+            "scoring needs latents [T,C,h,w] with T >= 2 frames, got [1, 4, 2, 4]");
+  EXPECT_EQ(error_of([&] { make_scorer(f, model).score_video(f.latents, {}, {}); }),
+            "scoring: 4 latents but 0 frames (stale latent cache?)");
+  PairScorer bare(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), {"l2_to_mean"}, 3);
+  EXPECT_EQ(error_of([&] { bare.score_video(f.latents, {}, {}); }),
+            "scorer: latent statistics were not set");
+  EXPECT_EQ(error_of([&] {
+              PairScorer(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer),
+                         {"latent_error"}, 3);
+            }),
+            "scorer: unknown metric 'latent_error'");
+  EXPECT_TRUE(make_scorer(f, model).needs_frames());
+  EXPECT_FALSE(make_scorer(f, model, 32, {"latent_pred_error", "mahalanobis"}).needs_frames());
+}
+
+}  // namespace
+}  // namespace wmfc
