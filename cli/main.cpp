@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   cli::add_serve_command(app, registry);
   cli::add_bench_command(app, registry);
   cli::add_bench_losses_command(app, registry);
+  cli::add_bench_train_command(app, registry);
   cli::add_bench_monitor_command(app, registry);
 
   try {
@@ -81,6 +82,7 @@ int main(int argc, char** argv) {
 
   try {
     setup_logging({global.log_level, global.quiet, global.log_file});
+    tune_allocator();
     set_threads(global.threads);
     if (!registry.run_selected()) throw UsageError("no subcommand given");
     return 0;

@@ -6,6 +6,9 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/videoio/registry.hpp>
 
+#include <malloc.h>
+
+#include <cstdlib>
 #include <fstream>
 #include <thread>
 
@@ -16,6 +19,13 @@ void set_threads(int threads) {
       threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   torch::set_num_threads(n);
   cv::setNumThreads(n);
+}
+
+void tune_allocator() {
+  // Largest mmap threshold glibc accepts on 64-bit (32 MiB): buffers below it come from the heap.
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  if (!std::getenv("MALLOC_TRIM_THRESHOLD_")) mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  if (!std::getenv("MALLOC_TOP_PAD_")) mallopt(M_TOP_PAD, 64 << 20);
 }
 
 int threads_in_use() {

@@ -11,6 +11,12 @@ namespace wmfc {
 void set_threads(int threads);
 int threads_in_use();
 
+// Keeps freed tensor memory in the process instead of returning it to the kernel after every
+// operation: glibc otherwise maps and unmaps each large activation buffer (tens of MB at the
+// tokenizer's sizes) per call, and the page faults cost about a quarter of the run time. Called
+// once at start-up; the environment's MALLOC_* settings, when given, take precedence.
+void tune_allocator();
+
 // Seeds torch, OpenCV and the returned std engine seed source from one number.
 void seed_everything(std::uint64_t seed);
 

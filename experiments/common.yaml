@@ -20,7 +20,7 @@ tokenizer:
     latent_channels: 16
 
 world_model:
-  width: 64
+  width: 48
   depth: 2
   history: 1        # k = 1: ẑ_{t+1} = z_t + f(z_t), as in the paper
   residual: true

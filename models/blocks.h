@@ -27,6 +27,11 @@ class ResidualBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(ResidualBlock);
 
+// `x` in channels-last (NHWC) memory order. oneDNN convolutions on the CPU run about twice as
+// fast on channels-last activations at the tokenizer's sizes; the tensor's shape and values are
+// unchanged (call .contiguous() before reading raw bytes).
+torch::Tensor channels_last(const torch::Tensor& x);
+
 // A 3x3 "same" convolution from `in` to `out` channels.
 torch::nn::Conv2d conv3x3(std::int64_t in, std::int64_t out);
 

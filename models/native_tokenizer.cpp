@@ -192,13 +192,13 @@ NativeEncoderImpl::NativeEncoderImpl(const NativeAutoencoderOptions& options_) :
 
 torch::Tensor NativeEncoderImpl::run(const torch::Tensor& images,
                                      std::vector<torch::Tensor>* features) {
-  torch::Tensor x = conv_in(haar_forward(images, kHaarLevels));
+  torch::Tensor x = conv_in(channels_last(haar_forward(images, kHaarLevels)));
   for (std::int64_t s = 0; s < kNativeStages; ++s) {
     if (s > 0) x = downsamples[s - 1]->as<torch::nn::Conv2dImpl>()->forward(x);
     x = run_stage(*stages, static_cast<std::size_t>(s), x);
     if (features) features->push_back(x);
   }
-  return conv_out(torch::silu(x));
+  return conv_out(torch::silu(x)).contiguous();
 }
 
 torch::Tensor NativeEncoderImpl::forward(const torch::Tensor& images) {
@@ -229,15 +229,15 @@ NativeDecoderImpl::NativeDecoderImpl(const NativeAutoencoderOptions& options_) :
 }
 
 torch::Tensor NativeDecoderImpl::forward(const torch::Tensor& latents) {
-  torch::Tensor x = conv_in(latents);
+  torch::Tensor x = conv_in(channels_last(latents));
   for (std::int64_t s = kNativeStages - 1; s >= 0; --s) {
     x = run_stage(*stages, static_cast<std::size_t>(s), x);
     if (s > 0) {
       x = upsamples[static_cast<std::size_t>(s - 1)]->as<torch::nn::Conv2dImpl>()->forward(x);
-      x = torch::pixel_shuffle(x, 2);
+      x = channels_last(torch::pixel_shuffle(x, 2));
     }
   }
-  return haar_inverse(conv_out(torch::silu(x)), kHaarLevels);
+  return haar_inverse(conv_out(torch::silu(x)).contiguous(), kHaarLevels);
 }
 
 NativeAutoencoderImpl::NativeAutoencoderImpl(const NativeAutoencoderOptions& options_)

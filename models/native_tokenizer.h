@@ -29,7 +29,7 @@ constexpr std::int64_t kNativeStages = 3;
 struct NativeAutoencoderOptions {
   TORCH_ARG(std::int64_t, latent_channels) = 16;
   // Channels of the stages at H/4, H/8 and H/16.
-  TORCH_ARG(std::vector<std::int64_t>, widths) = std::vector<std::int64_t>{64, 128, 192};
+  TORCH_ARG(std::vector<std::int64_t>, widths) = std::vector<std::int64_t>{48, 96, 192};
   // Residual blocks per stage in the encoder; the decoder mirrors them.
   TORCH_ARG(std::vector<std::int64_t>, blocks) = std::vector<std::int64_t>{1, 1, 2};
 

@@ -58,10 +58,10 @@ WorldModelOutput WorldModelImpl::forward(const torch::Tensor& history) {
   const torch::Tensor input =
       stacked ? history.reshape({history.size(0), k * c, history.size(3), history.size(4)})
               : history;
-  torch::Tensor x = conv_in(input);
+  torch::Tensor x = conv_in(channels_last(input));
   if (!blocks->is_empty()) x = blocks->forward(x);
   WorldModelOutput out;
-  out.delta = conv_out(torch::silu(x));
+  out.delta = conv_out(torch::silu(x)).contiguous();
   out.next_latent = options.residual() ? current + out.delta : out.delta;
   return out;
 }

@@ -17,7 +17,7 @@ class Section;
 
 struct WorldModelOptions {
   TORCH_ARG(std::int64_t, latent_channels) = 16;  // C, must match the tokenizer
-  TORCH_ARG(std::int64_t, width) = 64;            // channels of the hidden layers
+  TORCH_ARG(std::int64_t, width) = 48;            // channels of the hidden layers
   TORCH_ARG(std::int64_t, depth) = 2;             // residual blocks
   TORCH_ARG(std::int64_t, history) = 1;           // k latents in, oldest first
   TORCH_ARG(bool, residual) = true;               // predict z_t + f(·) instead of f(·)
