@@ -66,7 +66,7 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
         const TrainRunOptions& run = e.train;
         const Manifest manifest = load_manifest(e.data.manifest);
         FrameDataset train_frames =
-            load_frame_dataset(split_entries(manifest, Split::kTrain), e.data);
+            load_frame_dataset(split_entries(manifest, Split::kTrain), e.data, run.frame_stride);
         FrameDataset val_frames = load_frame_dataset(split_entries(manifest, Split::kVal), e.data);
 
         seed_everything(e.seed);

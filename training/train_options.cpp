@@ -32,6 +32,7 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
   t.train_workers(workers.int_in_range("train", 3, 1, 64));
   t.val_workers(workers.int_in_range("val", 1, 1, 64));
   o.device = s.choice("device", "auto", {"auto", "cpu", "cuda"});
+  o.frame_stride = static_cast<int>(s.int_in_range("frame_stride", 1, 1, 1000));
   t.seed(seed);
   return o;
 }

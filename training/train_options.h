@@ -35,6 +35,9 @@ struct TrainRunOptions {
   double min_delta = 1e-5;
   double val_split = 0.3;
   std::string device = "auto";
+  // Tokenizer training only: train on every frame_stride-th frame of each video (neighbouring
+  // frames at 10 fps are nearly identical, so a stride of 2 halves the epoch at little cost).
+  int frame_stride = 1;
 };
 
 // `default_out` names the run folder when train.out is not set.
