@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -79,10 +80,15 @@ std::string thresholds_table(const Bands& bands) {
     rule += "---:|";
   }
   out += "\n" + rule + "\n";
-  for (const auto& metric : bands.success.metrics) {
+  std::vector<std::string> metrics;
+  for (const auto& entry : bands.success.metrics)
+    metrics.push_back(entry.first);
+  std::sort(metrics.begin(), metrics.end(),
+            [](const auto& a, const auto& b) { return metric_order(a) < metric_order(b); });
+  for (const auto& metric : metrics) {
     for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
-      const MetricBand& band = bands.band(c, metric.first);
-      out += fmt::format("| {} | {} | {} |", metric_label(metric.first), to_string(c), band.n());
+      const MetricBand& band = bands.band(c, metric);
+      out += fmt::format("| {} | {} | {} |", metric_label(metric), to_string(c), band.n());
       for (double q : bands.quantiles)
         out += fmt::format(" {:.6g} |", band.threshold(q).eta);
       out += "\n";

@@ -3,7 +3,7 @@
 seed: 20240611
 
 synth:
-  scale: paper                  # paper (257 videos) | quick (30) | micro (9 short ones)
+  scale: paper                  # paper (257 videos) | quick (39) | micro (9 short ones)
   resolution: [640, 360]        # [1200, 700] is the paper's camera
   fps: 10
   duration_s: 10
@@ -54,7 +54,7 @@ synth:
     quick:
       train: {success: 2, failure: 3}
       val:   {success: 1, failure: 1}
-      calib: {success: 5, failure: 4}
+      calib: {success: 9, failure: 9}   # the fewest for a finite conformal threshold at q = 0.9
       test:  {success: 5, failure: 4, ood: 5}
     micro:
       duration_s: 2

@@ -65,7 +65,7 @@ std::map<std::string, ScaleOptions> default_scales() {
                   SplitCounts{45, 37, 53}};
   out["paper"] = paper;
   ScaleOptions quick;
-  quick.splits = {SplitCounts{2, 3, 0}, SplitCounts{1, 1, 0}, SplitCounts{5, 4, 0},
+  quick.splits = {SplitCounts{2, 3, 0}, SplitCounts{1, 1, 0}, SplitCounts{9, 9, 0},
                   SplitCounts{5, 4, 5}};
   out["quick"] = quick;
   ScaleOptions micro;
