@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", global.log_level, "trace|debug|info|warn|error|off");
   app.add_flag("-q,--quiet", global.quiet, "only warnings and errors, no progress bars");
   app.add_option("--log-file", global.log_file, "also write the log to this file");
-  app.add_option("--threads", global.threads, "worker threads (0 = all cores)")
+  app.add_option("--threads", global.threads,
+                 "worker threads (0 = all cores; monitor and serve: one per classification)")
       ->check(CLI::NonNegativeNumber);
 
   cli::Registry registry;
@@ -83,7 +84,10 @@ int main(int argc, char** argv) {
   try {
     setup_logging({global.log_level, global.quiet, global.log_file});
     tune_allocator();
-    set_threads(global.threads);
+    // Live classification works on one frame at a time, which a second intra-op thread barely
+    // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default.
+    const bool live = app.got_subcommand("monitor") || app.got_subcommand("serve");
+    set_threads(global.threads == 0 && live ? 1 : global.threads);
     if (!registry.run_selected()) throw UsageError("no subcommand given");
     return 0;
   } catch (const Error& e) {
