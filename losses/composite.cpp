@@ -56,6 +56,8 @@ LossOptions loss_options_from(const Section& s) {
                          ? PerceptualBackend::kLpips
                          : PerceptualBackend::kTokenizer);
   perceptual.lpips_net(p.choice("lpips_net", "alex", {"alex", "vgg"}));
+  perceptual.scale(p.positive_int("scale", perceptual.scale()));
+  perceptual.stages(p.positive_int("stages", perceptual.stages()));
   perceptual.lpips_weights(p.path("lpips_weights", ""));
   if (perceptual.backend() == PerceptualBackend::kLpips && perceptual.lpips_weights().empty() &&
       o.perceptual_weight() > 0 && o.hybrid_weight() > 0) {

@@ -49,6 +49,13 @@ torch::nn::Sequential residual_stage(std::int64_t width, std::int64_t blocks) {
   return stage;
 }
 
+void check_feature_stages(std::int64_t count) {
+  if (count < 1 || count > kNativeStages) {
+    throw RuntimeError("native encoder: the number of feature stages must be in 1.." +
+                       std::to_string(kNativeStages) + ", got " + std::to_string(count));
+  }
+}
+
 // Residual stage s (an empty stage, blocks = 0, is the identity).
 torch::Tensor run_stage(const torch::nn::ModuleListImpl& stages, std::size_t s,
                         const torch::Tensor& x) {
@@ -190,25 +197,32 @@ NativeEncoderImpl::NativeEncoderImpl(const NativeAutoencoderOptions& options_) :
   conv_out = register_module("conv_out", conv3x3(w[kNativeStages - 1], options.latent_channels()));
 }
 
-torch::Tensor NativeEncoderImpl::run(const torch::Tensor& images,
-                                     std::vector<torch::Tensor>* features) {
+torch::Tensor NativeEncoderImpl::trunk(const torch::Tensor& images, std::int64_t count,
+                                       std::vector<torch::Tensor>* features) {
   torch::Tensor x = conv_in(channels_last(haar_forward(images, kHaarLevels)));
-  for (std::int64_t s = 0; s < kNativeStages; ++s) {
+  for (std::int64_t s = 0; s < count; ++s) {
     if (s > 0) x = downsamples[s - 1]->as<torch::nn::Conv2dImpl>()->forward(x);
     x = run_stage(*stages, static_cast<std::size_t>(s), x);
     if (features) features->push_back(x);
   }
-  return conv_out(torch::silu(x)).contiguous();
+  return x;
 }
 
 torch::Tensor NativeEncoderImpl::forward(const torch::Tensor& images) {
-  return run(images, nullptr);
+  return conv_out(torch::silu(trunk(images, kNativeStages, nullptr))).contiguous();
 }
 
-std::vector<torch::Tensor> NativeEncoderImpl::features(const torch::Tensor& images) {
+std::vector<torch::Tensor> NativeEncoderImpl::features(const torch::Tensor& images,
+                                                       std::int64_t count) {
+  check_feature_stages(count);
   std::vector<torch::Tensor> out;
-  run(images, &out);
+  trunk(images, count, &out);
   return out;
+}
+
+std::int64_t native_feature_multiple(std::int64_t count) {
+  check_feature_stages(count);
+  return (std::int64_t{1} << kHaarLevels) << (count - 1);
 }
 
 NativeDecoderImpl::NativeDecoderImpl(const NativeAutoencoderOptions& options_) : options(options_) {
@@ -336,9 +350,10 @@ torch::Tensor NativeTokenizer::decode(const torch::Tensor& latents) {
   return model_->decode(latents);
 }
 
-std::vector<torch::Tensor> NativeTokenizer::encoder_features(const torch::Tensor& images) {
-  check_tokenizer_images(images, "native tokenizer");
-  return model_->encoder->features(images);
+std::vector<torch::Tensor> NativeTokenizer::encoder_features(const torch::Tensor& images,
+                                                             std::int64_t stages) {
+  check_tokenizer_images(images, "native tokenizer features", native_feature_multiple(stages));
+  return model_->encoder->features(images, stages);
 }
 
 LatentShape NativeTokenizer::latent_shape(std::int64_t height, std::int64_t width) const {

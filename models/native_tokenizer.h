@@ -50,8 +50,11 @@ class NativeEncoderImpl : public torch::nn::Module {
   explicit NativeEncoderImpl(const NativeAutoencoderOptions& options);
   // images [B,3,H,W] in [-1,1], H and W multiples of 16 → latents [B,C,H/16,W/16].
   torch::Tensor forward(const torch::Tensor& images);
-  // Outputs of the three stages: [B,w0,H/4,W/4], [B,w1,H/8,W/8], [B,w2,H/16,W/16].
-  std::vector<torch::Tensor> features(const torch::Tensor& images);
+  // Outputs of the first `count` of the three stages: [B,w0,H/4,W/4], [B,w1,H/8,W/8],
+  // [B,w2,H/16,W/16]; the encoder stops after the last one. H, W multiples of
+  // native_feature_multiple(count).
+  std::vector<torch::Tensor> features(const torch::Tensor& images,
+                                      std::int64_t count = kNativeStages);
 
   NativeAutoencoderOptions options;
   torch::nn::Conv2d conv_in{nullptr};
@@ -60,9 +63,14 @@ class NativeEncoderImpl : public torch::nn::Module {
   torch::nn::Conv2d conv_out{nullptr};
 
  private:
-  torch::Tensor run(const torch::Tensor& images, std::vector<torch::Tensor>* features);
+  torch::Tensor trunk(const torch::Tensor& images, std::int64_t count,
+                      std::vector<torch::Tensor>* features);
 };
 TORCH_MODULE(NativeEncoder);
+
+// The size multiple the first `count` encoder stages need: 4 (the Haar patcher), doubled by
+// each downsampling before the last stage asked for: 4, 8, 16.
+std::int64_t native_feature_multiple(std::int64_t count);
 
 class NativeDecoderImpl : public torch::nn::Module {
  public:
@@ -134,7 +142,12 @@ class NativeTokenizer final : public Tokenizer {
 
   torch::Tensor encode(const torch::Tensor& images) override;
   torch::Tensor decode(const torch::Tensor& latents) override;
-  std::vector<torch::Tensor> encoder_features(const torch::Tensor& images) override;
+  std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
+                                              std::int64_t stages) override;
+  std::int64_t encoder_stages() const override { return kNativeStages; }
+  std::int64_t feature_multiple(std::int64_t stages) const override {
+    return native_feature_multiple(stages);
+  }
   LatentShape latent_shape(std::int64_t height, std::int64_t width) const override;
   std::string content_hash() const override { return hash_; }
   std::string backend() const override { return "native"; }

@@ -7,29 +7,29 @@
 namespace wmfc {
 namespace {
 
-std::int64_t nearest_multiple(std::int64_t v) {
-  return std::max(kTokenizerStride,
-                  (v + kTokenizerStride / 2) / kTokenizerStride * kTokenizerStride);
+std::int64_t nearest_multiple(std::int64_t v, std::int64_t multiple) {
+  return std::max(multiple, (v + multiple / 2) / multiple * multiple);
 }
 
 }  // namespace
 
-void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who) {
-  if (height > 0 && width > 0 && height % kTokenizerStride == 0 && width % kTokenizerStride == 0) {
-    return;
-  }
+void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who,
+                          std::int64_t multiple) {
+  if (height > 0 && width > 0 && height % multiple == 0 && width % multiple == 0) return;
+  const std::string m = std::to_string(multiple);
   throw DataError(who + ": image size " + std::to_string(width) + "x" + std::to_string(height) +
-                  " (width x height) is not divisible by 16; use a resolution whose width and "
-                  "height are multiples of 16, e.g. " +
-                  std::to_string(nearest_multiple(width)) + "x" +
-                  std::to_string(nearest_multiple(height)));
+                  " (width x height) is not divisible by " + m +
+                  "; use a resolution whose width and height are multiples of " + m + ", e.g. " +
+                  std::to_string(nearest_multiple(width, multiple)) + "x" +
+                  std::to_string(nearest_multiple(height, multiple)));
 }
 
-void check_tokenizer_images(const torch::Tensor& images, const std::string& who) {
+void check_tokenizer_images(const torch::Tensor& images, const std::string& who,
+                            std::int64_t multiple) {
   if (images.dim() != 4 || images.size(1) != 3) {
     throw DataError(who + ": expected images [B,3,H,W], got " + c10::str(images.sizes()));
   }
-  check_tokenizer_size(images.size(2), images.size(3), who);
+  check_tokenizer_size(images.size(2), images.size(3), who, multiple);
 }
 
 void check_tokenizer_latents(const torch::Tensor& latents, std::int64_t channels,

@@ -37,8 +37,14 @@ class Tokenizer {
   virtual torch::Tensor encode(const torch::Tensor& images) = 0;
   // latents [B,C,h,w] → images [B,3,16h,16w] in [-1,1] (not clamped).
   virtual torch::Tensor decode(const torch::Tensor& latents) = 0;
-  // Feature maps of the encoder's stages, shallow to deep, for the `tokenizer` perceptual loss.
-  virtual std::vector<torch::Tensor> encoder_features(const torch::Tensor& images) = 0;
+  // Feature maps of the encoder's first `stages` stages (1 ≤ stages ≤ encoder_stages()), shallow
+  // to deep, for the `tokenizer` perceptual loss; the encoder stops after the last one. H and W
+  // must be multiples of feature_multiple(stages) (only the full encoder needs 16), else
+  // DataError naming the size.
+  virtual std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
+                                                      std::int64_t stages) = 0;
+  virtual std::int64_t encoder_stages() const = 0;
+  virtual std::int64_t feature_multiple(std::int64_t stages) const = 0;
 
   virtual LatentShape latent_shape(std::int64_t height, std::int64_t width) const = 0;
   // Content hash of the weights and architecture (16 hex digits): keys latent caches, provenance.
@@ -52,12 +58,14 @@ class Tokenizer {
 };
 
 // Input checks shared by the backends; `who` names the caller in the message.
-// images must be [B,3,H,W] with H and W multiples of 16, else DataError:
+// images must be [B,3,H,W] with H and W multiples of `multiple` (16 for encode), else DataError:
 //   "<who>: image size 100x64 (width x height) is not divisible by 16; use a resolution whose
 //    width and height are multiples of 16, e.g. 96x64"
-void check_tokenizer_images(const torch::Tensor& images, const std::string& who);
+void check_tokenizer_images(const torch::Tensor& images, const std::string& who,
+                            std::int64_t multiple = kTokenizerStride);
 // The same size rule for a bare (height, width).
-void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who);
+void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who,
+                          std::int64_t multiple = kTokenizerStride);
 // latents must be [B,channels,h,w], else DataError naming the shape that arrived.
 void check_tokenizer_latents(const torch::Tensor& latents, std::int64_t channels,
                              const std::string& who);

@@ -45,10 +45,12 @@ TEST(LossOptions, DefaultsAndConfigValues) {
   EXPECT_EQ(d.centre_weight(), 0.1);
   EXPECT_EQ(d.centre_width(), 0.5);
   EXPECT_EQ(d.perceptual().backend(), PerceptualBackend::kTokenizer);
+  EXPECT_EQ(d.perceptual().scale(), 2);
+  EXPECT_EQ(d.perceptual().stages(), 1);
   const LossOptions o = options_of(
       "loss:\n  mse_weight: 2\n  ssim_weight: 0.25\n  cross_mode: paper\n  hybrid_weight: 0\n"
       "  centre_fraction: [0.6, 0.4]\n  perceptual:\n    backend: lpips\n    lpips_net: vgg\n"
-      "    lpips_weights: w/vgg.pt\n");
+      "    lpips_weights: w/vgg.pt\n    scale: 1\n    stages: 3\n");
   EXPECT_EQ(o.mse_weight(), 2.0);
   EXPECT_EQ(o.ssim_weight(), 0.25);
   EXPECT_EQ(o.cross_mode(), CrossMode::kPaper);
@@ -58,6 +60,8 @@ TEST(LossOptions, DefaultsAndConfigValues) {
   EXPECT_EQ(o.perceptual().backend(), PerceptualBackend::kLpips);
   EXPECT_EQ(o.perceptual().lpips_net(), "vgg");
   EXPECT_EQ(o.perceptual().lpips_weights().filename(), "vgg.pt");
+  EXPECT_EQ(o.perceptual().scale(), 1);
+  EXPECT_EQ(o.perceptual().stages(), 3);
 }
 
 TEST(LossOptions, BadValuesNameTheKey) {
@@ -189,8 +193,9 @@ TEST(CompositeLoss, UnweightedTermsNeedNoInputsAndMissingOnesAreNamed) {
 
 TEST(CompositeLoss, NamesItsTermsAndThePerceptualBackend) {
   CompositeLoss loss = composite();
-  EXPECT_EQ(loss->perceptual_name(), "tokenizer (fake)");
-  EXPECT_NE(loss->description().find("perceptual backend: tokenizer (fake)"), std::string::npos);
+  EXPECT_EQ(loss->perceptual_name(), "tokenizer (fake, 1 stage, 1/2 scale)");
+  EXPECT_NE(loss->description().find("perceptual backend: tokenizer (fake, 1 stage, 1/2 scale)"),
+            std::string::npos);
   EXPECT_EQ(LossTerms::names(), (std::vector<std::string>{"total", "rec", "cross", "hyb", "latent",
                                                           "perceptual", "centre", "mse", "ssim"}));
   EXPECT_EQ(loss(pair(1, 32, 32, 6)).values().size(), LossTerms::names().size());

@@ -25,20 +25,25 @@ class FakeTokenizer final : public Tokenizer {
   }
 
   torch::Tensor encode(const torch::Tensor& images) override {
-    return torch::conv2d(encoder_features(images).back(), to_latent_, {}, 2);
+    return torch::conv2d(encoder_features(images, encoder_stages()).back(), to_latent_, {}, 2);
   }
   torch::Tensor decode(const torch::Tensor& latents) override {
     return torch::upsample_nearest2d(latents.narrow(1, 0, 3),
                                      {latents.size(2) * 16, latents.size(3) * 16});
   }
-  std::vector<torch::Tensor> encoder_features(const torch::Tensor& images) override {
+  std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
+                                              std::int64_t stages) override {
     std::vector<torch::Tensor> out;
     torch::Tensor h = images;
-    for (const auto& w : weights_) {
-      h = torch::tanh(torch::conv2d(h, w, {}, 2, 1));
+    for (std::int64_t s = 0; s < stages; ++s) {
+      h = torch::tanh(torch::conv2d(h, weights_[s], {}, 2, 1));
       out.push_back(h);
     }
     return out;
+  }
+  std::int64_t encoder_stages() const override { return 3; }
+  std::int64_t feature_multiple(std::int64_t stages) const override {
+    return std::int64_t{1} << stages;
   }
   LatentShape latent_shape(std::int64_t height, std::int64_t width) const override {
     return {4, height / 16, width / 16};

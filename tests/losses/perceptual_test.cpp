@@ -41,9 +41,9 @@ torch::Tensor blurred(double sigma) {
   return frame_to_tensor(image).unsqueeze(0);
 }
 
-PerceptualLoss tokenizer_loss(torch::Dtype dtype = torch::kFloat32) {
-  return PerceptualLoss(PerceptualLossOptions(),
-                        std::make_shared<wmfc::testing::FakeTokenizer>(dtype));
+PerceptualLoss tokenizer_loss(torch::Dtype dtype = torch::kFloat32,
+                              PerceptualLossOptions options = {}) {
+  return PerceptualLoss(options, std::make_shared<wmfc::testing::FakeTokenizer>(dtype));
 }
 
 // An LPIPS weight file of a seeded random AlexNet with non-negative lin weights (as trained
@@ -86,7 +86,7 @@ TEST(LpipsDistance, ZeroFeatureVectorsHaveFiniteGradients) {
 
 TEST(PerceptualLoss, TokenizerBackendIsZeroForPerfectPredictionAndSymmetric) {
   PerceptualLoss loss = tokenizer_loss();
-  EXPECT_EQ(loss->name(), "tokenizer (fake)");
+  EXPECT_EQ(loss->name(), "tokenizer (fake, 1 stage, 1/2 scale)");
   const torch::Tensor a = blurred(0), b = blurred(2);
   EXPECT_LT(loss(a, a).abs().max().item<double>(), 1e-7);
   EXPECT_NEAR(loss(a, b).item<double>(), loss(b, a).item<double>(), 1e-6);
@@ -94,14 +94,69 @@ TEST(PerceptualLoss, TokenizerBackendIsZeroForPerfectPredictionAndSymmetric) {
 }
 
 TEST(PerceptualLoss, TokenizerBackendGrowsWithBlurStrength) {
-  PerceptualLoss loss = tokenizer_loss();
-  const torch::Tensor sharp = blurred(0);
-  double previous = 0.0;
-  for (double sigma : {0.5, 1.0, 1.5, 2.0, 3.0, 4.0}) {
-    const double d = loss(blurred(sigma), sharp).item<double>();
-    EXPECT_GT(d, previous) << "sigma " << sigma;
-    previous = d;
+  for (const auto& options :
+       {PerceptualLossOptions(), PerceptualLossOptions().scale(1).stages(3)}) {
+    PerceptualLoss loss = tokenizer_loss(torch::kFloat32, options);
+    const torch::Tensor sharp = blurred(0);
+    double previous = 0.0;
+    for (double sigma : {0.5, 1.0, 1.5, 2.0, 3.0, 4.0}) {
+      const double d = loss(blurred(sigma), sharp).item<double>();
+      EXPECT_GT(d, previous) << loss->name() << ", sigma " << sigma;
+      previous = d;
+    }
   }
+}
+
+TEST(PerceptualLoss, TokenizerBackendComparesTheFirstStagesOfTheDownscaledFrames) {
+  // The oracle: lpips_distance of the stages asked for, on 2x2-averaged frames.
+  auto tokenizer = std::make_shared<wmfc::testing::FakeTokenizer>();
+  const torch::Tensor a = blurred(0), b = blurred(2);
+  const auto half = [](const torch::Tensor& x) {
+    using namespace torch::indexing;
+    return (x.index({Slice(), Slice(), Slice(0, None, 2), Slice(0, None, 2)}) +
+            x.index({Slice(), Slice(), Slice(1, None, 2), Slice(0, None, 2)}) +
+            x.index({Slice(), Slice(), Slice(0, None, 2), Slice(1, None, 2)}) +
+            x.index({Slice(), Slice(), Slice(1, None, 2), Slice(1, None, 2)})) /
+           4;
+  };
+  for (std::int64_t stages : {1, 2, 3}) {
+    PerceptualLoss full(PerceptualLossOptions().scale(1).stages(stages), tokenizer);
+    EXPECT_NEAR(full(a, b).item<double>(),
+                lpips_distance(tokenizer->encoder_features(a, stages),
+                               tokenizer->encoder_features(b, stages))
+                    .item<double>(),
+                1e-6);
+    PerceptualLoss halved(PerceptualLossOptions().scale(2).stages(stages), tokenizer);
+    EXPECT_NEAR(halved(a, b).item<double>(),
+                lpips_distance(tokenizer->encoder_features(half(a), stages),
+                               tokenizer->encoder_features(half(b), stages))
+                    .item<double>(),
+                1e-6);
+  }
+  EXPECT_EQ(PerceptualLoss(PerceptualLossOptions().scale(1).stages(1), tokenizer)->name(),
+            "tokenizer (fake, 1 stage, full scale)");
+}
+
+TEST(PerceptualLoss, SizesAndStagesTheOptionsCannotTakeAreErrors) {
+  auto tokenizer = std::make_shared<wmfc::testing::FakeTokenizer>();
+  // 64x48 quartered is 16x12; three fake stages need multiples of 8.
+  PerceptualLoss three(PerceptualLossOptions().scale(4).stages(3), tokenizer);
+  EXPECT_EQ(wmfc::testing::error_of([&] { three(blurred(0), blurred(1)); }),
+            "perceptual loss: frames of 64x48 downscaled by loss.perceptual.scale 4 are 16x12, "
+            "not multiples of 8 as loss.perceptual.stages 3 needs");
+  EXPECT_THROW(three(blurred(0), blurred(1)), DataError);
+  PerceptualLoss odd(PerceptualLossOptions().scale(5).stages(1), tokenizer);
+  EXPECT_EQ(wmfc::testing::error_of([&] { odd(blurred(0), blurred(1)); }),
+            "perceptual loss: frames of 64x48 are not divisible by loss.perceptual.scale 5");
+  EXPECT_EQ(wmfc::testing::error_of(
+                [&] { PerceptualLoss loss(PerceptualLossOptions().stages(4), tokenizer); }),
+            "perceptual loss: stages must be in 1..3 for the fake tokenizer, got 4");
+  EXPECT_EQ(wmfc::testing::error_of(
+                [&] { PerceptualLoss loss(PerceptualLossOptions().scale(0), tokenizer); }),
+            "perceptual loss: scale must be >= 1, got 0");
+  EXPECT_EQ(wmfc::testing::error_of([&] { three(blurred(0), blurred(0).squeeze(0)); }),
+            "perceptual loss: prediction [1, 3, 48, 64] and target [3, 48, 64] must both be "
+            "[B,3,H,W]");
 }
 
 TEST(PerceptualLoss, TokenizerBackendGradientMatchesFiniteDifferences) {
@@ -185,9 +240,15 @@ TEST(Lpips, WeightFileRoundTripAndFrozenDistance) {
     EXPECT_FALSE(p.requires_grad());
   EXPECT_FALSE(loaded->is_training());
 
+  // The 64x48 fixture is compared at full scale: halved, it is below LPIPS's 32x32.
   PerceptualLoss loss(
+      PerceptualLossOptions().backend(PerceptualBackend::kLpips).lpips_weights(file).scale(1));
+  EXPECT_EQ(loss->name(), "lpips (alex, full scale)");
+  PerceptualLoss halved(
       PerceptualLossOptions().backend(PerceptualBackend::kLpips).lpips_weights(file));
-  EXPECT_EQ(loss->name(), "lpips (alex)");
+  EXPECT_EQ(wmfc::testing::error_of([&] { halved(blurred(0), blurred(1)); }),
+            "perceptual loss: frames of 64x48 downscaled by loss.perceptual.scale 2 are 32x24, "
+            "smaller than the 32x32 the lpips backend needs");
   const torch::Tensor a = blurred(0), b = blurred(2);
   EXPECT_LT(loss(a, a).abs().max().item<double>(), 1e-7);
   EXPECT_GT(loss(a, b).item<double>(), 0.0);

@@ -50,11 +50,38 @@ TEST(NativeTokenizer, EncodeDecodeShapes) {
     EXPECT_EQ(shape.height, h / 16);
     EXPECT_EQ(shape.width, w / 16);
   }
-  const auto features = tokenizer.encoder_features(torch::zeros({1, 3, 32, 64}));
+  const auto features = tokenizer.encoder_features(torch::zeros({1, 3, 32, 64}), 3);
   ASSERT_EQ(features.size(), 3u);
   EXPECT_EQ(features[0].sizes(), (std::vector<std::int64_t>{1, 16, 8, 16}));
   EXPECT_EQ(features[1].sizes(), (std::vector<std::int64_t>{1, 24, 4, 8}));
   EXPECT_EQ(features[2].sizes(), (std::vector<std::int64_t>{1, 32, 2, 4}));
+}
+
+TEST(NativeTokenizer, FewerFeatureStagesAreAPrefixAndNeedASmallerMultiple) {
+  NativeTokenizer tokenizer(seeded(small(), 0));
+  torch::NoGradGuard no_grad;
+  EXPECT_EQ(tokenizer.encoder_stages(), 3);
+  EXPECT_EQ(tokenizer.feature_multiple(1), 4);
+  EXPECT_EQ(tokenizer.feature_multiple(2), 8);
+  EXPECT_EQ(tokenizer.feature_multiple(3), 16);
+  const torch::Tensor images = pattern_images(2, 32, 64);
+  const auto all = tokenizer.encoder_features(images, 3);
+  for (std::int64_t stages : {1, 2}) {
+    const auto some = tokenizer.encoder_features(images, stages);
+    ASSERT_EQ(some.size(), static_cast<std::size_t>(stages));
+    for (std::int64_t s = 0; s < stages; ++s)
+      EXPECT_TRUE(torch::equal(some[s], all[s])) << "stage " << s;
+  }
+  // 72x40 is a multiple of 8 but not of 16: two stages run, three do not.
+  EXPECT_EQ(tokenizer.encoder_features(torch::zeros({1, 3, 40, 72}), 2)[1].sizes(),
+            (std::vector<std::int64_t>{1, 24, 5, 9}));
+  EXPECT_EQ(error_of([&] {
+              tokenizer.encoder_features(torch::zeros({1, 3, 40, 72}), 3);
+            }),
+            "native tokenizer features: image size 72x40 (width x height) is not divisible by 16; "
+            "use a resolution whose width and height are multiples of 16, e.g. 80x48");
+  EXPECT_EQ(error_of([&] { tokenizer.encoder_features(images, 4); }),
+            "native encoder: the number of feature stages must be in 1..3, got 4");
 }
 
 TEST(NativeTokenizer, SizesNotDivisibleBy16AreADataError) {
