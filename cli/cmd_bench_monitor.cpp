@@ -2,7 +2,7 @@
 // arrival → decision latency on a video file, `wmfc serve` /classify latency with concurrent
 // clients over loopback, and peak resident memory. Untrained models of the configured size (the
 // speed does not depend on the weights): native tokenizer with its default widths and the
-// world model of experiments/common.yaml (width 64, depth 2).
+// world model of experiments/common.yaml (the WorldModelOptions defaults: width 48, depth 2).
 #include <fmt/format.h>
 #include <httplib.h>
 #include <spdlog/spdlog.h>
@@ -41,8 +41,8 @@ struct MonitorBenchArgs {
   int clients = 4;
   int requests = 25;  // per client
   int workers = 2;
-  int world_width = 64;
-  int world_depth = 2;
+  std::int64_t world_width = WorldModelOptions().width();
+  std::int64_t world_depth = WorldModelOptions().depth();
 };
 
 // Bands no score reaches: the detectors never fire, so every frame of the video is scored.
@@ -111,7 +111,7 @@ void bench_monitor(const MonitorBenchArgs& args) {
       "wmfc bench monitor: %d threads, model resolution %s, native tokenizer %s, "
       "world model width %d depth %d, untrained\n",
       threads_in_use(), args.resolution.c_str(), NativeAutoencoderOptions().to_json().c_str(),
-      args.world_width, args.world_depth);
+      static_cast<int>(args.world_width), static_cast<int>(args.world_depth));
 
   // Monitor: the loop `wmfc monitor --source VIDEO` runs, lines discarded.
   std::FILE* sink = std::fopen("/dev/null", "w");

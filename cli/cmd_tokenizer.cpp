@@ -14,9 +14,8 @@
 #include "core/errors.h"
 #include "core/manifest.h"
 #include "core/runtime.h"
-#include "training/callbacks.h"
-#include "training/interrupt.h"
 #include "training/tokenizer_task.h"
+#include "training/trainer.h"
 
 namespace wmfc::cli {
 namespace {
@@ -75,29 +74,17 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
                            std::move(val_frames));
         task.to(resolve_device(run.device));
 
-        TrainerOptions options = run.trainer;
-        options.resolved_config(e.config.resolved_yaml());
-        options.architecture("native_tokenizer" + e.tokenizer.native.to_json());
-        prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
-
-        Trainer trainer(options);
-        trainer.add_callback(
-            std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta));
-        trainer.add_callback(std::make_shared<MetricsLogger>(run.out));
-        trainer.add_callback(std::make_shared<ProgressBar>());
-        auto checkpoint = std::make_shared<ModelCheckpoint>(run.out);
-        trainer.add_callback(checkpoint);
-        install_stop_signals();
-        trainer.fit(task, resume ? run.out / "last.pt" : std::filesystem::path());
+        const std::string architecture = "native_tokenizer" + e.tokenizer.native.to_json();
+        const FitResult fit = fit_in_run_folder(task, e, architecture, resume, overwrite);
 
         // Export the best epoch's weights as the frozen tokenizer.
         NativeAutoencoder best(e.tokenizer.native);
-        load_model_weights(checkpoint->best_model_path(), *best, options.architecture());
+        load_model_weights(fit.best_path, *best, architecture);
         save_native_tokenizer(best, e.tokenizer.checkpoint,
                               "trained by wmfc tokenizer train, run " + run.out.string() +
-                                  ", epoch " + std::to_string(trainer.epoch()));
+                                  ", epoch " + std::to_string(fit.epochs));
         std::printf("trained native tokenizer: %lld epochs, best val_loss %.6g → %s\n",
-                    static_cast<long long>(trainer.epoch()), checkpoint->best_model_score(),
+                    static_cast<long long>(fit.epochs), fit.best_score,
                     e.tokenizer.checkpoint.string().c_str());
         const ReconstructionQuality q = report_quality(e, manifest);
         atomic_write_text(run.out / "quality.json",

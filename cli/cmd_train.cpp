@@ -9,8 +9,6 @@
 #include "core/manifest.h"
 #include "core/runtime.h"
 #include "models/latent_cache.h"
-#include "training/callbacks.h"
-#include "training/interrupt.h"
 #include "training/world_model_task.h"
 
 namespace wmfc::cli {
@@ -40,23 +38,11 @@ void add_train_command(CLI::App& app, Registry& registry) {
                         to_string(run.video_class));
     task.to(resolve_device(run.device));
 
-    TrainerOptions options = run.trainer;
-    options.resolved_config(e.config.resolved_yaml());
-    options.architecture(world_model_architecture(e.world_model, *tokenizer));
-    prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
-
-    Trainer trainer(options);
-    trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta));
-    trainer.add_callback(std::make_shared<MetricsLogger>(run.out));
-    trainer.add_callback(std::make_shared<ProgressBar>());
-    auto checkpoint = std::make_shared<ModelCheckpoint>(run.out);
-    trainer.add_callback(checkpoint);
-    install_stop_signals();
-    trainer.fit(task, resume ? run.out / "last.pt" : std::filesystem::path());
-
+    const FitResult fit = fit_in_run_folder(
+        task, e, world_model_architecture(e.world_model, *tokenizer), resume, overwrite);
     std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
-                to_string(run.video_class), static_cast<long long>(trainer.epoch()),
-                checkpoint->best_model_score(), checkpoint->best_model_path().string().c_str());
+                to_string(run.video_class), static_cast<long long>(fit.epochs), fit.best_score,
+                fit.best_path.string().c_str());
   });
   add_experiment_options(train, config_path, overrides);
   train->add_flag("--resume", resume, "continue the run in train.out from its last.pt");

@@ -5,6 +5,9 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/logging.h"
+#include "training/callbacks.h"
+#include "training/interrupt.h"
+#include "training/trainer.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;
@@ -119,6 +122,25 @@ void prepare_run_folder(const fs::path& out, const std::string& resolved_yaml, b
   }
   atomic_write_text(resolved, resolved_yaml);
   add_log_file(out / "train.log");
+}
+
+FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
+                            const std::string& architecture, bool resume, bool overwrite) {
+  const TrainRunOptions& run = e.train;
+  TrainerOptions options = run.trainer;
+  options.resolved_config(e.config.resolved_yaml());
+  options.architecture(architecture);
+  prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
+
+  Trainer trainer(options);
+  trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta));
+  trainer.add_callback(std::make_shared<MetricsLogger>(run.out));
+  trainer.add_callback(std::make_shared<ProgressBar>());
+  auto checkpoint = std::make_shared<ModelCheckpoint>(run.out);
+  trainer.add_callback(checkpoint);
+  install_stop_signals();
+  trainer.fit(task, resume ? run.out / "last.pt" : fs::path());
+  return {trainer.epoch(), checkpoint->best_model_path(), checkpoint->best_model_score()};
 }
 
 }  // namespace wmfc::cli

@@ -17,6 +17,7 @@
 #include "models/data_options.h"
 #include "models/tokenizer_factory.h"
 #include "models/world_model.h"
+#include "training/task.h"
 #include "training/train_options.h"
 
 namespace wmfc::cli {
@@ -73,5 +74,19 @@ void add_experiment_options(CLI::App* command, std::string& config,
 // (its checkpoints and logs are removed). Writes config.resolved.yaml and opens train.log.
 void prepare_run_folder(const std::filesystem::path& out, const std::string& resolved_yaml,
                         bool resume, bool overwrite);
+
+struct FitResult {
+  std::int64_t epochs = 0;  // epochs completed, resumed ones included
+  std::filesystem::path best_path;
+  double best_score = 0.0;  // the minimum val_loss
+};
+
+// Trains `task` in the run folder e.train.out: prepares it (prepare_run_folder, with the resolved
+// config of `e`), attaches the callbacks of every wmfc run (EarlyStopping on val_loss with
+// train.patience and train.min_delta, MetricsLogger, ProgressBar, ModelCheckpoint), lets
+// SIGINT/SIGTERM stop it after the current step, and with `resume` continues from last.pt.
+// `architecture` is the signature stored in and checked against the checkpoints.
+FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
+                            const std::string& architecture, bool resume, bool overwrite);
 
 }  // namespace wmfc::cli
