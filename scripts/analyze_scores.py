@@ -1,0 +1,172 @@
+#!/usr/bin/python3
+"""Why do the trajectory scores separate the classes, or not?
+
+Reads `wmfc eval`'s frame_scores.csv and the simulator's per-frame ground truth (truth/<id>.csv)
+and prints, as Markdown:
+  1. AUROC of each metric and model under several aggregations of the per-pair scores (the
+     detector uses the maximum), each model's own class as the negatives;
+  2. how strongly the per-pair scores follow the camera's motion (Spearman correlation with the
+     dial's image speed from the ground truth), per class;
+  3. where each video's maximum lies: the share of videos whose top-scoring pair is among the
+     10 % fastest-moving pairs of that video;
+  4. with --per-video (eval's per_video.csv, for the scenarios): per scenario, the median over
+     its videos of the trajectory's median and maximum score, success model.
+
+Usage (Debian's python3, numpy and scikit-learn):
+  /usr/bin/python3 scripts/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
+      --truth data/paper/truth [--per-video runs/paper/256x144/eval/per_video.csv]
+"""
+import argparse
+import csv
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import spearmanr
+from sklearn.metrics import roc_auc_score
+
+AGGREGATIONS = {
+    "max": np.max,
+    "q90": lambda s: np.quantile(s, 0.9),
+    "mean": np.mean,
+    "median": np.median,
+}
+# (model, negative class, positive class): the detector of `model` should score `positive` higher.
+CONTRASTS = [
+    ("success", "success", "ood"),
+    ("success", "success", "failure"),
+    ("failure", "failure", "ood"),
+    ("failure", "failure", "success"),
+]
+
+
+def read_frame_scores(path):
+    """{(metric, model): {id: (class, [(frame, score), ...])}}"""
+    table = defaultdict(dict)
+    with open(path, newline="") as f:
+        lines = (line for line in f if not line.startswith("#"))
+        for row in csv.DictReader(lines):
+            videos = table[(row["metric"], row["model"])]
+            entry = videos.setdefault(row["id"], (row["class"], []))
+            entry[1].append((int(row["frame"]), float(row["score"])))
+    if not table:
+        sys.exit(f"analyze_scores: {path}: no scores")
+    return table
+
+
+def dial_speed(truth_file):
+    """Per frame f ≥ 1: the dial's image motion from f-1 to f in dial radii (centre shift plus
+    relative change of the radius), the camera's pan/tilt/zoom speed as the image shows it."""
+    with open(truth_file, newline="") as f:
+        rows = list(csv.DictReader(f))
+    speed = {}
+    for prev, cur in zip(rows, rows[1:]):
+        r0, r1 = float(prev["dial_radius"]), float(cur["dial_radius"])
+        shift = math.hypot(float(cur["dial_x"]) - float(prev["dial_x"]),
+                           float(cur["dial_y"]) - float(prev["dial_y"]))
+        speed[int(cur["frame"])] = shift / max(r1, 1.0) + abs(r1 - r0) / max(r0, 1.0)
+    return speed
+
+
+def auroc_table(table):
+    metrics = sorted({m for m, _ in table})
+    print("## AUROC by aggregation of the per-pair scores\n")
+    header = "| Metric | model: negative vs positive | " + " | ".join(AGGREGATIONS) + " |"
+    print(header)
+    print("|" + "---|" * (2 + len(AGGREGATIONS)))
+    for metric in metrics:
+        for model, negative, positive in CONTRASTS:
+            videos = table.get((metric, model))
+            if not videos:
+                continue
+            cells = []
+            for aggregate in AGGREGATIONS.values():
+                labels, values = [], []
+                for cls, pairs in videos.values():
+                    if cls not in (negative, positive):
+                        continue
+                    labels.append(1 if cls == positive else 0)
+                    values.append(float(aggregate(np.array([s for _, s in pairs]))))
+                cells.append(f"{roc_auc_score(labels, values):.3f}"
+                             if 0 < sum(labels) < len(labels) else "–")
+            print(f"| {metric} | {model}: {negative} vs {positive} | " + " | ".join(cells) + " |")
+    print()
+
+
+def motion_table(table, truth_dir):
+    speeds = {}
+    print("## Per-pair scores against camera motion\n")
+    print("Spearman ρ of the per-pair score with the dial's image speed over all test pairs of a "
+          "class; `top pair fast`: share of videos whose maximum-score pair is among that "
+          "video's 10 % fastest pairs (10 % by chance).\n")
+    print("| Metric | model | class | videos | Spearman ρ | top pair fast |")
+    print("|---|---|---|---:|---:|---:|")
+    for (metric, model), videos in sorted(table.items()):
+        by_class = defaultdict(lambda: ([], [], []))  # scores, speeds, top-pair-is-fast flags
+        for vid, (cls, pairs) in videos.items():
+            if vid not in speeds:
+                truth = truth_dir / f"{vid}.csv"
+                if not truth.is_file():
+                    sys.exit(f"analyze_scores: {truth}: no ground truth for video {vid}")
+                speeds[vid] = dial_speed(truth)
+            speed = speeds[vid]
+            pairs = [(f, s) for f, s in pairs if f in speed]
+            if len(pairs) < 10:
+                continue
+            scores, motion, flags = by_class[cls]
+            scores.extend(s for _, s in pairs)
+            motion.extend(speed[f] for f, _ in pairs)
+            v = np.array([speed[f] for f, _ in pairs])
+            top = max(pairs, key=lambda p: p[1])[0]
+            flags.append(speed[top] >= np.quantile(v, 0.9))
+        for cls, (scores, motion, flags) in sorted(by_class.items()):
+            rho = spearmanr(scores, motion).statistic if len(set(motion)) > 1 else float("nan")
+            print(f"| {metric} | {model} | {cls} | {len(flags)} | {rho:.2f} | "
+                  f"{100 * np.mean(flags):.0f} % |")
+    print()
+
+
+def scenario_table(table, per_video):
+    scenario = {}
+    with open(per_video, newline="") as f:
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
+            scenario[row["id"]] = row["scenario"]
+    print("## Per scenario, success model: median over videos of the trajectory's "
+          "median / maximum pair score\n")
+    metrics = sorted(m for m, model in table if model == "success")
+    print("| scenario | videos | " + " | ".join(metrics) + " |")
+    print("|---|---:|" + "---:|" * len(metrics))
+    names = sorted(set(scenario.values()))
+    for name in names:
+        cells, count = [], 0
+        for metric in metrics:
+            videos = table[(metric, "success")]
+            pairs = [np.array([s for _, s in p]) for vid, (_, p) in videos.items()
+                     if scenario.get(vid) == name]
+            count = len(pairs)
+            cells.append(f"{np.median([np.median(p) for p in pairs]):.3g} / "
+                         f"{np.median([p.max() for p in pairs]):.3g}" if pairs else "–")
+        print(f"| {name} | {count} | " + " | ".join(cells) + " |")
+    print()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frame-scores", required=True, type=Path)
+    parser.add_argument("--truth", required=True, type=Path,
+                        help="the simulator's truth/ folder (one <id>.csv per video)")
+    parser.add_argument("--per-video", type=Path, help="eval's per_video.csv (for scenarios)")
+    args = parser.parse_args()
+    if not args.truth.is_dir():
+        sys.exit(f"analyze_scores: {args.truth}: not a folder of ground-truth CSVs")
+    table = read_frame_scores(args.frame_scores)
+    auroc_table(table)
+    motion_table(table, args.truth)
+    if args.per_video:
+        scenario_table(table, args.per_video)
+
+
+if __name__ == "__main__":
+    main()
