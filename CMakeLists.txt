@@ -12,6 +12,14 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 set(WMFC_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
 option(WMFC_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Unity builds compile each target's sources in batches of 8: every translation unit pays ~4 s to
+# load the LibTorch precompiled header and compiles the same LibTorch templates again, so batches
+# cut a clean build from ~12.5 to ~5.5 minutes on 2 cores. OFF compiles one file at a time.
+option(WMFC_UNITY_BUILD "Compile each target's sources in batches (faster clean builds)" ON)
+if(WMFC_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
 
 # ---- dependencies (all from Debian's archive, see scripts/install_deps.sh) ----------------------
 find_package(Torch REQUIRED)
@@ -30,6 +38,11 @@ endif()
 # LibTorch's ABI flag goes on every translation unit so that one precompiled header serves all.
 set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} ${TORCH_CXX_FLAGS}")
 add_compile_options(-Wall -Wextra)
+if(WMFC_UNITY_BUILD)
+  # In a batch every source but the first is an included file, for which GCC warns about types in
+  # anonymous namespaces used by other types; in a source compiled on its own that is no concern.
+  add_compile_options(-Wno-subobject-linkage)
+endif()
 if(WMFC_SANITIZE)
   add_compile_options(-fsanitize=${WMFC_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WMFC_SANITIZE})

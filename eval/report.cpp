@@ -190,7 +190,7 @@ json rate_json(const Rate& r) {
   return {{"percent", r.percent()}, {"hits", r.hits}, {"total", r.total}};
 }
 
-std::string accuracy(const EvalReport& report, TableFormat f) {
+std::string accuracy_table(const EvalReport& report, TableFormat f) {
   std::string out;
   switch (f) {
     case TableFormat::kMarkdown:
@@ -305,7 +305,7 @@ TextTable detection_text(const DetectionTable& table, TableFormat f) {
   return t;
 }
 
-std::string detection(const EvalReport& report, TableFormat f) {
+std::string detection_table(const EvalReport& report, TableFormat f) {
   const DetectionTable& table = report.detection;
   switch (f) {
     case TableFormat::kMarkdown:
@@ -382,7 +382,7 @@ std::vector<double> auroc_values(const AurocRow& r) {
           r.failure_vs_ood, r.failure_vs_success, r.failure_vs_rest};
 }
 
-std::string auroc(const EvalReport& report, TableFormat f) {
+std::string auroc_table(const EvalReport& report, TableFormat f) {
   TextTable t;
   t.header = kAurocHeader;
   for (const auto& row : report.auroc) {
@@ -465,7 +465,7 @@ TextTable coverage_table_text(const CoverageTable& table, TableFormat f) {
   return t;
 }
 
-std::string coverage(const EvalReport& report, TableFormat f) {
+std::string coverage_table(const EvalReport& report, TableFormat f) {
   std::string out;
   switch (f) {
     case TableFormat::kMarkdown:
@@ -681,15 +681,15 @@ const char* table_stem(ReportTable table) {
 std::string render_table(const EvalReport& report, ReportTable table, TableFormat format) {
   switch (table) {
     case ReportTable::kAccuracy:
-      return accuracy(report, format);
+      return accuracy_table(report, format);
     case ReportTable::kDetectionTimes:
-      return detection(report, format);
+      return detection_table(report, format);
     case ReportTable::kAuroc:
-      return auroc(report, format);
+      return auroc_table(report, format);
     case ReportTable::kCoverage:
       break;
   }
-  return coverage(report, format);
+  return coverage_table(report, format);
 }
 
 std::string report_markdown(const EvalReport& report) {

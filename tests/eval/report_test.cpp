@@ -10,24 +10,24 @@
 #include "core/errors.h"
 #include "eval/csv.h"
 #include "tests/calibration/test_helpers.h"
+#include "tests/eval/per_video_small.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using wmfc::ReportTable;
 using wmfc::TableFormat;
 using wmfc::testing::error_of;
+using wmfc::testing::kPerVideoSmallCsv;
 using wmfc::testing::TempDir;
 
 namespace {
-
-const fs::path kCsv = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data/per_video_small.csv";
 
 bool same(double a, double b) {
   return (std::isnan(a) && std::isnan(b)) || a == b;
 }
 
 wmfc::EvalReport small_report() {
-  return wmfc::tables_from_per_video_csv(kCsv, wmfc::TableOptions{});
+  return wmfc::tables_from_per_video_csv(kPerVideoSmallCsv, wmfc::TableOptions{});
 }
 
 }  // namespace
@@ -44,7 +44,7 @@ TEST(Csv, FieldsQuoteAndNumbersRoundTrip) {
 
 TEST(PerVideoCsv, RoundTripIsExact) {
   TempDir dir;
-  auto rows = wmfc::read_per_video_csv(kCsv);
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
   ASSERT_EQ(rows.size(), 32u);
   rows[0].scenario = "glare, strong \"sun\"";  // needs quoting
   rows[0].score_success = 1.0 / 3.0;
@@ -88,7 +88,7 @@ TEST(PerVideoCsv, RoundTripIsExact) {
 TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
   TempDir dir;
   const fs::path file = dir.path / "per_video.csv";
-  std::string text = wmfc::read_text(kCsv);
+  std::string text = wmfc::read_text(kPerVideoSmallCsv);
   wmfc::atomic_write_text(file,
                           "# wmfc per_video format_version 2\n" + text.substr(text.find('\n') + 1));
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
@@ -116,7 +116,8 @@ TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
 TEST(Report, TablesRegenerateFromTheCsv) {
   TempDir dir;
   const auto report = small_report();
-  wmfc::write_per_video_csv(dir.path / "per_video.csv", wmfc::read_per_video_csv(kCsv));
+  wmfc::write_per_video_csv(dir.path / "per_video.csv",
+                            wmfc::read_per_video_csv(kPerVideoSmallCsv));
   const auto again =
       wmfc::tables_from_per_video_csv(dir.path / "per_video.csv", wmfc::TableOptions{});
   for (auto t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes, ReportTable::kAuroc,

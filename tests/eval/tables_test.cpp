@@ -13,19 +13,19 @@
 #include "core/errors.h"
 #include "eval/report.h"
 #include "tests/calibration/test_helpers.h"
+#include "tests/eval/per_video_small.h"
 
 namespace fs = std::filesystem;
 using wmfc::ClassReadout;
 using wmfc::EvalReport;
 using wmfc::TableOptions;
 using wmfc::testing::error_of;
+using wmfc::testing::kPerVideoSmallCsv;
 
 namespace {
 
-const fs::path kCsv = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data/per_video_small.csv";
-
 EvalReport report(ClassReadout readout, std::optional<double> detection_q = std::nullopt) {
-  return wmfc::tables_from_per_video_csv(kCsv, TableOptions{readout, detection_q});
+  return wmfc::tables_from_per_video_csv(kPerVideoSmallCsv, TableOptions{readout, detection_q});
 }
 
 void expect_rate(const wmfc::Rate& r, std::int64_t hits, std::int64_t total, const char* what) {
@@ -176,7 +176,7 @@ TEST(Auroc, MatchesScikitLearn) {
 }
 
 TEST(Tables, RejectInconsistentRows) {
-  auto rows = wmfc::read_per_video_csv(kCsv);
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
   const TableOptions options;
   auto duplicated = rows;
   duplicated.push_back(rows[0]);
