@@ -114,3 +114,10 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
     fi
   done
 done
+
+if [[ $fullres -eq 1 ]]; then
+  # The paper's main (512x288) and appendix (256x144) accuracy next to each other.
+  printf '\n## Both resolutions\n\n'
+  /usr/bin/python3 scripts/accuracy_side_by_side.py \
+    "512x288=$runs/512x288/eval/accuracy.csv" "256x144=$runs/256x144/eval/accuracy.csv"
+fi
