@@ -8,19 +8,10 @@ Usage:
   /usr/bin/python3 scripts/accuracy_side_by_side.py \
       512x288=runs/paper/512x288/eval/accuracy.csv 256x144=runs/paper/256x144/eval/accuracy.csv
 """
-import csv
 import sys
 
-NAMES = {
-    "reconstruction_error": "Reconstruct. error",
-    "latent_pred_error": "Latent pred. error",
-    "latent_std": "Latent std dev.",
-    "mahalanobis": "Mahalanobis",
-    "l2_to_mean": "Latent dist. (L2)",
-    "cosine_to_mean": "Latent cosine dist.",
-    "training_loss": "Training Loss",
-    "frame_stats": "Frame stats (baseline)",
-}
+from wmfc_plotting import DataError, metric_label, read_wmfc_csv
+
 COLUMNS = [("ood_total", "OOD (Total)"), ("fail_total", "Fail (Total)"),
            ("succ_total", "Succ (Total)")]
 
@@ -29,10 +20,9 @@ def read(path):
     """{quantile: {metric: row}}, metrics in file order."""
     table = {}
     try:
-        with open(path, newline="") as f:
-            for row in csv.DictReader(line for line in f if not line.startswith("#")):
-                table.setdefault(row["quantile"], {})[row["metric"]] = row
-    except (OSError, KeyError) as e:
+        for row in read_wmfc_csv(path, "accuracy"):
+            table.setdefault(row["quantile"], {})[row["metric"]] = row
+    except (DataError, KeyError) as e:
         sys.exit(f"accuracy_side_by_side: {path}: not a readable accuracy.csv ({e})")
     if not table:
         sys.exit(f"accuracy_side_by_side: {path}: no rows")
@@ -57,7 +47,7 @@ def main():
         print("| " + " | ".join(head) + " |")
         print("|---|" + "---:|" * (len(head) - 1))
         for metric in first[quantile]:
-            cells = [NAMES.get(metric, metric)]
+            cells = [metric_label(metric)]
             for key, _ in COLUMNS:
                 for _, table in runs:
                     row = table[quantile].get(metric)

@@ -27,6 +27,8 @@ import numpy as np
 from scipy.stats import spearmanr
 from sklearn.metrics import roc_auc_score
 
+from wmfc_plotting import DataError, read_wmfc_csv
+
 AGGREGATIONS = {
     "max": np.max,
     "q90": lambda s: np.quantile(s, 0.9),
@@ -45,12 +47,14 @@ CONTRASTS = [
 def read_frame_scores(path):
     """{(metric, model): {id: (class, [(frame, score), ...])}}"""
     table = defaultdict(dict)
-    with open(path, newline="") as f:
-        lines = (line for line in f if not line.startswith("#"))
-        for row in csv.DictReader(lines):
-            videos = table[(row["metric"], row["model"])]
-            entry = videos.setdefault(row["id"], (row["class"], []))
-            entry[1].append((int(row["frame"]), float(row["score"])))
+    try:
+        rows = read_wmfc_csv(path, "frame_scores")
+    except DataError as e:
+        sys.exit(f"analyze_scores: {e}")
+    for row in rows:
+        videos = table[(row["metric"], row["model"])]
+        entry = videos.setdefault(row["id"], (row["class"], []))
+        entry[1].append((int(row["frame"]), float(row["score"])))
     if not table:
         sys.exit(f"analyze_scores: {path}: no scores")
     return table
@@ -129,10 +133,10 @@ def motion_table(table, truth_dir):
 
 
 def scenario_table(table, per_video):
-    scenario = {}
-    with open(per_video, newline="") as f:
-        for row in csv.DictReader(line for line in f if not line.startswith("#")):
-            scenario[row["id"]] = row["scenario"]
+    try:
+        scenario = {row["id"]: row["scenario"] for row in read_wmfc_csv(per_video, "per_video")}
+    except DataError as e:
+        sys.exit(f"analyze_scores: {e}")
     print("## Per scenario, success model: median over videos of the trajectory's "
           "median / maximum pair score\n")
     metrics = sorted(m for m, model in table if model == "success")

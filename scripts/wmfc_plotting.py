@@ -1,4 +1,4 @@
-"""Shared readers for the wmfc plotting scripts (per_video.csv, frame_scores.csv, bands.json).
+"""Shared readers for the wmfc scripts (per_video.csv, frame_scores.csv, accuracy.csv, bands.json).
 
 Formats: docs/calibration.md. Only the Python standard library and matplotlib are used.
 """
@@ -8,7 +8,7 @@ import math
 import os
 import tempfile
 
-SUPPORTED_VERSIONS = {"per_video": 1, "frame_scores": 1, "bands": 1}
+SUPPORTED_VERSIONS = {"per_video": 1, "frame_scores": 1, "accuracy": 1, "bands": 1}
 
 LABELS = {
     "reconstruction_error": "Reconstruct. error",
