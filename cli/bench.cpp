@@ -41,4 +41,15 @@ std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
   throw UsageError(option + ": expected WIDTHxHEIGHT, got '" + text + "'");
 }
 
+void add_frame_bench_options(CLI::App* command, FrameBenchArgs& args,
+                             const std::string& config_help, const std::string& batch_help,
+                             const std::string& repeats_help) {
+  command->add_option("-c,--config", args.config_path, config_help)->check(CLI::ExistingFile);
+  command->add_option("--set", args.overrides,
+                      "override a config key: key.path=value (repeatable)");
+  command->add_option("--resolution", args.resolution, "frame size WIDTHxHEIGHT");
+  command->add_option("--batch", args.batch, batch_help)->check(CLI::PositiveNumber);
+  command->add_option("--repeats", args.repeats, repeats_help)->check(CLI::PositiveNumber);
+}
+
 }  // namespace wmfc::cli

@@ -1,10 +1,13 @@
 // Helpers shared by the `wmfc bench <what>` commands (cmd_bench*.cpp).
 #pragma once
 
+#include <CLI/CLI.hpp>
+
 #include <cstdint>
 #include <functional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace wmfc::cli {
 
@@ -20,5 +23,20 @@ Timing time_calls(int repeats, const std::function<void()>& call);
 // "256x144" → {256, 144}; UsageError naming `option` otherwise.
 std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
                                                        const std::string& option);
+
+// The options of the benchmarks on synthetic frames (`bench losses`, `bench train`).
+struct FrameBenchArgs {
+  std::string config_path;             // empty: built-in defaults
+  std::vector<std::string> overrides;  // key.path=value, only with a config
+  std::string resolution = "256x144";
+  int batch = 32;
+  int repeats = 5;
+};
+
+// Adds -c,--config (an existing file, described by `config_help`), --set, --resolution, --batch
+// and --repeats (positive, described by `batch_help` and `repeats_help`) to `command`.
+void add_frame_bench_options(CLI::App* command, FrameBenchArgs& args,
+                             const std::string& config_help, const std::string& batch_help,
+                             const std::string& repeats_help);
 
 }  // namespace wmfc::cli

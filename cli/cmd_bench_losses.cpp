@@ -19,20 +19,12 @@
 namespace wmfc::cli {
 namespace {
 
-struct LossesBenchArgs {
-  std::string config_path;
-  std::vector<std::string> overrides;
-  std::string resolution = "256x144";
-  int batch = 32;
-  int repeats = 5;
-};
-
 void print_timing(const std::string& what, const Timing& t) {
   std::printf("  %-44s %8.1f (%8.1f) ms   cpu %8.1f ms\n", what.c_str(), t.best_ms, t.median_ms,
               t.cpu_ms);
 }
 
-void bench_losses(const LossesBenchArgs& args) {
+void bench_losses(const FrameBenchArgs& args) {
   LossOptions loss_options;
   TokenizerOptions tokenizer_options;
   if (!args.config_path.empty()) {
@@ -97,21 +89,15 @@ void bench_losses(const LossesBenchArgs& args) {
 }  // namespace
 
 void add_bench_losses_command(CLI::App& app, Registry& registry) {
-  static LossesBenchArgs args;
+  static FrameBenchArgs args;
   CLI::App* losses =
       registry.add(*bench_command(app, registry), "losses",
                    "composite training loss forward+backward ms per part (no decoder)",
                    [] { bench_losses(args); });
-  losses
-      ->add_option("-c,--config", args.config_path,
-                   "config whose loss and tokenizer sections give the weights, perceptual "
-                   "backend and tokenizer architecture (default: built-in defaults)")
-      ->check(CLI::ExistingFile);
-  losses->add_option("--set", args.overrides, "override a config key: key.path=value (repeatable)");
-  losses->add_option("--resolution", args.resolution, "frame size WIDTHxHEIGHT");
-  losses->add_option("--batch", args.batch, "frame pairs per call")->check(CLI::PositiveNumber);
-  losses->add_option("--repeats", args.repeats, "timed runs per measurement")
-      ->check(CLI::PositiveNumber);
+  add_frame_bench_options(losses, args,
+                          "config whose loss and tokenizer sections give the weights, perceptual "
+                          "backend and tokenizer architecture (default: built-in defaults)",
+                          "frame pairs per call", "timed runs per measurement");
 }
 
 }  // namespace wmfc::cli

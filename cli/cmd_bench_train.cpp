@@ -20,21 +20,13 @@
 namespace wmfc::cli {
 namespace {
 
-struct TrainBenchArgs {
-  std::string config_path;
-  std::vector<std::string> overrides;
-  std::string resolution = "256x144";
-  int batch = 32;
-  int repeats = 5;
-};
-
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-void bench_train(const TrainBenchArgs& args) {
+void bench_train(const FrameBenchArgs& args) {
   WorldModelOptions world_options;
   LossOptions loss_options;
   NativeAutoencoderOptions tokenizer_options;
@@ -141,18 +133,13 @@ void bench_train(const TrainBenchArgs& args) {
 }  // namespace
 
 void add_bench_train_command(CLI::App& app, Registry& registry) {
-  static TrainBenchArgs args;
+  static FrameBenchArgs args;
   CLI::App* train = registry.add(*bench_command(app, registry), "train",
                                  "one world-model training step split into its parts, pairs/s",
                                  [] { bench_train(args); });
-  train
-      ->add_option("-c,--config", args.config_path,
-                   "experiment config (architectures, loss, lr; default: built-in defaults)")
-      ->check(CLI::ExistingFile);
-  train->add_option("--set", args.overrides, "override a config key: key.path=value (repeatable)");
-  train->add_option("--resolution", args.resolution, "frame size WIDTHxHEIGHT");
-  train->add_option("--batch", args.batch, "frame pairs per step")->check(CLI::PositiveNumber);
-  train->add_option("--repeats", args.repeats, "timed steps")->check(CLI::PositiveNumber);
+  add_frame_bench_options(train, args,
+                          "experiment config (architectures, loss, lr; default: built-in defaults)",
+                          "frame pairs per step", "timed steps");
 }
 
 }  // namespace wmfc::cli
