@@ -14,6 +14,7 @@
 #include "cli/commands.h"
 #include "cli/detector.h"
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "core/progress.h"
 #include "core/video.h"
 
@@ -33,22 +34,27 @@ std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split
 // μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, and the
 // same for their frame statistics (full space: 7 dims).
 void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
-                    LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model) {
+                    LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
+                    int workers) {
   const bool latent = scorer.needs_latent_statistics();
   const bool frames = scorer.needs_frame_features();
   if (!latent && !frames) return;
-  std::vector<torch::Tensor> latents;
-  std::vector<torch::Tensor> features;
+  std::vector<torch::Tensor> latents(videos.size());
+  std::vector<torch::Tensor> features(videos.size());
   Progress progress(fmt::format("{} statistics", to_string(model)),
                     static_cast<std::int64_t>(videos.size()), "videos");
-  for (const ManifestEntry* entry : videos) {
-    if (latent) latents.push_back(cache.latents(*entry).flatten(1));
-    if (frames) {
-      features.push_back(
-          frame_stats_features(read_video(entry->path, e.data.read_options()).frames));
-    }
-    progress.advance();
-  }
+  const VideoWorkers w = video_workers(workers, static_cast<std::int64_t>(videos.size()));
+  parallel_for_each(
+      static_cast<std::int64_t>(videos.size()), w.workers, w.threads_per_worker,
+      [&](std::int64_t i) {
+        const ManifestEntry& entry = *videos[static_cast<std::size_t>(i)];
+        if (latent) latents[static_cast<std::size_t>(i)] = cache.latents(entry).flatten(1);
+        if (frames) {
+          features[static_cast<std::size_t>(i)] =
+              frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
+        }
+      },
+      &progress);
   progress.finish();
   if (latent) {
     const LatentStatistics stats =
@@ -102,6 +108,7 @@ std::string thresholds_table(const Bands& bands) {
 void add_calibrate_command(CLI::App& app, Registry& registry) {
   static std::string config_path;
   static std::vector<std::string> overrides;
+  static int workers = 0;
   CLI::App* command = registry.add(
       app, "calibrate", "score the calibration sets and write the conformal bands (bands.json)",
       [] {
@@ -129,19 +136,31 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
           mb.stats_split = to_string(c.stats_split);
           mb.calibration = fmt::format("calib split, class {}, {} videos", to_string(model),
                                        calib_videos.size());
-          fit_statistics(e, stats_videos, cache, scorer, mb, model);
+          fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
 
-          std::map<std::string, std::vector<std::pair<std::string, double>>> scores;
+          // Per video, per metric, the trajectory score; kept in manifest order.
+          std::vector<std::map<std::string, double>> per_video(calib_videos.size());
           Progress progress(fmt::format("{} calibration", to_string(model)),
                             static_cast<std::int64_t>(calib_videos.size()), "videos");
-          for (const ManifestEntry* entry : calib_videos) {
-            const ScoringVideo v = load_scoring_video(*entry, cache, e.data, scorer.needs_frames(),
-                                                      scorer.needs_frame_features());
-            for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features))
-              scores[metric].emplace_back(entry->id, trajectory_score(pairs));
-            progress.advance();
-          }
+          const VideoWorkers w =
+              video_workers(workers, static_cast<std::int64_t>(calib_videos.size()));
+          parallel_for_each(
+              static_cast<std::int64_t>(calib_videos.size()), w.workers, w.threads_per_worker,
+              [&](std::int64_t i) {
+                const ManifestEntry& entry = *calib_videos[static_cast<std::size_t>(i)];
+                const ScoringVideo v = load_scoring_video(
+                    entry, cache, e.data, scorer.needs_frames(), scorer.needs_frame_features());
+                for (const auto& [metric, pairs] :
+                     scorer.score_video(v.latents, v.frames, v.features))
+                  per_video[static_cast<std::size_t>(i)][metric] = trajectory_score(pairs);
+              },
+              &progress);
           progress.finish();
+          std::map<std::string, std::vector<std::pair<std::string, double>>> scores;
+          for (std::size_t i = 0; i < calib_videos.size(); ++i) {
+            for (const auto& [metric, score] : per_video[i])
+              scores[metric].emplace_back(calib_videos[i]->id, score);
+          }
           for (auto& [metric, video_scores] : scores)
             mb.metrics[metric] = make_band(metric, std::move(video_scores), c.quantile_method);
         }
@@ -152,6 +171,7 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
         std::printf("wrote %s (%.1f s)\n", e.calibration.bands.string().c_str(), seconds);
       });
   add_experiment_options(command, config_path, overrides);
+  add_workers_option(command, workers);
 }
 
 }  // namespace wmfc::cli

@@ -4,14 +4,17 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <iterator>
 
 #include "calibration/scores.h"
 #include "cli/commands.h"
 #include "cli/detector.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "core/progress.h"
 #include "eval/report.h"
 
@@ -29,12 +32,20 @@ std::vector<std::string> evaluated_metrics(const Experiment& e, const Bands& ban
   return e.calibration.options.metrics;
 }
 
+void add_seconds(std::atomic<double>& total, std::chrono::steady_clock::duration d) {
+  const double seconds = std::chrono::duration<double>(d).count();
+  double now = total.load();
+  while (!total.compare_exchange_weak(now, now + seconds)) {
+  }
+}
+
 }  // namespace
 
 void add_eval_command(CLI::App& app, Registry& registry) {
   static std::string config_path;
   static std::vector<std::string> overrides;
   static std::vector<double> quantiles;
+  static int workers = 0;
   CLI::App* command = registry.add(
       app, "eval", "classify the test videos and write the accuracy and detection-time tables", [] {
         const auto start = std::chrono::steady_clock::now();
@@ -72,27 +83,56 @@ void add_eval_command(CLI::App& app, Registry& registry) {
 
         const bool frames = models.success->needs_frames();
         const bool features = models.success->needs_frame_features();
+        // Each video's rows are collected apart and joined in manifest order, so the files do
+        // not depend on which worker finished first.
+        struct VideoRows {
+          std::vector<PerVideoRow> decisions;
+          std::vector<FrameScoreRow> frames;
+        };
+        std::vector<VideoRows> per_video(test.size());
+        const VideoWorkers w = video_workers(workers, static_cast<std::int64_t>(test.size()));
+        spdlog::info("eval: {} test videos, {} at once ({} thread{} each)", test.size(), w.workers,
+                     w.threads_per_worker, w.threads_per_worker == 1 ? "" : "s");
+        std::atomic<double> read_seconds{0.0};
+        std::atomic<double> score_seconds{0.0};
+        Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
+        parallel_for_each(
+            static_cast<std::int64_t>(test.size()), w.workers, w.threads_per_worker,
+            [&](std::int64_t i) {
+              const ManifestEntry& entry = *test[static_cast<std::size_t>(i)];
+              const auto t0 = std::chrono::steady_clock::now();
+              const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
+              const auto t1 = std::chrono::steady_clock::now();
+              const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
+              const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
+              add_seconds(read_seconds, t1 - t0);
+              add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+              const PairTiming timing{entry.fps, e.data.skip};
+              VideoRows& out = per_video[static_cast<std::size_t>(i)];
+              for (const auto& [metric, per_quantile] : functions) {
+                append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric),
+                                    timing);
+                append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric),
+                                    timing);
+                for (const DecisionFunction& function : per_quantile) {
+                  out.decisions.push_back(
+                      per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
+                }
+              }
+            },
+            &progress);
+        progress.finish();
+        spdlog::info(
+            "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
+            "workers)",
+            read_seconds.load(), score_seconds.load());
         std::vector<PerVideoRow> rows;
         std::vector<FrameScoreRow> frame_rows;
-        Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
-        for (const ManifestEntry* entry : test) {
-          const ScoringVideo v = load_scoring_video(*entry, cache, e.data, frames, features);
-          const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
-          const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
-          const PairTiming timing{entry->fps, e.data.skip};
-          for (const auto& [metric, per_quantile] : functions) {
-            append_frame_scores(frame_rows, *entry, metric, VideoClass::kSuccess, s.at(metric),
-                                timing);
-            append_frame_scores(frame_rows, *entry, metric, VideoClass::kFailure, f.at(metric),
-                                timing);
-            for (const DecisionFunction& function : per_quantile) {
-              rows.push_back(
-                  per_video_row(*entry, function.decide(s.at(metric), f.at(metric), timing)));
-            }
-          }
-          progress.advance();
+        for (VideoRows& video : per_video) {
+          rows.insert(rows.end(), video.decisions.begin(), video.decisions.end());
+          frame_rows.insert(frame_rows.end(), std::make_move_iterator(video.frames.begin()),
+                            std::make_move_iterator(video.frames.end()));
         }
-        progress.finish();
 
         const fs::path& out = e.eval.out;
         fs::create_directories(out);
@@ -110,6 +150,7 @@ void add_eval_command(CLI::App& app, Registry& registry) {
   add_experiment_options(command, config_path, overrides);
   command->add_option("--quantile", quantiles,
                       "levels q to evaluate (repeatable; default: eval.quantiles)");
+  add_workers_option(command, workers);
 }
 
 }  // namespace wmfc::cli

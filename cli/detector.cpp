@@ -3,11 +3,13 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <utility>
 
 #include "calibration/frame_stats.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/runtime.h"
 #include "core/tensor.h"
 #include "core/video.h"
 #include "models/tokenizer_factory.h"
@@ -126,6 +128,21 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
     if (features) v.features = frame_stats_features(clip.frames);
   }
   return v;
+}
+
+VideoWorkers video_workers(int requested, std::int64_t videos) {
+  const int threads = std::max(1, threads_in_use());
+  VideoWorkers w;
+  w.workers = requested > 0 ? requested : threads;
+  w.workers =
+      static_cast<int>(std::max<std::int64_t>(1, std::min<std::int64_t>(w.workers, videos)));
+  w.threads_per_worker = std::max(1, threads / w.workers);
+  return w;
+}
+
+void add_workers_option(CLI::App* command, int& workers) {
+  command->add_option("--workers", workers, "videos scored at once (0 = one per --threads thread)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 }  // namespace wmfc::cli

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <torch/torch.h>
+#include <CLI/CLI.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,5 +53,17 @@ struct ScoringVideo {
 };
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features);
+
+// How `calibrate` and `eval` spread their videos over the process's threads (--threads):
+// `workers` videos scored at once, each with an equal share of the threads. One thread per video
+// decodes about 1.3x as many frames per second as two threads on one video (docs/results.md).
+struct VideoWorkers {
+  int workers = 1;
+  int threads_per_worker = 1;
+};
+// `requested` = 0: one worker per thread. Never more workers than videos.
+VideoWorkers video_workers(int requested, std::int64_t videos);
+// The --workers option of calibrate and eval.
+void add_workers_option(CLI::App* command, int& workers);
 
 }  // namespace wmfc::cli

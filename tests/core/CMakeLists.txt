@@ -1,3 +1,3 @@
 wmfc_test(test_core
-  SOURCES config_test.cpp artifacts_test.cpp video_test.cpp manifest_test.cpp
+  SOURCES config_test.cpp artifacts_test.cpp video_test.cpp manifest_test.cpp parallel_test.cpp
   DEPS wmfc_core)
