@@ -2,6 +2,7 @@
 // calibrate → eval, through the `wmfc` binary exactly as a user runs it.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -186,6 +187,29 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
     EXPECT_EQ(std::stoi(a.at("ood_succ_hits")), h.at("ood_succ")) << a.at("metric");
     EXPECT_DOUBLE_EQ(std::stod(a.at("succ_total")), 100.0 * h.at("succ"));
     EXPECT_EQ(a.at("videos"), "3");
+  }
+
+  // One video at a time gives the same rows in the same order as two at once (the default on
+  // two or more cores); scores agree to float precision, decisions exactly.
+  r = run_wmfc(
+      "--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+      " --quantile 0.9 0.95 1.0 --workers 1 --set eval.out=" + (dir.path / "eval-serial").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* file : {"per_video.csv", "frame_scores.csv"}) {
+    const auto serial = read_csv_rows(dir.path / "eval-serial" / file);
+    const auto parallel = read_csv_rows(dir.path / "eval" / file);
+    ASSERT_EQ(serial.size(), parallel.size()) << file;
+    for (std::size_t i = 0; i < serial.size(); ++i) {
+      for (const auto& [column, text] : serial[i]) {
+        const std::string& other = parallel[i].at(column);
+        if (column.rfind("score", 0) == 0 || column.rfind("p_", 0) == 0) {
+          EXPECT_NEAR(number(text), number(other), 1e-5 * std::abs(number(text)) + 1e-9)
+              << file << " row " << i << " " << column;
+        } else {
+          EXPECT_EQ(text, other) << file << " row " << i << " " << column;
+        }
+      }
+    }
   }
 
   // Bands calibrated with another failure model are refused.
