@@ -5,6 +5,7 @@
 
 #include "calibration/scores.h"
 #include "core/errors.h"
+#include "core/runtime.h"
 
 namespace wmfc {
 
@@ -65,6 +66,12 @@ CalibrationOptions calibration_options_from(const Section& s) {
       s.fail("metrics", "unknown metric '" + key + "', expected one of " + list);
     }
   }
+  const std::string precision =
+      s.choice("decode_precision", "auto", {"auto", "float32", "bfloat16"});
+  o.decode_precision = precision == "bfloat16"          ? DecodePrecision::kBFloat16
+                       : precision == "float32"         ? DecodePrecision::kFloat32
+                       : native_bfloat16_flag().empty() ? DecodePrecision::kFloat32
+                                                        : DecodePrecision::kBFloat16;
   std::stable_sort(o.metrics.begin(), o.metrics.end(),
                    [](const auto& a, const auto& b) { return metric_order(a) < metric_order(b); });
   if (std::adjacent_find(o.metrics.begin(), o.metrics.end()) != o.metrics.end()) {

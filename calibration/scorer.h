@@ -2,8 +2,9 @@
 // behind `wmfc calibrate`, `wmfc eval`, `wmfc monitor` and `wmfc serve`.
 //
 // For frame pair t (x_t, x_{t+1}): ẑ_{t+1} = W(z_t), x̂_{t+1} = D(ẑ_{t+1}) through the frozen
-// decoder, and each requested metric of scores.h. A whole video is scored in batches of pairs;
-// the live monitor scores one pair at a time through the same score_pairs().
+// decoder (in float32 or bfloat16, see the constructor), and each requested metric of scores.h. A
+// whole video is scored in batches of pairs; the live monitor scores one pair at a time through the
+// same score_pairs().
 #pragma once
 
 #include <torch/torch.h>
@@ -37,10 +38,12 @@ using PairScores = std::map<std::string, std::vector<double>>;
 
 class PairScorer {
  public:
-  // `metrics`: score keys (scores.h). `loss` is only used by training_loss.
+  // `metrics`: score keys (scores.h). `loss` is only used by training_loss. `decode_precision`:
+  // the arithmetic of x̂_{t+1} = D(ẑ_{t+1}) (calibration.decode_precision).
   PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
              std::vector<std::string> metrics, std::int64_t latent_std_window,
-             std::int64_t batch_size = 32);
+             std::int64_t batch_size = 32,
+             DecodePrecision decode_precision = DecodePrecision::kFloat32);
 
   // Statistics the distance scores need (mahalanobis, l2_to_mean, cosine_to_mean: latent;
   // frame_stats: frame). RuntimeError at scoring time when a needed one is missing.
@@ -75,6 +78,7 @@ class PairScorer {
   std::vector<std::string> metrics_;
   std::int64_t latent_std_window_;
   std::int64_t batch_size_;
+  DecodePrecision decode_precision_;
   std::optional<LatentStatistics> latent_stats_;
   std::optional<LatentStatistics> frame_stats_;
 };

@@ -73,7 +73,11 @@ void bench_models(const ModelsBenchArgs& args) {
     const torch::Tensor latents = tokenizer.encode(images);
     const Timing enc = time_calls(args.repeats, [&] { tokenizer.encode(images); });
     const Timing dec = time_calls(args.repeats, [&] { tokenizer.decode(latents); });
-    for (const auto& [what, t] : {std::pair{"encode", enc}, std::pair{"decode", dec}}) {
+    const Timing dec16 = time_calls(
+        args.repeats, [&] { tokenizer.decode_values(latents, DecodePrecision::kBFloat16); });
+    for (const auto& [what, t] :
+         {std::pair{"encode         ", enc}, std::pair{"decode         ", dec},
+          std::pair{"decode bfloat16", dec16}}) {
       std::printf("  %s %9s  %7.1f frames/s  (median %7.1f; %8.1f ms/batch, cpu %8.1f ms)\n", what,
                   text.c_str(), args.batch * 1e3 / t.best_ms, args.batch * 1e3 / t.median_ms,
                   t.best_ms, t.cpu_ms);

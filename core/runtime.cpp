@@ -10,6 +10,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <string>
 #include <thread>
 
 namespace wmfc {
@@ -70,6 +71,22 @@ std::string loaded_blas(bool* is_reference) {
     name = "MKL";
   }
   return name + ": " + found;
+}
+
+std::string native_bfloat16_flag() {
+  static const std::string flag = [] {
+    std::ifstream cpuinfo("/proc/cpuinfo");
+    for (std::string line; std::getline(cpuinfo, line);) {
+      if (line.rfind("flags", 0) != 0) continue;
+      const std::string padded = line + " ";
+      for (const char* f : {"amx_bf16", "avx512_bf16"}) {
+        if (padded.find(std::string(" ") + f + " ") != std::string::npos) return std::string(f);
+      }
+      return std::string();
+    }
+    return std::string();
+  }();
+  return flag;
 }
 
 std::string torch_version() {

@@ -25,6 +25,11 @@ void seed_everything(std::uint64_t seed);
 // slow netlib one.
 std::string loaded_blas(bool* is_reference);
 
+// Whether the CPU computes bfloat16 natively (the amx_bf16 or avx512_bf16 flag of
+// /proc/cpuinfo), which makes bfloat16 convolutions several times faster than float32 ones;
+// elsewhere they are emulated and no faster. The flag that decided, or "" when neither is set.
+std::string native_bfloat16_flag();
+
 std::string torch_version();
 std::string opencv_version();
 std::string opencv_video_backends();

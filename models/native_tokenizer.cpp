@@ -350,6 +350,28 @@ torch::Tensor NativeTokenizer::decode(const torch::Tensor& latents) {
   return model_->decode(latents);
 }
 
+torch::Tensor NativeTokenizer::decode_values(const torch::Tensor& latents,
+                                             DecodePrecision precision) {
+  check_tokenizer_latents(latents, model_->options.latent_channels(), "native tokenizer");
+  torch::NoGradGuard no_grad;
+  if (precision == DecodePrecision::kFloat32) return model_->decode(latents);
+  NativeDecoder decoder{nullptr};
+  {
+    const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
+    if (!bfloat16_decoder_) {
+      NativeDecoder copy(model_->options);
+      const auto source = model_->decoder->named_parameters();
+      for (auto& p : copy->named_parameters())
+        p.value().copy_(source[p.key()]);
+      copy->to(device_, torch::kBFloat16);
+      copy->eval();
+      bfloat16_decoder_ = copy;
+    }
+    decoder = bfloat16_decoder_;
+  }
+  return decoder->forward(latents.to(torch::kBFloat16)).to(torch::kFloat32);
+}
+
 std::vector<torch::Tensor> NativeTokenizer::encoder_features(const torch::Tensor& images,
                                                              std::int64_t stages) {
   check_tokenizer_images(images, "native tokenizer features", native_feature_multiple(stages));
@@ -368,6 +390,8 @@ std::string NativeTokenizer::description() const {
 void NativeTokenizer::to(torch::Device device) {
   model_->to(device);
   device_ = device;
+  const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
+  bfloat16_decoder_ = nullptr;  // made again, on the new device, when next needed
 }
 
 }  // namespace wmfc

@@ -10,6 +10,8 @@
 
 #include <torch/torch.h>
 
+#include <mutex>
+
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -142,6 +144,8 @@ class NativeTokenizer final : public Tokenizer {
 
   torch::Tensor encode(const torch::Tensor& images) override;
   torch::Tensor decode(const torch::Tensor& latents) override;
+  // kBFloat16: a bfloat16 copy of the decoder, made on first use.
+  torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) override;
   std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
                                               std::int64_t stages) override;
   std::int64_t encoder_stages() const override { return kNativeStages; }
@@ -161,6 +165,8 @@ class NativeTokenizer final : public Tokenizer {
   NativeAutoencoder model_;
   std::string hash_;
   torch::Device device_ = torch::kCPU;
+  std::mutex bfloat16_mutex_;
+  NativeDecoder bfloat16_decoder_{nullptr};  // null until a bfloat16 decode asks for it
 };
 
 }  // namespace wmfc

@@ -13,6 +13,10 @@ std::int64_t nearest_multiple(std::int64_t v, std::int64_t multiple) {
 
 }  // namespace
 
+const char* to_string(DecodePrecision precision) {
+  return precision == DecodePrecision::kBFloat16 ? "bfloat16" : "float32";
+}
+
 void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who,
                           std::int64_t multiple) {
   if (height > 0 && width > 0 && height % multiple == 0 && width % multiple == 0) return;

@@ -22,6 +22,12 @@ namespace wmfc {
 // The tokenizer's spatial downsampling factor: latents are at H/16 x W/16.
 constexpr std::int64_t kTokenizerStride = 16;
 
+// The arithmetic of a decode for scoring (calibration.decode_precision, docs/models.md):
+// bfloat16 runs a bfloat16 copy of the decoder, several times faster where the CPU computes
+// bfloat16 natively (AMX, AVX-512 BF16), at about 1e-2 relative error per pixel.
+enum class DecodePrecision { kFloat32, kBFloat16 };
+const char* to_string(DecodePrecision precision);
+
 struct LatentShape {
   std::int64_t channels = 0;
   std::int64_t height = 0;
@@ -37,6 +43,9 @@ class Tokenizer {
   virtual torch::Tensor encode(const torch::Tensor& images) = 0;
   // latents [B,C,h,w] → images [B,3,16h,16w] in [-1,1] (not clamped).
   virtual torch::Tensor decode(const torch::Tensor& latents) = 0;
+  // decode() for values only (no gradient) in `precision`; the result is float32 either way.
+  // Safe to call from several threads at once.
+  virtual torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) = 0;
   // Feature maps of the encoder's first `stages` stages (1 ≤ stages ≤ encoder_stages()), shallow
   // to deep, for the `tokenizer` perceptual loss; the encoder stops after the last one. H and W
   // must be multiples of feature_multiple(stages) (only the full encoder needs 16), else

@@ -4,6 +4,7 @@
 
 #include "calibration/scores.h"
 #include "core/errors.h"
+#include "core/runtime.h"
 #include "tests/calibration/test_helpers.h"
 
 using wmfc::Config;
@@ -28,6 +29,10 @@ TEST(CalibrationOptions, Defaults) {
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size());
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
   EXPECT_EQ(o.metrics.back(), "frame_stats");
+  // auto: bfloat16 exactly where the CPU computes it natively.
+  EXPECT_EQ(o.decode_precision, wmfc::native_bfloat16_flag().empty()
+                                    ? wmfc::DecodePrecision::kFloat32
+                                    : wmfc::DecodePrecision::kBFloat16);
 }
 
 TEST(CalibrationOptions, ReadsEveryKey) {
@@ -43,6 +48,10 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.latent_std_window, 4);
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
+  EXPECT_EQ(parse("calibration:\n  decode_precision: float32\n").decode_precision,
+            wmfc::DecodePrecision::kFloat32);
+  EXPECT_EQ(parse("calibration:\n  decode_precision: bfloat16\n").decode_precision,
+            wmfc::DecodePrecision::kBFloat16);
 }
 
 TEST(CalibrationOptions, ExactErrors) {
@@ -61,5 +70,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
             "reconstruction_error|latent_pred_error|latent_std|mahalanobis|l2_to_mean|"
             "cosine_to_mean|training_loss|frame_stats");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  decode_precision: half\n"); }),
+            "t.yaml:2: calibration.decode_precision: must be one of auto|float32|bfloat16, got "
+            "'half'");
   EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
 }

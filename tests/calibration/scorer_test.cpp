@@ -2,6 +2,7 @@
 // outputs; batching invariance; history padding; missing inputs.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 
 #include "calibration/scorer.h"
@@ -47,13 +48,38 @@ WorldModel trained_looking_model(std::int64_t history = 1) {
 }
 
 PairScorer make_scorer(const Fixture& f, WorldModel model, std::int64_t batch = 32,
-                       std::vector<std::string> metrics = kModelMetrics) {
+                       std::vector<std::string> metrics = kModelMetrics,
+                       DecodePrecision precision = DecodePrecision::kFloat32) {
   PairScorer scorer(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), metrics,
-                    /*latent_std_window=*/3, batch);
+                    /*latent_std_window=*/3, batch, precision);
   LatentStatsOptions stats;
   stats.pca_dims = 4;
   scorer.set_latent_statistics(LatentStatistics::fit(f.latents.flatten(1), stats));
   return scorer;
+}
+
+TEST(PairScorer, BFloat16DecodeChangesOnlyTheDecodedScoresAndOnlySlightly) {
+  const Fixture f = make_fixture();
+  WorldModel model = trained_looking_model();
+  const PairScores exact = make_scorer(f, model).score_video(f.latents, f.frames, {});
+  const PairScores fast = make_scorer(f, model, 32, kModelMetrics, DecodePrecision::kBFloat16)
+                              .score_video(f.latents, f.frames, {});
+  for (const auto& key : kModelMetrics) {
+    const bool decoded = key == "reconstruction_error" || key == "training_loss";
+    ASSERT_EQ(exact.at(key).size(), fast.at(key).size()) << key;
+    bool differs = false;
+    for (std::size_t i = 0; i < exact.at(key).size(); ++i) {
+      const double a = exact.at(key)[i];
+      const double b = fast.at(key)[i];
+      differs |= a != b;
+      if (decoded) {
+        EXPECT_NEAR(b, a, 1e-2 * std::abs(a)) << key << " pair " << i;
+      } else {
+        EXPECT_EQ(b, a) << key << " pair " << i;
+      }
+    }
+    EXPECT_EQ(differs, decoded) << key;  // the decoded scores really went through bfloat16
+  }
 }
 
 TEST(PairScorer, EveryScoreMatchesItsDefinition) {

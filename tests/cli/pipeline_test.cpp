@@ -10,6 +10,7 @@
 #include <sstream>
 #include <vector>
 
+#include "core/runtime.h"
 #include "tests/cli/run_wmfc.h"
 #include "tests/core/test_util.h"
 
@@ -211,6 +212,15 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
       }
     }
   }
+
+  // The decoder's arithmetic is part of the scoring config: bands calibrated in one precision
+  // (auto) are refused by an eval in the other.
+  const std::string other_precision = wmfc::native_bfloat16_flag().empty() ? "bfloat16" : "float32";
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --set calibration.decode_precision=" + other_precision);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("bands were calibrated with a different config"), std::string::npos)
+      << r.output;
 
   // Bands calibrated with another failure model are refused.
   r = run_wmfc(

@@ -31,6 +31,11 @@ class FakeTokenizer final : public Tokenizer {
     return torch::upsample_nearest2d(latents.narrow(1, 0, 3),
                                      {latents.size(2) * 16, latents.size(3) * 16});
   }
+  torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) override {
+    torch::NoGradGuard no_grad;
+    if (precision == DecodePrecision::kFloat32) return decode(latents);
+    return decode(latents.to(torch::kBFloat16)).to(torch::kFloat32);
+  }
   std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
                                               std::int64_t stages) override {
     std::vector<torch::Tensor> out;

@@ -105,6 +105,30 @@ TEST(NativeTokenizer, SizesNotDivisibleBy16AreADataError) {
             "native tokenizer: expected latents [B,16,h,w], got [1, 8, 2, 2]");
 }
 
+TEST(NativeTokenizer, BFloat16DecodeIsCloseAndFloat32DecodeIsExact) {
+  NativeTokenizer tokenizer(seeded(NativeAutoencoderOptions().widths({16, 24, 32}), 5));
+  torch::NoGradGuard no_grad;
+  const torch::Tensor images = pattern_images(3, 32, 64);
+  const torch::Tensor z = tokenizer.encode(images);
+  const torch::Tensor exact = tokenizer.decode(z);
+  EXPECT_TRUE(torch::equal(tokenizer.decode_values(z, wmfc::DecodePrecision::kFloat32), exact));
+  const torch::Tensor fast = tokenizer.decode_values(z, wmfc::DecodePrecision::kBFloat16);
+  EXPECT_EQ(fast.scalar_type(), torch::kFloat32);
+  EXPECT_EQ(fast.sizes(), exact.sizes());
+  const double scale = exact.abs().max().item<double>();
+  const double worst = (fast - exact).abs().max().item<double>();
+  EXPECT_GT(worst, 0.0);           // computed in bfloat16, not float32
+  EXPECT_LT(worst, 3e-2 * scale);  // bfloat16 keeps 8 bits of each value
+  // A squared-error score moves far less than a pixel does.
+  const double mse_exact = torch::mse_loss(exact, images).item<double>();
+  const double mse_fast = torch::mse_loss(fast, images).item<double>();
+  EXPECT_NEAR(mse_fast, mse_exact, 1e-2 * mse_exact);
+  EXPECT_EQ(error_of([&] {
+              tokenizer.decode_values(torch::zeros({1, 8, 2, 2}), wmfc::DecodePrecision::kBFloat16);
+            }),
+            "native tokenizer: expected latents [B,16,h,w], got [1, 8, 2, 2]");
+}
+
 TEST(NativeTokenizer, OverfitsATinyBatch) {
   // The architecture can be fitted: a short Adam loop on four images cuts the loss 10x.
   NativeAutoencoder model = seeded(small(), 3);
