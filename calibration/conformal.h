@@ -40,7 +40,8 @@ struct ConformalThreshold {
 };
 
 // `sorted_scores`: ascending, finite, non-empty (DataError otherwise). `what` names the band in the
-// warning logged when the threshold is +inf (e.g. "success/latent_pred_error").
+// warning logged when the threshold is +inf (e.g. "success/latent_pred_error"), once per process
+// for each distinct band and level.
 ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores, double q,
                                        QuantileMethod method, std::string_view what = {});
 

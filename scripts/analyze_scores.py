@@ -10,15 +10,21 @@ and prints, as Markdown:
   3. where each video's maximum lies: the share of videos whose top-scoring pair is among the
      10 % fastest-moving pairs of that video;
   4. with --per-video (eval's per_video.csv, for the scenarios): per scenario, the median over
-     its videos of the trajectory's median and maximum score, success model.
+     its videos of the trajectory's median and maximum score, success model;
+  5. with --latent-cache (the run's cache.dir): AUROC of the latent prediction error divided by
+     the persistence error mean((z_{t+1} - z_t)^2) of the same pair, a score with the camera's
+     motion divided out.
 
 Usage (Debian's python3, numpy and scikit-learn):
   /usr/bin/python3 scripts/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
       --truth data/paper/truth [--per-video runs/paper/256x144/eval/per_video.csv]
+      [--latent-cache runs/paper/256x144/cache]
 """
 import argparse
 import csv
+import json
 import math
+import struct
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -156,12 +162,70 @@ def scenario_table(table, per_video):
     print()
 
 
+LATENT_MAGIC = b"WMFCLAT\n"
+
+
+def read_latents(path):
+    """A latent cache file (models/latent_cache.h): magic, uint32 header length, JSON header,
+    float32 or float16 payload → array [T, C*h*w]."""
+    data = path.read_bytes()
+    if data[:8] != LATENT_MAGIC or len(data) < 12:
+        sys.exit(f"analyze_scores: {path}: not a wmfc latent file")
+    (length,) = struct.unpack("<I", data[8:12])
+    header = json.loads(data[12:12 + length])
+    dtype = np.float16 if header["key"].get("fp16") else np.float32
+    latents = np.frombuffer(data[12 + length:], dtype=dtype).astype(np.float64)
+    return latents.reshape(header["shape"][0], -1)
+
+
+def persistence_table(table, cache_dir):
+    files = defaultdict(list)
+    for path in cache_dir.rglob("*.latent"):
+        files[path.stem].append(path)
+    persistence = {}
+    print("## Latent prediction error over the persistence error\n")
+    print("Per pair, mean((ẑ_{t+1} − z_{t+1})²) / mean((z_{t+1} − z_t)²): how much worse the world "
+          "model is than predicting no change; AUROC as in the first table (raw score in brackets).\n")
+    print("| model: negative vs positive | " + " | ".join(AGGREGATIONS) + " |")
+    print("|" + "---|" * (1 + len(AGGREGATIONS)))
+    for model, negative, positive in CONTRASTS:
+        videos = table.get(("latent_pred_error", model))
+        if not videos:
+            continue
+        cells = []
+        for aggregate in AGGREGATIONS.values():
+            labels, ratios, raws = [], [], []
+            for vid, (cls, pairs) in videos.items():
+                if cls not in (negative, positive):
+                    continue
+                if vid not in persistence:
+                    if len(files[vid]) != 1:
+                        sys.exit(f"analyze_scores: {cache_dir}: {len(files[vid])} latent files for "
+                                 f"video {vid} (expected 1: point --latent-cache at one tokenizer's "
+                                 "folder)")
+                    z = read_latents(files[vid][0])
+                    persistence[vid] = np.mean((z[1:] - z[:-1]) ** 2, axis=1)
+                errors = np.array([s for _, s in sorted(pairs)])
+                if len(errors) != len(persistence[vid]):
+                    sys.exit(f"analyze_scores: video {vid}: {len(errors)} scored pairs but "
+                             f"{len(persistence[vid]) + 1} cached latents")
+                labels.append(1 if cls == positive else 0)
+                ratios.append(float(aggregate(errors / np.maximum(persistence[vid], 1e-12))))
+                raws.append(float(aggregate(errors)))
+            cells.append(f"{roc_auc_score(labels, ratios):.3f} ({roc_auc_score(labels, raws):.3f})"
+                         if 0 < sum(labels) < len(labels) else "–")
+        print(f"| {model}: {negative} vs {positive} | " + " | ".join(cells) + " |")
+    print()
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frame-scores", required=True, type=Path)
     parser.add_argument("--truth", required=True, type=Path,
                         help="the simulator's truth/ folder (one <id>.csv per video)")
     parser.add_argument("--per-video", type=Path, help="eval's per_video.csv (for scenarios)")
+    parser.add_argument("--latent-cache", type=Path,
+                        help="the run's latent cache folder (cache.dir), for the persistence ratio")
     args = parser.parse_args()
     if not args.truth.is_dir():
         sys.exit(f"analyze_scores: {args.truth}: not a folder of ground-truth CSVs")
@@ -170,6 +234,10 @@ def main():
     motion_table(table, args.truth)
     if args.per_video:
         scenario_table(table, args.per_video)
+    if args.latent_cache:
+        if not args.latent_cache.is_dir():
+            sys.exit(f"analyze_scores: {args.latent_cache}: not a latent cache folder")
+        persistence_table(table, args.latent_cache)
 
 
 if __name__ == "__main__":

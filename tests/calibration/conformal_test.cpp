@@ -108,7 +108,11 @@ TEST(ConformalThreshold, TooFewScoresGiveInfinityAndAWarning) {
   auto previous = spdlog::default_logger();
   spdlog::set_default_logger(std::make_shared<spdlog::logger>("test", sink));
   const auto t = conformal_threshold(half_steps(18), 0.95, kConformal, "success/mahalanobis");
+  // The same band read again (another decision function, another table) warns no more.
+  EXPECT_TRUE(
+      conformal_threshold(half_steps(18), 0.95, kConformal, "success/mahalanobis").infinite());
   spdlog::set_default_logger(previous);
+  EXPECT_EQ(sink->last_formatted().size(), 1u);
   EXPECT_TRUE(t.infinite());
   EXPECT_EQ(t.rank, 19);
   const auto lines = sink->last_formatted(1);
