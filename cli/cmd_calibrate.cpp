@@ -14,7 +14,6 @@
 #include "cli/commands.h"
 #include "cli/detector.h"
 #include "core/errors.h"
-#include "core/parallel.h"
 #include "core/progress.h"
 #include "core/video.h"
 
@@ -43,18 +42,11 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
   std::vector<torch::Tensor> features(videos.size());
   Progress progress(fmt::format("{} statistics", to_string(model)),
                     static_cast<std::int64_t>(videos.size()), "videos");
-  const VideoWorkers w = video_workers(workers, static_cast<std::int64_t>(videos.size()));
-  parallel_for_each(
-      static_cast<std::int64_t>(videos.size()), w.workers, w.threads_per_worker,
-      [&](std::int64_t i) {
-        const ManifestEntry& entry = *videos[static_cast<std::size_t>(i)];
-        if (latent) latents[static_cast<std::size_t>(i)] = cache.latents(entry).flatten(1);
-        if (frames) {
-          features[static_cast<std::size_t>(i)] =
-              frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
-        }
-      },
-      &progress);
+  for_each_video(videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
+    if (latent) latents[i] = cache.latents(entry).flatten(1);
+    if (frames)
+      features[i] = frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
+  });
   progress.finish();
   if (latent) {
     const LatentStatistics stats =
@@ -142,19 +134,14 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
           std::vector<std::map<std::string, double>> per_video(calib_videos.size());
           Progress progress(fmt::format("{} calibration", to_string(model)),
                             static_cast<std::int64_t>(calib_videos.size()), "videos");
-          const VideoWorkers w =
-              video_workers(workers, static_cast<std::int64_t>(calib_videos.size()));
-          parallel_for_each(
-              static_cast<std::int64_t>(calib_videos.size()), w.workers, w.threads_per_worker,
-              [&](std::int64_t i) {
-                const ManifestEntry& entry = *calib_videos[static_cast<std::size_t>(i)];
+          for_each_video(
+              calib_videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
                 const ScoringVideo v = load_scoring_video(
                     entry, cache, e.data, scorer.needs_frames(), scorer.needs_frame_features());
                 for (const auto& [metric, pairs] :
                      scorer.score_video(v.latents, v.frames, v.features))
-                  per_video[static_cast<std::size_t>(i)][metric] = trajectory_score(pairs);
-              },
-              &progress);
+                  per_video[i][metric] = trajectory_score(pairs);
+              });
           progress.finish();
           std::map<std::string, std::vector<std::pair<std::string, double>>> scores;
           for (std::size_t i = 0; i < calib_videos.size(); ++i) {

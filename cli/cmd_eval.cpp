@@ -14,7 +14,6 @@
 #include "cli/detector.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
-#include "core/parallel.h"
 #include "core/progress.h"
 #include "eval/report.h"
 
@@ -90,37 +89,30 @@ void add_eval_command(CLI::App& app, Registry& registry) {
           std::vector<FrameScoreRow> frames;
         };
         std::vector<VideoRows> per_video(test.size());
-        const VideoWorkers w = video_workers(workers, static_cast<std::int64_t>(test.size()));
-        spdlog::info("eval: {} test videos, {} at once ({} thread{} each)", test.size(), w.workers,
-                     w.threads_per_worker, w.threads_per_worker == 1 ? "" : "s");
         std::atomic<double> read_seconds{0.0};
         std::atomic<double> score_seconds{0.0};
         Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
-        parallel_for_each(
-            static_cast<std::int64_t>(test.size()), w.workers, w.threads_per_worker,
-            [&](std::int64_t i) {
-              const ManifestEntry& entry = *test[static_cast<std::size_t>(i)];
-              const auto t0 = std::chrono::steady_clock::now();
-              const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
-              const auto t1 = std::chrono::steady_clock::now();
-              const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
-              const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
-              add_seconds(read_seconds, t1 - t0);
-              add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
-              const PairTiming timing{entry.fps, e.data.skip};
-              VideoRows& out = per_video[static_cast<std::size_t>(i)];
-              for (const auto& [metric, per_quantile] : functions) {
-                append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric),
-                                    timing);
-                append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric),
-                                    timing);
-                for (const DecisionFunction& function : per_quantile) {
-                  out.decisions.push_back(
-                      per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
-                }
-              }
-            },
-            &progress);
+        for_each_video(test, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
+          const auto t1 = std::chrono::steady_clock::now();
+          const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
+          const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
+          add_seconds(read_seconds, t1 - t0);
+          add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+          const PairTiming timing{entry.fps, e.data.skip};
+          VideoRows& out = per_video[i];
+          for (const auto& [metric, per_quantile] : functions) {
+            append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric),
+                                timing);
+            append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric),
+                                timing);
+            for (const DecisionFunction& function : per_quantile) {
+              out.decisions.push_back(
+                  per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
+            }
+          }
+        });
         progress.finish();
         spdlog::info(
             "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "

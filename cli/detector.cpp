@@ -9,6 +9,7 @@
 #include "calibration/frame_stats.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "core/runtime.h"
 #include "core/tensor.h"
 #include "core/video.h"
@@ -132,14 +133,23 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
   return v;
 }
 
-VideoWorkers video_workers(int requested, std::int64_t videos) {
+void for_each_video(
+    const std::vector<const ManifestEntry*>& videos, int workers, Progress& progress,
+    const std::function<void(std::size_t index, const ManifestEntry& video)>& task) {
+  const auto n = static_cast<std::int64_t>(videos.size());
   const int threads = std::max(1, threads_in_use());
-  VideoWorkers w;
-  w.workers = requested > 0 ? requested : threads;
-  w.workers =
-      static_cast<int>(std::max<std::int64_t>(1, std::min<std::int64_t>(w.workers, videos)));
-  w.threads_per_worker = std::max(1, threads / w.workers);
-  return w;
+  const int count = static_cast<int>(
+      std::max<std::int64_t>(1, std::min<std::int64_t>(workers > 0 ? workers : threads, n)));
+  const int threads_per_worker = std::max(1, threads / count);
+  spdlog::debug("{} videos, {} at once ({} thread{} each)", n, count, threads_per_worker,
+                threads_per_worker == 1 ? "" : "s");
+  parallel_for_each(
+      n, count, threads_per_worker,
+      [&](std::int64_t i) {
+        const auto index = static_cast<std::size_t>(i);
+        task(index, *videos[index]);
+      },
+      &progress);
 }
 
 void add_workers_option(CLI::App* command, int& workers) {

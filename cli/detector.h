@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "calibration/scorer.h"
 #include "cli/experiment.h"
 #include "core/manifest.h"
+#include "core/progress.h"
 #include "models/latent_cache.h"
 
 namespace wmfc::cli {
@@ -54,15 +56,13 @@ struct ScoringVideo {
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features);
 
-// How `calibrate` and `eval` spread their videos over the process's threads (--threads):
-// `workers` videos scored at once, each with an equal share of the threads. One thread per video
-// decodes about 1.3x as many frames per second as two threads on one video (docs/results.md).
-struct VideoWorkers {
-  int workers = 1;
-  int threads_per_worker = 1;
-};
-// `requested` = 0: one worker per thread. Never more workers than videos.
-VideoWorkers video_workers(int requested, std::int64_t videos);
+// Runs task(index, video) for every video, `workers` at once (0 = one per --threads thread, never
+// more than there are videos), each on an equal share of the threads; advances `progress` after
+// each video. One thread per video decodes about 1.3x as many frames per second as two threads on
+// one video (docs/calibration.md). The first error a task throws is rethrown (core/parallel.h).
+void for_each_video(const std::vector<const ManifestEntry*>& videos, int workers,
+                    Progress& progress,
+                    const std::function<void(std::size_t index, const ManifestEntry& video)>& task);
 // The --workers option of calibrate and eval.
 void add_workers_option(CLI::App* command, int& workers);
 
