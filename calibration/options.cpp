@@ -67,11 +67,11 @@ CalibrationOptions calibration_options_from(const Section& s) {
     }
   }
   const std::string precision =
-      s.choice("decode_precision", "auto", {"auto", "float32", "bfloat16"});
-  o.decode_precision = precision == "bfloat16"          ? DecodePrecision::kBFloat16
-                       : precision == "float32"         ? DecodePrecision::kFloat32
-                       : native_bfloat16_flag().empty() ? DecodePrecision::kFloat32
-                                                        : DecodePrecision::kBFloat16;
+      s.choice("tokenizer_precision", "auto", {"auto", "float32", "bfloat16"});
+  o.tokenizer_precision = precision == "bfloat16"          ? InferencePrecision::kBFloat16
+                          : precision == "float32"         ? InferencePrecision::kFloat32
+                          : native_bfloat16_flag().empty() ? InferencePrecision::kFloat32
+                                                           : InferencePrecision::kBFloat16;
   std::stable_sort(o.metrics.begin(), o.metrics.end(),
                    [](const auto& a, const auto& b) { return metric_order(a) < metric_order(b); });
   if (std::adjacent_find(o.metrics.begin(), o.metrics.end()) != o.metrics.end()) {

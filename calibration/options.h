@@ -8,8 +8,10 @@
 //     pca_solver: auto                # auto | exact | randomized
 //     latent_std_window: 8            # frames in the causal latent_std window
 //     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eight
-//     decode_precision: auto          # auto | float32 | bfloat16: the decoder's arithmetic when
-//                                     # scoring; auto = bfloat16 where the CPU computes it natively
+//     tokenizer_precision: auto       # auto | float32 | bfloat16: the frozen tokenizer's
+//     arithmetic
+//                                     # when scoring (the decode of x̂ and the perceptual features);
+//                                     # auto = bfloat16 where the CPU computes it natively
 #pragma once
 
 #include <cstdint>
@@ -31,8 +33,8 @@ struct CalibrationOptions {
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;
-  std::vector<std::string> metrics;                              // metric keys, table order
-  DecodePrecision decode_precision = DecodePrecision::kFloat32;  // `auto` resolved
+  std::vector<std::string> metrics;  // metric keys, table order
+  InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved
 };
 
 // Range and choice errors carry the Section's "file:line: calibration.key: ..." prefix.

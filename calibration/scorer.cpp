@@ -24,14 +24,14 @@ bool uses(const std::vector<std::string>& metrics, Metric metric) {
 
 PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
                        std::vector<std::string> metrics, std::int64_t latent_std_window,
-                       std::int64_t batch_size, DecodePrecision decode_precision)
+                       std::int64_t batch_size, InferencePrecision precision)
     : model_(std::move(model)),
       tokenizer_(std::move(tokenizer)),
       loss_(std::move(loss)),
       metrics_(std::move(metrics)),
       latent_std_window_(latent_std_window),
       batch_size_(std::max<std::int64_t>(1, batch_size)),
-      decode_precision_(decode_precision) {
+      precision_(precision) {
   for (const auto& key : metrics_) {
     if (!parse_metric(key)) throw RuntimeError("scorer: unknown metric '" + key + "'");
   }
@@ -72,7 +72,7 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
   torch::Tensor next_frame;
   if (needs_frames()) {
     if (!batch.next_frame.defined()) throw RuntimeError("scorer: the frames were not loaded");
-    frame = tokenizer_->decode_values(predicted, decode_precision_);
+    frame = tokenizer_->decode_values(predicted, precision_);
     next_frame = batch.next_frame.to(device);
   }
   const auto flat = [&](const torch::Tensor& z) { return z.reshape({b, -1}); };

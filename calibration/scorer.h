@@ -38,12 +38,13 @@ using PairScores = std::map<std::string, std::vector<double>>;
 
 class PairScorer {
  public:
-  // `metrics`: score keys (scores.h). `loss` is only used by training_loss. `decode_precision`:
-  // the arithmetic of x̂_{t+1} = D(ẑ_{t+1}) (calibration.decode_precision).
+  // `metrics`: score keys (scores.h). `loss` is only used by training_loss. `precision`: the
+  // arithmetic of x̂_{t+1} = D(ẑ_{t+1}) (calibration.tokenizer_precision; the perceptual term of
+  // training_loss takes it from `loss`, see load_detector_models).
   PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
              std::vector<std::string> metrics, std::int64_t latent_std_window,
              std::int64_t batch_size = 32,
-             DecodePrecision decode_precision = DecodePrecision::kFloat32);
+             InferencePrecision precision = InferencePrecision::kFloat32);
 
   // Statistics the distance scores need (mahalanobis, l2_to_mean, cosine_to_mean: latent;
   // frame_stats: frame). RuntimeError at scoring time when a needed one is missing.
@@ -78,7 +79,7 @@ class PairScorer {
   std::vector<std::string> metrics_;
   std::int64_t latent_std_window_;
   std::int64_t batch_size_;
-  DecodePrecision decode_precision_;
+  InferencePrecision precision_;
   std::optional<LatentStatistics> latent_stats_;
   std::optional<LatentStatistics> frame_stats_;
 };

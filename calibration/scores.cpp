@@ -1,5 +1,6 @@
 #include "calibration/scores.h"
 
+#include <ATen/Parallel.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -12,6 +13,27 @@
 namespace wmfc {
 
 namespace {
+
+// Σ (a_i − b_i)² in double, with eight independent partial sums so that the loop vectorises.
+double sum_of_squared_differences(const float* a, const float* b, std::int64_t n) {
+  constexpr std::int64_t kLanes = 8;
+  double partial[kLanes] = {};
+  std::int64_t i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (std::int64_t j = 0; j < kLanes; ++j) {
+      const double d = static_cast<double>(a[i + j]) - static_cast<double>(b[i + j]);
+      partial[j] += d * d;
+    }
+  }
+  double total = 0.0;
+  for (; i < n; ++i) {
+    const double d = static_cast<double>(a[i]) - static_cast<double>(b[i]);
+    total += d * d;
+  }
+  for (double p : partial)
+    total += p;
+  return total;
+}
 
 struct MetricName {
   Metric metric;
@@ -84,8 +106,28 @@ torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Te
                     (predicted.defined() ? c10::str(predicted.sizes()) : std::string("none")) +
                     " and " + (target.defined() ? c10::str(target.sizes()) : std::string("none")));
   }
-  const torch::Tensor diff = predicted.to(torch::kFloat64) - target.to(torch::kFloat64);
-  return diff.square().reshape({diff.size(0), -1}).mean(1);
+  if (predicted.scalar_type() != torch::kFloat32 || target.scalar_type() != torch::kFloat32 ||
+      !predicted.device().is_cpu() || !target.device().is_cpu()) {
+    const torch::Tensor diff = predicted.to(torch::kFloat64) - target.to(torch::kFloat64);
+    return diff.square().reshape({diff.size(0), -1}).mean(1);
+  }
+  // float32 on the CPU (every score): one pass per sample, accumulated in double, instead of two
+  // conversions and three element-wise ops on float64 copies.
+  const torch::Tensor a = predicted.contiguous();
+  const torch::Tensor b = target.contiguous();
+  const std::int64_t batch = a.size(0);
+  const std::int64_t n = batch == 0 ? 0 : a.numel() / batch;
+  torch::Tensor out = torch::empty({batch}, torch::kFloat64);
+  const float* pa = a.data_ptr<float>();
+  const float* pb = b.data_ptr<float>();
+  double* po = out.data_ptr<double>();
+  at::parallel_for(0, batch, 1, [&](std::int64_t begin, std::int64_t end) {
+    for (std::int64_t s = begin; s < end; ++s)
+      po[s] = n == 0
+                  ? std::numeric_limits<double>::quiet_NaN()
+                  : sum_of_squared_differences(pa + s * n, pb + s * n, n) / static_cast<double>(n);
+  });
+  return out;
 }
 
 std::vector<double> running_max(const std::vector<double>& pair_scores) {

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -322,15 +323,32 @@ std::vector<double> latent_std_scores(const torch::Tensor& latents, std::int64_t
   if (!latents.defined() || latents.dim() < 1 || latents.size(0) < 2) {
     throw DataError("latent_std: needs latents [T,...] with T >= 2");
   }
-  const torch::Tensor z = latents.reshape({latents.size(0), -1}).to(torch::kCPU, torch::kFloat64);
+  const torch::Tensor z =
+      latents.reshape({latents.size(0), -1}).to(torch::kCPU, torch::kFloat64).contiguous();
   const std::int64_t pairs = z.size(0) - 1;
+  const std::int64_t dims = z.size(1);
+  const double* values = z.data_ptr<double>();
+  // A direct loop (two passes over at most `window` values per dim): one small LibTorch
+  // reduction per pair cost more than the scoring of the pair itself.
   std::vector<double> out(static_cast<std::size_t>(pairs));
   for (std::int64_t t = 0; t < pairs; ++t) {
     const std::int64_t last = t + 1;
     const std::int64_t first = std::max<std::int64_t>(0, last + 1 - window);
-    const torch::Tensor frames = z.slice(0, first, last + 1);
-    out[static_cast<std::size_t>(t)] =
-        frames.std(at::IntArrayRef{0}, /*unbiased=*/false, /*keepdim=*/false).mean().item<double>();
+    const auto n = static_cast<double>(last - first + 1);
+    double total = 0.0;
+    for (std::int64_t d = 0; d < dims; ++d) {
+      double mean = 0.0;
+      for (std::int64_t f = first; f <= last; ++f)
+        mean += values[f * dims + d];
+      mean /= n;
+      double squares = 0.0;
+      for (std::int64_t f = first; f <= last; ++f) {
+        const double e = values[f * dims + d] - mean;
+        squares += e * e;
+      }
+      total += std::sqrt(squares / n);
+    }
+    out[static_cast<std::size_t>(t)] = total / static_cast<double>(dims);
   }
   return out;
 }

@@ -74,7 +74,7 @@ void bench_models(const ModelsBenchArgs& args) {
     const Timing enc = time_calls(args.repeats, [&] { tokenizer.encode(images); });
     const Timing dec = time_calls(args.repeats, [&] { tokenizer.decode(latents); });
     const Timing dec16 = time_calls(
-        args.repeats, [&] { tokenizer.decode_values(latents, DecodePrecision::kBFloat16); });
+        args.repeats, [&] { tokenizer.decode_values(latents, InferencePrecision::kBFloat16); });
     for (const auto& [what, t] :
          {std::pair{"encode         ", enc}, std::pair{"decode         ", dec},
           std::pair{"decode bfloat16", dec16}}) {

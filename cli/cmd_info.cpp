@@ -19,8 +19,8 @@ void add_info_command(CLI::App& app, Registry& registry) {
     std::printf("blas        %s\n", blas.c_str());
     const std::string flag = native_bfloat16_flag();
     const std::string bfloat16 =
-        flag.empty() ? "emulated (calibration.decode_precision auto = float32)"
-                     : "native, " + flag + " (calibration.decode_precision auto = bfloat16)";
+        flag.empty() ? "emulated (calibration.tokenizer_precision auto = float32)"
+                     : "native, " + flag + " (calibration.tokenizer_precision auto = bfloat16)";
     std::printf("bfloat16    %s\n", bfloat16.c_str());
     std::printf("video io    %s\n", opencv_video_backends().c_str());
     if (reference) {

@@ -1,6 +1,11 @@
 #include "core/tensor.h"
 
+#include <ATen/Parallel.h>
 #include <torch/torch.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
 
 #include "core/errors.h"
 
@@ -42,8 +47,34 @@ torch::Tensor frames_to_bytes(const std::vector<cv::Mat>& frames) {
   return out;
 }
 
+namespace {
+
+// v → v/127.5 − 1 for every byte, computed by the same LibTorch ops as the general path, so the
+// table lookup gives identical values.
+const float* unit_table() {
+  static const torch::Tensor table =
+      torch::arange(256, torch::kUInt8).to(torch::kFloat32).div(127.5).sub(1.0).contiguous();
+  return table.data_ptr<float>();
+}
+
+}  // namespace
+
 torch::Tensor bytes_to_unit(const torch::Tensor& bytes) {
-  return bytes.to(torch::kFloat32).div(127.5).sub(1.0);
+  if (bytes.scalar_type() != torch::kUInt8 || !bytes.device().is_cpu()) {
+    return bytes.to(torch::kFloat32).div(127.5).sub(1.0);
+  }
+  // One pass through a 256-entry table instead of three element-wise ops (this runs on every
+  // frame that training and scoring read).
+  const torch::Tensor in = bytes.contiguous();
+  torch::Tensor out = torch::empty(in.sizes(), torch::kFloat32);
+  const std::uint8_t* src = in.data_ptr<std::uint8_t>();
+  float* dst = out.data_ptr<float>();
+  const float* table = unit_table();
+  at::parallel_for(0, in.numel(), 1 << 16, [&](std::int64_t begin, std::int64_t end) {
+    for (std::int64_t i = begin; i < end; ++i)
+      dst[i] = table[src[i]];
+  });
+  return out;
 }
 
 std::vector<cv::Mat> tensor_to_frames(const torch::Tensor& frames) {
@@ -68,6 +99,41 @@ std::vector<cv::Mat> tensor_to_frames(const torch::Tensor& frames) {
     std::memcpy(frame.data, bytes[t].data_ptr<std::uint8_t>(), static_cast<std::size_t>(h * w * 3));
     out.push_back(frame);
   }
+  return out;
+}
+
+torch::Tensor box_downscale(const torch::Tensor& images, std::int64_t k) {
+  if (images.dim() != 4 || images.scalar_type() != torch::kFloat32 || !images.device().is_cpu() ||
+      !images.is_contiguous() || (torch::GradMode::is_enabled() && images.requires_grad()) ||
+      k < 1 || images.size(2) % k != 0 || images.size(3) % k != 0) {
+    return torch::avg_pool2d(images, {k, k});
+  }
+  const std::int64_t planes = images.size(0) * images.size(1);
+  const std::int64_t height = images.size(2), width = images.size(3);
+  const std::int64_t h = height / k, w = width / k;
+  torch::Tensor out = torch::empty({images.size(0), images.size(1), h, w}, images.options());
+  const float* in = images.data_ptr<float>();
+  float* dst = out.data_ptr<float>();
+  const auto divisor = static_cast<float>(k * k);
+  at::parallel_for(0, planes, 1, [&](std::int64_t begin, std::int64_t end) {
+    std::vector<float> sums(static_cast<std::size_t>(w));
+    for (std::int64_t p = begin; p < end; ++p) {
+      for (std::int64_t i = 0; i < h; ++i) {
+        // The window's values are added row by row, left to right, from 0: avg_pool2d's order,
+        // hence its rounding.
+        std::fill(sums.begin(), sums.end(), 0.0f);
+        for (std::int64_t r = 0; r < k; ++r) {
+          const float* row = in + (p * height + i * k + r) * width;
+          for (std::int64_t j = 0; j < w; ++j)
+            for (std::int64_t c = 0; c < k; ++c)
+              sums[static_cast<std::size_t>(j)] += row[j * k + c];
+        }
+        float* line = dst + (p * h + i) * w;
+        for (std::int64_t j = 0; j < w; ++j)
+          line[j] = sums[static_cast<std::size_t>(j)] / divisor;
+      }
+    }
+  });
   return out;
 }
 

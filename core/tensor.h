@@ -21,4 +21,9 @@ torch::Tensor frames_to_bytes(const std::vector<cv::Mat>& frames);
 // uint8 [...,3,H,W] (RGB) → float in [-1,1], the tokenizer's input range.
 torch::Tensor bytes_to_unit(const torch::Tensor& bytes);
 
+// k×k mean pooling of [B,C,H,W] (H and W divisible by k): torch::avg_pool2d(images, k), equal to
+// the bit. Contiguous float32 CPU tensors that need no gradient take a single pass; everything
+// else goes to torch::avg_pool2d.
+torch::Tensor box_downscale(const torch::Tensor& images, std::int64_t k);
+
 }  // namespace wmfc

@@ -13,7 +13,7 @@ calibration:
   stats_split: train           # μ, Σ̂, PCA from each model's training split; `calib` = the paper
   pca_dims: 64
   latent_std_window: 8
-  decode_precision: auto       # bfloat16 where the CPU computes it natively (`wmfc info`), else float32
+  tokenizer_precision: auto    # decode and perceptual features in bfloat16 where the CPU computes it natively (`wmfc info`)
 
 eval:
   out: ../runs/paper/eval

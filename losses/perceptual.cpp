@@ -3,6 +3,7 @@
 #include <string>
 
 #include "core/errors.h"
+#include "core/tensor.h"
 
 namespace wmfc {
 
@@ -98,13 +99,16 @@ torch::Tensor PerceptualLossImpl::downscale(const torch::Tensor& images) const {
   } else if (h / k < 32 || w / k < 32) {
     throw DataError(scaled + ", smaller than the 32x32 the lpips backend needs");
   }
-  return k == 1 ? images : torch::avg_pool2d(images, {k, k});
+  return k == 1 ? images : box_downscale(images, k);
 }
 
 std::vector<torch::Tensor> PerceptualLossImpl::features(const torch::Tensor& images) {
   const torch::Tensor small = downscale(images);
-  if (options_.backend() == PerceptualBackend::kTokenizer)
+  if (options_.backend() == PerceptualBackend::kTokenizer) {
+    if (!(torch::GradMode::is_enabled() && small.requires_grad()))
+      return tokenizer_->encoder_feature_values(small, options_.stages(), options_.precision());
     return tokenizer_->encoder_features(small, options_.stages());
+  }
   return lpips->taps(small);
 }
 

@@ -40,6 +40,9 @@ struct PerceptualLossOptions {
   TORCH_ARG(std::int64_t, stages) = 1;
   TORCH_ARG(std::string, lpips_net) = "alex";            // lpips backend: "alex" | "vgg"
   TORCH_ARG(std::filesystem::path, lpips_weights) = {};  // lpips backend: the converted weights
+  // tokenizer backend: the arithmetic of features that need no gradient (scoring sets it from
+  // calibration.tokenizer_precision; training keeps float32). Not a key of the `loss` section.
+  TORCH_ARG(InferencePrecision, precision) = InferencePrecision::kFloat32;
 };
 
 class PerceptualLossImpl : public torch::nn::Module {

@@ -119,6 +119,19 @@ TokenizerCheckpointInfo read_info(torch::serialize::InputArchive& archive, const
   return info;
 }
 
+// A frozen bfloat16 copy of `source` (a NativeEncoder or NativeDecoder) on `device`, in eval mode.
+template <typename Holder>
+Holder bfloat16_copy(const Holder& source, torch::Device device) {
+  torch::NoGradGuard no_grad;
+  Holder copy(source->options);
+  const auto from = source->named_parameters();
+  for (auto& p : copy->named_parameters())
+    p.value().copy_(from[p.key()]);
+  copy->to(device, torch::kBFloat16);
+  copy->eval();
+  return copy;
+}
+
 }  // namespace
 
 // ---- options ------------------------------------------------------------------------------------
@@ -197,9 +210,9 @@ NativeEncoderImpl::NativeEncoderImpl(const NativeAutoencoderOptions& options_) :
   conv_out = register_module("conv_out", conv3x3(w[kNativeStages - 1], options.latent_channels()));
 }
 
-torch::Tensor NativeEncoderImpl::trunk(const torch::Tensor& images, std::int64_t count,
+torch::Tensor NativeEncoderImpl::trunk(const torch::Tensor& coefficients, std::int64_t count,
                                        std::vector<torch::Tensor>* features) {
-  torch::Tensor x = conv_in(channels_last(haar_forward(images, kHaarLevels)));
+  torch::Tensor x = conv_in(channels_last(coefficients));
   for (std::int64_t s = 0; s < count; ++s) {
     if (s > 0) x = downsamples[s - 1]->as<torch::nn::Conv2dImpl>()->forward(x);
     x = run_stage(*stages, static_cast<std::size_t>(s), x);
@@ -209,14 +222,20 @@ torch::Tensor NativeEncoderImpl::trunk(const torch::Tensor& images, std::int64_t
 }
 
 torch::Tensor NativeEncoderImpl::forward(const torch::Tensor& images) {
-  return conv_out(torch::silu(trunk(images, kNativeStages, nullptr))).contiguous();
+  return conv_out(wmfc::silu(trunk(haar_forward(images, kHaarLevels), kNativeStages, nullptr)))
+      .contiguous();
 }
 
 std::vector<torch::Tensor> NativeEncoderImpl::features(const torch::Tensor& images,
                                                        std::int64_t count) {
+  return coefficient_features(haar_forward(images, kHaarLevels), count);
+}
+
+std::vector<torch::Tensor> NativeEncoderImpl::coefficient_features(
+    const torch::Tensor& coefficients, std::int64_t count) {
   check_feature_stages(count);
   std::vector<torch::Tensor> out;
-  trunk(images, count, &out);
+  trunk(coefficients, count, &out);
   return out;
 }
 
@@ -243,6 +262,10 @@ NativeDecoderImpl::NativeDecoderImpl(const NativeAutoencoderOptions& options_) :
 }
 
 torch::Tensor NativeDecoderImpl::forward(const torch::Tensor& latents) {
+  return haar_inverse(coefficients(latents).contiguous(), kHaarLevels);
+}
+
+torch::Tensor NativeDecoderImpl::coefficients(const torch::Tensor& latents) {
   torch::Tensor x = conv_in(channels_last(latents));
   for (std::int64_t s = kNativeStages - 1; s >= 0; --s) {
     x = run_stage(*stages, static_cast<std::size_t>(s), x);
@@ -251,7 +274,7 @@ torch::Tensor NativeDecoderImpl::forward(const torch::Tensor& latents) {
       x = channels_last(torch::pixel_shuffle(x, 2));
     }
   }
-  return haar_inverse(conv_out(torch::silu(x)).contiguous(), kHaarLevels);
+  return conv_out(wmfc::silu(x));
 }
 
 NativeAutoencoderImpl::NativeAutoencoderImpl(const NativeAutoencoderOptions& options_)
@@ -351,31 +374,45 @@ torch::Tensor NativeTokenizer::decode(const torch::Tensor& latents) {
 }
 
 torch::Tensor NativeTokenizer::decode_values(const torch::Tensor& latents,
-                                             DecodePrecision precision) {
+                                             InferencePrecision precision) {
   check_tokenizer_latents(latents, model_->options.latent_channels(), "native tokenizer");
   torch::NoGradGuard no_grad;
-  if (precision == DecodePrecision::kFloat32) return model_->decode(latents);
+  if (precision == InferencePrecision::kFloat32) {
+    return haar_inverse_to_float(model_->decoder->coefficients(latents), kHaarLevels);
+  }
   NativeDecoder decoder{nullptr};
   {
     const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
-    if (!bfloat16_decoder_) {
-      NativeDecoder copy(model_->options);
-      const auto source = model_->decoder->named_parameters();
-      for (auto& p : copy->named_parameters())
-        p.value().copy_(source[p.key()]);
-      copy->to(device_, torch::kBFloat16);
-      copy->eval();
-      bfloat16_decoder_ = copy;
-    }
+    if (!bfloat16_decoder_) bfloat16_decoder_ = bfloat16_copy(model_->decoder, device_);
     decoder = bfloat16_decoder_;
   }
-  return decoder->forward(latents.to(torch::kBFloat16)).to(torch::kFloat32);
+  return haar_inverse_to_float(decoder->coefficients(latents.to(torch::kBFloat16)), kHaarLevels);
 }
 
 std::vector<torch::Tensor> NativeTokenizer::encoder_features(const torch::Tensor& images,
                                                              std::int64_t stages) {
   check_tokenizer_images(images, "native tokenizer features", native_feature_multiple(stages));
   return model_->encoder->features(images, stages);
+}
+
+std::vector<torch::Tensor> NativeTokenizer::encoder_feature_values(const torch::Tensor& images,
+                                                                   std::int64_t stages,
+                                                                   InferencePrecision precision) {
+  check_tokenizer_images(images, "native tokenizer features", native_feature_multiple(stages));
+  torch::NoGradGuard no_grad;
+  if (precision == InferencePrecision::kFloat32) return model_->encoder->features(images, stages);
+  NativeEncoder encoder{nullptr};
+  {
+    const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
+    if (!bfloat16_encoder_) bfloat16_encoder_ = bfloat16_copy(model_->encoder, device_);
+    encoder = bfloat16_encoder_;
+  }
+  const torch::Tensor coefficients = haar_forward(images.to(torch::kFloat32), kHaarLevels);
+  std::vector<torch::Tensor> features =
+      encoder->coefficient_features(coefficients.to(torch::kBFloat16), stages);
+  for (auto& f : features)
+    f = f.to(torch::kFloat32);
+  return features;
 }
 
 LatentShape NativeTokenizer::latent_shape(std::int64_t height, std::int64_t width) const {
@@ -391,7 +428,8 @@ void NativeTokenizer::to(torch::Device device) {
   model_->to(device);
   device_ = device;
   const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
-  bfloat16_decoder_ = nullptr;  // made again, on the new device, when next needed
+  bfloat16_decoder_ = nullptr;  // both made again, on the new device, when next needed
+  bfloat16_encoder_ = nullptr;
 }
 
 }  // namespace wmfc

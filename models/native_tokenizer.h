@@ -57,6 +57,9 @@ class NativeEncoderImpl : public torch::nn::Module {
   // native_feature_multiple(count).
   std::vector<torch::Tensor> features(const torch::Tensor& images,
                                       std::int64_t count = kNativeStages);
+  // features() from the images' Haar coefficients haar_forward(images, 2), [B,48,H/4,W/4].
+  std::vector<torch::Tensor> coefficient_features(const torch::Tensor& coefficients,
+                                                  std::int64_t count);
 
   NativeAutoencoderOptions options;
   torch::nn::Conv2d conv_in{nullptr};
@@ -65,7 +68,7 @@ class NativeEncoderImpl : public torch::nn::Module {
   torch::nn::Conv2d conv_out{nullptr};
 
  private:
-  torch::Tensor trunk(const torch::Tensor& images, std::int64_t count,
+  torch::Tensor trunk(const torch::Tensor& coefficients, std::int64_t count,
                       std::vector<torch::Tensor>* features);
 };
 TORCH_MODULE(NativeEncoder);
@@ -79,6 +82,9 @@ class NativeDecoderImpl : public torch::nn::Module {
   explicit NativeDecoderImpl(const NativeAutoencoderOptions& options);
   // latents [B,C,h,w] → images [B,3,16h,16w] (not clamped).
   torch::Tensor forward(const torch::Tensor& latents);
+  // The Haar coefficients of those images, [B,48,4h,4w] in the network's dtype and memory order:
+  // forward() is haar_inverse(coefficients(latents)).
+  torch::Tensor coefficients(const torch::Tensor& latents);
 
   NativeAutoencoderOptions options;
   torch::nn::Conv2d conv_in{nullptr};
@@ -144,10 +150,15 @@ class NativeTokenizer final : public Tokenizer {
 
   torch::Tensor encode(const torch::Tensor& images) override;
   torch::Tensor decode(const torch::Tensor& latents) override;
-  // kBFloat16: a bfloat16 copy of the decoder, made on first use.
-  torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) override;
+  // kBFloat16: a bfloat16 copy of the decoder, made on first use; the Haar inverse runs in
+  // float32 either way.
+  torch::Tensor decode_values(const torch::Tensor& latents, InferencePrecision precision) override;
   std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
                                               std::int64_t stages) override;
+  // kBFloat16: a bfloat16 copy of the encoder, made on first use, from float32 Haar coefficients.
+  std::vector<torch::Tensor> encoder_feature_values(const torch::Tensor& images,
+                                                    std::int64_t stages,
+                                                    InferencePrecision precision) override;
   std::int64_t encoder_stages() const override { return kNativeStages; }
   std::int64_t feature_multiple(std::int64_t stages) const override {
     return native_feature_multiple(stages);
@@ -167,6 +178,7 @@ class NativeTokenizer final : public Tokenizer {
   torch::Device device_ = torch::kCPU;
   std::mutex bfloat16_mutex_;
   NativeDecoder bfloat16_decoder_{nullptr};  // null until a bfloat16 decode asks for it
+  NativeEncoder bfloat16_encoder_{nullptr};  // null until bfloat16 features are asked for
 };
 
 }  // namespace wmfc

@@ -13,8 +13,8 @@ std::int64_t nearest_multiple(std::int64_t v, std::int64_t multiple) {
 
 }  // namespace
 
-const char* to_string(DecodePrecision precision) {
-  return precision == DecodePrecision::kBFloat16 ? "bfloat16" : "float32";
+const char* to_string(InferencePrecision precision) {
+  return precision == InferencePrecision::kBFloat16 ? "bfloat16" : "float32";
 }
 
 void check_tokenizer_size(std::int64_t height, std::int64_t width, const std::string& who,

@@ -22,11 +22,12 @@ namespace wmfc {
 // The tokenizer's spatial downsampling factor: latents are at H/16 x W/16.
 constexpr std::int64_t kTokenizerStride = 16;
 
-// The arithmetic of a decode for scoring (calibration.decode_precision, docs/models.md):
-// bfloat16 runs a bfloat16 copy of the decoder, several times faster where the CPU computes
-// bfloat16 natively (AMX, AVX-512 BF16), at about 1e-2 relative error per pixel.
-enum class DecodePrecision { kFloat32, kBFloat16 };
-const char* to_string(DecodePrecision precision);
+// The arithmetic of the tokenizer where no gradient is needed: the decode and the perceptual
+// features of scoring (calibration.tokenizer_precision, docs/models.md). bfloat16 runs bfloat16
+// copies of the networks, several times faster where the CPU computes bfloat16 natively (AMX,
+// AVX-512 BF16), at about 1e-2 relative error per value.
+enum class InferencePrecision { kFloat32, kBFloat16 };
+const char* to_string(InferencePrecision precision);
 
 struct LatentShape {
   std::int64_t channels = 0;
@@ -45,13 +46,19 @@ class Tokenizer {
   virtual torch::Tensor decode(const torch::Tensor& latents) = 0;
   // decode() for values only (no gradient) in `precision`; the result is float32 either way.
   // Safe to call from several threads at once.
-  virtual torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) = 0;
+  virtual torch::Tensor decode_values(const torch::Tensor& latents,
+                                      InferencePrecision precision) = 0;
   // Feature maps of the encoder's first `stages` stages (1 ≤ stages ≤ encoder_stages()), shallow
   // to deep, for the `tokenizer` perceptual loss; the encoder stops after the last one. H and W
   // must be multiples of feature_multiple(stages) (only the full encoder needs 16), else
   // DataError naming the size.
   virtual std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
                                                       std::int64_t stages) = 0;
+  // encoder_features() for values only (no gradient) in `precision`; float32 maps either way.
+  // Safe to call from several threads at once.
+  virtual std::vector<torch::Tensor> encoder_feature_values(const torch::Tensor& images,
+                                                            std::int64_t stages,
+                                                            InferencePrecision precision) = 0;
   virtual std::int64_t encoder_stages() const = 0;
   virtual std::int64_t feature_multiple(std::int64_t stages) const = 0;
 

@@ -30,9 +30,9 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
   EXPECT_EQ(o.metrics.back(), "frame_stats");
   // auto: bfloat16 exactly where the CPU computes it natively.
-  EXPECT_EQ(o.decode_precision, wmfc::native_bfloat16_flag().empty()
-                                    ? wmfc::DecodePrecision::kFloat32
-                                    : wmfc::DecodePrecision::kBFloat16);
+  EXPECT_EQ(o.tokenizer_precision, wmfc::native_bfloat16_flag().empty()
+                                       ? wmfc::InferencePrecision::kFloat32
+                                       : wmfc::InferencePrecision::kBFloat16);
 }
 
 TEST(CalibrationOptions, ReadsEveryKey) {
@@ -48,10 +48,10 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.latent_std_window, 4);
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
-  EXPECT_EQ(parse("calibration:\n  decode_precision: float32\n").decode_precision,
-            wmfc::DecodePrecision::kFloat32);
-  EXPECT_EQ(parse("calibration:\n  decode_precision: bfloat16\n").decode_precision,
-            wmfc::DecodePrecision::kBFloat16);
+  EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
+            wmfc::InferencePrecision::kFloat32);
+  EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
+            wmfc::InferencePrecision::kBFloat16);
 }
 
 TEST(CalibrationOptions, ExactErrors) {
@@ -70,8 +70,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
             "reconstruction_error|latent_pred_error|latent_std|mahalanobis|l2_to_mean|"
             "cosine_to_mean|training_loss|frame_stats");
-  EXPECT_EQ(error_of([] { parse("calibration:\n  decode_precision: half\n"); }),
-            "t.yaml:2: calibration.decode_precision: must be one of auto|float32|bfloat16, got "
+  EXPECT_EQ(error_of([] { parse("calibration:\n  tokenizer_precision: half\n"); }),
+            "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");
   EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
 }

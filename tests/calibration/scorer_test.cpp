@@ -49,7 +49,7 @@ WorldModel trained_looking_model(std::int64_t history = 1) {
 
 PairScorer make_scorer(const Fixture& f, WorldModel model, std::int64_t batch = 32,
                        std::vector<std::string> metrics = kModelMetrics,
-                       DecodePrecision precision = DecodePrecision::kFloat32) {
+                       InferencePrecision precision = InferencePrecision::kFloat32) {
   PairScorer scorer(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), metrics,
                     /*latent_std_window=*/3, batch, precision);
   LatentStatsOptions stats;
@@ -62,7 +62,7 @@ TEST(PairScorer, BFloat16DecodeChangesOnlyTheDecodedScoresAndOnlySlightly) {
   const Fixture f = make_fixture();
   WorldModel model = trained_looking_model();
   const PairScores exact = make_scorer(f, model).score_video(f.latents, f.frames, {});
-  const PairScores fast = make_scorer(f, model, 32, kModelMetrics, DecodePrecision::kBFloat16)
+  const PairScores fast = make_scorer(f, model, 32, kModelMetrics, InferencePrecision::kBFloat16)
                               .score_video(f.latents, f.frames, {});
   for (const auto& key : kModelMetrics) {
     const bool decoded = key == "reconstruction_error" || key == "training_loss";
@@ -80,6 +80,25 @@ TEST(PairScorer, BFloat16DecodeChangesOnlyTheDecodedScoresAndOnlySlightly) {
     }
     EXPECT_EQ(differs, decoded) << key;  // the decoded scores really went through bfloat16
   }
+}
+
+TEST(Scores, MeanSquaredErrorIsThePerSampleMeanInDouble) {
+  torch::manual_seed(7);
+  // 189 values per sample: not a multiple of the kernel's eight partial sums.
+  const torch::Tensor a = torch::randn({5, 3, 7, 9});
+  const torch::Tensor b = torch::randn({5, 3, 7, 9});
+  const torch::Tensor reference =
+      (a.to(torch::kFloat64) - b.to(torch::kFloat64)).square().reshape({5, -1}).mean(1);
+  const torch::Tensor mse = mean_squared_error(a, b);
+  ASSERT_EQ(mse.scalar_type(), torch::kFloat64);
+  EXPECT_TRUE(torch::allclose(mse, reference, 1e-14, 0));
+  EXPECT_TRUE(torch::allclose(mean_squared_error(a.transpose(2, 3), b.transpose(2, 3)), reference,
+                              1e-14, 0));
+  EXPECT_TRUE(
+      torch::equal(mean_squared_error(a.to(torch::kFloat64), b.to(torch::kFloat64)), reference));
+  EXPECT_EQ(error_of([&] { mean_squared_error(a, b.slice(3, 0, 8)); }),
+            "mean_squared_error: expected two tensors [B,...] of equal shape, got [5, 3, 7, 9] "
+            "and [5, 3, 7, 8]");
 }
 
 TEST(PairScorer, EveryScoreMatchesItsDefinition) {

@@ -217,7 +217,7 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   // (auto) are refused by an eval in the other.
   const std::string other_precision = wmfc::native_bfloat16_flag().empty() ? "bfloat16" : "float32";
   r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
-               " --set calibration.decode_precision=" + other_precision);
+               " --set calibration.tokenizer_precision=" + other_precision);
   EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("bands were calibrated with a different config"), std::string::npos)
       << r.output;

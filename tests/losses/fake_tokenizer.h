@@ -31,9 +31,9 @@ class FakeTokenizer final : public Tokenizer {
     return torch::upsample_nearest2d(latents.narrow(1, 0, 3),
                                      {latents.size(2) * 16, latents.size(3) * 16});
   }
-  torch::Tensor decode_values(const torch::Tensor& latents, DecodePrecision precision) override {
+  torch::Tensor decode_values(const torch::Tensor& latents, InferencePrecision precision) override {
     torch::NoGradGuard no_grad;
-    if (precision == DecodePrecision::kFloat32) return decode(latents);
+    if (precision == InferencePrecision::kFloat32) return decode(latents);
     return decode(latents.to(torch::kBFloat16)).to(torch::kFloat32);
   }
   std::vector<torch::Tensor> encoder_features(const torch::Tensor& images,
@@ -43,6 +43,19 @@ class FakeTokenizer final : public Tokenizer {
     for (std::int64_t s = 0; s < stages; ++s) {
       h = torch::tanh(torch::conv2d(h, weights_[s], {}, 2, 1));
       out.push_back(h);
+    }
+    return out;
+  }
+  std::vector<torch::Tensor> encoder_feature_values(const torch::Tensor& images,
+                                                    std::int64_t stages,
+                                                    InferencePrecision precision) override {
+    torch::NoGradGuard no_grad;
+    if (precision == InferencePrecision::kFloat32) return encoder_features(images, stages);
+    std::vector<torch::Tensor> out;
+    torch::Tensor h = images.to(torch::kBFloat16);
+    for (std::int64_t s = 0; s < stages; ++s) {
+      h = torch::tanh(torch::conv2d(h, weights_[s].to(torch::kBFloat16), {}, 2, 1));
+      out.push_back(h.to(torch::kFloat32));
     }
     return out;
   }

@@ -1,5 +1,5 @@
 wmfc_test(test_models
-  SOURCES haar_test.cpp native_tokenizer_test.cpp latent_cache_test.cpp world_model_test.cpp
+  SOURCES blocks_test.cpp haar_test.cpp native_tokenizer_test.cpp latent_cache_test.cpp world_model_test.cpp
           data_options_test.cpp
   DEPS wmfc_models)
 

@@ -47,6 +47,40 @@ TEST(Haar, KnownCoefficientsOfOneBlock) {
   EXPECT_FLOAT_EQ(c.slice(0, 1).abs().sum().item<float>(), 0.0f);
 }
 
+TEST(Haar, FusedPathEqualsTheOpsToTheBit) {
+  // Without a gradient the levels run as one pass each; with one, as LibTorch ops. Same
+  // arithmetic in the same order, so the same bits.
+  torch::manual_seed(4);
+  for (auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    const torch::Tensor x = torch::randn({2, 3, 16, 24}, dtype);
+    const torch::Tensor xg = x.clone().requires_grad_(true);
+    for (int levels : {1, 2}) {
+      const torch::Tensor y = haar_forward(x, levels);
+      EXPECT_TRUE(torch::equal(y, haar_forward(xg, levels).detach())) << levels;
+      const torch::Tensor yg = y.clone().requires_grad_(true);
+      EXPECT_TRUE(torch::equal(haar_inverse(y, levels), haar_inverse(yg, levels).detach()))
+          << levels;
+    }
+  }
+}
+
+TEST(Haar, InverseToFloatEqualsTheInverseInAnyLayoutAndPrecision) {
+  torch::manual_seed(5);
+  const torch::Tensor y = torch::randn({2, 48, 5, 7});
+  const torch::Tensor last = y.contiguous(at::MemoryFormat::ChannelsLast);
+  const torch::Tensor expected = haar_inverse(y, 2);
+  EXPECT_TRUE(torch::equal(wmfc::haar_inverse_to_float(y, 2), expected));
+  EXPECT_TRUE(torch::equal(wmfc::haar_inverse_to_float(last, 2), expected));
+  const torch::Tensor half = last.to(torch::kBFloat16);
+  const torch::Tensor from_half = wmfc::haar_inverse_to_float(half, 2);
+  EXPECT_EQ(from_half.scalar_type(), torch::kFloat32);
+  EXPECT_TRUE(from_half.is_contiguous());
+  EXPECT_TRUE(torch::equal(from_half, haar_inverse(half.to(torch::kFloat32).contiguous(), 2)));
+  // One level (not fused) and 12 channels: the plain inverse.
+  const torch::Tensor one = torch::randn({1, 12, 3, 4});
+  EXPECT_TRUE(torch::equal(wmfc::haar_inverse_to_float(one, 1), haar_inverse(one, 1)));
+}
+
 TEST(Haar, RejectsSizesNotDivisible) {
   EXPECT_EQ(error_of([] {
               haar_forward(torch::zeros({1, 3, 10, 16}), 2);

@@ -111,8 +111,8 @@ TEST(NativeTokenizer, BFloat16DecodeIsCloseAndFloat32DecodeIsExact) {
   const torch::Tensor images = pattern_images(3, 32, 64);
   const torch::Tensor z = tokenizer.encode(images);
   const torch::Tensor exact = tokenizer.decode(z);
-  EXPECT_TRUE(torch::equal(tokenizer.decode_values(z, wmfc::DecodePrecision::kFloat32), exact));
-  const torch::Tensor fast = tokenizer.decode_values(z, wmfc::DecodePrecision::kBFloat16);
+  EXPECT_TRUE(torch::equal(tokenizer.decode_values(z, wmfc::InferencePrecision::kFloat32), exact));
+  const torch::Tensor fast = tokenizer.decode_values(z, wmfc::InferencePrecision::kBFloat16);
   EXPECT_EQ(fast.scalar_type(), torch::kFloat32);
   EXPECT_EQ(fast.sizes(), exact.sizes());
   const double scale = exact.abs().max().item<double>();
@@ -123,10 +123,40 @@ TEST(NativeTokenizer, BFloat16DecodeIsCloseAndFloat32DecodeIsExact) {
   const double mse_exact = torch::mse_loss(exact, images).item<double>();
   const double mse_fast = torch::mse_loss(fast, images).item<double>();
   EXPECT_NEAR(mse_fast, mse_exact, 1e-2 * mse_exact);
+  EXPECT_EQ(
+      error_of([&] {
+        tokenizer.decode_values(torch::zeros({1, 8, 2, 2}), wmfc::InferencePrecision::kBFloat16);
+      }),
+      "native tokenizer: expected latents [B,16,h,w], got [1, 8, 2, 2]");
+}
+
+TEST(NativeTokenizer, BFloat16FeaturesAreCloseAndFloat32FeaturesAreExact) {
+  NativeTokenizer tokenizer(seeded(NativeAutoencoderOptions().widths({16, 24, 32}), 6));
+  const torch::Tensor images = pattern_images(2, 32, 64);
+  for (std::int64_t stages : {1, 2}) {
+    const std::vector<torch::Tensor> exact = tokenizer.encoder_features(images, stages);
+    const auto same =
+        tokenizer.encoder_feature_values(images, stages, wmfc::InferencePrecision::kFloat32);
+    const auto fast =
+        tokenizer.encoder_feature_values(images, stages, wmfc::InferencePrecision::kBFloat16);
+    ASSERT_EQ(same.size(), exact.size());
+    ASSERT_EQ(fast.size(), exact.size());
+    for (std::size_t s = 0; s < exact.size(); ++s) {
+      EXPECT_TRUE(torch::equal(same[s], exact[s])) << "stage " << s;
+      EXPECT_EQ(fast[s].scalar_type(), torch::kFloat32);
+      EXPECT_EQ(fast[s].sizes(), exact[s].sizes());
+      const double scale = exact[s].abs().max().item<double>();
+      const double worst = (fast[s] - exact[s]).abs().max().item<double>();
+      EXPECT_GT(worst, 0.0) << "stage " << s;
+      EXPECT_LT(worst, 5e-2 * scale) << "stage " << s;
+    }
+  }
   EXPECT_EQ(error_of([&] {
-              tokenizer.decode_values(torch::zeros({1, 8, 2, 2}), wmfc::DecodePrecision::kBFloat16);
+              tokenizer.encoder_feature_values(torch::zeros({1, 3, 40, 72}), 3,
+                                               wmfc::InferencePrecision::kBFloat16);
             }),
-            "native tokenizer: expected latents [B,16,h,w], got [1, 8, 2, 2]");
+            "native tokenizer features: image size 72x40 (width x height) is not divisible by 16; "
+            "use a resolution whose width and height are multiples of 16, e.g. 80x48");
 }
 
 TEST(NativeTokenizer, OverfitsATinyBatch) {
