@@ -49,12 +49,22 @@ torch::Tensor frames_to_bytes(const std::vector<cv::Mat>& frames) {
 
 namespace {
 
-// v → v/127.5 − 1 for every byte, computed by the same LibTorch ops as the general path, so the
-// table lookup gives identical values.
-const float* unit_table() {
-  static const torch::Tensor table =
-      torch::arange(256, torch::kUInt8).to(torch::kFloat32).div(127.5).sub(1.0).contiguous();
-  return table.data_ptr<float>();
+// v/127.5 − 1 in float, as LibTorch's ops compute it (a test checks all 256 bytes); the loop
+// vectorises.
+void bytes_to_unit_values(const std::uint8_t* __restrict__ in, float* __restrict__ out,
+                          std::int64_t n) {
+  for (std::int64_t i = 0; i < n; ++i)
+    out[i] = static_cast<float>(in[i]) / 127.5f - 1.0f;
+}
+
+// One output row of a 2x2 mean pool: the sum in avg_pool2d's order (from 0, row by row, left to
+// right), so the same rounding.
+void pool2_row(const float* __restrict__ top, const float* __restrict__ bottom,
+               float* __restrict__ out, std::int64_t w) {
+  for (std::int64_t j = 0; j < w; ++j)
+    out[j] = (((0.0f + top[2 * j]) + top[2 * j + 1]) + bottom[2 * j]) + bottom[2 * j + 1];
+  for (std::int64_t j = 0; j < w; ++j)
+    out[j] /= 4.0f;
 }
 
 }  // namespace
@@ -63,16 +73,14 @@ torch::Tensor bytes_to_unit(const torch::Tensor& bytes) {
   if (bytes.scalar_type() != torch::kUInt8 || !bytes.device().is_cpu()) {
     return bytes.to(torch::kFloat32).div(127.5).sub(1.0);
   }
-  // One pass through a 256-entry table instead of three element-wise ops (this runs on every
-  // frame that training and scoring read).
+  // One pass instead of three element-wise ops (this runs on every frame that training and
+  // scoring read).
   const torch::Tensor in = bytes.contiguous();
   torch::Tensor out = torch::empty(in.sizes(), torch::kFloat32);
   const std::uint8_t* src = in.data_ptr<std::uint8_t>();
   float* dst = out.data_ptr<float>();
-  const float* table = unit_table();
   at::parallel_for(0, in.numel(), 1 << 16, [&](std::int64_t begin, std::int64_t end) {
-    for (std::int64_t i = begin; i < end; ++i)
-      dst[i] = table[src[i]];
+    bytes_to_unit_values(src + begin, dst + begin, end - begin);
   });
   return out;
 }
@@ -119,6 +127,11 @@ torch::Tensor box_downscale(const torch::Tensor& images, std::int64_t k) {
     std::vector<float> sums(static_cast<std::size_t>(w));
     for (std::int64_t p = begin; p < end; ++p) {
       for (std::int64_t i = 0; i < h; ++i) {
+        if (k == 2) {
+          const float* top = in + (p * height + 2 * i) * width;
+          pool2_row(top, top + width, dst + (p * h + i) * w, w);
+          continue;
+        }
         // The window's values are added row by row, left to right, from 0: avg_pool2d's order,
         // hence its rounding.
         std::fill(sums.begin(), sums.end(), 0.0f);

@@ -61,9 +61,7 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void silu_bfloat16(
     for (std::int64_t i = 0; i < m; ++i)
       x[i] = bfloat16_to_float(in[start + i]);
     for (std::int64_t i = 0; i < m; ++i) {
-      float t = -x[i];
-      t = t < -87.0f ? -87.0f : t;
-      t = t > 87.0f ? 87.0f : t;
+      const float t = std::min(87.0f, std::max(-87.0f, -x[i]));
       y[i] = x[i] / (1.0f + exp_reduced(t));
     }
     for (std::int64_t i = 0; i < m; ++i)
