@@ -73,14 +73,17 @@ run_resolution() {
                    --set "calibration.failure_run=$out/failure"
                    --set "calibration.bands=$out/bands.json" --set "eval.out=$out/eval")
   say "calibrate ($tag)"
-  if fresh "$out/bands.json" "$out/success/best.pt" "$out/failure/best.pt" experiments/paper.yaml; then
+  # Calibrate and eval also follow the binary: a new wmfc may score differently, and eval refuses
+  # bands from another scoring config. They take minutes, training takes longer, so only they do.
+  if fresh "$out/bands.json" "$out/success/best.pt" "$out/failure/best.pt" \
+       experiments/paper.yaml "$wmfc"; then
     echo "up to date: $out/bands.json" >&2
   else
     "$wmfc" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
   fi
 
   say "eval ($tag)"
-  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml; then
+  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc"; then
     echo "up to date: $out/eval/per_video.csv" >&2
   else
     "$wmfc" eval -c experiments/paper.yaml "${eval_sets[@]}" --quantile 0.9 0.95 1.0 >&2
