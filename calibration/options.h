@@ -9,9 +9,9 @@
 //     latent_std_window: 8            # frames in the causal latent_std window
 //     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eight
 //     tokenizer_precision: auto       # auto | float32 | bfloat16: the frozen tokenizer's
-//     arithmetic
-//                                     # when scoring (the decode of x̂ and the perceptual features);
-//                                     # auto = bfloat16 where the CPU computes it natively
+//                                     # arithmetic when scoring (the decode of x̂ and the
+//                                     # perceptual features); auto = bfloat16 where the CPU
+//                                     # computes it natively
 #pragma once
 
 #include <cstdint>

@@ -58,8 +58,8 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
 
 // Runs task(index, video) for every video, `workers` at once (0 = one per --threads thread, never
 // more than there are videos), each on an equal share of the threads; advances `progress` after
-// each video. One thread per video decodes about 1.3x as many frames per second as two threads on
-// one video (docs/calibration.md). The first error a task throws is rethrown (core/parallel.h).
+// each video. Two videos on one thread each run faster than one video on two threads
+// (docs/calibration.md). The first error a task throws is rethrown (core/parallel.h).
 void for_each_video(const std::vector<const ManifestEntry*>& videos, int workers,
                     Progress& progress,
                     const std::function<void(std::size_t index, const ManifestEntry& video)>& task);

@@ -134,7 +134,7 @@ float to_float(at::BFloat16 v) {
   return static_cast<float>(v);
 }
 
-// Both levels of inverse_level_fused in one pass: each coefficient position (b, i, j) holds, per
+// Both inverse levels of level_fused in one pass: each coefficient position (b, i, j) holds, per
 // colour, the 16 values of a 4x4 pixel block. Reads through the strides, so any memory order.
 template <typename T>
 torch::Tensor inverse_two_levels(const torch::Tensor& y) {

@@ -373,6 +373,13 @@ torch::Tensor NativeTokenizer::decode(const torch::Tensor& latents) {
   return model_->decode(latents);
 }
 
+template <typename Holder>
+Holder NativeTokenizer::bfloat16_network(Holder& slot, const Holder& source) {
+  const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
+  if (!slot) slot = bfloat16_copy(source, device_);
+  return slot;
+}
+
 torch::Tensor NativeTokenizer::decode_values(const torch::Tensor& latents,
                                              InferencePrecision precision) {
   check_tokenizer_latents(latents, model_->options.latent_channels(), "native tokenizer");
@@ -380,12 +387,7 @@ torch::Tensor NativeTokenizer::decode_values(const torch::Tensor& latents,
   if (precision == InferencePrecision::kFloat32) {
     return haar_inverse_to_float(model_->decoder->coefficients(latents), kHaarLevels);
   }
-  NativeDecoder decoder{nullptr};
-  {
-    const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
-    if (!bfloat16_decoder_) bfloat16_decoder_ = bfloat16_copy(model_->decoder, device_);
-    decoder = bfloat16_decoder_;
-  }
+  NativeDecoder decoder = bfloat16_network(bfloat16_decoder_, model_->decoder);
   return haar_inverse_to_float(decoder->coefficients(latents.to(torch::kBFloat16)), kHaarLevels);
 }
 
@@ -401,12 +403,7 @@ std::vector<torch::Tensor> NativeTokenizer::encoder_feature_values(const torch::
   check_tokenizer_images(images, "native tokenizer features", native_feature_multiple(stages));
   torch::NoGradGuard no_grad;
   if (precision == InferencePrecision::kFloat32) return model_->encoder->features(images, stages);
-  NativeEncoder encoder{nullptr};
-  {
-    const std::lock_guard<std::mutex> lock(bfloat16_mutex_);
-    if (!bfloat16_encoder_) bfloat16_encoder_ = bfloat16_copy(model_->encoder, device_);
-    encoder = bfloat16_encoder_;
-  }
+  NativeEncoder encoder = bfloat16_network(bfloat16_encoder_, model_->encoder);
   const torch::Tensor coefficients = haar_forward(images.to(torch::kFloat32), kHaarLevels);
   std::vector<torch::Tensor> features =
       encoder->coefficient_features(coefficients.to(torch::kBFloat16), stages);

@@ -176,6 +176,10 @@ class NativeTokenizer final : public Tokenizer {
   NativeAutoencoder model_;
   std::string hash_;
   torch::Device device_ = torch::kCPU;
+  // `slot`, the bfloat16 copy of `source`, made under the mutex on first use.
+  template <typename Holder>
+  Holder bfloat16_network(Holder& slot, const Holder& source);
+
   std::mutex bfloat16_mutex_;
   NativeDecoder bfloat16_decoder_{nullptr};  // null until a bfloat16 decode asks for it
   NativeEncoder bfloat16_encoder_{nullptr};  // null until bfloat16 features are asked for
