@@ -128,12 +128,7 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
 }
 
 torch::Tensor PairScorer::history_of(const torch::Tensor& latents, std::int64_t t) const {
-  const std::int64_t k = history();
-  if (k == 1) return latents[t];
-  std::vector<torch::Tensor> steps;
-  for (std::int64_t i = t - k + 1; i <= t; ++i)
-    steps.push_back(latents[std::max<std::int64_t>(0, i)]);
-  return torch::stack(steps);
+  return history_window(latents, t, history());
 }
 
 PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Tensor& frames,

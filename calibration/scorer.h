@@ -63,11 +63,13 @@ class PairScorer {
 
   // Scores of one video's T−1 pairs. latents [T,C,h,w] float32 (T >= 2); frames [T,3,H,W]
   // uint8 RGB when needs_frames(); features [T,7] when needs_frame_features(). With history
-  // k > 1 the first pairs see z_0 repeated in place of the latents before the video started.
+  // k > 1 the first pairs see z_0 repeated in place of the latents before the video started,
+  // as in training (history_window, models/world_model.h).
   PairScores score_video(const torch::Tensor& latents, const torch::Tensor& frames,
                          const torch::Tensor& features) const;
 
-  // The history input of pair t from latents [T,...]: z_{t-k+1} … z_t, clamped at z_0.
+  // The history input of pair t from latents [T,...]: z_{t-k+1} … z_t, clamped at z_0
+  // (history_window with this scorer's k).
   torch::Tensor history_of(const torch::Tensor& latents, std::int64_t t) const;
 
  private:

@@ -84,11 +84,8 @@ void bench_models(const ModelsBenchArgs& args) {
     }
   }
 
-  std::printf("world model width %lld, depth %lld, history %lld, residual %s, %.2f M parameters\n",
-              static_cast<long long>(world_options.width()),
-              static_cast<long long>(world_options.depth()),
-              static_cast<long long>(world_options.history()),
-              world_options.residual() ? "true" : "false", parameter_count(*world_model) / 1e6);
+  std::printf("%s, %.2f M parameters\n", to_string(world_options).c_str(),
+              parameter_count(*world_model) / 1e6);
   for (const auto& text : args.resolutions) {
     const auto [width, height] = parse_resolution(text, "--resolutions");
     const LatentShape shape = tokenizer.latent_shape(height, width);

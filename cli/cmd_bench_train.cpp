@@ -54,8 +54,10 @@ void bench_train(const FrameBenchArgs& args) {
                                 torch::optim::AdamWOptions(lr).weight_decay(weight_decay));
 
   const LatentShape shape = tokenizer->latent_shape(height, width);
-  const torch::Tensor z_t = torch::randn({args.batch, shape.channels, shape.height, shape.width});
-  const torch::Tensor z_next = z_t + 0.1 * torch::randn_like(z_t);
+  std::vector<std::int64_t> sizes{args.batch, shape.channels, shape.height, shape.width};
+  if (world_options.history() > 1) sizes.insert(sizes.begin() + 1, world_options.history());
+  const torch::Tensor z_t = torch::randn(sizes);  // the history input
+  const torch::Tensor z_next = newest_latent(z_t) + 0.1 * torch::randn_like(newest_latent(z_t));
   const torch::Tensor x_t = torch::rand({args.batch, 3, height, width}) * 2 - 1;
   const torch::Tensor x_next = (x_t.roll(2, 3) + 0.05 * torch::randn_like(x_t)).clamp(-1, 1);
 

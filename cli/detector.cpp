@@ -40,12 +40,11 @@ std::string scoring_config_hash(const Experiment& e) {
     metrics += m + ",";
   const LossOptions& l = e.loss;
   const std::string text = fmt::format(
-      "data {}x{} skip {} trim {}\ntokenizer {}\nworld_model {} {} {} {}\n"
+      "data {}x{} skip {} trim {}\ntokenizer {}\n{}\n"
       "loss mse {} ssim {} cross {} m {} w {} hyb {} lat {} perc {} {} {} {} {} centre {} {}x{}\n"
       "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {}\n",
       e.data.width, e.data.height, e.data.skip, e.data.trim_frames, e.tokenizer.backend,
-      e.world_model.width(), e.world_model.depth(), e.world_model.history(),
-      e.world_model.residual(), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
+      to_string(e.world_model), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
       l.cross_margin(), l.cross_weight(), l.hybrid_weight(), l.latent_weight(),
       l.perceptual_weight(), static_cast<int>(l.perceptual().backend()), l.perceptual().lpips_net(),
       l.perceptual().scale(), l.perceptual().stages(), l.centre_weight(), l.centre_width(),

@@ -116,7 +116,8 @@ void prepare_run_folder(const fs::path& out, const std::string& resolved_yaml, b
       throw UsageError(out.string() + " already holds a run; pass --resume to continue it or " +
                        "--overwrite to replace it");
     }
-    for (const char* name : {"last.pt", "best.pt", "metrics.csv", "metrics.jsonl", "train.log"}) {
+    for (const char* name : {"last.pt", "best.pt", "metrics.csv", "metrics.jsonl", "train.log",
+                             "predictors.json", "predictors_train.json", "predictors_calib.json"}) {
       fs::remove(out / name);
     }
   }
@@ -133,7 +134,8 @@ FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
   prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
 
   Trainer trainer(options);
-  trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta));
+  trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta,
+                                                       "min", run.monitored_from()));
   trainer.add_callback(std::make_shared<MetricsLogger>(run.out));
   trainer.add_callback(std::make_shared<ProgressBar>());
   auto checkpoint = std::make_shared<ModelCheckpoint>(run.out);

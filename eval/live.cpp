@@ -56,8 +56,9 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const torch::Tensor previous_frame = kept.frame;
   kept.latents.push_back(latent);
   kept.frame = bytes;
-  const std::size_t keep =
-      static_cast<std::size_t>(std::max(success_->history(), success_->latent_std_window()) + 1);
+  // Enough latents for either model's history and the latent_std window.
+  const std::size_t keep = static_cast<std::size_t>(
+      std::max({success_->history(), failure_->history(), success_->latent_std_window()}) + 1);
   while (kept.latents.size() > keep)
     kept.latents.pop_front();
   if (!previous_frame.defined()) return std::nullopt;
@@ -82,6 +83,9 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
 
   const std::string& metric = function_.metric();
   const double s = success_->score_pairs(batch).at(metric).at(0);
+  if (failure_->history() != success_->history()) {
+    batch.history = failure_->history_of(window, last - 1).unsqueeze(0);
+  }
   const double f = failure_->score_pairs(batch).at(metric).at(0);
   running_->push(s, f);
   ++pairs_;

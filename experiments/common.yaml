@@ -19,10 +19,11 @@ tokenizer:
   native:
     latent_channels: 16
 
-world_model:
+world_model:        # the flat residual net of earlier versions (docs/models.md); defaults follow
   width: 48
   depth: 2
-  history: 1        # k = 1: ẑ_{t+1} = z_t + f(z_t), as in the paper
+  bottleneck_width: 0
+  history: 1        # k latents of history (1: the paper)
   residual: true
 
 loss:               # L = L_rec + max(0, L_rec − L_cross + m) + 0.5·L_hyb

@@ -44,16 +44,18 @@ double score_from(const nlohmann::json& j, double fallback) {
 // -------------------------------------------------------------------------------
 
 EarlyStopping::EarlyStopping(std::string monitor, std::int64_t patience, double min_delta,
-                             std::string mode)
+                             std::string mode, std::int64_t start_from_epoch)
     : monitor_(std::move(monitor)),
       patience_(patience),
       min_delta_(min_delta),
       minimize_(parse_mode(mode)),
+      start_from_epoch_(start_from_epoch),
       best_(minimize_ ? std::numeric_limits<double>::infinity()
                       : -std::numeric_limits<double>::infinity()) {}
 
 void EarlyStopping::on_epoch_end(Trainer& trainer, const EpochMetrics& metrics) {
   const double value = monitored(metrics, monitor_);
+  if (metrics.epoch <= start_from_epoch_) return;
   const bool improved = minimize_ ? value < best_ - min_delta_ : value > best_ + min_delta_;
   if (improved) {
     best_ = value;

@@ -13,11 +13,14 @@
 
 namespace wmfc {
 
-// Stops when `monitor` has not improved by more than `min_delta` for `patience` epochs.
+// Stops when `monitor` has not improved by more than `min_delta` for `patience` epochs. The
+// first `start_from_epoch` epochs are not monitored (as Keras' start_from_epoch: a warm-up whose
+// objective differs, training/world_model_task.h).
 class EarlyStopping : public Callback {
  public:
   EarlyStopping(std::string monitor = "val_loss", std::int64_t patience = 15,
-                double min_delta = 1e-5, std::string mode = "min");
+                double min_delta = 1e-5, std::string mode = "min",
+                std::int64_t start_from_epoch = 0);
   std::string name() const override { return "early_stopping"; }
   void on_epoch_end(Trainer& trainer, const EpochMetrics& metrics) override;
   nlohmann::json state() const override;
@@ -32,6 +35,7 @@ class EarlyStopping : public Callback {
   std::int64_t patience_;
   double min_delta_;
   bool minimize_;
+  std::int64_t start_from_epoch_;
   double best_;
   std::int64_t wait_count_ = 0;
   std::int64_t stopped_epoch_ = 0;

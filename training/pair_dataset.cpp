@@ -7,6 +7,7 @@
 #include "core/tensor.h"
 #include "core/video.h"
 #include "models/latent_cache.h"
+#include "models/world_model.h"
 
 namespace wmfc {
 
@@ -21,25 +22,24 @@ void PairDataset::add(VideoSample video) {
     throw DataError(video.id + ": " + std::to_string(video.frames.size(0)) + " frames but " +
                     std::to_string(frames) + " latents (stale latent cache?)");
   }
-  if (frames < history_ + 1) {
-    throw DataError(video.id + ": " + std::to_string(frames) + " frames, a pair with history " +
-                    std::to_string(history_) + " needs at least " + std::to_string(history_ + 1));
+  if (frames < 2) {
+    throw DataError(video.id + ": " + std::to_string(frames) +
+                    " kept frame(s), a pair needs at least 2 (data.skip, data.trim_frames)");
   }
   const auto index = static_cast<std::int32_t>(videos_.size());
-  for (std::int64_t t = history_ - 1; t + 1 < frames; ++t) {
+  for (std::int64_t t = 0; t + 1 < frames; ++t) {
     pairs_.emplace_back(index, static_cast<std::int32_t>(t));
   }
   videos_.push_back(std::move(video));
 }
 
-Batch PairDataset::collate(const std::vector<std::int64_t>& indices) const {
+Batch PairDataset::collate(const std::vector<std::int64_t>& indices, bool with_frames) const {
   std::vector<torch::Tensor> z_t, z_next, x_t, x_next;
-  const bool with_frames = !videos_.empty() && videos_.front().frames.defined();
+  with_frames = with_frames && has_frames();
   for (const auto i : indices) {
     const auto [v, t] = pairs_.at(static_cast<std::size_t>(i));
     const VideoSample& video = videos_[static_cast<std::size_t>(v)];
-    z_t.push_back(history_ == 1 ? video.latents[t]
-                                : video.latents.slice(0, t - history_ + 1, t + 1));
+    z_t.push_back(history_window(video.latents, t, history_));
     z_next.push_back(video.latents[t + 1]);
     if (with_frames) {
       x_t.push_back(video.frames[t]);

@@ -1,5 +1,8 @@
 // Frame pairs (z_t, z_{t+1}) with their frames (x_t, x_{t+1}) at model resolution, over a set of
-// videos held in memory: latents as float32 from the latent cache, frames as uint8.
+// videos held in memory: latents as float32 from the latent cache, frames as uint8. A video of T
+// kept frames (data.skip, data.trim_frames) gives the T−1 pairs t = 0 … T−2 whatever the history
+// k; the input of pair t is history_window(latents, t, k) (models/world_model.h), the same input
+// the scorer and the live monitor build.
 #pragma once
 
 #include <torch/torch.h>
@@ -25,16 +28,19 @@ struct VideoSample {
 
 class PairDataset {
  public:
-  // `history` = k latents per input (k = 1: the paper). Pairs start at t = k-1.
+  // `history` = k latents per input (k = 1: the paper).
   explicit PairDataset(std::int64_t history = 1);
 
   void add(VideoSample video);
   std::int64_t size() const { return static_cast<std::int64_t>(pairs_.size()); }
   std::int64_t videos() const { return static_cast<std::int64_t>(videos_.size()); }
 
+  std::int64_t history() const { return history_; }
+  bool has_frames() const { return !videos_.empty() && videos_.front().frames.defined(); }
+
   // Batch tensors: "z_t" [B,C,h,w] (k = 1) or [B,k,C,h,w] (oldest first); "z_next" [B,C,h,w];
-  // with frames also "x_t", "x_next" [B,3,H,W] float in [-1,1].
-  Batch collate(const std::vector<std::int64_t>& indices) const;
+  // when the videos have frames and `with_frames`, also "x_t", "x_next" [B,3,H,W] float in [-1,1].
+  Batch collate(const std::vector<std::int64_t>& indices, bool with_frames = true) const;
 
  private:
   std::int64_t history_;
@@ -44,7 +50,7 @@ class PairDataset {
 
 // Reads `entries` into a dataset: latents from `cache` (encoding what is missing), frames decoded
 // at the model resolution when `with_frames`. DataError when a video's frame and latent counts
-// disagree or a video has fewer than history + 1 frames.
+// disagree or a video has fewer than 2 frames.
 PairDataset load_pair_dataset(const std::vector<const ManifestEntry*>& entries, LatentCache& cache,
                               const DataOptions& data, std::int64_t history, bool with_frames);
 

@@ -36,8 +36,13 @@ class TrainingTask {
   // Collates samples `indices` of `phase`. Called from loader threads: must be thread-safe and
   // must not touch the module.
   virtual Batch load(Phase phase, const std::vector<std::int64_t>& indices) const = 0;
-  // Forward pass and loss. Called on the training thread, with grad mode set by the Trainer.
-  virtual StepLoss loss(const Batch& batch) = 0;
+  // Forward pass and loss of a batch of `phase`. Called on the training thread, with grad mode
+  // set by the Trainer. A task may train on another objective than it validates on (e.g. the
+  // world model's latent-only warm-up); val_loss is always the validation phase's.
+  virtual StepLoss loss(const Batch& batch, Phase phase) = 0;
+  // Called before the batches of each training epoch (0-based) are loaded, also when a run
+  // resumes mid-epoch; for objectives that change with the epoch.
+  virtual void set_epoch(std::int64_t /*epoch*/) {}
   // One line for logs, e.g. "world model (success), 1386 train / 594 val pairs".
   virtual std::string describe() const = 0;
   // Moves the task's tensors and module to `device` before training.

@@ -62,7 +62,7 @@ Batch TokenizerTask::load(Phase phase, const std::vector<std::int64_t>& indices)
   return (phase == Phase::kTrain ? train_ : val_).collate(indices);
 }
 
-StepLoss TokenizerTask::loss(const Batch& batch) {
+StepLoss TokenizerTask::loss(const Batch& batch, Phase /*phase*/) {
   const torch::Tensor x = batch.at("x").to(device_);
   const torch::Tensor reconstruction = model_->forward(x).reconstruction;
   const auto terms = loss_->terms(reconstruction, {x}, {whole_image(x.size(2), x.size(3))});

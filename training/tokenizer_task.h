@@ -41,7 +41,7 @@ class TokenizerTask : public TrainingTask {
   torch::nn::Module& module() override { return *model_; }
   std::int64_t size(Phase phase) const override;
   Batch load(Phase phase, const std::vector<std::int64_t>& indices) const override;
-  StepLoss loss(const Batch& batch) override;
+  StepLoss loss(const Batch& batch, Phase phase) override;
   std::string describe() const override;
   void to(torch::Device device) override;
 

@@ -27,6 +27,10 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
   const Section early = s.child("early_stopping");
   o.patience = early.positive_int("patience", 15);
   o.min_delta = early.non_negative("min_delta", 1e-5);
+  o.objective = s.choice("objective", "composite", {"composite", "latent"}) == "latent"
+                    ? WorldModelObjective::kLatent
+                    : WorldModelObjective::kComposite;
+  o.latent_warmup_epochs = s.int_in_range("latent_warmup_epochs", 0, 0, 100000);
   o.val_split = s.in_range("val_split", 0.3, 0.01, 0.99);
   const Section workers = s.child("workers");
   t.train_workers(workers.int_in_range("train", 3, 1, 64));

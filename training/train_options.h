@@ -9,10 +9,12 @@
 //     weight_decay: 0.0001      # AdamW
 //     clip: {mode: norm, value: 1.0}                # norm | value | none
 //     schedule: {kind: none, step_size: 10, gamma: 0.5, min_lr: 0.0}   # none | cosine | step
-//     early_stopping: {patience: 15, min_delta: 0.00001}
-//     val_split: 0.3            # share of train videos held out when the manifest has no val split
-//     workers: {train: 3, val: 1}
-//     device: auto              # auto (CUDA when available, else CPU) | cpu | cuda
+//     early_stopping: {patience: 15, min_delta: 0.00001}   # counted after the warm-up
+//     objective: composite      # world models: composite (the paper) | latent (the latent term
+//     alone) latent_warmup_epochs: 0   # world models, composite: first epochs on the latent term
+//     alone val_split: 0.3            # share of train videos held out when the manifest has no val
+//     split workers: {train: 3, val: 1} device: auto              # auto (CUDA when available, else
+//     CPU) | cpu | cuda
 #pragma once
 
 #include <torch/torch.h>
@@ -27,6 +29,13 @@ namespace wmfc {
 
 class Section;
 
+// What a world model minimises (train.objective).
+enum class WorldModelObjective {
+  kComposite,  // the composite loss through the frozen decoder (the paper)
+  kLatent,  // the latent term alone, mean((ẑ_{t+1} − z_{t+1})²), in training and validation:
+            // nothing is decoded and no frames are loaded
+};
+
 struct TrainRunOptions {
   VideoClass video_class = VideoClass::kSuccess;
   std::filesystem::path out;
@@ -35,6 +44,15 @@ struct TrainRunOptions {
   double min_delta = 1e-5;
   double val_split = 0.3;
   std::string device = "auto";
+  // World models only (WorldModelTaskOptions): "composite" (the paper) or "latent"; with
+  // composite, the first latent_warmup_epochs train on the latent term alone and early stopping
+  // starts counting after them.
+  WorldModelObjective objective = WorldModelObjective::kComposite;
+  std::int64_t latent_warmup_epochs = 0;
+  // The first epoch early stopping counts (after a warm-up).
+  std::int64_t monitored_from() const {
+    return objective == WorldModelObjective::kComposite ? latent_warmup_epochs : 0;
+  }
   // Tokenizer training only: train on every frame_stride-th frame of each video (neighbouring
   // frames at 10 fps are nearly identical, so a stride of 2 halves the epoch at little cost).
   int frame_stride = 1;

@@ -125,7 +125,7 @@ std::map<std::string, double> Trainer::validate() {
                      static_cast<int>(options_.val_workers()));
   for (std::int64_t b = 0; b < loader.batches(); ++b) {
     const Batch batch = loader.next();
-    const StepLoss loss = task_->loss(batch);
+    const StepLoss loss = task_->loss(batch, Phase::kVal);
     check_finite(loss);
     sums["loss"] += loss.total.item<double>() * batch.size;
     for (const auto& [name, value] : loss.terms)
@@ -154,13 +154,14 @@ void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
 
   while (epoch_ < options_.epochs() && !stop_requested_) {
     set_epoch_lr(epoch_);
+    task.set_epoch(epoch_);
     const auto order = epoch_order(epoch_, n_train);
     BatchLoader loader(task, Phase::kTrain, order, options_.batch_size(),
                        static_cast<int>(options_.train_workers()), step_in_epoch_);
     auto started = std::chrono::steady_clock::now();
     for (std::int64_t step = step_in_epoch_; step < loader.batches(); ++step) {
       const Batch batch = loader.next();
-      const StepLoss loss = task.loss(batch);
+      const StepLoss loss = task.loss(batch, Phase::kTrain);
       check_finite(loss);
       optimizer_->zero_grad();
       loss.total.backward();

@@ -10,27 +10,48 @@
 #include "models/world_model.h"
 #include "training/pair_dataset.h"
 #include "training/task.h"
+#include "training/train_options.h"
 
 namespace wmfc {
+
+// The composite loss of a predicted next latent ẑ_{t+1} [B,C,h,w] on a batch of pairs ("z_next",
+// "x_t", "x_next"): x̂_{t+1} = D(ẑ_{t+1}) through the frozen decoder, then every term.
+LossTerms predicted_latent_loss(const torch::Tensor& predicted, Tokenizer& tokenizer,
+                                CompositeLoss& loss, const Batch& batch, Reduction reduction);
 
 // Runs the world model and the frozen decoder on a batch of pairs, returning every loss term;
 // shared by training and by the `training_loss` anomaly score.
 LossTerms world_model_loss(WorldModel& model, Tokenizer& tokenizer, CompositeLoss& loss,
                            const Batch& batch, Reduction reduction);
 
+struct WorldModelTaskOptions {
+  TORCH_ARG(WorldModelObjective, objective) = WorldModelObjective::kComposite;
+  // With the composite objective: training epochs (the first ones) on the latent term alone. No
+  // decoding, so such an epoch costs a fraction of a composite one. Validation stays the
+  // composite loss, so val_loss is one quantity over the run.
+  TORCH_ARG(std::int64_t, latent_warmup_epochs) = 0;
+};
+
 class WorldModelTask : public TrainingTask {
  public:
   WorldModelTask(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
-                 PairDataset train, PairDataset val, std::string name);
+                 PairDataset train, PairDataset val, std::string name,
+                 WorldModelTaskOptions options = {});
 
   torch::nn::Module& module() override { return *model_; }
   std::int64_t size(Phase phase) const override;
   Batch load(Phase phase, const std::vector<std::int64_t>& indices) const override;
-  StepLoss loss(const Batch& batch) override;
+  StepLoss loss(const Batch& batch, Phase phase) override;
+  void set_epoch(std::int64_t epoch) override;
   std::string describe() const override;
   void to(torch::Device device) override;
 
   WorldModel& model() { return model_; }
+  const PairDataset& pairs(Phase phase) const { return phase == Phase::kTrain ? train_ : val_; }
+  // Whether the training epoch in progress is a latent-only warm-up epoch.
+  bool warming_up() const { return warming_up_; }
+  // Whether `phase` runs on the latent term alone in the epoch in progress.
+  bool latent_only(Phase phase) const;
 
  private:
   WorldModel model_;
@@ -39,11 +60,13 @@ class WorldModelTask : public TrainingTask {
   PairDataset train_;
   PairDataset val_;
   std::string name_;
+  WorldModelTaskOptions options_;
+  bool warming_up_ = false;
   torch::Device device_ = torch::kCPU;
 };
 
 // Architecture signature stored in world-model checkpoints: a checkpoint trained with another
-// width/depth/history or against another tokenizer is refused.
+// architecture (models/world_model.h to_string) or against another tokenizer is refused.
 std::string world_model_architecture(const WorldModelOptions& options, const Tokenizer& tokenizer);
 
 }  // namespace wmfc

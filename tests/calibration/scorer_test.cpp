@@ -40,7 +40,13 @@ Fixture make_fixture(std::int64_t frames = 7) {
 
 WorldModel trained_looking_model(std::int64_t history = 1) {
   torch::manual_seed(5);
-  WorldModel model(WorldModelOptions().latent_channels(4).width(8).depth(1).history(history));
+  WorldModel model(WorldModelOptions()
+                       .latent_channels(4)
+                       .width(8)
+                       .depth(1)
+                       .bottleneck_width(8)
+                       .residual(true)
+                       .history(history));
   // The last convolution starts at zero (ẑ = z_t); perturb it so f(z) matters.
   torch::NoGradGuard no_grad;
   model->conv_out->weight.normal_(0.0, 0.1);
@@ -147,7 +153,8 @@ TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {
   // The residual model's last layer starts at zero, so ẑ_{t+1} = z_t exactly.
   const Fixture f = make_fixture();
   torch::manual_seed(1);
-  WorldModel model(WorldModelOptions().latent_channels(4).width(8).depth(1));
+  WorldModel model(
+      WorldModelOptions().latent_channels(4).width(8).depth(1).bottleneck_width(8).residual(true));
   const PairScores scores =
       make_scorer(f, model, 32, {"latent_pred_error"}).score_video(f.latents, {}, {});
   for (std::int64_t t = 0; t + 1 < f.latents.size(0); ++t) {

@@ -38,10 +38,26 @@ TEST(Cli, BadConfigIsOneLineWithFileLineAndKey) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.output, "wmfc: error: " + config.string() + ":4: train.lr: must be > 0, got -1\n");
 
+  const auto warmup =
+      dir.write("warmup.yaml", "data:\n  manifest: m.yaml\ntrain:\n  latent_warmup_epochs: -2\n");
+  r = run_wmfc("train -c " + warmup.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "wmfc: error: " + warmup.string() +
+                          ":4: train.latent_warmup_epochs: must be in [0, 100000], got -2\n");
+
   const auto typo = dir.write("typo.yaml", "data:\n  manifest: m.yaml\ntrian:\n  lr: 1\n");
   r = run_wmfc("train -c " + typo.string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.output, "wmfc: error: " + typo.string() + ":3: trian: unknown key\n");
+}
+
+TEST(Cli, PredictorsRefuseTheTestSplit) {
+  TempDir dir;
+  const auto config = dir.write("c.yaml", "data:\n  manifest: m.yaml\n");
+  auto r = run_wmfc("predictors -c " + config.string() + " --split test");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--split"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("test"), std::string::npos) << r.output;
 }
 
 TEST(Cli, MissingManifestIsDataError) {

@@ -49,7 +49,7 @@ class OneStepTask : public TrainingTask {
     b.size = static_cast<std::int64_t>(indices.size());
     return b;
   }
-  StepLoss loss(const Batch& b) override {
+  StepLoss loss(const Batch& b, Phase) override {
     const torch::Tensor l = model_(b.at("z")).next_latent.pow(2).mean();
     return {l, {{"latent", l}}};
   }
@@ -80,7 +80,7 @@ struct LiveFixture {
         "cache:\n  dir: {0}/cache\n"
         "tokenizer:\n  backend: native\n  checkpoint: {0}/tok/tokenizer.pt\n"
         "  native: {{latent_channels: 4, widths: [8, 8, 8], blocks: [1, 1, 1]}}\n"
-        "world_model: {{width: 8, depth: 1, history: 1, residual: true}}\n"
+        "world_model: {{width: 8, depth: 1, bottleneck_width: 8, history: 1, residual: true}}\n"
         "calibration:\n  success_run: {0}/success\n  failure_run: {0}/failure\n"
         "  bands: {0}/bands.json\n  metrics: [latent_pred_error]\n",
         dir.string());

@@ -117,10 +117,19 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
                " --set train.epochs=1 --set train.out=" + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* name : {"best.pt", "last.pt", "metrics.csv", "metrics.jsonl",
-                           "config.resolved.yaml", "train.log"}) {
+                           "config.resolved.yaml", "train.log", "predictors.json"}) {
     EXPECT_TRUE(fs::exists(dir.path / "success" / name)) << name;
   }
   EXPECT_EQ(count_lines(dir.path / "success/metrics.csv"), 2);
+  // The predictor report covers the validation pairs of both classes, and is printed.
+  EXPECT_NE(r.output.find("| failure ("), std::string::npos) << r.output;
+  const std::string predictors = read(dir.path / "success/predictors.json");
+  EXPECT_NE(predictors.find("\"wmfc-predictors\""), std::string::npos) << predictors;
+  EXPECT_NE(predictors.find("\"data\": \"failure\""), std::string::npos) << predictors;
+  r = run_wmfc("--quiet predictors -c " + experiments + "/success.yaml" + sets +
+               " --split calib --set train.out=" + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir.path / "success/predictors_calib.json"));
 
   // A second run into the same folder is refused; --resume with more epochs continues it.
   r = run_wmfc("--quiet train -c " + experiments + "/success.yaml" + sets +

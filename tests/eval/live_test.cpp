@@ -45,7 +45,8 @@ std::shared_ptr<PairScorer> scorer(const std::shared_ptr<wmfc::Tokenizer>& token
                                    std::int64_t history = 1) {
   torch::manual_seed(seed);
   wmfc::WorldModel model(
-      wmfc::WorldModelOptions().latent_channels(4).width(8).depth(1).history(history));
+      wmfc::WorldModelOptions().latent_channels(4).width(8).depth(1).bottleneck_width(8).history(
+          history));
   return std::make_shared<PairScorer>(model, tokenizer,
                                       wmfc::CompositeLoss(wmfc::LossOptions(), tokenizer), metrics,
                                       /*latent_std_window=*/3, /*batch_size=*/4);

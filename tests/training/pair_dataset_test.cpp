@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
+#include "models/world_model.h"
 #include "tests/core/test_util.h"
 
 using wmfc::test::error_of;
@@ -56,21 +57,33 @@ TEST(PairDataset, PairsAreConsecutiveFramesOfOneVideo) {
   EXPECT_FLOAT_EQ(batch.at("x_next").max().item<float>(), 1.0f);
 }
 
-TEST(PairDataset, HistoryStacksOldestFirst) {
+TEST(PairDataset, HistoryStacksOldestFirstFromTheFirstPair) {
   wmfc::PairDataset dataset(3);
   dataset.add(video("a", 5, 0));
-  ASSERT_EQ(dataset.size(), 2);  // t = 2, 3
-  const auto batch = dataset.collate({1});
-  EXPECT_EQ(batch.at("z_t").sizes(), (std::vector<std::int64_t>{1, 3, 2, 3, 4}));
-  EXPECT_EQ(batch.at("z_t")[0][0][0][0][0].item<float>(), 1.0f);
-  EXPECT_EQ(batch.at("z_t")[0][2][0][0][0].item<float>(), 3.0f);
-  EXPECT_EQ(batch.at("z_next")[0][0][0][0].item<float>(), 4.0f);
+  // Every pair t = 0 … 3 whatever k, as the scorer scores them: before the video, z_0 repeats.
+  ASSERT_EQ(dataset.size(), 4);
+  const auto batch = dataset.collate({0, 1, 3});
+  EXPECT_EQ(batch.at("z_t").sizes(), (std::vector<std::int64_t>{3, 3, 2, 3, 4}));
+  const auto first = [&](std::int64_t b, std::int64_t step) {
+    return batch.at("z_t")[b][step][0][0][0].item<float>();
+  };
+  EXPECT_EQ(std::vector<float>({first(0, 0), first(0, 1), first(0, 2)}),
+            std::vector<float>({0, 0, 0}));
+  EXPECT_EQ(std::vector<float>({first(1, 0), first(1, 1), first(1, 2)}),
+            std::vector<float>({0, 0, 1}));
+  EXPECT_EQ(std::vector<float>({first(2, 0), first(2, 1), first(2, 2)}),
+            std::vector<float>({1, 2, 3}));
+  EXPECT_EQ(batch.at("z_next")[2][0][0][0].item<float>(), 4.0f);
+  // The scorer's input of the same pair is the same tensor.
+  EXPECT_TRUE(
+      torch::equal(batch.at("z_t")[1], wmfc::history_window(video("a", 5, 0).latents, 1, 3)));
+  EXPECT_EQ(dataset.collate({0}, /*with_frames=*/false).tensors.count("x_next"), 0u);
 }
 
 TEST(PairDataset, TooShortOrMismatchedVideoIsDataError) {
   wmfc::PairDataset dataset(2);
-  EXPECT_EQ(error_of([&] { dataset.add(video("short", 2, 0)); }),
-            "short: 2 frames, a pair with history 2 needs at least 3");
+  EXPECT_EQ(error_of([&] { dataset.add(video("short", 1, 0)); }),
+            "short: 1 kept frame(s), a pair needs at least 2 (data.skip, data.trim_frames)");
   auto bad = video("bad", 5, 0);
   bad.frames = bad.frames.slice(0, 0, 4);
   EXPECT_EQ(error_of([&] { dataset.add(bad); }),

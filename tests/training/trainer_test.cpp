@@ -43,7 +43,8 @@ class RegressionTask : public wmfc::TrainingTask {
     batch.size = static_cast<std::int64_t>(indices.size());
     return batch;
   }
-  wmfc::StepLoss loss(const wmfc::Batch& batch) override {
+  void set_epoch(std::int64_t epoch) override { epochs_started.push_back(epoch); }
+  wmfc::StepLoss loss(const wmfc::Batch& batch, wmfc::Phase /*phase*/) override {
     auto pred = model_->forward(batch.at("x"));
     auto mse = (pred - batch.at("y")).pow(2).mean();
     auto abs = (pred - batch.at("y")).abs().mean();
@@ -57,6 +58,7 @@ class RegressionTask : public wmfc::TrainingTask {
   double scale_ = 1.0;
   int poison_at_step_ = 0;
   int calls_ = 0;
+  std::vector<std::int64_t> epochs_started;
 
  private:
   torch::Tensor x_train_, y_train_, x_val_, y_val_;
@@ -205,6 +207,20 @@ TEST(Trainer, EarlyStoppingFiresOnPlateauAfterPatience) {
   EXPECT_TRUE(trainer.stop_requested());
 }
 
+TEST(Trainer, EarlyStoppingStartsAfterTheWarmUpEpochs) {
+  TempDir dir;
+  RegressionTask task;
+  wmfc::Trainer trainer(options(50).lr(0.0));
+  auto early = std::make_shared<wmfc::EarlyStopping>("val_loss", 3, 1e-5, "min", 5);
+  trainer.add_callback(early);
+  trainer.fit(task);
+  // Epochs 1..5 are not monitored; 6 sets the best, 7..9 fail to improve.
+  EXPECT_EQ(trainer.epoch(), 9);
+  EXPECT_EQ(early->stopped_epoch(), 9);
+  // The task heard of every epoch before its batches were loaded.
+  EXPECT_EQ(task.epochs_started, (std::vector<std::int64_t>{0, 1, 2, 3, 4, 5, 6, 7, 8}));
+}
+
 TEST(Trainer, BestCheckpointTracksMinimumValidationLoss) {
   TempDir dir;
   RegressionTask task;
@@ -223,7 +239,7 @@ TEST(Trainer, BestCheckpointTracksMinimumValidationLoss) {
   std::vector<std::int64_t> all(32);
   std::iota(all.begin(), all.end(), 0);
   const auto val = reloaded.load(wmfc::Phase::kVal, all);
-  EXPECT_NEAR(reloaded.loss(val).total.item<double>(), best, 1e-6);
+  EXPECT_NEAR(reloaded.loss(val, wmfc::Phase::kVal).total.item<double>(), best, 1e-6);
 }
 
 TEST(Trainer, GradientClippingBoundsTheNorm) {

@@ -1,0 +1,180 @@
+// WorldModelTask (training/world_model_task.h): the latent-only warm-up and the predictor report
+// (training/predictors.h), on tiny seeded videos whose frames are exactly the fake tokenizer's
+// decodings of their latents.
+#include "training/world_model_task.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numeric>
+
+#include "core/errors.h"
+#include "tests/core/test_util.h"
+#include "tests/losses/fake_tokenizer.h"
+#include "training/callbacks.h"
+#include "training/predictors.h"
+#include "training/trainer.h"
+
+namespace {
+
+using wmfc::Phase;
+using wmfc::Predictor;
+using wmfc::test::error_of;
+
+// T frames of a drifting latent field in [-0.9, 0.9]; frames = D(z) as bytes, so the floor
+// prediction ẑ = z_{t+1} reconstructs x_{t+1} up to 8-bit rounding.
+wmfc::VideoSample drifting_video(const std::string& id, std::int64_t frames, double speed,
+                                 wmfc::Tokenizer& tokenizer) {
+  const torch::Tensor base = torch::rand({4, 2, 4}) * 0.8 - 0.4;
+  const torch::Tensor drift = speed * (torch::rand({4, 2, 4}) - 0.5);
+  std::vector<torch::Tensor> latents;
+  for (std::int64_t t = 0; t < frames; ++t)
+    latents.push_back((base + drift * static_cast<double>(t)).clamp(-0.9, 0.9));
+  wmfc::VideoSample v;
+  v.id = id;
+  v.latents = torch::stack(latents);
+  const torch::Tensor images = tokenizer.decode(v.latents);
+  v.frames = ((images + 1.0) * 127.5).round().clamp(0, 255).to(torch::kUInt8);
+  return v;
+}
+
+struct Fixture {
+  std::shared_ptr<wmfc::testing::FakeTokenizer> tokenizer =
+      std::make_shared<wmfc::testing::FakeTokenizer>();
+  wmfc::PairDataset train{2};
+  wmfc::PairDataset val{2};
+  Fixture() {
+    torch::manual_seed(4);
+    train.add(drifting_video("a", 6, 0.1, *tokenizer));
+    train.add(drifting_video("b", 5, 0.2, *tokenizer));
+    val.add(drifting_video("c", 4, 0.1, *tokenizer));
+  }
+  wmfc::WorldModel model(bool residual = false) const {
+    torch::manual_seed(2);
+    return wmfc::WorldModel(wmfc::WorldModelOptions()
+                                .latent_channels(4)
+                                .width(8)
+                                .depth(1)
+                                .bottleneck_width(8)
+                                .history(2)
+                                .residual(residual));
+  }
+  wmfc::CompositeLoss loss() const { return wmfc::CompositeLoss(wmfc::LossOptions(), tokenizer); }
+};
+
+std::vector<std::int64_t> first(std::int64_t n) {
+  std::vector<std::int64_t> i(static_cast<std::size_t>(n));
+  std::iota(i.begin(), i.end(), 0);
+  return i;
+}
+
+}  // namespace
+
+TEST(WorldModelTask, WarmUpEpochsTrainOnTheLatentTermAloneAndValidateOnTheWholeLoss) {
+  Fixture f;
+  wmfc::WorldModel model = f.model();
+  wmfc::CompositeLoss loss = f.loss();
+  wmfc::WorldModelTask task(model, f.tokenizer, loss, f.train, f.val, "success",
+                            wmfc::WorldModelTaskOptions().latent_warmup_epochs(2));
+  task.set_epoch(1);
+  ASSERT_TRUE(task.warming_up());
+  const wmfc::Batch warm = task.load(Phase::kTrain, first(3));
+  EXPECT_EQ(warm.tensors.count("x_next"), 0u);  // nothing is decoded, so no frames are loaded
+  const wmfc::StepLoss latent_only = task.loss(warm, Phase::kTrain);
+  const double expected =
+      torch::mse_loss(model(warm.at("z_t")).next_latent, warm.at("z_next")).item<double>();
+  EXPECT_NEAR(latent_only.total.item<double>(), expected, 1e-7);
+  EXPECT_EQ(latent_only.terms.size(), 1u);
+  EXPECT_EQ(latent_only.terms.count("latent"), 1u);
+
+  // Validation during the warm-up is the composite loss, the quantity val_loss is after it.
+  const wmfc::Batch val = task.load(Phase::kVal, first(2));
+  const wmfc::StepLoss composite = task.loss(val, Phase::kVal);
+  EXPECT_EQ(composite.terms.count("rec"), 1u);
+  EXPECT_NEAR(composite.total.item<double>(),
+              wmfc::world_model_loss(model, *f.tokenizer, loss, val, wmfc::Reduction::kMean)
+                  .total.item<double>(),
+              1e-6);
+
+  task.set_epoch(2);
+  EXPECT_FALSE(task.warming_up());
+  const wmfc::Batch full = task.load(Phase::kTrain, first(3));
+  EXPECT_EQ(full.tensors.count("x_next"), 1u);
+  EXPECT_EQ(task.loss(full, Phase::kTrain).terms.count("rec"), 1u);
+}
+
+TEST(WorldModelTask, TrainerLogsTheWarmUpEpochsAsLatentOnly) {
+  Fixture f;
+  wmfc::test::TempDir dir;
+  wmfc::WorldModelTask task(f.model(), f.tokenizer, f.loss(), f.train, f.val, "success",
+                            wmfc::WorldModelTaskOptions().latent_warmup_epochs(2));
+  wmfc::Trainer trainer(
+      wmfc::TrainerOptions().epochs(3).batch_size(4).train_workers(1).seed(1).architecture("t"));
+  auto logger = std::make_shared<wmfc::MetricsLogger>(dir.path);
+  trainer.add_callback(logger);
+  trainer.fit(task);
+  const auto& rows = logger->rows();
+  ASSERT_EQ(rows.size(), 3u);
+  for (int e : {0, 1}) {
+    EXPECT_TRUE(rows[e].contains("train_latent"));
+    EXPECT_FALSE(rows[e].contains("train_rec"));
+    EXPECT_TRUE(rows[e].contains("val_rec"));
+  }
+  EXPECT_TRUE(rows[2].contains("train_rec"));
+}
+
+TEST(Predictors, FloorPersistenceAndModelOnKnownPairs) {
+  Fixture f;
+  wmfc::WorldModel persistence_model = f.model(/*residual=*/true);  // untrained: ẑ = z_t
+  wmfc::CompositeLoss loss = f.loss();
+  const wmfc::PredictorRow row =
+      wmfc::evaluate_predictors(persistence_model, *f.tokenizer, loss, f.train, "success", 3);
+  EXPECT_EQ(row.videos, 2);
+  EXPECT_EQ(row.pairs, 5 + 4);
+
+  // Independently: the persistence error of every pair, and its mean.
+  const wmfc::Batch all = f.train.collate(first(9));
+  const torch::Tensor z_t = all.at("z_t").select(1, 1);
+  const double persistence = (z_t - all.at("z_next")).pow(2).mean().item<double>();
+  EXPECT_NEAR(row.of(Predictor::kPersistence).latent, persistence, 1e-7);
+  EXPECT_EQ(row.of(Predictor::kFloor).latent, 0.0);
+  // The frames are the decodings of the latents: the floor leaves only 8-bit rounding.
+  EXPECT_LT(row.of(Predictor::kFloor).rec, 1e-3);
+  EXPECT_GT(row.of(Predictor::kPersistence).rec, 10 * row.of(Predictor::kFloor).rec);
+  EXPECT_LT(row.of(Predictor::kFloor).loss, row.of(Predictor::kPersistence).loss);
+  // The untrained residual model is persistence, to the last bit.
+  EXPECT_EQ(row.of(Predictor::kModel).latent, row.of(Predictor::kPersistence).latent);
+  EXPECT_EQ(row.of(Predictor::kModel).loss, row.of(Predictor::kPersistence).loss);
+  EXPECT_DOUBLE_EQ(row.latent_ratio(), 1.0);
+
+  wmfc::PredictorReport report;
+  report.model = "success";
+  report.split = "val";
+  report.rows = {row};
+  const auto j = report.to_json();
+  EXPECT_EQ(j.at("kind"), "wmfc-predictors");
+  EXPECT_EQ(j.at("format_version"), wmfc::kPredictorReportVersion);
+  EXPECT_EQ(j.at("rows").at(0).at("data"), "success");
+  EXPECT_DOUBLE_EQ(j.at("rows").at(0).at("persistence").at("latent").get<double>(),
+                   row.of(Predictor::kPersistence).latent);
+  EXPECT_NE(report.markdown().find("| success (2 videos, 9 pairs) | persistence |"),
+            std::string::npos)
+      << report.markdown();
+
+  // Latent only: the same latent errors, nothing decoded, the loss terms null in JSON.
+  const wmfc::PredictorRow latent = wmfc::evaluate_predictors(persistence_model, *f.tokenizer, loss,
+                                                              f.train, "success", 4, false);
+  EXPECT_NEAR(latent.of(Predictor::kPersistence).latent, row.of(Predictor::kPersistence).latent,
+              1e-9);
+  EXPECT_TRUE(std::isnan(latent.of(Predictor::kModel).loss));
+  report.rows = {latent};
+  EXPECT_TRUE(report.to_json().at("rows").at(0).at("model").at("loss").is_null());
+  EXPECT_NE(report.markdown().find("| model | – | – |"), std::string::npos) << report.markdown();
+
+  EXPECT_EQ(error_of([&] {
+              wmfc::evaluate_predictors(persistence_model, *f.tokenizer, loss, wmfc::PairDataset(2),
+                                        "failure", 3);
+            }),
+            "predictor report: no failure pairs");
+}
