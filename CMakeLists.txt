@@ -51,7 +51,7 @@ endif()
 include(cmake/wmfc.cmake)
 
 # ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
-foreach(dir core models losses training calibration eval experiments)
+foreach(dir core reading models losses training calibration eval experiments)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -18,6 +19,7 @@
 #include "experiments/synth/dataset.h"
 #include "experiments/synth/options.h"
 #include "experiments/synth/photos.h"
+#include "reading/dial.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;
@@ -79,8 +81,13 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
       "procedural scenes\n",
       s.videos, s.frames, a.out.c_str(), s.seconds, s.photo_backed, s.photo_fallbacks);
   std::printf("%s", m.counts_table().c_str());
-  for (const auto& [name, n] : s.per_scenario)
-    std::printf("  %-12s %d\n", name.c_str(), n);
+  std::vector<std::string> order = {"success"};
+  for (const auto& list : {options.failure_scenarios, options.ood_scenarios}) {
+    for (const auto sc : list)
+      order.emplace_back(synth::to_string(sc));
+  }
+  std::printf("\nthe gauge reader on each video's final second (docs/simulator.md):\n%s",
+              synth::readability_table(order, s.readability).c_str());
   if (!a.contact_sheet.empty()) std::printf("contact sheet: %s\n", a.contact_sheet.c_str());
 }
 
@@ -101,7 +108,7 @@ void run_dials(const DialArgs& a) {
   for (const auto& f : files) {
     const cv::Mat image = cv::imread(f.string(), cv::IMREAD_COLOR);
     if (image.empty()) throw DataError(f.string() + ": cannot decode photo");
-    const auto dial = synth::detect_dial(image);
+    const auto dial = reading::find_dial(image);
     if (!dial) {
       missing += "# " + f.filename().string() + ": no dial found, annotate by hand\n";
       spdlog::warn("{}: no dial found", f.string());
@@ -128,11 +135,60 @@ void run_check_dials(const DialArgs& a) {
   const fs::path circles = a.circles.empty() ? folder / "dials.csv" : fs::path(a.circles);
   const synth::PhotoLibrary library =
       synth::load_photo_library(folder, circles, "photos", "--circles");
-  std::printf("%s: %zu photos, every outline inside its image\n", circles.string().c_str(),
-              library.photos.size());
+  const auto read =
+      std::count_if(library.photos.begin(), library.photos.end(),
+                    [](const synth::PhotoDial& p) { return !std::isnan(p.needle_angle_deg); });
+  std::printf("%s: %zu photos, every outline inside its image; the reader reads %zd of them\n",
+              circles.string().c_str(), library.photos.size(), static_cast<std::ptrdiff_t>(read));
+  for (const auto& p : library.photos) {
+    if (std::isnan(p.needle_angle_deg)) {
+      std::printf("  not read: %s\n", p.file.c_str());
+    } else {
+      std::printf("  %s: needle at %.1f deg\n", p.file.c_str(), p.needle_angle_deg);
+    }
+  }
   if (!a.sheet.empty()) {
     write_png(a.sheet, synth::photo_sheet(library.photos));
     std::printf("sheet: %s\n", a.sheet.c_str());
+  }
+}
+
+struct ReadabilityArgs {
+  std::string data;
+  std::string config = "experiments/synth.yaml";
+  std::string csv;
+  std::vector<std::string> set;
+};
+
+void run_readability(const ReadabilityArgs& a) {
+  Config config = Config::load(a.config);
+  for (const auto& s : a.set)
+    config.set(s);
+  const synth::SynthOptions options = synth::synth_options_from(config.root());
+  config.root().reject_unknown();
+  const synth::ReadabilityOptions& ro = options.render.readability;
+  const fs::path manifest = fs::path(a.data) / "manifest.yaml";
+  const synth::DatasetReadability r =
+      synth::measure_dataset_readability(manifest, ro, threads_in_use());
+  std::printf(
+      "the gauge reader on the stored videos of %s (final %.1f s, tolerance %.0f %% of the "
+      "sweep):\n%s",
+      a.data.c_str(), ro.window_s, 100 * ro.tolerance,
+      synth::readability_table(r.scenarios, r.by_scenario).c_str());
+  int agree = 0;
+  for (const auto& v : r.videos)
+    agree += synth::label_agrees(v.video_class, v.readability, ro) ? 1 : 0;
+  std::printf("%d of %zu videos read as their class says\n", agree, r.videos.size());
+  if (!a.csv.empty()) {
+    std::string out = "id,scenario,class,frames,correct,last_correct,agrees\n";
+    for (const auto& v : r.videos) {
+      out += v.id + "," + v.scenario + "," + to_string(v.video_class) + "," +
+             std::to_string(v.readability.frames) + "," + std::to_string(v.readability.correct) +
+             "," + (v.readability.last_correct ? "1" : "0") + "," +
+             (synth::label_agrees(v.video_class, v.readability, ro) ? "1" : "0") + "\n";
+    }
+    atomic_write_text(a.csv, out);
+    std::printf("per video: %s\n", a.csv.c_str());
   }
 }
 
@@ -163,6 +219,18 @@ void add_synth_command(CLI::App& app, Registry& registry) {
   d->add_option("photos", dials.photos, "folder of .jpg/.png photos")->required();
   d->add_option("--out", dials.out, "CSV to write (file,cx,cy,rx,ry,angle_deg)")->required();
   d->add_option("--sheet", dials.sheet, "also write a PNG with the found outlines drawn");
+
+  static ReadabilityArgs readability;
+  CLI::App* r = registry.add(
+      *synth, "readability",
+      "run the gauge reader on the stored videos of a data set and compare with the ground truth",
+      [] { run_readability(readability); });
+  r->add_option("data", readability.data, "data-set folder (manifest.yaml, videos/, truth/)")
+      ->required();
+  r->add_option("--config", readability.config, "simulator config (synth.readability)")
+      ->capture_default_str();
+  r->add_option("--csv", readability.csv, "also write one row per video to this CSV");
+  r->add_option("--set", readability.set, "override a config key")->take_all();
 
   CLI::App* c =
       registry.add(*synth, "check-dials", "validate a photo folder's dial CSV and draw it",

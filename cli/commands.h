@@ -36,6 +36,7 @@ void add_manifest_command(CLI::App& app, Registry& registry);
 void add_train_command(CLI::App& app, Registry& registry);
 void add_tokenizer_command(CLI::App& app, Registry& registry);
 void add_synth_command(CLI::App& app, Registry& registry);
+void add_read_command(CLI::App& app, Registry& registry);
 void add_encode_command(CLI::App& app, Registry& registry);
 void add_calibrate_command(CLI::App& app, Registry& registry);
 void add_eval_command(CLI::App& app, Registry& registry);

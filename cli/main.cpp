@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   cli::add_tokenizer_command(app, registry);
   cli::add_train_command(app, registry);
   cli::add_synth_command(app, registry);
+  cli::add_read_command(app, registry);
   cli::add_encode_command(app, registry);
   cli::add_calibrate_command(app, registry);
   cli::add_eval_command(app, registry);

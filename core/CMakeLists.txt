@@ -1,6 +1,7 @@
 wmfc_library(wmfc_core
   SOURCES
     artifacts.cpp config.cpp logging.cpp manifest.cpp parallel.cpp progress.cpp runtime.cpp tensor.cpp
+    text.cpp
     video.cpp
   PUBLIC_DEPS
     wmfc_torch ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json

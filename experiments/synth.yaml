@@ -3,7 +3,7 @@
 seed: 20240611
 
 synth:
-  scale: paper                  # paper (257 videos) | quick (39) | micro (9 short ones)
+  scale: paper                  # paper (257 videos) | quick (59) | micro (9 short ones)
   resolution: [640, 360]        # [1200, 700] is the paper's camera
   fps: 10
   duration_s: 10
@@ -30,7 +30,7 @@ synth:
     occluded_fraction: 0.20     # occlusion: this much of the dial covered ...
     needle_occluded_fraction: 0.5  # ... or this much of the needle
     wide_angle_deg: 45          # wide_angle: view angle at least this
-    ood_strength: 0.25          # OOD: perturbation strength at least this
+    ood_strength: 0.6           # OOD: perturbation strength at least this (stronger than any mild nuisance)
     judge_visible: 0.5          # dial fraction in view needed to judge occlusion/angle/shadow/glare
 
   nuisance:                     # on every video, whatever its class
@@ -44,6 +44,22 @@ synth:
     minor_occluder_rate: 0.2    # small object near the dial covering < 6 % of it
     background_shadow_rate: 0.15  # a shadow crossing the scene but not the dial
     motion_blur: true           # blur from camera motion within the exposure
+    mild_condition_rate: 0.4    # success videos with one mild shadow, glare, blur or dimming ...
+    mild_condition_max: 0.45    # ... of at most this strength (still readable: checked)
+
+  readability:                  # the gauge reader on each video's last second (labels follow it)
+    tolerance: 0.02             # angle error allowed, fraction of the scale's sweep
+    window_s: 1.0               # the end of the video that is read (after the onset)
+    success_min_share: 0.8      # a success reads right on at least this share (and its last frame)
+    failure_max_share: 0.2      # a failure / OOD case on at most this share (and not its last frame)
+    enforce: true               # redraw videos whose label and readability disagree
+    reader:                     # wmfc read's defaults
+      max_view_angle_deg: 45
+      min_radius_px: 16
+      edge_margin_px: 2
+      min_contrast: 10
+      min_snr: 6
+      min_confidence: 0.3
 
   scales:
     paper:
@@ -54,7 +70,7 @@ synth:
     quick:
       train: {success: 2, failure: 3}
       val:   {success: 1, failure: 1}
-      calib: {success: 9, failure: 9}   # the fewest for a finite conformal threshold at q = 0.9
+      calib: {success: 19, failure: 19} # the fewest for a finite conformal threshold at q = 0.95
       test:  {success: 5, failure: 4, ood: 5}
     micro:
       duration_s: 2

@@ -3,7 +3,7 @@
 # calibration → evaluation tables. Stages whose outputs are newer than their inputs are skipped,
 # so a rerun is quick; --force reruns everything.
 #
-#   ./scripts/reproduce.sh --quick      39 videos: every class in every split, calibration sets of 9
+#   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
 #   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
 set -euo pipefail

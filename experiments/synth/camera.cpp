@@ -75,24 +75,4 @@ bool frame_footprint(const CameraPose& pose, cv::Size frame, std::vector<cv::Poi
   return true;
 }
 
-cv::Point2d Ellipse::at(double theta, double scale) const {
-  const double ca = std::cos(angle), sa = std::sin(angle);
-  const double x = scale * rx * std::cos(theta), y = scale * ry * std::sin(theta);
-  return {center.x + ca * x - sa * y, center.y + sa * x + ca * y};
-}
-
-std::vector<cv::Point2d> Ellipse::outline(int n, double scale) const {
-  std::vector<cv::Point2d> out(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i)
-    out[static_cast<std::size_t>(i)] = at(2.0 * M_PI * i / n, scale);
-  return out;
-}
-
-bool Ellipse::contains(const cv::Point2d& p, double scale) const {
-  const double ca = std::cos(angle), sa = std::sin(angle);
-  const double dx = p.x - center.x, dy = p.y - center.y;
-  const double x = (ca * dx + sa * dy) / (scale * rx), y = (-sa * dx + ca * dy) / (scale * ry);
-  return x * x + y * y <= 1.0;
-}
-
 }  // namespace wmfc::synth

@@ -11,6 +11,8 @@
 
 #include <vector>
 
+#include "reading/dial.h"
+
 namespace wmfc::synth {
 
 struct CameraPose {
@@ -43,17 +45,7 @@ cv::Point2d project(const cv::Matx33d& h, const cv::Point2d& point);
 // (looks at or above the horizon of the wall).
 bool frame_footprint(const CameraPose& pose, cv::Size frame, std::vector<cv::Point2d>* corners);
 
-// An ellipse on the plane (the dial outline): centre, semi-axes and rotation of the x semi-axis.
-struct Ellipse {
-  cv::Point2d center{0, 0};
-  double rx = 1.0;
-  double ry = 1.0;
-  double angle = 0.0;  // rad
-
-  cv::Point2d at(double theta, double scale = 1.0) const;  // boundary point at parameter theta
-  std::vector<cv::Point2d> outline(int n, double scale = 1.0) const;
-  bool contains(const cv::Point2d& p, double scale = 1.0) const;
-  double major() const { return rx > ry ? rx : ry; }
-};
+// The dial outline on the plane (the reader's ellipse type).
+using Ellipse = reading::Ellipse;
 
 }  // namespace wmfc::synth

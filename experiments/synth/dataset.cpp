@@ -12,13 +12,16 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <fstream>
 #include <mutex>
 #include <optional>
 #include <thread>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "core/progress.h"
+#include "core/text.h"
 #include "core/video.h"
 #include "experiments/synth/random.h"
 
@@ -26,6 +29,12 @@ namespace wmfc::synth {
 namespace fs = std::filesystem;
 
 namespace {
+
+constexpr const char* kTruthHeader =
+    "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,"
+    "perturbation,dial_x,dial_y,dial_radius,dial_inside,at_limit,outline_x,outline_y,outline_rx,"
+    "outline_ry,outline_angle_deg,needle_angle_deg,scale_sweep_deg";
+constexpr std::size_t kTruthColumns = 19;
 
 // Removes a folder when the scope is left without `keep()` (a failed or interrupted run).
 class TempFolder {
@@ -53,20 +62,31 @@ class OpenCvThreads {
 };
 
 std::string truth_csv(const std::vector<FrameTruth>& truth) {
-  std::string out =
-      "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,"
-      "perturbation,"
-      "dial_x,dial_y,dial_radius,dial_inside,at_limit\n";
-  char line[256];
+  std::string out = std::string(kTruthHeader) + "\n";
+  char line[512];
   for (std::size_t k = 0; k < truth.size(); ++k) {
     const FrameTruth& f = truth[k];
-    std::snprintf(line, sizeof(line), "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d\n", k,
-                  f.t, f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction,
+    std::snprintf(line, sizeof(line),
+                  "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d,%.2f,%.2f,%.2f,%.2f,%.3f,"
+                  "%.3f,%.1f\n",
+                  k, f.t, f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction,
                   f.view_angle_deg, f.perturbation, f.dial_center.x, f.dial_center.y, f.dial_radius,
-                  f.dial_inside ? 1 : 0, f.at_limit ? 1 : 0);
+                  f.dial_inside ? 1 : 0, f.at_limit ? 1 : 0, f.outline.center.x, f.outline.center.y,
+                  f.outline.rx, f.outline.ry, f.outline.angle * 180.0 / M_PI, f.needle_angle_deg,
+                  f.scale_sweep_deg);
     out += line;
   }
   return out;
+}
+
+// Counts one video into its scenario's readability.
+void add_to(ScenarioReadability* r, const VideoReadability& v, int redraws,
+            const ReadabilityOptions& options) {
+  ++r->videos;
+  r->readable += v.frames > 0 && v.last_correct && v.share() >= options.success_min_share ? 1 : 0;
+  r->last_correct += v.last_correct ? 1 : 0;
+  r->label_redraws += redraws;
+  r->errors.insert(r->errors.end(), v.errors.begin(), v.errors.end());
 }
 
 }  // namespace
@@ -164,8 +184,9 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   const std::vector<PlannedVideo> plan = plan_dataset(options);
   const RenderOptions render = options.render_for_scale();
   std::optional<PhotoLibrary> photos;
-  if (options.photos.fraction > 0)
+  if (options.photos.fraction > 0) {
     photos = load_photo_library(options.photos.folder, options.photos.circles);
+  }
 
   fs::path out = fs::absolute(out_arg).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
@@ -207,6 +228,8 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   manifest.videos.resize(plan.size());
   std::vector<std::string> scene_rows(plan.size());
   std::vector<int> photo_used(plan.size(), 0);
+  std::vector<VideoReadability> readabilities(plan.size());
+  std::vector<int> redraws(plan.size(), 0);
   DatasetSummary summary;
   {
     OpenCvThreads single(1);
@@ -241,8 +264,13 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
                            ? -1.0
                            : std::round(p.spec.severity * 1000) / 1000;
           manifest.videos[i] = e;
+          char share[32];
+          std::snprintf(share, sizeof(share), "%.2f", video.readability.share());
           scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," +
-                          (video.photo ? "1" : "0") + "," + std::to_string(video.attempts) + "\n";
+                          (video.photo ? "1" : "0") + "," + std::to_string(video.attempts) + "," +
+                          std::to_string(video.label_redraws) + "," + share + "\n";
+          readabilities[i] = video.readability;
+          redraws[i] = video.label_redraws;
           photo_used[i] = video.photo ? 1 : (p.spec.photo_backed ? -1 : 0);
           if (sheet_slot[i] >= 0) {
             SheetVideo& s = sheet[static_cast<std::size_t>(sheet_slot[i])];
@@ -275,7 +303,7 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   }
 
   save_manifest(manifest, tmp / "manifest.yaml");
-  std::string scenes = "id,scenario,scene,photo,draws\n";
+  std::string scenes = "id,scenario,scene,photo,draws,label_redraws,final_read_share\n";
   for (const auto& row : scene_rows)
     scenes += row;
   atomic_write_text(tmp / "scenes.csv", scenes);
@@ -303,10 +331,126 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   for (std::size_t i = 0; i < plan.size(); ++i) {
     summary.photo_backed += photo_used[i] == 1 ? 1 : 0;
     summary.photo_fallbacks += photo_used[i] == -1 ? 1 : 0;
-    ++summary.per_scenario[to_string(plan[i].spec.scenario)];
+    const std::string name = to_string(plan[i].spec.scenario);
+    ++summary.per_scenario[name];
+    add_to(&summary.readability[name], readabilities[i], redraws[i], render.readability);
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
+}
+
+std::string readability_table(const std::vector<std::string>& scenarios,
+                              const std::map<std::string, ScenarioReadability>& by_scenario) {
+  std::string out =
+      "| scenario | videos | readable at the end | last frame read right | median angle error "
+      "| label redraws |\n|---|---:|---:|---:|---:|---:|\n";
+  char line[256];
+  for (const auto& name : scenarios) {
+    const auto it = by_scenario.find(name);
+    if (it == by_scenario.end()) continue;
+    const ScenarioReadability& r = it->second;
+    std::vector<double> e = r.errors;
+    std::string median = "-";
+    if (!e.empty()) {
+      std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
+      char m[32];
+      std::snprintf(m, sizeof(m), "%.2f°", e[e.size() / 2]);
+      median = m;
+    }
+    const double n = std::max(1, r.videos);
+    std::snprintf(line, sizeof(line), "| %s | %d | %.0f %% | %.0f %% | %s | %d |\n", name.c_str(),
+                  r.videos, 100.0 * r.readable / n, 100.0 * r.last_correct / n, median.c_str(),
+                  r.label_redraws);
+    out += line;
+  }
+  return out;
+}
+
+std::vector<FrameTruth> read_truth_csv(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path.string() + ": cannot open ground-truth CSV");
+  std::string line;
+  if (!std::getline(in, line) || line != kTruthHeader) {
+    throw DataError(path.string() + ":1: header must be '" + std::string(kTruthHeader) + "'");
+  }
+  std::vector<FrameTruth> out;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    const std::string where = path.string() + ":" + std::to_string(number) + ": ";
+    std::vector<double> v;
+    for (const std::string& field : split(line, ',')) {
+      // "nan" is how an unknown needle angle is written.
+      const auto x = parse_number(field);
+      if (!x) throw DataError(where + "'" + field + "' is not a number");
+      v.push_back(*x);
+    }
+    if (v.size() != kTruthColumns) {
+      throw DataError(where + "expected " + std::to_string(kTruthColumns) + " fields, got " +
+                      std::to_string(v.size()));
+    }
+    if (v[0] != static_cast<double>(out.size())) {
+      throw DataError(where + "frame " + line.substr(0, line.find(',')) +
+                      " out of order (expected " + std::to_string(out.size()) + ")");
+    }
+    FrameTruth f;
+    f.t = v[1];
+    f.visible_fraction = v[2];
+    f.occluded_fraction = v[3];
+    f.needle_occluded_fraction = v[4];
+    f.view_angle_deg = v[5];
+    f.perturbation = v[6];
+    f.dial_center = {v[7], v[8]};
+    f.dial_radius = v[9];
+    f.dial_inside = v[10] != 0;
+    f.at_limit = v[11] != 0;
+    f.outline.center = {v[12], v[13]};
+    f.outline.rx = v[14];
+    f.outline.ry = v[15];
+    f.outline.angle = v[16] * M_PI / 180.0;
+    f.needle_angle_deg = v[17];
+    f.scale_sweep_deg = v[18];
+    if (!(f.outline.rx > 0) || !(f.outline.ry > 0) || !(f.scale_sweep_deg > 0)) {
+      throw DataError(where + "outline radii and scale sweep must be > 0");
+    }
+    out.push_back(f);
+  }
+  if (out.empty()) throw DataError(path.string() + ": no frames");
+  return out;
+}
+
+DatasetReadability measure_dataset_readability(const fs::path& manifest_path,
+                                               const ReadabilityOptions& options, int threads) {
+  const Manifest manifest = load_manifest(manifest_path, false);
+  const fs::path folder = manifest_path.parent_path();
+  DatasetReadability out;
+  out.videos.resize(manifest.videos.size());
+  Progress progress("readability", static_cast<std::int64_t>(manifest.videos.size()), "videos");
+  parallel_for_each(
+      static_cast<std::int64_t>(manifest.videos.size()), threads, 1,
+      [&](std::int64_t i) {
+        const ManifestEntry& e = manifest.videos[static_cast<std::size_t>(i)];
+        const std::vector<FrameTruth> truth = read_truth_csv(folder / "truth" / (e.id + ".csv"));
+        const VideoClip clip = read_video(e.path);
+        if (clip.frames.size() != truth.size()) {
+          throw DataError(e.path.string() + ": " + std::to_string(clip.frames.size()) +
+                          " frames, its ground truth has " + std::to_string(truth.size()));
+        }
+        const int n = static_cast<int>(truth.size());
+        const int onset = static_cast<int>(std::lround(e.onset_s * e.fps));
+        StoredVideoReadability& v = out.videos[static_cast<std::size_t>(i)];
+        v.id = e.id;
+        v.scenario = e.scenario;
+        v.video_class = e.video_class;
+        v.readability = measure_readability(
+            clip.frames, truth, readability_window_start(n, onset, e.fps, options), options);
+      },
+      &progress);
+  progress.finish();
+  for (const auto& v : out.videos) {
+    if (!out.by_scenario.count(v.scenario)) out.scenarios.push_back(v.scenario);
+    add_to(&out.by_scenario[v.scenario], v.readability, 0, options);
+  }
+  return out;
 }
 
 }  // namespace wmfc::synth

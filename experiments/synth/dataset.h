@@ -5,7 +5,8 @@
 //   DIR/manifest.yaml            the data-set index (core/manifest.h)
 //   DIR/videos/<id>.mp4
 //   DIR/truth/<id>.csv           per-frame ground truth (FrameTruth), one row per frame
-//   DIR/scenes.csv               per video: scene (photo or procedural), draws needed
+//   DIR/scenes.csv               per video: scene (photo or procedural), draws needed, label
+//                                redraws, share of the final second read right
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -34,6 +35,15 @@ struct PlannedVideo {
 // not depend on which thread renders it or when.
 std::vector<PlannedVideo> plan_dataset(const SynthOptions& options);
 
+// Readability of one scenario's videos at the end (readability.h), over the data set.
+struct ScenarioReadability {
+  int videos = 0;
+  int readable = 0;      // read right on at least success_min_share of the final window
+  int last_correct = 0;  // the last frame read right
+  int label_redraws = 0;
+  std::vector<double> errors;  // angle errors (degrees) of every final frame read
+};
+
 struct DatasetSummary {
   int videos = 0;
   int photo_backed = 0;
@@ -41,7 +51,13 @@ struct DatasetSummary {
   int frames = 0;
   double seconds = 0;
   std::map<std::string, int> per_scenario;
+  std::map<std::string, ScenarioReadability> readability;  // by scenario, in plan order
 };
+
+// The per-scenario readability table (Markdown): videos, share readable at the end, share of
+// last frames read right, median angle error, label redraws.
+std::string readability_table(const std::vector<std::string>& scenarios,
+                              const std::map<std::string, ScenarioReadability>& by_scenario);
 
 // Renders the data set into `out` with `threads` workers (0 = all cores). Bad photos or CSV
 // are reported before anything is written; `out` must not exist, be empty, or hold an earlier
@@ -49,6 +65,26 @@ struct DatasetSummary {
 // `contact_sheet` is not empty.
 DatasetSummary generate_dataset(const SynthOptions& options, const std::filesystem::path& out,
                                 int threads, const std::filesystem::path& contact_sheet = {});
+
+// Reads a `truth/<id>.csv` written by generate_dataset. DataError naming the file and line for a
+// wrong header, a field that is not a number, a missing field or frames out of order.
+std::vector<FrameTruth> read_truth_csv(const std::filesystem::path& path);
+
+// The gauge reader on the stored videos of a data set (after the video codec, unlike the check
+// generate_dataset makes on the rendered frames): per video and per scenario.
+struct StoredVideoReadability {
+  std::string id;
+  std::string scenario;
+  VideoClass video_class = VideoClass::kSuccess;
+  VideoReadability readability;
+};
+struct DatasetReadability {
+  std::vector<StoredVideoReadability> videos;  // manifest order
+  std::map<std::string, ScenarioReadability> by_scenario;
+  std::vector<std::string> scenarios;  // in order of first appearance
+};
+DatasetReadability measure_dataset_readability(const std::filesystem::path& manifest,
+                                               const ReadabilityOptions& options, int threads);
 
 // First, middle and last frame of a few videos per scenario, one row per video with its id,
 // scenario, severity and onset, for looking at a data set at a glance.

@@ -65,7 +65,7 @@ std::map<std::string, ScaleOptions> default_scales() {
                   SplitCounts{45, 37, 53}};
   out["paper"] = paper;
   ScaleOptions quick;
-  quick.splits = {SplitCounts{2, 3, 0}, SplitCounts{1, 1, 0}, SplitCounts{9, 9, 0},
+  quick.splits = {SplitCounts{2, 3, 0}, SplitCounts{1, 1, 0}, SplitCounts{19, 19, 0},
                   SplitCounts{5, 4, 5}};
   out["quick"] = quick;
   ScaleOptions micro;
@@ -164,6 +164,29 @@ SynthOptions synth_options_from(const Section& root) {
   nu.background_shadow_rate =
       ns.in_range("background_shadow_rate", nu.background_shadow_rate, 0, 1);
   nu.motion_blur = ns.boolean("motion_blur", nu.motion_blur);
+  nu.mild_condition_rate = ns.in_range("mild_condition_rate", nu.mild_condition_rate, 0, 1);
+  nu.mild_condition_max = ns.in_range("mild_condition_max", nu.mild_condition_max, 0.05, 0.95);
+  if (nu.mild_condition_max >= on.ood_strength) {
+    char limit[32];
+    std::snprintf(limit, sizeof(limit), "%g", on.ood_strength);
+    ns.fail("mild_condition_max", std::string("must be below onset.ood_strength (") + limit + ")");
+  }
+
+  ReadabilityOptions& ro = r.readability;
+  const Section rs = s.child("readability");
+  ro.tolerance = rs.in_range("tolerance", ro.tolerance, 0.001, 0.5);
+  ro.window_s = rs.in_range("window_s", ro.window_s, 0.1, 60);
+  ro.success_min_share = rs.in_range("success_min_share", ro.success_min_share, 0, 1);
+  ro.failure_max_share = rs.in_range("failure_max_share", ro.failure_max_share, 0, 1);
+  ro.enforce = rs.boolean("enforce", ro.enforce);
+  reading::ReaderOptions& rd = ro.reader;
+  const Section rr = rs.child("reader");
+  rd.max_view_angle_deg = rr.in_range("max_view_angle_deg", rd.max_view_angle_deg, 1, 89);
+  rd.min_radius_px = rr.in_range("min_radius_px", rd.min_radius_px, 1, 10000);
+  rd.edge_margin_px = rr.in_range("edge_margin_px", rd.edge_margin_px, 0, 1000);
+  rd.min_contrast = rr.in_range("min_contrast", rd.min_contrast, 0, 255);
+  rd.min_snr = rr.in_range("min_snr", rd.min_snr, 0, 1000);
+  rd.min_confidence = rr.in_range("min_confidence", rd.min_confidence, 0, 1);
 
   o.contact_sheet_videos =
       static_cast<int>(s.int_in_range("contact_sheet_videos", o.contact_sheet_videos, 1, 50));

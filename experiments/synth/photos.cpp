@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "reading/reader.h"
 
 namespace wmfc::synth {
 namespace fs = std::filesystem;
@@ -112,15 +113,6 @@ cv::Size decoded_size(const fs::path& path) {
   return image.empty() ? cv::Size() : image.size();
 }
 
-// Distance of a point from an ellipse's outline, measured along its radius (pixels).
-double outline_residual(const cv::RotatedRect& e, const cv::Point2f& p) {
-  const double a = e.angle * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
-  const double dx = p.x - e.center.x, dy = p.y - e.center.y;
-  const double x = (ca * dx + sa * dy) / (0.5 * e.size.width);
-  const double y = (-sa * dx + ca * dy) / (0.5 * e.size.height);
-  return std::abs(std::sqrt(x * x + y * y) - 1.0) * 0.25 * (e.size.width + e.size.height);
-}
-
 }  // namespace
 
 PhotoLibrary load_photo_library(const fs::path& folder, const fs::path& circles,
@@ -214,6 +206,10 @@ PhotoLibrary load_photo_library(const fs::path& folder, const fs::path& circles,
   if (columns == 0 || library.photos.empty()) {
     throw DataError(circles.string() + ": lists no photos (" + csv_key + ")");
   }
+  for (PhotoDial& p : library.photos) {
+    const reading::GaugeReading r = reading::read_gauge(load_photo(p), p.dial);
+    p.needle_angle_deg = r.readable ? r.angle_deg : std::nan("");
+  }
   return library;
 }
 
@@ -226,63 +222,6 @@ cv::Mat load_photo(const PhotoDial& photo) {
                     std::to_string(photo.size.width) + "x" + std::to_string(photo.size.height));
   }
   return image;
-}
-
-std::optional<Ellipse> detect_dial(const cv::Mat& image) {
-  cv::Mat grey;
-  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  constexpr double kScale = 0.5;
-  cv::Mat small;
-  cv::resize(grey, small, cv::Size(), kScale, kScale, cv::INTER_AREA);
-  cv::medianBlur(small, small, 5);
-  std::vector<cv::Vec3f> circles;
-  const int short_side = std::min(small.rows, small.cols);
-  cv::HoughCircles(small, circles, cv::HOUGH_GRADIENT, 1.5, short_side / 4.0, 120, 60,
-                   short_side / 10, static_cast<int>(short_side * 0.6));
-  if (circles.empty()) return std::nullopt;
-  const double cx = circles[0][0] / kScale, cy = circles[0][1] / kScale, r = circles[0][2] / kScale;
-
-  // Refine to an ellipse: on each ray the strongest radial gradient near the circle.
-  cv::Mat blurred, gx, gy;
-  cv::GaussianBlur(grey, blurred, cv::Size(0, 0), 2.0);
-  cv::Sobel(blurred, gx, CV_32F, 1, 0);
-  cv::Sobel(blurred, gy, CV_32F, 0, 1);
-  std::vector<cv::Point2f> points;
-  for (int k = 0; k < 180; ++k) {
-    const double theta = 2.0 * M_PI * k / 180.0, dx = std::cos(theta), dy = std::sin(theta);
-    double best = 40.0;  // weaker edges are texture, not the bezel
-    cv::Point2f best_point(-1, -1);
-    for (double rr = 0.8 * r; rr <= 1.25 * r; rr += 1.0) {
-      const int x = cvRound(cx + rr * dx), y = cvRound(cy + rr * dy);
-      if (x < 1 || y < 1 || x >= grey.cols - 1 || y >= grey.rows - 1) continue;
-      const double m = std::abs(gx.at<float>(y, x) * dx + gy.at<float>(y, x) * dy);
-      if (m > best) {
-        best = m;
-        best_point = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
-      }
-    }
-    if (best_point.x >= 0) points.push_back(best_point);
-  }
-  Ellipse out;
-  out.center = {cx, cy};
-  out.rx = out.ry = r;
-  if (points.size() < 20) return out;
-  cv::RotatedRect fit = cv::fitEllipse(points);
-  for (int iteration = 0; iteration < 4; ++iteration) {
-    const double tolerance = std::max(3.0, 0.04 * r * (3.0 - 0.5 * iteration));
-    std::vector<cv::Point2f> kept;
-    for (const auto& p : points) {
-      if (outline_residual(fit, p) < tolerance) kept.push_back(p);
-    }
-    if (kept.size() < 20) break;
-    points = kept;
-    fit = cv::fitEllipse(points);
-  }
-  out.center = {fit.center.x, fit.center.y};
-  out.rx = 0.5 * fit.size.width;
-  out.ry = 0.5 * fit.size.height;
-  out.angle = fit.angle * M_PI / 180.0;
-  return out;
 }
 
 std::string photo_csv(const std::vector<PhotoDial>& photos) {
@@ -313,6 +252,14 @@ cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns, int tile_
     cv::polylines(image, outline, true, cv::Scalar(0, 255, 0), thickness, cv::LINE_AA);
     const cv::Point c(cvRound(p.dial.center.x), cvRound(p.dial.center.y));
     cv::drawMarker(image, c, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 6 * thickness, thickness);
+    if (!std::isnan(p.needle_angle_deg)) {
+      // The reader's needle, from the hub to 70 % of the dial, in the dial's rectified frame.
+      const double a = p.needle_angle_deg * M_PI / 180.0;
+      const cv::Vec2d tip =
+          p.dial.circle_to_outline() * cv::Vec2d(0.7 * std::cos(a), 0.7 * std::sin(a));
+      cv::line(image, c, cv::Point(cvRound(c.x + tip[0]), cvRound(c.y + tip[1])),
+               cv::Scalar(255, 0, 255), thickness, cv::LINE_AA);
+    }
     const double s = std::min(1.0 * tile_width / image.cols, 1.0 * tile_height / image.rows);
     cv::Mat tile;
     cv::resize(image, tile, cv::Size(), s, s, cv::INTER_AREA);
@@ -321,7 +268,12 @@ cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns, int tile_
     tile.copyTo(cell(cv::Rect((tile_width - tile.cols) / 2, (tile_height - tile.rows) / 2,
                               tile.cols, tile.rows)));
     char label[128];
-    std::snprintf(label, sizeof(label), "%s %.0fdeg", p.file.c_str(), p.view_angle_deg);
+    if (std::isnan(p.needle_angle_deg)) {
+      std::snprintf(label, sizeof(label), "%s %.0fdeg, not read", p.file.c_str(), p.view_angle_deg);
+    } else {
+      std::snprintf(label, sizeof(label), "%s %.0fdeg, needle %.0f", p.file.c_str(),
+                    p.view_angle_deg, p.needle_angle_deg);
+    }
     cv::putText(cell, label, cv::Point(4, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
                 cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
   }

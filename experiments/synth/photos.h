@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -25,6 +26,10 @@ struct PhotoDial {
   // View angle of the dial in the photo, from the outline's axis ratio: acos(minor / major)
   // (orthographic approximation), degrees.
   double view_angle_deg = 0.0;
+  // The needle as the gauge reader reads it on the clean photo (rectified image angle, degrees):
+  // the reference a rendered frame's reading is checked against. NaN when the reader refuses
+  // the photo (no needle it can find); such photos back only failure and OOD videos.
+  double needle_angle_deg = std::nan("");
 };
 
 struct PhotoLibrary {
@@ -34,8 +39,9 @@ struct PhotoLibrary {
 };
 
 // Loads and validates a photo folder and its CSV: every photo must exist and decode, and every
-// outline must lie inside its image. Throws DataError naming the folder, the CSV (with line)
-// or the photo. `folder_key` / `csv_key` name the config keys in messages.
+// outline must lie inside its image. Reads each photo's needle with the gauge reader
+// (needle_angle_deg), decoding each photo once. Throws DataError naming the folder, the CSV (with
+// line) or the photo. `folder_key` / `csv_key` name the config keys in messages.
 PhotoLibrary load_photo_library(const std::filesystem::path& folder,
                                 const std::filesystem::path& circles,
                                 const std::string& folder_key = "synth.photos.folder",
@@ -44,15 +50,11 @@ PhotoLibrary load_photo_library(const std::filesystem::path& folder,
 // Decodes a photo of the library (BGR, EXIF orientation applied).
 cv::Mat load_photo(const PhotoDial& photo);
 
-// Finds the most prominent dial: cv::HoughCircles on a half-size median-blurred grey image, then
-// an ellipse fitted (cv::fitEllipse, trimmed refits) to the strongest radial edge on 180 rays
-// around the circle. nullopt when no circle is found.
-std::optional<Ellipse> detect_dial(const cv::Mat& image);
-
 // CSV text (ellipse form) for a list of photos.
 std::string photo_csv(const std::vector<PhotoDial>& photos);
 
-// A contact sheet of photos with their outline drawn, for checking annotations by eye.
+// A contact sheet of photos with their outline (and the reader's needle, where known) drawn, for
+// checking annotations by eye.
 cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns = 6, int tile_width = 320);
 
 }  // namespace wmfc::synth

@@ -12,6 +12,7 @@
 #include "experiments/synth/perturbations.h"
 #include "experiments/synth/scene.h"
 #include "experiments/synth/trajectory.h"
+#include "reading/reader.h"
 
 namespace wmfc::synth {
 
@@ -26,6 +27,17 @@ constexpr int kPhotoAttempts = 20;
 constexpr int kMaxAttempts = 60;
 constexpr double kPhotoMargin = 3.0;  // photo pixels kept clear at the photo's border
 
+// Strength scales of the OOD-type perturbations (FrameTruth::perturbation, docs/simulator.md):
+// 1 is a condition far past what the gauge reader reads through. Light is measured in stops
+// (log of the attenuation), as exposure is: strength 1 = 1/50 of the light left.
+const double kStopsFull = std::log(50.0);
+constexpr double kGlareFull = 0.9;   // mean added intensity over the dial (white = 1)
+constexpr double kBlurFull = 0.025;  // effective Gaussian sigma, fraction of the frame height
+
+double stops_strength(double transmission) {
+  return -std::log(std::max(transmission, 1e-4)) / kStopsFull;
+}
+
 struct Sinusoid {
   double amp = 0, freq = 0, phase = 0;
   double at(double t) const { return amp * std::sin(2 * M_PI * freq * t + phase); }
@@ -37,8 +49,9 @@ struct Plan {
   bool photo = false;
   int photo_index = -1;
   ProceduralScene procedural;
-  Ellipse dial;               // world
-  double base_angle_deg = 0;  // photo: the dial's own angle in the photo
+  Ellipse dial;                 // world
+  double base_angle_deg = 0;    // photo: the dial's own angle in the photo
+  double photo_needle_deg = 0;  // photo: the reader's needle angle on the clean photo (or NaN)
   double reading = 0.5;
   std::vector<Sinusoid> flicker;  // needle, fractions of the scale
   Trajectory trajectory;
@@ -155,9 +168,9 @@ double perturbation_at(const Plan& plan, double t, const CameraPose& pose, int h
       double tr = 1;
       for (std::size_t i = 0; i < shapes.size(); ++i)
         tr *= plan.shadows[i].transmission(shapes[i], p);
-      dark += 1 - tr;
+      dark += stops_strength(tr);
     }
-    strength = std::max(strength, dark / plan.samples.size() / 0.6);
+    strength = std::max(strength, dark / plan.samples.size());
   }
   if (!plan.highlights.empty()) {
     const cv::Point2d off = aim_offset(plan, pose);
@@ -170,11 +183,11 @@ double perturbation_at(const Plan& plan, double t, const CameraPose& pose, int h
         v += h.value(p, t, off);
       added += std::min(1.0, v);
     }
-    strength = std::max(strength, added / plan.samples.size() / 0.4);
+    strength = std::max(strength, added / plan.samples.size() / kGlareFull);
   }
   const double s1 = plan.blur.sigma_px(t, height), s2 = focus_sigma_px(plan, t, height);
-  strength = std::max(strength, std::sqrt(s1 * s1 + s2 * s2) / (0.02 * height));
-  strength = std::max(strength, (1.0 - plan.low_light.light(t)) / 0.8);
+  strength = std::max(strength, std::sqrt(s1 * s1 + s2 * s2) / (kBlurFull * height));
+  strength = std::max(strength, stops_strength(plan.low_light.light(t)));
   return clamp01(strength);
 }
 
@@ -234,6 +247,31 @@ FrameTruth truth_at(const Plan& plan, double t, const RenderOptions& o) {
     }
   }
   f.at_limit = plan.trajectory.at_limit(t);
+
+  // The outline as a reader sees it, and the true needle direction in the reader's convention:
+  // a point on the needle, in the dial plane, projected like everything else.
+  std::vector<cv::Point2f> fit_points;
+  for (const auto& p : outline)
+    fit_points.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+  const cv::RotatedRect fit = cv::fitEllipse(fit_points);
+  f.outline.center = {fit.center.x, fit.center.y};
+  f.outline.rx = 0.5 * fit.size.width;
+  f.outline.ry = 0.5 * fit.size.height;
+  f.outline.angle = fit.angle * kDeg;
+  double needle_rad = 0;
+  if (plan.photo) {
+    needle_rad = plan.photo_needle_deg * kDeg;
+    f.scale_sweep_deg = 270;
+  } else {
+    needle_rad = plan.procedural.gauge.angle_of(reading_at(plan, t));
+    f.scale_sweep_deg = plan.procedural.gauge.sweep;
+  }
+  const cv::Vec2d local = plan.dial.circle_to_outline() *
+                          cv::Vec2d(0.6 * std::cos(needle_rad), 0.6 * std::sin(needle_rad));
+  const cv::Point2d tip = project(h, plan.dial.center + cv::Point2d(local[0], local[1]));
+  f.needle_angle_deg = std::isnan(needle_rad)
+                           ? std::nan("")
+                           : reading::rectified_angle_deg(f.outline, f.dial_center, tip);
   return f;
 }
 
@@ -409,7 +447,9 @@ std::optional<ShadowCaster> make_shadow(Rng& rng, const Plan& plan, double T,
   ShadowCaster sc;
   sc.softness = r * rng.uniform(0.04, 0.4);
   sc.darkness = rng.uniform(0.35, 0.8);
-  sc.darkness = std::min(0.9, std::max(sc.darkness, 0.6 * target_strength / 0.85));
+  // The core must remove enough light for the target, with some of the dial in the soft edge.
+  sc.darkness =
+      std::min(0.995, std::max(sc.darkness, 1.0 - std::exp(-kStopsFull * target_strength / 0.9)));
   const double a = rng.uniform(0, 2 * M_PI);
   const cv::Point2d dir(std::cos(a), std::sin(a));
   const int kind = rng.integer(0, 3);
@@ -425,8 +465,8 @@ std::optional<ShadowCaster> make_shadow(Rng& rng, const Plan& plan, double T,
   auto measure = [&](const std::vector<cv::Point2d>& s) {
     double dark = 0;
     for (const auto& p : plan.samples)
-      dark += 1 - sc.transmission(s, p);
-    return dark / plan.samples.size() / 0.6;
+      dark += stops_strength(sc.transmission(s, p));
+    return dark / plan.samples.size();
   };
   double travel = 0;
   std::vector<cv::Point2d> start;
@@ -471,7 +511,7 @@ Highlight make_highlight(Rng& rng, const Plan& plan, double T, double target_str
     double added = 0;
     for (const auto& p : plan.samples)
       added += std::min(1.0, g.value(p, 1e9, {0, 0}) + g.haze * g.peak);
-    return added / plan.samples.size() / 0.4;
+    return added / plan.samples.size() / kGlareFull;
   };
   for (int grow = 0; grow < 10; ++grow) {
     h.peak = 6.0;
@@ -530,6 +570,43 @@ bool footprints_ok(const Plan& plan, const RenderOptions& o, const PhotoLibrary*
   return true;
 }
 
+// Puts an OOD-type condition (shadow, glare, blur, low light) of `strength` (the scale of
+// perturbation_at) on the plan: an OOD video's own, or a success video's mild nuisance. False
+// when it cannot reach the strength.
+bool add_condition(Rng& rng, Plan* plan, Scenario kind, double strength, double T) {
+  switch (kind) {
+    case Scenario::kShadow: {
+      auto sc = make_shadow(rng, *plan, T, strength, 0.3);
+      if (!sc) return false;
+      plan->shadows.push_back(*sc);
+      return true;
+    }
+    case Scenario::kGlare:
+      plan->highlights.push_back(make_highlight(rng, *plan, T, strength, false));
+      return true;
+    case Scenario::kBlur: {
+      BlurModel& b = plan->blur;
+      b.kind = rng.chance(0.6) ? BlurModel::kDefocus : BlurModel::kMotion;
+      b.angle = rng.uniform(0, M_PI);
+      b.hunt_amp = b.kind == BlurModel::kMotion ? rng.uniform(0.1, 0.4)
+                                                : (rng.chance(0.4) ? rng.uniform(0.1, 0.3) : 0.0);
+      b.hunt_freq = rng.uniform(0.3, 2.0);
+      b.sigma = strength * kBlurFull / (1.0 - b.hunt_amp) * 1.02;
+      entry_timing(rng, T, 0.4, &b.t_in, &b.t_ramp);
+      return true;
+    }
+    case Scenario::kLowLight: {
+      plan->low_light.level = std::exp(-kStopsFull * strength);
+      entry_timing(rng, T, 0.4, &plan->low_light.t_in, &plan->low_light.t_ramp);
+      if (plan->low_light.t_ramp > 0)
+        plan->low_light.t_ramp = std::min(rng.uniform(0.05, 2.0), 0.85 * T - plan->low_light.t_in);
+      return true;
+    }
+    default:
+      return true;
+  }
+}
+
 std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
                               const PhotoLibrary* photos, Rng& rng, bool use_photo,
                               std::string* why) {
@@ -559,6 +636,8 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
       const double a = photos->photos[i].view_angle_deg;
       const bool straight_enough = a <= rules.success_max_angle_deg - 2;
       if (success_like && !straight_enough) continue;
+      // A success must be checked as readable, which needs the photo's reference reading.
+      if (success_like && std::isnan(photos->photos[i].needle_angle_deg)) continue;
       // Every scenario but out_of_view ends centred on the dial: the photo must have room.
       const PhotoDial& p = photos->photos[i];
       if (spec.scenario != Scenario::kOutOfView &&
@@ -578,6 +657,7 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
     plan.dial = photo->dial;
     plan.dial.center = {0, 0};
     plan.base_angle_deg = photo->view_angle_deg;
+    plan.photo_needle_deg = photo->needle_angle_deg;
     req.offset0 = photo_camera(*photo, &photo_focal);
     // Orbit about the dial's minor axis, orthogonal to the tilt the photo already has.
     const bool x_minor = photo->dial.rx < photo->dial.ry;
@@ -706,7 +786,9 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
 
   // The scenario itself.
   Rng srng = rng.fork(11);
-  const double ood_target = std::min(0.95, rules.ood_strength + 0.05 + 0.7 * s);
+  // OOD conditions start beyond where an observer tells them from a success's mild nuisances
+  // (and where the reader stops reading; the readability check redraws any exception).
+  const double ood_target = rules.ood_strength + 0.1 + (0.98 - rules.ood_strength - 0.1) * s;
   switch (spec.scenario) {
     case Scenario::kSuccess:
     case Scenario::kWideAngle:
@@ -753,42 +835,29 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
       break;
     }
     case Scenario::kOcclusion: {
-      const bool needle = !plan.photo && srng.chance(0.3);
+      // Something that prevents a reading: over the needle, or over most of the dial.
+      const bool needle = !plan.photo && srng.chance(0.5);
       const double target = needle
-                                ? std::min(0.95, rules.needle_occluded_fraction + 0.08 + 0.42 * s)
-                                : std::min(0.9, rules.occluded_fraction + 0.05 + 0.5 * s);
+                                ? std::min(0.95, rules.needle_occluded_fraction + 0.15 + 0.35 * s)
+                                : std::min(0.9, rules.occluded_fraction + 0.2 + 0.45 * s);
       auto oc = make_occluder(srng, plan, T, target, needle, false);
       if (!oc) return reject("occluder cannot reach its coverage");
       plan.occluders.push_back(*oc);
       break;
     }
-    case Scenario::kShadow: {
-      auto sc = make_shadow(srng, plan, T, ood_target, 0.3);
-      if (!sc) return reject("shadow cannot reach its strength");
-      plan.shadows.push_back(*sc);
-      break;
-    }
-    case Scenario::kGlare:
-      plan.highlights.push_back(make_highlight(srng, plan, T, ood_target, false));
-      break;
-    case Scenario::kBlur: {
-      BlurModel& b = plan.blur;
-      b.kind = srng.chance(0.6) ? BlurModel::kDefocus : BlurModel::kMotion;
-      b.angle = srng.uniform(0, M_PI);
-      b.hunt_amp = b.kind == BlurModel::kMotion ? srng.uniform(0.1, 0.4)
-                                                : (srng.chance(0.4) ? srng.uniform(0.1, 0.3) : 0.0);
-      b.hunt_freq = srng.uniform(0.3, 2.0);
-      b.sigma = ood_target * 0.02 / (1.0 - b.hunt_amp) * 1.02;
-      entry_timing(srng, T, 0.4, &b.t_in, &b.t_ramp);
-      break;
-    }
-    case Scenario::kLowLight: {
-      plan.low_light.level = 1.0 - 0.8 * ood_target;
-      entry_timing(srng, T, 0.4, &plan.low_light.t_in, &plan.low_light.t_ramp);
-      if (plan.low_light.t_ramp > 0)
-        plan.low_light.t_ramp = std::min(srng.uniform(0.05, 2.0), 0.85 * T - plan.low_light.t_in);
-      break;
-    }
+    default:
+      if (!add_condition(srng, &plan, spec.scenario, ood_target, T))
+        return reject("the condition cannot reach its strength");
+  }
+  // Mild conditions that leave the gauge readable are nuisances of success videos (the class
+  // is "an accurate reading is possible", whatever the picture carries).
+  Rng mrng = rng.fork(13);
+  if (spec.scenario == Scenario::kSuccess && mrng.chance(o.nuisance.mild_condition_rate)) {
+    const Scenario kinds[] = {Scenario::kShadow, Scenario::kGlare, Scenario::kBlur,
+                              Scenario::kLowLight};
+    const Scenario kind = kinds[mrng.integer(0, 3)];
+    if (!add_condition(mrng, &plan, kind, mrng.uniform(0.05, o.nuisance.mild_condition_max), T))
+      return reject("the mild condition cannot reach its strength");
   }
 
   // The camera must see the plane (and, for photos, stay inside the photo: a calmer operator,
@@ -1196,6 +1265,7 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
                            const PhotoLibrary* photos, bool pixels) {
   const bool photos_available = photos != nullptr && !photos->photos.empty();
   std::string last_reason = "no feasible draw";
+  int label_redraws = 0;
   for (int attempt = 0; attempt < kMaxAttempts; ++attempt) {
     // An oblique view of a flat photo would skew the photo's own 3-D content: wide_angle is
     // always procedural.
@@ -1240,6 +1310,18 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
       }
       video.frames = render_frames(*plan, scene, options,
                                    mix_seed(spec.seed, 2000 + static_cast<std::uint64_t>(attempt)));
+      const ReadabilityOptions& ro = options.readability;
+      const int first = readability_window_start(static_cast<int>(video.frames.size()),
+                                                 video.onset_frame, options.fps, ro);
+      video.readability = measure_readability(video.frames, video.truth, first, ro);
+      if (ro.enforce && !label_agrees(class_of(spec.scenario), video.readability, ro)) {
+        ++label_redraws;
+        last_reason = "reads " + std::to_string(video.readability.correct) + " of " +
+                      std::to_string(video.readability.frames) + " final frames right";
+        spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, video.scene, last_reason);
+        continue;
+      }
+      video.label_redraws = label_redraws;
     }
     return video;
   }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "experiments/synth/photos.h"
+#include "experiments/synth/readability.h"
 #include "experiments/synth/scenario.h"
 
 namespace wmfc::synth {
@@ -25,6 +26,10 @@ struct NuisanceOptions {
   double minor_occluder_rate = 0.2;      // small object near the dial covering < 6 % of it
   double background_shadow_rate = 0.15;  // a shadow that crosses the scene but not the dial
   bool motion_blur = true;               // blur from camera motion during the exposure
+  // Success videos: this share carries one mild shadow, glare, blur or dimming, of strength up to
+  // mild_condition_max (the scale of FrameTruth::perturbation), still readable.
+  double mild_condition_rate = 0.4;
+  double mild_condition_max = 0.45;
 };
 
 struct RenderOptions {
@@ -34,6 +39,7 @@ struct RenderOptions {
   double wide_angle_max_deg = 75.0;  // the most oblique wide_angle view (severity 1)
   OnsetRules onset;
   NuisanceOptions nuisance;
+  ReadabilityOptions readability;
   int frames() const;
 };
 
@@ -52,13 +58,16 @@ struct RenderedVideo {
   double onset_s = 0.0;
   std::string scene;  // "procedural:<wall>" or the photo's file name
   bool photo = false;
-  int attempts = 1;  // draws needed until the video showed its scenario
+  int attempts = 1;              // draws needed until the video showed its scenario
+  int label_redraws = 0;         // of them, draws whose readability disagreed with the class
+  VideoReadability readability;  // the gauge reader on the last second (when pixels were drawn)
 };
 
 // Deterministic in (spec, options, photos). A draw whose ground truth does not show the
-// scenario (scenario_holds) is redrawn from a derived seed; a photo-backed draw that does not
-// fit its photo falls back to a procedural scene after a few tries. `pixels = false` skips
-// painting and drawing (ground truth only). Throws RuntimeError when no draw works.
+// scenario (scenario_holds), or whose frames read otherwise than its class says
+// (label_agrees, when options.readability.enforce), is redrawn from a derived seed; a photo-backed
+// draw that does not fit its photo falls back to a procedural scene after a few tries. `pixels =
+// false` skips painting and drawing (ground truth only). Throws RuntimeError when no draw works.
 RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
                            const PhotoLibrary* photos, bool pixels = true);
 

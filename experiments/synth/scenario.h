@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/manifest.h"
+#include "reading/dial.h"
 
 namespace wmfc::synth {
 
@@ -39,7 +40,7 @@ struct OnsetRules {
   double occluded_fraction = 0.20;        // occlusion: at least this of the dial covered ...
   double needle_occluded_fraction = 0.5;  // ... or at least this of the needle
   double wide_angle_deg = 45;             // wide_angle: view angle at least this
-  double ood_strength = 0.25;             // OOD: perturbation strength at least this
+  double ood_strength = 0.6;              // OOD: perturbation strength at least this
   double judge_visible = 0.5;             // dial fraction in view needed to judge it at all
 };
 
@@ -56,6 +57,12 @@ struct FrameTruth {
   double dial_radius = 0;               // frame pixels, largest semi-axis of the projected dial
   bool dial_inside = false;             // whole dial inside the frame with the edge margin
   bool at_limit = false;                // the PTZ sits at an end stop
+  // What a gauge reader needs to be checked against (reading/reader.h conventions):
+  reading::Ellipse outline;  // the dial outline's projection, fitted by an ellipse (frame pixels)
+  // True needle direction, rectified image angle in degrees; NaN when unknown (a photo whose
+  // clean image the reader cannot read, so it has no reference).
+  double needle_angle_deg = 0;
+  double scale_sweep_deg = 270;  // the gauge's scale (photos: 270, an assumed typical sweep)
 };
 
 // Does frame truth `f` show a centred, readable, unobstructed gauge?

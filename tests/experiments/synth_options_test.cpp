@@ -195,8 +195,8 @@ TEST(SynthOnset, RulesPickTheFirstFrameThatShowsTheClass) {
   truth[0].view_angle_deg = 60;  // too little of the dial in view to judge
   truth[2].view_angle_deg = 45;
   EXPECT_EQ(onset_frame(truth, Scenario::kWideAngle, rules, size), 2);
-  truth[0].perturbation = 0.3;  // blur is seen anywhere; glare needs the dial in view
-  truth[4].perturbation = 0.25;
+  truth[0].perturbation = 0.65;  // blur is seen anywhere; glare needs the dial in view
+  truth[4].perturbation = 0.6;
   EXPECT_EQ(onset_frame(truth, Scenario::kBlur, rules, size), 0);
   EXPECT_EQ(onset_frame(truth, Scenario::kGlare, rules, size), 4);
 }
@@ -208,7 +208,7 @@ TEST(SynthOnset, ScenarioHoldsOnlyWithExactlyItsProblem) {
   std::string why;
   EXPECT_TRUE(scenario_holds(ok, Scenario::kSuccess, rules, size, &why)) << why;
   auto glare = ok;
-  glare[1].perturbation = 0.3;
+  glare[1].perturbation = 0.65;
   EXPECT_FALSE(scenario_holds(glare, Scenario::kSuccess, rules, size, &why));
   EXPECT_EQ(why, "perturbed");
   EXPECT_TRUE(scenario_holds(glare, Scenario::kGlare, rules, size, &why)) << why;

@@ -10,6 +10,7 @@
 
 #include "core/errors.h"
 #include "experiments/synth/photos.h"
+#include "reading/dial.h"
 #include "tests/experiments/temp_dir.h"
 
 namespace wmfc::synth {
@@ -100,16 +101,16 @@ TEST(SynthPhotos, BadFolderOrCsvNamesTheFileAndTheProblem) {
             d + "/c.csv: lists no photos (synth.photos.circles)");
 }
 
-TEST(SynthPhotos, DetectDialFindsADrawnGauge) {
+TEST(SynthPhotos, FindDialFindsADrawnGauge) {
   const cv::Mat img = gauge_photo({640, 480}, {380, 210}, 110);
-  const auto dial = detect_dial(img);
+  const auto dial = reading::find_dial(img);
   ASSERT_TRUE(dial.has_value());
   EXPECT_NEAR(dial->center.x, 380, 4);
   EXPECT_NEAR(dial->center.y, 210, 4);
   EXPECT_NEAR(dial->major(), 110, 6);
   EXPECT_NEAR(std::min(dial->rx, dial->ry) / dial->major(), 1.0, 0.06);
   const cv::Mat blank(240, 320, CV_8UC3, cv::Scalar(30, 30, 30));
-  EXPECT_FALSE(detect_dial(blank).has_value());
+  EXPECT_FALSE(reading::find_dial(blank).has_value());
 }
 
 TEST(SynthPhotos, ShippedPhotosAreAnnotatedAndLicensed) {

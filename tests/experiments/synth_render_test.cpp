@@ -14,11 +14,13 @@
 #include "experiments/synth/renderer.h"
 #include "experiments/synth/trajectory.h"
 #include "tests/experiments/temp_dir.h"
+#include "tests/experiments/video_spec.h"
 
 namespace wmfc::synth {
 namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
+using testing::video_spec;
 
 RenderOptions micro() {
   RenderOptions o;
@@ -26,15 +28,6 @@ RenderOptions micro() {
   o.fps = 10;
   o.duration_s = 3;
   return o;
-}
-
-VideoSpec spec(Scenario s, std::uint64_t seed, double severity = 0.3) {
-  VideoSpec v;
-  v.id = "t";
-  v.scenario = s;
-  v.seed = seed;
-  v.severity = severity;
-  return v;
 }
 
 double centre_offset(const FrameTruth& f, cv::Size size) {
@@ -100,7 +93,8 @@ TEST(SynthRender, EveryScenarioShowsItsProblemAndNothingElse) {
     const Scenario s = static_cast<Scenario>(i);
     for (std::uint64_t seed : {11u, 12u, 13u}) {
       SCOPED_TRACE(std::string(to_string(s)) + " seed " + std::to_string(seed));
-      const RenderedVideo v = render_video(spec(s, seed, 0.1 * seed - 1.0), o, nullptr, false);
+      const RenderedVideo v =
+          render_video(video_spec(s, seed, 0.1 * seed - 1.0), o, nullptr, false);
       ASSERT_EQ(static_cast<int>(v.truth.size()), o.frames());
       EXPECT_TRUE(v.frames.empty());
       const FrameTruth& last = v.truth.back();
@@ -165,7 +159,7 @@ TEST(SynthRender, OperatorStartsOffTargetAndWide) {
   const RenderOptions o = micro();
   int off = 0, n = 0;
   for (std::uint64_t seed = 20; seed < 30; ++seed) {
-    const RenderedVideo v = render_video(spec(Scenario::kSuccess, seed), o, nullptr, false);
+    const RenderedVideo v = render_video(video_spec(Scenario::kSuccess, seed), o, nullptr, false);
     const FrameTruth& first = v.truth.front();
     const FrameTruth& last = v.truth.back();
     off += (first.visible_fraction < 1.0 || centre_offset(first, o.frame) > 0.15) ? 1 : 0;
@@ -178,19 +172,23 @@ TEST(SynthRender, OperatorStartsOffTargetAndWide) {
 
 TEST(SynthRender, SeverityDrivesTheScenarioStrength) {
   const RenderOptions o = micro();
-  const RenderedVideo subtle = render_video(spec(Scenario::kWideAngle, 5, 0.0), o, nullptr, false);
-  const RenderedVideo severe = render_video(spec(Scenario::kWideAngle, 5, 1.0), o, nullptr, false);
+  const RenderedVideo subtle =
+      render_video(video_spec(Scenario::kWideAngle, 5, 0.0), o, nullptr, false);
+  const RenderedVideo severe =
+      render_video(video_spec(Scenario::kWideAngle, 5, 1.0), o, nullptr, false);
   EXPECT_NEAR(subtle.truth.back().view_angle_deg, o.onset.wide_angle_deg + 2, 0.5);
   EXPECT_NEAR(severe.truth.back().view_angle_deg, o.wide_angle_max_deg, 0.5);
-  const RenderedVideo oov = render_video(spec(Scenario::kOutOfView, 5, 0.0), o, nullptr, false);
-  const RenderedVideo oov1 = render_video(spec(Scenario::kOutOfView, 5, 1.0), o, nullptr, false);
+  const RenderedVideo oov =
+      render_video(video_spec(Scenario::kOutOfView, 5, 0.0), o, nullptr, false);
+  const RenderedVideo oov1 =
+      render_video(video_spec(Scenario::kOutOfView, 5, 1.0), o, nullptr, false);
   EXPECT_GT(oov.truth.back().visible_fraction, oov1.truth.back().visible_fraction + 0.3);
 }
 
 TEST(SynthRender, SameSpecSameFramesAndTruth) {
   const RenderOptions o = micro();
-  const RenderedVideo a = render_video(spec(Scenario::kGlare, 77, 0.5), o, nullptr);
-  const RenderedVideo b = render_video(spec(Scenario::kGlare, 77, 0.5), o, nullptr);
+  const RenderedVideo a = render_video(video_spec(Scenario::kGlare, 77, 0.5), o, nullptr);
+  const RenderedVideo b = render_video(video_spec(Scenario::kGlare, 77, 0.5), o, nullptr);
   ASSERT_EQ(a.frames.size(), b.frames.size());
   for (std::size_t k = 0; k < a.frames.size(); ++k) {
     ASSERT_EQ(a.frames[k].size(), cv::Size(320, 180));
@@ -198,7 +196,7 @@ TEST(SynthRender, SameSpecSameFramesAndTruth) {
   }
   EXPECT_EQ(a.onset_frame, b.onset_frame);
   EXPECT_EQ(a.truth.back().dial_center, b.truth.back().dial_center);
-  const RenderedVideo c = render_video(spec(Scenario::kGlare, 78, 0.5), o, nullptr);
+  const RenderedVideo c = render_video(video_spec(Scenario::kGlare, 78, 0.5), o, nullptr);
   EXPECT_GT(cv::norm(a.frames.back(), c.frames.back(), cv::NORM_L1), 0.0);
 }
 
@@ -207,12 +205,12 @@ TEST(SynthRender, SameSpecSameFramesAndTruth) {
 TEST(SynthRender, OodPerturbationsShowInThePixels) {
   const RenderOptions o = micro();
   const std::uint64_t seed = 31;
-  const RenderedVideo base = render_video(spec(Scenario::kSuccess, seed), o, nullptr);
+  const RenderedVideo base = render_video(video_spec(Scenario::kSuccess, seed), o, nullptr);
   ASSERT_EQ(base.attempts, 1);
   const FrameTruth& f = base.truth.back();
   const cv::Mat& b = base.frames.back();
   auto render = [&](Scenario s) {
-    RenderedVideo v = render_video(spec(s, seed, 0.6), o, nullptr);
+    RenderedVideo v = render_video(video_spec(s, seed, 0.6), o, nullptr);
     EXPECT_EQ(v.attempts, 1) << to_string(s);
     EXPECT_EQ(v.truth.back().dial_center, f.dial_center) << to_string(s);  // same trajectory
     return v;
@@ -255,14 +253,18 @@ TEST(SynthRender, PhotoBackedSceneCropsAroundTheAnnotatedDial) {
   const cv::Point centre(430, 400);
   const int radius = 90;
   cv::circle(photo, centre, radius, cv::Scalar(235, 235, 235), cv::FILLED, cv::LINE_AA);
+  // A needle, so that the reader has a reference reading and the photo can back a success.
+  cv::line(photo, centre, centre + cv::Point(55, -32), cv::Scalar(20, 20, 20), 5, cv::LINE_AA);
   cv::imwrite((dir.path / "g.png").string(), photo);
   std::ofstream(dir.path / "dials.csv") << "file,cx,cy,r\ng.png,430,400,90\n";
   const PhotoLibrary lib = load_photo_library(dir.path, dir.path / "dials.csv");
+  ASSERT_NEAR(lib.photos.front().needle_angle_deg, 360 - std::atan2(32, 55) * 180 / M_PI, 2.0);
   RenderOptions o = micro();
   o.nuisance.minor_occluder_rate = 0;
   o.nuisance.background_shadow_rate = 0;
+  o.nuisance.mild_condition_rate = 0;
   for (std::uint64_t seed : {3u, 4u}) {
-    VideoSpec s = spec(Scenario::kSuccess, seed);
+    VideoSpec s = video_spec(Scenario::kSuccess, seed);
     s.photo_backed = true;
     const RenderedVideo v = render_video(s, o, &lib);
     ASSERT_TRUE(v.photo);
