@@ -13,6 +13,7 @@
 
 #include "cli/commands.h"
 #include "cli/frame_source.h"
+#include "cli/live.h"
 #include "core/errors.h"
 #include "core/text.h"
 #include "reading/reader.h"
@@ -75,29 +76,6 @@ bool is_image_file(const fs::path& p) {
           ext == ".tiff" || ext == ".webp");
 }
 
-nlohmann::json reading_json(std::int64_t frame, const reading::GaugeReading& r, bool has_dial) {
-  nlohmann::json j = {{"frame", frame},
-                      {"readable", r.readable},
-                      {"reason", reading::to_string(r.refusal)},
-                      {"angle_deg", nlohmann::json()},
-                      {"value", r.value ? nlohmann::json(*r.value) : nlohmann::json()},
-                      {"confidence", std::round(r.confidence * 1000) / 1000},
-                      {"contrast", std::round(r.contrast * 10) / 10},
-                      {"snr", std::round(r.snr * 10) / 10}};
-  if (r.refusal == reading::Refusal::kNone || r.refusal == reading::Refusal::kNoNeedle ||
-      r.refusal == reading::Refusal::kOffScale)
-    j["angle_deg"] = std::round(r.angle_deg * 100) / 100;
-  if (has_dial) {
-    j["dial"] = {{"cx", std::round(r.dial.center.x * 10) / 10},
-                 {"cy", std::round(r.dial.center.y * 10) / 10},
-                 {"rx", std::round(r.dial.rx * 10) / 10},
-                 {"ry", std::round(r.dial.ry * 10) / 10},
-                 {"angle_deg", std::round(r.dial.angle * 1800 / M_PI) / 10}};
-    j["view_angle_deg"] = std::round(r.view_angle_deg * 10) / 10;
-  }
-  return j;
-}
-
 void run_read(const ReadArgs& a) {
   std::optional<reading::Ellipse> dial;
   if (!a.dial.empty()) dial = parse_dial(a.dial);
@@ -106,9 +84,9 @@ void run_read(const ReadArgs& a) {
   if (a.last < 0) throw UsageError("--last: must be >= 0, got " + std::to_string(a.last));
 
   auto emit = [&](std::int64_t index, const cv::Mat& frame) {
-    const reading::GaugeReading r = reading::read_gauge(frame, dial, a.reader, scale);
-    const bool has_dial = r.refusal != reading::Refusal::kNoDial;
-    std::printf("%s\n", reading_json(index, r, has_dial).dump().c_str());
+    nlohmann::json line = {{"frame", index}};
+    line.update(gauge_reading_json(reading::read_gauge(frame, dial, a.reader, scale)));
+    std::printf("%s\n", line.dump().c_str());
     std::fflush(stdout);
   };
 

@@ -112,28 +112,33 @@ nlohmann::json pair_json(const LiveUpdate& u) {
           {"action", action_json(u.action)}};
 }
 
-nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames) {
+nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames, const cv::Mat& last_frame) {
   const VideoDecision& d = u.decision;
-  return {{"event", "final"},
-          {"metric", d.metric},
-          {"quantile", d.quantile},
-          {"decision", u.state},
-          {"action", action_json(u.action)},
-          {"undecided", d.undecided},
-          {"decision_at_detection", to_string(d.at_detection)},
-          {"frames", frames},
-          {"pairs", d.pairs},
-          {"max_success", d.score_success},
-          {"max_failure", d.score_failure},
-          {"eta_success", threshold_json(d.eta_success)},
-          {"eta_failure", threshold_json(d.eta_failure)},
-          {"p_success", d.p_success},
-          {"p_failure", d.p_failure},
-          {"n_success", d.n_success},
-          {"n_failure", d.n_failure},
-          {"detection", firing_json(d.detection)},
-          {"success_fired", firing_json(d.success)},
-          {"failure_fired", firing_json(d.failure)}};
+  nlohmann::json j = {{"event", "final"},
+                      {"metric", d.metric},
+                      {"quantile", d.quantile},
+                      {"decision", u.state},
+                      {"action", action_json(u.action)},
+                      {"undecided", d.undecided},
+                      {"decision_at_detection", to_string(d.at_detection)},
+                      {"frames", frames},
+                      {"pairs", d.pairs},
+                      {"max_success", d.score_success},
+                      {"max_failure", d.score_failure},
+                      {"eta_success", threshold_json(d.eta_success)},
+                      {"eta_failure", threshold_json(d.eta_failure)},
+                      {"p_success", d.p_success},
+                      {"p_failure", d.p_failure},
+                      {"n_success", d.n_success},
+                      {"n_failure", d.n_failure},
+                      {"detection", firing_json(d.detection)},
+                      {"success_fired", firing_json(d.success)},
+                      {"failure_fired", firing_json(d.failure)}};
+  // The robot's job is the reading: a success reports it.
+  j["reading"] = u.state == "success" && !last_frame.empty()
+                     ? gauge_reading_json(reading::read_gauge(last_frame, std::nullopt))
+                     : nlohmann::json();
+  return j;
 }
 
 double LatencyStats::percentile(double q) const {
@@ -168,6 +173,30 @@ std::int64_t peak_resident_bytes() {
   return 0;
 }
 
+nlohmann::json gauge_reading_json(const reading::GaugeReading& r) {
+  auto rounded = [](double v, double unit) { return std::round(v / unit) * unit; };
+  nlohmann::json j = {{"readable", r.readable},
+                      {"reason", reading::to_string(r.refusal)},
+                      {"angle_deg", nlohmann::json()},
+                      {"value", r.value ? nlohmann::json(*r.value) : nlohmann::json()},
+                      {"confidence", rounded(r.confidence, 0.001)},
+                      {"contrast", rounded(r.contrast, 0.1)},
+                      {"snr", rounded(r.snr, 0.1)}};
+  // An angle exists once the needle was looked for (read, or refused on its evidence).
+  if (r.refusal == reading::Refusal::kNone || r.refusal == reading::Refusal::kNoNeedle ||
+      r.refusal == reading::Refusal::kOffScale)
+    j["angle_deg"] = rounded(r.angle_deg, 0.01);
+  if (r.refusal != reading::Refusal::kNoDial) {
+    j["dial"] = {{"cx", rounded(r.dial.center.x, 0.1)},
+                 {"cy", rounded(r.dial.center.y, 0.1)},
+                 {"rx", rounded(r.dial.rx, 0.1)},
+                 {"ry", rounded(r.dial.ry, 0.1)},
+                 {"angle_deg", rounded(r.dial.angle * 180.0 / M_PI, 0.1)}};
+    j["view_angle_deg"] = rounded(r.view_angle_deg, 0.1);
+  }
+  return j;
+}
+
 MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out) {
   const double fps = options.fps > 0 ? options.fps : source.fps();
@@ -179,10 +208,12 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
       options.trim_frames >= 0 ? options.trim_frames : detector.trim_frames);
   MonitorSummary s;
   std::chrono::steady_clock::time_point first;
+  cv::Mat last;  // a success reports the gauge reading of the last frame
   while (!stop_signal_received() && (max_frames == 0 || s.frames < max_frames)) {
     const std::optional<cv::Mat> frame = source.next();
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
+    last = *frame;
     if (s.frames++ == 0) first = arrival;
     const std::optional<LiveUpdate> update = classifier->push(*frame);
     if (!update) continue;
@@ -200,7 +231,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
         "{}: the stream ended after {} frames; a decision needs two kept frames (data.skip = {})",
         source.name(), s.frames, detector.skip));
   }
-  s.final = final_json(classifier->finish(), s.frames);
+  s.final = final_json(classifier->finish(), s.frames, last);
   write_line(out, s.final);
   s.seconds = milliseconds_since(first) / 1e3;
   return s;

@@ -18,6 +18,7 @@
 #include "cli/frame_source.h"
 #include "eval/decision.h"
 #include "eval/live.h"
+#include "reading/reader.h"
 
 namespace wmfc::cli {
 
@@ -58,8 +59,13 @@ LiveDetector load_live_detector(const DetectorArgs& args);
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair").
 nlohmann::json pair_json(const LiveUpdate& update);
 // The decision over the whole stream (monitor's last line, serve's /classify response;
-// "event": "final"). `frames`: source frames read.
-nlohmann::json final_json(const LiveUpdate& update, std::int64_t frames);
+// "event": "final"). `frames`: source frames read. A success carries the gauge reading of
+// `last_frame` ("reading"; the reader finds the dial itself), anything else "reading": null.
+nlohmann::json final_json(const LiveUpdate& update, std::int64_t frames, const cv::Mat& last_frame);
+
+// A gauge reading (docs/reader.md) as JSON: readable, reason, angle_deg, value, confidence,
+// contrast, snr, and the dial used (when one was found).
+nlohmann::json gauge_reading_json(const reading::GaugeReading& r);
 
 // Latencies in milliseconds; nearest-rank percentiles. Not thread-safe.
 class LatencyStats {

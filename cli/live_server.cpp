@@ -189,7 +189,7 @@ struct LiveServer::Impl {
       classifier->push(frame);
       ++used;
     }
-    return final_json(classifier->finish(), used);
+    return final_json(classifier->finish(), used, frames[static_cast<std::size_t>(used - 1)]);
   }
 
   void handle_classify(const httplib::Request& req, httplib::Response& res) {

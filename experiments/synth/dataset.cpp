@@ -340,10 +340,12 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
 }
 
 std::string readability_table(const std::vector<std::string>& scenarios,
-                              const std::map<std::string, ScenarioReadability>& by_scenario) {
+                              const std::map<std::string, ScenarioReadability>& by_scenario,
+                              bool with_redraws) {
   std::string out =
-      "| scenario | videos | readable at the end | last frame read right | median angle error "
-      "| label redraws |\n|---|---:|---:|---:|---:|---:|\n";
+      "| scenario | videos | readable at the end | last frame read right | median angle error |";
+  out += with_redraws ? " label redraws |\n|---|---:|---:|---:|---:|---:|\n"
+                      : "\n|---|---:|---:|---:|---:|\n";
   char line[256];
   for (const auto& name : scenarios) {
     const auto it = by_scenario.find(name);
@@ -358,10 +360,10 @@ std::string readability_table(const std::vector<std::string>& scenarios,
       median = m;
     }
     const double n = std::max(1, r.videos);
-    std::snprintf(line, sizeof(line), "| %s | %d | %.0f %% | %.0f %% | %s | %d |\n", name.c_str(),
-                  r.videos, 100.0 * r.readable / n, 100.0 * r.last_correct / n, median.c_str(),
-                  r.label_redraws);
+    std::snprintf(line, sizeof(line), "| %s | %d | %.0f %% | %.0f %% | %s |", name.c_str(),
+                  r.videos, 100.0 * r.readable / n, 100.0 * r.last_correct / n, median.c_str());
     out += line;
+    out += with_redraws ? " " + std::to_string(r.label_redraws) + " |\n" : "\n";
   }
   return out;
 }

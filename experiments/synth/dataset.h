@@ -55,9 +55,11 @@ struct DatasetSummary {
 };
 
 // The per-scenario readability table (Markdown): videos, share readable at the end, share of
-// last frames read right, median angle error, label redraws.
+// last frames read right, median angle error, and (with_redraws, for a data set just drawn)
+// label redraws.
 std::string readability_table(const std::vector<std::string>& scenarios,
-                              const std::map<std::string, ScenarioReadability>& by_scenario);
+                              const std::map<std::string, ScenarioReadability>& by_scenario,
+                              bool with_redraws = true);
 
 // Renders the data set into `out` with `threads` workers (0 = all cores). Bad photos or CSV
 // are reported before anything is written; `out` must not exist, be empty, or hold an earlier

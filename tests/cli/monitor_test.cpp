@@ -114,6 +114,11 @@ TEST_F(Monitor, VideoFileReachesTheOfflineDecisionAtTheSameFrame) {
   EXPECT_EQ(final.at("undecided"), expected.undecided);
   EXPECT_EQ(final.at("frames"), 12);
   EXPECT_EQ(final.at("pairs"), 11);
+  // A success reports the gauge reading of the last frame; nothing else does.
+  EXPECT_EQ(final.at("reading").is_null(), final.at("decision") != "success");
+  if (!final.at("reading").is_null()) {
+    EXPECT_TRUE(final.at("reading").contains("readable"));
+  }
   EXPECT_DOUBLE_EQ(final.at("eta_success").get<double>(), expected.eta_success.eta);
   EXPECT_DOUBLE_EQ(final.at("p_success").get<double>(), expected.p_success);
   // The latency summary on stderr.

@@ -100,7 +100,7 @@ TEST(SynthPlan, PaperScaleHasThePapersSplit) {
 
 TEST(SynthPlan, QuickHasEveryClassInEverySplitAndOodOnlyInTest) {
   const auto plan = plan_dataset(options_from("synth: {scale: quick}\n"));
-  EXPECT_EQ(plan.size(), 39u);
+  EXPECT_EQ(plan.size(), 59u);
   int counts[4][3] = {};
   for (const auto& v : plan)
     ++counts[static_cast<int>(v.split)][static_cast<int>(v.video_class)];
