@@ -54,10 +54,32 @@ class Reader {
   fs::path file_;
 };
 
+json order_statistic_json(const ConformalThreshold& t) {
+  return {{"k", t.rank}, {"eta", t.infinite() ? json(nullptr) : json(t.eta)}};
+}
+
+// {"quantile": q, "empirical": {"k", "eta"}, "conformal": {"k", "eta"}}: both rules, whichever
+// the band decides with (its "method").
 json threshold_json(const MetricBand& band, double q) {
-  const ConformalThreshold t = band.threshold(q);
-  json eta = t.infinite() ? json(nullptr) : json(t.eta);
-  return {{"quantile", q}, {"k", t.rank}, {"eta", eta}};
+  json out = {{"quantile", q}};
+  for (QuantileMethod rule : {QuantileMethod::kEmpirical, QuantileMethod::kConformal})
+    out[to_string(rule)] = order_statistic_json(band.threshold(q, rule));
+  return out;
+}
+
+// Thresholds are recomputed from the scores; a stored one must agree (hand edits show).
+void check_stored_threshold(const Reader& r, const json& entry, const MetricBand& band, double q,
+                            QuantileMethod rule, const std::string& path) {
+  const std::int64_t k = threshold_rank(band.n(), q, rule);
+  const json& eta = r.at(entry, "eta", path);
+  const bool agrees =
+      k > band.n()
+          ? eta.is_null()
+          : eta.is_number() && eta.get<double>() == band.scores[static_cast<std::size_t>(k - 1)];
+  if (!agrees || r.get<std::int64_t>(entry, "k", path) != k) {
+    r.fail(path, std::string(to_string(rule)) + " threshold at q=" + fmt::format("{}", q) +
+                     " is not the order statistic s_(k) of the stored scores");
+  }
 }
 
 json band_json(const MetricBand& band, const std::vector<double>& quantiles,
@@ -75,7 +97,7 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
 }
 
 MetricBand band_from_json(const Reader& r, const json& node, const std::string& metric,
-                          const std::string& path) {
+                          const std::string& path, int version) {
   MetricBand band;
   band.metric = metric;
   const auto method = parse_quantile_method(r.get<std::string>(node, "method", path));
@@ -94,19 +116,15 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
   if (!band.videos.empty() && band.videos.size() != band.scores.size()) {
     r.fail(path + ".videos", "must list one video per score");
   }
-  // Thresholds are recomputed from the scores; the stored ones must agree (hand edits show).
+  const std::string at = path + ".thresholds";
   for (const json& t : r.at(node, "thresholds", path)) {
-    const auto q = r.get<double>(t, "quantile", path + ".thresholds");
-    const std::int64_t k = threshold_rank(band.n(), q, band.method);
-    const json& eta = r.at(t, "eta", path + ".thresholds");
-    const bool agrees =
-        k > band.n()
-            ? eta.is_null()
-            : eta.is_number() && eta.get<double>() == band.scores[static_cast<std::size_t>(k - 1)];
-    if (!agrees || r.get<std::int64_t>(t, "k", path + ".thresholds") != k) {
-      r.fail(path + ".thresholds", "threshold at q=" + fmt::format("{}", q) +
-                                       " is not the order statistic s_(k) of the stored scores");
+    const auto q = r.get<double>(t, "quantile", at);
+    if (version == 1) {  // one rule, the band's method, in the entry itself
+      check_stored_threshold(r, t, band, q, band.method, at);
+      continue;
     }
+    for (QuantileMethod rule : {QuantileMethod::kEmpirical, QuantileMethod::kConformal})
+      check_stored_threshold(r, r.at(t, to_string(rule), at), band, q, rule, at);
   }
   return band;
 }
@@ -119,7 +137,11 @@ std::string stats_file_name(const fs::path& bands_file, const std::string& model
 }  // namespace
 
 ConformalThreshold MetricBand::threshold(double q) const {
-  return conformal_threshold(scores, q, method, metric);
+  return threshold(q, method);
+}
+
+ConformalThreshold MetricBand::threshold(double q, QuantileMethod rule) const {
+  return conformal_threshold(scores, q, rule, metric);
 }
 
 double MetricBand::p_value(double score) const {
@@ -227,7 +249,8 @@ Bands read_bands(const fs::path& file) {
   if (!doc.is_object() || doc.value("kind", std::string()) != kBandsKind) {
     throw DataError(file.string() + ": not a wmfc bands file (kind is not '" + kBandsKind + "')");
   }
-  check_format_version(file, "bands", r.get<int>(doc, "format_version", ""), kBandsFormatVersion);
+  const int version = r.get<int>(doc, "format_version", "");
+  check_format_version(file, "bands", version, kBandsFormatVersion);
   Bands bands;
   bands.file = file;
   bands.quantiles = r.get<std::vector<double>>(doc, "quantiles", "");
@@ -246,7 +269,7 @@ Bands read_bands(const fs::path& file) {
     m.calibration = r.get<std::string>(node, "calibration", path);
     m.stats_split = r.get<std::string>(node, "stats_split", path);
     for (const auto& [metric, band] : r.at(node, "metrics", path).items()) {
-      m.metrics[metric] = band_from_json(r, band, metric, path + ".metrics." + metric);
+      m.metrics[metric] = band_from_json(r, band, metric, path + ".metrics." + metric, version);
     }
     for (const auto& [name, entry] : r.at(node, "statistics", path).items()) {
       const std::string at = path + ".statistics." + name;

@@ -1,6 +1,10 @@
 // The bands artifact `bands.json` (DESIGN §6): per model (success | failure) × metric the sorted
-// calibration trajectory scores, the conformal thresholds at the configured quantiles, the latent
+// calibration trajectory scores, the thresholds at the configured quantiles under both rules (the
+// band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
+//
+// Format version 2 lists both rules per quantile; version 1 (one rule, the band's `method`) still
+// reads.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
@@ -20,18 +24,21 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 1;
+constexpr int kBandsFormatVersion = 2;
 
 // One model's calibration band for one metric.
 struct MetricBand {
   std::string metric;  // score key, e.g. "latent_pred_error"
-  QuantileMethod method = QuantileMethod::kConformal;
+  // Rule of the decision thresholds (accuracy and detection-time tables, monitor, serve).
+  QuantileMethod method = QuantileMethod::kEmpirical;
   std::vector<double> scores;       // per-trajectory scores, ascending, finite
   std::vector<std::string> videos;  // calibration video ids, parallel to `scores`
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
-  // η at level q with this band's method (+inf and a warning when the conformal rank exceeds n).
+  // η at level q with this band's decision rule (+inf when the conformal rank exceeds n).
   ConformalThreshold threshold(double q) const;
+  // η at level q under `rule`, whatever the band's method (the coverage table: kConformal).
+  ConformalThreshold threshold(double q, QuantileMethod rule) const;
   double p_value(double score) const;  // conformal p-value, conformal.h
 };
 

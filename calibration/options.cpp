@@ -28,7 +28,7 @@ CalibrationOptions calibration_options_from(const Section& s) {
   o.quantiles = checked_quantiles(s.numbers("quantiles", o.quantiles),
                                   [&](const std::string& m) { s.fail("quantiles", m); });
   o.quantile_method =
-      *parse_quantile_method(s.choice("quantile_method", "conformal", {"conformal", "empirical"}));
+      *parse_quantile_method(s.choice("quantile_method", "empirical", {"empirical", "conformal"}));
   o.stats_split = *parse_split(s.choice("stats_split", "train", {"train", "calib"}));
 
   const std::string dims = s.text("pca_dims", "64");

@@ -2,7 +2,10 @@
 //
 //   calibration:
 //     quantiles: [0.90, 0.95, 1.00]   # levels q = 1 - alpha whose thresholds bands.json stores
-//     quantile_method: conformal      # conformal: ceil((n+1)q)-th score | empirical: ceil(nq)-th
+//     quantile_method: empirical      # rule of the detectors' thresholds (accuracy and detection-
+//                                     # time tables, monitor, serve): empirical = the ceil(nq)-th
+//                                     # score, the paper's rule | conformal = the ceil((n+1)q)-th;
+//                                     # the coverage table always uses the conformal one
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace for mahalanobis; full = no PCA (small dims)
 //     pca_solver: auto                # auto | exact | randomized
@@ -29,7 +32,7 @@ namespace wmfc {
 
 struct CalibrationOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
-  QuantileMethod quantile_method = QuantileMethod::kConformal;
+  QuantileMethod quantile_method = QuantileMethod::kEmpirical;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

@@ -70,12 +70,15 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
   }
 }
 
-std::string thresholds_table(const Bands& bands) {
+// Per metric and model: n and, per quantile, η under the band's decision rule and, when that is
+// not the conformal rule, the conformal η (the coverage table's) beside it.
+std::string thresholds_table(const Bands& bands, QuantileMethod method) {
+  const bool both = method != QuantileMethod::kConformal;
   std::string out = "| Metric | Model | n |";
   std::string rule = "|---|---|---:|";
   for (double q : bands.quantiles) {
-    out += fmt::format(" η@{:.2f} |", q);
-    rule += "---:|";
+    out += fmt::format(" η@{:.2f} |", q) + (both ? fmt::format(" CP η@{:.2f} |", q) : "");
+    rule += both ? "---:|---:|" : "---:|";
   }
   out += "\n" + rule + "\n";
   std::vector<std::string> metrics;
@@ -87,12 +90,16 @@ std::string thresholds_table(const Bands& bands) {
     for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
       const MetricBand& band = bands.band(c, metric);
       out += fmt::format("| {} | {} | {} |", metric_label(metric), to_string(c), band.n());
-      for (double q : bands.quantiles)
+      for (double q : bands.quantiles) {
         out += fmt::format(" {:.6g} |", band.threshold(q).eta);
+        if (both)
+          out += fmt::format(" {:.6g} |", band.threshold(q, QuantileMethod::kConformal).eta);
+      }
       out += "\n";
     }
   }
-  return out;
+  return out + fmt::format("η: {} rule (the detectors'){}\n", to_string(method),
+                           both ? "; CP η: the finite-sample conformal rule (coverage table)" : "");
 }
 
 }  // namespace
@@ -154,7 +161,7 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
         write_bands(bands, e.calibration.bands);
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        std::printf("%s", thresholds_table(bands).c_str());
+        std::printf("%s", thresholds_table(bands, c.quantile_method).c_str());
         std::printf("wrote %s (%.1f s)\n", e.calibration.bands.string().c_str(), seconds);
       });
   add_experiment_options(command, config_path, overrides);

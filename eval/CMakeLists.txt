@@ -1,5 +1,6 @@
 wmfc_library(wmfc_eval
   SOURCES
-    csv.cpp decision.cpp live.cpp options.cpp report.cpp tables.cpp
+    csv.cpp decision.cpp live.cpp options.cpp report.cpp result_files.cpp summary.cpp tables.cpp
+    text_table.cpp
   PUBLIC_DEPS
     wmfc_core wmfc_calibration)

@@ -71,10 +71,10 @@ DecisionFunction::DecisionFunction(MetricBand success, MetricBand failure, doubl
                        " bands use different quantile methods (" + to_string(success_.method) +
                        ", " + to_string(failure_.method) + ")");
   }
-  eta_success_ = conformal_threshold(success_.scores, quantile_, success_.method,
-                                     "success/" + success_.metric);
-  eta_failure_ = conformal_threshold(failure_.scores, quantile_, failure_.method,
-                                     "failure/" + failure_.metric);
+  eta_success_ = success_.threshold(quantile_);
+  eta_failure_ = failure_.threshold(quantile_);
+  conformal_success_ = success_.threshold(quantile_, QuantileMethod::kConformal);
+  conformal_failure_ = failure_.threshold(quantile_, QuantileMethod::kConformal);
 }
 
 VideoDecision DecisionFunction::decide(const std::vector<double>& pair_scores_success,
@@ -105,6 +105,8 @@ RunningDecision::RunningDecision(const DecisionFunction& function, const PairTim
   d_.method = function.success_band().method;
   d_.eta_success = function.eta_success();
   d_.eta_failure = function.eta_failure();
+  d_.conformal_success = function.conformal_success();
+  d_.conformal_failure = function.conformal_failure();
   d_.n_success = function.success_band().n();
   d_.n_failure = function.failure_band().n();
   d_.success.seconds = d_.failure.seconds = d_.detection.seconds = never;

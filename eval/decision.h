@@ -1,6 +1,8 @@
 // The hybrid decision (DESIGN §4 "Decision", paper Eq. 1–3): two conformal detectors
 //   D_s = ℓ_s > η_s (success model, success calibration band)
 //   D_f = ℓ_f > η_f (failure model, failure calibration band)
+// with η under the bands' decision rule (default the paper's empirical quantile, conformal.h);
+// the finite-sample conformal η is carried beside it for the coverage table.
 // on the running maximum of each model's per-pair scores, combined as
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
@@ -57,9 +59,12 @@ struct Firing {
 struct VideoDecision {
   std::string metric;
   double quantile = 0.0;
-  QuantileMethod method = QuantileMethod::kConformal;
+  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
   std::int64_t pairs = 0;
-  ConformalThreshold eta_success, eta_failure;
+  ConformalThreshold eta_success, eta_failure;  // the detectors' thresholds (rule `method`)
+  // The conformal-rule thresholds ⌈(n+1)q⌉ at the same level, for the coverage table; equal to
+  // eta_* when method is kConformal.
+  ConformalThreshold conformal_success, conformal_failure;
   std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
   double score_success = 0, score_failure = 0;  // trajectory scores ℓ_s, ℓ_f (max over pairs)
   double p_success = 0, p_failure = 0;          // conformal p-values of ℓ_s, ℓ_f
@@ -88,6 +93,8 @@ class DecisionFunction {
 
   const ConformalThreshold& eta_success() const { return eta_success_; }
   const ConformalThreshold& eta_failure() const { return eta_failure_; }
+  const ConformalThreshold& conformal_success() const { return conformal_success_; }
+  const ConformalThreshold& conformal_failure() const { return conformal_failure_; }
   double quantile() const { return quantile_; }
   const std::string& metric() const { return success_.metric; }
   const MetricBand& success_band() const { return success_; }
@@ -99,6 +106,8 @@ class DecisionFunction {
   double quantile_;
   ConformalThreshold eta_success_;
   ConformalThreshold eta_failure_;
+  ConformalThreshold conformal_success_;
+  ConformalThreshold conformal_failure_;
 };
 
 // The same decision, one frame pair at a time (live monitoring): after pushing the pairs of a

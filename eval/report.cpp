@@ -11,134 +11,53 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "eval/csv.h"
+#include "eval/summary.h"
 
 namespace wmfc {
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;  // keys in the order written
+using text::bold;
+using text::dash;
+using text::format;
+using text::latex_escape;
+using text::latex_tabular;
+using text::markdown;
+using text::percent_label;
+using text::quantile_text;
+using text::TextTable;
 
 namespace {
 
-// ---- per_video.csv -------------------------------------------------------------------------
-
-const std::vector<std::string> kPerVideoColumns = {"id",
-                                                   "class",
-                                                   "scenario",
-                                                   "fps",
-                                                   "onset_s",
-                                                   "metric",
-                                                   "quantile",
-                                                   "method",
-                                                   "pairs",
-                                                   "n_success",
-                                                   "n_failure",
-                                                   "eta_success",
-                                                   "eta_failure",
-                                                   "score_success",
-                                                   "score_failure",
-                                                   "p_success",
-                                                   "p_failure",
-                                                   "t_success_s",
-                                                   "t_failure_s",
-                                                   "k_hat_s",
-                                                   "k_hat_frame",
-                                                   "decision_at_detection",
-                                                   "decision_at_end",
-                                                   "undecided"};
-
-VideoClass class_field(const CsvDocument& doc, std::size_t row, std::size_t col) {
-  const auto c = parse_video_class(doc.rows[row][col]);
-  if (!c) doc.fail(row, col, "expected success|failure|ood, got '" + doc.rows[row][col] + "'");
-  return *c;
-}
-
-// ---- number formatting for tables ------------------------------------------------------------
-
-std::string format(const char* pattern, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), pattern, value);
-  return buffer;
-}
-
-// 0.9 → "90", 0.975 → "97.5"
-std::string percent_label(double q) {
-  return format("%.4g", 100.0 * q);
-}
-std::string quantile_text(double q) {
-  return format("%.2f", q);
-}
-
-std::string dash(TableFormat f) {
-  return f == TableFormat::kLatex ? "--" : "–";
-}
-
-std::string bold(const std::string& text, TableFormat f) {
-  return f == TableFormat::kLatex ? "\\textbf{" + text + "}" : "**" + text + "**";
-}
-
-std::string latex_escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    if (c == '%' || c == '&' || c == '_' || c == '#' || c == '$') out += '\\';
-    out += c;
+// The threshold rule a table uses, for its caption (DESIGN §4 "Thresholds").
+std::string rule_text(QuantileMethod method, TableFormat f) {
+  const bool latex = f == TableFormat::kLatex;
+  if (method == QuantileMethod::kEmpirical) {
+    return latex ? "$\\eta$ is the $\\lceil nq \\rceil$-th smallest of the $n$ calibration "
+                   "scores (empirical quantile, the paper's rule; $q = 1$ gives the maximum)"
+                 : "η is the ⌈n·q⌉-th smallest of the n calibration scores (empirical quantile, "
+                   "the paper's rule; q = 1 gives the maximum)";
   }
-  return out;
+  return latex ? "$\\eta$ is the $\\lceil (n+1)q \\rceil$-th smallest of the $n$ calibration "
+                 "scores (finite-sample conformal; $+\\infty$ when that rank exceeds $n$)"
+               : "η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample "
+                 "conformal; +∞ when that rank exceeds n)";
+}
+
+// Markdown: the line under a table's heading; LaTeX: a sentence for the caption.
+std::string rule_line(QuantileMethod method, TableFormat f) {
+  return f == TableFormat::kLatex ? " Thresholds: " + rule_text(method, f) + "."
+                                  : "thresholds: " + rule_text(method, f) + "\n\n";
+}
+
+// The `rule` and `rule_text` fields of a table's JSON document.
+void add_rule_json(json& doc, QuantileMethod method) {
+  doc["rule"] = to_string(method);
+  doc["rule_text"] = rule_text(method, TableFormat::kJson);
 }
 
 std::string readout_text(ClassReadout r) {
   return r == ClassReadout::kAtDetection ? "class read at the detection time k̂"
                                          : "class read on the whole trajectory";
-}
-
-// ---- a rendered table: header + cells, turned into Markdown or a LaTeX tabular -------------
-
-struct TextTable {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-};
-
-std::string markdown(const TextTable& t) {
-  std::vector<std::size_t> width(t.header.size(), 3);
-  // Display width in code points (labels and cells hold a few multi-byte signs such as ±).
-  auto length = [](const std::string& s) {
-    return static_cast<std::size_t>(
-        std::count_if(s.begin(), s.end(), [](char c) { return (c & 0xC0) != 0x80; }));
-  };
-  for (std::size_t i = 0; i < t.header.size(); ++i)
-    width[i] = std::max(width[i], length(t.header[i]));
-  for (const auto& row : t.rows) {
-    for (std::size_t i = 0; i < row.size(); ++i)
-      width[i] = std::max(width[i], length(row[i]));
-  }
-  auto line = [&](const std::vector<std::string>& cells) {
-    std::string out = "|";
-    for (std::size_t i = 0; i < cells.size(); ++i) {
-      out += " " + cells[i] + std::string(width[i] - length(cells[i]), ' ') + " |";
-    }
-    return out + "\n";
-  };
-  std::string out = line(t.header) + "|";
-  for (std::size_t i = 0; i < width.size(); ++i) {  // first column left-, numbers right-aligned
-    out += i == 0 ? " " + std::string(width[i], '-') + " |"
-                  : " " + std::string(width[i] - 1, '-') + ": |";
-  }
-  out += "\n";
-  for (const auto& row : t.rows)
-    out += line(row);
-  return out;
-}
-
-std::string latex_tabular(const TextTable& t) {
-  std::string out = "\\begin{tabular}{@{}l" + std::string(t.header.size() - 1, 'c') + "@{}}\n";
-  auto line = [](const std::vector<std::string>& cells) {
-    std::string s;
-    for (std::size_t i = 0; i < cells.size(); ++i)
-      s += (i ? " & " : "") + cells[i];
-    return s + " \\\\\n";
-  };
-  out += "\\toprule\n" + line(t.header) + "\\midrule\n";
-  for (const auto& row : t.rows)
-    out += line(row);
-  return out + "\\bottomrule\n\\end{tabular}\n";
 }
 
 std::string label_of(const std::string& metric, TableFormat f) {
@@ -196,7 +115,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
     case TableFormat::kMarkdown:
       for (const auto& table : report.accuracy) {
         out += "### Accuracy (%) at q = " + quantile_text(table.quantile) + "\n\n" +
-               markdown(accuracy_text(table, f)) + "\n";
+               rule_line(report.method, f) + markdown(accuracy_text(table, f)) + "\n";
       }
       return out;
     case TableFormat::kLatex:
@@ -208,7 +127,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
           latex_escape(videos_text(report)) + "; " +
           (report.readout == ClassReadout::kAtDetection ? "class read at the detection time"
                                                         : "class read on the whole trajectory") +
-          ").}\n";
+          ")." + rule_line(report.method, f) + "}\n";
       for (std::size_t i = 0; i < report.accuracy.size(); ++i) {
         const auto& table = report.accuracy[i];
         if (i > 0) out += "\n\\vspace{0.35em}\n\n";
@@ -226,6 +145,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
       }
       header.push_back("undecided");
       header.push_back("videos");
+      header.push_back("rule");
       out += csv_row(header);
       for (const auto& table : report.accuracy) {
         for (const auto& row : table.rows) {
@@ -237,6 +157,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
           }
           cells.push_back(csv_integer(row.undecided));
           cells.push_back(csv_integer(row.videos));
+          cells.push_back(to_string(report.method));
           out += csv_row(cells);
         }
       }
@@ -259,16 +180,16 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
         }
         tables.push_back({{"quantile", table.quantile}, {"rows", rows}});
       }
-      return json{{"format_version", kTablesFormatVersion},
+      json doc = {{"format_version", kTablesFormatVersion},
                   {"kind", "wmfc-accuracy"},
                   {"readout", to_string(report.readout)},
                   {"videos",
                    {{"success", report.videos_success},
                     {"failure", report.videos_failure},
-                    {"ood", report.videos_ood}}},
-                  {"tables", tables}}
-                 .dump(1) +
-             "\n";
+                    {"ood", report.videos_ood}}}};
+      add_rule_json(doc, report.method);
+      doc["tables"] = tables;
+      return doc.dump(1) + "\n";
     }
   }
   return out;
@@ -312,14 +233,16 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
       return "### Detection time k̂ − k_human (s) at q = " + quantile_text(table.quantile) +
              "\n\nmean ± standard error (videos where that detector fired / videos of the class)"
              "\n\n" +
-             markdown(detection_text(table, f)) + "\n";
+             rule_line(report.method, f) + markdown(detection_text(table, f)) + "\n";
     case TableFormat::kLatex:
       return "% wmfc detection-time table (booktabs, graphicx)\n\\begin{table}[h!]\n\\centering\n"
              "\\caption{Difference in detection time ($\\hat{k} - k_{\\mathrm{human}}$), for each "
              "class given the model used. Results are evaluated at the " +
              percent_label(table.quantile) +
              "\\% quantile and presented as mean detection time in seconds $\\pm$ standard error "
-             "(in parentheses: videos where that detector fired).}\n"
+             "(in parentheses: videos where that detector fired)." +
+             rule_line(report.method, f) +
+             "}\n"
              "\\resizebox{\\columnwidth}{!}{%\n" +
              latex_tabular(detection_text(table, f)) +
              "}\n\\label{tab:detection_times}\n\\end{table}\n";
@@ -331,6 +254,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
           header.push_back(std::string(key) + part);
         }
       }
+      header.push_back("rule");
       out += csv_row(header);
       for (const auto& row : table.rows) {
         std::vector<std::string> cells = {csv_number(table.quantile), row.metric};
@@ -340,6 +264,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
           cells.push_back(csv_integer(m->count));
           cells.push_back(csv_integer(m->total));
         }
+        cells.push_back(to_string(report.method));
         out += csv_row(cells);
       }
       return out;
@@ -357,13 +282,13 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
         }
         rows.push_back(r);
       }
-      return json{{"format_version", kTablesFormatVersion},
+      json doc = {{"format_version", kTablesFormatVersion},
                   {"kind", "wmfc-detection-times"},
                   {"quantile", table.quantile},
-                  {"unit", "seconds"},
-                  {"rows", rows}}
-                 .dump(1) +
-             "\n";
+                  {"unit", "seconds"}};
+      add_rule_json(doc, report.method);
+      doc["rows"] = rows;
+      return doc.dump(1) + "\n";
     }
   }
   return {};
@@ -473,7 +398,8 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
         out += "### Empirical coverage at q = " + quantile_text(table.quantile) +
                "\n\nshare of a model's own-class test videos with score <= η, against the CP band "
                "[q, q + 1/(n+1)]\n\n" +
-               markdown(coverage_table_text(table, f)) + "\n";
+               rule_line(QuantileMethod::kConformal, f) + markdown(coverage_table_text(table, f)) +
+               "\n";
       }
       return out;
     case TableFormat::kLatex:
@@ -482,7 +408,9 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
             "% wmfc coverage table (booktabs, graphicx)\n\\begin{table}[h!]\n\\centering\n"
             "\\caption{Empirical coverage of each model's own test class at the " +
             percent_label(table.quantile) +
-            "\\% quantile against the conformal band $[q, q + 1/(n+1)]$.}\n"
+            "\\% quantile against the conformal band $[q, q + 1/(n+1)]$." +
+            rule_line(QuantileMethod::kConformal, f) +
+            "}\n"
             "\\resizebox{\\columnwidth}{!}{%\n" +
             latex_tabular(coverage_table_text(table, f)) + "}\n\\label{tab:coverage-" +
             percent_label(table.quantile) + "}\n\\end{table}\n";
@@ -497,6 +425,7 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
           header.push_back(std::string(model) + part);
         }
       }
+      header.push_back("rule");
       out += csv_row(header);
       for (const auto& table : report.coverage) {
         for (const auto& row : table.rows) {
@@ -507,6 +436,7 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
                           csv_integer(c->n_calibration), csv_number(c->band_low),
                           csv_number(c->band_high), c->inside() ? "1" : "0"});
           }
+          cells.push_back(to_string(QuantileMethod::kConformal));
           out += csv_row(cells);
         }
       }
@@ -524,11 +454,10 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
         }
         tables.push_back({{"quantile", table.quantile}, {"rows", rows}});
       }
-      return json{{"format_version", kTablesFormatVersion},
-                  {"kind", "wmfc-coverage"},
-                  {"tables", tables}}
-                 .dump(1) +
-             "\n";
+      json doc = {{"format_version", kTablesFormatVersion}, {"kind", "wmfc-coverage"}};
+      add_rule_json(doc, QuantileMethod::kConformal);
+      doc["tables"] = tables;
+      return doc.dump(1) + "\n";
     }
   }
   return out;
@@ -549,120 +478,6 @@ const char* extension(TableFormat f) {
 }
 
 }  // namespace
-
-void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& rows) {
-  std::string out =
-      csv_header_comment("per_video", kPerVideoFormatVersion) + csv_row(kPerVideoColumns);
-  for (const auto& r : rows) {
-    out += csv_row({r.id,
-                    to_string(r.video_class),
-                    r.scenario,
-                    csv_number(r.fps),
-                    csv_number(r.onset_s),
-                    r.metric,
-                    csv_number(r.quantile),
-                    to_string(r.method),
-                    csv_integer(r.pairs),
-                    csv_integer(r.n_success),
-                    csv_integer(r.n_failure),
-                    csv_number(r.eta_success),
-                    csv_number(r.eta_failure),
-                    csv_number(r.score_success),
-                    csv_number(r.score_failure),
-                    csv_number(r.p_success),
-                    csv_number(r.p_failure),
-                    csv_number(r.t_success_s),
-                    csv_number(r.t_failure_s),
-                    csv_number(r.k_hat_s),
-                    csv_integer(r.k_hat_frame),
-                    to_string(r.decision_at_detection),
-                    to_string(r.decision_at_end),
-                    r.undecided ? "1" : "0"});
-  }
-  atomic_write_text(file, out);
-}
-
-std::vector<PerVideoRow> read_per_video_csv(const fs::path& file) {
-  const CsvDocument doc = read_csv(file, "per_video", kPerVideoFormatVersion);
-  std::vector<std::size_t> col;
-  for (const auto& name : kPerVideoColumns)
-    col.push_back(doc.column(name));
-  std::vector<PerVideoRow> rows;
-  for (std::size_t i = 0; i < doc.rows.size(); ++i) {
-    const auto& f = doc.rows[i];
-    std::size_t c = 0;
-    PerVideoRow r;
-    r.id = f[col[c++]];
-    r.video_class = class_field(doc, i, col[c++]);
-    r.scenario = f[col[c++]];
-    r.fps = doc.number(i, col[c++]);
-    r.onset_s = doc.number(i, col[c++]);
-    r.metric = f[col[c++]];
-    r.quantile = doc.number(i, col[c++]);
-    const auto method = parse_quantile_method(f[col[c]]);
-    if (!method) doc.fail(i, col[c], "expected conformal|empirical, got '" + f[col[c]] + "'");
-    r.method = *method;
-    ++c;
-    r.pairs = doc.integer(i, col[c++]);
-    r.n_success = doc.integer(i, col[c++]);
-    r.n_failure = doc.integer(i, col[c++]);
-    r.eta_success = doc.number(i, col[c++]);
-    r.eta_failure = doc.number(i, col[c++]);
-    r.score_success = doc.number(i, col[c++]);
-    r.score_failure = doc.number(i, col[c++]);
-    r.p_success = doc.number(i, col[c++]);
-    r.p_failure = doc.number(i, col[c++]);
-    r.t_success_s = doc.number(i, col[c++]);
-    r.t_failure_s = doc.number(i, col[c++]);
-    r.k_hat_s = doc.number(i, col[c++]);
-    r.k_hat_frame = doc.integer(i, col[c++]);
-    r.decision_at_detection = class_field(doc, i, col[c++]);
-    r.decision_at_end = class_field(doc, i, col[c++]);
-    const std::string& undecided = f[col[c]];
-    if (undecided != "0" && undecided != "1")
-      doc.fail(i, col[c], "expected 0 or 1, got '" + undecided + "'");
-    r.undecided = undecided == "1";
-    for (double v : {r.eta_success, r.eta_failure, r.score_success, r.score_failure}) {
-      if (std::isnan(v)) {
-        throw DataError(file.string() + ":" + std::to_string(doc.lines[i]) +
-                        ": thresholds and scores must be numbers (inf allowed for thresholds)");
-      }
-    }
-    rows.push_back(std::move(r));
-  }
-  return rows;
-}
-
-EvalReport tables_from_per_video_csv(const fs::path& file, const TableOptions& options) {
-  try {
-    return build_report(read_per_video_csv(file), options);
-  } catch (const DataError& e) {
-    const std::string what = e.what();
-    if (what.rfind(file.string(), 0) == 0) throw;
-    throw DataError(file.string() + ": " + what);
-  }
-}
-
-void append_frame_scores(std::vector<FrameScoreRow>& rows, const ManifestEntry& video,
-                         const std::string& metric, VideoClass model,
-                         const std::vector<double>& pair_scores, const PairTiming& timing) {
-  for (std::size_t t = 0; t < pair_scores.size(); ++t) {
-    const auto pair = static_cast<std::int64_t>(t);
-    rows.push_back({video.id, video.video_class, metric, model, pair, timing.frame_of_pair(pair),
-                    timing.seconds_of_pair(pair), pair_scores[t]});
-  }
-}
-
-void write_frame_scores_csv(const fs::path& file, const std::vector<FrameScoreRow>& rows) {
-  std::string out = csv_header_comment("frame_scores", kFrameScoresFormatVersion) +
-                    csv_row({"id", "class", "metric", "model", "pair", "frame", "time_s", "score"});
-  for (const auto& r : rows) {
-    out +=
-        csv_row({r.id, to_string(r.video_class), r.metric, to_string(r.model), csv_integer(r.pair),
-                 csv_integer(r.frame), csv_number(r.seconds), csv_number(r.score)});
-  }
-  atomic_write_text(file, out);
-}
 
 const char* table_stem(ReportTable table) {
   switch (table) {
@@ -704,6 +519,7 @@ std::string report_markdown(const EvalReport& report) {
                         ReportTable::kCoverage}) {
     out += render_table(report, t, TableFormat::kMarkdown);
   }
+  out += thresholds_markdown(report);
   out += "(0,0) decisions (inside both bands, labelled by the larger conformal p-value): " +
          std::to_string(undecided) +
          " over all metrics and quantiles; per table in column (0,0).\n";

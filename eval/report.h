@@ -13,12 +13,13 @@
 #include "core/manifest.h"
 #include "eval/decision.h"
 #include "eval/tables.h"
+#include "eval/text_table.h"
 
 namespace wmfc {
 
-constexpr int kPerVideoFormatVersion = 1;
+constexpr int kPerVideoFormatVersion = 2;  // 2: the conformal thresholds beside the decision's
 constexpr int kFrameScoresFormatVersion = 1;
-constexpr int kTablesFormatVersion = 1;
+constexpr int kTablesFormatVersion = 2;  // 2: a `rule` column / field naming the threshold rule
 
 void write_per_video_csv(const std::filesystem::path& file, const std::vector<PerVideoRow>& rows);
 // DataError naming file, line and column for anything that does not parse.
@@ -47,7 +48,6 @@ void write_frame_scores_csv(const std::filesystem::path& file,
                             const std::vector<FrameScoreRow>& rows);
 
 enum class ReportTable { kAccuracy, kDetectionTimes, kAuroc, kCoverage };
-enum class TableFormat { kMarkdown, kLatex, kCsv, kJson };
 
 // File stem of a table: "accuracy", "detection_times", "auroc", "coverage".
 const char* table_stem(ReportTable table);

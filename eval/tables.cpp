@@ -84,6 +84,13 @@ void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& gr
                       ": trajectory scores differ from the same video's row at another quantile");
     }
   }
+  for (const auto& r : rows) {
+    if (r.method != rows.front().method) {
+      throw DataError("per-video results: " + row_name(r) + " uses the " + to_string(r.method) +
+                      " threshold rule, " + row_name(rows.front()) + " the " +
+                      to_string(rows.front().method) + " one; every table needs one rule");
+    }
+  }
   std::set<std::string> reference;
   for (const auto* r : groups.front().rows)
     reference.insert(r->id);
@@ -194,11 +201,13 @@ CoverageRow coverage_row(const Group& g) {
     CoverageCell* cell = r->video_class == VideoClass::kSuccess   ? &row.success
                          : r->video_class == VideoClass::kFailure ? &row.failure
                                                                   : nullptr;
-    if (!cell) continue;
-    const bool own_fired =
-        r->video_class == VideoClass::kSuccess ? r->fired_success() : r->fired_failure();
+    // The conformal η, whatever rule decides; NaN (not recorded) leaves the cell empty.
+    const bool success = r->video_class == VideoClass::kSuccess;
+    const double eta = success ? r->eta_conformal_success : r->eta_conformal_failure;
+    const double score = success ? r->score_success : r->score_failure;
+    if (!cell || std::isnan(eta)) continue;
     cell->total++;
-    cell->covered += !own_fired;
+    cell->covered += score <= eta;
   }
   const PerVideoRow& any = *g.rows.front();
   for (auto [cell, n] :
@@ -206,6 +215,20 @@ CoverageRow coverage_row(const Group& g) {
     cell->n_calibration = n;
     cell->band_low = g.quantile;
     cell->band_high = g.quantile + 1.0 / (static_cast<double>(n) + 1.0);
+  }
+  return row;
+}
+
+ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
+  ThresholdRow row;
+  row.metric = groups.front()->metric;
+  const PerVideoRow& first = *groups.front()->rows.front();
+  row.n_success = first.n_success;
+  row.n_failure = first.n_failure;
+  for (const Group* g : groups) {
+    const PerVideoRow& r = *g->rows.front();
+    row.cells.push_back({g->quantile, r.eta_success, r.eta_failure, r.eta_conformal_success,
+                         r.eta_conformal_failure});
   }
   return row;
 }
@@ -234,6 +257,8 @@ PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
   r.n_failure = d.n_failure;
   r.eta_success = d.eta_success.eta;
   r.eta_failure = d.eta_failure.eta;
+  r.eta_conformal_success = d.conformal_success.eta;
+  r.eta_conformal_failure = d.conformal_failure.eta;
   r.score_success = d.score_success;
   r.score_failure = d.score_failure;
   r.p_success = d.p_success;
@@ -312,6 +337,7 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
   report.readout = options.readout;
   const std::vector<Group> groups = group_rows(rows, report.metrics, report.quantiles);
   validate(rows, groups);
+  report.method = rows.front().method;
 
   for (const auto* r : groups.front().rows) {
     report.videos_success += r->video_class == VideoClass::kSuccess;
@@ -350,6 +376,13 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
     report.coverage.push_back(std::move(coverage));
   }
   report.detection.quantile = detection_q;
+  for (const auto& metric : report.metrics) {
+    std::vector<const Group*> of_metric;
+    for (const auto& g : groups) {
+      if (g.metric == metric) of_metric.push_back(&g);
+    }
+    report.thresholds.push_back(threshold_row(of_metric));
+  }
   return report;
 }
 

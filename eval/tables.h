@@ -4,7 +4,9 @@
 //   detection time  at one quantile: mean ± standard error of k̂ − k_human (seconds)
 //   AUROC           per metric and model, on the trajectory scores
 //   coverage        per class, against the conformal band [q, q + 1/(n+1)]
-// plus the count of (0,0) decisions.
+//   thresholds      per metric, model and quantile: η under the decision rule and the conformal η
+// plus the count of (0,0) decisions. Accuracy and detection times use the rows' decision rule
+// (`method`, default the paper's empirical quantile); coverage always uses the conformal η.
 #pragma once
 
 #include <cstdint>
@@ -27,10 +29,13 @@ struct PerVideoRow {
   double onset_s = 0.0;  // k_human: when a human observer can tell the class
   std::string metric;
   double quantile = 0.0;
-  QuantileMethod method = QuantileMethod::kConformal;
+  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
   std::int64_t pairs = 0;
   std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
-  double eta_success = 0.0, eta_failure = 0.0;  // may be +inf
+  double eta_success = 0.0, eta_failure = 0.0;  // the detectors' thresholds; may be +inf
+  // Conformal-rule thresholds (coverage table); may be +inf. NaN = not recorded (a version-1
+  // file whose method was empirical).
+  double eta_conformal_success = 0.0, eta_conformal_failure = 0.0;
   double score_success = 0.0, score_failure = 0.0;
   double p_success = 0.0, p_failure = 0.0;
   double t_success_s = 0.0, t_failure_s = 0.0;  // first firing of each detector; NaN = never
@@ -129,6 +134,19 @@ struct CoverageTable {
   std::vector<CoverageRow> rows;
 };
 
+// The thresholds of one metric at one quantile, both models, under both rules.
+struct ThresholdCell {
+  double quantile = 0.0;
+  double eta_success = 0.0, eta_failure = 0.0;              // decision rule
+  double conformal_success = 0.0, conformal_failure = 0.0;  // conformal rule (NaN: not recorded)
+};
+
+struct ThresholdRow {
+  std::string metric;
+  std::int64_t n_success = 0, n_failure = 0;
+  std::vector<ThresholdCell> cells;  // one per quantile, ascending
+};
+
 struct TableOptions {
   ClassReadout readout = ClassReadout::kAtDetection;
   // Quantile of the detection-time table; unset: 0.95 when evaluated (the paper's), else the
@@ -138,18 +156,20 @@ struct TableOptions {
 
 struct EvalReport {
   ClassReadout readout = ClassReadout::kAtDetection;
-  std::vector<double> quantiles;     // ascending
-  std::vector<std::string> metrics;  // table order
+  QuantileMethod method = QuantileMethod::kEmpirical;  // decision rule of every row
+  std::vector<double> quantiles;                       // ascending
+  std::vector<std::string> metrics;                    // table order
   std::int64_t videos_success = 0, videos_failure = 0, videos_ood = 0;
   std::vector<AccuracyTable> accuracy;  // one per quantile
   DetectionTable detection;
   std::vector<AurocRow> auroc;
-  std::vector<CoverageTable> coverage;  // one per quantile
+  std::vector<CoverageTable> coverage;   // one per quantile (conformal thresholds)
+  std::vector<ThresholdRow> thresholds;  // one per metric
 };
 
 // DataError when rows repeat a (video, metric, quantile), when the (metric, quantile) groups do
-// not cover the same videos, when a video's trajectory score differs between quantiles, or when
-// the detection quantile was not evaluated.
+// not cover the same videos, when a video's trajectory score differs between quantiles, when rows
+// use different decision rules, or when the detection quantile was not evaluated.
 EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options);
 
 }  // namespace wmfc

@@ -9,7 +9,9 @@ calibration:
   failure_run: ../runs/paper/failure
   bands: ../runs/paper/bands.json
   quantiles: [0.90, 0.95, 1.00]
-  quantile_method: conformal   # k = ceil((n+1)q); `empirical` gives ceil(nq) (the paper's 100 % rows)
+  quantile_method: empirical   # the detectors' η: the ceil(nq)-th calibration score, the paper's rule
+                               # (1.00 = the maximum); `conformal`: ceil((n+1)q). The coverage table
+                               # always uses the conformal η.
   stats_split: train           # μ, Σ̂, PCA from each model's training split; `calib` = the paper
   pca_dims: 64
   latent_std_window: 8

@@ -8,7 +8,7 @@ import math
 import os
 import tempfile
 
-SUPPORTED_VERSIONS = {"per_video": 1, "frame_scores": 1, "accuracy": 1, "bands": 1}
+SUPPORTED_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2, "bands": 2}
 
 LABELS = {
     "reconstruction_error": "Reconstruct. error",

@@ -95,14 +95,23 @@ TEST(Bands, RoundTripKeepsEverything) {
       EXPECT_EQ(got.shrinkage(), stats.shrinkage());
     }
   }
-  // Stored thresholds: conformal n = 12, q = 0.9 → k = 12 (finite); q = 0.95 → k = 13 → null.
+  // Stored thresholds, both rules whatever the band decides with. n = 12: conformal q = 0.9 →
+  // k = ceil(11.7) = 12 (finite), q = 0.95 → k = 13 → null; empirical q = 0.9 → ceil(10.8) = 11,
+  // q = 1 → 12, the maximum.
   const json doc = json::parse(wmfc::read_text(file));
+  const auto& scores = r.band(VideoClass::kSuccess, "latent_pred_error").scores;
   const json& t = doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"];
-  EXPECT_EQ(t[0]["k"], 12);
-  EXPECT_EQ(t[0]["eta"].get<double>(),
-            r.band(VideoClass::kSuccess, "latent_pred_error").scores[11]);
-  EXPECT_EQ(t[1]["k"], 13);
-  EXPECT_TRUE(t[1]["eta"].is_null());
+  EXPECT_EQ(t[0]["quantile"], 0.9);
+  EXPECT_EQ(t[0]["conformal"]["k"], 12);
+  EXPECT_EQ(t[0]["conformal"]["eta"].get<double>(), scores[11]);
+  EXPECT_EQ(t[1]["conformal"]["k"], 13);
+  EXPECT_TRUE(t[1]["conformal"]["eta"].is_null());
+  EXPECT_EQ(t[0]["empirical"]["k"], 11);
+  EXPECT_EQ(t[0]["empirical"]["eta"].get<double>(), scores[10]);
+  EXPECT_EQ(t[2]["empirical"]["k"], 12);
+  EXPECT_EQ(t[2]["empirical"]["eta"].get<double>(), scores.back());
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["latent_pred_error"]["method"], "conformal");
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["mahalanobis"]["method"], "empirical");
   EXPECT_EQ(doc["models"]["success"]["statistics"]["latent"]["subspace_dims"], 6);
   EXPECT_EQ(doc["format_version"], wmfc::kBandsFormatVersion);
   std::uintmax_t total = 0;
@@ -145,7 +154,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 2 is newer than this wmfc reads (1)");
+            file.string() + ": bands format version 3 is newer than this wmfc reads (2)");
 }
 
 TEST(Bands, RefusesDamagedFiles) {
@@ -169,11 +178,19 @@ TEST(Bands, RefusesDamagedFiles) {
 
   // A hand-edited threshold.
   json doc = json::parse(original);
-  doc["models"]["failure"]["metrics"]["latent_pred_error"]["thresholds"][0]["eta"] = 0.5;
+  doc["models"]["failure"]["metrics"]["latent_pred_error"]["thresholds"][0]["conformal"]["eta"] =
+      0.5;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
             file.string() +
-                ": models.failure.metrics.latent_pred_error.thresholds: threshold at q=0.9 is "
+                ": models.failure.metrics.latent_pred_error.thresholds: conformal threshold at "
+                "q=0.9 is not the order statistic s_(k) of the stored scores");
+  doc = json::parse(original);
+  doc["models"]["failure"]["metrics"]["mahalanobis"]["thresholds"][2]["empirical"]["k"] = 13;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.failure.metrics.mahalanobis.thresholds: empirical threshold at q=1 is "
                 "not the order statistic s_(k) of the stored scores");
 
   // Unsorted scores, a missing key, not a bands file.
@@ -201,4 +218,27 @@ TEST(Bands, MissingBandIsADataError) {
             "with that metric");
   EXPECT_EQ(error_of([&] { b.statistics(VideoClass::kFailure, "frame_stats"); }),
             "run/bands.json: no failure statistics 'frame_stats'");
+}
+
+// A version-1 file (one rule per band, in the threshold entries themselves) still reads.
+TEST(Bands, ReadsFormatVersion1) {
+  const fs::path file = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data/bands_small.json";
+  ASSERT_EQ(json::parse(wmfc::read_text(file))["format_version"], 1);
+  const Bands b = wmfc::read_bands(file);
+  const auto& band = b.band(VideoClass::kSuccess, "latent_pred_error");
+  EXPECT_EQ(band.method, QuantileMethod::kConformal);
+  ASSERT_EQ(band.n(), 10);
+  EXPECT_EQ(band.threshold(0.9).eta, 1.0);  // k = ceil(11 · 0.9) = 10: the maximum
+  EXPECT_TRUE(band.threshold(0.95).infinite());
+  EXPECT_EQ(band.threshold(0.95, QuantileMethod::kEmpirical).eta, 1.0);  // ceil(9.5) = 10
+  EXPECT_EQ(band.threshold(0.5, QuantileMethod::kEmpirical).eta, 0.5);   // ceil(5) = 5
+  // A hand-edited version-1 threshold is still caught.
+  TempDir dir;
+  json doc = json::parse(wmfc::read_text(file));
+  doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"][0]["eta"] = 0.9;
+  wmfc::atomic_write_text(dir.path / "bands.json", doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(dir.path / "bands.json"); }),
+            (dir.path / "bands.json").string() +
+                ": models.success.metrics.latent_pred_error.thresholds: conformal threshold at "
+                "q=0.9 is not the order statistic s_(k) of the stored scores");
 }

@@ -21,7 +21,7 @@ wmfc::CalibrationOptions parse(const std::string& yaml) {
 TEST(CalibrationOptions, Defaults) {
   const auto o = parse("seed: 1\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.90, 0.95, 1.00}));
-  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);  // the paper's rule
   EXPECT_EQ(o.stats_split, wmfc::Split::kTrain);
   EXPECT_EQ(o.statistics.pca_dims, 64);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
@@ -37,11 +37,11 @@ TEST(CalibrationOptions, Defaults) {
 
 TEST(CalibrationOptions, ReadsEveryKey) {
   const auto o = parse(
-      "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: empirical\n  stats_split: calib\n"
+      "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: conformal\n  stats_split: calib\n"
       "  pca_dims: full\n  pca_solver: randomized\n  latent_std_window: 4\n"
       "  metrics: [mahalanobis, latent_pred_error]\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.9, 1.0}));  // sorted
-  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
   EXPECT_EQ(o.stats_split, wmfc::Split::kCalib);
   EXPECT_EQ(o.statistics.pca_dims, 0);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kRandomized);
@@ -64,7 +64,7 @@ TEST(CalibrationOptions, ExactErrors) {
   EXPECT_EQ(error_of([] { parse("calibration:\n  pca_dims: 0\n"); }),
             "t.yaml:2: calibration.pca_dims: must be a positive integer or 'full', got '0'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  quantile_method: split\n"); }),
-            "t.yaml:2: calibration.quantile_method: must be one of conformal|empirical, got "
+            "t.yaml:2: calibration.quantile_method: must be one of empirical|conformal, got "
             "'split'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [latent_pred_error, psnr]\n"); }),
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "

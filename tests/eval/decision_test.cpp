@@ -19,11 +19,12 @@ namespace {
 
 // Success band 1..9 and failure band 10..90 (n = 9): at q = 0.9, k = ceil(10 · 0.9) = 9, so
 // η_s = 9 and η_f = 90.
-wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_error") {
+wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_error",
+                      QuantileMethod method = QuantileMethod::kConformal) {
   std::vector<std::pair<std::string, double>> scores;
   for (int i = 1; i <= 9; ++i)
     scores.emplace_back("v" + std::to_string(i), step * i);
-  return wmfc::make_band(metric, scores, QuantileMethod::kConformal);
+  return wmfc::make_band(metric, scores, method);
 }
 
 const DecisionFunction& decision() {
@@ -70,6 +71,32 @@ TEST(PairTiming, PairIsDecidedWhenItsSecondFrameArrives) {
 TEST(DecisionFunction, ThresholdsFromTheBands) {
   EXPECT_EQ(decision().eta_success().eta, 9.0);
   EXPECT_EQ(decision().eta_failure().eta, 90.0);
+  EXPECT_EQ(decision().conformal_success().eta, 9.0);  // the same rule
+}
+
+// The paper's rule: at q = 1 the detectors use the calibration maximum, while the conformal
+// threshold beside it (the coverage table's) is +inf; at q = 0.85 the ranks are ceil(9 · 0.85) =
+// 8 and ceil(10 · 0.85) = 9.
+TEST(DecisionFunction, EmpiricalRuleWithTheConformalThresholdBeside) {
+  const auto empirical = [](double step) {
+    return band(step, "latent_pred_error", QuantileMethod::kEmpirical);
+  };
+  const DecisionFunction top(empirical(1.0), empirical(10.0), 1.0);
+  EXPECT_EQ(top.eta_success().eta, 9.0);
+  EXPECT_EQ(top.eta_failure().eta, 90.0);
+  EXPECT_TRUE(top.conformal_success().infinite());
+  EXPECT_EQ(top.conformal_failure().rank, 10);
+  const auto d = top.decide({1, 9.5}, {5, 50}, kTiming);
+  EXPECT_EQ(d.method, QuantileMethod::kEmpirical);
+  EXPECT_EQ(d.success.pair, 1);  // 9.5 > the maximum 9
+  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.at_end, VideoClass::kFailure);
+  EXPECT_TRUE(d.conformal_success.infinite());
+  const DecisionFunction q85(empirical(1.0), empirical(10.0), 0.85);
+  EXPECT_EQ(q85.eta_success().rank, 8);
+  EXPECT_EQ(q85.eta_success().eta, 8.0);
+  EXPECT_EQ(q85.conformal_success().rank, 9);
+  EXPECT_EQ(q85.conformal_failure().eta, 90.0);
 }
 
 // Failure detector fires first (pair 1), success detector later (pair 2): read at k̂ the video

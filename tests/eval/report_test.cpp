@@ -68,6 +68,8 @@ TEST(PerVideoCsv, RoundTripIsExact) {
                         {a.onset_s, b.onset_s},
                         {a.eta_success, b.eta_success},
                         {a.eta_failure, b.eta_failure},
+                        {a.eta_conformal_success, b.eta_conformal_success},
+                        {a.eta_conformal_failure, b.eta_conformal_failure},
                         {a.score_success, b.score_success},
                         {a.score_failure, b.score_failure},
                         {a.p_success, b.p_success},
@@ -83,6 +85,34 @@ TEST(PerVideoCsv, RoundTripIsExact) {
     EXPECT_EQ(a.undecided, b.undecided);
   }
   EXPECT_TRUE(std::isinf(back[8].eta_failure));  // latent_pred_error at q = 0.95
+  // The version-1 fixture decided with the conformal rule: its thresholds are the conformal ones.
+  EXPECT_TRUE(std::isinf(back[8].eta_conformal_failure));
+  EXPECT_EQ(back[1].eta_conformal_success, back[1].eta_success);
+  EXPECT_EQ(back[0].eta_conformal_success, 1.0);  // row 0's η_s was edited to 0.4 above
+  EXPECT_EQ(wmfc::read_csv(file, "per_video", wmfc::kPerVideoFormatVersion).format_version, 2);
+}
+
+// A version-1 file under the empirical rule did not record the conformal thresholds: they read
+// as NaN, and the coverage table leaves those cells empty instead of guessing.
+TEST(PerVideoCsv, Version1EmpiricalRowsHaveNoConformalThresholds) {
+  TempDir dir;
+  std::string text = wmfc::read_text(kPerVideoSmallCsv);
+  for (std::size_t at = text.find(",conformal,"); at != std::string::npos;
+       at = text.find(",conformal,", at))
+    text.replace(at, 11, ",empirical,");
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::atomic_write_text(file, text);
+  const auto rows = wmfc::read_per_video_csv(file);
+  EXPECT_EQ(rows[0].method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(rows[0].eta_success, 1.0);
+  EXPECT_TRUE(std::isnan(rows[0].eta_conformal_success));
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  EXPECT_EQ(report.method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(report.coverage[0].rows[0].success.total, 0);
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown)
+                .find("| Latent pred. error | –                     |"),
+            std::string::npos)
+      << wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown);
 }
 
 TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
@@ -90,9 +120,9 @@ TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
   const fs::path file = dir.path / "per_video.csv";
   std::string text = wmfc::read_text(kPerVideoSmallCsv);
   wmfc::atomic_write_text(file,
-                          "# wmfc per_video format_version 2\n" + text.substr(text.find('\n') + 1));
+                          "# wmfc per_video format_version 3\n" + text.substr(text.find('\n') + 1));
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
-            file.string() + ": per_video format version 2 is newer than this wmfc reads (1)");
+            file.string() + ": per_video format version 3 is newer than this wmfc reads (2)");
   wmfc::atomic_write_text(file, "# wmfc frame_scores format_version 1\nid\n");
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
             file.string() + ": is a wmfc frame_scores file, expected per_video");
@@ -233,4 +263,84 @@ TEST(FrameScoresCsv, OneRowPerPair) {
   EXPECT_EQ(wmfc::read_text(file),
             "# wmfc frame_scores format_version 1\nid,class,metric,model,pair,frame,time_s,score\n"
             "o7,ood,latent_std,failure,0,3,0.6,0.5\no7,ood,latent_std,failure,1,6,1.2,0.25\n");
+}
+
+// Every table names its threshold rule: accuracy and detection times the rows' decision rule,
+// coverage always the conformal one.
+TEST(Report, CaptionsNameTheThresholdRule) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);  // decided with the conformal rule
+  for (auto& r : rows)
+    r.method = wmfc::QuantileMethod::kEmpirical;  // as if decided with the paper's rule
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  const std::string empirical =
+      "thresholds: η is the ⌈n·q⌉-th smallest of the n calibration scores (empirical quantile, "
+      "the paper's rule; q = 1 gives the maximum)\n\n|";
+  const std::string conformal =
+      "thresholds: η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample "
+      "conformal; +∞ when that rank exceeds n)\n\n|";
+  for (auto t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes}) {
+    const std::string md = wmfc::render_table(report, t, TableFormat::kMarkdown);
+    EXPECT_NE(md.find(empirical), std::string::npos) << md;
+    EXPECT_EQ(md.find(conformal), std::string::npos) << md;
+    const std::string tex = wmfc::render_table(report, t, TableFormat::kLatex);
+    EXPECT_NE(tex.find(" Thresholds: $\\eta$ is the $\\lceil nq \\rceil$-th smallest of the $n$ "
+                       "calibration scores (empirical quantile, the paper's rule; $q = 1$ gives "
+                       "the maximum).}"),
+              std::string::npos)
+        << tex;
+    EXPECT_EQ(json::parse(wmfc::render_table(report, t, TableFormat::kJson))["rule"], "empirical");
+  }
+  const std::string coverage =
+      wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown);
+  EXPECT_NE(coverage.find(conformal), std::string::npos) << coverage;
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kLatex)
+                .find(" Thresholds: $\\eta$ is the $\\lceil (n+1)q \\rceil$-th smallest"),
+            std::string::npos);
+  const json cov =
+      json::parse(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kJson));
+  EXPECT_EQ(cov["rule"], "conformal");
+  EXPECT_EQ(cov["rule_text"],
+            "η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample conformal; "
+            "+∞ when that rank exceeds n)");
+
+  TempDir dir;
+  for (auto [t, kind] : {std::pair{ReportTable::kAccuracy, "accuracy"},
+                         {ReportTable::kDetectionTimes, "detection_times"},
+                         {ReportTable::kCoverage, "coverage"}}) {
+    const fs::path file = dir.path / (std::string(kind) + ".csv");
+    wmfc::atomic_write_text(file, wmfc::render_table(report, t, TableFormat::kCsv));
+    const auto doc = wmfc::read_csv(file, kind, wmfc::kTablesFormatVersion);
+    EXPECT_EQ(doc.rows[0][doc.column("rule")],
+              t == ReportTable::kCoverage ? "conformal" : "empirical")
+        << kind;
+  }
+}
+
+// report.md lists the thresholds: the decision rule's and, beside them, the conformal ones.
+TEST(Report, ThresholdsTableShowsBothRules) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  for (auto& r : rows)
+    r.method = wmfc::QuantileMethod::kEmpirical;
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  ASSERT_EQ(report.thresholds.size(), 2u);
+  EXPECT_EQ(report.thresholds[0].metric, "latent_pred_error");
+  EXPECT_EQ(report.thresholds[0].n_success, 10);
+  EXPECT_EQ(report.thresholds[0].n_failure, 8);
+  ASSERT_EQ(report.thresholds[0].cells.size(), 2u);
+  EXPECT_EQ(report.thresholds[0].cells[1].quantile, 0.95);
+  EXPECT_TRUE(std::isinf(report.thresholds[0].cells[1].conformal_failure));
+  const std::string md = wmfc::report_markdown(report);
+  EXPECT_NE(md.find("| Metric             | Model   | n   | η q=0.90 | CP η q=0.90 | η q=0.95 | "
+                    "CP η q=0.95 |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| Latent pred. error | failure | 8   | 2        | 2           | +∞       | "
+                    "+∞          |"),
+            std::string::npos)
+      << md;
+  // Under the conformal rule the two would be the same: one column per quantile.
+  const std::string conformal = wmfc::report_markdown(small_report());
+  EXPECT_NE(conformal.find("| Metric             | Model   | n   | η q=0.90 | η q=0.95 |"),
+            std::string::npos)
+      << conformal;
 }

@@ -198,3 +198,32 @@ TEST(Tables, RejectInconsistentRows) {
             "per-video results: detection-time table at q=0.99 requested, but only q = 0.9, "
             "0.95 were evaluated");
 }
+
+// Under the paper's empirical rule the detectors use η = s_(⌈nq⌉); the coverage table still
+// measures the conformal η = s_(⌈(n+1)q⌉), recorded beside it.
+TEST(Tables, CoverageUsesTheConformalThresholds) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  for (auto& r : rows) {
+    r.method = wmfc::QuantileMethod::kEmpirical;
+    // A conformal η_s above s3's trajectory score 1.2 (the decision's η_s = 1 stays).
+    if (r.metric == "latent_pred_error" && r.quantile == 0.9) r.eta_conformal_success = 1.5;
+  }
+  const EvalReport r = wmfc::build_report(rows, TableOptions{});
+  EXPECT_EQ(r.method, wmfc::QuantileMethod::kEmpirical);
+  const auto& cov = r.coverage[0].rows[0];
+  EXPECT_EQ(cov.success.covered, 3);  // s1, s2, s3 all <= 1.5
+  EXPECT_EQ(cov.success.total, 3);
+  EXPECT_EQ(cov.failure.covered, 2);  // f1 1.5, f2 0.9 <= η_f = 2
+  // The accuracy table still reads the detectors: s3 exceeds η_s = 1 (OOD on the whole run).
+  const EvalReport at_end = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, {}});
+  expect_rate(at_end.accuracy[0].rows[0].success_total, 2, 3, "Succ (Total)");
+}
+
+TEST(Tables, RejectRowsOfTwoRules) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  rows[5].method = wmfc::QuantileMethod::kEmpirical;
+  EXPECT_EQ(error_of([&] { wmfc::build_report(rows, TableOptions{}); }),
+            "per-video results: video 'o1', metric 'latent_pred_error', q=0.9 uses the empirical "
+            "threshold rule, video 's1', metric 'latent_pred_error', q=0.9 the conformal one; "
+            "every table needs one rule");
+}
