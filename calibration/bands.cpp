@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
@@ -286,6 +287,47 @@ Bands read_bands(const fs::path& file) {
     }
   }
   return bands;
+}
+
+std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
+                                                    const std::vector<std::string>& metrics,
+                                                    const std::vector<double>& quantiles) {
+  std::vector<ThresholdNote> notes;
+  for (double q : quantiles) {
+    std::int64_t total = 0, infinite = 0;
+    bool detectors = false;
+    std::string sizes;  // "success n=9, failure n=9" over the bands with an infinite threshold
+    for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
+      std::set<std::int64_t> ns;
+      for (const auto& [metric, band] : bands.model(c).metrics) {
+        if (!metrics.empty() && std::find(metrics.begin(), metrics.end(), metric) == metrics.end())
+          continue;
+        ++total;
+        if (!band.threshold(q, QuantileMethod::kConformal).infinite()) continue;
+        ++infinite;
+        ns.insert(band.n());
+        detectors = detectors || band.method == QuantileMethod::kConformal;
+      }
+      if (ns.empty()) continue;
+      sizes += fmt::format("{}{} n={}", sizes.empty() ? "" : ", ", to_string(c), *ns.begin());
+      if (ns.size() > 1) sizes += fmt::format("-{}", *ns.rbegin());
+    }
+    if (infinite == 0) continue;
+    const std::int64_t need = min_calibration_size(q);
+    const std::string cause = need == std::numeric_limits<std::int64_t>::max()
+                                  ? std::string("ceil((n+1)q) = n+1 > n whatever n")
+                                  : fmt::format("{}; a finite one needs n >= {}", sizes, need);
+    const std::string which =
+        fmt::format("q={}: {} conformal thresholds are +inf for {} of {} bands ({})", q,
+                    detectors ? "the detectors'" : "the coverage table's", infinite, total, cause);
+    notes.push_back(
+        {detectors,
+         which + (detectors ? ": those detectors never fire and the (0,0) p-value rule decides; "
+                              "calibrate on more videos or set calibration.quantile_method: "
+                              "empirical (the paper's rule)"
+                            : ", so its coverage there is 1 by construction")});
+  }
+  return notes;
 }
 
 void check_provenance(const Bands& bands, const Provenance& expected) {

@@ -85,6 +85,23 @@ void write_bands(const Bands& bands, const std::filesystem::path& file);
 // the order statistics of its scores, or a sibling whose hash differs from the recorded one.
 Bands read_bands(const std::filesystem::path& file);
 
+// An infinite threshold, summarised per cause instead of once per band and level.
+struct ThresholdNote {
+  // The detectors' own thresholds are +inf (they never fire: worth a warning); false: only the
+  // conformal thresholds of the coverage table are (worth an info line).
+  bool detectors = false;
+  std::string text;
+};
+
+// One note per level q (of `quantiles`) at which the conformal rank ⌈(n+1)q⌉ exceeds n for some
+// band of `metrics` (empty: every metric), e.g.
+//   "q=0.95: the coverage table's conformal thresholds are +inf for 16 of 16 bands (success
+//    n=9, failure n=9; a finite one needs n >= 19), so its coverage there is 1 by construction"
+// Empty when every threshold is finite.
+std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
+                                                    const std::vector<std::string>& metrics,
+                                                    const std::vector<double>& quantiles);
+
 // Refuses bands produced by another config/tokenizer/model: DataError
 //   "<file>: bands were calibrated with a different failure model (failure_model hash <a> in
 //    the bands, <b> loaded); run `wmfc calibrate` again"

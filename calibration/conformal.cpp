@@ -1,13 +1,10 @@
 #include "calibration/conformal.h"
 
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <mutex>
-#include <set>
 #include <string>
 
 #include "core/errors.h"
@@ -15,18 +12,6 @@
 namespace wmfc {
 
 namespace {
-
-// Every reader of a band (each decision function, each table) computes its thresholds again; one
-// warning per distinct message and process is enough.
-void warn_once(const std::string& message) {
-  static std::mutex mutex;
-  static std::set<std::string> seen;
-  {
-    const std::lock_guard<std::mutex> lock(mutex);
-    if (!seen.insert(message).second) return;
-  }
-  spdlog::warn("{}", message);
-}
 
 std::string prefix(std::string_view what) {
   return what.empty() ? std::string("calibration scores") : std::string(what);
@@ -98,20 +83,8 @@ ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores,
   ConformalThreshold out;
   out.quantile = q;
   out.rank = threshold_rank(n, q, method);
-  if (out.rank > n) {
-    out.eta = std::numeric_limits<double>::infinity();
-    const std::int64_t need = min_calibration_size(q);
-    warn_once(fmt::format(
-        "{}: conformal threshold at q={} needs rank k=ceil((n+1)q)={} but there are only n={} "
-        "calibration scores: threshold is +inf and this detector never fires{}",
-        prefix(what), q, out.rank, n,
-        need == std::numeric_limits<std::int64_t>::max()
-            ? std::string(" (q=1 is never finite with the conformal rule; use "
-                          "quantile_method: empirical for the maximum)")
-            : " (needs n >= " + std::to_string(need) + ")"));
-  } else {
-    out.eta = sorted_scores[static_cast<std::size_t>(out.rank - 1)];
-  }
+  out.eta = out.rank > n ? std::numeric_limits<double>::infinity()
+                         : sorted_scores[static_cast<std::size_t>(out.rank - 1)];
   return out;
 }
 

@@ -39,9 +39,9 @@ struct ConformalThreshold {
   bool infinite() const;
 };
 
-// `sorted_scores`: ascending, finite, non-empty (DataError otherwise). `what` names the band in the
-// warning logged when the threshold is +inf (e.g. "success/latent_pred_error"), once per process
-// for each distinct band and level.
+// `sorted_scores`: ascending, finite, non-empty (DataError otherwise, naming the band `what`, e.g.
+// "success/latent_pred_error"). A +inf threshold is not logged here: infinite_threshold_notes
+// (bands.h) summarises them per cause.
 ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores, double q,
                                        QuantileMethod method, std::string_view what = {});
 

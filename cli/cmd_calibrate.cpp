@@ -159,6 +159,7 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
             mb.metrics[metric] = make_band(metric, std::move(video_scores), c.quantile_method);
         }
         write_bands(bands, e.calibration.bands);
+        log_threshold_notes(bands, c.metrics, bands.quantiles);
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         std::printf("%s", thresholds_table(bands, c.quantile_method).c_str());

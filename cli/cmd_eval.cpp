@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iterator>
 
@@ -16,6 +17,7 @@
 #include "core/errors.h"
 #include "core/progress.h"
 #include "eval/report.h"
+#include "eval/summary.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;
@@ -29,6 +31,33 @@ std::vector<std::string> evaluated_metrics(const Experiment& e, const Bands& ban
     bands.band(VideoClass::kFailure, metric);
   }
   return e.calibration.options.metrics;
+}
+
+std::string levels_text(const std::vector<double>& quantiles) {
+  std::string out;
+  for (double q : quantiles)
+    out += (out.empty() ? "" : ", ") + fmt::format("{}", q);
+  return out;
+}
+
+// The level of the detection-time table (eval/tables.h detection_quantile); UsageError when the
+// configured one is not evaluated. With one level evaluated the table is at that level.
+double checked_detection_quantile(const EvalOptions& options) {
+  const std::optional<double> q = detection_quantile(options.tables, options.quantiles);
+  const std::optional<double>& configured = options.tables.detection_quantile;
+  if (!q) {
+    throw UsageError(fmt::format(
+        "eval.detection_quantile = {} is not among the evaluated levels ({}): add it to "
+        "--quantile or eval.quantiles, or set --set eval.detection_quantile=<one of them>",
+        *configured, levels_text(options.quantiles)));
+  }
+  if (configured && std::fabs(*configured - *q) > 1e-9) {
+    spdlog::info(
+        "detection-time table at q={}, the only level evaluated (eval.detection_quantile "
+        "= {})",
+        *q, *configured);
+  }
+  return *q;
 }
 
 void add_seconds(std::atomic<double>& total, std::chrono::steady_clock::duration d) {
@@ -55,8 +84,11 @@ void add_eval_command(CLI::App& app, Registry& registry) {
           options.quantiles = checked_quantiles(
               quantiles, [](const std::string& m) { throw UsageError("--quantile: " + m); });
         }
+        // Every option is checked before the models load and any video is scored.
+        options.tables.detection_quantile = checked_detection_quantile(options);
         const Bands bands = read_bands(e.calibration.bands);
         const std::vector<std::string> metrics = evaluated_metrics(e, bands);
+        log_threshold_notes(bands, metrics, options.quantiles);
         DetectorModels models = load_detector_models(e, metrics);
         check_provenance(bands, models.provenance);
         attach_statistics(models, bands);
@@ -136,8 +168,8 @@ void add_eval_command(CLI::App& app, Registry& registry) {
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         std::printf("%s", report_markdown(report).c_str());
-        std::printf("\nwrote %s (per_video.csv, frame_scores.csv, tables; %.1f s)\n",
-                    out.string().c_str(), seconds);
+        std::printf("\nwrote %s (per_video.csv, frame_scores.csv, tables; %.1f s)\n\n%s",
+                    out.string().c_str(), seconds, verdict_markdown(report, out).c_str());
       });
   add_experiment_options(command, config_path, overrides);
   command->add_option("--quantile", quantiles,

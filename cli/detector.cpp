@@ -110,6 +110,17 @@ void attach_statistics(DetectorModels& models, const Bands& bands) {
   }
 }
 
+void log_threshold_notes(const Bands& bands, const std::vector<std::string>& metrics,
+                         const std::vector<double>& quantiles) {
+  for (const ThresholdNote& note : infinite_threshold_notes(bands, metrics, quantiles)) {
+    if (note.detectors) {
+      spdlog::warn("{}", note.text);
+    } else {
+      spdlog::info("{}", note.text);
+    }
+  }
+}
+
 Experiment experiment_of(const Bands& bands) {
   if (bands.experiment.empty()) {
     throw DataError(bands.file.string() +

@@ -43,6 +43,12 @@ DetectorModels load_detector_models(const Experiment& e, const std::vector<std::
 // Hands the bands' statistics to the scorers that need them.
 void attach_statistics(DetectorModels& models, const Bands& bands);
 
+// Logs infinite_threshold_notes (calibration/bands.h) of `metrics` at `quantiles`: one line per
+// cause, a warning when the detectors' own thresholds are +inf, an info line when only the
+// coverage table's are.
+void log_threshold_notes(const Bands& bands, const std::vector<std::string>& metrics,
+                         const std::vector<double>& quantiles);
+
 // The experiment recorded in a bands file (for monitor and serve). DataError naming the file
 // when it records none.
 Experiment experiment_of(const Bands& bands);

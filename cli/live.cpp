@@ -41,6 +41,7 @@ LiveDetector load_live_detector(const fs::path& bands_file, const std::string& m
   DetectorModels models = load_detector_models(e, {metric});
   check_provenance(bands, models.provenance);
   attach_statistics(models, bands);
+  log_threshold_notes(bands, {metric}, {quantile});
 
   LiveDetector d;
   d.tokenizer = models.tokenizer;

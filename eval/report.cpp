@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 
 #include "calibration/scores.h"
 #include "core/artifacts.h"
@@ -78,13 +79,21 @@ TextTable accuracy_text(const AccuracyTable& table, TableFormat f) {
   TextTable t;
   t.header = kAccuracyHeader;
   if (f == TableFormat::kMarkdown) t.header.push_back("(0,0)");
-  // The best value of each column in bold, as the paper marks its best metric.
-  std::vector<double> best(5, -1.0);
+  // The best value of each column in bold, as the paper marks its best metric; nothing in a
+  // column where no metric is better than another (all equal, e.g. all 0).
+  constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> best(5, -1.0), worst(5, std::numeric_limits<double>::infinity());
   for (const auto& row : table.rows) {
     const auto rates = accuracy_rates(row);
     for (std::size_t c = 0; c < rates.size(); ++c) {
-      if (!std::isnan(rates[c]->percent())) best[c] = std::max(best[c], rates[c]->percent());
+      const double p = rates[c]->percent();
+      if (std::isnan(p)) continue;
+      best[c] = std::max(best[c], p);
+      worst[c] = std::min(worst[c], p);
     }
+  }
+  for (std::size_t c = 0; c < best.size(); ++c) {
+    if (!(best[c] > worst[c])) best[c] = kNone;
   }
   for (const auto& row : table.rows) {
     std::vector<std::string> cells = {label_of(row.metric, f)};
@@ -538,7 +547,7 @@ std::vector<fs::path> write_report(const EvalReport& report, const fs::path& fol
     }
   }
   const fs::path summary = folder / "report.md";
-  atomic_write_text(summary, report_markdown(report));
+  atomic_write_text(summary, report_markdown(report) + "\n" + verdict_markdown(report, folder));
   files.push_back(summary);
   return files;
 }

@@ -3,7 +3,8 @@
 //                     table below is a function of it (tables_from_per_video_csv)
 //   frame_scores.csv  every per-pair score, for the detection-band figures
 //   accuracy.*, detection_times.*, auroc.*, coverage.*   in md, tex (booktabs), csv and json
-//   report.md         all tables, as printed to stdout
+//   report.md         all tables and the thresholds, as printed to stdout, and the verdict
+//                     (eval/summary.h)
 #pragma once
 
 #include <filesystem>
@@ -56,7 +57,8 @@ std::string render_table(const EvalReport& report, ReportTable table, TableForma
 // Every table in Markdown, with a header line naming the test set and the class readout.
 std::string report_markdown(const EvalReport& report);
 
-// Writes the four tables in four formats and report.md into `folder`; returns the files.
+// Writes the four tables in four formats and report.md (report_markdown and the verdict) into
+// `folder`; returns the files.
 std::vector<std::filesystem::path> write_report(const EvalReport& report,
                                                 const std::filesystem::path& folder);
 

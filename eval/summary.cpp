@@ -1,6 +1,9 @@
 #include "eval/summary.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
+#include <limits>
 
 #include "calibration/scores.h"
 #include "eval/text_table.h"
@@ -15,7 +18,94 @@ std::string eta_text(double eta) {
   return text::format("%.4g", eta);
 }
 
+constexpr const char* kBaseline = "frame_stats";
+
+std::string percent_text(double p) {
+  return std::isnan(p) ? std::string("–") : text::format("%.2f %%", p);
+}
+
+// "OOD 9.43 %, Fail 32.43 %, Succ 40.00 % (mean 27.29 %)"
+std::string accuracies_text(const AccuracyRow& row) {
+  return "OOD " + percent_text(row.ood_total.percent()) + ", Fail " +
+         percent_text(row.failure_total.percent()) + ", Succ " +
+         percent_text(row.success_total.percent()) + " (mean " +
+         percent_text(mean_class_accuracy(row)) + ")";
+}
+
+// Whether a ranks above b: higher mean (NaN last), then fewer (0,0) decisions; equal: neither.
+bool ranks_above(const AccuracyRow& a, const AccuracyRow& b) {
+  const double ma = mean_class_accuracy(a), mb = mean_class_accuracy(b);
+  if (std::isnan(mb) && !std::isnan(ma)) return true;
+  if (std::isnan(ma) || std::isnan(mb)) return false;
+  if (ma != mb) return ma > mb;
+  return a.undecided < b.undecided;
+}
+
 }  // namespace
+
+double mean_class_accuracy(const AccuracyRow& row) {
+  double sum = 0.0;
+  int classes = 0;
+  for (const Rate* r : {&row.ood_total, &row.failure_total, &row.success_total}) {
+    if (r->total == 0) continue;
+    sum += r->percent();
+    ++classes;
+  }
+  return classes == 0 ? std::numeric_limits<double>::quiet_NaN() : sum / classes;
+}
+
+Verdict verdict_of(const EvalReport& report) {
+  Verdict v;
+  const AccuracyTable& table = report.accuracy.front();  // the lowest level
+  v.quantile = table.quantile;
+  const AccuracyRow* best = nullptr;
+  const AccuracyRow* baseline = nullptr;
+  for (const AccuracyRow& row : table.rows) {  // table order: the first of equals wins
+    if (row.metric == kBaseline) {
+      baseline = &row;
+    } else if (!best || ranks_above(row, *best)) {
+      best = &row;
+    }
+  }
+  if (!best) {  // the baseline is the only metric
+    v.best = *baseline;
+    return v;
+  }
+  v.best = *best;
+  if (baseline) v.baseline = *baseline;
+  return v;
+}
+
+std::string verdict_markdown(const EvalReport& report, const std::filesystem::path& folder) {
+  const Verdict v = verdict_of(report);
+  const std::int64_t videos = v.best.videos;
+  std::string out = "## Verdict\n\n";
+  out += fmt::format(
+      "At q = {} (the lowest level evaluated; {} thresholds) the best metric by the mean of "
+      "OOD (Total), Fail (Total) and Succ (Total) is **{}**: {}. {} of its {} test videos fell "
+      "inside both bands, (0,0), and were labelled by the larger conformal p-value.\n",
+      text::quantile_text(v.quantile),
+      report.method == QuantileMethod::kEmpirical ? "empirical-quantile (the paper's rule)"
+                                                  : "conformal",
+      metric_label(v.best.metric), accuracies_text(v.best), v.best.undecided, videos);
+  if (v.baseline) {
+    const double gap = mean_class_accuracy(v.best) - mean_class_accuracy(*v.baseline);
+    out += "\nThe frame-statistics baseline (no world model) reaches " +
+           accuracies_text(*v.baseline) + ": " +
+           (std::isnan(gap) ? std::string("no comparison")
+            : gap > 0 ? fmt::format("the best world-model metric is {:.2f} points above it", gap)
+                      : std::string("no world-model metric beats it")) +
+           ".\n";
+  }
+  out += "\nTables: " + (folder / "report.md").string() +
+         " (all of them), and accuracy, detection_times, auroc and coverage as .md, .tex, .csv "
+         "and .json in " +
+         folder.string() +
+         "; per-video results in per_video.csv, per-pair scores in frame_scores.csv. Figures: "
+         "scripts/plot_distributions.py and scripts/plot_detection_bands.py draw them from those "
+         "files (./scripts/reproduce.sh does, into the same folder).\n";
+  return out;
+}
 
 std::string thresholds_markdown(const EvalReport& report) {
   const bool both = report.method != QuantileMethod::kConformal;

@@ -332,6 +332,20 @@ bool CoverageCell::inside() const {
   return c >= band_low - 1e-12 && c <= band_high + 1e-12;
 }
 
+std::optional<double> detection_quantile(const TableOptions& options,
+                                         const std::vector<double>& quantiles) {
+  if (quantiles.empty()) return std::nullopt;
+  if (quantiles.size() == 1) return quantiles.front();
+  // The evaluated level equal to `level`, if any.
+  const auto evaluated = [&](double level) -> std::optional<double> {
+    const auto it = std::find_if(quantiles.begin(), quantiles.end(),
+                                 [&](double q) { return same_quantile(q, level); });
+    return it == quantiles.end() ? std::nullopt : std::optional<double>(*it);
+  };
+  if (options.detection_quantile) return evaluated(*options.detection_quantile);
+  return evaluated(kPaperDetectionQuantile).value_or(quantiles.front());
+}
+
 EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options) {
   EvalReport report;
   report.readout = options.readout;
@@ -344,23 +358,16 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
     report.videos_failure += r->video_class == VideoClass::kFailure;
     report.videos_ood += r->video_class == VideoClass::kOod;
   }
-  double detection_q = report.quantiles.front();
-  if (options.detection_quantile) {
-    detection_q = *options.detection_quantile;
-  } else {
-    for (double q : report.quantiles) {
-      if (same_quantile(q, kPaperDetectionQuantile)) detection_q = q;
-    }
-  }
-  if (std::none_of(report.quantiles.begin(), report.quantiles.end(),
-                   [&](double q) { return same_quantile(q, detection_q); })) {
+  const std::optional<double> chosen = detection_quantile(options, report.quantiles);
+  if (!chosen) {
     std::string have;
     for (double q : report.quantiles)
       have += (have.empty() ? "" : ", ") + fmt::format("{}", q);
-    throw DataError(
-        "per-video results: detection-time table at q=" + fmt::format("{}", detection_q) +
-        " requested, but only q = " + have + " were evaluated");
+    throw DataError("per-video results: detection-time table at q=" +
+                    fmt::format("{}", *options.detection_quantile) +
+                    " requested, but only q = " + have + " were evaluated");
   }
+  const double detection_q = *chosen;
 
   for (double q : report.quantiles) {
     AccuracyTable accuracy{q, {}};

@@ -150,9 +150,16 @@ struct ThresholdRow {
 struct TableOptions {
   ClassReadout readout = ClassReadout::kAtDetection;
   // Quantile of the detection-time table; unset: 0.95 when evaluated (the paper's), else the
-  // lowest quantile present.
+  // lowest quantile present. With a single quantile evaluated the table is at that one.
   std::optional<double> detection_quantile;
 };
+
+// The level of the detection-time table among the evaluated `quantiles` (ascending, non-empty):
+// options.detection_quantile when it is among them, or whatever it is when only one level is
+// evaluated (the table can only be at that one); unset, 0.95 when evaluated, else the lowest.
+// nullopt when the configured level is not among two or more evaluated ones.
+std::optional<double> detection_quantile(const TableOptions& options,
+                                         const std::vector<double>& quantiles);
 
 struct EvalReport {
   ClassReadout readout = ClassReadout::kAtDetection;

@@ -124,3 +124,13 @@ if [[ $fullres -eq 1 ]]; then
   /usr/bin/python3 scripts/accuracy_side_by_side.py \
     "512x288=$runs/512x288/eval/accuracy.csv" "256x144=$runs/256x144/eval/accuracy.csv"
 fi
+
+# The verdict of each run (the end of its report.md) and the figures drawn from it.
+for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
+  report=$runs/$tag/eval/report.md
+  if [[ -f "$report" ]] && grep -q '^## Verdict' "$report"; then
+    printf '\n# %s\n\n' "$tag"
+    sed -n '/^## Verdict/,$p' "$report"
+    printf '\nFigures: %s\n' "$(cd "$runs/$tag/eval" && ls -- *.png 2>/dev/null | tr '\n' ' ' || true)"
+  fi
+done

@@ -242,3 +242,36 @@ TEST(Bands, ReadsFormatVersion1) {
                 ": models.success.metrics.latent_pred_error.thresholds: conformal threshold at "
                 "q=0.9 is not the order statistic s_(k) of the stored scores");
 }
+
+// One note per level, not one per band: sample_bands has n = 12 (success latent_pred_error,
+// failure mahalanobis) and n = 25 (the other two), conformal rule for latent_pred_error only.
+TEST(Bands, InfiniteThresholdsAreSummarisedPerCause) {
+  const Bands b = sample_bands();
+  EXPECT_TRUE(wmfc::infinite_threshold_notes(b, {}, {0.9}).empty());  // needs n >= 9
+  const auto notes = wmfc::infinite_threshold_notes(b, {}, {0.9, 0.95, 1.0});
+  ASSERT_EQ(notes.size(), 2u);
+  // q = 0.95 needs n >= 19: the two bands of n = 12, one of them (latent_pred_error) decides
+  // with the conformal rule, so the detectors never fire.
+  EXPECT_TRUE(notes[0].detectors);
+  EXPECT_EQ(notes[0].text,
+            "q=0.95: the detectors' conformal thresholds are +inf for 2 of 4 bands (success n=12, "
+            "failure n=12; a finite one needs n >= 19): those detectors never fire and the (0,0) "
+            "p-value rule decides; calibrate on more videos or set calibration.quantile_method: "
+            "empirical (the paper's rule)");
+  EXPECT_EQ(notes[1].text,
+            "q=1: the detectors' conformal thresholds are +inf for 4 of 4 bands (ceil((n+1)q) = "
+            "n+1 > n whatever n): those detectors never fire and the (0,0) p-value rule decides; "
+            "calibrate on more videos or set calibration.quantile_method: empirical (the paper's "
+            "rule)");
+  // Only the empirical-rule mahalanobis bands: the coverage table's thresholds, not the
+  // detectors'; at q = 0.95 only the n = 12 band is infinite (n = 25 gives k = 25).
+  const auto coverage = wmfc::infinite_threshold_notes(b, {"mahalanobis"}, {0.95, 1.0});
+  ASSERT_EQ(coverage.size(), 2u);
+  EXPECT_FALSE(coverage[0].detectors);
+  EXPECT_EQ(coverage[0].text,
+            "q=0.95: the coverage table's conformal thresholds are +inf for 1 of 2 bands (failure "
+            "n=12; a finite one needs n >= 19), so its coverage there is 1 by construction");
+  EXPECT_EQ(coverage[1].text,
+            "q=1: the coverage table's conformal thresholds are +inf for 2 of 2 bands "
+            "(ceil((n+1)q) = n+1 > n whatever n), so its coverage there is 1 by construction");
+}

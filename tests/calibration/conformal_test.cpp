@@ -103,26 +103,18 @@ TEST(ConformalThreshold, TiesGiveTheTiedValue) {
   EXPECT_EQ(conformal_threshold(s, 0.1, kConformal).eta, 1.0);  // k = 1
 }
 
-TEST(ConformalThreshold, TooFewScoresGiveInfinityAndAWarning) {
+// Too few scores for the level: +inf, and nothing logged here (bands.h infinite_threshold_notes
+// summarises such thresholds once per cause).
+TEST(ConformalThreshold, TooFewScoresGiveInfinityQuietly) {
   auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(8);
   auto previous = spdlog::default_logger();
   spdlog::set_default_logger(std::make_shared<spdlog::logger>("test", sink));
   const auto t = conformal_threshold(half_steps(18), 0.95, kConformal, "success/mahalanobis");
-  // The same band read again (another decision function, another table) warns no more.
-  EXPECT_TRUE(
-      conformal_threshold(half_steps(18), 0.95, kConformal, "success/mahalanobis").infinite());
   spdlog::set_default_logger(previous);
-  EXPECT_EQ(sink->last_formatted().size(), 1u);
   EXPECT_TRUE(t.infinite());
   EXPECT_EQ(t.rank, 19);
-  const auto lines = sink->last_formatted(1);
-  ASSERT_EQ(lines.size(), 1u);
-  EXPECT_NE(lines[0].find("success/mahalanobis: conformal threshold at q=0.95 needs rank "
-                          "k=ceil((n+1)q)=19 but there are only n=18 calibration scores: "
-                          "threshold is +inf and this detector never fires (needs n >= 19)"),
-            std::string::npos)
-      << lines[0];
-  EXPECT_NE(lines[0].find("[warning]"), std::string::npos);
+  EXPECT_TRUE(sink->last_formatted().empty());
+  EXPECT_EQ(conformal_threshold(half_steps(19), 0.95, kConformal).eta, 9.5);  // k = 19 = n
 }
 
 TEST(ConformalThreshold, MinimumCalibrationSizes) {

@@ -49,3 +49,25 @@ TEST(Cli, MissingManifestIsDataError) {
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_EQ(r.output, "wmfc: error: /no/such/manifest.yaml: manifest not found\n");
 }
+
+// `wmfc eval` checks its options before it reads the bands, loads a model or scores a video:
+// paper.yaml's detection-time table is at 0.95, which `--quantile 0.9 1.0` does not evaluate.
+// With one level (`--quantile 0.9`) the table is at that level, so the options pass and the
+// command goes on to the (here missing) bands.
+TEST(Cli, EvalChecksItsOptionsBeforeAnyWork) {
+  const std::string paper = std::string(WMFC_SOURCE_DIR) + "/experiments/paper.yaml";
+  const std::string bands = " --set calibration.bands=/no/such/bands.json";
+  auto r = run_wmfc("eval -c " + paper + " --quantile 0.9 1.0" + bands);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output,
+            "wmfc: error: eval.detection_quantile = 0.95 is not among the evaluated levels (0.9, "
+            "1): add it to --quantile or eval.quantiles, or set --set "
+            "eval.detection_quantile=<one of them>\n");
+  r = run_wmfc("eval -c " + paper + " --quantile 0.9" + bands);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("/no/such/bands.json"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("detection-time table at q=0.9, the only level evaluated "
+                          "(eval.detection_quantile = 0.95)"),
+            std::string::npos)
+      << r.output;
+}

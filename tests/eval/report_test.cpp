@@ -9,6 +9,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "eval/csv.h"
+#include "eval/summary.h"
 #include "tests/calibration/test_helpers.h"
 #include "tests/eval/per_video_small.h"
 
@@ -165,8 +166,17 @@ TEST(Report, MarkdownTables) {
                     "Succ (Total) | (0,0) |"),
             std::string::npos)
       << md;
-  EXPECT_NE(md.find("| Latent pred. error | **100.00** | 66.67      | 33.33       | **100.00**   | "
-                    "**100.00**   | 2     |"),
+  // OOD (Succ), Fail (Total) and Succ (Total) are 100 for both metrics: no metric is best
+  // there, no bold.
+  EXPECT_NE(md.find("| Latent pred. error | 100.00     | 66.67      | 33.33       | 100.00       | "
+                    "100.00       | 2     |\n| Mahalanobis        | 100.00     | **100.00** | "
+                    "**100.00**  | 100.00       | 100.00       | 0     |"),
+            std::string::npos)
+      << md;
+  // q = 0.95: OOD (Fail) 0 against 100.
+  EXPECT_NE(md.find("| Latent pred. error | 66.67      | 0.00       | 0.00        | 100.00       | "
+                    "100.00       | 6     |\n| Mahalanobis        | **100.00** | **100.00** | "
+                    "**100.00**  | 100.00       | 100.00       | 0     |"),
             std::string::npos)
       << md;
   const std::string times =
@@ -195,8 +205,9 @@ TEST(Report, LatexTablesUseBooktabs) {
                      "& OOD (Total) & Fail (Total) & Succ (Total) \\\\\n\\midrule\n"),
             std::string::npos)
       << tex;
-  EXPECT_NE(tex.find("Latent pred. error & \\textbf{100.00} & 66.67 & 33.33 & \\textbf{100.00} & "
-                     "\\textbf{100.00} \\\\\n"),
+  EXPECT_NE(tex.find("Latent pred. error & 100.00 & 66.67 & 33.33 & 100.00 & 100.00 \\\\\n"
+                     "Mahalanobis & 100.00 & \\textbf{100.00} & \\textbf{100.00} & 100.00 & "
+                     "100.00 \\\\\n"),
             std::string::npos)
       << tex;
   EXPECT_NE(tex.find("\\caption{90\\% threshold}"), std::string::npos);
@@ -343,4 +354,61 @@ TEST(Report, ThresholdsTableShowsBothRules) {
   EXPECT_NE(conformal.find("| Metric             | Model   | n   | η q=0.90 | η q=0.95 |"),
             std::string::npos)
       << conformal;
+}
+
+// No bold where nothing is best: a column of zeros (every detector silent) or of equal values.
+TEST(Report, NoBoldInAColumnWithoutABestValue) {
+  wmfc::EvalReport report = small_report();
+  for (auto& row : report.accuracy[0].rows) {
+    row.ood_by_failure = {0, 3};  // 0.00 for both metrics
+    row.failure_total = {1, 2};   // 50.00 for both
+  }
+  const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
+  EXPECT_NE(md.find("| Latent pred. error | 100.00     | 0.00       | 33.33       | 50.00        | "
+                    "100.00       | 2     |\n| Mahalanobis        | 100.00     | 0.00       | "
+                    "**100.00**  | 50.00        | 100.00       | 0     |"),
+            std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("**0.00**"), std::string::npos) << md;
+  EXPECT_EQ(md.find("**50.00**"), std::string::npos) << md;
+}
+
+// The verdict: the best metric at the lowest level by the mean of the three class accuracies,
+// the baseline beside it, and where the files are.
+TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
+  wmfc::EvalReport report = small_report();
+  // At q = 0.9: latent_pred_error (33.33 + 100 + 100) / 3 = 77.78; mahalanobis 100.
+  EXPECT_NEAR(wmfc::mean_class_accuracy(report.accuracy[0].rows[0]), 700.0 / 9.0, 1e-9);
+  wmfc::Verdict v = wmfc::verdict_of(report);
+  EXPECT_EQ(v.quantile, 0.9);
+  EXPECT_EQ(v.best.metric, "mahalanobis");
+  EXPECT_FALSE(v.baseline);
+  // Equal means: fewer (0,0) decisions win; then table order.
+  report.accuracy[0].rows[1].ood_total = {1, 3};  // mahalanobis now also 77.78, 0 undecided
+  EXPECT_EQ(wmfc::verdict_of(report).best.metric, "mahalanobis");
+  report.accuracy[0].rows[1].undecided = 2;
+  EXPECT_EQ(wmfc::verdict_of(report).best.metric, "latent_pred_error");
+  // The frame-statistics baseline is reported beside the best world-model metric.
+  report = small_report();
+  report.accuracy[0].rows[1].metric = "frame_stats";
+  v = wmfc::verdict_of(report);
+  EXPECT_EQ(v.best.metric, "latent_pred_error");
+  ASSERT_TRUE(v.baseline);
+  const std::string text = wmfc::verdict_markdown(report, "/runs/x/eval");
+  EXPECT_EQ(text,
+            "## Verdict\n\nAt q = 0.90 (the lowest level evaluated; conformal thresholds) the "
+            "best metric by the mean of OOD (Total), Fail (Total) and Succ (Total) is **Latent "
+            "pred. error**: OOD 33.33 %, Fail 100.00 %, Succ 100.00 % (mean 77.78 %). 2 of its 8 "
+            "test videos fell inside both bands, (0,0), and were labelled by the larger "
+            "conformal p-value.\n\nThe frame-statistics baseline (no world model) reaches OOD "
+            "100.00 %, Fail 100.00 %, Succ 100.00 % (mean 100.00 %): no world-model metric beats "
+            "it.\n\nTables: /runs/x/eval/report.md (all of them), and accuracy, "
+            "detection_times, auroc and coverage as .md, .tex, .csv and .json in /runs/x/eval; "
+            "per-video results in per_video.csv, per-pair scores in frame_scores.csv. Figures: "
+            "scripts/plot_distributions.py and scripts/plot_detection_bands.py draw them from "
+            "those files (./scripts/reproduce.sh does, into the same folder).\n");
+  TempDir dir;
+  wmfc::write_report(report, dir.path);
+  const std::string md = wmfc::read_text(dir.path / "report.md");
+  EXPECT_EQ(md.rfind("## Verdict"), md.rfind("## ")) << md;  // the last section
 }

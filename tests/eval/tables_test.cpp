@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -226,4 +227,24 @@ TEST(Tables, RejectRowsOfTwoRules) {
             "per-video results: video 'o1', metric 'latent_pred_error', q=0.9 uses the empirical "
             "threshold rule, video 's1', metric 'latent_pred_error', q=0.9 the conformal one; "
             "every table needs one rule");
+}
+
+// The detection-time table's level: the configured one when evaluated; with one level evaluated,
+// that level; unset, 0.95 when evaluated, else the lowest.
+TEST(Tables, DetectionQuantileChoice) {
+  using wmfc::detection_quantile;
+  const std::vector<double> paper = {0.9, 0.95, 1.0};
+  EXPECT_EQ(detection_quantile(TableOptions{}, paper), 0.95);
+  EXPECT_EQ(detection_quantile(TableOptions{}, {0.9, 1.0}), 0.9);
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 1.0}, paper), 1.0);
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9}), 0.9);
+  EXPECT_FALSE(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9, 1.0}));
+  // From per_video.csv: one level there, the table is at that level whatever was asked.
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  rows.erase(
+      std::remove_if(rows.begin(), rows.end(), [](const auto& r) { return r.quantile > 0.9; }),
+      rows.end());
+  const EvalReport r = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.95});
+  EXPECT_EQ(r.detection.quantile, 0.9);
+  ASSERT_EQ(r.detection.rows.size(), 2u);
 }
