@@ -56,7 +56,13 @@ CalibrationOptions calibration_options_from(const Section& s) {
   std::vector<std::string> all;
   for (Metric m : all_metrics())
     all.push_back(metric_key(m));
-  o.metrics = s.texts("metrics", all);
+  // Without PCA there is no residual: the default list then leaves pca_residual out, and a list
+  // that names it is refused below.
+  std::vector<std::string> defaults = all;
+  if (o.statistics.pca_dims == 0) {
+    defaults.erase(std::find(defaults.begin(), defaults.end(), metric_key(Metric::kPcaResidual)));
+  }
+  o.metrics = s.texts("metrics", defaults);
   if (o.metrics.empty()) s.fail("metrics", "needs at least one metric");
   for (const auto& key : o.metrics) {
     if (!parse_metric(key)) {
@@ -72,6 +78,12 @@ CalibrationOptions calibration_options_from(const Section& s) {
                           : precision == "float32"         ? InferencePrecision::kFloat32
                           : native_bfloat16_flag().empty() ? InferencePrecision::kFloat32
                                                            : InferencePrecision::kBFloat16;
+  if (o.statistics.pca_dims == 0 &&
+      std::find(o.metrics.begin(), o.metrics.end(), "pca_residual") != o.metrics.end()) {
+    s.fail("metrics",
+           "pca_residual needs a PCA subspace, but pca_dims is 'full' (no residual); set "
+           "calibration.pca_dims or drop pca_residual");
+  }
   std::stable_sort(o.metrics.begin(), o.metrics.end(),
                    [](const auto& a, const auto& b) { return metric_order(a) < metric_order(b); });
   if (std::adjacent_find(o.metrics.begin(), o.metrics.end()) != o.metrics.end()) {

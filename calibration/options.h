@@ -7,10 +7,13 @@
 //                                     # score, the paper's rule | conformal = the ceil((n+1)q)-th;
 //                                     # the coverage table always uses the conformal one
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
-//     pca_dims: 64                    # PCA subspace for mahalanobis; full = no PCA (small dims)
+//     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
+//                                     # PCA (small dims; no pca_residual)
 //     pca_solver: auto                # auto | exact | randomized
 //     latent_std_window: 8            # frames in the causal latent_std window
-//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eight
+//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all nine (scores.h),
+//                                     # without pca_residual when pca_dims is full; pca_residual
+//                                     # needs pca_dims below the latent dimension
 //     tokenizer_precision: auto       # auto | float32 | bfloat16: the frozen tokenizer's
 //                                     # arithmetic when scoring (the decode of x̂ and the
 //                                     # perceptual features); auto = bfloat16 where the CPU

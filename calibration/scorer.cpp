@@ -40,6 +40,12 @@ PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, C
 }
 
 void PairScorer::set_latent_statistics(LatentStatistics statistics) {
+  if (uses(metrics_, Metric::kPcaResidual) && statistics.full()) {
+    throw ConfigError("pca_residual needs a PCA subspace, but the latent statistics span all " +
+                      std::to_string(statistics.dim()) + " dims; set calibration.pca_dims below " +
+                      std::to_string(statistics.dim()) +
+                      " or drop pca_residual from calibration.metrics");
+  }
   latent_stats_ = std::move(statistics);
 }
 
@@ -56,8 +62,8 @@ bool PairScorer::needs_frame_features() const {
 }
 
 bool PairScorer::needs_latent_statistics() const {
-  return uses(metrics_, Metric::kMahalanobis) || uses(metrics_, Metric::kL2ToMean) ||
-         uses(metrics_, Metric::kCosineToMean);
+  return uses(metrics_, Metric::kMahalanobis) || uses(metrics_, Metric::kPcaResidual) ||
+         uses(metrics_, Metric::kL2ToMean) || uses(metrics_, Metric::kCosineToMean);
 }
 
 PairScores PairScorer::score_pairs(const PairBatch& batch) const {
@@ -97,6 +103,9 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         break;
       case Metric::kMahalanobis:
         out[key] = to_vector(stats().mahalanobis(flat(z_next)));
+        break;
+      case Metric::kPcaResidual:
+        out[key] = to_vector(stats().pca_residual(flat(z_next)));
         break;
       case Metric::kL2ToMean:
         out[key] = to_vector(stats().l2_to_mean(flat(z_next)));

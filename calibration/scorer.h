@@ -46,8 +46,9 @@ class PairScorer {
              std::int64_t batch_size = 32,
              InferencePrecision precision = InferencePrecision::kFloat32);
 
-  // Statistics the distance scores need (mahalanobis, l2_to_mean, cosine_to_mean: latent;
-  // frame_stats: frame). RuntimeError at scoring time when a needed one is missing.
+  // Statistics the distance scores need (mahalanobis, pca_residual, l2_to_mean, cosine_to_mean:
+  // latent; frame_stats: frame). RuntimeError at scoring time when a needed one is missing;
+  // ConfigError when pca_residual is scored and the latent statistics have no PCA subspace.
   void set_latent_statistics(LatentStatistics statistics);
   void set_frame_statistics(LatentStatistics statistics);
 

@@ -46,6 +46,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kLatentPredError, "latent_pred_error", "Latent pred. error"},
     {Metric::kLatentStd, "latent_std", "Latent std dev."},
     {Metric::kMahalanobis, "mahalanobis", "Mahalanobis"},
+    {Metric::kPcaResidual, "pca_residual", "PCA residual (SPE)"},
     {Metric::kL2ToMean, "l2_to_mean", "Latent dist. (L2)"},
     {Metric::kCosineToMean, "cosine_to_mean", "Latent cosine dist."},
     {Metric::kTrainingLoss, "training_loss", "Training Loss"},

@@ -6,7 +6,8 @@
 //   reconstruction_error  mean_squared_error(x̂_{t+1}, x_{t+1})            pixels in [-1,1]
 //   latent_pred_error     mean_squared_error(ẑ_{t+1}, z_{t+1})
 //   latent_std            latent_std_scores(z, window)                    statistics.h
-//   mahalanobis           LatentStatistics::mahalanobis(z_{t+1})          statistics.h
+//   mahalanobis           LatentStatistics::mahalanobis(z_{t+1})          statistics.h (T²)
+//   pca_residual          LatentStatistics::pca_residual(z_{t+1})         statistics.h (SPE/Q)
 //   l2_to_mean            LatentStatistics::l2_to_mean(z_{t+1})
 //   cosine_to_mean        LatentStatistics::cosine_to_mean(z_{t+1})
 //   training_loss         the composite loss of the pair (losses/)
@@ -26,13 +27,15 @@ enum class Metric {
   kLatentPredError,
   kLatentStd,
   kMahalanobis,
+  kPcaResidual,  // beyond the paper: SPE/Q, the part of z outside the PCA subspace
   kL2ToMean,
   kCosineToMean,
   kTrainingLoss,
   kFrameStats,  // baseline: frame statistics, no world model
 };
 
-// All metrics in table order (the paper's seven, then the baseline).
+// All metrics in table order (the paper's seven with the PCA residual beside Mahalanobis, then
+// the baseline).
 const std::vector<Metric>& all_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables

@@ -250,6 +250,21 @@ torch::Tensor LatentStatistics::mahalanobis(const torch::Tensor& z) const {
   return w.square().sum(0);
 }
 
+torch::Tensor LatentStatistics::pca_residual(const torch::Tensor& z) const {
+  if (!mean_.defined()) throw RuntimeError("latent statistics used before fit/load");
+  if (full()) {
+    throw DataError(
+        "latent statistics: pca_residual needs a PCA subspace, but these statistics "
+        "span all " +
+        std::to_string(dim()) + " dims; set calibration.pca_dims below " + std::to_string(dim()));
+  }
+  // The residual itself, not ‖c‖² − ‖Vᵀc‖²: the float32-rounded basis is orthonormal only to
+  // ~1e-7, and the difference of two large norms would lose the small residuals.
+  const torch::Tensor centred = as_rows(z) - mean_;
+  const torch::Tensor residual = centred - centred.matmul(basis_).matmul(basis_.t());
+  return residual.square().sum(1);
+}
+
 torch::Tensor LatentStatistics::l2_to_mean(const torch::Tensor& z) const {
   return (as_rows(z) - mean_).norm(2, at::IntArrayRef{1});
 }

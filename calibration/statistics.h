@@ -52,8 +52,11 @@ class LatentStatistics {
   static LatentStatistics fit(const torch::Tensor& samples, const LatentStatsOptions& options);
 
   // z [B,D] (or [D]) → [B] float64 scores.
-  torch::Tensor mahalanobis(const torch::Tensor& z) const;  // squared, in the subspace
-  torch::Tensor l2_to_mean(const torch::Tensor& z) const;   // ‖z − μ‖₂ in the full space
+  torch::Tensor mahalanobis(const torch::Tensor& z) const;  // squared, in the subspace (T²)
+  // SPE/Q: ‖(I − VVᵀ)(z − μ)‖², the squared part of z − μ outside the PCA subspace (V the
+  // stored [D,k] basis, μ the mean). DataError in full mode, where there is no residual.
+  torch::Tensor pca_residual(const torch::Tensor& z) const;
+  torch::Tensor l2_to_mean(const torch::Tensor& z) const;  // ‖z − μ‖₂ in the full space
   torch::Tensor cosine_to_mean(const torch::Tensor& z) const;  // 1 − cos(z, μ), eps 1e-8
 
   std::int64_t dim() const { return mean_.defined() ? mean_.size(0) : 0; }

@@ -15,6 +15,7 @@ LABELS = {
     "latent_pred_error": "Latent pred. error",
     "latent_std": "Latent std dev.",
     "mahalanobis": "Mahalanobis",
+    "pca_residual": "PCA residual (SPE)",
     "l2_to_mean": "Latent dist. (L2)",
     "cosine_to_mean": "Latent cosine dist.",
     "training_loss": "Training Loss",

@@ -2,7 +2,7 @@
 """Golden values for tests/calibration and tests/eval from independent oracles.
 
 Ledoit-Wolf (shrinkage, covariance, squared Mahalanobis), PCA + Ledoit-Wolf, and AUROC come from
-scikit-learn; latent_std, l2/cosine to the mean from NumPy. Run with the system Python, which has
+scikit-learn; latent_std, l2/cosine to the mean and the PCA residual (SPE) from NumPy. Run with the system Python, which has
 scikit-learn (python3-sklearn):
 
     /usr/bin/python3 tests/calibration/make_golden.py   # rewrites tests/calibration/golden.json
@@ -40,6 +40,10 @@ def pca_case(name, x, queries, k):
     pca = PCA(n_components=k, svd_solver="full").fit(x)
     y = pca.transform(x)
     lw = LedoitWolf(assume_centered=False).fit(y)
+    # SPE/Q: the squared norm of (I - V V^T)(z - mu), V = the k principal directions as columns.
+    v = pca.components_.T
+    centred = queries - x.mean(axis=0)
+    residual = centred - centred @ v @ v.T
     return {
         "name": name,
         "samples": x.tolist(),
@@ -48,6 +52,7 @@ def pca_case(name, x, queries, k):
         "shrinkage": float(lw.shrinkage_),
         "explained_variance": float(pca.explained_variance_ratio_.sum()),
         "mahalanobis": lw.mahalanobis(pca.transform(queries)).tolist(),
+        "pca_residual": (residual ** 2).sum(axis=1).tolist(),
     }
 
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "calibration/scores.h"
 #include "core/errors.h"
 #include "core/runtime.h"
@@ -28,7 +30,13 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.latent_std_window, 8);
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size());
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
+  EXPECT_EQ(o.metrics[3], "mahalanobis");
+  EXPECT_EQ(o.metrics[4], "pca_residual");  // SPE beside T²
   EXPECT_EQ(o.metrics.back(), "frame_stats");
+  // Without PCA there is no residual: the default list leaves it out.
+  const auto full = parse("calibration:\n  pca_dims: full\n");
+  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 1);
+  EXPECT_EQ(std::count(full.metrics.begin(), full.metrics.end(), "pca_residual"), 0);
   // auto: bfloat16 exactly where the CPU computes it natively.
   EXPECT_EQ(o.tokenizer_precision, wmfc::native_bfloat16_flag().empty()
                                        ? wmfc::InferencePrecision::kFloat32
@@ -68,8 +76,13 @@ TEST(CalibrationOptions, ExactErrors) {
             "'split'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [latent_pred_error, psnr]\n"); }),
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
-            "reconstruction_error|latent_pred_error|latent_std|mahalanobis|l2_to_mean|"
-            "cosine_to_mean|training_loss|frame_stats");
+            "reconstruction_error|latent_pred_error|latent_std|mahalanobis|pca_residual|"
+            "l2_to_mean|cosine_to_mean|training_loss|frame_stats");
+  EXPECT_EQ(error_of([] {
+              parse("calibration:\n  pca_dims: full\n  metrics: [mahalanobis, pca_residual]\n");
+            }),
+            "t.yaml:3: calibration.metrics: pca_residual needs a PCA subspace, but pca_dims is "
+            "'full' (no residual); set calibration.pca_dims or drop pca_residual");
   EXPECT_EQ(error_of([] { parse("calibration:\n  tokenizer_precision: half\n"); }),
             "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");

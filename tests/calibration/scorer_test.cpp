@@ -17,8 +17,8 @@ namespace {
 using testing::error_of;
 
 const std::vector<std::string> kModelMetrics = {
-    "reconstruction_error", "latent_pred_error", "latent_std",   "mahalanobis",
-    "l2_to_mean",           "cosine_to_mean",    "training_loss"};
+    "reconstruction_error", "latent_pred_error", "latent_std",     "mahalanobis",
+    "pca_residual",         "l2_to_mean",        "cosine_to_mean", "training_loss"};
 
 struct Fixture {
   std::shared_ptr<Tokenizer> tokenizer;
@@ -138,6 +138,11 @@ TEST(PairScorer, EveryScoreMatchesItsDefinition) {
     EXPECT_NEAR(scores.at("cosine_to_mean")[i], 1.0 - cosine, 1e-6);
     EXPECT_NEAR(scores.at("mahalanobis")[i], stats.mahalanobis(zn.unsqueeze(0)).item<double>(),
                 1e-9);
+    // SPE: the squared part of z_{t+1} − μ outside the PCA basis V.
+    const torch::Tensor c = zn - mu;
+    const torch::Tensor v = stats.basis();
+    const double spe = (c - v.matmul(v.t().matmul(c))).square().sum().item<double>();
+    EXPECT_NEAR(scores.at("pca_residual")[i], spe, 1e-9 * (1 + spe));
     EXPECT_NEAR(scores.at("training_loss")[i], training[t].item<double>(), 1e-5);
     EXPECT_DOUBLE_EQ(scores.at("latent_std")[i], stds[i]);
   }
@@ -202,6 +207,17 @@ TEST(PairScorer, MissingInputsAreClearErrors) {
             "scorer: unknown metric 'latent_error'");
   EXPECT_TRUE(make_scorer(f, model).needs_frames());
   EXPECT_FALSE(make_scorer(f, model, 32, {"latent_pred_error", "mahalanobis"}).needs_frames());
+  // pca_residual with full-space statistics (32 latent dims, pca_dims: full) has nothing to score.
+  PairScorer spe(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), {"pca_residual"},
+                 3);
+  EXPECT_TRUE(spe.needs_latent_statistics());
+  LatentStatsOptions full;
+  full.pca_dims = 0;
+  EXPECT_EQ(error_of([&] {
+              spe.set_latent_statistics(LatentStatistics::fit(f.latents.flatten(1), full));
+            }),
+            "pca_residual needs a PCA subspace, but the latent statistics span all 32 dims; set "
+            "calibration.pca_dims below 32 or drop pca_residual from calibration.metrics");
 }
 
 }  // namespace

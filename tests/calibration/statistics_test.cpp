@@ -120,6 +120,47 @@ TEST(LatentStatistics, PcaSubspaceMatchesScikitLearn) {
   }
 }
 
+// SPE/Q = ‖(I − VVᵀ)(z − μ)‖² against NumPy on sklearn's PCA basis (tests/calibration/
+// make_golden.py); the float32 basis costs ~1e-6 relative on these small residuals.
+TEST(LatentStatistics, PcaResidualMatchesNumPy) {
+  for (const char* name : {"pca_ledoit_wolf", "pca_ledoit_wolf_wide"}) {
+    const json& c = golden().at(name);
+    const torch::Tensor x = matrix(c.at("samples"));
+    const torch::Tensor q = matrix(c.at("queries"));
+    const std::int64_t k = c.at("pca_dims");
+    for (PcaSolver solver : {PcaSolver::kExact, PcaSolver::kRandomized}) {
+      SCOPED_TRACE(name);
+      const auto stats = LatentStatistics::fit(x, LatentStatsOptions{k, solver, 11});
+      expect_close(values(stats.pca_residual(q)), c.at("pca_residual"), 1e-4, "pca residual");
+    }
+  }
+}
+
+// Closed form: samples in the plane z = 1 spread along x and y, so the 2-dim PCA basis spans
+// x and y and the residual of (a, b, c) is (c − 1)²; T² ignores c entirely.
+TEST(LatentStatistics, PcaResidualIsTheDistanceToThePrincipalPlane) {
+  std::vector<double> rows;
+  for (int i = 0; i < 12; ++i) {
+    rows.insert(rows.end(), {std::cos(0.5 * i) * (1 + i % 3), std::sin(0.5 * i) * 2.0, 1.0});
+  }
+  const torch::Tensor x = torch::tensor(rows, torch::kFloat64).reshape({12, 3});
+  const auto stats = LatentStatistics::fit(x, LatentStatsOptions{2});
+  const torch::Tensor q =
+      torch::tensor({0.3, -0.2, 1.0, 0.3, -0.2, 3.0, 5.0, 4.0, -1.5}, torch::kFloat64)
+          .reshape({3, 3});
+  const auto spe = values(stats.pca_residual(q));
+  EXPECT_NEAR(spe[0], 0.0, 1e-12);
+  EXPECT_NEAR(spe[1], 4.0, 1e-9);   // (3 − 1)²
+  EXPECT_NEAR(spe[2], 6.25, 1e-9);  // (−1.5 − 1)²
+  const auto t2 = values(stats.mahalanobis(q));
+  EXPECT_NEAR(t2[0], t2[1], 1e-9);  // the same point in the plane
+  // Full space: no residual to score.
+  const auto full = LatentStatistics::fit(x, LatentStatsOptions{0});
+  EXPECT_EQ(error_of([&] { full.pca_residual(q); }),
+            "latent statistics: pca_residual needs a PCA subspace, but these statistics span all "
+            "3 dims; set calibration.pca_dims below 3");
+}
+
 TEST(LatentStatistics, ClampsPcaDimsToTheSampleRank) {
   torch::manual_seed(3);
   const auto stats = LatentStatistics::fit(torch::randn({6, 20}), LatentStatsOptions{16});
