@@ -55,29 +55,39 @@ class Reader {
   fs::path file_;
 };
 
-json order_statistic_json(const ConformalThreshold& t) {
-  return {{"k", t.rank}, {"eta", t.infinite() ? json(nullptr) : json(t.eta)}};
+json eta_json(const ConformalThreshold& t) {
+  return t.infinite() ? json(nullptr) : json(t.eta);
 }
 
 // {"quantile": q, "empirical": {"k", "eta"}, "conformal": {"k", "eta"}}: both rules, whichever
-// the band decides with (its "method").
+// the band decides with (its "method"); two-sided bands add "k_low" and "eta_low" to each.
 json threshold_json(const MetricBand& band, double q) {
   json out = {{"quantile", q}};
-  for (QuantileMethod rule : {QuantileMethod::kEmpirical, QuantileMethod::kConformal})
-    out[to_string(rule)] = order_statistic_json(band.threshold(q, rule));
+  for (QuantileMethod rule : {QuantileMethod::kEmpirical, QuantileMethod::kConformal}) {
+    const ConformalThreshold upper = band.threshold(q, rule);
+    json entry = {{"k", upper.rank}, {"eta", eta_json(upper)}};
+    if (band.test == ScoreTest::kTwoSided) {
+      const ConformalThreshold lower = band.lower_threshold(q, rule);
+      entry["k_low"] = lower.rank;
+      entry["eta_low"] = eta_json(lower);
+    }
+    out[to_string(rule)] = entry;
+  }
   return out;
 }
 
 // Thresholds are recomputed from the scores; a stored one must agree (hand edits show).
 void check_stored_threshold(const Reader& r, const json& entry, const MetricBand& band, double q,
                             QuantileMethod rule, const std::string& path) {
-  const std::int64_t k = threshold_rank(band.n(), q, rule);
-  const json& eta = r.at(entry, "eta", path);
-  const bool agrees =
-      k > band.n()
-          ? eta.is_null()
-          : eta.is_number() && eta.get<double>() == band.scores[static_cast<std::size_t>(k - 1)];
-  if (!agrees || r.get<std::int64_t>(entry, "k", path) != k) {
+  const auto agrees = [&](const ConformalThreshold& t, const char* k_key, const char* eta_key) {
+    const json& eta = r.at(entry, eta_key, path);
+    return r.get<std::int64_t>(entry, k_key, path) == t.rank &&
+           (t.infinite() ? eta.is_null() : eta.is_number() && eta.get<double>() == t.eta);
+  };
+  const bool upper = agrees(band.threshold(q, rule), "k", "eta");
+  const bool lower = band.test == ScoreTest::kOneSided ||
+                     agrees(band.lower_threshold(q, rule), "k_low", "eta_low");
+  if (!upper || !lower) {
     r.fail(path, std::string(to_string(rule)) + " threshold at q=" + fmt::format("{}", q) +
                      " is not the order statistic s_(k) of the stored scores");
   }
@@ -91,10 +101,34 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
     thresholds.push_back(threshold_json(band, q));
   json out = {{"n", band.n()},
               {"method", to_string(band.method)},
-              {"scores", band.scores},
-              {"thresholds", thresholds}};
+              {"test", to_string(band.test)},
+              {"scores", band.scores}};
   if (!band.videos.empty()) out["videos"] = band.videos;
+  if (band.test == ScoreTest::kTwoSided) {
+    out["minima"] = band.minima;
+    if (!band.minima_videos.empty()) out["minima_videos"] = band.minima_videos;
+  }
+  out["thresholds"] = thresholds;
   return out;
+}
+
+// Sorted, finite scores of the band's n videos (and their ids, when listed).
+void check_band_scores(const Reader& r, const std::vector<double>& scores,
+                       const std::vector<std::string>& videos, std::int64_t n,
+                       const std::string& path, const std::string& key) {
+  try {
+    check_sorted_scores(scores, key);
+  } catch (const DataError& e) {
+    r.fail(path, e.what());
+  }
+  if (static_cast<std::int64_t>(scores.size()) != n) {
+    r.fail(path + "." + key,
+           "must hold n = " + std::to_string(n) + " values, got " + std::to_string(scores.size()));
+  }
+  if (!videos.empty() && videos.size() != scores.size()) {
+    r.fail(path + "." + (key == "scores" ? "videos" : "minima_videos"),
+           "must list one video per score");
+  }
 }
 
 MetricBand band_from_json(const Reader& r, const json& node, const std::string& metric,
@@ -104,18 +138,22 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
   const auto method = parse_quantile_method(r.get<std::string>(node, "method", path));
   if (!method) r.fail(path + ".method", "must be conformal|empirical");
   band.method = *method;
+  if (node.contains("test")) {  // version 1: one-sided
+    const auto test = parse_score_test(r.get<std::string>(node, "test", path));
+    if (!test) r.fail(path + ".test", "must be one_sided|two_sided");
+    band.test = *test;
+  }
   band.scores = r.get<std::vector<double>>(node, "scores", path);
   if (node.contains("videos")) band.videos = r.get<std::vector<std::string>>(node, "videos", path);
-  try {
-    check_sorted_scores(band.scores, "scores");
-  } catch (const DataError& e) {
-    r.fail(path, e.what());
-  }
+  check_band_scores(r, band.scores, band.videos, band.n(), path, "scores");
   if (r.get<std::int64_t>(node, "n", path) != band.n()) {
     r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
   }
-  if (!band.videos.empty() && band.videos.size() != band.scores.size()) {
-    r.fail(path + ".videos", "must list one video per score");
+  if (band.test == ScoreTest::kTwoSided) {
+    band.minima = r.get<std::vector<double>>(node, "minima", path);
+    if (node.contains("minima_videos"))
+      band.minima_videos = r.get<std::vector<std::string>>(node, "minima_videos", path);
+    check_band_scores(r, band.minima, band.minima_videos, band.n(), path, "minima");
   }
   const std::string at = path + ".thresholds";
   for (const json& t : r.at(node, "thresholds", path)) {
@@ -142,26 +180,69 @@ ConformalThreshold MetricBand::threshold(double q) const {
 }
 
 ConformalThreshold MetricBand::threshold(double q, QuantileMethod rule) const {
-  return conformal_threshold(scores, q, rule, metric);
+  ConformalThreshold t = conformal_threshold(scores, tail_level(q, test), rule, metric);
+  t.quantile = q;
+  return t;
 }
 
-double MetricBand::p_value(double score) const {
-  return conformal_p_value(scores, score);
+ConformalThreshold MetricBand::lower_threshold(double q) const {
+  return lower_threshold(q, method);
 }
 
-MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
-                     QuantileMethod method) {
+ConformalThreshold MetricBand::lower_threshold(double q, QuantileMethod rule) const {
+  if (test == ScoreTest::kOneSided) {
+    return ConformalThreshold{q, 0, -std::numeric_limits<double>::infinity()};
+  }
+  ConformalThreshold t = wmfc::lower_threshold(minima, tail_level(q, test), rule, metric);
+  t.quantile = q;
+  return t;
+}
+
+double MetricBand::p_value(double max_score, double min_score) const {
+  const double upper = conformal_p_value(scores, max_score);
+  if (test == ScoreTest::kOneSided) return upper;
+  return two_sided_p_value(upper, conformal_lower_p_value(minima, min_score));
+}
+
+namespace {
+
+// (video, score) pairs sorted by score, then id, into parallel lists.
+void sort_into(std::vector<std::pair<std::string, double>> video_scores,
+               std::vector<std::string>& videos, std::vector<double>& scores,
+               const std::string& what) {
   std::sort(video_scores.begin(), video_scores.end(), [](const auto& a, const auto& b) {
     return a.second != b.second ? a.second < b.second : a.first < b.first;
   });
+  for (auto& [video, score] : video_scores) {
+    videos.push_back(video);
+    scores.push_back(score);
+  }
+  check_sorted_scores(scores, what);
+}
+
+}  // namespace
+
+MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
+                     QuantileMethod method) {
   MetricBand band;
   band.metric = std::move(metric);
   band.method = method;
-  for (auto& [video, score] : video_scores) {
-    band.videos.push_back(video);
-    band.scores.push_back(score);
+  sort_into(std::move(video_scores), band.videos, band.scores, band.metric);
+  return band;
+}
+
+MetricBand make_two_sided_band(std::string metric,
+                               std::vector<std::pair<std::string, double>> video_maxima,
+                               std::vector<std::pair<std::string, double>> video_minima,
+                               QuantileMethod method) {
+  if (video_maxima.size() != video_minima.size()) {
+    throw DataError(metric + ": a two-sided band needs one minimum per maximum, got " +
+                    std::to_string(video_maxima.size()) + " maxima and " +
+                    std::to_string(video_minima.size()) + " minima");
   }
-  check_sorted_scores(band.scores, band.metric);
+  MetricBand band = make_band(std::move(metric), std::move(video_maxima), method);
+  band.test = ScoreTest::kTwoSided;
+  sort_into(std::move(video_minima), band.minima_videos, band.minima, band.metric + " minima");
   return band;
 }
 
@@ -296,7 +377,9 @@ std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
   for (double q : quantiles) {
     std::int64_t total = 0, infinite = 0;
     bool detectors = false;
-    std::string sizes;  // "success n=9, failure n=9" over the bands with an infinite threshold
+    double level = q;        // the tails' level: (1+q)/2 for two-sided bands
+    bool two_sided = false;  // the lower thresholds are then −inf as well
+    std::string sizes;       // "success n=9, failure n=9" over the bands with an infinite threshold
     for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
       std::set<std::int64_t> ns;
       for (const auto& [metric, band] : bands.model(c).metrics) {
@@ -306,6 +389,8 @@ std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
         if (!band.threshold(q, QuantileMethod::kConformal).infinite()) continue;
         ++infinite;
         ns.insert(band.n());
+        level = std::max(level, tail_level(q, band.test));
+        two_sided = two_sided || band.test == ScoreTest::kTwoSided;
         detectors = detectors || band.method == QuantileMethod::kConformal;
       }
       if (ns.empty()) continue;
@@ -313,13 +398,15 @@ std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
       if (ns.size() > 1) sizes += fmt::format("-{}", *ns.rbegin());
     }
     if (infinite == 0) continue;
-    const std::int64_t need = min_calibration_size(q);
-    const std::string cause = need == std::numeric_limits<std::int64_t>::max()
-                                  ? std::string("ceil((n+1)q) = n+1 > n whatever n")
-                                  : fmt::format("{}; a finite one needs n >= {}", sizes, need);
+    const std::int64_t need = min_calibration_size(level);
+    std::string cause = need == std::numeric_limits<std::int64_t>::max()
+                            ? std::string("ceil((n+1)q) = n+1 > n whatever n")
+                            : fmt::format("{}; a finite one needs n >= {}", sizes, need);
+    if (level != q) cause += fmt::format("; two-sided, each tail at level {}", level);
     const std::string which =
-        fmt::format("q={}: {} conformal thresholds are +inf for {} of {} bands ({})", q,
-                    detectors ? "the detectors'" : "the coverage table's", infinite, total, cause);
+        fmt::format("q={}: {} conformal thresholds are {} for {} of {} bands ({})", q,
+                    detectors ? "the detectors'" : "the coverage table's",
+                    two_sided ? "±inf" : "+inf", infinite, total, cause);
     notes.push_back(
         {detectors,
          which + (detectors ? ": those detectors never fire and the (0,0) p-value rule decides; "

@@ -3,8 +3,9 @@
 // band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
 //
-// Format version 2 lists both rules per quantile; version 1 (one rule, the band's `method`) still
-// reads.
+// Format version 2 lists both rules per quantile and records each band's test (one- or
+// two-sided; two-sided bands add the calibration minima and lower thresholds); version 1 (one
+// rule, the band's `method`, one-sided) still reads.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
@@ -31,20 +32,37 @@ struct MetricBand {
   std::string metric;  // score key, e.g. "latent_pred_error"
   // Rule of the decision thresholds (accuracy and detection-time tables, monitor, serve).
   QuantileMethod method = QuantileMethod::kEmpirical;
-  std::vector<double> scores;       // per-trajectory scores, ascending, finite
+  ScoreTest test = ScoreTest::kOneSided;
+  std::vector<double> scores;       // per-trajectory maxima (the paper's scores), ascending, finite
   std::vector<std::string> videos;  // calibration video ids, parallel to `scores`
+  // Two-sided only (empty otherwise): the per-trajectory minima, ascending, and their videos.
+  std::vector<double> minima;
+  std::vector<std::string> minima_videos;
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
-  // η at level q with this band's decision rule (+inf when the conformal rank exceeds n).
+  // Upper η at level q (the maxima at tail_level(q, test)) with this band's decision rule (+inf
+  // when the conformal rank exceeds n), or under `rule` whatever the band's method (the coverage
+  // table: kConformal). ConformalThreshold::quantile is q.
   ConformalThreshold threshold(double q) const;
-  // η at level q under `rule`, whatever the band's method (the coverage table: kConformal).
   ConformalThreshold threshold(double q, QuantileMethod rule) const;
-  double p_value(double score) const;  // conformal p-value, conformal.h
+  // Lower η at level q: two-sided, the minima's lower threshold at tail_level(q, test) (−inf when
+  // the conformal rank exceeds n); one-sided, −inf (rank 0).
+  ConformalThreshold lower_threshold(double q) const;
+  ConformalThreshold lower_threshold(double q, QuantileMethod rule) const;
+  // Conformal p-value of a trajectory with maximum `max_score` and minimum `min_score`:
+  // one-sided, conformal_p_value of the maximum (`min_score` unused); two-sided,
+  // two_sided_p_value of the maximum's upper and the minimum's lower p-value.
+  double p_value(double max_score, double min_score) const;
 };
 
-// Sorts (video id, trajectory score) pairs by score (then id) into a band.
+// Sorts (video id, trajectory score) pairs by score (then id) into a one-sided band.
 MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
                      QuantileMethod method);
+// A two-sided band: the trajectory maxima and minima of the same videos.
+MetricBand make_two_sided_band(std::string metric,
+                               std::vector<std::pair<std::string, double>> video_maxima,
+                               std::vector<std::pair<std::string, double>> video_minima,
+                               QuantileMethod method);
 
 struct ModelBands {
   std::string calibration;  // what was scored, e.g. "calib split, class success, 45 videos"

@@ -35,6 +35,20 @@ std::optional<QuantileMethod> parse_quantile_method(const std::string& text) {
   return std::nullopt;
 }
 
+const char* to_string(ScoreTest test) {
+  return test == ScoreTest::kOneSided ? "one_sided" : "two_sided";
+}
+
+std::optional<ScoreTest> parse_score_test(const std::string& text) {
+  if (text == "one_sided") return ScoreTest::kOneSided;
+  if (text == "two_sided") return ScoreTest::kTwoSided;
+  return std::nullopt;
+}
+
+double tail_level(double q, ScoreTest test) {
+  return test == ScoreTest::kOneSided ? q : 0.5 * (1.0 + q);
+}
+
 std::int64_t robust_ceil(double x) {
   const double tolerance = 1e-9 * std::max(1.0, std::fabs(x));
   return static_cast<std::int64_t>(std::ceil(x - tolerance));
@@ -86,6 +100,30 @@ ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores,
   out.eta = out.rank > n ? std::numeric_limits<double>::infinity()
                          : sorted_scores[static_cast<std::size_t>(out.rank - 1)];
   return out;
+}
+
+ConformalThreshold lower_threshold(const std::vector<double>& sorted_scores, double level,
+                                   QuantileMethod method, std::string_view what) {
+  check_sorted_scores(sorted_scores, what);
+  const auto n = static_cast<std::int64_t>(sorted_scores.size());
+  ConformalThreshold out;
+  out.quantile = level;
+  out.rank = threshold_rank(n, level, method);
+  out.eta = out.rank > n ? -std::numeric_limits<double>::infinity()
+                         : sorted_scores[static_cast<std::size_t>(n - out.rank)];
+  return out;
+}
+
+double conformal_lower_p_value(const std::vector<double>& sorted_scores, double s) {
+  check_sorted_scores(sorted_scores, {});
+  if (std::isnan(s)) throw DataError("conformal p-value of a NaN score");
+  const auto at_most = static_cast<double>(
+      std::upper_bound(sorted_scores.begin(), sorted_scores.end(), s) - sorted_scores.begin());
+  return (1.0 + at_most) / (static_cast<double>(sorted_scores.size()) + 1.0);
+}
+
+double two_sided_p_value(double p_upper, double p_lower) {
+  return std::min(1.0, 2.0 * std::min(p_upper, p_lower));
 }
 
 double conformal_p_value(const std::vector<double>& sorted_scores, double s) {

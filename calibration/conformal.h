@@ -1,11 +1,13 @@
 // Split-conformal thresholds and p-values on per-trajectory scores (DESIGN §4 "Conformal
-// threshold").
+// threshold", "Beyond the paper").
 //
 // Scores: higher = more anomalous. For n calibration scores sorted s_(1) <= ... <= s_(n) and a
 // level q = 1 - alpha the threshold is the exact order statistic eta = s_(k), never an interpolated
 // quantile (Angelopoulos & Bates, "A Gentle Introduction to Conformal Prediction", §1):
 //   conformal: k = ceil((n+1) q); k > n → eta = +inf (a warning: too few calibration videos)
 //   empirical: k = max(1, ceil(n q)); q = 1 → the maximum (the paper's 100 % rows)
+// A two-sided test adds a lower threshold on the trajectory minima, the same rank counted from the
+// bottom, each tail at level (1+q)/2; its p-value is the nearer tail's, doubled.
 #pragma once
 
 #include <cstdint>
@@ -20,6 +22,16 @@ enum class QuantileMethod { kConformal, kEmpirical };
 
 const char* to_string(QuantileMethod method);  // "conformal" | "empirical"
 std::optional<QuantileMethod> parse_quantile_method(const std::string& text);
+
+// Which tails of the calibration scores a detector tests:
+//   kOneSided (the paper): the trajectory maximum against an upper threshold at level q;
+//   kTwoSided: also the trajectory minimum against a lower threshold, each tail at level (1+q)/2
+//     (α/2 per tail, a Bonferroni split), for scores a condition can push down as well as up.
+enum class ScoreTest { kOneSided, kTwoSided };
+const char* to_string(ScoreTest test);  // "one_sided" | "two_sided"
+std::optional<ScoreTest> parse_score_test(const std::string& text);
+// Level of each tail's order statistic: q (one-sided) or (1+q)/2 (two-sided).
+double tail_level(double q, ScoreTest test);
 
 // ceil(x) that ignores floating-point noise just above an integer: (99+1)*0.55 evaluates to
 // 55.00000000000001 and must give 55, while (45+1)*0.9 = 41.4 gives 42. Relative tolerance 1e-9.
@@ -45,8 +57,17 @@ struct ConformalThreshold {
 ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores, double q,
                                        QuantileMethod method, std::string_view what = {});
 
+// The lower threshold at `level`: the rank k of conformal_threshold counted from the bottom,
+// η_lo = s_(n+1−k), and −inf when k > n. A score fires the lower tail when it is < η_lo.
+ConformalThreshold lower_threshold(const std::vector<double>& sorted_scores, double level,
+                                   QuantileMethod method, std::string_view what = {});
+
 // Conformal p-value p = (1 + #{i: s_i >= s}) / (n + 1), in [1/(n+1), 1]. Larger = more typical.
 double conformal_p_value(const std::vector<double>& sorted_scores, double s);
+// The lower tail's: p = (1 + #{i: s_i <= s}) / (n + 1).
+double conformal_lower_p_value(const std::vector<double>& sorted_scores, double s);
+// Two-sided p-value from the nearer tail, doubled and capped: min(1, 2 min(p_upper, p_lower)).
+double two_sided_p_value(double p_upper, double p_lower);
 
 // Throws DataError (naming `what`) unless `scores` is non-empty, finite and ascending.
 void check_sorted_scores(const std::vector<double>& scores, std::string_view what);

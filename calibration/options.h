@@ -6,6 +6,9 @@
 //                                     # time tables, monitor, serve): empirical = the ceil(nq)-th
 //                                     # score, the paper's rule | conformal = the ceil((n+1)q)-th;
 //                                     # the coverage table always uses the conformal one
+//     test: one_sided                 # one_sided: the trajectory maximum against η (the paper) |
+//                                     # two_sided: also the trajectory minimum against a lower
+//                                     # η, each tail at level (1+q)/2
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
 //                                     # PCA (small dims; no pca_residual)
@@ -36,6 +39,7 @@ namespace wmfc {
 struct CalibrationOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
   QuantileMethod quantile_method = QuantileMethod::kEmpirical;
+  ScoreTest test = ScoreTest::kOneSided;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

@@ -146,4 +146,10 @@ double trajectory_score(const std::vector<double>& pair_scores) {
   return *std::max_element(pair_scores.begin(), pair_scores.end());
 }
 
+double trajectory_minimum(const std::vector<double>& pair_scores) {
+  if (pair_scores.empty()) throw DataError("trajectory minimum of a video without frame pairs");
+  check_not_nan(pair_scores);
+  return *std::min_element(pair_scores.begin(), pair_scores.end());
+}
+
 }  // namespace wmfc

@@ -52,5 +52,7 @@ torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Te
 std::vector<double> running_max(const std::vector<double>& pair_scores);
 // A trajectory's score: the maximum over its pairs. DataError when empty or NaN.
 double trajectory_score(const std::vector<double>& pair_scores);
+// The minimum over its pairs, the lower tail of a two-sided test. DataError when empty or NaN.
+double trajectory_minimum(const std::vector<double>& pair_scores);
 
 }  // namespace wmfc

@@ -71,7 +71,8 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
 }
 
 // Per metric and model: n and, per quantile, η under the band's decision rule and, when that is
-// not the conformal rule, the conformal η (the coverage table's) beside it.
+// not the conformal rule, the conformal η (the coverage table's) beside it; [η_lo, η_hi] for a
+// two-sided test.
 std::string thresholds_table(const Bands& bands, QuantileMethod method) {
   const bool both = method != QuantileMethod::kConformal;
   std::string out = "| Metric | Model | n |";
@@ -90,10 +91,15 @@ std::string thresholds_table(const Bands& bands, QuantileMethod method) {
     for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
       const MetricBand& band = bands.band(c, metric);
       out += fmt::format("| {} | {} | {} |", metric_label(metric), to_string(c), band.n());
+      // One-sided: η; two-sided: [η_lo, η_hi].
+      const auto cell = [&](double q, QuantileMethod rule) {
+        const double upper = band.threshold(q, rule).eta;
+        if (band.test == ScoreTest::kOneSided) return fmt::format(" {:.6g} |", upper);
+        return fmt::format(" [{:.6g}, {:.6g}] |", band.lower_threshold(q, rule).eta, upper);
+      };
       for (double q : bands.quantiles) {
-        out += fmt::format(" {:.6g} |", band.threshold(q).eta);
-        if (both)
-          out += fmt::format(" {:.6g} |", band.threshold(q, QuantileMethod::kConformal).eta);
+        out += cell(q, method);
+        if (both) out += cell(q, QuantileMethod::kConformal);
       }
       out += "\n";
     }
@@ -137,8 +143,9 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
                                        calib_videos.size());
           fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
 
-          // Per video, per metric, the trajectory score; kept in manifest order.
+          // Per video, per metric, the trajectory maximum (and minimum); kept in manifest order.
           std::vector<std::map<std::string, double>> per_video(calib_videos.size());
+          std::vector<std::map<std::string, double>> per_video_min(calib_videos.size());
           Progress progress(fmt::format("{} calibration", to_string(model)),
                             static_cast<std::int64_t>(calib_videos.size()), "videos");
           for_each_video(
@@ -146,17 +153,26 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
                 const ScoringVideo v = load_scoring_video(
                     entry, cache, e.data, scorer.needs_frames(), scorer.needs_frame_features());
                 for (const auto& [metric, pairs] :
-                     scorer.score_video(v.latents, v.frames, v.features))
+                     scorer.score_video(v.latents, v.frames, v.features)) {
                   per_video[i][metric] = trajectory_score(pairs);
+                  per_video_min[i][metric] = trajectory_minimum(pairs);
+                }
               });
           progress.finish();
-          std::map<std::string, std::vector<std::pair<std::string, double>>> scores;
+          std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
           for (std::size_t i = 0; i < calib_videos.size(); ++i) {
             for (const auto& [metric, score] : per_video[i])
-              scores[metric].emplace_back(calib_videos[i]->id, score);
+              maxima[metric].emplace_back(calib_videos[i]->id, score);
+            for (const auto& [metric, score] : per_video_min[i])
+              minima[metric].emplace_back(calib_videos[i]->id, score);
           }
-          for (auto& [metric, video_scores] : scores)
-            mb.metrics[metric] = make_band(metric, std::move(video_scores), c.quantile_method);
+          for (auto& [metric, video_maxima] : maxima) {
+            mb.metrics[metric] =
+                c.test == ScoreTest::kTwoSided
+                    ? make_two_sided_band(metric, std::move(video_maxima),
+                                          std::move(minima[metric]), c.quantile_method)
+                    : make_band(metric, std::move(video_maxima), c.quantile_method);
+          }
         }
         write_bands(bands, e.calibration.bands);
         log_threshold_notes(bands, c.metrics, bands.quantiles);

@@ -42,7 +42,7 @@ std::string scoring_config_hash(const Experiment& e) {
   const std::string text = fmt::format(
       "data {}x{} skip {} trim {}\ntokenizer {}\nworld_model {} {} {} {}\n"
       "loss mse {} ssim {} cross {} m {} w {} hyb {} lat {} perc {} {} {} {} {} centre {} {}x{}\n"
-      "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {}\n",
+      "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {} test {}\n",
       e.data.width, e.data.height, e.data.skip, e.data.trim_frames, e.tokenizer.backend,
       e.world_model.width(), e.world_model.depth(), e.world_model.history(),
       e.world_model.residual(), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
@@ -51,7 +51,7 @@ std::string scoring_config_hash(const Experiment& e) {
       l.perceptual().scale(), l.perceptual().stages(), l.centre_weight(), l.centre_width(),
       l.centre_height(), to_string(c.quantile_method), to_string(c.stats_split),
       c.statistics.pca_dims, static_cast<int>(c.statistics.solver), c.latent_std_window, metrics,
-      to_string(c.tokenizer_precision));
+      to_string(c.tokenizer_precision), to_string(c.test));
   return hash_text(text);
 }
 

@@ -87,6 +87,15 @@ nlohmann::json firing_json(const Firing& f) {
   return {{"pair", f.pair}, {"frame", f.frame}, {"time_s", f.seconds}};
 }
 
+// A two-sided test's lower tail: the running minima and the lower thresholds.
+void add_lower_tail(nlohmann::json& j, const VideoDecision& d) {
+  if (d.test == ScoreTest::kOneSided) return;
+  j["min_success"] = d.min_success;
+  j["min_failure"] = d.min_failure;
+  j["eta_low_success"] = threshold_json(d.eta_low_success);
+  j["eta_low_failure"] = threshold_json(d.eta_low_failure);
+}
+
 void write_line(std::FILE* out, const nlohmann::json& j) {
   const std::string line = j.dump() + "\n";
   std::fwrite(line.data(), 1, line.size(), out);
@@ -97,44 +106,48 @@ void write_line(std::FILE* out, const nlohmann::json& j) {
 
 nlohmann::json pair_json(const LiveUpdate& u) {
   const VideoDecision& d = u.decision;
-  return {{"event", "pair"},
-          {"pair", u.pair},
-          {"frame", u.frame},
-          {"time_s", u.seconds},
-          {"score_success", u.score_success},
-          {"score_failure", u.score_failure},
-          {"max_success", d.score_success},
-          {"max_failure", d.score_failure},
-          {"eta_success", threshold_json(d.eta_success)},
-          {"eta_failure", threshold_json(d.eta_failure)},
-          {"fired_success", d.success.fired()},
-          {"fired_failure", d.failure.fired()},
-          {"state", u.state},
-          {"action", action_json(u.action)}};
+  nlohmann::json j = {{"event", "pair"},
+                      {"pair", u.pair},
+                      {"frame", u.frame},
+                      {"time_s", u.seconds},
+                      {"score_success", u.score_success},
+                      {"score_failure", u.score_failure},
+                      {"max_success", d.score_success},
+                      {"max_failure", d.score_failure},
+                      {"eta_success", threshold_json(d.eta_success)},
+                      {"eta_failure", threshold_json(d.eta_failure)},
+                      {"fired_success", d.success.fired()},
+                      {"fired_failure", d.failure.fired()},
+                      {"state", u.state},
+                      {"action", action_json(u.action)}};
+  add_lower_tail(j, d);
+  return j;
 }
 
 nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames) {
   const VideoDecision& d = u.decision;
-  return {{"event", "final"},
-          {"metric", d.metric},
-          {"quantile", d.quantile},
-          {"decision", u.state},
-          {"action", action_json(u.action)},
-          {"undecided", d.undecided},
-          {"decision_at_detection", to_string(d.at_detection)},
-          {"frames", frames},
-          {"pairs", d.pairs},
-          {"max_success", d.score_success},
-          {"max_failure", d.score_failure},
-          {"eta_success", threshold_json(d.eta_success)},
-          {"eta_failure", threshold_json(d.eta_failure)},
-          {"p_success", d.p_success},
-          {"p_failure", d.p_failure},
-          {"n_success", d.n_success},
-          {"n_failure", d.n_failure},
-          {"detection", firing_json(d.detection)},
-          {"success_fired", firing_json(d.success)},
-          {"failure_fired", firing_json(d.failure)}};
+  nlohmann::json j = {{"event", "final"},
+                      {"metric", d.metric},
+                      {"quantile", d.quantile},
+                      {"decision", u.state},
+                      {"action", action_json(u.action)},
+                      {"undecided", d.undecided},
+                      {"decision_at_detection", to_string(d.at_detection)},
+                      {"frames", frames},
+                      {"pairs", d.pairs},
+                      {"max_success", d.score_success},
+                      {"max_failure", d.score_failure},
+                      {"eta_success", threshold_json(d.eta_success)},
+                      {"eta_failure", threshold_json(d.eta_failure)},
+                      {"p_success", d.p_success},
+                      {"p_failure", d.p_failure},
+                      {"n_success", d.n_success},
+                      {"n_failure", d.n_failure},
+                      {"detection", firing_json(d.detection)},
+                      {"success_fired", firing_json(d.success)},
+                      {"failure_fired", firing_json(d.failure)}};
+  add_lower_tail(j, d);
+  return j;
 }
 
 double LatencyStats::percentile(double q) const {

@@ -55,7 +55,8 @@ LiveDetector load_live_detector(const std::filesystem::path& bands_file, const s
                                 double quantile);
 LiveDetector load_live_detector(const DetectorArgs& args);
 
-// One JSON object per frame pair (monitor's stdout lines; "event": "pair").
+// One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
+// min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
 nlohmann::json pair_json(const LiveUpdate& update);
 // The decision over the whole stream (monitor's last line, serve's /classify response;
 // "event": "final"). `frames`: source frames read.

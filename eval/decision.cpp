@@ -71,10 +71,19 @@ DecisionFunction::DecisionFunction(MetricBand success, MetricBand failure, doubl
                        " bands use different quantile methods (" + to_string(success_.method) +
                        ", " + to_string(failure_.method) + ")");
   }
+  if (success_.test != failure_.test) {
+    throw RuntimeError("decision function: the " + success_.metric +
+                       " bands use different tests (" + to_string(success_.test) + ", " +
+                       to_string(failure_.test) + ")");
+  }
   eta_success_ = success_.threshold(quantile_);
   eta_failure_ = failure_.threshold(quantile_);
   conformal_success_ = success_.threshold(quantile_, QuantileMethod::kConformal);
   conformal_failure_ = failure_.threshold(quantile_, QuantileMethod::kConformal);
+  eta_low_success_ = success_.lower_threshold(quantile_);
+  eta_low_failure_ = failure_.lower_threshold(quantile_);
+  conformal_low_success_ = success_.lower_threshold(quantile_, QuantileMethod::kConformal);
+  conformal_low_failure_ = failure_.lower_threshold(quantile_, QuantileMethod::kConformal);
 }
 
 VideoDecision DecisionFunction::decide(const std::vector<double>& pair_scores_success,
@@ -105,8 +114,13 @@ RunningDecision::RunningDecision(const DecisionFunction& function, const PairTim
   d_.method = function.success_band().method;
   d_.eta_success = function.eta_success();
   d_.eta_failure = function.eta_failure();
+  d_.test = function.test();
   d_.conformal_success = function.conformal_success();
   d_.conformal_failure = function.conformal_failure();
+  d_.eta_low_success = function.eta_low_success();
+  d_.eta_low_failure = function.eta_low_failure();
+  d_.conformal_low_success = function.conformal_low_success();
+  d_.conformal_low_failure = function.conformal_low_failure();
   d_.n_success = function.success_band().n();
   d_.n_failure = function.failure_band().n();
   d_.success.seconds = d_.failure.seconds = d_.detection.seconds = never;
@@ -120,16 +134,21 @@ void RunningDecision::push(double score_success, double score_failure) {
   const std::int64_t t = d_.pairs++;
   d_.score_success = t == 0 ? score_success : std::max(d_.score_success, score_success);
   d_.score_failure = t == 0 ? score_failure : std::max(d_.score_failure, score_failure);
-  const auto fire = [&](Firing& firing, double running_max, double eta) {
-    if (firing.fired() || !(running_max > eta)) return;
+  d_.min_success = t == 0 ? score_success : std::min(d_.min_success, score_success);
+  d_.min_failure = t == 0 ? score_failure : std::min(d_.min_failure, score_failure);
+  // Both running statistics are monotone, so "has left the band by pair t" is a first passage.
+  // One-sided, η_lo = −inf never fires.
+  const auto fire = [&](Firing& firing, double running_max, double running_min, double eta,
+                        double eta_low) {
+    if (firing.fired() || !(running_max > eta || running_min < eta_low)) return;
     firing.pair = t;
     firing.frame = timing_.frame_of_pair(t);
     firing.seconds = timing_.seconds_of_pair(t);
   };
-  fire(d_.success, d_.score_success, d_.eta_success.eta);
-  fire(d_.failure, d_.score_failure, d_.eta_failure.eta);
-  d_.p_success = function_->success_band().p_value(d_.score_success);
-  d_.p_failure = function_->failure_band().p_value(d_.score_failure);
+  fire(d_.success, d_.score_success, d_.min_success, d_.eta_success.eta, d_.eta_low_success.eta);
+  fire(d_.failure, d_.score_failure, d_.min_failure, d_.eta_failure.eta, d_.eta_low_failure.eta);
+  d_.p_success = function_->success_band().p_value(d_.score_success, d_.min_success);
+  d_.p_failure = function_->failure_band().p_value(d_.score_failure, d_.min_failure);
 
   d_.at_end = combine_detectors(d_.success.fired(), d_.failure.fired(), d_.p_success, d_.p_failure,
                                 &d_.undecided);

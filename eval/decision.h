@@ -2,7 +2,9 @@
 //   D_s = ℓ_s > η_s (success model, success calibration band)
 //   D_f = ℓ_f > η_f (failure model, failure calibration band)
 // with η under the bands' decision rule (default the paper's empirical quantile, conformal.h);
-// the finite-sample conformal η is carried beside it for the coverage table.
+// the finite-sample conformal η is carried beside it for the coverage table. With a two-sided
+// test (calibration.test) a detector also fires when the running minimum of its scores falls
+// below a lower threshold η_lo, and the p-values are two-sided (conformal.h).
 // on the running maximum of each model's per-pair scores, combined as
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
@@ -50,7 +52,7 @@ const char* to_string(Action action);  // "proceed" | "revisit_later" | "zoom_an
 
 // One detector's first firing on the running maximum.
 struct Firing {
-  std::int64_t pair = -1;   // first pair index with running max > η; -1 = never fired
+  std::int64_t pair = -1;   // first pair with running max > η (or running min < η_lo); -1 = never
   std::int64_t frame = -1;  // PairTiming::frame_of_pair, -1 = never
   double seconds = 0.0;     // PairTiming::seconds_of_pair; NaN = never
   bool fired() const { return pair >= 0; }
@@ -60,14 +62,19 @@ struct VideoDecision {
   std::string metric;
   double quantile = 0.0;
   QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
+  ScoreTest test = ScoreTest::kOneSided;
   std::int64_t pairs = 0;
   ConformalThreshold eta_success, eta_failure;  // the detectors' thresholds (rule `method`)
+  // Two-sided: the detectors' lower thresholds; one-sided: −inf.
+  ConformalThreshold eta_low_success, eta_low_failure;
   // The conformal-rule thresholds ⌈(n+1)q⌉ at the same level, for the coverage table; equal to
   // eta_* when method is kConformal.
   ConformalThreshold conformal_success, conformal_failure;
+  ConformalThreshold conformal_low_success, conformal_low_failure;
   std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
   double score_success = 0, score_failure = 0;  // trajectory scores ℓ_s, ℓ_f (max over pairs)
-  double p_success = 0, p_failure = 0;          // conformal p-values of ℓ_s, ℓ_f
+  double min_success = 0, min_failure = 0;      // minima over the pairs (the lower tail)
+  double p_success = 0, p_failure = 0;          // conformal p-values (two-sided: both tails)
   Firing success, failure;                      // each detector's first firing
   Firing detection;                             // k̂: the earlier of the two (ties: same pair)
   VideoClass at_detection = VideoClass::kSuccess;  // class read at k̂ (at the end if none fired)
@@ -95,6 +102,11 @@ class DecisionFunction {
   const ConformalThreshold& eta_failure() const { return eta_failure_; }
   const ConformalThreshold& conformal_success() const { return conformal_success_; }
   const ConformalThreshold& conformal_failure() const { return conformal_failure_; }
+  const ConformalThreshold& eta_low_success() const { return eta_low_success_; }
+  const ConformalThreshold& eta_low_failure() const { return eta_low_failure_; }
+  const ConformalThreshold& conformal_low_success() const { return conformal_low_success_; }
+  const ConformalThreshold& conformal_low_failure() const { return conformal_low_failure_; }
+  ScoreTest test() const { return success_.test; }
   double quantile() const { return quantile_; }
   const std::string& metric() const { return success_.metric; }
   const MetricBand& success_band() const { return success_; }
@@ -108,6 +120,10 @@ class DecisionFunction {
   ConformalThreshold eta_failure_;
   ConformalThreshold conformal_success_;
   ConformalThreshold conformal_failure_;
+  ConformalThreshold eta_low_success_;
+  ConformalThreshold eta_low_failure_;
+  ConformalThreshold conformal_low_success_;
+  ConformalThreshold conformal_low_failure_;
 };
 
 // The same decision, one frame pair at a time (live monitoring): after pushing the pairs of a

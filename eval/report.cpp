@@ -29,31 +29,54 @@ using text::TextTable;
 
 namespace {
 
-// The threshold rule a table uses, for its caption (DESIGN §4 "Thresholds").
-std::string rule_text(QuantileMethod method, TableFormat f) {
+// The threshold rule a table uses, for its caption (DESIGN §4 "Thresholds", "Beyond the paper").
+std::string rule_text(QuantileMethod method, ScoreTest test, TableFormat f) {
   const bool latex = f == TableFormat::kLatex;
-  if (method == QuantileMethod::kEmpirical) {
-    return latex ? "$\\eta$ is the $\\lceil nq \\rceil$-th smallest of the $n$ calibration "
-                   "scores (empirical quantile, the paper's rule; $q = 1$ gives the maximum)"
-                 : "η is the ⌈n·q⌉-th smallest of the n calibration scores (empirical quantile, "
-                   "the paper's rule; q = 1 gives the maximum)";
+  const bool empirical = method == QuantileMethod::kEmpirical;
+  if (test == ScoreTest::kOneSided) {
+    if (empirical) {
+      return latex ? "$\\eta$ is the $\\lceil nq \\rceil$-th smallest of the $n$ calibration "
+                     "scores (empirical quantile, the paper's rule; $q = 1$ gives the maximum)"
+                   : "η is the ⌈n·q⌉-th smallest of the n calibration scores (empirical "
+                     "quantile, the paper's rule; q = 1 gives the maximum)";
+    }
+    return latex ? "$\\eta$ is the $\\lceil (n+1)q \\rceil$-th smallest of the $n$ calibration "
+                   "scores (finite-sample conformal; $+\\infty$ when that rank exceeds $n$)"
+                 : "η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample "
+                   "conformal; +∞ when that rank exceeds n)";
   }
-  return latex ? "$\\eta$ is the $\\lceil (n+1)q \\rceil$-th smallest of the $n$ calibration "
-                 "scores (finite-sample conformal; $+\\infty$ when that rank exceeds $n$)"
-               : "η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample "
-                 "conformal; +∞ when that rank exceeds n)";
+  const std::string rank = empirical ? (latex ? "$\\lceil nq' \\rceil$" : "⌈n·q′⌉")
+                                     : (latex ? "$\\lceil (n+1)q' \\rceil$" : "⌈(n+1)·q′⌉");
+  const std::string rule =
+      empirical
+          ? "empirical quantile per tail, the paper's rule"
+          : (latex ? "finite-sample conformal per tail; $\\pm\\infty$ when that rank exceeds $n$"
+                   : "finite-sample conformal per tail; ±∞ when that rank exceeds n");
+  return latex ? "two-sided: $\\eta$ is the " + rank +
+                     "-th smallest of the $n$ calibration maxima and $\\eta_{\\mathrm{lo}}$ the " +
+                     rank +
+                     "-th largest of their minima, $q' = (1+q)/2$; a detector fires when its "
+                     "running maximum exceeds $\\eta$ or its running minimum falls below "
+                     "$\\eta_{\\mathrm{lo}}$ (" +
+                     rule + ")"
+               : "two-sided: η is the " + rank +
+                     "-th smallest of the n calibration maxima and η_lo the " + rank +
+                     "-th largest of their minima, q′ = (1+q)/2; a detector fires when its running "
+                     "maximum exceeds η or its running minimum falls below η_lo (" +
+                     rule + ")";
 }
 
 // Markdown: the line under a table's heading; LaTeX: a sentence for the caption.
-std::string rule_line(QuantileMethod method, TableFormat f) {
-  return f == TableFormat::kLatex ? " Thresholds: " + rule_text(method, f) + "."
-                                  : "thresholds: " + rule_text(method, f) + "\n\n";
+std::string rule_line(QuantileMethod method, ScoreTest test, TableFormat f) {
+  return f == TableFormat::kLatex ? " Thresholds: " + rule_text(method, test, f) + "."
+                                  : "thresholds: " + rule_text(method, test, f) + "\n\n";
 }
 
-// The `rule` and `rule_text` fields of a table's JSON document.
-void add_rule_json(json& doc, QuantileMethod method) {
+// The `rule`, `test` and `rule_text` fields of a table's JSON document.
+void add_rule_json(json& doc, QuantileMethod method, ScoreTest test) {
   doc["rule"] = to_string(method);
-  doc["rule_text"] = rule_text(method, TableFormat::kJson);
+  doc["test"] = to_string(test);
+  doc["rule_text"] = rule_text(method, test, TableFormat::kJson);
 }
 
 std::string readout_text(ClassReadout r) {
@@ -124,7 +147,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
     case TableFormat::kMarkdown:
       for (const auto& table : report.accuracy) {
         out += "### Accuracy (%) at q = " + quantile_text(table.quantile) + "\n\n" +
-               rule_line(report.method, f) + markdown(accuracy_text(table, f)) + "\n";
+               rule_line(report.method, report.test, f) + markdown(accuracy_text(table, f)) + "\n";
       }
       return out;
     case TableFormat::kLatex:
@@ -136,7 +159,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
           latex_escape(videos_text(report)) + "; " +
           (report.readout == ClassReadout::kAtDetection ? "class read at the detection time"
                                                         : "class read on the whole trajectory") +
-          ")." + rule_line(report.method, f) + "}\n";
+          ")." + rule_line(report.method, report.test, f) + "}\n";
       for (std::size_t i = 0; i < report.accuracy.size(); ++i) {
         const auto& table = report.accuracy[i];
         if (i > 0) out += "\n\\vspace{0.35em}\n\n";
@@ -155,6 +178,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
       header.push_back("undecided");
       header.push_back("videos");
       header.push_back("rule");
+      header.push_back("test");
       out += csv_row(header);
       for (const auto& table : report.accuracy) {
         for (const auto& row : table.rows) {
@@ -167,6 +191,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
           cells.push_back(csv_integer(row.undecided));
           cells.push_back(csv_integer(row.videos));
           cells.push_back(to_string(report.method));
+          cells.push_back(to_string(report.test));
           out += csv_row(cells);
         }
       }
@@ -196,7 +221,7 @@ std::string accuracy_table(const EvalReport& report, TableFormat f) {
                    {{"success", report.videos_success},
                     {"failure", report.videos_failure},
                     {"ood", report.videos_ood}}}};
-      add_rule_json(doc, report.method);
+      add_rule_json(doc, report.method, report.test);
       doc["tables"] = tables;
       return doc.dump(1) + "\n";
     }
@@ -242,7 +267,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
       return "### Detection time k̂ − k_human (s) at q = " + quantile_text(table.quantile) +
              "\n\nmean ± standard error (videos where that detector fired / videos of the class)"
              "\n\n" +
-             rule_line(report.method, f) + markdown(detection_text(table, f)) + "\n";
+             rule_line(report.method, report.test, f) + markdown(detection_text(table, f)) + "\n";
     case TableFormat::kLatex:
       return "% wmfc detection-time table (booktabs, graphicx)\n\\begin{table}[h!]\n\\centering\n"
              "\\caption{Difference in detection time ($\\hat{k} - k_{\\mathrm{human}}$), for each "
@@ -250,7 +275,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
              percent_label(table.quantile) +
              "\\% quantile and presented as mean detection time in seconds $\\pm$ standard error "
              "(in parentheses: videos where that detector fired)." +
-             rule_line(report.method, f) +
+             rule_line(report.method, report.test, f) +
              "}\n"
              "\\resizebox{\\columnwidth}{!}{%\n" +
              latex_tabular(detection_text(table, f)) +
@@ -264,6 +289,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
         }
       }
       header.push_back("rule");
+      header.push_back("test");
       out += csv_row(header);
       for (const auto& row : table.rows) {
         std::vector<std::string> cells = {csv_number(table.quantile), row.metric};
@@ -274,6 +300,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
           cells.push_back(csv_integer(m->total));
         }
         cells.push_back(to_string(report.method));
+        cells.push_back(to_string(report.test));
         out += csv_row(cells);
       }
       return out;
@@ -295,7 +322,7 @@ std::string detection_table(const EvalReport& report, TableFormat f) {
                   {"kind", "wmfc-detection-times"},
                   {"quantile", table.quantile},
                   {"unit", "seconds"}};
-      add_rule_json(doc, report.method);
+      add_rule_json(doc, report.method, report.test);
       doc["rows"] = rows;
       return doc.dump(1) + "\n";
     }
@@ -400,15 +427,17 @@ TextTable coverage_table_text(const CoverageTable& table, TableFormat f) {
 }
 
 std::string coverage_table(const EvalReport& report, TableFormat f) {
+  const bool one_sided = report.test == ScoreTest::kOneSided;
   std::string out;
   switch (f) {
     case TableFormat::kMarkdown:
       for (const auto& table : report.coverage) {
         out += "### Empirical coverage at q = " + quantile_text(table.quantile) +
-               "\n\nshare of a model's own-class test videos with score <= η, against the CP band "
-               "[q, q + 1/(n+1)]\n\n" +
-               rule_line(QuantileMethod::kConformal, f) + markdown(coverage_table_text(table, f)) +
-               "\n";
+               "\n\nshare of a model's own-class test videos inside its band (score <= η" +
+               (one_sided ? ")" : " and minimum >= η_lo)") + ", against the CP band " +
+               (one_sided ? "[q, q + 1/(n+1)]" : "[q, (1+q)/2 + 1/(n+1)]") + "\n\n" +
+               rule_line(QuantileMethod::kConformal, report.test, f) +
+               markdown(coverage_table_text(table, f)) + "\n";
       }
       return out;
     case TableFormat::kLatex:
@@ -416,9 +445,9 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
         out +=
             "% wmfc coverage table (booktabs, graphicx)\n\\begin{table}[h!]\n\\centering\n"
             "\\caption{Empirical coverage of each model's own test class at the " +
-            percent_label(table.quantile) +
-            "\\% quantile against the conformal band $[q, q + 1/(n+1)]$." +
-            rule_line(QuantileMethod::kConformal, f) +
+            percent_label(table.quantile) + "\\% quantile against the conformal band " +
+            (one_sided ? "$[q, q + 1/(n+1)]$." : "$[q, (1+q)/2 + 1/(n+1)]$.") +
+            rule_line(QuantileMethod::kConformal, report.test, f) +
             "}\n"
             "\\resizebox{\\columnwidth}{!}{%\n" +
             latex_tabular(coverage_table_text(table, f)) + "}\n\\label{tab:coverage-" +
@@ -435,6 +464,7 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
         }
       }
       header.push_back("rule");
+      header.push_back("test");
       out += csv_row(header);
       for (const auto& table : report.coverage) {
         for (const auto& row : table.rows) {
@@ -446,6 +476,7 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
                           csv_number(c->band_high), c->inside() ? "1" : "0"});
           }
           cells.push_back(to_string(QuantileMethod::kConformal));
+          cells.push_back(to_string(report.test));
           out += csv_row(cells);
         }
       }
@@ -464,7 +495,7 @@ std::string coverage_table(const EvalReport& report, TableFormat f) {
         tables.push_back({{"quantile", table.quantile}, {"rows", rows}});
       }
       json doc = {{"format_version", kTablesFormatVersion}, {"kind", "wmfc-coverage"}};
-      add_rule_json(doc, QuantileMethod::kConformal);
+      add_rule_json(doc, QuantileMethod::kConformal, report.test);
       doc["tables"] = tables;
       return doc.dump(1) + "\n";
     }

@@ -1,6 +1,8 @@
 // per_video.csv and frame_scores.csv (declared in eval/report.h; formats in docs/calibration.md).
 #include <cmath>
 #include <limits>
+#include <map>
+#include <set>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
@@ -12,7 +14,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Columns of format version 2, in file order. Version 1 lacked the ones marked below.
+// Columns of format version 2, in file order.
 const std::vector<std::string> kPerVideoColumns = {"id",
                                                    "class",
                                                    "scenario",
@@ -21,15 +23,22 @@ const std::vector<std::string> kPerVideoColumns = {"id",
                                                    "metric",
                                                    "quantile",
                                                    "method",
+                                                   "test",
                                                    "pairs",
                                                    "n_success",
                                                    "n_failure",
                                                    "eta_success",
                                                    "eta_failure",
-                                                   "eta_conformal_success",  // version 2
-                                                   "eta_conformal_failure",  // version 2
+                                                   "eta_low_success",
+                                                   "eta_low_failure",
+                                                   "eta_conformal_success",
+                                                   "eta_conformal_failure",
+                                                   "eta_conformal_low_success",
+                                                   "eta_conformal_low_failure",
                                                    "score_success",
                                                    "score_failure",
+                                                   "min_success",
+                                                   "min_failure",
                                                    "p_success",
                                                    "p_failure",
                                                    "t_success_s",
@@ -39,6 +48,17 @@ const std::vector<std::string> kPerVideoColumns = {"id",
                                                    "decision_at_detection",
                                                    "decision_at_end",
                                                    "undecided"};
+
+// The columns version 1 lacked: a one-sided test under one rule, no minima.
+const std::set<std::string> kSinceVersion2 = {"test",
+                                              "eta_low_success",
+                                              "eta_low_failure",
+                                              "eta_conformal_success",
+                                              "eta_conformal_failure",
+                                              "eta_conformal_low_success",
+                                              "eta_conformal_low_failure",
+                                              "min_success",
+                                              "min_failure"};
 
 VideoClass class_field(const CsvDocument& doc, std::size_t row, std::size_t col) {
   const auto c = parse_video_class(doc.rows[row][col]);
@@ -60,15 +80,22 @@ void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& r
                     r.metric,
                     csv_number(r.quantile),
                     to_string(r.method),
+                    to_string(r.test),
                     csv_integer(r.pairs),
                     csv_integer(r.n_success),
                     csv_integer(r.n_failure),
                     csv_number(r.eta_success),
                     csv_number(r.eta_failure),
+                    csv_number(r.eta_low_success),
+                    csv_number(r.eta_low_failure),
                     csv_number(r.eta_conformal_success),
                     csv_number(r.eta_conformal_failure),
+                    csv_number(r.eta_conformal_low_success),
+                    csv_number(r.eta_conformal_low_failure),
                     csv_number(r.score_success),
                     csv_number(r.score_failure),
+                    csv_number(r.min_success),
+                    csv_number(r.min_failure),
                     csv_number(r.p_success),
                     csv_number(r.p_failure),
                     csv_number(r.t_success_s),
@@ -85,61 +112,70 @@ void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& r
 std::vector<PerVideoRow> read_per_video_csv(const fs::path& file) {
   const CsvDocument doc = read_csv(file, "per_video", kPerVideoFormatVersion);
   const bool v1 = doc.format_version == 1;
-  // A column of this version (-1: absent from a version-1 file).
-  const auto column = [&](const std::string& name) -> std::ptrdiff_t {
-    if (v1 && (name == "eta_conformal_success" || name == "eta_conformal_failure")) return -1;
-    return static_cast<std::ptrdiff_t>(doc.column(name));
-  };
-  std::vector<std::ptrdiff_t> col;
-  for (const auto& name : kPerVideoColumns)
-    col.push_back(column(name));
+  std::map<std::string, std::size_t> col;
+  for (const auto& name : kPerVideoColumns) {
+    if (!(v1 && kSinceVersion2.count(name))) col[name] = doc.column(name);
+  }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
   std::vector<PerVideoRow> rows;
   for (std::size_t i = 0; i < doc.rows.size(); ++i) {
     const auto& f = doc.rows[i];
-    std::size_t c = 0;
-    const auto at = [&]() { return static_cast<std::size_t>(col[c++]); };
-    const auto number = [&]() { return doc.number(i, at()); };
-    const auto integer = [&]() { return doc.integer(i, at()); };
-    const auto absent = [&]() { return col[c] < 0 ? (++c, true) : false; };
+    const auto text = [&](const char* name) -> const std::string& { return f[col.at(name)]; };
+    const auto number = [&](const char* name) { return doc.number(i, col.at(name)); };
+    const auto integer = [&](const char* name) { return doc.integer(i, col.at(name)); };
+    // A version-2 number, or `fallback` for a version-1 file.
+    const auto since_v2 = [&](const char* name, double fallback) {
+      return v1 ? fallback : number(name);
+    };
+    const auto fail = [&](const char* name, const std::string& expected) {
+      doc.fail(i, col.at(name), "expected " + expected + ", got '" + text(name) + "'");
+    };
     PerVideoRow r;
-    r.id = f[at()];
-    r.video_class = class_field(doc, i, at());
-    r.scenario = f[at()];
-    r.fps = number();
-    r.onset_s = number();
-    r.metric = f[at()];
-    r.quantile = number();
-    const std::size_t method_col = at();
-    const auto method = parse_quantile_method(f[method_col]);
-    if (!method) {
-      doc.fail(i, method_col, "expected conformal|empirical, got '" + f[method_col] + "'");
-    }
+    r.id = text("id");
+    r.video_class = class_field(doc, i, col.at("class"));
+    r.scenario = text("scenario");
+    r.fps = number("fps");
+    r.onset_s = number("onset_s");
+    r.metric = text("metric");
+    r.quantile = number("quantile");
+    const auto method = parse_quantile_method(text("method"));
+    if (!method) fail("method", "conformal|empirical");
     r.method = *method;
-    r.pairs = integer();
-    r.n_success = integer();
-    r.n_failure = integer();
-    r.eta_success = number();
-    r.eta_failure = number();
+    if (!v1) {
+      const auto test = parse_score_test(text("test"));
+      if (!test) fail("test", "one_sided|two_sided");
+      r.test = *test;
+    }
+    r.pairs = integer("pairs");
+    r.n_success = integer("n_success");
+    r.n_failure = integer("n_failure");
+    r.eta_success = number("eta_success");
+    r.eta_failure = number("eta_failure");
+    r.eta_low_success = since_v2("eta_low_success", -kInf);
+    r.eta_low_failure = since_v2("eta_low_failure", -kInf);
     // Version 1 recorded one rule: its thresholds are the conformal ones only under that rule.
-    const double unknown = std::numeric_limits<double>::quiet_NaN();
     const bool conformal = r.method == QuantileMethod::kConformal;
-    r.eta_conformal_success = absent() ? (conformal ? r.eta_success : unknown) : number();
-    r.eta_conformal_failure = absent() ? (conformal ? r.eta_failure : unknown) : number();
-    r.score_success = number();
-    r.score_failure = number();
-    r.p_success = number();
-    r.p_failure = number();
-    r.t_success_s = number();
-    r.t_failure_s = number();
-    r.k_hat_s = number();
-    r.k_hat_frame = integer();
-    r.decision_at_detection = class_field(doc, i, at());
-    r.decision_at_end = class_field(doc, i, at());
-    const std::size_t undecided_col = at();
-    const std::string& undecided = f[undecided_col];
-    if (undecided != "0" && undecided != "1")
-      doc.fail(i, undecided_col, "expected 0 or 1, got '" + undecided + "'");
-    r.undecided = undecided == "1";
+    r.eta_conformal_success =
+        since_v2("eta_conformal_success", conformal ? r.eta_success : kUnknown);
+    r.eta_conformal_failure =
+        since_v2("eta_conformal_failure", conformal ? r.eta_failure : kUnknown);
+    r.eta_conformal_low_success = since_v2("eta_conformal_low_success", -kInf);
+    r.eta_conformal_low_failure = since_v2("eta_conformal_low_failure", -kInf);
+    r.score_success = number("score_success");
+    r.score_failure = number("score_failure");
+    r.min_success = since_v2("min_success", kUnknown);
+    r.min_failure = since_v2("min_failure", kUnknown);
+    r.p_success = number("p_success");
+    r.p_failure = number("p_failure");
+    r.t_success_s = number("t_success_s");
+    r.t_failure_s = number("t_failure_s");
+    r.k_hat_s = number("k_hat_s");
+    r.k_hat_frame = integer("k_hat_frame");
+    r.decision_at_detection = class_field(doc, i, col.at("decision_at_detection"));
+    r.decision_at_end = class_field(doc, i, col.at("decision_at_end"));
+    if (text("undecided") != "0" && text("undecided") != "1") fail("undecided", "0 or 1");
+    r.undecided = text("undecided") == "1";
     for (double v : {r.eta_success, r.eta_failure, r.score_success, r.score_failure}) {
       if (std::isnan(v)) {
         throw DataError(file.string() + ":" + std::to_string(doc.lines[i]) +

@@ -81,13 +81,14 @@ std::string verdict_markdown(const EvalReport& report, const std::filesystem::pa
   const std::int64_t videos = v.best.videos;
   std::string out = "## Verdict\n\n";
   out += fmt::format(
-      "At q = {} (the lowest level evaluated; {} thresholds) the best metric by the mean of "
-      "OOD (Total), Fail (Total) and Succ (Total) is **{}**: {}. {} of its {} test videos fell "
-      "inside both bands, (0,0), and were labelled by the larger conformal p-value.\n",
+      "At q = {} (the lowest level evaluated; thresholds by the {}{}) the best metric by the "
+      "mean of OOD (Total), Fail (Total) and Succ (Total) is **{}**: {}. Inside both of its bands "
+      "((0,0), labelled by the larger conformal p-value): {} of {} test videos.\n",
       text::quantile_text(v.quantile),
-      report.method == QuantileMethod::kEmpirical ? "empirical-quantile (the paper's rule)"
-                                                  : "conformal",
-      metric_label(v.best.metric), accuracies_text(v.best), v.best.undecided, videos);
+      report.method == QuantileMethod::kEmpirical ? "empirical quantile, the paper's rule"
+                                                  : "finite-sample conformal rule",
+      report.test == ScoreTest::kTwoSided ? ", two-sided test" : "", metric_label(v.best.metric),
+      accuracies_text(v.best), v.best.undecided, videos);
   if (v.baseline) {
     const double gap = mean_class_accuracy(v.best) - mean_class_accuracy(*v.baseline);
     out += "\nThe frame-statistics baseline (no world model) reaches " +
@@ -109,6 +110,11 @@ std::string verdict_markdown(const EvalReport& report, const std::filesystem::pa
 
 std::string thresholds_markdown(const EvalReport& report) {
   const bool both = report.method != QuantileMethod::kConformal;
+  const bool two_sided = report.test == ScoreTest::kTwoSided;
+  // η, or [η_lo, η] for a two-sided test.
+  const auto cell = [&](double lower, double upper) {
+    return two_sided ? "[" + eta_text(lower) + ", " + eta_text(upper) + "]" : eta_text(upper);
+  };
   text::TextTable t;
   t.header = {"Metric", "Model", "n"};
   for (double q : report.quantiles) {
@@ -120,8 +126,12 @@ std::string thresholds_markdown(const EvalReport& report) {
       std::vector<std::string> cells = {metric_label(row.metric), success ? "success" : "failure",
                                         std::to_string(success ? row.n_success : row.n_failure)};
       for (const ThresholdCell& c : row.cells) {
-        cells.push_back(eta_text(success ? c.eta_success : c.eta_failure));
-        if (both) cells.push_back(eta_text(success ? c.conformal_success : c.conformal_failure));
+        cells.push_back(success ? cell(c.eta_low_success, c.eta_success)
+                                : cell(c.eta_low_failure, c.eta_failure));
+        if (both) {
+          cells.push_back(success ? cell(c.conformal_low_success, c.conformal_success)
+                                  : cell(c.conformal_low_failure, c.conformal_failure));
+        }
       }
       t.rows.push_back(cells);
     }
@@ -130,10 +140,15 @@ std::string thresholds_markdown(const EvalReport& report) {
   out += both ? "η: the detectors' thresholds (accuracy and detection-time tables), the ⌈n·q⌉-th "
                 "smallest of the n calibration scores (empirical quantile, the paper's rule); "
                 "CP η: the finite-sample conformal threshold, the ⌈(n+1)·q⌉-th (+∞ when that "
-                "rank exceeds n), which the coverage table uses\n\n"
+                "rank exceeds n), which the coverage table uses"
               : "η: the finite-sample conformal threshold, the ⌈(n+1)·q⌉-th smallest of the n "
-                "calibration scores (+∞ when that rank exceeds n), for every table\n\n";
-  return out + text::markdown(t) + "\n";
+                "calibration scores (+∞ when that rank exceeds n), for every table";
+  if (two_sided) {
+    out +=
+        "; two-sided: [η_lo, η], η from the calibration maxima and η_lo from their minima, "
+        "each tail at level q′ = (1+q)/2 in place of q";
+  }
+  return out + "\n\n" + text::markdown(t) + "\n";
 }
 
 }  // namespace wmfc

@@ -63,10 +63,21 @@ std::vector<Group> group_rows(const std::vector<PerVideoRow>& rows,
   return groups;
 }
 
+// A video's trajectory maxima and minima under both models; NaN minima (not recorded) compare
+// equal.
+struct TrajectoryScores {
+  double max_success, max_failure, min_success, min_failure;
+  bool operator==(const TrajectoryScores& o) const {
+    const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+    return max_success == o.max_success && max_failure == o.max_failure &&
+           same(min_success, o.min_success) && same(min_failure, o.min_failure);
+  }
+};
+
 void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& groups) {
   if (rows.empty()) throw DataError("per-video results: no rows");
   std::set<std::tuple<std::string, std::string, long long>> seen;
-  std::map<std::pair<std::string, std::string>, std::pair<double, double>> scores;
+  std::map<std::pair<std::string, std::string>, TrajectoryScores> scores;
   for (const auto& r : rows) {
     const auto key = std::make_tuple(r.id, r.metric, std::llround(r.quantile * 1e9));
     if (!seen.insert(key).second)
@@ -77,9 +88,9 @@ void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& gr
                       ": a detector's firing time must be given exactly when its score exceeds "
                       "its threshold");
     }
-    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric),
-                                               std::make_pair(r.score_success, r.score_failure));
-    if (!inserted && it->second != std::make_pair(r.score_success, r.score_failure)) {
+    const TrajectoryScores these{r.score_success, r.score_failure, r.min_success, r.min_failure};
+    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric), these);
+    if (!inserted && !(it->second == these)) {
       throw DataError("per-video results: " + row_name(r) +
                       ": trajectory scores differ from the same video's row at another quantile");
     }
@@ -89,6 +100,11 @@ void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& gr
       throw DataError("per-video results: " + row_name(r) + " uses the " + to_string(r.method) +
                       " threshold rule, " + row_name(rows.front()) + " the " +
                       to_string(rows.front().method) + " one; every table needs one rule");
+    }
+    if (r.test != rows.front().test) {
+      throw DataError("per-video results: " + row_name(r) + " uses a " + to_string(r.test) +
+                      " test, " + row_name(rows.front()) + " a " + to_string(rows.front().test) +
+                      " one; every table needs one test");
     }
   }
   std::set<std::string> reference;
@@ -204,17 +220,24 @@ CoverageRow coverage_row(const Group& g) {
     // The conformal η, whatever rule decides; NaN (not recorded) leaves the cell empty.
     const bool success = r->video_class == VideoClass::kSuccess;
     const double eta = success ? r->eta_conformal_success : r->eta_conformal_failure;
+    const double eta_low = success ? r->eta_conformal_low_success : r->eta_conformal_low_failure;
     const double score = success ? r->score_success : r->score_failure;
+    const double minimum = success ? r->min_success : r->min_failure;
     if (!cell || std::isnan(eta)) continue;
     cell->total++;
-    cell->covered += score <= eta;
+    cell->covered += score <= eta && !(minimum < eta_low);
   }
   const PerVideoRow& any = *g.rows.front();
   for (auto [cell, n] :
        {std::make_pair(&row.success, any.n_success), std::make_pair(&row.failure, any.n_failure)}) {
     cell->n_calibration = n;
+    // One-sided, P(inside) = k/(n+1) with k = ⌈(n+1)q⌉. Two-sided, each tail's miss rate is at
+    // most α/2 and at least α/2 − 1/(n+1), so P(inside) lies in [q, (1+q)/2 + 1/(n+1)].
+    const double slack = 1.0 / (static_cast<double>(n) + 1.0);
     cell->band_low = g.quantile;
-    cell->band_high = g.quantile + 1.0 / (static_cast<double>(n) + 1.0);
+    cell->band_high = any.test == ScoreTest::kOneSided
+                          ? g.quantile + slack
+                          : std::min(1.0, tail_level(g.quantile, any.test) + slack);
   }
   return row;
 }
@@ -227,8 +250,9 @@ ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
   row.n_failure = first.n_failure;
   for (const Group* g : groups) {
     const PerVideoRow& r = *g->rows.front();
-    row.cells.push_back({g->quantile, r.eta_success, r.eta_failure, r.eta_conformal_success,
-                         r.eta_conformal_failure});
+    row.cells.push_back({g->quantile, r.eta_success, r.eta_failure, r.eta_low_success,
+                         r.eta_low_failure, r.eta_conformal_success, r.eta_conformal_failure,
+                         r.eta_conformal_low_success, r.eta_conformal_low_failure});
   }
   return row;
 }
@@ -236,10 +260,10 @@ ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
 }  // namespace
 
 bool PerVideoRow::fired_success() const {
-  return score_success > eta_success;
+  return score_success > eta_success || min_success < eta_low_success;
 }
 bool PerVideoRow::fired_failure() const {
-  return score_failure > eta_failure;
+  return score_failure > eta_failure || min_failure < eta_low_failure;
 }
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
@@ -259,6 +283,13 @@ PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
   r.eta_failure = d.eta_failure.eta;
   r.eta_conformal_success = d.conformal_success.eta;
   r.eta_conformal_failure = d.conformal_failure.eta;
+  r.test = d.test;
+  r.eta_low_success = d.eta_low_success.eta;
+  r.eta_low_failure = d.eta_low_failure.eta;
+  r.eta_conformal_low_success = d.conformal_low_success.eta;
+  r.eta_conformal_low_failure = d.conformal_low_failure.eta;
+  r.min_success = d.min_success;
+  r.min_failure = d.min_failure;
   r.score_success = d.score_success;
   r.score_failure = d.score_failure;
   r.p_success = d.p_success;
@@ -352,6 +383,7 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
   const std::vector<Group> groups = group_rows(rows, report.metrics, report.quantiles);
   validate(rows, groups);
   report.method = rows.front().method;
+  report.test = rows.front().test;
 
   for (const auto* r : groups.front().rows) {
     report.videos_success += r->video_class == VideoClass::kSuccess;

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,13 +31,17 @@ struct PerVideoRow {
   std::string metric;
   double quantile = 0.0;
   QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
+  ScoreTest test = ScoreTest::kOneSided;
   std::int64_t pairs = 0;
   std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
   double eta_success = 0.0, eta_failure = 0.0;  // the detectors' thresholds; may be +inf
-  // Conformal-rule thresholds (coverage table); may be +inf. NaN = not recorded (a version-1
+  double eta_low_success = -kInf, eta_low_failure = -kInf;  // two-sided; −inf one-sided
+  // Conformal-rule thresholds (coverage table); may be ±inf. NaN = not recorded (a version-1
   // file whose method was empirical).
   double eta_conformal_success = 0.0, eta_conformal_failure = 0.0;
-  double score_success = 0.0, score_failure = 0.0;
+  double eta_conformal_low_success = -kInf, eta_conformal_low_failure = -kInf;
+  double score_success = 0.0, score_failure = 0.0;  // trajectory maxima
+  double min_success = kNaN, min_failure = kNaN;    // trajectory minima; NaN = not recorded
   double p_success = 0.0, p_failure = 0.0;
   double t_success_s = 0.0, t_failure_s = 0.0;  // first firing of each detector; NaN = never
   double k_hat_s = 0.0;                         // NaN = neither fired
@@ -48,8 +53,12 @@ struct PerVideoRow {
   VideoClass decision(ClassReadout readout) const {
     return readout == ClassReadout::kAtDetection ? decision_at_detection : decision_at_end;
   }
-  bool fired_success() const;  // D_s = score_success > eta_success
+  bool fired_success() const;  // D_s = score_success > eta_success or min_success < eta_low_s.
   bool fired_failure() const;
+
+ private:
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 };
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& decision);
@@ -111,9 +120,10 @@ struct AurocRow {
   double failure_vs_ood = 0, failure_vs_success = 0, failure_vs_rest = 0;  // failure model
 };
 
-// Share of a model's own-class test videos inside its band (score <= η), and the conformal band
-// [q, q + 1/(n+1)] that exchangeable data would fall in (in expectation; a finite test set
-// scatters around it).
+// Share of a model's own-class test videos inside its band (score <= η, and minimum >= η_lo when
+// two-sided), and the conformal band that exchangeable data would fall in (in expectation; a
+// finite test set scatters around it): [q, q + 1/(n+1)] one-sided; [q, min(1, (1+q)/2 +
+// 1/(n+1))] two-sided, where each tail holds α/2 and the two may overlap.
 struct CoverageCell {
   std::int64_t covered = 0;
   std::int64_t total = 0;
@@ -134,11 +144,14 @@ struct CoverageTable {
   std::vector<CoverageRow> rows;
 };
 
-// The thresholds of one metric at one quantile, both models, under both rules.
+// The thresholds of one metric at one quantile, both models, under both rules (lower ones −inf
+// for a one-sided test).
 struct ThresholdCell {
   double quantile = 0.0;
-  double eta_success = 0.0, eta_failure = 0.0;              // decision rule
+  double eta_success = 0.0, eta_failure = 0.0;  // decision rule
+  double eta_low_success = 0.0, eta_low_failure = 0.0;
   double conformal_success = 0.0, conformal_failure = 0.0;  // conformal rule (NaN: not recorded)
+  double conformal_low_success = 0.0, conformal_low_failure = 0.0;
 };
 
 struct ThresholdRow {
@@ -164,6 +177,7 @@ std::optional<double> detection_quantile(const TableOptions& options,
 struct EvalReport {
   ClassReadout readout = ClassReadout::kAtDetection;
   QuantileMethod method = QuantileMethod::kEmpirical;  // decision rule of every row
+  ScoreTest test = ScoreTest::kOneSided;               // test of every row
   std::vector<double> quantiles;                       // ascending
   std::vector<std::string> metrics;                    // table order
   std::int64_t videos_success = 0, videos_failure = 0, videos_ood = 0;
@@ -176,7 +190,7 @@ struct EvalReport {
 
 // DataError when rows repeat a (video, metric, quantile), when the (metric, quantile) groups do
 // not cover the same videos, when a video's trajectory score differs between quantiles, when rows
-// use different decision rules, or when the detection quantile was not evaluated.
+// use different decision rules or tests, or when the detection quantile was not evaluated.
 EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options);
 
 }  // namespace wmfc

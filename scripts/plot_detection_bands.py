@@ -8,7 +8,8 @@ detection-band figure): a column per video, a row per model.
 
 Each panel shows the per-pair score (thin), its running maximum (thick, what the detector
 tests), η (dashed), the human onset k_human (dotted grey) and the detector's first firing k̂
-(solid red). Default videos: the first success and the first OOD video in the files.
+(solid red). A two-sided test adds the running minimum (thick, orange) and the lower threshold
+η_lo (dash-dotted). Default videos: the first success and the first OOD video in the files.
 """
 import argparse
 import math
@@ -40,6 +41,10 @@ def running_max(values):
         best = max(best, v)
         out.append(best)
     return out
+
+
+def running_min(values):
+    return [-v for v in running_max([-v for v in values])]
 
 
 def main(argv=None):
@@ -86,6 +91,7 @@ def main(argv=None):
             return 3
 
     etas = wp.thresholds_from_rows(rows, args.metric, args.quantile)
+    lows = wp.lower_thresholds_from_rows(rows, args.metric, args.quantile)
     if etas is None and bands:
         etas = tuple(wp.band_threshold(bands, m, args.metric, args.quantile) for m in MODELS)
     if etas is None:
@@ -103,15 +109,22 @@ def main(argv=None):
             eta = etas[row]
             ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6, label="pair score")
             ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
+            low = lows[row] if lows else None
+            fired = []
             if eta is not None and math.isfinite(eta):
                 ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
                            label=f"η at q={args.quantile:g}")
                 fired = [t for t, m in zip(times, peak) if m > eta]
-                if fired:
-                    ax.axvline(fired[0], color="tab:red", linewidth=1.5,
-                               label=f"k̂ = {fired[0]:.2f} s")
             elif eta is not None:
                 ax.text(0.98, 0.95, "η = +inf", ha="right", va="top", transform=ax.transAxes)
+            if low is not None:
+                trough = running_min(scores)
+                ax.plot(times, trough, color="tab:orange", linewidth=2.0, label="running min")
+                if math.isfinite(low):
+                    ax.axhline(low, color="black", linestyle="-.", linewidth=1.3, label="η_lo")
+                    fired = sorted(fired + [t for t, m in zip(times, trough) if m < low])
+            if fired:
+                ax.axvline(fired[0], color="tab:red", linewidth=1.5, label=f"k̂ = {fired[0]:.2f} s")
             if meta is not None:
                 ax.axvline(wp.number(meta["onset_s"]), color="0.5", linestyle=":", linewidth=1.5,
                            label="k_human")

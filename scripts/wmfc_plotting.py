@@ -88,11 +88,17 @@ def threshold(scores, q, method):
     return math.inf if k > n else scores[k - 1]
 
 
+def tail_level(q, test):
+    """Level of each tail's order statistic: q one-sided, (1+q)/2 two-sided."""
+    return q if test == "one_sided" else 0.5 * (1.0 + q)
+
+
 def band_threshold(bands, model, metric, q):
+    """The detectors' upper threshold of a band at level q (two-sided: its upper tail)."""
     band = bands["models"][model]["metrics"].get(metric)
     if band is None:
         return None
-    return threshold(band["scores"], q, band["method"])
+    return threshold(band["scores"], tail_level(q, band.get("test", "one_sided")), band["method"])
 
 
 def same_quantile(a, b):
@@ -104,6 +110,17 @@ def thresholds_from_rows(rows, metric, q):
     for r in rows:
         if r["metric"] == metric and same_quantile(number(r["quantile"]), q):
             return number(r["eta_success"]), number(r["eta_failure"])
+    return None
+
+
+def lower_thresholds_from_rows(rows, metric, q):
+    """(eta_low_success, eta_low_failure) of a two-sided test from per_video rows, or None
+    (one-sided, or a version-1 file)."""
+    for r in rows:
+        if r["metric"] == metric and same_quantile(number(r["quantile"]), q):
+            if r.get("test", "one_sided") != "two_sided":
+                return None
+            return number(r["eta_low_success"]), number(r["eta_low_failure"])
     return None
 
 

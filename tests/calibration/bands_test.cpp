@@ -57,8 +57,8 @@ TEST(MetricBand, MakeBandSortsScoresWithTheirVideos) {
   EXPECT_EQ(band.scores, (std::vector<double>{1.0, 1.0, 2.0, 3.0}));
   EXPECT_EQ(band.videos, (std::vector<std::string>{"a", "d", "c", "b"}));
   EXPECT_EQ(band.n(), 4);
-  EXPECT_EQ(band.threshold(0.5).eta, 2.0);  // k = ceil(5 * 0.5) = 3
-  EXPECT_DOUBLE_EQ(band.p_value(2.0), 3.0 / 5.0);
+  EXPECT_EQ(band.threshold(0.5).eta, 2.0);              // k = ceil(5 * 0.5) = 3
+  EXPECT_DOUBLE_EQ(band.p_value(2.0, 2.0), 3.0 / 5.0);  // one-sided: the minimum is unused
 }
 
 TEST(Bands, RoundTripKeepsEverything) {
@@ -274,4 +274,81 @@ TEST(Bands, InfiniteThresholdsAreSummarisedPerCause) {
   EXPECT_EQ(coverage[1].text,
             "q=1: the coverage table's conformal thresholds are +inf for 2 of 2 bands "
             "(ceil((n+1)q) = n+1 > n whatever n), so its coverage there is 1 by construction");
+}
+
+// A two-sided band keeps the calibration minima beside the maxima: η from the maxima, η_lo from
+// the minima, each at the tail level (1+q)/2. Here n = 12: at q = 0.9 the tail level is 0.95,
+// empirical k = ceil(11.4) = 12 (the maximum, and the smallest minimum), conformal k = 13 (±inf).
+TEST(Bands, TwoSidedRoundTrip) {
+  std::vector<std::pair<std::string, double>> maxima, minima;
+  for (int i = 0; i < 12; ++i) {
+    maxima.emplace_back("v" + std::to_string(i), 1.0 + 0.25 * ((i * 5) % 12));
+    minima.emplace_back("v" + std::to_string(i), 0.1 * ((i * 7) % 12));
+  }
+  const auto band =
+      wmfc::make_two_sided_band("reconstruction_error", maxima, minima, QuantileMethod::kEmpirical);
+  EXPECT_EQ(band.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(band.minima.front(), 0.0);
+  EXPECT_EQ(band.minima_videos.front(), "v0");
+  EXPECT_EQ(band.threshold(0.9).eta, band.scores.back());
+  EXPECT_EQ(band.threshold(0.9).quantile, 0.9);
+  EXPECT_EQ(band.lower_threshold(0.9).eta, 0.0);
+  EXPECT_TRUE(band.threshold(0.9, QuantileMethod::kConformal).infinite());
+  EXPECT_TRUE(band.lower_threshold(0.9, QuantileMethod::kConformal).infinite());
+  // q = 0.5: tail level 0.75, empirical k = 9 → η = s_(9), η_lo = m_(4) (= 0.3).
+  EXPECT_EQ(band.threshold(0.5).eta, band.scores[8]);
+  EXPECT_DOUBLE_EQ(band.lower_threshold(0.5).eta, 0.3);
+  // p-value: the nearer tail, doubled. max 1.0 (all 12 maxima >= it: p_hi = 1), min 0.05 (one
+  // minimum <= it: p_lo = 2/13) → 4/13.
+  EXPECT_DOUBLE_EQ(band.p_value(1.0, 0.05), 4.0 / 13.0);
+  // One-sided bands: η_lo = −inf, the minimum is unused.
+  const auto one = wmfc::make_band("reconstruction_error", maxima, QuantileMethod::kEmpirical);
+  EXPECT_EQ(one.lower_threshold(0.9).eta, -std::numeric_limits<double>::infinity());
+  EXPECT_DOUBLE_EQ(one.p_value(1.0, 0.05), 1.0);
+
+  TempDir dir;
+  Bands b = sample_bands();
+  b.success.metrics["reconstruction_error"] = band;
+  b.failure.metrics["reconstruction_error"] = band;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  const json doc = json::parse(wmfc::read_text(file));
+  const json& node = doc["models"]["success"]["metrics"]["reconstruction_error"];
+  EXPECT_EQ(node["test"], "two_sided");
+  EXPECT_EQ(node["minima"].size(), 12u);
+  EXPECT_EQ(node["thresholds"][0]["empirical"]["k_low"], 12);
+  EXPECT_EQ(node["thresholds"][0]["empirical"]["eta_low"], 0.0);
+  EXPECT_TRUE(node["thresholds"][0]["conformal"]["eta_low"].is_null());
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["mahalanobis"]["test"], "one_sided");
+  EXPECT_FALSE(
+      doc["models"]["success"]["metrics"]["mahalanobis"]["thresholds"][0]["empirical"].contains(
+          "eta_low"));
+  const Bands r = wmfc::read_bands(file);
+  const auto& got = r.band(VideoClass::kFailure, "reconstruction_error");
+  EXPECT_EQ(got.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(got.minima, band.minima);
+  EXPECT_EQ(got.minima_videos, band.minima_videos);
+
+  // A hand-edited lower threshold, a short list of minima.
+  json edited = doc;
+  edited["models"]["success"]["metrics"]["reconstruction_error"]["thresholds"][1]["empirical"]
+        ["eta_low"] = 0.2;
+  wmfc::atomic_write_text(file, edited.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.reconstruction_error.thresholds: empirical threshold at "
+                "q=0.95 is not the order statistic s_(k) of the stored scores");
+  edited = doc;
+  edited["models"]["success"]["metrics"]["reconstruction_error"]["minima"].erase(0);
+  wmfc::atomic_write_text(file, edited.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.reconstruction_error.minima: must hold n = 12 values, "
+                "got 11");
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::make_two_sided_band("latent_std", maxima, {{"v0", 1.0}}, QuantileMethod::kEmpirical);
+      }),
+      "latent_std: a two-sided band needs one minimum per maximum, got 12 maxima and 1 "
+      "minima");
 }

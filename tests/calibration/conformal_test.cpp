@@ -165,3 +165,71 @@ TEST(ConformalPValue, AgreesWithTheThreshold) {
     EXPECT_EQ(fires, p <= (46.0 - 42.0) / 46.0 + 1e-12) << x;
   }
 }
+
+TEST(ScoreTest, NamesAndTailLevels) {
+  EXPECT_STREQ(wmfc::to_string(wmfc::ScoreTest::kOneSided), "one_sided");
+  EXPECT_STREQ(wmfc::to_string(wmfc::ScoreTest::kTwoSided), "two_sided");
+  EXPECT_EQ(wmfc::parse_score_test("two_sided"), wmfc::ScoreTest::kTwoSided);
+  EXPECT_FALSE(wmfc::parse_score_test("both"));
+  EXPECT_EQ(wmfc::tail_level(0.9, wmfc::ScoreTest::kOneSided), 0.9);
+  EXPECT_DOUBLE_EQ(wmfc::tail_level(0.9, wmfc::ScoreTest::kTwoSided), 0.95);
+  EXPECT_EQ(wmfc::tail_level(1.0, wmfc::ScoreTest::kTwoSided), 1.0);
+}
+
+// The lower threshold counts the rank from the bottom: s_(n+1−k). n = 45 (0.5 … 22.5), level
+// 0.95: conformal k = ceil(46 · 0.95) = 44 → s_(2) = 1.0; empirical k = ceil(42.75) = 43 →
+// s_(3) = 1.5; level 1: empirical → the minimum, conformal → −inf.
+TEST(LowerThreshold, IsTheOrderStatisticFromTheBottom) {
+  const auto s = half_steps(45);
+  const auto conformal = wmfc::lower_threshold(s, 0.95, kConformal);
+  EXPECT_EQ(conformal.rank, 44);
+  EXPECT_EQ(conformal.eta, 1.0);
+  EXPECT_EQ(wmfc::lower_threshold(s, 0.95, kEmpirical).eta, 1.5);
+  EXPECT_EQ(wmfc::lower_threshold(s, 1.0, kEmpirical).eta, 0.5);
+  const auto none = wmfc::lower_threshold(s, 1.0, kConformal);
+  EXPECT_TRUE(none.infinite());
+  EXPECT_EQ(none.eta, -std::numeric_limits<double>::infinity());
+  // Mirror image of the upper threshold of the negated scores.
+  std::vector<double> negated;
+  for (auto it = s.rbegin(); it != s.rend(); ++it)
+    negated.push_back(-*it);
+  for (double level : {0.5, 0.8, 0.95, 0.99}) {
+    for (QuantileMethod m : {kConformal, kEmpirical}) {
+      EXPECT_EQ(wmfc::lower_threshold(s, level, m).eta, -conformal_threshold(negated, level, m).eta)
+          << level;
+    }
+  }
+  EXPECT_EQ(error_of([] { wmfc::lower_threshold({}, 0.9, kConformal, "success/latent_std"); }),
+            "success/latent_std: no calibration scores");
+}
+
+TEST(LowerPValue, CountsScoresAtMostAsLarge) {
+  const std::vector<double> s = {1, 2, 2, 2, 3};  // n = 5
+  EXPECT_DOUBLE_EQ(wmfc::conformal_lower_p_value(s, 0.5), 1.0 / 6.0);
+  EXPECT_DOUBLE_EQ(wmfc::conformal_lower_p_value(s, 2.0), 5.0 / 6.0);  // ties count
+  EXPECT_DOUBLE_EQ(wmfc::conformal_lower_p_value(s, 1.5), 2.0 / 6.0);
+  EXPECT_DOUBLE_EQ(wmfc::conformal_lower_p_value(s, 9.0), 1.0);
+  EXPECT_THROW(wmfc::conformal_lower_p_value(s, NAN), wmfc::DataError);
+  // The nearer tail, doubled, capped at 1.
+  EXPECT_DOUBLE_EQ(wmfc::two_sided_p_value(0.1, 0.7), 0.2);
+  EXPECT_DOUBLE_EQ(wmfc::two_sided_p_value(0.9, 0.05), 0.1);
+  EXPECT_DOUBLE_EQ(wmfc::two_sided_p_value(0.6, 0.8), 1.0);
+}
+
+// Two-sided conformal test at q = 0.9 on n = 45 scores (no ties): each tail at 0.95, k = 44, so
+// the band is [s_(2), s_(44)] = [1, 22]; a score leaves it iff its two-sided p-value is
+// <= 2 (n+1−k)/(n+1) = 4/46, the same detector seen both ways.
+TEST(TwoSidedPValue, AgreesWithTheBand) {
+  const auto s = half_steps(45);
+  const double level = wmfc::tail_level(0.9, wmfc::ScoreTest::kTwoSided);
+  const double upper = conformal_threshold(s, level, kConformal).eta;
+  const double lower = wmfc::lower_threshold(s, level, kConformal).eta;
+  EXPECT_EQ(upper, 22.0);
+  EXPECT_EQ(lower, 1.0);
+  for (double x = -1.0; x < 25.0; x += 0.25) {
+    const bool fires = x > upper || x < lower;
+    const double p =
+        wmfc::two_sided_p_value(conformal_p_value(s, x), wmfc::conformal_lower_p_value(s, x));
+    EXPECT_EQ(fires, p <= 4.0 / 46.0 + 1e-12) << x;
+  }
+}

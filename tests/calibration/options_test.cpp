@@ -24,6 +24,7 @@ TEST(CalibrationOptions, Defaults) {
   const auto o = parse("seed: 1\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.90, 0.95, 1.00}));
   EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);  // the paper's rule
+  EXPECT_EQ(o.test, wmfc::ScoreTest::kOneSided);                   // the paper's test
   EXPECT_EQ(o.stats_split, wmfc::Split::kTrain);
   EXPECT_EQ(o.statistics.pca_dims, 64);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
@@ -56,6 +57,7 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.latent_std_window, 4);
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
+  EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
             wmfc::InferencePrecision::kFloat32);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
@@ -83,6 +85,8 @@ TEST(CalibrationOptions, ExactErrors) {
             }),
             "t.yaml:3: calibration.metrics: pca_residual needs a PCA subspace, but pca_dims is "
             "'full' (no residual); set calibration.pca_dims or drop pca_residual");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  test: both\n"); }),
+            "t.yaml:2: calibration.test: must be one of one_sided|two_sided, got 'both'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  tokenizer_precision: half\n"); }),
             "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");

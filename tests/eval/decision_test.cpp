@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "core/errors.h"
 #include "tests/calibration/test_helpers.h"
@@ -190,4 +191,58 @@ TEST(DecisionFunction, RejectsMismatchedInput) {
   EXPECT_EQ(error_of([] { DecisionFunction(band(1.0), band(1.0, "mahalanobis"), 0.9); }),
             "decision function: success band is for 'latent_pred_error', failure band for "
             "'mahalanobis'");
+}
+
+namespace {
+
+// Two-sided bands of n = 9: maxima step·(1..9), minima step·(1..9)/10. At q = 0.8 each tail is
+// at level 0.9: empirical k = ceil(8.1) = 9, so η = 9·step and η_lo = step/10.
+wmfc::MetricBand two_sided(double step) {
+  std::vector<std::pair<std::string, double>> maxima, minima;
+  for (int i = 1; i <= 9; ++i) {
+    maxima.emplace_back("v" + std::to_string(i), step * i);
+    minima.emplace_back("v" + std::to_string(i), step * i / 10.0);
+  }
+  return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
+                                   QuantileMethod::kEmpirical);
+}
+
+}  // namespace
+
+// A score that falls below every calibration minimum fires the lower tail, on its running
+// minimum, at the first pair that leaves the band; its p-value is the lower tail's, doubled.
+TEST(DecisionFunction, TwoSidedFiresOnTheRunningMinimum) {
+  const DecisionFunction f(two_sided(1.0), two_sided(10.0), 0.8);
+  EXPECT_EQ(f.test(), wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(f.eta_success().eta, 9.0);
+  EXPECT_DOUBLE_EQ(f.eta_low_success().eta, 0.1);
+  EXPECT_DOUBLE_EQ(f.eta_low_failure().eta, 1.0);
+  // Success model: 0.5, 0.3, 0.05 → running min 0.05 < 0.1 at pair 2. Failure model: 2, 1.5, 3
+  // stays inside [1, 90].
+  const auto d = f.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
+  EXPECT_EQ(d.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(d.min_success, 0.05);
+  EXPECT_EQ(d.score_success, 4.0);
+  EXPECT_EQ(d.success.pair, 2);
+  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.at_detection, VideoClass::kFailure);  // outside the success band only
+  EXPECT_EQ(d.at_end, VideoClass::kFailure);
+  // p_s: max 4 → p_hi = (1 + 6)/10; min 0.05 → p_lo = 1/10 → 2/10.
+  EXPECT_DOUBLE_EQ(d.p_success, 0.2);
+  // p_f: max 3 → p_hi = 1; min 1.5 → p_lo = (1 + 1)/10 → 0.4.
+  EXPECT_DOUBLE_EQ(d.p_failure, 0.4);
+  // The same scores under one-sided bands fire nothing.
+  const DecisionFunction one(band(1.0, "reconstruction_error", QuantileMethod::kEmpirical),
+                             band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
+  const auto o = one.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
+  EXPECT_FALSE(o.success.fired());
+  EXPECT_TRUE(o.undecided);
+  EXPECT_EQ(o.eta_low_success.eta, -std::numeric_limits<double>::infinity());
+  // Bands of two tests do not make one decision function.
+  EXPECT_EQ(error_of([] {
+              DecisionFunction(two_sided(1.0),
+                               band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
+            }),
+            "decision function: the reconstruction_error bands use different tests (two_sided, "
+            "one_sided)");
 }

@@ -396,11 +396,12 @@ TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
   ASSERT_TRUE(v.baseline);
   const std::string text = wmfc::verdict_markdown(report, "/runs/x/eval");
   EXPECT_EQ(text,
-            "## Verdict\n\nAt q = 0.90 (the lowest level evaluated; conformal thresholds) the "
-            "best metric by the mean of OOD (Total), Fail (Total) and Succ (Total) is **Latent "
-            "pred. error**: OOD 33.33 %, Fail 100.00 %, Succ 100.00 % (mean 77.78 %). 2 of its 8 "
-            "test videos fell inside both bands, (0,0), and were labelled by the larger "
-            "conformal p-value.\n\nThe frame-statistics baseline (no world model) reaches OOD "
+            "## Verdict\n\nAt q = 0.90 (the lowest level evaluated; thresholds by the "
+            "finite-sample conformal rule) the best metric by the mean of OOD (Total), Fail "
+            "(Total) and Succ (Total) is **Latent pred. error**: OOD 33.33 %, Fail 100.00 %, Succ "
+            "100.00 % (mean 77.78 %). Inside both of its bands ((0,0), labelled by the larger "
+            "conformal p-value): 2 of 8 test videos.\n\nThe frame-statistics baseline (no world "
+            "model) reaches OOD "
             "100.00 %, Fail 100.00 %, Succ 100.00 % (mean 100.00 %): no world-model metric beats "
             "it.\n\nTables: /runs/x/eval/report.md (all of them), and accuracy, "
             "detection_times, auroc and coverage as .md, .tex, .csv and .json in /runs/x/eval; "
@@ -411,4 +412,110 @@ TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
   wmfc::write_report(report, dir.path);
   const std::string md = wmfc::read_text(dir.path / "report.md");
   EXPECT_EQ(md.rfind("## Verdict"), md.rfind("## ")) << md;  // the last section
+}
+
+namespace {
+
+// A two-sided evaluation of three videos: bands of n = 9 with maxima step·(1..9) and minima
+// step·(1..9)/10, q = 0.8 (each tail at 0.9: η = 9·step, η_lo = step/10, empirical rule).
+std::vector<wmfc::PerVideoRow> two_sided_rows() {
+  const auto band = [](double step) {
+    std::vector<std::pair<std::string, double>> maxima, minima;
+    for (int i = 1; i <= 9; ++i) {
+      maxima.emplace_back("c" + std::to_string(i), step * i);
+      minima.emplace_back("c" + std::to_string(i), step * i / 10.0);
+    }
+    return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
+                                     wmfc::QuantileMethod::kEmpirical);
+  };
+  const wmfc::DecisionFunction f(band(1.0), band(10.0), 0.8);
+  const wmfc::PairTiming timing{10.0, 1};
+  struct Video {
+    const char* id;
+    wmfc::VideoClass c;
+    std::vector<double> s, f;
+  };
+  const Video videos[] = {
+      {"s1", wmfc::VideoClass::kSuccess, {0.5, 2.0}, {0.5, 0.2}},   // f: min 0.2 < 1 → success
+      {"f1", wmfc::VideoClass::kFailure, {0.05, 2.0}, {5.0, 6.0}},  // s: min 0.05 < 0.1 → failure
+      {"o1", wmfc::VideoClass::kOod, {0.02, 0.5}, {0.3, 0.4}},      // both below: OOD
+  };
+  std::vector<wmfc::PerVideoRow> rows;
+  for (const Video& v : videos) {
+    wmfc::ManifestEntry e;
+    e.id = v.id;
+    e.video_class = v.c;
+    e.fps = 10.0;
+    e.onset_s = 0.5;
+    rows.push_back(wmfc::per_video_row(e, f.decide(v.s, v.f, timing)));
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(Report, TwoSidedRowsTablesAndCaptions) {
+  const auto rows = two_sided_rows();
+  EXPECT_EQ(rows[0].test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_DOUBLE_EQ(rows[0].eta_low_failure, 1.0);
+  EXPECT_DOUBLE_EQ(rows[1].min_success, 0.05);
+  EXPECT_TRUE(rows[1].fired_success());   // on its minimum
+  EXPECT_FALSE(rows[1].fired_failure());  // 5..6 inside [1, 90]
+  // Conformal at tail level 0.9 with n = 9: k = 9 <= n, finite: [m_(1), s_(9)].
+  EXPECT_DOUBLE_EQ(rows[0].eta_conformal_low_success, 0.1);
+  EXPECT_EQ(rows[0].eta_conformal_success, 9.0);
+
+  TempDir dir;
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::write_per_video_csv(file, rows);
+  const auto back = wmfc::read_per_video_csv(file);
+  ASSERT_EQ(back.size(), 3u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(back[i].test, rows[i].test);
+    for (auto [x, y] : {std::pair{rows[i].eta_low_success, back[i].eta_low_success},
+                        {rows[i].eta_low_failure, back[i].eta_low_failure},
+                        {rows[i].eta_conformal_low_success, back[i].eta_conformal_low_success},
+                        {rows[i].eta_conformal_low_failure, back[i].eta_conformal_low_failure},
+                        {rows[i].min_success, back[i].min_success},
+                        {rows[i].min_failure, back[i].min_failure}}) {
+      EXPECT_TRUE(same(x, y)) << i << ": " << x << " vs " << y;
+    }
+  }
+
+  const auto report = wmfc::build_report(back, wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}});
+  EXPECT_EQ(report.test, wmfc::ScoreTest::kTwoSided);
+  const auto& acc = report.accuracy[0].rows[0];
+  EXPECT_EQ(acc.ood_total.hits, 1);
+  EXPECT_EQ(acc.failure_total.hits, 1);
+  EXPECT_EQ(acc.success_total.hits, 1);
+  // Coverage: s1's success-model band holds (0.5 .. 2.0 inside [0.1, 9]); f1's failure band holds.
+  const auto& cov = report.coverage[0].rows[0];
+  EXPECT_EQ(cov.success.covered, 1);
+  EXPECT_EQ(cov.failure.covered, 1);
+  EXPECT_DOUBLE_EQ(cov.success.band_high, 1.0);  // min(1, 0.9 + 1/10)
+  const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
+  EXPECT_NE(md.find("thresholds: two-sided: η is the ⌈n·q′⌉-th smallest of the n calibration "
+                    "maxima and η_lo the ⌈n·q′⌉-th largest of their minima, q′ = (1+q)/2; a "
+                    "detector fires when its running maximum exceeds η or its running minimum "
+                    "falls below η_lo (empirical quantile per tail, the paper's rule)\n\n"),
+            std::string::npos)
+      << md;
+  const json j =
+      json::parse(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kJson));
+  EXPECT_EQ(j["test"], "two_sided");
+  EXPECT_EQ(j["rule"], "conformal");
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown)
+                .find("inside its band (score <= η and minimum >= η_lo), against the CP band "
+                      "[q, (1+q)/2 + 1/(n+1)]"),
+            std::string::npos);
+  const std::string all = wmfc::report_markdown(report);
+  EXPECT_NE(all.find("| Reconstruct. error | failure | 9   | [1, 90]  |"), std::string::npos)
+      << all;
+  // A version-1 file is one-sided: rows of both tests do not make one report.
+  auto mixed = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  mixed.front().test = wmfc::ScoreTest::kTwoSided;
+  EXPECT_EQ(error_of([&] { wmfc::build_report(mixed, wmfc::TableOptions{}); }),
+            "per-video results: video 's2', metric 'latent_pred_error', q=0.9 uses a one_sided "
+            "test, video 's1', metric 'latent_pred_error', q=0.9 a two_sided one; every table "
+            "needs one test");
 }
