@@ -1,6 +1,11 @@
 // The bands artifact `bands.json` (DESIGN §6): per model (success | failure) × metric the sorted
-// calibration trajectory scores, the conformal thresholds at the configured quantiles, the latent
+// calibration trajectory scores, the thresholds at the configured quantiles under both rules (the
+// band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
+//
+// Format version 2 lists both rules per quantile and records each band's test (one- or
+// two-sided; two-sided bands add the calibration minima and lower thresholds); version 1 (one
+// rule, the band's `method`, one-sided) still reads.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
@@ -20,24 +25,44 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 1;
+constexpr int kBandsFormatVersion = 2;
 
 // One model's calibration band for one metric.
 struct MetricBand {
   std::string metric;  // score key, e.g. "latent_pred_error"
-  QuantileMethod method = QuantileMethod::kConformal;
-  std::vector<double> scores;       // per-trajectory scores, ascending, finite
+  // Rule of the decision thresholds (accuracy and detection-time tables, monitor, serve).
+  QuantileMethod method = QuantileMethod::kEmpirical;
+  ScoreTest test = ScoreTest::kOneSided;
+  std::vector<double> scores;       // per-trajectory maxima (the paper's scores), ascending, finite
   std::vector<std::string> videos;  // calibration video ids, parallel to `scores`
+  // Two-sided only (empty otherwise): the per-trajectory minima, ascending, and their videos.
+  std::vector<double> minima;
+  std::vector<std::string> minima_videos;
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
-  // η at level q with this band's method (+inf and a warning when the conformal rank exceeds n).
+  // Upper η at level q (the maxima at tail_level(q, test)) with this band's decision rule (+inf
+  // when the conformal rank exceeds n), or under `rule` whatever the band's method (the coverage
+  // table: kConformal). ConformalThreshold::quantile is q.
   ConformalThreshold threshold(double q) const;
-  double p_value(double score) const;  // conformal p-value, conformal.h
+  ConformalThreshold threshold(double q, QuantileMethod rule) const;
+  // Lower η at level q: two-sided, the minima's lower threshold at tail_level(q, test) (−inf when
+  // the conformal rank exceeds n); one-sided, −inf (rank 0).
+  ConformalThreshold lower_threshold(double q) const;
+  ConformalThreshold lower_threshold(double q, QuantileMethod rule) const;
+  // Conformal p-value of a trajectory with maximum `max_score` and minimum `min_score`:
+  // one-sided, conformal_p_value of the maximum (`min_score` unused); two-sided,
+  // two_sided_p_value of the maximum's upper and the minimum's lower p-value.
+  double p_value(double max_score, double min_score) const;
 };
 
-// Sorts (video id, trajectory score) pairs by score (then id) into a band.
+// Sorts (video id, trajectory score) pairs by score (then id) into a one-sided band.
 MetricBand make_band(std::string metric, std::vector<std::pair<std::string, double>> video_scores,
                      QuantileMethod method);
+// A two-sided band: the trajectory maxima and minima of the same videos.
+MetricBand make_two_sided_band(std::string metric,
+                               std::vector<std::pair<std::string, double>> video_maxima,
+                               std::vector<std::pair<std::string, double>> video_minima,
+                               QuantileMethod method);
 
 struct ModelBands {
   std::string calibration;  // what was scored, e.g. "calib split, class success, 45 videos"
@@ -77,6 +102,23 @@ void write_bands(const Bands& bands, const std::filesystem::path& file);
 // file, is newer than this wmfc reads, lacks a key, holds unsorted scores, thresholds that are not
 // the order statistics of its scores, or a sibling whose hash differs from the recorded one.
 Bands read_bands(const std::filesystem::path& file);
+
+// An infinite threshold, summarised per cause instead of once per band and level.
+struct ThresholdNote {
+  // The detectors' own thresholds are +inf (they never fire: worth a warning); false: only the
+  // conformal thresholds of the coverage table are (worth an info line).
+  bool detectors = false;
+  std::string text;
+};
+
+// One note per level q (of `quantiles`) at which the conformal rank ⌈(n+1)q⌉ exceeds n for some
+// band of `metrics` (empty: every metric), e.g.
+//   "q=0.95: the coverage table's conformal thresholds are +inf for 16 of 16 bands (success
+//    n=9, failure n=9; a finite one needs n >= 19), so its coverage there is 1 by construction"
+// Empty when every threshold is finite.
+std::vector<ThresholdNote> infinite_threshold_notes(const Bands& bands,
+                                                    const std::vector<std::string>& metrics,
+                                                    const std::vector<double>& quantiles);
 
 // Refuses bands produced by another config/tokenizer/model: DataError
 //   "<file>: bands were calibrated with a different failure model (failure_model hash <a> in

@@ -46,6 +46,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kLatentPredError, "latent_pred_error", "Latent pred. error"},
     {Metric::kLatentStd, "latent_std", "Latent std dev."},
     {Metric::kMahalanobis, "mahalanobis", "Mahalanobis"},
+    {Metric::kPcaResidual, "pca_residual", "PCA residual (SPE)"},
     {Metric::kL2ToMean, "l2_to_mean", "Latent dist. (L2)"},
     {Metric::kCosineToMean, "cosine_to_mean", "Latent cosine dist."},
     {Metric::kTrainingLoss, "training_loss", "Training Loss"},
@@ -143,6 +144,12 @@ double trajectory_score(const std::vector<double>& pair_scores) {
   if (pair_scores.empty()) throw DataError("trajectory score of a video without frame pairs");
   check_not_nan(pair_scores);
   return *std::max_element(pair_scores.begin(), pair_scores.end());
+}
+
+double trajectory_minimum(const std::vector<double>& pair_scores) {
+  if (pair_scores.empty()) throw DataError("trajectory minimum of a video without frame pairs");
+  check_not_nan(pair_scores);
+  return *std::min_element(pair_scores.begin(), pair_scores.end());
 }
 
 }  // namespace wmfc

@@ -41,6 +41,7 @@ LiveDetector load_live_detector(const fs::path& bands_file, const std::string& m
   DetectorModels models = load_detector_models(e, {metric});
   check_provenance(bands, models.provenance);
   attach_statistics(models, bands);
+  log_threshold_notes(bands, {metric}, {quantile});
 
   LiveDetector d;
   d.tokenizer = models.tokenizer;
@@ -86,6 +87,15 @@ nlohmann::json firing_json(const Firing& f) {
   return {{"pair", f.pair}, {"frame", f.frame}, {"time_s", f.seconds}};
 }
 
+// A two-sided test's lower tail: the running minima and the lower thresholds.
+void add_lower_tail(nlohmann::json& j, const VideoDecision& d) {
+  if (d.test == ScoreTest::kOneSided) return;
+  j["min_success"] = d.min_success;
+  j["min_failure"] = d.min_failure;
+  j["eta_low_success"] = threshold_json(d.eta_low_success);
+  j["eta_low_failure"] = threshold_json(d.eta_low_failure);
+}
+
 void write_line(std::FILE* out, const nlohmann::json& j) {
   const std::string line = j.dump() + "\n";
   std::fwrite(line.data(), 1, line.size(), out);
@@ -96,20 +106,22 @@ void write_line(std::FILE* out, const nlohmann::json& j) {
 
 nlohmann::json pair_json(const LiveUpdate& u) {
   const VideoDecision& d = u.decision;
-  return {{"event", "pair"},
-          {"pair", u.pair},
-          {"frame", u.frame},
-          {"time_s", u.seconds},
-          {"score_success", u.score_success},
-          {"score_failure", u.score_failure},
-          {"max_success", d.score_success},
-          {"max_failure", d.score_failure},
-          {"eta_success", threshold_json(d.eta_success)},
-          {"eta_failure", threshold_json(d.eta_failure)},
-          {"fired_success", d.success.fired()},
-          {"fired_failure", d.failure.fired()},
-          {"state", u.state},
-          {"action", action_json(u.action)}};
+  nlohmann::json j = {{"event", "pair"},
+                      {"pair", u.pair},
+                      {"frame", u.frame},
+                      {"time_s", u.seconds},
+                      {"score_success", u.score_success},
+                      {"score_failure", u.score_failure},
+                      {"max_success", d.score_success},
+                      {"max_failure", d.score_failure},
+                      {"eta_success", threshold_json(d.eta_success)},
+                      {"eta_failure", threshold_json(d.eta_failure)},
+                      {"fired_success", d.success.fired()},
+                      {"fired_failure", d.failure.fired()},
+                      {"state", u.state},
+                      {"action", action_json(u.action)}};
+  add_lower_tail(j, d);
+  return j;
 }
 
 nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames, const cv::Mat& last_frame) {
@@ -134,6 +146,7 @@ nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames, const cv::Ma
                       {"detection", firing_json(d.detection)},
                       {"success_fired", firing_json(d.success)},
                       {"failure_fired", firing_json(d.failure)}};
+  add_lower_tail(j, d);
   // The robot's job is the reading: a success reports it.
   j["reading"] = u.state == "success" && !last_frame.empty()
                      ? gauge_reading_json(reading::read_gauge(last_frame, std::nullopt))

@@ -57,8 +57,8 @@ TEST(MetricBand, MakeBandSortsScoresWithTheirVideos) {
   EXPECT_EQ(band.scores, (std::vector<double>{1.0, 1.0, 2.0, 3.0}));
   EXPECT_EQ(band.videos, (std::vector<std::string>{"a", "d", "c", "b"}));
   EXPECT_EQ(band.n(), 4);
-  EXPECT_EQ(band.threshold(0.5).eta, 2.0);  // k = ceil(5 * 0.5) = 3
-  EXPECT_DOUBLE_EQ(band.p_value(2.0), 3.0 / 5.0);
+  EXPECT_EQ(band.threshold(0.5).eta, 2.0);              // k = ceil(5 * 0.5) = 3
+  EXPECT_DOUBLE_EQ(band.p_value(2.0, 2.0), 3.0 / 5.0);  // one-sided: the minimum is unused
 }
 
 TEST(Bands, RoundTripKeepsEverything) {
@@ -95,14 +95,23 @@ TEST(Bands, RoundTripKeepsEverything) {
       EXPECT_EQ(got.shrinkage(), stats.shrinkage());
     }
   }
-  // Stored thresholds: conformal n = 12, q = 0.9 → k = 12 (finite); q = 0.95 → k = 13 → null.
+  // Stored thresholds, both rules whatever the band decides with. n = 12: conformal q = 0.9 →
+  // k = ceil(11.7) = 12 (finite), q = 0.95 → k = 13 → null; empirical q = 0.9 → ceil(10.8) = 11,
+  // q = 1 → 12, the maximum.
   const json doc = json::parse(wmfc::read_text(file));
+  const auto& scores = r.band(VideoClass::kSuccess, "latent_pred_error").scores;
   const json& t = doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"];
-  EXPECT_EQ(t[0]["k"], 12);
-  EXPECT_EQ(t[0]["eta"].get<double>(),
-            r.band(VideoClass::kSuccess, "latent_pred_error").scores[11]);
-  EXPECT_EQ(t[1]["k"], 13);
-  EXPECT_TRUE(t[1]["eta"].is_null());
+  EXPECT_EQ(t[0]["quantile"], 0.9);
+  EXPECT_EQ(t[0]["conformal"]["k"], 12);
+  EXPECT_EQ(t[0]["conformal"]["eta"].get<double>(), scores[11]);
+  EXPECT_EQ(t[1]["conformal"]["k"], 13);
+  EXPECT_TRUE(t[1]["conformal"]["eta"].is_null());
+  EXPECT_EQ(t[0]["empirical"]["k"], 11);
+  EXPECT_EQ(t[0]["empirical"]["eta"].get<double>(), scores[10]);
+  EXPECT_EQ(t[2]["empirical"]["k"], 12);
+  EXPECT_EQ(t[2]["empirical"]["eta"].get<double>(), scores.back());
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["latent_pred_error"]["method"], "conformal");
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["mahalanobis"]["method"], "empirical");
   EXPECT_EQ(doc["models"]["success"]["statistics"]["latent"]["subspace_dims"], 6);
   EXPECT_EQ(doc["format_version"], wmfc::kBandsFormatVersion);
   std::uintmax_t total = 0;
@@ -145,7 +154,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 2 is newer than this wmfc reads (1)");
+            file.string() + ": bands format version 3 is newer than this wmfc reads (2)");
 }
 
 TEST(Bands, RefusesDamagedFiles) {
@@ -169,11 +178,19 @@ TEST(Bands, RefusesDamagedFiles) {
 
   // A hand-edited threshold.
   json doc = json::parse(original);
-  doc["models"]["failure"]["metrics"]["latent_pred_error"]["thresholds"][0]["eta"] = 0.5;
+  doc["models"]["failure"]["metrics"]["latent_pred_error"]["thresholds"][0]["conformal"]["eta"] =
+      0.5;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
             file.string() +
-                ": models.failure.metrics.latent_pred_error.thresholds: threshold at q=0.9 is "
+                ": models.failure.metrics.latent_pred_error.thresholds: conformal threshold at "
+                "q=0.9 is not the order statistic s_(k) of the stored scores");
+  doc = json::parse(original);
+  doc["models"]["failure"]["metrics"]["mahalanobis"]["thresholds"][2]["empirical"]["k"] = 13;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.failure.metrics.mahalanobis.thresholds: empirical threshold at q=1 is "
                 "not the order statistic s_(k) of the stored scores");
 
   // Unsorted scores, a missing key, not a bands file.
@@ -201,4 +218,137 @@ TEST(Bands, MissingBandIsADataError) {
             "with that metric");
   EXPECT_EQ(error_of([&] { b.statistics(VideoClass::kFailure, "frame_stats"); }),
             "run/bands.json: no failure statistics 'frame_stats'");
+}
+
+// A version-1 file (one rule per band, in the threshold entries themselves) still reads.
+TEST(Bands, ReadsFormatVersion1) {
+  const fs::path file = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data/bands_small.json";
+  ASSERT_EQ(json::parse(wmfc::read_text(file))["format_version"], 1);
+  const Bands b = wmfc::read_bands(file);
+  const auto& band = b.band(VideoClass::kSuccess, "latent_pred_error");
+  EXPECT_EQ(band.method, QuantileMethod::kConformal);
+  ASSERT_EQ(band.n(), 10);
+  EXPECT_EQ(band.threshold(0.9).eta, 1.0);  // k = ceil(11 · 0.9) = 10: the maximum
+  EXPECT_TRUE(band.threshold(0.95).infinite());
+  EXPECT_EQ(band.threshold(0.95, QuantileMethod::kEmpirical).eta, 1.0);  // ceil(9.5) = 10
+  EXPECT_EQ(band.threshold(0.5, QuantileMethod::kEmpirical).eta, 0.5);   // ceil(5) = 5
+  // A hand-edited version-1 threshold is still caught.
+  TempDir dir;
+  json doc = json::parse(wmfc::read_text(file));
+  doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"][0]["eta"] = 0.9;
+  wmfc::atomic_write_text(dir.path / "bands.json", doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(dir.path / "bands.json"); }),
+            (dir.path / "bands.json").string() +
+                ": models.success.metrics.latent_pred_error.thresholds: conformal threshold at "
+                "q=0.9 is not the order statistic s_(k) of the stored scores");
+}
+
+// One note per level, not one per band: sample_bands has n = 12 (success latent_pred_error,
+// failure mahalanobis) and n = 25 (the other two), conformal rule for latent_pred_error only.
+TEST(Bands, InfiniteThresholdsAreSummarisedPerCause) {
+  const Bands b = sample_bands();
+  EXPECT_TRUE(wmfc::infinite_threshold_notes(b, {}, {0.9}).empty());  // needs n >= 9
+  const auto notes = wmfc::infinite_threshold_notes(b, {}, {0.9, 0.95, 1.0});
+  ASSERT_EQ(notes.size(), 2u);
+  // q = 0.95 needs n >= 19: the two bands of n = 12, one of them (latent_pred_error) decides
+  // with the conformal rule, so the detectors never fire.
+  EXPECT_TRUE(notes[0].detectors);
+  EXPECT_EQ(notes[0].text,
+            "q=0.95: the detectors' conformal thresholds are +inf for 2 of 4 bands (success n=12, "
+            "failure n=12; a finite one needs n >= 19): those detectors never fire and the (0,0) "
+            "p-value rule decides; calibrate on more videos or set calibration.quantile_method: "
+            "empirical (the paper's rule)");
+  EXPECT_EQ(notes[1].text,
+            "q=1: the detectors' conformal thresholds are +inf for 4 of 4 bands (ceil((n+1)q) = "
+            "n+1 > n whatever n): those detectors never fire and the (0,0) p-value rule decides; "
+            "calibrate on more videos or set calibration.quantile_method: empirical (the paper's "
+            "rule)");
+  // Only the empirical-rule mahalanobis bands: the coverage table's thresholds, not the
+  // detectors'; at q = 0.95 only the n = 12 band is infinite (n = 25 gives k = 25).
+  const auto coverage = wmfc::infinite_threshold_notes(b, {"mahalanobis"}, {0.95, 1.0});
+  ASSERT_EQ(coverage.size(), 2u);
+  EXPECT_FALSE(coverage[0].detectors);
+  EXPECT_EQ(coverage[0].text,
+            "q=0.95: the coverage table's conformal thresholds are +inf for 1 of 2 bands (failure "
+            "n=12; a finite one needs n >= 19), so its coverage there is 1 by construction");
+  EXPECT_EQ(coverage[1].text,
+            "q=1: the coverage table's conformal thresholds are +inf for 2 of 2 bands "
+            "(ceil((n+1)q) = n+1 > n whatever n), so its coverage there is 1 by construction");
+}
+
+// A two-sided band keeps the calibration minima beside the maxima: η from the maxima, η_lo from
+// the minima, each at the tail level (1+q)/2. Here n = 12: at q = 0.9 the tail level is 0.95,
+// empirical k = ceil(11.4) = 12 (the maximum, and the smallest minimum), conformal k = 13 (±inf).
+TEST(Bands, TwoSidedRoundTrip) {
+  std::vector<std::pair<std::string, double>> maxima, minima;
+  for (int i = 0; i < 12; ++i) {
+    maxima.emplace_back("v" + std::to_string(i), 1.0 + 0.25 * ((i * 5) % 12));
+    minima.emplace_back("v" + std::to_string(i), 0.1 * ((i * 7) % 12));
+  }
+  const auto band =
+      wmfc::make_two_sided_band("reconstruction_error", maxima, minima, QuantileMethod::kEmpirical);
+  EXPECT_EQ(band.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(band.minima.front(), 0.0);
+  EXPECT_EQ(band.minima_videos.front(), "v0");
+  EXPECT_EQ(band.threshold(0.9).eta, band.scores.back());
+  EXPECT_EQ(band.threshold(0.9).quantile, 0.9);
+  EXPECT_EQ(band.lower_threshold(0.9).eta, 0.0);
+  EXPECT_TRUE(band.threshold(0.9, QuantileMethod::kConformal).infinite());
+  EXPECT_TRUE(band.lower_threshold(0.9, QuantileMethod::kConformal).infinite());
+  // q = 0.5: tail level 0.75, empirical k = 9 → η = s_(9), η_lo = m_(4) (= 0.3).
+  EXPECT_EQ(band.threshold(0.5).eta, band.scores[8]);
+  EXPECT_DOUBLE_EQ(band.lower_threshold(0.5).eta, 0.3);
+  // p-value: the nearer tail, doubled. max 1.0 (all 12 maxima >= it: p_hi = 1), min 0.05 (one
+  // minimum <= it: p_lo = 2/13) → 4/13.
+  EXPECT_DOUBLE_EQ(band.p_value(1.0, 0.05), 4.0 / 13.0);
+  // One-sided bands: η_lo = −inf, the minimum is unused.
+  const auto one = wmfc::make_band("reconstruction_error", maxima, QuantileMethod::kEmpirical);
+  EXPECT_EQ(one.lower_threshold(0.9).eta, -std::numeric_limits<double>::infinity());
+  EXPECT_DOUBLE_EQ(one.p_value(1.0, 0.05), 1.0);
+
+  TempDir dir;
+  Bands b = sample_bands();
+  b.success.metrics["reconstruction_error"] = band;
+  b.failure.metrics["reconstruction_error"] = band;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  const json doc = json::parse(wmfc::read_text(file));
+  const json& node = doc["models"]["success"]["metrics"]["reconstruction_error"];
+  EXPECT_EQ(node["test"], "two_sided");
+  EXPECT_EQ(node["minima"].size(), 12u);
+  EXPECT_EQ(node["thresholds"][0]["empirical"]["k_low"], 12);
+  EXPECT_EQ(node["thresholds"][0]["empirical"]["eta_low"], 0.0);
+  EXPECT_TRUE(node["thresholds"][0]["conformal"]["eta_low"].is_null());
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["mahalanobis"]["test"], "one_sided");
+  EXPECT_FALSE(
+      doc["models"]["success"]["metrics"]["mahalanobis"]["thresholds"][0]["empirical"].contains(
+          "eta_low"));
+  const Bands r = wmfc::read_bands(file);
+  const auto& got = r.band(VideoClass::kFailure, "reconstruction_error");
+  EXPECT_EQ(got.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(got.minima, band.minima);
+  EXPECT_EQ(got.minima_videos, band.minima_videos);
+
+  // A hand-edited lower threshold, a short list of minima.
+  json edited = doc;
+  edited["models"]["success"]["metrics"]["reconstruction_error"]["thresholds"][1]["empirical"]
+        ["eta_low"] = 0.2;
+  wmfc::atomic_write_text(file, edited.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.reconstruction_error.thresholds: empirical threshold at "
+                "q=0.95 is not the order statistic s_(k) of the stored scores");
+  edited = doc;
+  edited["models"]["success"]["metrics"]["reconstruction_error"]["minima"].erase(0);
+  wmfc::atomic_write_text(file, edited.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.reconstruction_error.minima: must hold n = 12 values, "
+                "got 11");
+  EXPECT_EQ(
+      error_of([&] {
+        wmfc::make_two_sided_band("latent_std", maxima, {{"v0", 1.0}}, QuantileMethod::kEmpirical);
+      }),
+      "latent_std: a two-sided band needs one minimum per maximum, got 12 maxima and 1 "
+      "minima");
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "core/errors.h"
 #include "tests/calibration/test_helpers.h"
@@ -19,11 +20,12 @@ namespace {
 
 // Success band 1..9 and failure band 10..90 (n = 9): at q = 0.9, k = ceil(10 · 0.9) = 9, so
 // η_s = 9 and η_f = 90.
-wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_error") {
+wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_error",
+                      QuantileMethod method = QuantileMethod::kConformal) {
   std::vector<std::pair<std::string, double>> scores;
   for (int i = 1; i <= 9; ++i)
     scores.emplace_back("v" + std::to_string(i), step * i);
-  return wmfc::make_band(metric, scores, QuantileMethod::kConformal);
+  return wmfc::make_band(metric, scores, method);
 }
 
 const DecisionFunction& decision() {
@@ -70,6 +72,32 @@ TEST(PairTiming, PairIsDecidedWhenItsSecondFrameArrives) {
 TEST(DecisionFunction, ThresholdsFromTheBands) {
   EXPECT_EQ(decision().eta_success().eta, 9.0);
   EXPECT_EQ(decision().eta_failure().eta, 90.0);
+  EXPECT_EQ(decision().conformal_success().eta, 9.0);  // the same rule
+}
+
+// The paper's rule: at q = 1 the detectors use the calibration maximum, while the conformal
+// threshold beside it (the coverage table's) is +inf; at q = 0.85 the ranks are ceil(9 · 0.85) =
+// 8 and ceil(10 · 0.85) = 9.
+TEST(DecisionFunction, EmpiricalRuleWithTheConformalThresholdBeside) {
+  const auto empirical = [](double step) {
+    return band(step, "latent_pred_error", QuantileMethod::kEmpirical);
+  };
+  const DecisionFunction top(empirical(1.0), empirical(10.0), 1.0);
+  EXPECT_EQ(top.eta_success().eta, 9.0);
+  EXPECT_EQ(top.eta_failure().eta, 90.0);
+  EXPECT_TRUE(top.conformal_success().infinite());
+  EXPECT_EQ(top.conformal_failure().rank, 10);
+  const auto d = top.decide({1, 9.5}, {5, 50}, kTiming);
+  EXPECT_EQ(d.method, QuantileMethod::kEmpirical);
+  EXPECT_EQ(d.success.pair, 1);  // 9.5 > the maximum 9
+  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.at_end, VideoClass::kFailure);
+  EXPECT_TRUE(d.conformal_success.infinite());
+  const DecisionFunction q85(empirical(1.0), empirical(10.0), 0.85);
+  EXPECT_EQ(q85.eta_success().rank, 8);
+  EXPECT_EQ(q85.eta_success().eta, 8.0);
+  EXPECT_EQ(q85.conformal_success().rank, 9);
+  EXPECT_EQ(q85.conformal_failure().eta, 90.0);
 }
 
 // Failure detector fires first (pair 1), success detector later (pair 2): read at k̂ the video
@@ -163,4 +191,58 @@ TEST(DecisionFunction, RejectsMismatchedInput) {
   EXPECT_EQ(error_of([] { DecisionFunction(band(1.0), band(1.0, "mahalanobis"), 0.9); }),
             "decision function: success band is for 'latent_pred_error', failure band for "
             "'mahalanobis'");
+}
+
+namespace {
+
+// Two-sided bands of n = 9: maxima step·(1..9), minima step·(1..9)/10. At q = 0.8 each tail is
+// at level 0.9: empirical k = ceil(8.1) = 9, so η = 9·step and η_lo = step/10.
+wmfc::MetricBand two_sided(double step) {
+  std::vector<std::pair<std::string, double>> maxima, minima;
+  for (int i = 1; i <= 9; ++i) {
+    maxima.emplace_back("v" + std::to_string(i), step * i);
+    minima.emplace_back("v" + std::to_string(i), step * i / 10.0);
+  }
+  return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
+                                   QuantileMethod::kEmpirical);
+}
+
+}  // namespace
+
+// A score that falls below every calibration minimum fires the lower tail, on its running
+// minimum, at the first pair that leaves the band; its p-value is the lower tail's, doubled.
+TEST(DecisionFunction, TwoSidedFiresOnTheRunningMinimum) {
+  const DecisionFunction f(two_sided(1.0), two_sided(10.0), 0.8);
+  EXPECT_EQ(f.test(), wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(f.eta_success().eta, 9.0);
+  EXPECT_DOUBLE_EQ(f.eta_low_success().eta, 0.1);
+  EXPECT_DOUBLE_EQ(f.eta_low_failure().eta, 1.0);
+  // Success model: 0.5, 0.3, 0.05 → running min 0.05 < 0.1 at pair 2. Failure model: 2, 1.5, 3
+  // stays inside [1, 90].
+  const auto d = f.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
+  EXPECT_EQ(d.test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(d.min_success, 0.05);
+  EXPECT_EQ(d.score_success, 4.0);
+  EXPECT_EQ(d.success.pair, 2);
+  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.at_detection, VideoClass::kFailure);  // outside the success band only
+  EXPECT_EQ(d.at_end, VideoClass::kFailure);
+  // p_s: max 4 → p_hi = (1 + 6)/10; min 0.05 → p_lo = 1/10 → 2/10.
+  EXPECT_DOUBLE_EQ(d.p_success, 0.2);
+  // p_f: max 3 → p_hi = 1; min 1.5 → p_lo = (1 + 1)/10 → 0.4.
+  EXPECT_DOUBLE_EQ(d.p_failure, 0.4);
+  // The same scores under one-sided bands fire nothing.
+  const DecisionFunction one(band(1.0, "reconstruction_error", QuantileMethod::kEmpirical),
+                             band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
+  const auto o = one.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
+  EXPECT_FALSE(o.success.fired());
+  EXPECT_TRUE(o.undecided);
+  EXPECT_EQ(o.eta_low_success.eta, -std::numeric_limits<double>::infinity());
+  // Bands of two tests do not make one decision function.
+  EXPECT_EQ(error_of([] {
+              DecisionFunction(two_sided(1.0),
+                               band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
+            }),
+            "decision function: the reconstruction_error bands use different tests (two_sided, "
+            "one_sided)");
 }

@@ -9,6 +9,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "eval/csv.h"
+#include "eval/summary.h"
 #include "tests/calibration/test_helpers.h"
 #include "tests/eval/per_video_small.h"
 
@@ -68,6 +69,8 @@ TEST(PerVideoCsv, RoundTripIsExact) {
                         {a.onset_s, b.onset_s},
                         {a.eta_success, b.eta_success},
                         {a.eta_failure, b.eta_failure},
+                        {a.eta_conformal_success, b.eta_conformal_success},
+                        {a.eta_conformal_failure, b.eta_conformal_failure},
                         {a.score_success, b.score_success},
                         {a.score_failure, b.score_failure},
                         {a.p_success, b.p_success},
@@ -83,6 +86,34 @@ TEST(PerVideoCsv, RoundTripIsExact) {
     EXPECT_EQ(a.undecided, b.undecided);
   }
   EXPECT_TRUE(std::isinf(back[8].eta_failure));  // latent_pred_error at q = 0.95
+  // The version-1 fixture decided with the conformal rule: its thresholds are the conformal ones.
+  EXPECT_TRUE(std::isinf(back[8].eta_conformal_failure));
+  EXPECT_EQ(back[1].eta_conformal_success, back[1].eta_success);
+  EXPECT_EQ(back[0].eta_conformal_success, 1.0);  // row 0's η_s was edited to 0.4 above
+  EXPECT_EQ(wmfc::read_csv(file, "per_video", wmfc::kPerVideoFormatVersion).format_version, 2);
+}
+
+// A version-1 file under the empirical rule did not record the conformal thresholds: they read
+// as NaN, and the coverage table leaves those cells empty instead of guessing.
+TEST(PerVideoCsv, Version1EmpiricalRowsHaveNoConformalThresholds) {
+  TempDir dir;
+  std::string text = wmfc::read_text(kPerVideoSmallCsv);
+  for (std::size_t at = text.find(",conformal,"); at != std::string::npos;
+       at = text.find(",conformal,", at))
+    text.replace(at, 11, ",empirical,");
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::atomic_write_text(file, text);
+  const auto rows = wmfc::read_per_video_csv(file);
+  EXPECT_EQ(rows[0].method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(rows[0].eta_success, 1.0);
+  EXPECT_TRUE(std::isnan(rows[0].eta_conformal_success));
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  EXPECT_EQ(report.method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(report.coverage[0].rows[0].success.total, 0);
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown)
+                .find("| Latent pred. error | –                     |"),
+            std::string::npos)
+      << wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown);
 }
 
 TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
@@ -90,9 +121,9 @@ TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
   const fs::path file = dir.path / "per_video.csv";
   std::string text = wmfc::read_text(kPerVideoSmallCsv);
   wmfc::atomic_write_text(file,
-                          "# wmfc per_video format_version 2\n" + text.substr(text.find('\n') + 1));
+                          "# wmfc per_video format_version 3\n" + text.substr(text.find('\n') + 1));
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
-            file.string() + ": per_video format version 2 is newer than this wmfc reads (1)");
+            file.string() + ": per_video format version 3 is newer than this wmfc reads (2)");
   wmfc::atomic_write_text(file, "# wmfc frame_scores format_version 1\nid\n");
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
             file.string() + ": is a wmfc frame_scores file, expected per_video");
@@ -135,8 +166,17 @@ TEST(Report, MarkdownTables) {
                     "Succ (Total) | (0,0) |"),
             std::string::npos)
       << md;
-  EXPECT_NE(md.find("| Latent pred. error | **100.00** | 66.67      | 33.33       | **100.00**   | "
-                    "**100.00**   | 2     |"),
+  // OOD (Succ), Fail (Total) and Succ (Total) are 100 for both metrics: no metric is best
+  // there, no bold.
+  EXPECT_NE(md.find("| Latent pred. error | 100.00     | 66.67      | 33.33       | 100.00       | "
+                    "100.00       | 2     |\n| Mahalanobis        | 100.00     | **100.00** | "
+                    "**100.00**  | 100.00       | 100.00       | 0     |"),
+            std::string::npos)
+      << md;
+  // q = 0.95: OOD (Fail) 0 against 100.
+  EXPECT_NE(md.find("| Latent pred. error | 66.67      | 0.00       | 0.00        | 100.00       | "
+                    "100.00       | 6     |\n| Mahalanobis        | **100.00** | **100.00** | "
+                    "**100.00**  | 100.00       | 100.00       | 0     |"),
             std::string::npos)
       << md;
   const std::string times =
@@ -165,8 +205,9 @@ TEST(Report, LatexTablesUseBooktabs) {
                      "& OOD (Total) & Fail (Total) & Succ (Total) \\\\\n\\midrule\n"),
             std::string::npos)
       << tex;
-  EXPECT_NE(tex.find("Latent pred. error & \\textbf{100.00} & 66.67 & 33.33 & \\textbf{100.00} & "
-                     "\\textbf{100.00} \\\\\n"),
+  EXPECT_NE(tex.find("Latent pred. error & 100.00 & 66.67 & 33.33 & 100.00 & 100.00 \\\\\n"
+                     "Mahalanobis & 100.00 & \\textbf{100.00} & \\textbf{100.00} & 100.00 & "
+                     "100.00 \\\\\n"),
             std::string::npos)
       << tex;
   EXPECT_NE(tex.find("\\caption{90\\% threshold}"), std::string::npos);
@@ -233,4 +274,248 @@ TEST(FrameScoresCsv, OneRowPerPair) {
   EXPECT_EQ(wmfc::read_text(file),
             "# wmfc frame_scores format_version 1\nid,class,metric,model,pair,frame,time_s,score\n"
             "o7,ood,latent_std,failure,0,3,0.6,0.5\no7,ood,latent_std,failure,1,6,1.2,0.25\n");
+}
+
+// Every table names its threshold rule: accuracy and detection times the rows' decision rule,
+// coverage always the conformal one.
+TEST(Report, CaptionsNameTheThresholdRule) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);  // decided with the conformal rule
+  for (auto& r : rows)
+    r.method = wmfc::QuantileMethod::kEmpirical;  // as if decided with the paper's rule
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  const std::string empirical =
+      "thresholds: η is the ⌈n·q⌉-th smallest of the n calibration scores (empirical quantile, "
+      "the paper's rule; q = 1 gives the maximum)\n\n|";
+  const std::string conformal =
+      "thresholds: η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample "
+      "conformal; +∞ when that rank exceeds n)\n\n|";
+  for (auto t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes}) {
+    const std::string md = wmfc::render_table(report, t, TableFormat::kMarkdown);
+    EXPECT_NE(md.find(empirical), std::string::npos) << md;
+    EXPECT_EQ(md.find(conformal), std::string::npos) << md;
+    const std::string tex = wmfc::render_table(report, t, TableFormat::kLatex);
+    EXPECT_NE(tex.find(" Thresholds: $\\eta$ is the $\\lceil nq \\rceil$-th smallest of the $n$ "
+                       "calibration scores (empirical quantile, the paper's rule; $q = 1$ gives "
+                       "the maximum).}"),
+              std::string::npos)
+        << tex;
+    EXPECT_EQ(json::parse(wmfc::render_table(report, t, TableFormat::kJson))["rule"], "empirical");
+  }
+  const std::string coverage =
+      wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown);
+  EXPECT_NE(coverage.find(conformal), std::string::npos) << coverage;
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kLatex)
+                .find(" Thresholds: $\\eta$ is the $\\lceil (n+1)q \\rceil$-th smallest"),
+            std::string::npos);
+  const json cov =
+      json::parse(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kJson));
+  EXPECT_EQ(cov["rule"], "conformal");
+  EXPECT_EQ(cov["rule_text"],
+            "η is the ⌈(n+1)·q⌉-th smallest of the n calibration scores (finite-sample conformal; "
+            "+∞ when that rank exceeds n)");
+
+  TempDir dir;
+  for (auto [t, kind] : {std::pair{ReportTable::kAccuracy, "accuracy"},
+                         {ReportTable::kDetectionTimes, "detection_times"},
+                         {ReportTable::kCoverage, "coverage"}}) {
+    const fs::path file = dir.path / (std::string(kind) + ".csv");
+    wmfc::atomic_write_text(file, wmfc::render_table(report, t, TableFormat::kCsv));
+    const auto doc = wmfc::read_csv(file, kind, wmfc::kTablesFormatVersion);
+    EXPECT_EQ(doc.rows[0][doc.column("rule")],
+              t == ReportTable::kCoverage ? "conformal" : "empirical")
+        << kind;
+  }
+}
+
+// report.md lists the thresholds: the decision rule's and, beside them, the conformal ones.
+TEST(Report, ThresholdsTableShowsBothRules) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  for (auto& r : rows)
+    r.method = wmfc::QuantileMethod::kEmpirical;
+  const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
+  ASSERT_EQ(report.thresholds.size(), 2u);
+  EXPECT_EQ(report.thresholds[0].metric, "latent_pred_error");
+  EXPECT_EQ(report.thresholds[0].n_success, 10);
+  EXPECT_EQ(report.thresholds[0].n_failure, 8);
+  ASSERT_EQ(report.thresholds[0].cells.size(), 2u);
+  EXPECT_EQ(report.thresholds[0].cells[1].quantile, 0.95);
+  EXPECT_TRUE(std::isinf(report.thresholds[0].cells[1].conformal_failure));
+  const std::string md = wmfc::report_markdown(report);
+  EXPECT_NE(md.find("| Metric             | Model   | n   | η q=0.90 | CP η q=0.90 | η q=0.95 | "
+                    "CP η q=0.95 |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| Latent pred. error | failure | 8   | 2        | 2           | +∞       | "
+                    "+∞          |"),
+            std::string::npos)
+      << md;
+  // Under the conformal rule the two would be the same: one column per quantile.
+  const std::string conformal = wmfc::report_markdown(small_report());
+  EXPECT_NE(conformal.find("| Metric             | Model   | n   | η q=0.90 | η q=0.95 |"),
+            std::string::npos)
+      << conformal;
+}
+
+// No bold where nothing is best: a column of zeros (every detector silent) or of equal values.
+TEST(Report, NoBoldInAColumnWithoutABestValue) {
+  wmfc::EvalReport report = small_report();
+  for (auto& row : report.accuracy[0].rows) {
+    row.ood_by_failure = {0, 3};  // 0.00 for both metrics
+    row.failure_total = {1, 2};   // 50.00 for both
+  }
+  const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
+  EXPECT_NE(md.find("| Latent pred. error | 100.00     | 0.00       | 33.33       | 50.00        | "
+                    "100.00       | 2     |\n| Mahalanobis        | 100.00     | 0.00       | "
+                    "**100.00**  | 50.00        | 100.00       | 0     |"),
+            std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("**0.00**"), std::string::npos) << md;
+  EXPECT_EQ(md.find("**50.00**"), std::string::npos) << md;
+}
+
+// The verdict: the best metric at the lowest level by the mean of the three class accuracies,
+// the baseline beside it, and where the files are.
+TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
+  wmfc::EvalReport report = small_report();
+  // At q = 0.9: latent_pred_error (33.33 + 100 + 100) / 3 = 77.78; mahalanobis 100.
+  EXPECT_NEAR(wmfc::mean_class_accuracy(report.accuracy[0].rows[0]), 700.0 / 9.0, 1e-9);
+  wmfc::Verdict v = wmfc::verdict_of(report);
+  EXPECT_EQ(v.quantile, 0.9);
+  EXPECT_EQ(v.best.metric, "mahalanobis");
+  EXPECT_FALSE(v.baseline);
+  // Equal means: fewer (0,0) decisions win; then table order.
+  report.accuracy[0].rows[1].ood_total = {1, 3};  // mahalanobis now also 77.78, 0 undecided
+  EXPECT_EQ(wmfc::verdict_of(report).best.metric, "mahalanobis");
+  report.accuracy[0].rows[1].undecided = 2;
+  EXPECT_EQ(wmfc::verdict_of(report).best.metric, "latent_pred_error");
+  // The frame-statistics baseline is reported beside the best world-model metric.
+  report = small_report();
+  report.accuracy[0].rows[1].metric = "frame_stats";
+  v = wmfc::verdict_of(report);
+  EXPECT_EQ(v.best.metric, "latent_pred_error");
+  ASSERT_TRUE(v.baseline);
+  const std::string text = wmfc::verdict_markdown(report, "/runs/x/eval");
+  EXPECT_EQ(text,
+            "## Verdict\n\nAt q = 0.90 (the lowest level evaluated; thresholds by the "
+            "finite-sample conformal rule) the best metric by the mean of OOD (Total), Fail "
+            "(Total) and Succ (Total) is **Latent pred. error**: OOD 33.33 %, Fail 100.00 %, Succ "
+            "100.00 % (mean 77.78 %). Inside both of its bands ((0,0), labelled by the larger "
+            "conformal p-value): 2 of 8 test videos.\n\nThe frame-statistics baseline (no world "
+            "model) reaches OOD "
+            "100.00 %, Fail 100.00 %, Succ 100.00 % (mean 100.00 %): no world-model metric beats "
+            "it.\n\nTables: /runs/x/eval/report.md (all of them), and accuracy, "
+            "detection_times, auroc and coverage as .md, .tex, .csv and .json in /runs/x/eval; "
+            "per-video results in per_video.csv, per-pair scores in frame_scores.csv. Figures: "
+            "scripts/plot_distributions.py and scripts/plot_detection_bands.py draw them from "
+            "those files (./scripts/reproduce.sh does, into the same folder).\n");
+  TempDir dir;
+  wmfc::write_report(report, dir.path);
+  const std::string md = wmfc::read_text(dir.path / "report.md");
+  EXPECT_EQ(md.rfind("## Verdict"), md.rfind("## ")) << md;  // the last section
+}
+
+namespace {
+
+// A two-sided evaluation of three videos: bands of n = 9 with maxima step·(1..9) and minima
+// step·(1..9)/10, q = 0.8 (each tail at 0.9: η = 9·step, η_lo = step/10, empirical rule).
+std::vector<wmfc::PerVideoRow> two_sided_rows() {
+  const auto band = [](double step) {
+    std::vector<std::pair<std::string, double>> maxima, minima;
+    for (int i = 1; i <= 9; ++i) {
+      maxima.emplace_back("c" + std::to_string(i), step * i);
+      minima.emplace_back("c" + std::to_string(i), step * i / 10.0);
+    }
+    return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
+                                     wmfc::QuantileMethod::kEmpirical);
+  };
+  const wmfc::DecisionFunction f(band(1.0), band(10.0), 0.8);
+  const wmfc::PairTiming timing{10.0, 1};
+  struct Video {
+    const char* id;
+    wmfc::VideoClass c;
+    std::vector<double> s, f;
+  };
+  const Video videos[] = {
+      {"s1", wmfc::VideoClass::kSuccess, {0.5, 2.0}, {0.5, 0.2}},   // f: min 0.2 < 1 → success
+      {"f1", wmfc::VideoClass::kFailure, {0.05, 2.0}, {5.0, 6.0}},  // s: min 0.05 < 0.1 → failure
+      {"o1", wmfc::VideoClass::kOod, {0.02, 0.5}, {0.3, 0.4}},      // both below: OOD
+  };
+  std::vector<wmfc::PerVideoRow> rows;
+  for (const Video& v : videos) {
+    wmfc::ManifestEntry e;
+    e.id = v.id;
+    e.video_class = v.c;
+    e.fps = 10.0;
+    e.onset_s = 0.5;
+    rows.push_back(wmfc::per_video_row(e, f.decide(v.s, v.f, timing)));
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(Report, TwoSidedRowsTablesAndCaptions) {
+  const auto rows = two_sided_rows();
+  EXPECT_EQ(rows[0].test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_DOUBLE_EQ(rows[0].eta_low_failure, 1.0);
+  EXPECT_DOUBLE_EQ(rows[1].min_success, 0.05);
+  EXPECT_TRUE(rows[1].fired_success());   // on its minimum
+  EXPECT_FALSE(rows[1].fired_failure());  // 5..6 inside [1, 90]
+  // Conformal at tail level 0.9 with n = 9: k = 9 <= n, finite: [m_(1), s_(9)].
+  EXPECT_DOUBLE_EQ(rows[0].eta_conformal_low_success, 0.1);
+  EXPECT_EQ(rows[0].eta_conformal_success, 9.0);
+
+  TempDir dir;
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::write_per_video_csv(file, rows);
+  const auto back = wmfc::read_per_video_csv(file);
+  ASSERT_EQ(back.size(), 3u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(back[i].test, rows[i].test);
+    for (auto [x, y] : {std::pair{rows[i].eta_low_success, back[i].eta_low_success},
+                        {rows[i].eta_low_failure, back[i].eta_low_failure},
+                        {rows[i].eta_conformal_low_success, back[i].eta_conformal_low_success},
+                        {rows[i].eta_conformal_low_failure, back[i].eta_conformal_low_failure},
+                        {rows[i].min_success, back[i].min_success},
+                        {rows[i].min_failure, back[i].min_failure}}) {
+      EXPECT_TRUE(same(x, y)) << i << ": " << x << " vs " << y;
+    }
+  }
+
+  const auto report = wmfc::build_report(back, wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}});
+  EXPECT_EQ(report.test, wmfc::ScoreTest::kTwoSided);
+  const auto& acc = report.accuracy[0].rows[0];
+  EXPECT_EQ(acc.ood_total.hits, 1);
+  EXPECT_EQ(acc.failure_total.hits, 1);
+  EXPECT_EQ(acc.success_total.hits, 1);
+  // Coverage: s1's success-model band holds (0.5 .. 2.0 inside [0.1, 9]); f1's failure band holds.
+  const auto& cov = report.coverage[0].rows[0];
+  EXPECT_EQ(cov.success.covered, 1);
+  EXPECT_EQ(cov.failure.covered, 1);
+  EXPECT_DOUBLE_EQ(cov.success.band_high, 1.0);  // min(1, 0.9 + 1/10)
+  const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
+  EXPECT_NE(md.find("thresholds: two-sided: η is the ⌈n·q′⌉-th smallest of the n calibration "
+                    "maxima and η_lo the ⌈n·q′⌉-th largest of their minima, q′ = (1+q)/2; a "
+                    "detector fires when its running maximum exceeds η or its running minimum "
+                    "falls below η_lo (empirical quantile per tail, the paper's rule)\n\n"),
+            std::string::npos)
+      << md;
+  const json j =
+      json::parse(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kJson));
+  EXPECT_EQ(j["test"], "two_sided");
+  EXPECT_EQ(j["rule"], "conformal");
+  EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown)
+                .find("inside its band (score <= η and minimum >= η_lo), against the CP band "
+                      "[q, (1+q)/2 + 1/(n+1)]"),
+            std::string::npos);
+  const std::string all = wmfc::report_markdown(report);
+  EXPECT_NE(all.find("| Reconstruct. error | failure | 9   | [1, 90]  |"), std::string::npos)
+      << all;
+  // A version-1 file is one-sided: rows of both tests do not make one report.
+  auto mixed = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  mixed.front().test = wmfc::ScoreTest::kTwoSided;
+  EXPECT_EQ(error_of([&] { wmfc::build_report(mixed, wmfc::TableOptions{}); }),
+            "per-video results: video 's2', metric 'latent_pred_error', q=0.9 uses a one_sided "
+            "test, video 's1', metric 'latent_pred_error', q=0.9 a two_sided one; every table "
+            "needs one test");
 }
