@@ -64,7 +64,9 @@ void add_detector_options(CLI::App* command, DetectorArgs& args) {
       ->required()
       ->check(CLI::ExistingFile);
   command->add_option("--metric", args.metric, "score whose bands decide");
-  command->add_option("--quantile", args.quantile, "conformal level q = 1 - alpha")
+  command
+      ->add_option("--quantile", args.quantile,
+                   "level q = 1 - alpha of the thresholds (rule and test: the bands')")
       ->check(CLI::Range(0.0, 1.0));
 }
 
