@@ -1,13 +1,10 @@
 #include "calibration/conformal.h"
 
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <mutex>
-#include <set>
 #include <string>
 
 #include "core/errors.h"
@@ -15,18 +12,6 @@
 namespace wmfc {
 
 namespace {
-
-// Every reader of a band (each decision function, each table) computes its thresholds again; one
-// warning per distinct message and process is enough.
-void warn_once(const std::string& message) {
-  static std::mutex mutex;
-  static std::set<std::string> seen;
-  {
-    const std::lock_guard<std::mutex> lock(mutex);
-    if (!seen.insert(message).second) return;
-  }
-  spdlog::warn("{}", message);
-}
 
 std::string prefix(std::string_view what) {
   return what.empty() ? std::string("calibration scores") : std::string(what);
@@ -48,6 +33,20 @@ std::optional<QuantileMethod> parse_quantile_method(const std::string& text) {
   if (text == "conformal") return QuantileMethod::kConformal;
   if (text == "empirical") return QuantileMethod::kEmpirical;
   return std::nullopt;
+}
+
+const char* to_string(ScoreTest test) {
+  return test == ScoreTest::kOneSided ? "one_sided" : "two_sided";
+}
+
+std::optional<ScoreTest> parse_score_test(const std::string& text) {
+  if (text == "one_sided") return ScoreTest::kOneSided;
+  if (text == "two_sided") return ScoreTest::kTwoSided;
+  return std::nullopt;
+}
+
+double tail_level(double q, ScoreTest test) {
+  return test == ScoreTest::kOneSided ? q : 0.5 * (1.0 + q);
 }
 
 std::int64_t robust_ceil(double x) {
@@ -98,21 +97,33 @@ ConformalThreshold conformal_threshold(const std::vector<double>& sorted_scores,
   ConformalThreshold out;
   out.quantile = q;
   out.rank = threshold_rank(n, q, method);
-  if (out.rank > n) {
-    out.eta = std::numeric_limits<double>::infinity();
-    const std::int64_t need = min_calibration_size(q);
-    warn_once(fmt::format(
-        "{}: conformal threshold at q={} needs rank k=ceil((n+1)q)={} but there are only n={} "
-        "calibration scores: threshold is +inf and this detector never fires{}",
-        prefix(what), q, out.rank, n,
-        need == std::numeric_limits<std::int64_t>::max()
-            ? std::string(" (q=1 is never finite with the conformal rule; use "
-                          "quantile_method: empirical for the maximum)")
-            : " (needs n >= " + std::to_string(need) + ")"));
-  } else {
-    out.eta = sorted_scores[static_cast<std::size_t>(out.rank - 1)];
-  }
+  out.eta = out.rank > n ? std::numeric_limits<double>::infinity()
+                         : sorted_scores[static_cast<std::size_t>(out.rank - 1)];
   return out;
+}
+
+ConformalThreshold lower_threshold(const std::vector<double>& sorted_scores, double level,
+                                   QuantileMethod method, std::string_view what) {
+  check_sorted_scores(sorted_scores, what);
+  const auto n = static_cast<std::int64_t>(sorted_scores.size());
+  ConformalThreshold out;
+  out.quantile = level;
+  out.rank = threshold_rank(n, level, method);
+  out.eta = out.rank > n ? -std::numeric_limits<double>::infinity()
+                         : sorted_scores[static_cast<std::size_t>(n - out.rank)];
+  return out;
+}
+
+double conformal_lower_p_value(const std::vector<double>& sorted_scores, double s) {
+  check_sorted_scores(sorted_scores, {});
+  if (std::isnan(s)) throw DataError("conformal p-value of a NaN score");
+  const auto at_most = static_cast<double>(
+      std::upper_bound(sorted_scores.begin(), sorted_scores.end(), s) - sorted_scores.begin());
+  return (1.0 + at_most) / (static_cast<double>(sorted_scores.size()) + 1.0);
+}
+
+double two_sided_p_value(double p_upper, double p_lower) {
+  return std::min(1.0, 2.0 * std::min(p_upper, p_lower));
 }
 
 double conformal_p_value(const std::vector<double>& sorted_scores, double s) {

@@ -2,12 +2,21 @@
 //
 //   calibration:
 //     quantiles: [0.90, 0.95, 1.00]   # levels q = 1 - alpha whose thresholds bands.json stores
-//     quantile_method: conformal      # conformal: ceil((n+1)q)-th score | empirical: ceil(nq)-th
+//     quantile_method: empirical      # rule of the detectors' thresholds (accuracy and detection-
+//                                     # time tables, monitor, serve): empirical = the ceil(nq)-th
+//                                     # score, the paper's rule | conformal = the ceil((n+1)q)-th;
+//                                     # the coverage table always uses the conformal one
+//     test: one_sided                 # one_sided: the trajectory maximum against η (the paper) |
+//                                     # two_sided: also the trajectory minimum against a lower
+//                                     # η, each tail at level (1+q)/2
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
-//     pca_dims: 64                    # PCA subspace for mahalanobis; full = no PCA (small dims)
+//     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
+//                                     # PCA (small dims; no pca_residual)
 //     pca_solver: auto                # auto | exact | randomized
 //     latent_std_window: 8            # frames in the causal latent_std window
-//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eight
+//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all nine (scores.h),
+//                                     # without pca_residual when pca_dims is full; pca_residual
+//                                     # needs pca_dims below the latent dimension
 //     tokenizer_precision: auto       # auto | float32 | bfloat16: the frozen tokenizer's
 //                                     # arithmetic when scoring (the decode of x̂ and the
 //                                     # perceptual features); auto = bfloat16 where the CPU
@@ -29,7 +38,8 @@ namespace wmfc {
 
 struct CalibrationOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
-  QuantileMethod quantile_method = QuantileMethod::kConformal;
+  QuantileMethod quantile_method = QuantileMethod::kEmpirical;
+  ScoreTest test = ScoreTest::kOneSided;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

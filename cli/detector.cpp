@@ -42,7 +42,7 @@ std::string scoring_config_hash(const Experiment& e) {
   const std::string text = fmt::format(
       "data {}x{} skip {} trim {}\ntokenizer {}\n{}\n"
       "loss mse {} ssim {} cross {} m {} w {} hyb {} lat {} perc {} {} {} {} {} centre {} {}x{}\n"
-      "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {}\n",
+      "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {} test {}\n",
       e.data.width, e.data.height, e.data.skip, e.data.trim_frames, e.tokenizer.backend,
       to_string(e.world_model), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
       l.cross_margin(), l.cross_weight(), l.hybrid_weight(), l.latent_weight(),
@@ -50,7 +50,7 @@ std::string scoring_config_hash(const Experiment& e) {
       l.perceptual().scale(), l.perceptual().stages(), l.centre_weight(), l.centre_width(),
       l.centre_height(), to_string(c.quantile_method), to_string(c.stats_split),
       c.statistics.pca_dims, static_cast<int>(c.statistics.solver), c.latent_std_window, metrics,
-      to_string(c.tokenizer_precision));
+      to_string(c.tokenizer_precision), to_string(c.test));
   return hash_text(text);
 }
 
@@ -105,6 +105,17 @@ void attach_statistics(DetectorModels& models, const Bands& bands) {
     }
     if (scorer.needs_frame_features()) {
       scorer.set_frame_statistics(bands.statistics(c, "frame_stats"));
+    }
+  }
+}
+
+void log_threshold_notes(const Bands& bands, const std::vector<std::string>& metrics,
+                         const std::vector<double>& quantiles) {
+  for (const ThresholdNote& note : infinite_threshold_notes(bands, metrics, quantiles)) {
+    if (note.detectors) {
+      spdlog::warn("{}", note.text);
+    } else {
+      spdlog::info("{}", note.text);
     }
   }
 }

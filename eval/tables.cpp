@@ -63,10 +63,21 @@ std::vector<Group> group_rows(const std::vector<PerVideoRow>& rows,
   return groups;
 }
 
+// A video's trajectory maxima and minima under both models; NaN minima (not recorded) compare
+// equal.
+struct TrajectoryScores {
+  double max_success, max_failure, min_success, min_failure;
+  bool operator==(const TrajectoryScores& o) const {
+    const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+    return max_success == o.max_success && max_failure == o.max_failure &&
+           same(min_success, o.min_success) && same(min_failure, o.min_failure);
+  }
+};
+
 void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& groups) {
   if (rows.empty()) throw DataError("per-video results: no rows");
   std::set<std::tuple<std::string, std::string, long long>> seen;
-  std::map<std::pair<std::string, std::string>, std::pair<double, double>> scores;
+  std::map<std::pair<std::string, std::string>, TrajectoryScores> scores;
   for (const auto& r : rows) {
     const auto key = std::make_tuple(r.id, r.metric, std::llround(r.quantile * 1e9));
     if (!seen.insert(key).second)
@@ -77,11 +88,23 @@ void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& gr
                       ": a detector's firing time must be given exactly when its score exceeds "
                       "its threshold");
     }
-    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric),
-                                               std::make_pair(r.score_success, r.score_failure));
-    if (!inserted && it->second != std::make_pair(r.score_success, r.score_failure)) {
+    const TrajectoryScores these{r.score_success, r.score_failure, r.min_success, r.min_failure};
+    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric), these);
+    if (!inserted && !(it->second == these)) {
       throw DataError("per-video results: " + row_name(r) +
                       ": trajectory scores differ from the same video's row at another quantile");
+    }
+  }
+  for (const auto& r : rows) {
+    if (r.method != rows.front().method) {
+      throw DataError("per-video results: " + row_name(r) + " uses the " + to_string(r.method) +
+                      " threshold rule, " + row_name(rows.front()) + " the " +
+                      to_string(rows.front().method) + " one; every table needs one rule");
+    }
+    if (r.test != rows.front().test) {
+      throw DataError("per-video results: " + row_name(r) + " uses a " + to_string(r.test) +
+                      " test, " + row_name(rows.front()) + " a " + to_string(rows.front().test) +
+                      " one; every table needs one test");
     }
   }
   std::set<std::string> reference;
@@ -194,18 +217,42 @@ CoverageRow coverage_row(const Group& g) {
     CoverageCell* cell = r->video_class == VideoClass::kSuccess   ? &row.success
                          : r->video_class == VideoClass::kFailure ? &row.failure
                                                                   : nullptr;
-    if (!cell) continue;
-    const bool own_fired =
-        r->video_class == VideoClass::kSuccess ? r->fired_success() : r->fired_failure();
+    // The conformal η, whatever rule decides; NaN (not recorded) leaves the cell empty.
+    const bool success = r->video_class == VideoClass::kSuccess;
+    const double eta = success ? r->eta_conformal_success : r->eta_conformal_failure;
+    const double eta_low = success ? r->eta_conformal_low_success : r->eta_conformal_low_failure;
+    const double score = success ? r->score_success : r->score_failure;
+    const double minimum = success ? r->min_success : r->min_failure;
+    if (!cell || std::isnan(eta)) continue;
     cell->total++;
-    cell->covered += !own_fired;
+    cell->covered += score <= eta && !(minimum < eta_low);
   }
   const PerVideoRow& any = *g.rows.front();
   for (auto [cell, n] :
        {std::make_pair(&row.success, any.n_success), std::make_pair(&row.failure, any.n_failure)}) {
     cell->n_calibration = n;
+    // One-sided, P(inside) = k/(n+1) with k = ⌈(n+1)q⌉. Two-sided, each tail's miss rate is at
+    // most α/2 and at least α/2 − 1/(n+1), so P(inside) lies in [q, (1+q)/2 + 1/(n+1)].
+    const double slack = 1.0 / (static_cast<double>(n) + 1.0);
     cell->band_low = g.quantile;
-    cell->band_high = g.quantile + 1.0 / (static_cast<double>(n) + 1.0);
+    cell->band_high = any.test == ScoreTest::kOneSided
+                          ? g.quantile + slack
+                          : std::min(1.0, tail_level(g.quantile, any.test) + slack);
+  }
+  return row;
+}
+
+ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
+  ThresholdRow row;
+  row.metric = groups.front()->metric;
+  const PerVideoRow& first = *groups.front()->rows.front();
+  row.n_success = first.n_success;
+  row.n_failure = first.n_failure;
+  for (const Group* g : groups) {
+    const PerVideoRow& r = *g->rows.front();
+    row.cells.push_back({g->quantile, r.eta_success, r.eta_failure, r.eta_low_success,
+                         r.eta_low_failure, r.eta_conformal_success, r.eta_conformal_failure,
+                         r.eta_conformal_low_success, r.eta_conformal_low_failure});
   }
   return row;
 }
@@ -213,10 +260,10 @@ CoverageRow coverage_row(const Group& g) {
 }  // namespace
 
 bool PerVideoRow::fired_success() const {
-  return score_success > eta_success;
+  return score_success > eta_success || min_success < eta_low_success;
 }
 bool PerVideoRow::fired_failure() const {
-  return score_failure > eta_failure;
+  return score_failure > eta_failure || min_failure < eta_low_failure;
 }
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
@@ -234,6 +281,15 @@ PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
   r.n_failure = d.n_failure;
   r.eta_success = d.eta_success.eta;
   r.eta_failure = d.eta_failure.eta;
+  r.eta_conformal_success = d.conformal_success.eta;
+  r.eta_conformal_failure = d.conformal_failure.eta;
+  r.test = d.test;
+  r.eta_low_success = d.eta_low_success.eta;
+  r.eta_low_failure = d.eta_low_failure.eta;
+  r.eta_conformal_low_success = d.conformal_low_success.eta;
+  r.eta_conformal_low_failure = d.conformal_low_failure.eta;
+  r.min_success = d.min_success;
+  r.min_failure = d.min_failure;
   r.score_success = d.score_success;
   r.score_failure = d.score_failure;
   r.p_success = d.p_success;
@@ -307,34 +363,43 @@ bool CoverageCell::inside() const {
   return c >= band_low - 1e-12 && c <= band_high + 1e-12;
 }
 
+std::optional<double> detection_quantile(const TableOptions& options,
+                                         const std::vector<double>& quantiles) {
+  if (quantiles.empty()) return std::nullopt;
+  if (quantiles.size() == 1) return quantiles.front();
+  // The evaluated level equal to `level`, if any.
+  const auto evaluated = [&](double level) -> std::optional<double> {
+    const auto it = std::find_if(quantiles.begin(), quantiles.end(),
+                                 [&](double q) { return same_quantile(q, level); });
+    return it == quantiles.end() ? std::nullopt : std::optional<double>(*it);
+  };
+  if (options.detection_quantile) return evaluated(*options.detection_quantile);
+  return evaluated(kPaperDetectionQuantile).value_or(quantiles.front());
+}
+
 EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options) {
   EvalReport report;
   report.readout = options.readout;
   const std::vector<Group> groups = group_rows(rows, report.metrics, report.quantiles);
   validate(rows, groups);
+  report.method = rows.front().method;
+  report.test = rows.front().test;
 
   for (const auto* r : groups.front().rows) {
     report.videos_success += r->video_class == VideoClass::kSuccess;
     report.videos_failure += r->video_class == VideoClass::kFailure;
     report.videos_ood += r->video_class == VideoClass::kOod;
   }
-  double detection_q = report.quantiles.front();
-  if (options.detection_quantile) {
-    detection_q = *options.detection_quantile;
-  } else {
-    for (double q : report.quantiles) {
-      if (same_quantile(q, kPaperDetectionQuantile)) detection_q = q;
-    }
-  }
-  if (std::none_of(report.quantiles.begin(), report.quantiles.end(),
-                   [&](double q) { return same_quantile(q, detection_q); })) {
+  const std::optional<double> chosen = detection_quantile(options, report.quantiles);
+  if (!chosen) {
     std::string have;
     for (double q : report.quantiles)
       have += (have.empty() ? "" : ", ") + fmt::format("{}", q);
-    throw DataError(
-        "per-video results: detection-time table at q=" + fmt::format("{}", detection_q) +
-        " requested, but only q = " + have + " were evaluated");
+    throw DataError("per-video results: detection-time table at q=" +
+                    fmt::format("{}", *options.detection_quantile) +
+                    " requested, but only q = " + have + " were evaluated");
   }
+  const double detection_q = *chosen;
 
   for (double q : report.quantiles) {
     AccuracyTable accuracy{q, {}};
@@ -350,6 +415,13 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
     report.coverage.push_back(std::move(coverage));
   }
   report.detection.quantile = detection_q;
+  for (const auto& metric : report.metrics) {
+    std::vector<const Group*> of_metric;
+    for (const auto& g : groups) {
+      if (g.metric == metric) of_metric.push_back(&g);
+    }
+    report.thresholds.push_back(threshold_row(of_metric));
+  }
   return report;
 }
 

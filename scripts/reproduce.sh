@@ -3,7 +3,7 @@
 # calibration → evaluation tables. Stages whose outputs are newer than their inputs are skipped,
 # so a rerun is quick; --force reruns everything.
 #
-#   ./scripts/reproduce.sh --quick      39 videos: every class in every split, calibration sets of 9
+#   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
 #   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
 set -euo pipefail
@@ -124,3 +124,13 @@ if [[ $fullres -eq 1 ]]; then
   /usr/bin/python3 scripts/accuracy_side_by_side.py \
     "512x288=$runs/512x288/eval/accuracy.csv" "256x144=$runs/256x144/eval/accuracy.csv"
 fi
+
+# The verdict of each run (the end of its report.md) and the figures drawn from it.
+for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
+  report=$runs/$tag/eval/report.md
+  if [[ -f "$report" ]] && grep -q '^## Verdict' "$report"; then
+    printf '\n# %s\n\n' "$tag"
+    sed -n '/^## Verdict/,$p' "$report"
+    printf '\nFigures: %s\n' "$(cd "$runs/$tag/eval" && ls -- *.png 2>/dev/null | tr '\n' ' ' || true)"
+  fi
+done

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "calibration/scores.h"
 #include "core/errors.h"
 #include "core/runtime.h"
@@ -21,14 +23,21 @@ wmfc::CalibrationOptions parse(const std::string& yaml) {
 TEST(CalibrationOptions, Defaults) {
   const auto o = parse("seed: 1\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.90, 0.95, 1.00}));
-  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);  // the paper's rule
+  EXPECT_EQ(o.test, wmfc::ScoreTest::kOneSided);                   // the paper's test
   EXPECT_EQ(o.stats_split, wmfc::Split::kTrain);
   EXPECT_EQ(o.statistics.pca_dims, 64);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
   EXPECT_EQ(o.latent_std_window, 8);
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size());
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
+  EXPECT_EQ(o.metrics[3], "mahalanobis");
+  EXPECT_EQ(o.metrics[4], "pca_residual");  // SPE beside T²
   EXPECT_EQ(o.metrics.back(), "frame_stats");
+  // Without PCA there is no residual: the default list leaves it out.
+  const auto full = parse("calibration:\n  pca_dims: full\n");
+  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 1);
+  EXPECT_EQ(std::count(full.metrics.begin(), full.metrics.end(), "pca_residual"), 0);
   // auto: bfloat16 exactly where the CPU computes it natively.
   EXPECT_EQ(o.tokenizer_precision, wmfc::native_bfloat16_flag().empty()
                                        ? wmfc::InferencePrecision::kFloat32
@@ -37,17 +46,18 @@ TEST(CalibrationOptions, Defaults) {
 
 TEST(CalibrationOptions, ReadsEveryKey) {
   const auto o = parse(
-      "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: empirical\n  stats_split: calib\n"
+      "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: conformal\n  stats_split: calib\n"
       "  pca_dims: full\n  pca_solver: randomized\n  latent_std_window: 4\n"
       "  metrics: [mahalanobis, latent_pred_error]\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.9, 1.0}));  // sorted
-  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kEmpirical);
+  EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
   EXPECT_EQ(o.stats_split, wmfc::Split::kCalib);
   EXPECT_EQ(o.statistics.pca_dims, 0);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kRandomized);
   EXPECT_EQ(o.latent_std_window, 4);
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
+  EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
             wmfc::InferencePrecision::kFloat32);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
@@ -64,12 +74,19 @@ TEST(CalibrationOptions, ExactErrors) {
   EXPECT_EQ(error_of([] { parse("calibration:\n  pca_dims: 0\n"); }),
             "t.yaml:2: calibration.pca_dims: must be a positive integer or 'full', got '0'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  quantile_method: split\n"); }),
-            "t.yaml:2: calibration.quantile_method: must be one of conformal|empirical, got "
+            "t.yaml:2: calibration.quantile_method: must be one of empirical|conformal, got "
             "'split'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [latent_pred_error, psnr]\n"); }),
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
-            "reconstruction_error|latent_pred_error|latent_std|mahalanobis|l2_to_mean|"
-            "cosine_to_mean|training_loss|frame_stats");
+            "reconstruction_error|latent_pred_error|latent_std|mahalanobis|pca_residual|"
+            "l2_to_mean|cosine_to_mean|training_loss|frame_stats");
+  EXPECT_EQ(error_of([] {
+              parse("calibration:\n  pca_dims: full\n  metrics: [mahalanobis, pca_residual]\n");
+            }),
+            "t.yaml:3: calibration.metrics: pca_residual needs a PCA subspace, but pca_dims is "
+            "'full' (no residual); set calibration.pca_dims or drop pca_residual");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  test: both\n"); }),
+            "t.yaml:2: calibration.test: must be one of one_sided|two_sided, got 'both'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  tokenizer_precision: half\n"); }),
             "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -197,4 +198,53 @@ TEST(Tables, RejectInconsistentRows) {
             }),
             "per-video results: detection-time table at q=0.99 requested, but only q = 0.9, "
             "0.95 were evaluated");
+}
+
+// Under the paper's empirical rule the detectors use η = s_(⌈nq⌉); the coverage table still
+// measures the conformal η = s_(⌈(n+1)q⌉), recorded beside it.
+TEST(Tables, CoverageUsesTheConformalThresholds) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  for (auto& r : rows) {
+    r.method = wmfc::QuantileMethod::kEmpirical;
+    // A conformal η_s above s3's trajectory score 1.2 (the decision's η_s = 1 stays).
+    if (r.metric == "latent_pred_error" && r.quantile == 0.9) r.eta_conformal_success = 1.5;
+  }
+  const EvalReport r = wmfc::build_report(rows, TableOptions{});
+  EXPECT_EQ(r.method, wmfc::QuantileMethod::kEmpirical);
+  const auto& cov = r.coverage[0].rows[0];
+  EXPECT_EQ(cov.success.covered, 3);  // s1, s2, s3 all <= 1.5
+  EXPECT_EQ(cov.success.total, 3);
+  EXPECT_EQ(cov.failure.covered, 2);  // f1 1.5, f2 0.9 <= η_f = 2
+  // The accuracy table still reads the detectors: s3 exceeds η_s = 1 (OOD on the whole run).
+  const EvalReport at_end = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, {}});
+  expect_rate(at_end.accuracy[0].rows[0].success_total, 2, 3, "Succ (Total)");
+}
+
+TEST(Tables, RejectRowsOfTwoRules) {
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  rows[5].method = wmfc::QuantileMethod::kEmpirical;
+  EXPECT_EQ(error_of([&] { wmfc::build_report(rows, TableOptions{}); }),
+            "per-video results: video 'o1', metric 'latent_pred_error', q=0.9 uses the empirical "
+            "threshold rule, video 's1', metric 'latent_pred_error', q=0.9 the conformal one; "
+            "every table needs one rule");
+}
+
+// The detection-time table's level: the configured one when evaluated; with one level evaluated,
+// that level; unset, 0.95 when evaluated, else the lowest.
+TEST(Tables, DetectionQuantileChoice) {
+  using wmfc::detection_quantile;
+  const std::vector<double> paper = {0.9, 0.95, 1.0};
+  EXPECT_EQ(detection_quantile(TableOptions{}, paper), 0.95);
+  EXPECT_EQ(detection_quantile(TableOptions{}, {0.9, 1.0}), 0.9);
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 1.0}, paper), 1.0);
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9}), 0.9);
+  EXPECT_FALSE(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9, 1.0}));
+  // From per_video.csv: one level there, the table is at that level whatever was asked.
+  auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
+  rows.erase(
+      std::remove_if(rows.begin(), rows.end(), [](const auto& r) { return r.quantile > 0.9; }),
+      rows.end());
+  const EvalReport r = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.95});
+  EXPECT_EQ(r.detection.quantile, 0.9);
+  ASSERT_EQ(r.detection.rows.size(), 2u);
 }
