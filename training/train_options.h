@@ -10,11 +10,11 @@
 //     clip: {mode: norm, value: 1.0}                # norm | value | none
 //     schedule: {kind: none, step_size: 10, gamma: 0.5, min_lr: 0.0}   # none | cosine | step
 //     early_stopping: {patience: 15, min_delta: 0.00001}   # counted after the warm-up
-//     objective: composite      # world models: composite (the paper) | latent (the latent term
-//     alone) latent_warmup_epochs: 0   # world models, composite: first epochs on the latent term
-//     alone val_split: 0.3            # share of train videos held out when the manifest has no val
-//     split workers: {train: 3, val: 1} device: auto              # auto (CUDA when available, else
-//     CPU) | cpu | cuda
+//     objective: composite      # world models: composite (the paper) | latent (latent term only)
+//     latent_warmup_epochs: 0   # world models, composite: first epochs on the latent term alone
+//     val_split: 0.3            # share of train videos held out when the manifest has no val split
+//     workers: {train: 3, val: 1}
+//     device: auto              # auto (CUDA when available, else CPU) | cpu | cuda
 #pragma once
 
 #include <torch/torch.h>
