@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# Chooses the world model's defaults without the test split (docs/results.md, "Choosing the
+# world model without the test split"). For each variant: trains the success and failure world models on the paper-scale
+# data, reports the three predictors (floor, persistence, model) on the calibration pairs, fits
+# the bands on the calibration split, and classifies the test videos of a *selection* data set:
+# the same simulator with another seed (new scenes, photos, operators and conditions), never the
+# test split of the data the tables are reported on.
+#
+#   ./scripts/ablation.sh                 the variants of docs/results.md (`order` below)
+#   ./scripts/ablation.sh flat_res_k1 …   only these
+#
+# Paths (environment): WMFC_DATA (data/paper), WMFC_SELECT (data/select), WMFC_RUNS
+# (runs/ablation), WMFC_ABLATION_SET (more overrides for every variant, e.g. a short smoke run:
+# "--set train.epochs=2"), WMFC_ABLATION_TESTS (the conformal tests to run, default
+# "one_sided two_sided"), WMFC_THREADS (wmfc --threads; 1 on a machine shared with other jobs);
+# the tokenizer and latent cache are those of `reproduce.sh --paper`
+# (runs/paper/256x144), made here when missing. The table: scripts/ablation_table.py.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+
+data=${WMFC_DATA:-data/paper}
+select=${WMFC_SELECT:-data/select}
+runs=${WMFC_RUNS:-runs/ablation}
+base=${WMFC_BASE:-runs/paper/256x144}
+select_seed=${WMFC_SELECT_SEED:-7}
+wmfc=(./build/wmfc ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
+
+# name: the config overrides that differ from experiments/common.yaml
+declare -A variants=(
+  [flat_res_k1]="--set world_model.bottleneck_width=0 --set world_model.width=48 --set world_model.residual=true --set world_model.history=1"
+  [unet_dir_k1]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=false --set world_model.history=1 --set train.objective=latent --set train.epochs=60"
+  [unet_dir_k2]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=false --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
+  [unet_res_k2]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=true --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
+  [flat_res_k2]="--set world_model.bottleneck_width=0 --set world_model.width=48 --set world_model.residual=true --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
+)
+order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
+[[ $# -gt 0 ]] && order=("$@")
+
+say() { printf '\n== %s\n' "$*" >&2; }
+sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
+      --set "cache.dir=$base/cache" --set "tokenizer.checkpoint=$base/tokenizer/tokenizer.pt")
+
+./scripts/build.sh
+[[ -f $data/manifest.yaml ]] || "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --out "$data"
+[[ -f $select/manifest.yaml ]] ||
+  "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$select_seed" --out "$select"
+[[ -f $base/tokenizer/tokenizer.pt ]] ||
+  "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$base/tokenizer"
+"${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}"
+# Only the selection set's test videos are classified: encode just those.
+{ sed -n '1,/^videos:/p' "$select/manifest.yaml"; grep 'split: test' "$select/manifest.yaml"; } \
+  >"$select/manifest_test.yaml"
+# Its own latent cache: the cache names entries by video id, and both data sets have a v000.
+select_sets=(--set "data.manifest=$select/manifest_test.yaml" --set "cache.dir=$base/cache_select")
+"${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${select_sets[@]}"
+
+for name in "${order[@]}"; do
+  [[ -n ${variants[$name]+x} ]] || { echo "ablation.sh: unknown variant $name" >&2; exit 2; }
+  read -r -a extra <<<"${variants[$name]} ${WMFC_ABLATION_SET:-}"
+  out=$runs/$name
+  mkdir -p "$out"
+  printf '%s\n' "${variants[$name]}" >"$out/variant.txt"
+  for model in success failure; do
+    say "$name: world model $model"
+    if [[ ! -f $out/$model/predictors.json ]]; then
+      start=$(date +%s)
+      "${wmfc[@]}" train -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" --set "train.out=$out/$model" --overwrite
+      echo "$(( $(date +%s) - start ))" >"$out/$model/train_seconds.txt"
+    fi
+    "${wmfc[@]}" predictors -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" \
+      --set "train.out=$out/$model" --split calib --latent-only >/dev/null
+  done
+  for test in ${WMFC_ABLATION_TESTS:-one_sided two_sided}; do
+    say "$name: calibrate and classify the selection set ($test)"
+    eval_sets=("${sets[@]}" "${extra[@]}" --set "calibration.success_run=$out/success"
+               --set "calibration.failure_run=$out/failure" --set "calibration.test=$test"
+               --set "calibration.bands=$out/$test/bands.json")
+    [[ -f $out/$test/bands.json ]] || "${wmfc[@]}" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
+    [[ -f $out/$test/select/accuracy.csv ]] ||
+      "${wmfc[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" "${select_sets[@]}" \
+        --set "eval.out=$out/$test/select" --quantile 0.9 0.95 1.0 >/dev/null
+  done
+done
+
+/usr/bin/python3 scripts/ablation_table.py "$runs" "${order[@]}"

@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""The ablation table of scripts/ablation.sh, in Markdown on stdout.
+
+    scripts/ablation_table.py RUNS [VARIANT ...]   (default: every folder of RUNS)
+
+Per variant (a folder RUNS/<name> with success/, failure/, one_sided/select/, two_sided/select/):
+  - the latent error of each world model over that of persistence on the calibration pairs of
+    its own class and of the other (predictors_latent_calib.json): < 1 beats persistence;
+  - training time of both models;
+  - per test (one-sided, two-sided) and for the latent prediction error at q = 0.90: the
+    accuracies OOD (Total), Fail (Total), Succ (Total) and the (0,0) count on the selection set;
+  - the best metric of that run by the mean of the three accuracies, and the frame-statistics
+    baseline's mean.
+Standard library only.
+"""
+import csv
+import json
+import os
+import sys
+
+QUANTILE = "0.9"
+MAIN_METRIC = "latent_pred_error"
+BASELINE = "frame_stats"
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
+def ratios(run, model):
+    path = os.path.join(run, model, "predictors_latent_calib.json")
+    with open(path) as f:
+        report = json.load(f)
+    by_class = {row["data"]: row["latent_ratio"] for row in report["rows"]}
+    other = "failure" if model == "success" else "success"
+    return by_class.get(model), by_class.get(other)
+
+
+def accuracy(run, test):
+    path = os.path.join(run, test, "select", "accuracy.csv")
+    if not os.path.exists(path):
+        return None
+    rows = [r for r in read_csv(path) if float(r["quantile"]) == float(QUANTILE)]
+    out = {}
+    for r in rows:
+        acc = [float(r[k]) for k in ("ood_total", "fail_total", "succ_total")]
+        out[r["metric"]] = (acc, int(r["undecided"]), int(r["videos"]))
+    return out
+
+
+def seconds(run, model):
+    try:
+        with open(os.path.join(run, model, "train_seconds.txt")) as f:
+            return int(f.read().strip())
+    except OSError:
+        return None
+
+
+def fmt_ratio(x):
+    return "–" if x is None else f"{x:.3f}"
+
+
+def main(argv):
+    if len(argv) < 2:
+        sys.exit(__doc__)
+    runs = argv[1]
+    names = argv[2:] or sorted(
+        d for d in os.listdir(runs) if os.path.isdir(os.path.join(runs, d))
+    )
+    print(
+        "| variant | success model: own / other | failure model: own / other | train s "
+        "| test | latent pred. error OOD / Fail / Succ | (0,0) | best metric (mean) | baseline mean |"
+    )
+    print("|---|---|---|---:|---|---|---:|---|---:|")
+    for name in names:
+        run = os.path.join(runs, name)
+        s_own, s_other = ratios(run, "success")
+        f_own, f_other = ratios(run, "failure")
+        times = [seconds(run, m) for m in ("success", "failure")]
+        total = sum(t for t in times if t is not None) if all(t is not None for t in times) else None
+        for test in ("one_sided", "two_sided"):
+            acc = accuracy(run, test)
+            if acc is None:
+                continue
+            main_acc, undecided, videos = acc[MAIN_METRIC]
+            best = max(acc.items(), key=lambda kv: (sum(kv[1][0]), -kv[1][1]))
+            base = sum(acc[BASELINE][0]) / 3
+            print(
+                f"| {name} | {fmt_ratio(s_own)} / {fmt_ratio(s_other)} "
+                f"| {fmt_ratio(f_own)} / {fmt_ratio(f_other)} | {total if total is not None else '–'} "
+                f"| {test.replace('_', '-')} | {' / '.join(f'{a:.1f}' for a in main_acc)} "
+                f"| {undecided}/{videos} | {best[0]} ({sum(best[1][0]) / 3:.1f}) | {base:.1f} |"
+            )
+
+
+if __name__ == "__main__":
+    main(sys.argv)
