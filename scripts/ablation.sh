@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Chooses the world model's defaults without the test split (docs/results.md, "Choosing the
-# world model without the test split"). For each variant: trains the success and failure world models on the paper-scale
-# data, reports the three predictors (floor, persistence, model) on the calibration pairs, fits
-# the bands on the calibration split, and classifies the test videos of a *selection* data set:
-# the same simulator with another seed (new scenes, photos, operators and conditions), never the
-# test split of the data the tables are reported on.
+# world model without the test split"). For each variant: trains the success and failure world
+# models on the paper-scale data, reports the three predictors (floor, persistence, model) on the
+# calibration pairs, fits the bands on the calibration split, and classifies the test videos of
+# a *selection* data set: the same simulator with another seed (new scenes, photos, operators and
+# conditions), never the test split of the data the tables are reported on.
 #
 #   ./scripts/ablation.sh                 the variants of docs/results.md (`order` below)
 #   ./scripts/ablation.sh flat_res_k1 …   only these
@@ -27,12 +27,17 @@ select_seed=${WMFC_SELECT_SEED:-7}
 wmfc=(./build/wmfc ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 
 # name: the config overrides that differ from experiments/common.yaml
+flat="--set world_model.bottleneck_width=0 --set world_model.width=48"
+unet="--set world_model.bottleneck_width=128 --set world_model.width=64"
+direct="--set world_model.residual=false"
+residual="--set world_model.residual=true"
+latent="--set train.objective=latent --set train.epochs=60"  # early stopping ends it before
 declare -A variants=(
-  [flat_res_k1]="--set world_model.bottleneck_width=0 --set world_model.width=48 --set world_model.residual=true --set world_model.history=1"
-  [unet_dir_k1]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=false --set world_model.history=1 --set train.objective=latent --set train.epochs=60"
-  [unet_dir_k2]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=false --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
-  [unet_res_k2]="--set world_model.bottleneck_width=128 --set world_model.width=64 --set world_model.residual=true --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
-  [flat_res_k2]="--set world_model.bottleneck_width=0 --set world_model.width=48 --set world_model.residual=true --set world_model.history=2 --set train.objective=latent --set train.epochs=60"
+  [flat_res_k1]="$flat $residual --set world_model.history=1"
+  [flat_res_k2]="$flat $residual --set world_model.history=2 $latent"
+  [unet_dir_k1]="$unet $direct --set world_model.history=1 $latent"
+  [unet_dir_k2]="$unet $direct --set world_model.history=2 $latent"
+  [unet_res_k2]="$unet $residual --set world_model.history=2 $latent"
 )
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
@@ -42,7 +47,8 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
       --set "cache.dir=$base/cache" --set "tokenizer.checkpoint=$base/tokenizer/tokenizer.pt")
 
 ./scripts/build.sh
-[[ -f $data/manifest.yaml ]] || "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --out "$data"
+[[ -f $data/manifest.yaml ]] ||
+  "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --out "$data"
 [[ -f $select/manifest.yaml ]] ||
   "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$select_seed" --out "$select"
 [[ -f $base/tokenizer/tokenizer.pt ]] ||
@@ -65,7 +71,8 @@ for name in "${order[@]}"; do
     say "$name: world model $model"
     if [[ ! -f $out/$model/predictors.json ]]; then
       start=$(date +%s)
-      "${wmfc[@]}" train -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" --set "train.out=$out/$model" --overwrite
+      "${wmfc[@]}" train -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" \
+        --set "train.out=$out/$model" --overwrite
       echo "$(( $(date +%s) - start ))" >"$out/$model/train_seconds.txt"
     fi
     "${wmfc[@]}" predictors -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" \
@@ -76,7 +83,8 @@ for name in "${order[@]}"; do
     eval_sets=("${sets[@]}" "${extra[@]}" --set "calibration.success_run=$out/success"
                --set "calibration.failure_run=$out/failure" --set "calibration.test=$test"
                --set "calibration.bands=$out/$test/bands.json")
-    [[ -f $out/$test/bands.json ]] || "${wmfc[@]}" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
+    [[ -f $out/$test/bands.json ]] ||
+      "${wmfc[@]}" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
     [[ -f $out/$test/select/accuracy.csv ]] ||
       "${wmfc[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" "${select_sets[@]}" \
         --set "eval.out=$out/$test/select" --quantile 0.9 0.95 1.0 >/dev/null
