@@ -51,8 +51,7 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
 
   static std::string config_path;
   static std::vector<std::string> overrides;
-  static bool resume = false;
-  static bool overwrite = false;
+  static RunFolderFlags run_flags;
   CLI::App* train =
       registry.add(*tokenizer, "train", "train the native tokenizer and export it frozen", [] {
         Experiment e = load_experiment(config_path, overrides);
@@ -75,7 +74,8 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
         task.to(resolve_device(run.device));
 
         const std::string architecture = "native_tokenizer" + e.tokenizer.native.to_json();
-        const FitResult fit = fit_in_run_folder(task, e, architecture, resume, overwrite);
+        const FitResult fit =
+            fit_in_run_folder(task, e, architecture, run_flags.mode(), run_flags.overwrite);
 
         // Export the best epoch's weights as the frozen tokenizer.
         NativeAutoencoder best(e.tokenizer.native);
@@ -96,8 +96,7 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
                               "\n");
       });
   add_experiment_options(train, config_path, overrides);
-  train->add_flag("--resume", resume, "continue the run in train.out from its last.pt");
-  train->add_flag("--overwrite", overwrite, "replace a previous run in train.out");
+  add_run_folder_options(train, run_flags);
 
   static std::string eval_config;
   static std::vector<std::string> eval_overrides;

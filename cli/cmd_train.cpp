@@ -16,8 +16,7 @@ namespace wmfc::cli {
 void add_train_command(CLI::App& app, Registry& registry) {
   static std::string config_path;
   static std::vector<std::string> overrides;
-  static bool resume = false;
-  static bool overwrite = false;
+  static RunFolderFlags run_flags;
   CLI::App* train = registry.add(app, "train", "train the latent world model of one class", [] {
     Experiment e = load_experiment(config_path, overrides);
     const TrainRunOptions& run = e.train;
@@ -38,15 +37,15 @@ void add_train_command(CLI::App& app, Registry& registry) {
                         to_string(run.video_class));
     task.to(resolve_device(run.device));
 
-    const FitResult fit = fit_in_run_folder(
-        task, e, world_model_architecture(e.world_model, *tokenizer), resume, overwrite);
+    const FitResult fit =
+        fit_in_run_folder(task, e, world_model_architecture(e.world_model, *tokenizer),
+                          run_flags.mode(), run_flags.overwrite);
     std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
                 to_string(run.video_class), static_cast<long long>(fit.epochs), fit.best_score,
                 fit.best_path.string().c_str());
   });
   add_experiment_options(train, config_path, overrides);
-  train->add_flag("--resume", resume, "continue the run in train.out from its last.pt");
-  train->add_flag("--overwrite", overwrite, "replace a previous run in train.out");
+  add_run_folder_options(train, run_flags);
 }
 
 }  // namespace wmfc::cli

@@ -1,5 +1,6 @@
 #include "cli/experiment.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "core/artifacts.h"
@@ -92,45 +93,92 @@ void add_experiment_options(CLI::App* command, std::string& config,
   command->add_option("--set", overrides, "override a config key: key.path=value (repeatable)");
 }
 
-void prepare_run_folder(const fs::path& out, const std::string& resolved_yaml, bool resume,
+ResumeMode RunFolderFlags::mode() const {
+  if (resume_option == nullptr || resume_option->count() == 0) return ResumeMode::kFresh;
+  return resume == "auto" ? ResumeMode::kAuto : ResumeMode::kLast;
+}
+
+void add_run_folder_options(CLI::App* command, RunFolderFlags& flags) {
+  flags.resume_option =
+      command
+          ->add_option("--resume", flags.resume,
+                       "continue the run in train.out from its last.pt; `--resume auto` starts "
+                       "fresh when there is no last.pt yet (one command line for every restart)")
+          ->expected(0, 1)
+          ->check(CLI::IsMember({"last", "auto"}));
+  command->add_flag("--overwrite", flags.overwrite, "replace a previous run in train.out");
+}
+
+namespace {
+
+// The keys of a run's recorded config that differ from `resolved_yaml`, train.epochs aside; a
+// ConfigError listing them when there are any.
+void check_same_run(const fs::path& resolved, const std::string& resolved_yaml,
+                    const std::string& why) {
+  if (!fs::exists(resolved)) return;
+  const auto diff = Config::differences(read_text(resolved), resolved_yaml, {"train.epochs"});
+  if (diff.empty()) return;
+  std::string list;
+  for (const auto& d : diff)
+    list += "\n  " + d;
+  throw ConfigError(resolved.string() + ": " + why + " needs the config of the run (only " +
+                    "train.epochs may change); these keys differ:" + list);
+}
+
+void remove_run_files(const fs::path& out) {
+  for (const char* name : {"last.pt", "best.pt", "metrics.csv", "metrics.jsonl", "train.log"}) {
+    fs::remove(out / name);
+  }
+}
+
+}  // namespace
+
+bool prepare_run_folder(const fs::path& out, const std::string& resolved_yaml, ResumeMode resume,
                         bool overwrite) {
   const fs::path last = out / "last.pt";
   const fs::path resolved = out / "config.resolved.yaml";
-  if (resume && overwrite) throw UsageError("--resume and --overwrite exclude each other");
-  if (resume) {
+  if (resume != ResumeMode::kFresh && overwrite) {
+    throw UsageError("--resume and --overwrite exclude each other");
+  }
+  bool resuming = false;
+  if (resume == ResumeMode::kLast) {
     if (!fs::exists(last)) {
-      throw UsageError(out.string() + ": nothing to resume (no last.pt); run without --resume");
+      throw UsageError(out.string() + ": nothing to resume (no last.pt); run without --resume " +
+                       "or with --resume auto");
     }
-    if (fs::exists(resolved)) {
-      const auto diff = Config::differences(read_text(resolved), resolved_yaml, {"train.epochs"});
-      if (!diff.empty()) {
-        std::string list;
-        for (const auto& d : diff)
-          list += "\n  " + d;
-        throw ConfigError(resolved.string() + ": --resume needs the config of the run (only " +
-                          "train.epochs may change); these keys differ:" + list);
-      }
-    }
+    check_same_run(resolved, resolved_yaml, "--resume");
+    resuming = true;
+  } else if (resume == ResumeMode::kAuto) {
+    check_same_run(resolved, resolved_yaml, "--resume auto");
+    resuming = fs::exists(last);
+    if (!resuming) remove_run_files(out);  // what a run killed before its first last.pt left
   } else if (fs::exists(last) || fs::exists(out / "best.pt")) {
     if (!overwrite) {
       throw UsageError(out.string() + " already holds a run; pass --resume to continue it or " +
                        "--overwrite to replace it");
     }
-    for (const char* name : {"last.pt", "best.pt", "metrics.csv", "metrics.jsonl", "train.log"}) {
-      fs::remove(out / name);
-    }
+    remove_run_files(out);
   }
   atomic_write_text(resolved, resolved_yaml);
   add_log_file(out / "train.log");
+  if (resume == ResumeMode::kAuto) {
+    if (resuming) {
+      spdlog::info("--resume auto: {} exists, continuing that run", last.string());
+    } else {
+      spdlog::info("--resume auto: nothing to resume in {} (no last.pt), starting fresh",
+                   out.string());
+    }
+  }
+  return resuming;
 }
 
 FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
-                            const std::string& architecture, bool resume, bool overwrite) {
+                            const std::string& architecture, ResumeMode resume, bool overwrite) {
   const TrainRunOptions& run = e.train;
   TrainerOptions options = run.trainer;
   options.resolved_config(e.config.resolved_yaml());
   options.architecture(architecture);
-  prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
+  const bool resuming = prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
 
   Trainer trainer(options);
   trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta));
@@ -139,7 +187,7 @@ FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
   auto checkpoint = std::make_shared<ModelCheckpoint>(run.out);
   trainer.add_callback(checkpoint);
   install_stop_signals();
-  trainer.fit(task, resume ? run.out / "last.pt" : fs::path());
+  trainer.fit(task, resuming ? run.out / "last.pt" : fs::path());
   return {trainer.epoch(), checkpoint->best_model_path(), checkpoint->best_model_score()};
 }
 

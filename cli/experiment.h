@@ -69,11 +69,31 @@ void make_paths_absolute(Experiment& e);
 void add_experiment_options(CLI::App* command, std::string& config,
                             std::vector<std::string>& overrides);
 
-// Prepares a run folder (DESIGN §6). A folder that already holds a run is refused unless
-// `resume` (its config.resolved.yaml must match the new one, train.epochs aside) or `overwrite`
-// (its checkpoints and logs are removed). Writes config.resolved.yaml and opens train.log.
-void prepare_run_folder(const std::filesystem::path& out, const std::string& resolved_yaml,
-                        bool resume, bool overwrite);
+// How a training command treats a run folder that may hold an earlier run.
+//   kFresh  the folder must not hold a run (unless --overwrite)
+//   kLast   `--resume`: continue from last.pt, which must exist
+//   kAuto   `--resume auto`: continue from last.pt when it exists, else start fresh (one command
+//           line for a preemptible job's first start and every restart, like Lightning's
+//           ckpt_path="last"); the log says which it did
+enum class ResumeMode { kFresh, kLast, kAuto };
+
+// The `--resume [auto]` and `--overwrite` options of the training commands.
+struct RunFolderFlags {
+  std::string resume;  // "" (bare --resume), "last" or "auto"
+  bool overwrite = false;
+  CLI::Option* resume_option = nullptr;
+  ResumeMode mode() const;
+};
+void add_run_folder_options(CLI::App* command, RunFolderFlags& flags);
+
+// Prepares a run folder (DESIGN §6) and returns whether training continues from last.pt. A
+// folder that already holds a run is refused unless resumed (its config.resolved.yaml must match
+// the new one, train.epochs aside) or `overwrite` (its checkpoints and logs are removed). kAuto
+// without last.pt starts fresh, removing what a run killed before its first checkpoint left, but
+// refuses a folder whose config.resolved.yaml differs. Writes config.resolved.yaml and opens
+// train.log.
+bool prepare_run_folder(const std::filesystem::path& out, const std::string& resolved_yaml,
+                        ResumeMode resume, bool overwrite);
 
 struct FitResult {
   std::int64_t epochs = 0;  // epochs completed, resumed ones included
@@ -87,6 +107,6 @@ struct FitResult {
 // SIGINT/SIGTERM stop it after the current step, and with `resume` continues from last.pt.
 // `architecture` is the signature stored in and checked against the checkpoints.
 FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
-                            const std::string& architecture, bool resume, bool overwrite);
+                            const std::string& architecture, ResumeMode resume, bool overwrite);
 
 }  // namespace wmfc::cli

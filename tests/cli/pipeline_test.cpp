@@ -137,6 +137,30 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("train.lr: 0.001 → 0.5"), std::string::npos) << r.output;
 
+  // --resume auto: one command line for the first start and every restart. A folder with no
+  // last.pt starts fresh (its train.log says so); one with last.pt continues it.
+  const fs::path auto_out = dir.path / "auto";
+  r = run_wmfc("--quiet train -c " + experiments + "/success.yaml" + sets +
+               " --set train.epochs=1 --resume auto --set train.out=" + auto_out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(count_lines(auto_out / "metrics.csv"), 2);
+  EXPECT_NE(read(auto_out / "train.log").find("--resume auto: nothing to resume in"),
+            std::string::npos);
+  r = run_wmfc("--quiet train -c " + experiments + "/success.yaml" + sets +
+               " --set train.epochs=2 --resume auto --set train.out=" + auto_out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(count_lines(auto_out / "metrics.csv"), 3);
+  EXPECT_NE(read(auto_out / "train.log").find("exists, continuing that run"), std::string::npos);
+  // Same seed and data as the run resumed with a bare --resume above: the same losses.
+  const auto auto_rows = read_csv_rows(auto_out / "metrics.csv");
+  const auto resumed_rows = read_csv_rows(dir.path / "success/metrics.csv");
+  ASSERT_EQ(auto_rows.size(), 2u);
+  ASSERT_EQ(resumed_rows.size(), 2u);
+  for (std::size_t i = 0; i < auto_rows.size(); ++i) {
+    EXPECT_EQ(auto_rows[i].at("train_loss"), resumed_rows[i].at("train_loss")) << i;
+    EXPECT_EQ(auto_rows[i].at("val_loss"), resumed_rows[i].at("val_loss")) << i;
+  }
+
   // The failure model trains from its own config.
   r = run_wmfc("--quiet train -c " + experiments + "/failure.yaml" + sets +
                " --set train.epochs=1 --set train.out=" + (dir.path / "failure").string());
