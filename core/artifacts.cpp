@@ -1,5 +1,8 @@
 #include "core/artifacts.h"
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -24,12 +27,17 @@ fs::path temporary_beside(const fs::path& path) {
   return path.parent_path() / name.str();
 }
 
-// fsync the file so that a crash after rename cannot leave an empty target.
-void sync_file(const fs::path& path) {
+// fsync the file so that a crash after rename cannot leave an empty target. Some file systems
+// report a full disk only here (delayed allocation): that is an error naming `target`.
+void sync_file(const fs::path& path, const fs::path& target) {
   int fd = ::open(path.c_str(), O_RDONLY);
   if (fd < 0) return;  // a folder artifact (frame folder) or a file already gone
-  ::fsync(fd);
+  const int failed = ::fsync(fd);
+  const int error = errno;
   ::close(fd);
+  if (failed != 0 && error != EINVAL) {  // EINVAL: a special file that cannot be synced
+    throw RuntimeError(target.string() + ": cannot write: " + std::strerror(error));
+  }
 }
 
 }  // namespace
@@ -44,13 +52,39 @@ void atomic_write_with(const fs::path& path,
   try {
     write(tmp);
     if (!fs::exists(tmp)) throw RuntimeError(path.string() + ": writer produced no file");
-    sync_file(tmp);
-    if (fs::is_directory(path) && fs::is_directory(tmp)) fs::remove_all(path);
-    fs::rename(tmp, path);
+    sync_file(tmp, path);
+    if (fs::is_directory(path) && fs::is_directory(tmp)) {
+      replace_folder(tmp, path);
+    } else {
+      fs::rename(tmp, path);
+    }
   } catch (...) {
     fs::remove_all(tmp, ec);
     throw;
   }
+}
+
+void replace_folder(const fs::path& fresh, const fs::path& target) {
+  if (!fs::exists(target)) {
+    fs::rename(fresh, target);
+    return;
+  }
+  // Linux: swap the two names in one step; `fresh` then names the old folder.
+  if (::renameat2(AT_FDCWD, fresh.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) == 0) {
+    fs::remove_all(fresh);
+    return;
+  }
+  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) {
+    throw RuntimeError(target.string() + ": cannot replace with " + fresh.string() + ": " +
+                       std::strerror(errno));
+  }
+  // No exchange on this file system: the old folder moves aside first (a kill between the two
+  // renames leaves it there, under `fresh`'s name with ".old").
+  const fs::path old = fresh.string() + ".old";
+  fs::remove_all(old);
+  fs::rename(target, old);
+  fs::rename(fresh, target);
+  fs::remove_all(old);
 }
 
 void atomic_write_text(const fs::path& path, std::string_view content) {
@@ -58,7 +92,7 @@ void atomic_write_text(const fs::path& path, std::string_view content) {
     std::ofstream out(tmp, std::ios::binary);
     out.write(content.data(), static_cast<std::streamsize>(content.size()));
     out.flush();
-    if (!out) throw RuntimeError(path.string() + ": write failed");
+    if (!out) throw RuntimeError(path.string() + ": cannot write: " + std::strerror(errno));
   });
 }
 

@@ -21,6 +21,12 @@ void atomic_write_text(const std::filesystem::path& path, std::string_view conte
 void atomic_write_with(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path& tmp)>& write);
 
+// Puts the folder `fresh` in the place of the folder `target` (which may not exist yet) and
+// removes the old one. On Linux the two are swapped in one step (renameat2 RENAME_EXCHANGE), so
+// a reader or a kill -9 at any moment finds `target` holding the old or the new folder, never
+// neither. RuntimeError naming `target` when it cannot be replaced.
+void replace_folder(const std::filesystem::path& fresh, const std::filesystem::path& target);
+
 // Reads a whole file; DataError naming the file if it cannot be read.
 std::string read_text(const std::filesystem::path& path);
 

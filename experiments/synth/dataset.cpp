@@ -1,5 +1,6 @@
 #include "experiments/synth/dataset.h"
 
+#include <signal.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 #include <opencv2/core/utility.hpp>
@@ -8,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +52,21 @@ class TempFolder {
  private:
   fs::path path_;
 };
+
+// Removes the partial data sets `<parent>/<prefix><pid>` that synth runs killed before they
+// finished left behind (their process no longer exists).
+void remove_killed_partials(const fs::path& parent, const std::string& prefix) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(parent, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::optional<double> pid = parse_number(name.substr(prefix.size()));
+    if (!pid || *pid < 1 || *pid != std::floor(*pid)) continue;
+    if (::kill(static_cast<pid_t>(*pid), 0) == 0 || errno != ESRCH) continue;
+    spdlog::info("removing {}, left by a synth run that was killed", entry.path().string());
+    fs::remove_all(entry.path(), ec);
+  }
+}
 
 // OpenCV's own thread pool would fight the video workers for the same cores.
 class OpenCvThreads {
@@ -199,8 +216,9 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   }
   const fs::path parent = out.parent_path();
   fs::create_directories(parent);
-  const std::string tag = std::to_string(static_cast<long>(::getpid()));
-  const fs::path tmp = parent / ("." + out.filename().string() + ".synth-partial-" + tag);
+  const std::string partial = "." + out.filename().string() + ".synth-partial-";
+  remove_killed_partials(parent, partial);
+  const fs::path tmp = parent / (partial + std::to_string(static_cast<long>(::getpid())));
   fs::remove_all(tmp);
   fs::create_directories(tmp / "videos");
   fs::create_directories(tmp / "truth");
@@ -308,16 +326,8 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
     scenes += row;
   atomic_write_text(tmp / "scenes.csv", scenes);
 
-  // Swap the finished folder in.
-  if (fs::exists(out)) {
-    const fs::path old = parent / ("." + out.filename().string() + ".synth-old-" + tag);
-    fs::remove_all(old);
-    fs::rename(out, old);
-    fs::rename(tmp, out);
-    fs::remove_all(old);
-  } else {
-    fs::rename(tmp, out);
-  }
+  // Swap the finished folder in: a kill at any moment leaves the old data set or the new one.
+  replace_folder(tmp, out);
   guard.keep();
 
   if (!sheet_path.empty()) {

@@ -1,6 +1,8 @@
 #include "core/artifacts.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
 
 #include "core/errors.h"
 #include "tests/core/test_util.h"
@@ -38,6 +40,43 @@ TEST(Artifacts, InterruptedWriteLeavesTheOldFileIntact) {
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path))
     ++entries;
   EXPECT_EQ(entries, 1) << "the temporary must be removed";
+}
+
+// A write that the file system refuses (here: the file-size limit, as a full disk would) is an
+// error naming the file and the reason, and the previous artifact stays as it was.
+TEST(Artifacts, RefusedWriteNamesTheFileAndKeepsTheOldOne) {
+  TempDir dir;
+  const auto file = dir.path / "bands.json";
+  wmfc::atomic_write_text(file, "old");
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto previous = ::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
+  rlimit small = saved;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  const std::string message =
+      error_of([&] { wmfc::atomic_write_text(file, std::string(1 << 20, 'x')); });
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  ::signal(SIGXFSZ, previous);
+  EXPECT_EQ(message, file.string() + ": cannot write: File too large");
+  EXPECT_EQ(wmfc::read_text(file), "old");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()), 1);
+}
+
+TEST(Artifacts, ReplaceFolderSwapsTheNewFolderIn) {
+  TempDir dir;
+  const auto target = dir.path / "data";
+  const auto fresh = dir.path / ".data.partial";
+  dir.write(".data.partial/manifest.yaml", "new");
+  wmfc::replace_folder(fresh, target);  // no target yet: a rename
+  EXPECT_EQ(wmfc::read_text(target / "manifest.yaml"), "new");
+  dir.write(".data.partial/manifest.yaml", "newer");
+  dir.write(".data.partial/videos/a.mp4", "a");
+  wmfc::replace_folder(fresh, target);
+  EXPECT_EQ(wmfc::read_text(target / "manifest.yaml"), "newer");
+  EXPECT_EQ(wmfc::read_text(target / "videos/a.mp4"), "a");
+  EXPECT_FALSE(fs::exists(fresh));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()), 1);
 }
 
 TEST(Artifacts, TemporaryKeepsTheExtension) {
