@@ -7,6 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <condition_variable>
@@ -108,12 +109,56 @@ std::string path_label(const std::string& path) {
   return path == "/classify" || path == "/healthz" || path == "/metrics" ? path : "other";
 }
 
+// A connection whose bytes come from memory (LiveServer::answer_raw).
+class MemoryStream final : public httplib::Stream {
+ public:
+  explicit MemoryStream(const std::string& in) : in_(in) {}
+  bool is_readable() const override { return true; }
+  bool is_writable() const override { return true; }
+  ssize_t read(char* ptr, std::size_t size) override {
+    const std::size_t n = std::min(size, in_.size() - read_);
+    std::copy_n(in_.data() + read_, n, ptr);
+    read_ += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* ptr, std::size_t size) override {
+    out_.append(ptr, size);
+    return static_cast<ssize_t>(size);
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 0;
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 0;
+  }
+  socket_t socket() const override { return INVALID_SOCKET; }
+  const std::string& written() const { return out_; }
+
+ private:
+  const std::string& in_;
+  std::size_t read_ = 0;
+  std::string out_;
+};
+
+// httplib::Server with its one-request entry point reachable for answer_raw.
+class Server : public httplib::Server {
+ public:
+  std::string answer(const std::string& request) {
+    MemoryStream stream(request);
+    bool closed = false;
+    process_request(stream, true, closed, nullptr);
+    return stream.written();
+  }
+};
+
 }  // namespace
 
 struct LiveServer::Impl {
   const LiveDetector& detector;
   ServeOptions options;
-  httplib::Server server;
+  Server server;
   Admission admission;
   mutable std::mutex mutex;
   Counters counters;
@@ -353,6 +398,10 @@ void LiveServer::listen() {
 
 void LiveServer::stop() {
   impl_->server.stop();
+}
+
+std::string LiveServer::answer_raw(const std::string& request) {
+  return impl_->server.answer(request);
 }
 
 std::string LiveServer::metrics_text() const {

@@ -39,6 +39,11 @@ class LiveServer {
   // Prometheus text exposition of the counters (what GET /metrics returns).
   std::string metrics_text() const;
 
+  // Answers one raw HTTP/1.1 request held in memory as a connection would be answered (same
+  // parser, limits, routes and counters, no socket): the raw response bytes. For the fuzz target
+  // (fuzz/fuzz_http.cpp) and tests; needs no bind().
+  std::string answer_raw(const std::string& request);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <thread>
 
+#include "cli/live_server.h"
 #include "tests/cli/live_fixture.h"
 #include "tests/cli/spawn.h"
 
@@ -244,3 +245,23 @@ TEST_F(Serve, SigintStopsTheServerCleanly) {
 }
 
 }  // namespace
+
+// LiveServer::answer_raw (the fuzz target's entry point) parses a request held in memory through
+// the same routes and counters as a connection.
+TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
+  const wmfc::cli::LiveDetector detector =
+      wmfc::cli::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
+  wmfc::cli::LiveServer server(detector, {});
+  const std::string health = server.answer_raw("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(health.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << health;
+  EXPECT_NE(health.find("\"status\":\"ok\""), std::string::npos) << health;
+  const std::string wrong_type = server.answer_raw(
+      "POST /classify HTTP/1.1\r\nHost: x\r\nContent-Type: text/plain\r\n"
+      "Content-Length: 3\r\n\r\nabc");
+  EXPECT_EQ(wrong_type.rfind("HTTP/1.1 415 ", 0), 0u) << wrong_type;
+  EXPECT_NE(wrong_type.find("multipart/form-data"), std::string::npos) << wrong_type;
+  EXPECT_NE(
+      server.metrics_text().find("wmfc_http_requests_total{path=\"/classify\",code=\"415\"} 1\n"),
+      std::string::npos)
+      << server.metrics_text();
+}
