@@ -12,6 +12,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 set(WMFC_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
 option(WMFC_BUILD_TESTS "Build the GoogleTest suite" ON)
+# libFuzzer targets under fuzz/ (clang only): every library is compiled with coverage feedback
+# and AddressSanitizer + UndefinedBehaviorSanitizer. Use its own build folder (scripts/fuzz.sh).
+option(WMFC_FUZZ "Build the libFuzzer targets (clang; ASan + UBSan everywhere)" OFF)
 # Unity builds compile each target's sources in batches of 8: every translation unit pays ~4 s to
 # load the LibTorch precompiled header and compiles the same LibTorch templates again, so batches
 # cut a clean build from ~12.5 to ~5.5 minutes on 2 cores. OFF compiles one file at a time.
@@ -38,7 +41,7 @@ endif()
 # LibTorch's ABI flag goes on every translation unit so that one precompiled header serves all.
 set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS} ${TORCH_CXX_FLAGS}")
 add_compile_options(-Wall -Wextra)
-if(WMFC_UNITY_BUILD)
+if(WMFC_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # In a batch every source but the first is an included file, for which GCC warns about types in
   # anonymous namespaces used by other types; in a source compiled on its own that is no concern.
   add_compile_options(-Wno-subobject-linkage)
@@ -46,6 +49,17 @@ endif()
 if(WMFC_SANITIZE)
   add_compile_options(-fsanitize=${WMFC_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WMFC_SANITIZE})
+endif()
+
+if(WMFC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "WMFC_FUZZ needs clang (libFuzzer): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++, as scripts/fuzz.sh does")
+  endif()
+  # Undefined behaviour aborts (no recovery) so that libFuzzer records the input.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -gline-tables-only)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 include(cmake/wmfc.cmake)
@@ -61,4 +75,8 @@ add_subdirectory(cli)
 if(WMFC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(WMFC_FUZZ OR WMFC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(fuzz)
 endif()

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package wmfc needs (DESIGN §3) that is not installed yet.
+#   scripts/install_deps.sh          the build, the tests and the scripts
+#   scripts/install_deps.sh --fuzz   also clang-14 and libclang-rt-14-dev (scripts/fuzz.sh)
 # When all are present it never touches apt, so a second run takes a moment.
 set -euo pipefail
 
@@ -12,6 +14,12 @@ packages=(
   curl
   python3-matplotlib python3-numpy python3-skimage python3-sklearn
 )
+
+# `--fuzz`: also what scripts/fuzz.sh needs: clang and its
+# libFuzzer and sanitizer runtimes.
+if [[ ${1:-} == --fuzz ]]; then
+  packages+=(clang-14 libclang-rt-14-dev)
+fi
 
 missing=()
 for pkg in "${packages[@]}"; do

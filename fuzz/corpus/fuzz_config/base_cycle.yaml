@@ -1,0 +1,2 @@
+base: main.yaml
+seed: 3

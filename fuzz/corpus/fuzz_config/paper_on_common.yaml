@@ -1,0 +1,67 @@
+# Calibration and evaluation of the main job (DESIGN §4): conformal bands from the two trained
+# world models (success.yaml, failure.yaml), then the hybrid decision on the test split.
+#   wmfc calibrate --config experiments/paper.yaml
+#   wmfc eval --config experiments/paper.yaml --quantile 0.9 0.95 1.0
+base: base.yaml
+
+calibration:
+  success_run: ../runs/paper/success
+  failure_run: ../runs/paper/failure
+  bands: ../runs/paper/bands.json
+  quantiles: [0.90, 0.95, 1.00]
+  quantile_method: empirical   # the detectors' η: the ceil(nq)-th calibration score, the paper's rule
+                               # (1.00 = the maximum); `conformal`: ceil((n+1)q). The coverage table
+                               # always uses the conformal η.
+  stats_split: train           # μ, Σ̂, PCA from each model's training split; `calib` = the paper
+  pca_dims: 64
+  latent_std_window: 8
+  tokenizer_precision: auto    # decode and perceptual features in bfloat16 where the CPU computes it natively (`wmfc info`)
+
+eval:
+  out: ../runs/paper/eval
+  quantiles: [0.90, 0.95, 1.00]
+  detection_quantile: 0.95     # the paper's detection-time table
+  # The paper's accuracy tables read both detectors over the whole trajectory (OOD needs both
+  # to fire, at any time); `detection` reads the class at the first firing k̂ (docs/calibration.md).
+  class_at: end
+
+#@base
+# Settings shared by every stage of the main job (DESIGN §4). Paths are relative to this file.
+# success.yaml, failure.yaml and tokenizer.yaml inherit it with `base: common.yaml`; any key can be
+# overridden on the command line: --set train.lr=0.0005
+seed: 0
+
+data:
+  manifest: ../data/gauges/manifest.yaml  # written by `wmfc synth --scale paper --out data/gauges`
+  resolution: [256, 144]                  # model resolution [width, height] (the paper's low-res run)
+  skip: 1                                 # keep every skip-th frame
+  trim_frames: 100                        # equal-length trajectories (10 s at 10 fps)
+
+cache:
+  dir: ../runs/paper/cache                # latent cache, keyed by tokenizer and video hashes
+  fp16: false
+
+tokenizer:
+  backend: native
+  checkpoint: ../runs/paper/tokenizer/tokenizer.pt
+  native:
+    latent_channels: 16
+
+world_model:
+  width: 48
+  depth: 2
+  history: 1        # k = 1: ẑ_{t+1} = z_t + f(z_t), as in the paper
+  residual: true
+
+loss:               # L = L_rec + max(0, L_rec − L_cross + m) + 0.5·L_hyb
+  cross_mode: hinge
+  hybrid_weight: 0.5
+
+train:
+  epochs: 10
+  batch_size: 32
+  lr: 0.001
+  weight_decay: 0.0001
+  clip: {mode: norm, value: 1.0}
+  early_stopping: {patience: 15, min_delta: 0.00001}
+  workers: {train: 3, val: 1}
