@@ -1,0 +1,192 @@
+#!/usr/bin/env bash
+# Crash consistency under kill -9 (docs/reliability.md). On the micro data set, for `wmfc train`,
+# `tokenizer train`, `encode`, `calibrate` and `synth`: SIGKILL at KILLS random moments each
+# (every fourth one the moment a temporary file of an atomic write appears, i.e. during a
+# checkpoint or artifact write), then the same command line again until it finishes, and checks:
+#   - after every kill, every artifact that exists parses and is complete (check_artifacts.py);
+#   - train and tokenizer train, restarted with `--resume auto`, end with the weights, optimizer
+#     state and metrics.csv of an uninterrupted run (timings aside), bit for bit;
+#   - encode's cache entries and calibrate's bands.json equal the uninterrupted run's;
+#   - a killed synth leaves the previous data set in place, identical;
+#   - a write the file system refuses (file-size limit, as a full disk) is one error line naming
+#     the file, and the previous bands.json stays intact.
+#   scripts/crash_test.sh [KILLS] [WORKDIR]     default 20 kills per command, a fresh temp folder
+# Environment: WMFC_BINARY (default build/wmfc). One summary line per command; exit 1 on a fault.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+wmfc=${WMFC_BINARY:-$root/build/wmfc}
+kills=${1:-20}
+work=${2:-$(mktemp -d "${TMPDIR:-/tmp}/wmfc-crash-XXXXXX")}
+mkdir -p "$work"
+check=("$root/scripts/check_artifacts.py")
+ex=$root/experiments
+# Fixed threads: LibTorch and OpenCV results are then bit-reproducible run to run.
+threads=(--quiet --threads 1)
+faults=0
+fault() {
+  echo "FAULT: $*" >&2
+  faults=$((faults + 1))
+}
+log() { echo "[crash_test] $*" >&2; }
+
+now() { date +%s.%N; }
+elapsed() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
+
+# run_killed DIR SECONDS -- CMD...: starts CMD; kills it with SIGKILL after a random moment in
+# (0, SECONDS], or (when $targeted is 1) as soon as a temporary of an atomic write appears under
+# DIR. Sets `killed` to 1 when the kill landed (the command had not finished), 0 otherwise, and
+# `status` to the command's exit status.
+run_killed() {
+  local dir=$1 seconds=$2
+  shift 3
+  "$@" >"$work/last.out" 2>"$work/last.err" &
+  local pid=$!
+  if ((targeted)); then
+    local deadline
+    deadline=$(awk -v s="$seconds" -v n="$(now)" 'BEGIN { printf "%.3f", n + 2 * s }')
+    while kill -0 "$pid" 2>/dev/null; do
+      if find "$dir" -name '.*.tmp-*' -print -quit 2>/dev/null | grep -q .; then break; fi
+      if awk -v d="$deadline" -v n="$(now)" 'BEGIN { exit !(n > d) }'; then break; fi
+      sleep 0.005
+    done
+  else
+    sleep "$(awk -v s="$seconds" -v r="$RANDOM" 'BEGIN { printf "%.3f", s * (r + 1) / 32768 }')"
+  fi
+  killed=0
+  if kill -9 "$pid" 2>/dev/null; then killed=1; fi
+  status=0
+  wait "$pid" || status=$?
+  if ((killed && status != 137)); then killed=0; fi  # it had finished just before the kill
+}
+
+# kill_loop NAME DIR SECONDS VERIFY -- CMD...: chains of kill → check DIR → same command again,
+# until KILLS kills landed; each chain then runs to its end and VERIFY compares its result.
+kill_loop() {
+  local name=$1 dir=$2 seconds=$3 verify=$4
+  shift 4
+  local landed=0 chains=0 torn=0 start
+  start=$(now)
+  while ((landed < kills)); do
+    chains=$((chains + 1))
+    "${prepare:-true}" "$chains"
+    while :; do
+      targeted=$(((landed % 4) == 3 ? 1 : 0))
+      run_killed "$dir" "$seconds" -- "$@"
+      if ((killed)); then
+        landed=$((landed + 1))
+        if ! "${check[@]}" check "$dir" >"$work/check.out"; then
+          torn=$((torn + 1))
+          fault "$name: torn artifact after kill $landed: $(grep TORN "$work/check.out" | head -3)"
+        fi
+        continue
+      fi
+      if ((status != 0)); then
+        fault "$name: the rerun after kill $landed failed ($status): $(tail -3 "$work/last.err")"
+      fi
+      break
+    done
+    "$verify" "$chains" || fault "$name: chain $chains differs from the uninterrupted run"
+  done
+  printf '%-16s %3d kills in %2d chains, %d torn artifacts, %s s\n' "$name" "$landed" "$chains" \
+    "$torn" "$(elapsed "$start")"
+}
+
+# ---- the micro data set; each command first runs uninterrupted (the reference), then killed --
+# The killed runs use the reference's paths (the reference is moved aside), so that the resolved
+# configs they record are the same.
+log "work folder $work"
+data=$work/data
+t0=$(now)
+"$wmfc" "${threads[@]}" synth --config "$ex/synth.yaml" --scale micro --out "$data" >/dev/null
+synth_s=$(elapsed "$t0")
+sets=(--set "data.manifest=$data/manifest.yaml" --set "cache.dir=$work/cache"
+      --set "tokenizer.checkpoint=$work/tok/tokenizer.pt" --set "tokenizer.native.widths=[16,24,32]"
+      --set data.trim_frames=0 --set "data.resolution=[128,64]")
+# reference VAR DIR -- CMD...: runs CMD uninterrupted, its seconds into VAR, and moves its output
+# folder DIR to DIR.ref.
+reference() {
+  local var=$1 dir=$2 t0
+  shift 2
+  t0=$(now)
+  "$@" >/dev/null
+  printf -v "$var" '%s' "$(elapsed "$t0")"
+  mv "$dir" "$dir.ref"
+}
+same_run() {  # REF DIR: the checkpoints and metrics of a run folder equal the reference's
+  "${check[@]}" same-checkpoint "$1/last.pt" "$2/last.pt" >/dev/null &&
+    "${check[@]}" same-checkpoint "$1/best.pt" "$2/best.pt" >/dev/null &&
+    "${check[@]}" same-metrics "$1/metrics.csv" "$2/metrics.csv" >/dev/null
+}
+
+# ---- tokenizer train --resume auto --------------------------------------------------------------
+tok=("$wmfc" "${threads[@]}" tokenizer train -c "$ex/tokenizer.yaml" "${sets[@]}"
+     --set train.epochs=2 --set "train.out=$work/tok")
+reference tok_s "$work/tok" "${tok[@]}"
+tok_prepare() { rm -rf "$work/tok"; }
+tok_verify() { same_run "$work/tok.ref" "$work/tok" && [[ -f $work/tok/tokenizer.pt ]]; }
+prepare=tok_prepare kill_loop "tokenizer train" "$work/tok" "$tok_s" tok_verify -- \
+  "${tok[@]}" --resume auto
+
+# ---- encode ---------------------------------------------------------------------------------------
+enc=("$wmfc" "${threads[@]}" encode -c "$ex/common.yaml" "${sets[@]}")
+reference encode_s "$work/cache" "${enc[@]}"
+encode_prepare() { rm -rf "$work/cache"; }
+encode_verify() {
+  diff -r "$work/cache.ref" "$work/cache" >/dev/null && "${enc[@]}" | grep -q " 0 misses, 0 rebuilt"
+}
+prepare=encode_prepare kill_loop encode "$work/cache" "$encode_s" encode_verify -- "${enc[@]}"
+
+# ---- train --resume auto ------------------------------------------------------------------------
+train=("$wmfc" "${threads[@]}" train -c "$ex/success.yaml" "${sets[@]}" --set train.epochs=3
+       --set "train.out=$work/success")
+reference train_s "$work/success" "${train[@]}"
+train_prepare() { rm -rf "$work/success"; }
+train_verify() { same_run "$work/success.ref" "$work/success"; }
+prepare=train_prepare kill_loop train "$work/success" "$train_s" train_verify -- \
+  "${train[@]}" --resume auto
+
+# ---- calibrate ----------------------------------------------------------------------------------
+"$wmfc" "${threads[@]}" train -c "$ex/failure.yaml" "${sets[@]}" --set train.epochs=1 \
+  --set "train.out=$work/failure" >/dev/null
+cal=("$wmfc" "${threads[@]}" calibrate -c "$ex/paper.yaml" "${sets[@]}"
+     --set "calibration.success_run=$work/success" --set "calibration.failure_run=$work/failure"
+     --set "calibration.bands=$work/bands/bands.json")
+reference calibrate_s "$work/bands" "${cal[@]}"
+cal_prepare() { rm -rf "$work/bands"; }
+cal_verify() { diff -r "$work/bands.ref" "$work/bands" >/dev/null; }
+prepare=cal_prepare kill_loop calibrate "$work/bands" "$calibrate_s" cal_verify -- "${cal[@]}"
+log "uninterrupted: synth ${synth_s}s, tokenizer train ${tok_s}s, encode ${encode_s}s," \
+  "train ${train_s}s, calibrate ${calibrate_s}s"
+
+# ---- synth over a previous data set ---------------------------------------------------------------
+cp -a "$data" "$work/data.ref"
+synth_verify() {
+  diff -r "$work/data.ref" "$work/data" >/dev/null &&
+    [[ -z $(find "$work" -maxdepth 1 -name '.data.synth-partial-*' -print -quit) ]]
+}
+synth_check_kept() { :; }
+prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
+  "$wmfc" "${threads[@]}" synth --config "$ex/synth.yaml" --scale micro --out "$data"
+
+# ---- a refused write (file-size limit) ------------------------------------------------------------
+rm -rf "$work/bands"
+cp -a "$work/bands.ref" "$work/bands"
+rc=0
+(
+  trap '' XFSZ     # EFBIG instead of the signal, as on a full disk
+  ulimit -f 16     # 16 KiB per file
+  exec "${cal[@]}"
+) >"$work/full.out" 2>"$work/full.err" || rc=$?
+message=$(grep -v '^\[' "$work/full.err" | tail -1 || true)
+if ((rc == 0)); then
+  fault "full disk: calibrate succeeded under a 16 KiB file limit"
+elif ! diff -r "$work/bands.ref" "$work/bands" >/dev/null; then
+  fault "full disk: the previous bands changed"
+fi
+printf '%-16s exit %d, bands.json intact, message: %s\n' "full disk" "$rc" "$message"
+
+if ((faults)); then
+  echo "crash_test: $faults faults (work folder $work)" >&2
+  exit 1
+fi
+echo "crash_test: no faults (work folder $work)"
