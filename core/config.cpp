@@ -58,13 +58,34 @@ YAML::Node merge(const YAML::Node& base, const YAML::Node& over) {
     out[kv.first.as<std::string>()] = kv.second;
   for (const auto& kv : over) {
     const std::string key = kv.first.as<std::string>();
+    // The value so far (`base`'s, or an earlier duplicate of the key in `over`) is the base.
     if (out[key].IsDefined() && out[key].IsMap() && kv.second.IsMap()) {
-      out[key] = merge(base[key], kv.second);
+      out[key] = merge(out[key], kv.second);
     } else {
       out[key] = kv.second;
     }
   }
   return out;
+}
+
+// Every map key in `node` must be a plain name (`? [a, b]: 1` is valid YAML, not a config key),
+// and appear once per map (yaml-cpp keeps both copies of a repeated key).
+void check_keys(const YAML::Node& node, const std::string& origin) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : node) {
+      const std::string where = origin + ":" + std::to_string(kv.first.Mark().line + 1) + ": ";
+      if (!kv.first.IsScalar())
+        throw ConfigError(where + "a key must be a name, not a list or map");
+      if (!seen.insert(kv.first.Scalar()).second) {
+        throw ConfigError(where + kv.first.Scalar() + ": the key appears twice in one map");
+      }
+      check_keys(kv.second, origin);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node)
+      check_keys(item, origin);
+  }
 }
 
 YAML::Node parse_yaml(const std::string& text, const std::string& origin) {
@@ -75,8 +96,9 @@ YAML::Node parse_yaml(const std::string& text, const std::string& origin) {
       throw ConfigError(origin + ":" + std::to_string(doc.Mark().line + 1) +
                         ": the document must be a map of keys");
     }
+    check_keys(doc, origin);
     return doc;
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {
     throw ConfigError(origin + ":" + std::to_string(e.mark.line + 1) +
                       ": malformed YAML: " + e.msg);
   }
@@ -86,6 +108,8 @@ YAML::Node load_file(Config::State& state, const fs::path& path, int depth) {
   if (depth > kMaxBaseDepth)
     throw ConfigError(path.string() + ": `base:` chain is too deep (a cycle?)");
   if (!fs::exists(path)) throw ConfigError(path.string() + ": config file not found");
+  // A folder or a device (`base: /dev/zero`) would be read forever or throw from the stream.
+  if (!fs::is_regular_file(path)) throw ConfigError(path.string() + ": config is not a file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path.string() + ": cannot read config file");
   std::stringstream text;
@@ -148,9 +172,10 @@ void Config::set(const std::string& assignment) {
   YAML::Node value;
   try {
     value = YAML::Load(assignment.substr(eq + 1));
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {
     throw UsageError("--set " + assignment + ": malformed value: " + e.msg);
   }
+  check_keys(value, "--set " + assignment);
   // Walk/create the maps along the path, then replace the leaf.
   std::vector<std::string> parts;
   std::stringstream split(key_path);

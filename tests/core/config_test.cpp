@@ -74,6 +74,35 @@ TEST(Config, MalformedYamlNamesFileAndLine) {
   EXPECT_NE(message.find("malformed YAML"), std::string::npos) << message;
 }
 
+// Found by fuzz_config (fuzz/regressions/fuzz_config): yaml-cpp exceptions other than parse
+// errors escaped as untyped exceptions.
+TEST(Config, RepeatedKeyIsAnErrorNamingFileAndLine) {
+  TempDir dir;
+  dir.write("common.yaml", "seed: 0\n");
+  auto file = dir.write("a.yaml", "base: common.yaml\ncache:\n  dir: a\ncache:\n  fp16: true\n");
+  EXPECT_EQ(error_of([&] { Config::load(file); }),
+            file.string() + ":4: cache: the key appears twice in one map");
+  EXPECT_EQ(error_of([] { Config::parse("train:\n  lr: 1\n  lr: 2\n", "b.yaml"); }),
+            "b.yaml:3: lr: the key appears twice in one map");
+}
+
+TEST(Config, BaseThatIsNotAFileIsAnError) {
+  TempDir dir;
+  auto file = dir.write("a.yaml", "base: /dev/zero\n");
+  EXPECT_EQ(error_of([&] { Config::load(file); }), "/dev/zero: config is not a file");
+  auto folder = dir.write("b.yaml", "base: .\n");
+  EXPECT_EQ(error_of([&] { Config::load(folder); }),
+            (dir.path / ".").string() + ": config is not a file");
+}
+
+TEST(Config, ListOrMapAsAKeyIsAnError) {
+  EXPECT_EQ(error_of([] { Config::parse("train:\n  ? [a, b]\n  : 1\n", "c.yaml"); }),
+            "c.yaml:2: a key must be a name, not a list or map");
+  Config c = Config::parse("train: {}\n", "d.yaml");
+  EXPECT_EQ(error_of([&] { c.set("train={[1]: 2}"); }),
+            "--set train={[1]: 2}:1: a key must be a name, not a list or map");
+}
+
 TEST(Config, MissingFile) {
   EXPECT_EQ(error_of([] { Config::load("/nonexistent/x.yaml"); }),
             "/nonexistent/x.yaml: config file not found");
@@ -158,8 +187,8 @@ TEST(Config, ListOfMapsIsReadAndChecked) {
 }
 
 TEST(Config, DifferencesListChangedKeys) {
-  const auto diff = Config::differences("train: {lr: 0.1, epochs: 2}\ndata: {skip: 1}\n",
-                                        "train: {lr: 0.2, epochs: 4}\nloss: {w: 1}\ndata: {skip: 1}\n",
-                                        {"train.epochs"});
+  const auto diff = Config::differences(
+      "train: {lr: 0.1, epochs: 2}\ndata: {skip: 1}\n",
+      "train: {lr: 0.2, epochs: 4}\nloss: {w: 1}\ndata: {skip: 1}\n", {"train.epochs"});
   EXPECT_EQ(diff, (std::vector<std::string>{"loss.w: (absent) → 1", "train.lr: 0.1 → 0.2"}));
 }
