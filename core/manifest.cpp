@@ -84,10 +84,11 @@ std::string Manifest::counts_table() const {
 
 Manifest load_manifest(const fs::path& file, bool probe_videos) {
   if (!fs::exists(file)) throw DataError(file.string() + ": manifest not found");
+  if (!fs::is_regular_file(file)) throw DataError(file.string() + ": manifest is not a file");
   YAML::Node doc;
   try {
     doc = YAML::LoadFile(file.string());
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {  // malformed text, or not a readable file
     throw DataError(file.string() + ":" + std::to_string(e.mark.line + 1) +
                     ": malformed YAML: " + e.msg);
   }
@@ -109,13 +110,19 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     const std::string where = "videos[" + std::to_string(i) + "]";
     if (!v.IsMap()) fail(v, where + ": must be a map");
     for (const auto& kv : v) {
-      if (!kKnown.count(kv.first.as<std::string>())) {
-        fail(kv.first, where + "." + kv.first.as<std::string>() + ": unknown key");
+      if (!kv.first.IsScalar()) fail(kv.first, where + ": keys must be names");
+      if (!kKnown.count(kv.first.Scalar())) {
+        fail(kv.first, where + "." + kv.first.Scalar() + ": unknown key");
       }
     }
     auto need = [&](const char* key) {
       if (!v[key] || v[key].IsNull()) fail_at(file, v, where + ": missing `" + key + "`");
       return v[key];
+    };
+    // A text value; a list or map there is an error naming the key.
+    auto text = [&](const YAML::Node& node, const char* key) {
+      if (!node.IsScalar()) fail(node, where + "." + key + ": must be text");
+      return node.Scalar();
     };
     auto number = [&](const char* key) {
       try {
@@ -126,16 +133,16 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
       }
     };
     ManifestEntry e;
-    e.id = need("id").as<std::string>();
+    e.id = text(need("id"), "id");
     if (!ids.insert(e.id).second) fail(v, where + ": duplicate id '" + e.id + "'");
-    e.relative_path = need("path").as<std::string>();
+    e.relative_path = text(need("path"), "path");
     e.path = (root / e.relative_path).lexically_normal();
-    const std::string cls = need("class").as<std::string>();
+    const std::string cls = text(need("class"), "class");
     const auto parsed_class = parse_video_class(cls);
     if (!parsed_class)
       fail(v, where + " (" + e.id + "): unknown class '" + cls + "' (success|failure|ood)");
     e.video_class = *parsed_class;
-    const std::string split = need("split").as<std::string>();
+    const std::string split = text(need("split"), "split");
     const auto parsed_split = parse_split(split);
     if (!parsed_split)
       fail(v, where + " (" + e.id + "): unknown split '" + split + "' (train|val|calib|test)");
@@ -144,7 +151,7 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     if (!(e.fps > 0)) fail(v, where + " (" + e.id + "): fps must be > 0");
     e.onset_s = number("onset_s");
     if (!(e.onset_s >= 0)) fail(v, where + " (" + e.id + "): onset_s must be >= 0");
-    if (v["scenario"]) e.scenario = v["scenario"].as<std::string>();
+    if (v["scenario"]) e.scenario = text(v["scenario"], "scenario");
     if (v["severity"]) {
       e.severity = number("severity");
       if (e.severity < 0 || e.severity > 1)

@@ -113,6 +113,22 @@ TEST(Manifest, ValidationFailuresNameTheEntry) {
             file + ":1: manifest has no `videos:` list");
 }
 
+// Found by fuzz_manifest (fuzz/regressions/fuzz_manifest): a list or map where text belongs
+// escaped as yaml-cpp's untyped BadConversion.
+TEST(Manifest, ListOrMapWhereTextBelongsNamesTheKey) {
+  Fixture f;
+  const auto file = f.manifest(
+      "  - {id: [a], path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0}\n");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(file); }),
+            file.string() + ":3: videos[0].id: must be text");
+  const auto keyed = f.manifest(
+      "  - {? [x]: 1, id: a, path: videos/a.mp4, class: success, split: train, fps: 10}\n");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(keyed); }),
+            keyed.string() + ":3: videos[0]: keys must be names");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(f.dir.path); }),
+            f.dir.path.string() + ": manifest is not a file");
+}
+
 TEST(Manifest, NewerFormatIsRefused) {
   Fixture f;
   const auto file = f.dir.write("manifest.yaml", "format_version: 9\nvideos: []\n");
