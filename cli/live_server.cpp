@@ -29,9 +29,12 @@ struct HttpError {
   std::string message;
 };
 
+// Invalid UTF-8 that a client sent (a path, a part's file name) and an error message quotes is
+// replaced by U+FFFD: nlohmann::json would throw on it, from the error handler, and end the server.
 void set_json(httplib::Response& res, int status, const nlohmann::json& body) {
   res.status = status;
-  res.set_content(body.dump() + "\n", "application/json");
+  res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
+                  "application/json");
 }
 
 void set_error(httplib::Response& res, int status, const std::string& message) {

@@ -264,4 +264,10 @@ TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
       server.metrics_text().find("wmfc_http_requests_total{path=\"/classify\",code=\"415\"} 1\n"),
       std::string::npos)
       << server.metrics_text();
+  // Found by fuzz_http (fuzz/regressions/fuzz_http): a path that is not UTF-8, quoted in the
+  // JSON error, made nlohmann::json throw from the error handler, which ended the server. The
+  // byte is now replaced by U+FFFD.
+  const std::string odd = server.answer_raw("GET /clas\xBEsify HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(odd.rfind("HTTP/1.1 404 ", 0), 0u) << odd;
+  EXPECT_NE(odd.find("GET /clas\xEF\xBF\xBDsify: no such endpoint"), std::string::npos) << odd;
 }
