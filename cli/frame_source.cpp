@@ -21,6 +21,11 @@ namespace fs = std::filesystem;
 
 RawFrameFormat parse_raw_size(const std::string& text, const std::string& option) {
   const auto [width, height] = parse_resolution(text, option);
+  // Each frame is allocated before it is read: a typo must not ask for terabytes.
+  if (width > kMaxRawSide || height > kMaxRawSide || width * height > kMaxRawPixels) {
+    throw UsageError(option + ": at most " + std::to_string(kMaxRawSide) + " pixels a side and " +
+                     std::to_string(kMaxRawPixels) + " pixels a frame, got '" + text + "'");
+  }
   RawFrameFormat raw;
   raw.width = static_cast<int>(width);
   raw.height = static_cast<int>(height);

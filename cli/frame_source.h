@@ -5,6 +5,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -18,7 +19,10 @@ struct RawFrameFormat {
   std::string pixel_format = "bgr24";  // bgr24 | rgb24 | gray8
 };
 
-// "640x360" → {640, 360}; UsageError naming `option` otherwise.
+// "640x360" → {640, 360}; UsageError naming `option` otherwise, and for frames larger than
+// kMaxRawSide a side or kMaxRawPixels in all (8K video, 7680x4320, is within both).
+constexpr std::int64_t kMaxRawSide = 16384;
+constexpr std::int64_t kMaxRawPixels = std::int64_t{8192} * 8192;
 RawFrameFormat parse_raw_size(const std::string& text, const std::string& option);
 
 class FrameSource {

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <memory>
 
+#include "cli/frame_source.h"
 #include "tests/cli/live_fixture.h"
 #include "tests/cli/spawn.h"
 
@@ -184,6 +185,22 @@ TEST_F(Monitor, EachClassEndsWithItsAction) {
       EXPECT_TRUE(lines.back().at("detection").is_null());
     }
   }
+}
+
+// Found by fuzz_raw_frames (fuzz/regressions/fuzz_raw_frames): --raw-size 99999999x99999999
+// asked for one frame of 3e16 bytes before reading it.
+TEST(RawFrames, OversizedRawSizeIsRefusedBeforeAnyAllocation) {
+  using wmfc::cli::parse_raw_size;
+  using wmfc::test::error_of;
+  EXPECT_EQ(error_of([] { parse_raw_size("99999999x99999999", "--raw-size"); }),
+            "--raw-size: at most 16384 pixels a side and 67108864 pixels a frame, got "
+            "'99999999x99999999'");
+  EXPECT_EQ(error_of([] { parse_raw_size("16384x8192", "--raw-size"); }),
+            "--raw-size: at most 16384 pixels a side and 67108864 pixels a frame, got "
+            "'16384x8192'");
+  const auto raw = parse_raw_size("7680x4320", "--raw-size");
+  EXPECT_EQ(raw.width, 7680);
+  EXPECT_EQ(raw.height, 4320);
 }
 
 TEST_F(Monitor, ReportsBadSourcesAndOptions) {
