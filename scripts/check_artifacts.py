@@ -12,8 +12,10 @@ one line per problem and exits 1 if there is any; leftover temporary files of in
 writes (".NAME.tmp-XXXX") are counted, not errors: the target beside them is intact.
 """
 import csv
+import io
 import json
 import os
+import pickle
 import struct
 import sys
 import zipfile
@@ -136,23 +138,63 @@ def strip_timing(state):
     return state
 
 
-def as_json(blob):
-    try:
-        return json.loads(blob.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError):
-        return None
+class _Obj:
+    """Any class a LibTorch pickle names: its arguments and state, for comparison."""
+
+    def __new__(cls, *args, **kwargs):
+        obj = object.__new__(cls)
+        obj.args = args
+        obj.state = None
+        return obj
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def __setstate__(self, state):
+        self.state = state
+
+
+class _Unpickler(pickle.Unpickler):
+    def find_class(self, module, name):
+        return type(name, (_Obj,), {"qualified": module + "." + name})
+
+    def persistent_load(self, pid):
+        return ("storage", tuple(pid))
+
+
+def _plain(x):
+    """The unpickled structure as plain values, JSON strings without their timing keys."""
+    if isinstance(x, _Obj):
+        return (x.qualified, _plain(x.args), _plain(x.state))
+    if isinstance(x, type):
+        return getattr(x, "qualified", x.__name__)
+    if isinstance(x, dict):
+        return {_plain(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, str) and x.startswith("{"):
+        try:
+            return strip_timing(json.loads(x))
+        except ValueError:
+            return x
+    return x
 
 
 def same_checkpoint(a, b):
+    """Tensors bit-identical; the pickled structure (strings included) identical once the trainer
+    state's timings are removed."""
     ra, rb = zip_records(a), zip_records(b)
     if sorted(ra) != sorted(rb):
         print(f"DIFFER {a} {b}: other records")
         return 1
     differ = [k for k in ra if ra[k] != rb[k]]
     for k in differ:
-        # The trainer state (JSON) records wall-clock time; everything else must be identical.
-        ja, jb = as_json(ra[k]), as_json(rb[k])
-        if ja is None or jb is None or strip_timing(ja) != strip_timing(jb):
+        if not k.endswith(".pkl"):
+            print(f"DIFFER {a} {b}: record {k}")
+            return 1
+        pa = _plain(_Unpickler(io.BytesIO(ra[k])).load())
+        pb = _plain(_Unpickler(io.BytesIO(rb[k])).load())
+        if pa != pb:
             print(f"DIFFER {a} {b}: record {k}")
             return 1
     print(f"same {a} {b}: {len(ra)} records, {len(differ)} differ only in timings")

@@ -55,7 +55,7 @@ for t in "${targets[@]}"; do
   log=$build/logs/$t.log
   mkdir -p "$corpus" "$findings" "$(dirname "$log")"
   args=(-timeout=30 -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$findings/")
-  [[ -f $root/fuzz/dict/$t.dict ]] && args+=(-dict="$root/fuzz/dict/$t.dict")
+  if [[ -f $root/fuzz/dict/$t.dict ]]; then args+=(-dict="$root/fuzz/dict/$t.dict"); fi
   if [[ -n ${WMFC_FUZZ_RUNS:-} ]]; then
     args+=(-runs="$WMFC_FUZZ_RUNS")
   else
@@ -65,9 +65,10 @@ for t in "${targets[@]}"; do
   rc=0
   "$build/fuzz/$t" "${args[@]}" "$corpus" "$root/fuzz/corpus/$t" >"$log" 2>&1 || rc=$?
   elapsed=$(($(date +%s) - start))
-  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | awk '{print $2}')
-  rate=$(grep -o 'stat::average_exec_per_sec: [0-9]*' "$log" | tail -1 | awk '{print $2}')
-  rss=$(grep -o 'stat::peak_rss_mb: [0-9]*' "$log" | tail -1 | awk '{print $2}')
+  stat() { awk -v k="stat::$1:" '$1 == k { v = $2 } END { print v }' "$log"; }
+  execs=$(stat number_of_executed_units)
+  rate=$(stat average_exec_per_sec)
+  rss=$(stat peak_rss_mb)
   found=$(find "$findings" -type f | wc -l)
   printf '%-18s %10s execs %6ss %7s exec/s  peak %5s MB  corpus %5s  findings %s  rc %s\n' \
     "$t" "${execs:-?}" "$elapsed" "${rate:-?}" "${rss:-?}" "$(ls "$corpus" | wc -l)" "$found" "$rc"
