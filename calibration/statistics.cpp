@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstring>
 #include <fstream>
 
@@ -294,7 +295,7 @@ void LatentStatistics::save(const fs::path& file) const {
     write_tensor<double>(out, location_);
     write_tensor<double>(out, covariance_);
     out.flush();
-    if (!out) throw RuntimeError(file.string() + ": write failed");
+    if (!out) throw RuntimeError(file.string() + ": cannot write: " + std::strerror(errno));
   });
 }
 

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cerrno>
 #include <cstring>
 #include <fstream>
 
@@ -129,7 +130,7 @@ void write_latent_file(const fs::path& file, const LatentFile& content) {
     out.write(static_cast<const char*>(payload.data_ptr()),
               static_cast<std::streamsize>(payload.numel() * payload.element_size()));
     out.flush();
-    if (!out) throw RuntimeError(file.string() + ": write failed");
+    if (!out) throw RuntimeError(file.string() + ": cannot write: " + std::strerror(errno));
   });
 }
 

@@ -16,6 +16,7 @@ import io
 import json
 import os
 import pickle
+import re
 import struct
 import sys
 import zipfile
@@ -180,24 +181,54 @@ def _plain(x):
     return x
 
 
+def _canonical_checkpoint(path):
+    """A checkpoint as plain values: tensors as their bytes, LibTorch's optimizer state keys
+    (addresses of the parameters in the process that wrote it) as the parameter's position in
+    its param group, TorchScript's name mangling dropped, JSON strings without timings."""
+    records = zip_records(path)
+    tree = _plain(_Unpickler(io.BytesIO(records["data.pkl"])).load())
+    names = {}
+
+    def collect(x):
+        if isinstance(x, dict):
+            for k, v in x.items():
+                m = re.fullmatch(r"params/(\d+)", str(k))
+                if m and isinstance(v, str):
+                    names.setdefault(v, f"param{len(names)}")
+                collect(v)
+        elif isinstance(x, (list, tuple)):
+            for v in x:
+                collect(v)
+
+    def resolve(x):
+        if isinstance(x, list) and len(x) == 2 and x[0] == "storage" and isinstance(x[1], list):
+            return records["data/" + str(x[1][2])]
+        if isinstance(x, dict):
+            return {resolve(names.get(k, k)): resolve(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [resolve(v) for v in x]
+        if isinstance(x, str):
+            return re.sub(r"___torch_mangle_\d+", "", names.get(x, x))
+        return x
+
+    def freeze(x):  # dicts with bytes values hash poorly; make everything comparable
+        if isinstance(x, dict):
+            return tuple(sorted((str(k), freeze(v)) for k, v in x.items()))
+        if isinstance(x, (list, tuple)):
+            return tuple(freeze(v) for v in x)
+        return x
+
+    collect(tree)
+    return freeze(resolve(tree))
+
+
 def same_checkpoint(a, b):
-    """Tensors bit-identical; the pickled structure (strings included) identical once the trainer
-    state's timings are removed."""
-    ra, rb = zip_records(a), zip_records(b)
-    if sorted(ra) != sorted(rb):
-        print(f"DIFFER {a} {b}: other records")
+    """Same weights, buffers, optimizer state and trainer state, bit for bit, timings aside."""
+    ca, cb = _canonical_checkpoint(a), _canonical_checkpoint(b)
+    if ca != cb:
+        print(f"DIFFER {a} {b}")
         return 1
-    differ = [k for k in ra if ra[k] != rb[k]]
-    for k in differ:
-        if not k.endswith(".pkl"):
-            print(f"DIFFER {a} {b}: record {k}")
-            return 1
-        pa = _plain(_Unpickler(io.BytesIO(ra[k])).load())
-        pb = _plain(_Unpickler(io.BytesIO(rb[k])).load())
-        if pa != pb:
-            print(f"DIFFER {a} {b}: record {k}")
-            return 1
-    print(f"same {a} {b}: {len(ra)} records, {len(differ)} differ only in timings")
+    print(f"same {a} {b}")
     return 0
 
 

@@ -55,7 +55,7 @@ run_killed() {
   killed=0
   if kill -9 "$pid" 2>/dev/null; then killed=1; fi
   status=0
-  wait "$pid" || status=$?
+  wait "$pid" 2>/dev/null || status=$?
   if ((killed && status != 137)); then killed=0; fi  # it had finished just before the kill
 }
 
@@ -63,7 +63,7 @@ run_killed() {
 # until KILLS kills landed; each chain then runs to its end and VERIFY compares its result.
 kill_loop() {
   local name=$1 dir=$2 seconds=$3 verify=$4
-  shift 4
+  shift 5
   local landed=0 chains=0 torn=0 start
   start=$(now)
   while ((landed < kills)); do
@@ -82,6 +82,7 @@ kill_loop() {
       fi
       if ((status != 0)); then
         fault "$name: the rerun after kill $landed failed ($status): $(tail -3 "$work/last.err")"
+        return
       fi
       break
     done
