@@ -325,7 +325,7 @@ Bands read_bands(const fs::path& file) {
   json doc;
   try {
     doc = json::parse(read_text(file));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers beyond double's range
     throw DataError(file.string() + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object() || doc.value("kind", std::string()) != kBandsKind) {

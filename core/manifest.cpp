@@ -16,6 +16,42 @@ namespace {
 constexpr const char* kClassNames[] = {"success", "failure", "ood"};
 constexpr const char* kSplitNames[] = {"train", "val", "calib", "test"};
 
+// Valid UTF-8 (RFC 3629: no overlong forms, no surrogates, at most U+10FFFF) without control
+// characters: what an id, path or scenario must be to survive save_manifest and a reload (the
+// YAML emitter rewrites invalid bytes), and to be printed in tables and file names.
+bool printable_utf8(const std::string& text) {
+  const auto* p = reinterpret_cast<const unsigned char*>(text.data());
+  const auto* end = p + text.size();
+  while (p < end) {
+    const unsigned c = *p;
+    if (c < 0x80) {
+      if (c < 0x20 || c == 0x7f) return false;
+      ++p;
+      continue;
+    }
+    int n = 0;
+    unsigned code = 0;
+    if ((c & 0xe0) == 0xc0) {
+      n = 1, code = c & 0x1f;
+    } else if ((c & 0xf0) == 0xe0) {
+      n = 2, code = c & 0x0f;
+    } else if ((c & 0xf8) == 0xf0) {
+      n = 3, code = c & 0x07;
+    } else {
+      return false;
+    }
+    if (end - p <= n) return false;
+    for (int i = 1; i <= n; ++i) {
+      if ((p[i] & 0xc0) != 0x80) return false;
+      code = (code << 6) | (p[i] & 0x3f);
+    }
+    static constexpr unsigned kMin[] = {0, 0x80, 0x800, 0x10000};
+    if (code < kMin[n] || code > 0x10ffff || (code >= 0xd800 && code <= 0xdfff)) return false;
+    p += n + 1;
+  }
+  return true;
+}
+
 [[noreturn]] void fail_at(const std::filesystem::path& file, const YAML::Node& at,
                           const std::string& message) {
   throw DataError(file.string() + ":" + std::to_string(at.Mark().line + 1) + ": " + message);
@@ -122,6 +158,9 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     // A text value; a list or map there is an error naming the key.
     auto text = [&](const YAML::Node& node, const char* key) {
       if (!node.IsScalar()) fail(node, where + "." + key + ": must be text");
+      if (!printable_utf8(node.Scalar())) {
+        fail(node, where + "." + key + ": must be UTF-8 text without control characters");
+      }
       return node.Scalar();
     };
     auto number = [&](const char* key) {

@@ -208,6 +208,13 @@ TEST(Bands, RefusesDamagedFiles) {
   wmfc::atomic_write_text(file, "{\"format_version\": 1}");
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
             file.string() + ": not a wmfc bands file (kind is not 'wmfc-bands')");
+  // Found by fuzz_bands (fuzz/regressions/fuzz_bands): a number beyond double's range escaped as
+  // nlohmann::json's out_of_range.
+  wmfc::atomic_write_text(file, "{\"format_version\": 1e400}");
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": not valid JSON: [json.exception.out_of_range.406] number overflow parsing "
+                "'1e400'");
 }
 
 TEST(Bands, MissingBandIsADataError) {

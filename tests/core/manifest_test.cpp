@@ -129,6 +129,30 @@ TEST(Manifest, ListOrMapWhereTextBelongsNamesTheKey) {
             f.dir.path.string() + ": manifest is not a file");
 }
 
+// Found by fuzz_manifest (fuzz/regressions/fuzz_manifest/id_not_utf8_round_trip): an id with
+// bytes that are not UTF-8 loaded, but save_manifest wrote another id.
+TEST(Manifest, TextThatIsNotPrintableUtf8NamesTheKey) {
+  Fixture f;
+  const auto bad = f.manifest(
+      "  - {id: a\xA4, path: videos/a.mp4, class: success, split: train, fps: 10, "
+      "onset_s: 0}\n");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(bad); }),
+            bad.string() + ":3: videos[0].id: must be UTF-8 text without control characters");
+  const auto control = f.manifest(
+      "  - {id: a, path: \"videos/a.mp4\\n\", class: success, split: train, fps: 10, "
+      "onset_s: 0}\n");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(control); }),
+            control.string() + ":3: videos[0].path: must be UTF-8 text without control characters");
+  // Text outside ASCII is fine and survives the round trip.
+  const auto utf8 = f.manifest(
+      "  - {id: \"jauge-\u00e9\u6e2c\", path: videos/a.mp4, class: success, split: train, "
+      "fps: 10, onset_s: 0}\n");
+  const auto m = wmfc::load_manifest(utf8);
+  wmfc::save_manifest(m, f.dir.path / "again.yaml");
+  EXPECT_EQ(wmfc::load_manifest(f.dir.path / "again.yaml").videos.at(0).id,
+            "jauge-\xC3\xA9\xE6\xB8\xAC");
+}
+
 TEST(Manifest, NewerFormatIsRefused) {
   Fixture f;
   const auto file = f.dir.write("manifest.yaml", "format_version: 9\nvideos: []\n");
