@@ -74,6 +74,9 @@ kill_loop() {
       run_killed "$dir" "$seconds" -- "$@"
       if ((killed)); then
         landed=$((landed + 1))
+        if [[ -n ${must_exist:-} && ! -e $must_exist ]]; then
+          fault "$name: $must_exist missing after kill $landed"
+        fi
         if ! "${check[@]}" check "$dir" >"$work/check.out"; then
           torn=$((torn + 1))
           fault "$name: torn artifact after kill $landed: $(grep TORN "$work/check.out" | head -3)"
@@ -166,7 +169,7 @@ synth_verify() {
     [[ -z $(find "$work" -maxdepth 1 -name '.data.synth-partial-*' -print -quit) ]]
 }
 synth_check_kept() { :; }
-prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
+must_exist=$data/manifest.yaml prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
   "$wmfc" "${threads[@]}" synth --config "$ex/synth.yaml" --scale micro --out "$data"
 
 # ---- a refused write (file-size limit) ------------------------------------------------------------
