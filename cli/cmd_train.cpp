@@ -81,8 +81,7 @@ void report_predictors(const Experiment& e, WorldModel& model,
 void add_train_command(CLI::App& app, Registry& registry) {
   static std::string config_path;
   static std::vector<std::string> overrides;
-  static bool resume = false;
-  static bool overwrite = false;
+  static RunFolderFlags run_flags;
   CLI::App* train = registry.add(app, "train", "train the latent world model of one class", [] {
     Experiment e = load_experiment(config_path, overrides);
     const TrainRunOptions& run = e.train;
@@ -109,7 +108,8 @@ void add_train_command(CLI::App& app, Registry& registry) {
     task.to(resolve_device(run.device));
 
     const std::string architecture = world_model_architecture(e.world_model, *tokenizer);
-    const FitResult fit = fit_in_run_folder(task, e, architecture, resume, overwrite);
+    const FitResult fit =
+        fit_in_run_folder(task, e, architecture, run_flags.mode(), run_flags.overwrite);
     std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
                 to_string(run.video_class), static_cast<long long>(fit.epochs), fit.best_score,
                 fit.best_path.string().c_str());
@@ -119,8 +119,7 @@ void add_train_command(CLI::App& app, Registry& registry) {
                       run.out / "predictors.json", /*with_loss=*/true);
   });
   add_experiment_options(train, config_path, overrides);
-  train->add_flag("--resume", resume, "continue the run in train.out from its last.pt");
-  train->add_flag("--overwrite", overwrite, "replace a previous run in train.out");
+  add_run_folder_options(train, run_flags);
 }
 
 void add_predictors_command(CLI::App& app, Registry& registry) {
