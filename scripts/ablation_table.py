@@ -78,7 +78,7 @@ def main(argv):
         s_own, s_other = ratios(run, "success")
         f_own, f_other = ratios(run, "failure")
         times = [seconds(run, m) for m in ("success", "failure")]
-        total = sum(t for t in times if t is not None) if all(t is not None for t in times) else None
+        total = None if None in times else sum(times)
         for test in ("one_sided", "two_sided"):
             acc = accuracy(run, test)
             if acc is None:
