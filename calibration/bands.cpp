@@ -282,6 +282,7 @@ void write_bands(const Bands& bands, const fs::path& file) {
                 {"success_model", bands.provenance.success_model},
                 {"failure_model", bands.provenance.failure_model}}},
               {"experiment", bands.experiment}};
+  if (bands.experiment_paths_relative) doc["experiment_paths"] = "relative_to_bands_file";
   std::uintmax_t total = 0;
   for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
     const std::string key = model_key(c);
@@ -342,6 +343,12 @@ Bands read_bands(const fs::path& file) {
   bands.provenance.success_model = r.get<std::string>(prov, "success_model", "provenance");
   bands.provenance.failure_model = r.get<std::string>(prov, "failure_model", "provenance");
   bands.experiment = doc.value("experiment", std::string());
+  if (doc.contains("experiment_paths")) {
+    if (r.get<std::string>(doc, "experiment_paths", "") != "relative_to_bands_file") {
+      throw DataError(file.string() + ": experiment_paths: must be 'relative_to_bands_file'");
+    }
+    bands.experiment_paths_relative = true;
+  }
   const json& models = r.at(doc, "models", "");
   for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
     const std::string key = model_key(c);

@@ -82,9 +82,13 @@ struct Provenance {
 struct Bands {
   std::vector<double> quantiles;  // configured levels; thresholds are stored for these
   Provenance provenance;
-  // The resolved experiment (YAML, absolute paths) that produced the bands: `wmfc monitor` and
-  // `wmfc serve` load the tokenizer and both models from it. Empty when not recorded.
+  // The resolved experiment (YAML) that produced the bands: `wmfc monitor` and `wmfc serve` load
+  // the tokenizer and both models from it. Empty when not recorded.
   std::string experiment;
+  // Its paths are relative to this file's folder (Config::resolved_yaml_relative_to), so a run
+  // folder can be moved or copied to the robot; false in files that recorded them relative to
+  // the working directory of `wmfc calibrate` (key `experiment_paths` absent).
+  bool experiment_paths_relative = false;
   ModelBands success;
   ModelBands failure;
   std::filesystem::path file;  // set by read_bands (names the file in errors)

@@ -40,9 +40,7 @@ void bench_models(const ModelsBenchArgs& args) {
   WorldModelOptions world_options =
       WorldModelOptions().latent_channels(tokenizer_options.native.latent_channels());
   if (!args.config_path.empty()) {
-    Config config = Config::load(args.config_path);
-    for (const auto& assignment : args.overrides)
-      config.set(assignment);
+    const Config config = Config::load(args.config_path, args.overrides);
     const Section root = config.root();
     tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
     world_options = world_model_options_from(root.child("world_model"),

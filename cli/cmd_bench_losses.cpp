@@ -28,9 +28,7 @@ void bench_losses(const FrameBenchArgs& args) {
   LossOptions loss_options;
   TokenizerOptions tokenizer_options;
   if (!args.config_path.empty()) {
-    Config config = Config::load(args.config_path);
-    for (const auto& assignment : args.overrides)
-      config.set(assignment);
+    const Config config = Config::load(args.config_path, args.overrides);
     const Section root = config.root();
     loss_options = loss_options_from(root.child("loss"));
     tokenizer_options = tokenizer_options_from(root.child("tokenizer"));

@@ -128,7 +128,9 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
         Bands bands;
         bands.quantiles = c.quantiles;
         bands.provenance = models.provenance;
-        bands.experiment = e.config.resolved_yaml();
+        bands.experiment = e.config.resolved_yaml_relative_to(
+            std::filesystem::absolute(e.calibration.bands).lexically_normal().parent_path());
+        bands.experiment_paths_relative = true;
         for (VideoClass model : {VideoClass::kSuccess, VideoClass::kFailure}) {
           const auto stats_videos = required(manifest, c.stats_split, model, "fit statistics on");
           const auto calib_videos = required(manifest, Split::kCalib, model, "calibrate on");

@@ -20,9 +20,7 @@ void add_encode_command(CLI::App& app, Registry& registry) {
   static std::vector<std::string> overrides;
   CLI::App* encode =
       registry.add(app, "encode", "encode every video of the manifest into the latent cache", [] {
-        Config config = Config::load(config_path);
-        for (const auto& assignment : overrides)
-          config.set(assignment);
+        const Config config = Config::load(config_path, overrides);
         const Section root = config.root();
         const DataOptions data = data_options_from(root.child("data"));
         const CacheOptions cache_options = cache_options_from(root.child("cache"));

@@ -55,9 +55,7 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
     throw UsageError("synth: no --config given and " + a.config +
                      " is not here; run from the wmfc source folder or pass --config");
   }
-  Config config = Config::load(a.config);
-  for (const auto& s : a.set)
-    config.set(s);
+  Config config = Config::load(a.config, a.set);
   synth::SynthOptions options = synth::synth_options_from(config.root());
   config.root().reject_unknown();
   if (a.seed >= 0) options.seed = static_cast<std::uint64_t>(a.seed);
@@ -161,9 +159,7 @@ struct ReadabilityArgs {
 };
 
 void run_readability(const ReadabilityArgs& a) {
-  Config config = Config::load(a.config);
-  for (const auto& s : a.set)
-    config.set(s);
+  Config config = Config::load(a.config, a.set);
   const synth::SynthOptions options = synth::synth_options_from(config.root());
   config.root().reject_unknown();
   const synth::ReadabilityOptions& ro = options.render.readability;

@@ -125,8 +125,12 @@ Experiment experiment_of(const Bands& bands) {
     throw DataError(bands.file.string() +
                     ": records no experiment; run `wmfc calibrate` again with this wmfc");
   }
+  const fs::path base = bands.experiment_paths_relative
+                            ? fs::absolute(bands.file).lexically_normal().parent_path()
+                            : fs::path();
   return experiment_from(
-      Config::parse(bands.experiment, bands.file.string() + " (recorded experiment)"), bands.file);
+      Config::parse(bands.experiment, bands.file.string() + " (recorded experiment)", base),
+      bands.file);
 }
 
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,

@@ -35,10 +35,7 @@ void read_calibration(const Section& s, CalibrationRun& run) {
 }  // namespace
 
 Experiment load_experiment(const fs::path& file, const std::vector<std::string>& overrides) {
-  Config config = Config::load(file);
-  for (const auto& assignment : overrides)
-    config.set(assignment);
-  return experiment_from(std::move(config), file);
+  return experiment_from(Config::load(file, overrides), file);
 }
 
 Experiment experiment_from(Config config, const fs::path& file) {

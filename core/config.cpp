@@ -18,6 +18,7 @@ struct Config::State {
   std::map<std::string, fs::path> origin_dir;  // key path → folder of that file
   std::map<std::string, int> origin_line;      // key path → line of the key in that file
   std::set<std::string> read;                  // key paths some reader asked for
+  std::map<std::string, fs::path> paths;       // key path → absolute value, for Section::path
   std::string top_file;
 };
 
@@ -149,17 +150,23 @@ Config Config::load(const fs::path& path) {
   config.state_ = std::make_shared<State>();
   config.state_->top_file = path.string();
   config.state_->root = load_file(*config.state_, path, 0);
-  config.base_dir_ = path.parent_path();
   return config;
 }
 
-Config Config::parse(const std::string& text, const std::string& origin) {
+Config Config::load(const fs::path& path, const std::vector<std::string>& overrides) {
+  Config config = load(path);
+  for (const auto& assignment : overrides)
+    config.set(assignment);
+  return config;
+}
+
+Config Config::parse(const std::string& text, const std::string& origin, const fs::path& base_dir) {
   Config config;
   config.state_ = std::make_shared<State>();
   config.state_->top_file = origin;
   config.state_->root = parse_yaml(text, origin);
-  record_origin(*config.state_, config.state_->root, "", origin, fs::current_path());
-  config.base_dir_ = fs::current_path();
+  record_origin(*config.state_, config.state_->root, "", origin,
+                base_dir.empty() ? fs::current_path() : base_dir);
   return config;
 }
 
@@ -240,6 +247,29 @@ std::vector<std::string> Config::differences(const std::string& yaml_a, const st
 std::string Config::resolved_yaml() const {
   YAML::Emitter out;
   out << state_->resolved;
+  return std::string(out.c_str()) + "\n";
+}
+
+std::string Config::resolved_yaml_relative_to(const fs::path& dir) const {
+  YAML::Node resolved = YAML::Clone(state_->resolved);
+  for (const auto& [key_path, absolute] : state_->paths) {
+    if (key_path.find('[') != std::string::npos) continue;  // paths inside lists: none so far
+    std::vector<std::string> parts;
+    std::stringstream split(key_path);
+    for (std::string part; std::getline(split, part, '.');)
+      parts.push_back(part);
+    YAML::Node node = resolved;
+    // reset() rebinds the handle; assigning a YAML::Node would overwrite the node it refers to.
+    for (std::size_t i = 0; i + 1 < parts.size() && node.IsMap(); ++i)
+      node.reset(node[parts[i]]);
+    if (!node.IsMap()) continue;
+    // Inside `dir`: relative, it travels with the folder. Elsewhere: absolute, it stays put.
+    const fs::path relative = absolute.lexically_relative(dir);
+    const bool inside = !relative.empty() && *relative.begin() != "..";
+    node[parts.back()] = inside ? relative.string() : absolute.string();
+  }
+  YAML::Emitter out;
+  out << resolved;
   return std::string(out.c_str()) + "\n";
 }
 
@@ -367,11 +397,11 @@ fs::path Section::path(const std::string& key, const std::string& fallback) cons
   const std::string raw = text(key, fallback);
   if (raw.empty()) return {};
   fs::path p(raw);
-  if (p.is_absolute()) return p;
-  if (given) {
+  if (!p.is_absolute() && given) {
     auto it = state_->origin_dir.find(full(key));
-    if (it != state_->origin_dir.end()) return (it->second / p).lexically_normal();
+    if (it != state_->origin_dir.end()) p = (it->second / p).lexically_normal();
   }
+  state_->paths[full(key)] = fs::absolute(p).lexically_normal();
   return p;
 }
 

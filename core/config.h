@@ -24,20 +24,27 @@ class Config {
   // Loads `path`, following `base: other.yaml` (relative to the including file) recursively.
   // Keys of the including file override those of its base; maps merge key by key.
   static Config load(const std::filesystem::path& path);
-  // Parses YAML text; `origin` names it in error messages.
-  static Config parse(const std::string& text, const std::string& origin);
+  // The same, then `overrides` (--set key.path=value) applied in order.
+  static Config load(const std::filesystem::path& path, const std::vector<std::string>& overrides);
+  // Parses YAML text; `origin` names it in error messages. Relative paths in it resolve against
+  // `base_dir` (the working directory when empty).
+  static Config parse(const std::string& text, const std::string& origin,
+                      const std::filesystem::path& base_dir = {});
 
   // Applies `key.path=value` (value parsed as YAML scalar or flow sequence/map).
   void set(const std::string& assignment);
 
   // Emits the resolved document: every key that was read, with the value used (defaults included).
   std::string resolved_yaml() const;
+  // The same, with every value read by Section::path (as resolved against the file that set it)
+  // written relative to `dir`, an absolute folder, when it lies inside it, and absolute otherwise.
+  // Config::parse(text, origin, dir) reads the same paths back, and after the folder is moved or
+  // copied the paths inside it follow it (bands.json records its experiment this way).
+  std::string resolved_yaml_relative_to(const std::filesystem::path& dir) const;
   // Keys whose values differ between two resolved documents ("train.lr: 0.001 → 0.002"),
   // ignoring the key paths in `ignore`. Used to check that --resume continues the same run.
   static std::vector<std::string> differences(const std::string& yaml_a, const std::string& yaml_b,
                                               const std::vector<std::string>& ignore = {});
-  // Directory of the top-level file; relative paths in the config resolve against it.
-  const std::filesystem::path& base_dir() const { return base_dir_; }
 
   class Section root() const;
 
@@ -46,7 +53,6 @@ class Config {
  private:
   friend class Section;
   std::shared_ptr<State> state_;
-  std::filesystem::path base_dir_;
 };
 
 // A view onto one map of the configuration at a key path ("train.optimizer").

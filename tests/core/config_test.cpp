@@ -173,6 +173,38 @@ TEST(Config, PathsResolveAgainstTheFileThatSetThem) {
   EXPECT_EQ(c.root().child("data").path("out", "runs/x"), fs::path("runs/x"));
 }
 
+TEST(Config, ResolvedYamlRelativeToAFolderTravelsWithIt) {
+  TempDir dir;
+  dir.write("experiments/common.yaml",
+            "data:\n  manifest: ../data/manifest.yaml\ntokenizer:\n  checkpoint: /opt/tok.pt\n"
+            "eval:\n  name: x\n");
+  Config c = Config::load(dir.path / "experiments/common.yaml");
+  // A --set path is relative to the working directory.
+  c.set("cache.dir=" + (dir.path / "runs/cache").string());
+  const wmfc::Section root = c.root();
+  root.child("data").path("manifest", "");
+  root.child("tokenizer").path("checkpoint", "");
+  root.child("cache").path("dir", "");
+  root.child("eval").text("name", "");
+  const fs::path runs = dir.path / "runs";
+  const std::string before = c.resolved_yaml();
+  const std::string yaml = c.resolved_yaml_relative_to(runs);
+  EXPECT_EQ(c.resolved_yaml(), before);  // a copy is rewritten, not the config
+  EXPECT_NE(yaml.find("dir: cache"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("manifest: " + (dir.path / "data/manifest.yaml").string()), std::string::npos)
+      << yaml;
+  EXPECT_NE(yaml.find("checkpoint: /opt/tok.pt"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("name: x"), std::string::npos) << yaml;
+
+  // Read back against the folder, wherever it now is: the paths inside it follow it, the others
+  // stay where they were.
+  const fs::path moved = dir.path / "elsewhere/copy";
+  Config back = Config::parse(yaml, "recorded", moved);
+  EXPECT_EQ(back.root().child("cache").path("dir", ""), moved / "cache");
+  EXPECT_EQ(back.root().child("data").path("manifest", ""), dir.path / "data/manifest.yaml");
+  EXPECT_EQ(back.root().child("tokenizer").path("checkpoint", ""), fs::path("/opt/tok.pt"));
+}
+
 TEST(Config, ListOfMapsIsReadAndChecked) {
   Config c = Config::parse(
       "scenarios:\n  - {name: glare, weight: 1}\n  - {name: blur, wieght: 2}\n", "s.yaml");
