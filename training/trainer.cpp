@@ -300,37 +300,58 @@ void read_weights(torch::serialize::InputArchive& archive, const fs::path& path,
   }
 }
 
+// Runs `read` on checkpoint `path`: LibTorch's archive reader (c10::Error) and the JSON of the
+// trainer state (nlohmann::json exceptions) are outside parsers of the file's bytes, and what they
+// throw becomes a DataError naming the file.
+template <typename Read>
+auto reading_checkpoint(const fs::path& path, Read&& read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const c10::Error& e) {
+    throw DataError(path.string() + ": cannot read checkpoint: " + e.what_without_backtrace());
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(path.string() + ": checkpoint state is damaged: " + e.what());
+  }
+}
+
 }  // namespace
 
 std::string load_model_weights(const fs::path& path, torch::nn::Module& module,
                                const std::string& architecture) {
-  auto archive = open_checkpoint(path, architecture);
-  read_weights(archive, path, module);
-  return read_string(archive, "resolved_config", path);
+  return reading_checkpoint(path, [&] {
+    auto archive = open_checkpoint(path, architecture);
+    read_weights(archive, path, module);
+    return read_string(archive, "resolved_config", path);
+  });
 }
 
 void Trainer::load_checkpoint(const fs::path& path) {
-  auto archive = open_checkpoint(path, options_.architecture());
-  read_weights(archive, path, task_->module());
-  torch::serialize::InputArchive optimizer;
-  archive.read("optimizer", optimizer);
-  optimizer_->load(optimizer);
+  reading_checkpoint(path, [&] {
+    auto archive = open_checkpoint(path, options_.architecture());
+    read_weights(archive, path, task_->module());
+    torch::serialize::InputArchive optimizer;
+    archive.read("optimizer", optimizer);
+    optimizer_->load(optimizer);
 
-  const auto state = nlohmann::json::parse(read_string(archive, "trainer_state", path));
-  epoch_ = state.at("epoch");
-  step_in_epoch_ = state.at("step_in_epoch");
-  global_step_ = state.at("global_step");
-  stop_requested_ = state.at("stop_requested");
-  stop_reason_ = state.at("stop_reason");
-  sums_ = state.at("sums").get<std::map<std::string, double>>();
-  samples_ = state.at("samples");
-  grad_norm_sum_ = state.at("grad_norm_sum");
-  elapsed_s_ = state.at("elapsed_s");
-  for (auto& c : callbacks_) {
-    if (state.contains("callbacks") && state["callbacks"].contains(c->name())) {
-      c->load_state(state["callbacks"][c->name()]);
+    const auto state = nlohmann::json::parse(read_string(archive, "trainer_state", path));
+    epoch_ = state.at("epoch");
+    step_in_epoch_ = state.at("step_in_epoch");
+    global_step_ = state.at("global_step");
+    stop_requested_ = state.at("stop_requested");
+    stop_reason_ = state.at("stop_reason");
+    sums_ = state.at("sums").get<std::map<std::string, double>>();
+    samples_ = state.at("samples");
+    grad_norm_sum_ = state.at("grad_norm_sum");
+    elapsed_s_ = state.at("elapsed_s");
+    if (epoch_ < 0 || step_in_epoch_ < 0 || global_step_ < 0) {
+      throw DataError(path.string() + ": checkpoint state is damaged: negative epoch or step");
     }
-  }
+    for (auto& c : callbacks_) {
+      if (state.contains("callbacks") && state["callbacks"].contains(c->name())) {
+        c->load_state(state["callbacks"][c->name()]);
+      }
+    }
+  });
   spdlog::info("resumed from {} at epoch {} step {}{}", path.string(), epoch_, step_in_epoch_,
                stop_requested_ ? " (the run had already stopped: " + stop_reason_ + ")" : "");
 }

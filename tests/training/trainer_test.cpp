@@ -317,6 +317,54 @@ TEST(Trainer, RefusesCheckpointOfAnotherArchitectureOrNewerFormat) {
             junk.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
 }
 
+// A checkpoint of the right kind and architecture whose content is damaged: `format_version` a
+// list instead of one number, or the trainer state missing its keys.
+fs::path damaged_checkpoint(const TempDir& dir, const std::string& name, torch::Tensor version,
+                            const std::string& trainer_state) {
+  RegressionTask task;
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", version);
+  archive.write("kind", c10::IValue(std::string("wmfc-training-checkpoint")));
+  archive.write("architecture", c10::IValue(std::string("linear4")));
+  archive.write("resolved_config", c10::IValue(std::string("")));
+  torch::serialize::OutputArchive model;
+  for (const auto& p : task.module().named_parameters())
+    model.write(p.key(), p.value());
+  archive.write("model", model);
+  torch::optim::AdamW adamw(task.module().parameters());
+  torch::serialize::OutputArchive optimizer;
+  adamw.save(optimizer);
+  archive.write("optimizer", optimizer);
+  archive.write("trainer_state", c10::IValue(trainer_state));
+  const fs::path file = dir.path / name;
+  archive.save_to(file.string());
+  return file;
+}
+
+TEST(Trainer, DamagedCheckpointContentIsADataErrorNamingTheFile) {
+  TempDir dir;
+  const fs::path list_version = damaged_checkpoint(dir, "version.pt", torch::tensor({1, 1}), "{}");
+  const fs::path no_state = damaged_checkpoint(
+      dir, "state.pt", torch::tensor(static_cast<std::int64_t>(1)), "{\"epoch\": 1}");
+  const fs::path negative = damaged_checkpoint(
+      dir, "negative.pt", torch::tensor(static_cast<std::int64_t>(1)),
+      R"({"epoch": -5, "step_in_epoch": 0, "global_step": 0, "stop_requested": false,
+          "stop_reason": "", "sums": {}, "samples": 0, "grad_norm_sum": 0, "elapsed_s": 0})");
+  RegressionTask task;
+  torch::nn::Linear probe(4, 1);
+  const std::string version_error =
+      error_of([&] { wmfc::load_model_weights(list_version, *probe, "linear4"); });
+  EXPECT_EQ(version_error.rfind(list_version.string() + ": cannot read checkpoint: ", 0), 0u)
+      << version_error;
+  wmfc::Trainer trainer(options(2));
+  const std::string state_error = error_of([&] { trainer.fit(task, no_state); });
+  EXPECT_EQ(state_error.rfind(no_state.string() + ": checkpoint state is damaged: ", 0), 0u)
+      << state_error;
+  wmfc::Trainer again(options(2));
+  EXPECT_EQ(error_of([&] { again.fit(task, negative); }),
+            negative.string() + ": checkpoint state is damaged: negative epoch or step");
+}
+
 TEST(Trainer, EmptyTrainingSetIsDataError) {
   RegressionTask task(0, 4);
   wmfc::Trainer trainer(options(1));
