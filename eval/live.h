@@ -52,8 +52,6 @@ class LiveClassifier {
   // neither detector fired. DataError when fewer than two frames were kept.
   LiveUpdate finish() const;
 
-  // Source frames seen so far.
-  std::int64_t frames_seen() const { return frames_seen_; }
   const DecisionFunction& function() const { return function_; }
 
  private:

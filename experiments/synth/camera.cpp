@@ -30,9 +30,6 @@ void aim_at(const cv::Vec3d& from, const cv::Vec3d& target, double* pan, double*
   *pan = std::atan2(d[0], d[2]);
 }
 
-double focal_for_hfov(double hfov, int width) {
-  return 0.5 * width / std::tan(0.5 * hfov);
-}
 double hfov_for_focal(double focal, int width) {
   return 2.0 * std::atan(0.5 * width / focal);
 }

@@ -32,8 +32,7 @@ cv::Matx33d plane_to_frame(const CameraPose& pose, cv::Size frame);
 // Pan and tilt that put `target` on the optical axis when looking from `from`.
 void aim_at(const cv::Vec3d& from, const cv::Vec3d& target, double* pan, double* tilt);
 
-// Focal length (pixels) for a horizontal field of view (rad) and a frame width, and back.
-double focal_for_hfov(double hfov, int width);
+// The horizontal field of view (rad) of a focal length (pixels) and a frame width.
 double hfov_for_focal(double focal, int width);
 
 // Projects plane points; `in_front` (optional) is false for points behind the camera.

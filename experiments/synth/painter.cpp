@@ -206,8 +206,4 @@ cv::Scalar scale_colour(const cv::Scalar& c, double f) {
           std::min(255.0, std::max(0.0, c[2] * f)), c[3]};
 }
 
-cv::Scalar mix_colour(const cv::Scalar& a, const cv::Scalar& b, double t) {
-  return a * (1.0 - t) + b * t;
-}
-
 }  // namespace wmfc::synth

@@ -59,6 +59,5 @@ cv::Mat world_noise(const Painter& painter, double cell, std::uint64_t seed);
 
 // Scales a BGR colour (clamped to 0..255).
 cv::Scalar scale_colour(const cv::Scalar& c, double f);
-cv::Scalar mix_colour(const cv::Scalar& a, const cv::Scalar& b, double t);
 
 }  // namespace wmfc::synth

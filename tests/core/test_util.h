@@ -1,4 +1,4 @@
-// Small helpers shared by the core tests.
+// Small helpers shared by every test folder: a temporary folder and the message of an error.
 #pragma once
 
 #include <unistd.h>
@@ -16,13 +16,15 @@ namespace wmfc::test {
 // A fresh folder under the system temp dir, removed at the end of the test.
 struct TempDir {
   std::filesystem::path path;
-  TempDir() {
+  explicit TempDir(const std::string& prefix = "wmfc-test") {
     static std::atomic<int> counter{0};
     path = std::filesystem::temp_directory_path() /
-           ("wmfc-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+           (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
     std::filesystem::create_directories(path);
   }
   ~TempDir() { std::filesystem::remove_all(path); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
   std::filesystem::path write(const std::string& name, const std::string& text) const {
     const auto file = path / name;
     std::filesystem::create_directories(file.parent_path());

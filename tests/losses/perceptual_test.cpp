@@ -16,19 +16,9 @@
 
 namespace fs = std::filesystem;
 using namespace wmfc;
+using wmfc::test::TempDir;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int counter = 0;
-    path = fs::temp_directory_path() /
-           ("wmfc-perceptual-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // The real-photo fixture (64x48, MIT-0) and blurred copies of it, as [1,3,48,64] in [-1,1].
 cv::Mat photo() {

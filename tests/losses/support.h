@@ -1,5 +1,5 @@
 // Helpers of the loss tests: a finite-difference gradient check (LibTorch's C++ API has no
-// gradcheck) and the message of the wmfc error a call throws.
+// gradcheck), and error_of from the shared test helpers.
 #pragma once
 
 #include <torch/torch.h>
@@ -10,18 +10,11 @@
 #include <string>
 
 #include "core/errors.h"
+#include "tests/core/test_util.h"
 
 namespace wmfc::testing {
 
-// The what() of the wmfc::Error `f` throws, or "(no error)".
-inline std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using wmfc::test::error_of;
 
 // Compares autograd's gradient of a scalar function with central differences, in double.
 
