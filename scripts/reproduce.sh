@@ -24,13 +24,27 @@ for arg in "$@"; do
   esac
 done
 
+# Each stage's wall time, printed at the end ("where each minute goes").
+stage="" stage_start=$SECONDS stage_times=()
+end_stage() {
+  [[ -n $stage ]] && stage_times+=("$(printf '%5d s  %s' $((SECONDS - stage_start)) "$stage")")
+  stage_start=$SECONDS
+}
+say() {
+  end_stage
+  stage=$*
+  printf '\n== %s\n' "$*" >&2
+}
+
+say "packages"
 ./scripts/install_deps.sh
-./scripts/build.sh
-wmfc=./build/wmfc
+say "build"
+WMFC_TARGET=wmfc ./scripts/build.sh  # the binary only; test.sh builds the tests
+wmfc=./build/wmfc                                     # also an input of the freshness checks
+run=("$wmfc" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})  # WMFC_THREADS: on a shared machine, 1
 
 data=data/$scale
 runs=runs/$scale
-say() { printf '\n== %s\n' "$*" >&2; }
 
 # fresh OUTPUT INPUT...: whether OUTPUT exists and is newer than every INPUT.
 fresh() {
@@ -54,18 +68,18 @@ run_resolution() {
   if fresh "$out/tokenizer/tokenizer.pt" "$data/manifest.yaml" experiments/tokenizer.yaml experiments/common.yaml; then
     echo "up to date: $out/tokenizer/tokenizer.pt" >&2
   else
-    "$wmfc" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$out/tokenizer" --overwrite
+    "${run[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$out/tokenizer" --overwrite
   fi
 
   say "latent cache ($tag)"
-  "$wmfc" encode -c experiments/common.yaml "${sets[@]}"
+  "${run[@]}" encode -c experiments/common.yaml "${sets[@]}"
 
   for model in success failure; do
     say "world model: $model ($tag)"
     if fresh "$out/$model/best.pt" "$out/tokenizer/tokenizer.pt" "experiments/$model.yaml" experiments/common.yaml; then
       echo "up to date: $out/$model/best.pt" >&2
     else
-      "$wmfc" train -c "experiments/$model.yaml" "${sets[@]}" --set "train.out=$out/$model" --overwrite
+      "${run[@]}" train -c "experiments/$model.yaml" "${sets[@]}" --set "train.out=$out/$model" --overwrite
     fi
   done
 
@@ -79,14 +93,14 @@ run_resolution() {
        experiments/paper.yaml "$wmfc"; then
     echo "up to date: $out/bands.json" >&2
   else
-    "$wmfc" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
+    "${run[@]}" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
   fi
 
   say "eval ($tag)"
   if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc"; then
     echo "up to date: $out/eval/per_video.csv" >&2
   else
-    "$wmfc" eval -c experiments/paper.yaml "${eval_sets[@]}" --quantile 0.9 0.95 1.0 >&2
+    "${run[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" --quantile 0.9 0.95 1.0 >&2
   fi
 
   say "figures ($tag)"
@@ -100,9 +114,9 @@ say "simulator data ($scale) → $data"
 if fresh "$data/manifest.yaml" experiments/synth.yaml; then
   echo "up to date: $data/manifest.yaml" >&2
 else
-  "$wmfc" synth --config experiments/synth.yaml --scale "$scale" --out "$data"
+  "${run[@]}" synth --config experiments/synth.yaml --scale "$scale" --out "$data"
 fi
-"$wmfc" manifest check "$data/manifest.yaml"
+"${run[@]}" manifest check "$data/manifest.yaml"
 
 run_resolution 256 144
 if [[ $fullres -eq 1 ]]; then
@@ -134,3 +148,7 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
     printf '\nFigures: %s\n' "$(cd "$runs/$tag/eval" && ls -- *.png 2>/dev/null | tr '\n' ' ' || true)"
   fi
 done
+
+end_stage
+printf '\n== wall time by stage (%d s in all)\n' "$SECONDS" >&2
+printf '%s\n' "${stage_times[@]}" >&2
