@@ -9,6 +9,10 @@
 #   ./scripts/ablation.sh                 the variants of docs/results.md (`order` below)
 #   ./scripts/ablation.sh flat_res_k1 …   only these
 #
+# Variants ending in `_pool` train on more videos: the train, val and calib videos of the
+# selection set join the train split (scripts/pool_training_videos.py writes that manifest into
+# WMFC_POOLED, data/pooled); validation, calibration and the classified videos stay the same.
+#
 # Paths (environment): WMFC_DATA (data/paper), WMFC_SELECT (data/select), WMFC_RUNS
 # (runs/ablation), WMFC_ABLATION_SET (more overrides for every variant, e.g. a short smoke run:
 # "--set train.epochs=2"), WMFC_ABLATION_TESTS (the conformal tests to run, default
@@ -21,6 +25,7 @@ cd "$root"
 
 data=${WMFC_DATA:-data/paper}
 select=${WMFC_SELECT:-data/select}
+pooled=${WMFC_POOLED:-data/pooled}
 runs=${WMFC_RUNS:-runs/ablation}
 base=${WMFC_BASE:-runs/paper/256x144}
 select_seed=${WMFC_SELECT_SEED:-7}
@@ -39,6 +44,10 @@ declare -A variants=(
   [unet_dir_k2]="$unet $direct --set world_model.history=2 $latent"
   [unet_res_k2]="$unet $residual --set world_model.history=2 $latent"
 )
+# More training videos (about 5.6 times the pairs): a stated budget of 20 epochs.
+pool="--set data.manifest=$pooled/manifest.yaml --set train.epochs=20"
+variants[unet_dir_k2_pool]="${variants[unet_dir_k2]} $pool"
+variants[unet_res_k2_pool]="${variants[unet_res_k2]} $pool"
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
 
@@ -54,6 +63,10 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
 [[ -f $base/tokenizer/tokenizer.pt ]] ||
   "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$base/tokenizer"
 "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}"
+if [[ " ${order[*]}" == *_pool* ]]; then
+  [[ -f $pooled/manifest.yaml ]] || /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
+  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" --set "data.manifest=$pooled/manifest.yaml"
+fi
 # Only the selection set's test videos are classified: encode just those.
 { sed -n '1,/^videos:/p' "$select/manifest.yaml"; grep 'split: test' "$select/manifest.yaml"; } \
   >"$select/manifest_test.yaml"

@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""A manifest with more training videos, for the data-scale rows of scripts/ablation.sh.
+
+    scripts/pool_training_videos.py DATA SELECT OUT
+
+Writes OUT/manifest.yaml: every video of DATA/manifest.yaml as it is (its train, val, calib and
+test splits unchanged), plus the success and failure videos of the train, val and calib splits
+of SELECT/manifest.yaml (a data set of the same simulator with another seed), moved to the train
+split, their ids prefixed with "<SELECT folder name>_" so that they do not collide with DATA's in
+the latent cache. SELECT's test videos are left out: the ablation classifies them. Paths are
+rewritten relative to OUT.
+Reads the one-video-a-line flow maps that `wmfc synth` writes. Standard library only.
+"""
+import os
+import re
+import sys
+
+LINE = re.compile(r"^(\s*- \{)(.*)\}\s*$")
+
+
+def fields(body):
+    return [part.split(": ", 1) for part in re.split(r", (?=\w+: )", body)]
+
+
+def rewrite(line, manifest_dir, out_dir, id_prefix="", split=None):
+    match = LINE.match(line)
+    if not match:
+        return line
+    parts = []
+    for key, value in fields(match.group(2)):
+        if key == "id":
+            value = id_prefix + value
+        elif key == "path":
+            value = os.path.relpath(os.path.join(manifest_dir, value), out_dir)
+        elif key == "split" and split is not None:
+            value = split
+        parts.append(f"{key}: {value}")
+    return match.group(1) + ", ".join(parts) + "}\n"
+
+
+def value_of(line, key):
+    match = LINE.match(line)
+    return dict(fields(match.group(2))).get(key) if match else None
+
+
+def main(argv):
+    if len(argv) != 4:
+        sys.exit(__doc__)
+    data, select, out = (os.path.abspath(a) for a in argv[1:])
+    with open(os.path.join(data, "manifest.yaml")) as f:
+        data_lines = f.readlines()
+    with open(os.path.join(select, "manifest.yaml")) as f:
+        select_lines = f.readlines()
+    os.makedirs(out, exist_ok=True)
+    prefix = os.path.basename(select.rstrip("/")) + "_"
+    lines = [rewrite(line, data, out) for line in data_lines]
+    pooled = [rewrite(line, select, out, prefix, "train") for line in select_lines
+              if value_of(line, "split") in ("train", "val", "calib")
+              and value_of(line, "class") in ("success", "failure")]
+    if not pooled:
+        sys.exit(f"{select}/manifest.yaml: no train, val or calib videos")
+    target = os.path.join(out, "manifest.yaml")
+    with open(target + ".tmp", "w") as f:
+        f.writelines(lines + pooled)
+    os.replace(target + ".tmp", target)
+    count = {c: sum(f"class: {c}," in line for line in pooled) for c in ("success", "failure")}
+    print(f"{target}: {len(pooled)} more training videos "
+          f"({count['success']} success, {count['failure']} failure)", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
