@@ -2,6 +2,9 @@
 # Installs every Debian package wmfc needs (DESIGN §3) that is not installed yet.
 #   scripts/install_deps.sh          the build, the tests and the scripts
 #   scripts/install_deps.sh --fuzz   also clang-14 and libclang-rt-14-dev (scripts/fuzz.sh)
+#   scripts/install_deps.sh --bench  also python3-torch (PyTorch 1.13 for /usr/bin/python3): the
+#                                    reference side of scripts/bench_reference.py, never needed
+#                                    to build, test or run wmfc
 # When all are present it never touches apt, so a second run takes a moment.
 set -euo pipefail
 
@@ -15,11 +18,18 @@ packages=(
   python3-matplotlib python3-numpy python3-skimage python3-sklearn
 )
 
-# `--fuzz`: also what scripts/fuzz.sh needs: clang and its
-# libFuzzer and sanitizer runtimes.
-if [[ ${1:-} == --fuzz ]]; then
-  packages+=(clang-14 libclang-rt-14-dev)
-fi
+# `--fuzz`: also what scripts/fuzz.sh needs: clang and its libFuzzer and sanitizer runtimes.
+for option in "$@"; do
+  case "$option" in
+    --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
+    # `--bench`: the PyTorch (Python) side of scripts/bench_reference.py.
+    --bench) packages+=(python3-torch) ;;
+    *)
+      echo "install_deps: unknown option '$option' (expected --fuzz and/or --bench)" >&2
+      exit 2
+      ;;
+  esac
+done
 
 missing=()
 for pkg in "${packages[@]}"; do
