@@ -256,22 +256,20 @@ class CompositeLoss:
 
     def pixel_terms(self, pred, targets, regions):
         """SSIM and MSE of pred against each target over each region ([top, left, h, w]) on
-        images mapped [-1,1] → [0,1]: two lists (per target) of [B,R]."""
+        images mapped [-1,1] → [0,1]: two lists (per target) of [B,R]. Each moment is filtered on
+        its own: filtering them concatenated and slicing the result is 3-5x slower here, since
+        autograd's slice backward fills and adds a full-size tensor per slice."""
         x = pred * 0.5 + 0.5
-        ys = [t * 0.5 + 0.5 for t in targets]
-        c = x.size(1)
-        sources = [x, x * x]
-        for y in ys:
-            sources += [y, y * y, x * y]
-        m = self.filter(torch.cat(sources, 1))
-        mu_x, e_xx = m[:, :c], m[:, c:2 * c]
-        var_x = e_xx - mu_x * mu_x
+        mu_x = self.filter(x)
+        var_x = self.filter(x * x) - mu_x * mu_x
         ssim, mse = [], []
-        for i, y in enumerate(ys):
-            o = (2 + 3 * i) * c
-            mu_y, e_yy, e_xy = m[:, o:o + c], m[:, o + c:o + 2 * c], m[:, o + 2 * c:o + 3 * c]
-            s = ((2 * mu_x * mu_y + self.c1) * (2 * (e_xy - mu_x * mu_y) + self.c2)) / (
-                (mu_x * mu_x + mu_y * mu_y + self.c1) * (var_x + (e_yy - mu_y * mu_y) + self.c2))
+        for target in targets:
+            y = target * 0.5 + 0.5
+            mu_y = self.filter(y)
+            var_y = self.filter(y * y) - mu_y * mu_y
+            cov = self.filter(x * y) - mu_x * mu_y
+            s = ((2 * mu_x * mu_y + self.c1) * (2 * cov + self.c2)) / (
+                (mu_x * mu_x + mu_y * mu_y + self.c1) * (var_x + var_y + self.c2))
             sq = (x - y).square()
             ssim_r, mse_r = [], []
             for top, left, h, w in regions:
@@ -662,25 +660,35 @@ def compare(args):
             sides["py"].append(py[key])
 
     rate_and_memory = [("pairs_per_s", ", pairs/s"), ("peak_mib", ", peak MiB")]
+
+    def train_figures(threads):
+        c = cxx_train(binary, threads, args.train_repeats)
+        p = python_side("train", threads, ["--repeats", str(args.train_repeats)])
+        add(threads, "training step", c, p, rate_and_memory)
+        add(threads, "  ", c["parts_ms"], p["parts_ms"],
+            [(name, f"{name}, ms") for name in c["parts_ms"]])
+
+    def tokenizer_figures(threads):
+        c = cxx_models(binary, threads, args.tokenizer_repeats)
+        p = python_side("tokenizer", threads, ["--repeats", str(args.tokenizer_repeats)])
+        checks.append((c["tokenizer_mparams"], round(params["tokenizer"] / 1e6, 2),
+                       c["world_model_mparams"], round(params["world_model_common"] / 1e6, 2)))
+        add(threads, "tokenizer", c, p,
+            [("encode_frames_per_s", " encode, frames/s"),
+             ("decode_frames_per_s", " decode, frames/s"), ("peak_mib", ", peak MiB")])
+
     for run in range(args.runs):
         for threads in args.threads:
             log(f"run {run + 1}/{args.runs}, {threads} thread(s)")
-            c = cxx_train(binary, threads, args.train_repeats)
-            p = python_side("train", threads, ["--repeats", str(args.train_repeats)])
-            add(threads, "training step", c, p, rate_and_memory)
-            add(threads, "  ", c["parts_ms"], p["parts_ms"],
-                [(name, f"{name}, ms") for name in c["parts_ms"]])
-            c = cxx_models(binary, threads, args.tokenizer_repeats)
-            p = python_side("tokenizer", threads, ["--repeats", str(args.tokenizer_repeats)])
-            checks.append((c["tokenizer_mparams"], round(params["tokenizer"] / 1e6, 2),
-                           c["world_model_mparams"], round(params["world_model_common"] / 1e6, 2)))
-            add(threads, "tokenizer", c, p,
-                [("encode_frames_per_s", " encode, frames/s"),
-                 ("decode_frames_per_s", " decode, frames/s"), ("peak_mib", ", peak MiB")])
-            c = cxx_monitor(binary, threads, args.frames)
-            p = python_side("monitor", threads, ["--frames", str(args.frames)])
-            add(threads, "monitor scoring", c, p, rate_and_memory)
-            if args.score:
+            if "train" in args.figures:
+                train_figures(threads)
+            if "tokenizer" in args.figures:
+                tokenizer_figures(threads)
+            if "monitor" in args.figures:
+                c = cxx_monitor(binary, threads, args.frames)
+                p = python_side("monitor", threads, ["--frames", str(args.frames)])
+                add(threads, "monitor scoring", c, p, rate_and_memory)
+            if "score" in args.figures:
                 p = python_side("score", threads, ["--frames", str(args.frames)])
                 add(threads, "score_video (9 metrics)", None, p, rate_and_memory)
 
@@ -688,9 +696,10 @@ def compare(args):
         if (cxx_tok, cxx_wm) != (py_tok, py_wm):
             sys.exit(f"bench_reference: parameter counts differ: C++ tokenizer {cxx_tok} M, "
                      f"world model {cxx_wm} M; Python {py_tok} M, {py_wm} M")
-    print(f"Parameters: tokenizer {params['tokenizer']} ({checks[0][0]} M in wmfc bench models), "
-          f"world model {params['world_model_common']} ({checks[0][2]} M), monitor world model "
-          f"{params['world_model_monitor']}.")
+    if checks:
+        print(f"Parameters: tokenizer {params['tokenizer']} ({checks[0][0]} M in wmfc bench "
+              f"models), world model {params['world_model_common']} ({checks[0][2]} M), monitor "
+              f"world model {params['world_model_monitor']}.")
     print(f"Medians of {args.runs} interleaved runs; ratio = C++ / Python for rates "
           "(higher: C++ faster), Python / C++ for ms and MiB (higher: C++ smaller).\n")
     print("| threads | figure | C++ (wmfc) | Python (PyTorch) | ratio |")
@@ -730,8 +739,9 @@ def main():
     parser.add_argument("--train-repeats", type=int, default=3, help="--compare: train steps")
     parser.add_argument("--tokenizer-repeats", type=int, default=2,
                         help="--compare: tokenizer calls")
-    parser.add_argument("--score", action="store_true",
-                        help="--compare: also the Python score_video figure (no C++ bench)")
+    parser.add_argument("--figures", nargs="+", default=["train", "tokenizer", "monitor", "score"],
+                        choices=["train", "tokenizer", "monitor", "score"],
+                        help="--compare: the figures measured (score: Python only, no C++ bench)")
     args = parser.parse_args()
     try:
         args.width, args.height = (int(v) for v in args.resolution.split("x"))
