@@ -37,8 +37,10 @@ void serve(ServeArgs args) {
                           .dump()
                           .c_str());
   std::fflush(stdout);
-  spdlog::info("serving {} on http://{}:{} ({} workers, queue {}); SIGINT or SIGTERM stops",
-               args.detector.bands, args.server.host, port, args.server.workers, args.server.queue);
+  spdlog::info(
+      "serving {} on http://{}:{} ({} workers, queue {}); SIGINT or SIGTERM stops after the "
+      "requests in progress are answered, a second signal at once",
+      args.detector.bands, args.server.host, port, args.server.workers, args.server.queue);
 
   // stop() is only heard once listen() runs, so the watcher repeats it until listen() returns.
   std::atomic<bool> done{false};
@@ -74,8 +76,30 @@ void add_serve_command(CLI::App& app, Registry& registry) {
       ->check(CLI::NonNegativeNumber);
   command->add_option("--max-body-mb", args.max_body_mb, "largest request body (MiB); beyond: 413")
       ->check(CLI::PositiveNumber);
-  command->add_option("--max-frames", args.server.max_frames, "most frames per request")
+  command
+      ->add_option("--max-frames", args.server.max_frames, "most frames per request; beyond: 413")
       ->check(CLI::Range(2, 1 << 20));
+  const struct {
+    const char* name;
+    double* seconds;
+    const char* help;
+  } timeouts[] = {
+      {"--read-timeout", &args.server.read_timeout_s,
+       "longest silence (s) while a client sends a request"},
+      {"--write-timeout", &args.server.write_timeout_s,
+       "longest wait (s) for a client to take more of its answer"},
+      {"--request-timeout", &args.server.request_timeout_s,
+       "time (s) a client has to send a whole request, and again to take the whole answer, "
+       "however steadily it trickles; beyond: 408 and closed"},
+      {"--keep-alive-timeout", &args.server.keep_alive_timeout_s,
+       "an idle keep-alive connection is closed after this many seconds"},
+  };
+  for (const auto& t : timeouts)
+    command->add_option(t.name, *t.seconds, t.help)->check(CLI::Range(1e-3, 86400.0));
+  command
+      ->add_option("--keep-alive-max", args.server.keep_alive_max,
+                   "requests per connection before it is closed")
+      ->check(CLI::Range(1, 1 << 20));
   command
       ->add_option("--fps", args.server.fps,
                    "frame rate of posted frames when the request gives none (?fps=)")

@@ -7,10 +7,19 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
+#include <cmath>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <utility>
@@ -99,6 +108,8 @@ const char* reason(int status) {
       return "method not allowed";
     case 413:
       return "request body too large";
+    case 408:
+      return "request timeout";
     case 414:
       return "URI too long";
     case 415:
@@ -145,15 +156,209 @@ class MemoryStream final : public httplib::Stream {
   std::string out_;
 };
 
-// httplib::Server with its one-request entry point reachable for answer_raw.
+// A connection's socket, with deadlines on top of the idle timeouts (docs/runtime.md): cpp-httplib
+// times out each read and write alone, so a client that sends a byte every second would hold a
+// worker for as long as it likes. Here the whole request must arrive by one deadline and the
+// whole answer be taken by another.
+class DeadlineStream final : public httplib::Stream {
+ public:
+  DeadlineStream(int sock, const ServeOptions& options) : sock_(sock), options_(options) {}
+
+  // Called before each request of the connection: its deadline starts now.
+  void start_request() {
+    read_deadline_ = Clock::now() + seconds(options_.request_timeout_s);
+    write_started_ = false;
+    timed_out_ = false;
+    written_ = 0;
+  }
+  // Whether a read or write of this request gave up: silent too long, or past its deadline.
+  bool timed_out() const { return timed_out_; }
+  std::size_t written() const { return written_; }
+  // Bytes received and not read yet (a pipelined next request).
+  bool has_buffered() const { return buffered_ < buffer_.size(); }
+
+  bool is_readable() const override {
+    return buffered_ < buffer_.size() || wait(POLLIN, options_.read_timeout_s, read_deadline_);
+  }
+  bool is_writable() const override {
+    if (!write_started_) {
+      write_deadline_ = Clock::now() + seconds(options_.request_timeout_s);
+      write_started_ = true;
+    }
+    return wait(POLLOUT, options_.write_timeout_s, write_deadline_);
+  }
+  ssize_t read(char* ptr, std::size_t size) override {
+    if (buffered_ == buffer_.size()) {
+      if (!is_readable()) return -1;
+      buffer_.resize(kReadChunk);
+      ssize_t n;
+      do {
+        n = ::recv(sock_, buffer_.data(), buffer_.size(), 0);
+      } while (n < 0 && errno == EINTR);
+      buffer_.resize(static_cast<std::size_t>(std::max<ssize_t>(n, 0)));
+      buffered_ = 0;
+      if (n <= 0) return n;
+    }
+    const std::size_t n = std::min(size, buffer_.size() - buffered_);
+    std::copy_n(buffer_.data() + buffered_, n, ptr);
+    buffered_ += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* ptr, std::size_t size) override {
+    if (!is_writable()) return -1;
+    ssize_t n;
+    do {
+      n = ::send(sock_, ptr, size, MSG_NOSIGNAL);
+    } while (n < 0 && errno == EINTR);
+    if (n > 0) written_ += static_cast<std::size_t>(n);
+    return n;
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    address(::getpeername, ip, port);
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    address(::getsockname, ip, port);
+  }
+  socket_t socket() const override { return sock_; }
+
+ private:
+  static constexpr std::size_t kReadChunk = 4096;
+
+  static Clock::duration seconds(double s) {
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+  }
+  // Waits until the socket is ready for `events`, at most `idle_s` and not past `deadline`.
+  bool wait(short events, double idle_s, Clock::time_point deadline) const {
+    for (;;) {
+      const auto now = Clock::now();
+      if (now >= deadline) {
+        timed_out_ = true;
+        return false;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now);
+      const int timeout_ms =
+          static_cast<int>(std::min<std::int64_t>(left.count() + 1, std::llround(idle_s * 1000)));
+      pollfd p{sock_, events, 0};
+      const int ready = ::poll(&p, 1, timeout_ms);
+      if (ready < 0 && errno == EINTR) continue;
+      if (ready > 0) return true;
+      if (ready == 0) timed_out_ = true;
+      return false;
+    }
+  }
+  template <class GetName>
+  void address(GetName get_name, std::string& ip, int& port) const {
+    sockaddr_storage a{};
+    socklen_t len = sizeof(a);
+    ip.clear();
+    port = 0;
+    if (get_name(sock_, reinterpret_cast<sockaddr*>(&a), &len) != 0) return;
+    char text[INET6_ADDRSTRLEN] = {};
+    if (a.ss_family == AF_INET) {
+      const auto* v4 = reinterpret_cast<const sockaddr_in*>(&a);
+      ::inet_ntop(AF_INET, &v4->sin_addr, text, sizeof(text));
+      port = ntohs(v4->sin_port);
+    } else if (a.ss_family == AF_INET6) {
+      const auto* v6 = reinterpret_cast<const sockaddr_in6*>(&a);
+      ::inet_ntop(AF_INET6, &v6->sin6_addr, text, sizeof(text));
+      port = ntohs(v6->sin6_port);
+    }
+    ip = text;
+  }
+
+  int sock_;
+  const ServeOptions& options_;
+  Clock::time_point read_deadline_ = Clock::time_point::max();
+  mutable Clock::time_point write_deadline_;
+  mutable bool write_started_ = false;
+  mutable bool timed_out_ = false;
+  std::size_t written_ = 0;
+  std::vector<char> buffer_;
+  std::size_t buffered_ = 0;
+};
+
+// The connection the calling worker thread serves (nullptr in answer_raw): the error handler asks
+// it whether a request failed because the client was too slow.
+thread_local const DeadlineStream* current_stream = nullptr;
+
+// httplib::Server whose connections are DeadlineStreams, with its one-request entry point
+// reachable for answer_raw.
 class Server : public httplib::Server {
  public:
+  // `options` must outlive the server; `on_timeout` is called for each 408 written here.
+  Server(const ServeOptions& options, std::function<void()> on_timeout)
+      : options_(options), on_timeout_(std::move(on_timeout)) {}
+
   std::string answer(const std::string& request) {
     MemoryStream stream(request);
     bool closed = false;
     process_request(stream, true, closed, nullptr);
     return stream.written();
   }
+
+ private:
+  // The keep-alive loop of cpp-httplib's own, over a DeadlineStream. The first request of a
+  // connection is served even after stop() (it was accepted before: draining); later ones only
+  // while the server runs.
+  bool process_and_close_socket(socket_t sock) override {
+    DeadlineStream stream(sock, options_);
+    current_stream = &stream;
+    const int keep_alive_ms = static_cast<int>(std::llround(options_.keep_alive_timeout_s * 1000));
+    for (int served = 0; served < options_.keep_alive_max; ++served) {
+      if (served > 0 && svr_sock_ == INVALID_SOCKET) break;
+      if (!stream.has_buffered()) {
+        pollfd p{sock, POLLIN, 0};
+        int ready;
+        do {
+          ready = ::poll(&p, 1, keep_alive_ms);
+        } while (ready < 0 && errno == EINTR);
+        if (ready <= 0) break;  // idle: closed without an answer, as cpp-httplib does
+      }
+      stream.start_request();
+      const bool last = served + 1 == options_.keep_alive_max || svr_sock_ == INVALID_SOCKET;
+      bool closed = false;
+      const bool ok = process_request(stream, last, closed, nullptr);
+      // cpp-httplib does not answer a request line that did not arrive in time.
+      if (!ok && stream.timed_out() && stream.written() == 0) {
+        write_timeout_answer(stream);
+        break;
+      }
+      // A client too slow for one request is not waited for a second time.
+      if (!ok || closed || stream.timed_out()) break;
+    }
+    current_stream = nullptr;
+    ::shutdown(sock, SHUT_RDWR);
+    ::close(sock);
+    return true;
+  }
+
+  void write_timeout_answer(DeadlineStream& stream) {
+    const std::string body =
+        nlohmann::json({{"error", timeout_message(options_)}, {"status", 408}}).dump() + "\n";
+    const std::string answer = fmt::format(
+        "HTTP/1.1 408 Request Timeout\r\nConnection: close\r\nContent-Type: "
+        "application/json\r\nContent-Length: {}\r\n\r\n{}",
+        body.size(), body);
+    stream.start_request();  // a fresh write deadline
+    for (std::size_t sent = 0; sent < answer.size();) {
+      const ssize_t n = stream.write(answer.data() + sent, answer.size() - sent);
+      if (n <= 0) break;
+      sent += static_cast<std::size_t>(n);
+    }
+    on_timeout_();
+  }
+
+ public:
+  static std::string timeout_message(const ServeOptions& o) {
+    return fmt::format(
+        "request not received in time (at most {} s of silence, --read-timeout, and {} s in "
+        "all, --request-timeout)",
+        o.read_timeout_s, o.request_timeout_s);
+  }
+
+ private:
+  const ServeOptions& options_;
+  std::function<void()> on_timeout_;
 };
 
 }  // namespace
@@ -168,7 +373,14 @@ struct LiveServer::Impl {
   Clock::time_point started = Clock::now();
 
   Impl(const LiveDetector& d, ServeOptions o)
-      : detector(d), options(std::move(o)), admission(options.workers, options.queue) {}
+      : detector(d),
+        options(std::move(o)),
+        server(options,
+               [this] {
+                 std::lock_guard<std::mutex> lock(mutex);
+                 ++counters.responses[{"other", 408}];
+               }),
+        admission(options.workers, options.queue) {}
 
   // The posted frames, decoded, in request order (see docs/runtime.md), and the frame rate.
   std::vector<cv::Mat> decode_frames(const httplib::Request& req, double& fps) const {
@@ -321,7 +533,8 @@ struct LiveServer::Impl {
     const int threads = options.workers + options.queue + 4;  // + room for /healthz, /metrics
     server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
     server.set_payload_max_length(options.max_body_bytes);
-    server.set_keep_alive_timeout(2);
+    server.set_keep_alive_timeout(static_cast<time_t>(std::ceil(options.keep_alive_timeout_s)));
+    server.set_keep_alive_max_count(static_cast<std::size_t>(options.keep_alive_max));
     server.Post("/classify", [this](const httplib::Request& req, httplib::Response& res) {
       handle_classify(req, res);
     });
@@ -342,6 +555,13 @@ struct LiveServer::Impl {
     server.set_error_handler(httplib::Server::HandlerWithResponse(
         [this](const httplib::Request& req, httplib::Response& res) {
           if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+          // cpp-httplib answers 400 to a request it could not read to the end.
+          if (current_stream != nullptr && current_stream->timed_out()) {
+            set_error(
+                res, 408,
+                fmt::format("{} {}: {}", req.method, req.path, Server::timeout_message(options)));
+            return httplib::Server::HandlerResponse::Handled;
+          }
           std::string message = fmt::format("{} {}: {}", req.method, req.path, reason(res.status));
           if (res.status == 413) {
             message +=
@@ -375,6 +595,17 @@ LiveServer::LiveServer(const LiveDetector& detector, ServeOptions options)
   if (o.queue < 0) throw UsageError("--queue: must be >= 0, got " + std::to_string(o.queue));
   if (o.max_frames < 2) {
     throw UsageError("--max-frames: must be >= 2, got " + std::to_string(o.max_frames));
+  }
+  for (const auto& [name, value] : {std::pair{"--read-timeout", o.read_timeout_s},
+                                    std::pair{"--write-timeout", o.write_timeout_s},
+                                    std::pair{"--request-timeout", o.request_timeout_s},
+                                    std::pair{"--keep-alive-timeout", o.keep_alive_timeout_s}}) {
+    if (!(value > 0) || value > 86400) {
+      throw UsageError(fmt::format("{}: must be in (0, 86400] seconds, got {}", name, value));
+    }
+  }
+  if (o.keep_alive_max < 1) {
+    throw UsageError("--keep-alive-max: must be >= 1, got " + std::to_string(o.keep_alive_max));
   }
   impl_->routes();
 }

@@ -19,6 +19,18 @@ struct ServeOptions {
   std::size_t max_body_bytes = std::size_t{64} << 20;  // larger request bodies: 413
   int max_frames = 1000;                               // frames per request; more: 413
   double fps = 10;  // frame rate of the posted frames unless the request gives one
+  // Slow clients. A connection may stay silent at most read_timeout_s at a time while it sends
+  // a request and write_timeout_s while it takes the answer; and whatever its pace (a byte a
+  // second passes both), the whole request must arrive within request_timeout_s of the first
+  // byte awaited, and the whole answer be taken within request_timeout_s: else it is answered
+  // 408 (when the answer can still be written) and closed. Seconds, > 0.
+  double read_timeout_s = 5;
+  double write_timeout_s = 5;
+  double request_timeout_s = 30;
+  // Keep-alive: an idle connection is closed after keep_alive_timeout_s, and after
+  // keep_alive_max requests.
+  double keep_alive_timeout_s = 2;
+  int keep_alive_max = 5;
 };
 
 class LiveServer {
@@ -32,7 +44,9 @@ class LiveServer {
   // Binds host:port and returns the port (the free one chosen when port is 0). UsageError naming
   // the address when it cannot bind.
   int bind();
-  // Serves until stop() (from another thread or a signal watcher). Requests in progress finish.
+  // Serves until stop() (from another thread or a signal watcher). After stop() no connection is
+  // accepted; the request in progress on each connection already accepted (or its first, when it
+  // waited for a thread) is answered and the connection closed before listen() returns.
   void listen();
   void stop();
 

@@ -3,8 +3,14 @@
 // concurrent requests, the 503 bound, /healthz, /metrics, and a clean stop on SIGINT.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <memory>
 #include <thread>
 
@@ -44,10 +50,10 @@ struct Server {
     EXPECT_TRUE(up) << read_file(child.err);
     if (up) port = json_lines(read_file(child.out)).front().at("port");
   }
-  // Sends SIGINT; the exit code.
-  int stop() {
+  // Sends `signal`; the exit code.
+  int stop(int signal = SIGINT) {
     if (child.pid < 0) return -1;
-    ::kill(child.pid, SIGINT);
+    ::kill(child.pid, signal);
     const int code = wmfc::test::wait_exit(child, 20);
     child.pid = -1;
     return code;
@@ -69,6 +75,74 @@ struct Server {
     return r;
   }
 };
+
+// A client on a bare socket, for requests curl will not send: slowly, in pieces.
+struct RawClient {
+  int fd = -1;
+  explicit RawClient(int port) {
+    fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  ~RawClient() {
+    if (fd >= 0) ::close(fd);
+  }
+  bool send(const std::string& bytes) const {
+    return ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL) ==
+           static_cast<ssize_t>(bytes.size());
+  }
+  // Everything the server sends until it closes the connection or `seconds` pass.
+  std::string receive(double seconds) const {
+    std::string in;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    char buffer[4096];
+    while (std::chrono::steady_clock::now() < end) {
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, 50) <= 0) continue;
+      const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+      if (n <= 0) break;
+      in.append(buffer, static_cast<std::size_t>(n));
+    }
+    return in;
+  }
+};
+
+// The status code and body of a raw HTTP response.
+Reply parse_response(const std::string& raw) {
+  Reply r;
+  if (raw.rfind("HTTP/1.1 ", 0) != 0) return r;
+  r.status = std::atoi(raw.c_str() + 9);
+  const auto cut = raw.find("\r\n\r\n");
+  if (cut != std::string::npos) r.body = raw.substr(cut + 4);
+  while (!r.body.empty() && r.body.back() == '\n')
+    r.body.pop_back();
+  return r;
+}
+
+constexpr const char* kBoundary = "wmfcBoundary7MA4YWxk";
+
+// A multipart/form-data body with one `frame` part per file.
+std::string multipart_body(const std::vector<fs::path>& files) {
+  std::string body;
+  for (const fs::path& file : files) {
+    body += std::string("--") + kBoundary + "\r\nContent-Disposition: form-data; name=\"frame\"; " +
+            "filename=\"" + file.filename().string() + "\"\r\nContent-Type: image/png\r\n\r\n" +
+            read_file(file) + "\r\n";
+  }
+  return body + "--" + kBoundary + "--\r\n";
+}
+
+std::string classify_request(const std::string& body) {
+  return std::string("POST /classify HTTP/1.1\r\nHost: x\r\n") +
+         "Content-Type: multipart/form-data; boundary=" + kBoundary + "\r\n" +
+         "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+}
 
 class Serve : public ::testing::Test {
  protected:
@@ -219,7 +293,11 @@ TEST_F(Serve, RequestsBeyondTheQueueAreTurnedAway) {
     if (r.status == 200) ++ok;
     if (r.status == 503) {
       ++busy;
-      EXPECT_NE(r.body_json().at("error").get<std::string>().find("busy"), std::string::npos);
+      EXPECT_EQ(r.body_json(),
+                json({{"status", 503},
+                      {"error",
+                       "busy: 1 classifications running and 0 queued (--workers 1, --queue 0); "
+                       "retry later"}}));
     }
   }
   EXPECT_EQ(ok + busy, n);
@@ -270,4 +348,143 @@ TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
   const std::string odd = server.answer_raw("GET /clas\xBEsify HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(odd.rfind("HTTP/1.1 404 ", 0), 0u) << odd;
   EXPECT_NE(odd.find("GET /clas\xEF\xBF\xBDsify: no such endpoint"), std::string::npos) << odd;
+}
+
+// The limits on what one request may be, answered in memory with their exact JSON bodies.
+TEST_F(Serve, RequestLimitsAnswerTheirStatusAndExactError) {
+  const wmfc::cli::LiveDetector detector =
+      wmfc::cli::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
+  wmfc::cli::ServeOptions options;
+  options.max_frames = 2;
+  options.max_body_bytes = 100000;
+  wmfc::cli::LiveServer server(detector, options);
+  const std::vector<fs::path> three{frames_ / "frame0.png", frames_ / "frame1.png",
+                                    frames_ / "frame2.png"};
+  const std::string body3 = multipart_body(three);
+  ASSERT_LT(body3.size(), options.max_body_bytes);
+  const Reply frames = parse_response(server.answer_raw(classify_request(body3)));
+  EXPECT_EQ(frames.status, 413);
+  EXPECT_EQ(json::parse(frames.body),
+            json({{"status", 413}, {"error", "more than 2 frames in one request (--max-frames)"}}));
+  const Reply two =
+      parse_response(server.answer_raw(classify_request(multipart_body({three[0], three[1]}))));
+  EXPECT_EQ(two.status, 200) << two.body;
+
+  const Reply large = parse_response(server.answer_raw(classify_request(std::string(100001, 'x'))));
+  EXPECT_EQ(large.status, 413);
+  EXPECT_EQ(json::parse(large.body),
+            json({{"status", 413},
+                  {"error",
+                   "POST /classify: request body too large (the body limit is 100000 bytes, "
+                   "--max-body-mb)"}}));
+  // A multipart body that breaks off inside a part.
+  const Reply torn =
+      parse_response(server.answer_raw(classify_request(body3.substr(0, body3.size() / 2))));
+  EXPECT_EQ(torn.status, 400);
+  EXPECT_EQ(json::parse(torn.body),
+            json({{"status", 400}, {"error", "POST /classify: bad request"}}));
+}
+
+TEST_F(Serve, OutOfRangeTimeoutsAreUsageErrors) {
+  const wmfc::cli::LiveDetector detector =
+      wmfc::cli::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
+  wmfc::cli::ServeOptions options;
+  options.request_timeout_s = 0;
+  try {
+    wmfc::cli::LiveServer server(detector, options);
+    FAIL() << "no error";
+  } catch (const wmfc::UsageError& e) {
+    EXPECT_STREQ(e.what(), "--request-timeout: must be in (0, 86400] seconds, got 0");
+  }
+}
+
+// A client that trickles its request (a byte every 0.4 s, under the 1 s of silence allowed) is
+// answered 408 at the 2 s deadline and let go; the server answers others meanwhile.
+TEST_F(Serve, TricklingClientIsAnswered408AtTheRequestDeadline) {
+  Server s(*fixture_, *bands_, "slow", {"--read-timeout", "1", "--request-timeout", "2"});
+  ASSERT_GT(s.port, 0);
+  const std::string expected =
+      "request not received in time (at most 1 s of silence, --read-timeout, and 2 s in all, "
+      "--request-timeout)";
+  const std::string request = classify_request(multipart_body({frames_ / "frame0.png"}));
+  // Headers at once, then the body a byte at a time.
+  {
+    RawClient client(s.port);
+    ASSERT_GE(client.fd, 0);
+    const auto start = std::chrono::steady_clock::now();
+    const auto body_at = request.find("\r\n\r\n") + 4;
+    ASSERT_TRUE(client.send(request.substr(0, body_at)));
+    std::string raw;
+    for (std::size_t i = body_at; i < request.size() && raw.empty(); ++i) {
+      if (!client.send(request.substr(i, 1))) break;
+      raw = client.receive(0.4);
+      if (i == body_at + 1) {
+        EXPECT_EQ(s.curl("/healthz").status, 200);
+      }
+    }
+    raw += client.receive(2);
+    const double took =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const Reply r = parse_response(raw);
+    EXPECT_EQ(r.status, 408) << raw;
+    EXPECT_EQ(json::parse(r.body),
+              json({{"status", 408}, {"error", "POST /classify: " + expected}}));
+    EXPECT_GT(took, 1.9);
+    EXPECT_LT(took, 4.0);
+  }
+  // The request line itself a byte at a time: cpp-httplib would close without a word.
+  {
+    RawClient client(s.port);
+    std::string raw;
+    for (std::size_t i = 0; i < 20 && raw.empty(); ++i) {
+      if (!client.send(request.substr(i, 1))) break;
+      raw = client.receive(0.4);
+    }
+    raw += client.receive(2);
+    const Reply r = parse_response(raw);
+    EXPECT_EQ(r.status, 408) << raw;
+    EXPECT_EQ(json::parse(r.body), json({{"status", 408}, {"error", expected}}));
+  }
+  // Silent after the headers: the 1 s of silence ends it.
+  {
+    RawClient client(s.port);
+    const auto start = std::chrono::steady_clock::now();
+    ASSERT_TRUE(client.send(request.substr(0, request.find("\r\n\r\n") + 10)));
+    const Reply r = parse_response(client.receive(3));
+    const double took =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_EQ(r.status, 408);
+    EXPECT_LT(took, 1.9);
+  }
+  EXPECT_NE(
+      s.curl("/metrics").body.find("wmfc_http_requests_total{path=\"/classify\",code=\"408\"} 2"),
+      std::string::npos);
+  EXPECT_EQ(s.stop(), 0);
+}
+
+// SIGTERM while a request is half sent: no new connection is accepted, the request in progress
+// is answered, then the server exits 0.
+TEST_F(Serve, SigtermDrainsTheRequestInProgress) {
+  Server s(*fixture_, *bands_, "drain", {});
+  ASSERT_GT(s.port, 0);
+  const std::string request = classify_request(
+      multipart_body({frames_ / "frame0.png", frames_ / "frame1.png", frames_ / "frame2.png"}));
+  RawClient client(s.port);
+  ASSERT_GE(client.fd, 0);
+  ASSERT_TRUE(client.send(request.substr(0, request.size() / 2)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(s.child.pid, SIGTERM);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  int code = 0;
+  shell_output("curl -s -m 2 -o /dev/null '" + s.url("/healthz") + "'", &code);
+  EXPECT_NE(code, 0) << "a new connection was accepted after SIGTERM";
+  ASSERT_TRUE(client.send(request.substr(request.size() / 2)));
+  const Reply r = parse_response(client.receive(10));
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body).at("pairs"), 2);
+  const int exit_code = wmfc::test::wait_exit(s.child, 20);
+  s.child.pid = -1;
+  EXPECT_EQ(exit_code, 0);
+  EXPECT_NE(read_file(s.child.err).find("stopped on a stop signal"), std::string::npos)
+      << read_file(s.child.err);
 }
