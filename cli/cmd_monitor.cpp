@@ -23,6 +23,7 @@ struct MonitorArgs {
   std::string raw_format = "bgr24";
   bool until_decision = false;
   std::int64_t trim_frames = -1;
+  FrameSourceOptions source_options{30};
 };
 
 void monitor(const MonitorArgs& args) {
@@ -30,7 +31,8 @@ void monitor(const MonitorArgs& args) {
   RawFrameFormat raw;
   if (!args.raw_size.empty()) raw = parse_raw_size(args.raw_size, "--raw-size");
   raw.pixel_format = args.raw_format;
-  const std::unique_ptr<FrameSource> source = open_frame_source(args.source, raw);
+  const std::unique_ptr<FrameSource> source =
+      open_frame_source(args.source, raw, args.source_options);
   const LiveDetector detector = load_live_detector(args.detector);
 
   MonitorOptions options;
@@ -71,6 +73,11 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
                    "and frame folders)")
       ->check(CLI::NonNegativeNumber);
   command->add_option("--raw-size", args.raw_size, "stdin frames: WIDTHxHEIGHT");
+  command
+      ->add_option("--frame-timeout", args.source_options.frame_timeout_s,
+                   "seconds without data on stdin or from a stream URL after which monitor stops "
+                   "(exit 3, the stream stalled); 0 = wait as long as it takes")
+      ->check(CLI::Range(0.0, 86400.0));
   command->add_option("--raw-format", args.raw_format, "stdin frames: bgr24 | rgb24 | gray8");
   command->add_flag("--until-decision", args.until_decision,
                     "stop at the first frame pair that decides (a detector fired)");

@@ -1,12 +1,17 @@
 #include "cli/frame_source.h"
 
+#include <poll.h>
 #include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <fmt/format.h>
+
 #include <cerrno>
+#include <chrono>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <vector>
@@ -42,20 +47,52 @@ cv::Mat to_bgr(const cv::Mat& frame) {
   return bgr;
 }
 
+std::string seconds_text(double s) {
+  return fmt::format("{} s", s);
+}
+
 class CaptureSource final : public FrameSource {
  public:
-  CaptureSource(std::string spec, int api) : name_(std::move(spec)) {
-    capture_.open(name_, api);
+  // `api` CAP_FFMPEG: a video file, whose frame count is checked at its end. `timeout_s` > 0:
+  // FFmpeg's open and read timeouts (streams), and a read that fails after that long is a stall
+  // rather than the end of the stream.
+  CaptureSource(std::string spec, int api, double timeout_s = 0)
+      : name_(std::move(spec)), timeout_s_(timeout_s) {
+    if (timeout_s_ > 0) {
+      const int ms = static_cast<int>(std::llround(timeout_s_ * 1000));
+      capture_.open(name_, api,
+                    {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, ms});
+    } else {
+      capture_.open(name_, api);
+    }
     if (!capture_.isOpened()) {
       throw DataError(name_ + ": cannot open as a video, camera or stream (OpenCV back ends: " +
                       "FFmpeg for files and URLs, V4L2 for /dev/video*)");
     }
     fps_ = capture_.get(cv::CAP_PROP_FPS);
     if (!(fps_ > 0) || fps_ > 1000) fps_ = 0;  // cameras and streams often report none
+    if (api == cv::CAP_FFMPEG)
+      expected_ = static_cast<std::int64_t>(capture_.get(cv::CAP_PROP_FRAME_COUNT));
   }
   std::optional<cv::Mat> next() override {
     cv::Mat frame;
-    if (!capture_.read(frame) || frame.empty()) return std::nullopt;
+    const auto start = std::chrono::steady_clock::now();
+    if (!capture_.read(frame) || frame.empty()) {
+      const double waited =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (timeout_s_ > 0 && waited >= 0.9 * timeout_s_ && !stop_signal_received()) {
+        throw DataError(name_ + ": the stream stalled: no frame for " + seconds_text(timeout_s_) +
+                        " after " + std::to_string(index_) + " frames (--frame-timeout)");
+      }
+      // A video file whose container promises more frames than decode (one of slack, as
+      // read_video allows) is truncated: its end is not the inspection's end.
+      if (expected_ > 0 && index_ < expected_ - 1 && !stop_signal_received()) {
+        throw DataError(name_ + ": truncated or corrupt: decoding stopped at frame " +
+                        std::to_string(index_) + " of " + std::to_string(expected_));
+      }
+      return std::nullopt;
+    }
+    ++index_;
     return to_bgr(frame);
   }
   double fps() const override { return fps_; }
@@ -63,8 +100,11 @@ class CaptureSource final : public FrameSource {
 
  private:
   std::string name_;
+  double timeout_s_;
   cv::VideoCapture capture_;
   double fps_ = 0;
+  std::int64_t index_ = 0;
+  std::int64_t expected_ = 0;  // frames a video file's container promises; 0: unknown
 };
 
 class FolderSource final : public FrameSource {
@@ -93,7 +133,7 @@ class FolderSource final : public FrameSource {
 
 class RawStdinSource final : public FrameSource {
  public:
-  explicit RawStdinSource(const RawFrameFormat& raw) : raw_(raw) {
+  RawStdinSource(const RawFrameFormat& raw, double timeout_s) : raw_(raw), timeout_s_(timeout_s) {
     if (raw_.pixel_format == "bgr24" || raw_.pixel_format == "rgb24") {
       channels_ = 3;
     } else if (raw_.pixel_format == "gray8") {
@@ -111,6 +151,7 @@ class RawStdinSource final : public FrameSource {
     const std::size_t size = frame.total() * frame.elemSize();
     std::size_t got = 0;
     while (got < size) {
+      if (!wait_for_bytes(got, size)) return std::nullopt;
       const ssize_t n = ::read(STDIN_FILENO, frame.data + got, size - got);
       if (n == 0) break;
       if (n < 0) {
@@ -136,7 +177,33 @@ class RawStdinSource final : public FrameSource {
   const std::string& name() const override { return name_; }
 
  private:
+  // Waits for stdin to have bytes, at most the frame timeout: false on a stop signal, DataError
+  // on a stall. `got` of `size` bytes of the current frame have arrived.
+  bool wait_for_bytes(std::size_t got, std::size_t size) const {
+    if (!(timeout_s_ > 0)) return true;
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(timeout_s_));
+    for (;;) {
+      if (stop_signal_received()) return false;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      pollfd p{STDIN_FILENO, POLLIN, 0};
+      const int ready = ::poll(&p, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
+      if (ready > 0) return true;
+      if (ready < 0 && errno == EINTR) continue;
+      if (ready < 0) return true;  // read() reports the error
+      if (stop_signal_received()) return false;
+      throw DataError(fmt::format(
+          "{}: the stream stalled: no bytes for {} (--frame-timeout) {}", name_,
+          seconds_text(timeout_s_),
+          got == 0 ? fmt::format("after {} frames", index_)
+                   : fmt::format("inside frame {} ({} of {} bytes)", index_, got, size)));
+    }
+  }
+
   RawFrameFormat raw_;
+  double timeout_s_;
   std::string name_ = "stdin";
   int channels_ = 3;
   std::int64_t index_ = 0;
@@ -144,14 +211,23 @@ class RawStdinSource final : public FrameSource {
 
 }  // namespace
 
-std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw) {
-  if (spec == "-") return std::make_unique<RawStdinSource>(raw);
+std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
+                                               const FrameSourceOptions& options) {
+  if (!(options.frame_timeout_s >= 0) || options.frame_timeout_s > 86400) {
+    throw UsageError(fmt::format("--frame-timeout: must be in [0, 86400] seconds, got {}",
+                                 options.frame_timeout_s));
+  }
+  if (spec == "-") return std::make_unique<RawStdinSource>(raw, options.frame_timeout_s);
   if (spec.find("://") != std::string::npos) {
-    return std::make_unique<CaptureSource>(spec, cv::CAP_ANY);
+    return std::make_unique<CaptureSource>(spec, cv::CAP_ANY, options.frame_timeout_s);
   }
   if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
   if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);
   if (spec.rfind("/dev/", 0) == 0) return std::make_unique<CaptureSource>(spec, cv::CAP_V4L2);
+  std::error_code ec;
+  if (fs::is_regular_file(spec) && fs::file_size(spec, ec) == 0 && !ec) {
+    throw DataError(spec + ": empty file (0 bytes), not a video");
+  }
   return std::make_unique<CaptureSource>(spec, cv::CAP_FFMPEG);
 }
 

@@ -37,9 +37,18 @@ class FrameSource {
   virtual const std::string& name() const = 0;
 };
 
+// How long a live source may keep the next frame waiting.
+struct FrameSourceOptions {
+  // Seconds without a byte on stdin (or, for a stream URL, without a frame from FFmpeg) after
+  // which next() throws DataError "the stream stalled"; 0 = wait as long as it takes. Files,
+  // folders and cameras are read as they come.
+  double frame_timeout_s = 0;
+};
+
 // `spec`: "-" for stdin (`raw` gives the layout), a path to a video file, a frame folder or a
 // /dev/videoN device, or a URL with "://". DataError naming `spec` when it cannot be opened;
 // UsageError when "-" is given without a raw size.
-std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw);
+std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
+                                               const FrameSourceOptions& options = {});
 
 }  // namespace wmfc::cli

@@ -228,6 +228,14 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     const std::optional<cv::Mat> frame = source.next();
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
+    // The classifier would resize any frame to the model's size; but a new size mid-stream is
+    // another camera mode or another source, not the inspection that began.
+    if (!last.empty() && frame->size() != last.size()) {
+      throw DataError(fmt::format(
+          "{}: frame {} is {}x{}, but the stream began with {}x{} frames; one inspection has one "
+          "resolution",
+          source.name(), s.frames, frame->cols, frame->rows, last.cols, last.rows));
+    }
     last = *frame;
     if (s.frames++ == 0) first = arrival;
     const std::optional<LiveUpdate> update = classifier->push(*frame);

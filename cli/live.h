@@ -104,7 +104,9 @@ struct MonitorSummary {
 
 // Reads `source` to its end (or the first decision, or a stop signal), writing one pair line per
 // frame pair and then the final line to `out`, each flushed. DataError when fewer than two frames
-// were kept; Interrupted when a stop signal came before the first pair.
+// were kept, and when a frame's size differs from the first frame's (the lines so far stay
+// written); Interrupted when a stop signal came before the first pair. Frames are taken in the
+// order they arrive at `fps`: source timestamps, repeated or not, are not read.
 MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out);
 

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <memory>
 
 #include "cli/frame_source.h"
@@ -261,6 +262,95 @@ TEST_F(Monitor, SigintEndsTheStreamWithTheFinalLine) {
   EXPECT_EQ(lines.back().at("frames"), 3);
   EXPECT_EQ(lines.back().at("undecided"), true);
   EXPECT_NE(read_file(fixture_->dir / "sigint.err").find("interrupted"), std::string::npos);
+}
+
+// A stream that stops sending without closing: after --frame-timeout of silence monitor stops
+// with one line naming the stall (exit 3); the pair lines of the frames that came stay written.
+TEST_F(Monitor, StalledStdinStopsAfterTheFrameTimeout) {
+  const fs::path bands = fixture_->write_bands("stall.json", 1e9, 1e9);
+  const std::string raw = read_file(raw_);
+  const std::size_t frame_bytes = 96 * 48 * 3;
+  for (const std::size_t bytes : {3 * frame_bytes, 3 * frame_bytes + frame_bytes / 2}) {
+    int pipe_fds[2];
+    ASSERT_EQ(::pipe(pipe_fds), 0);
+    const fs::path out = fixture_->dir / "stall.out", err = fixture_->dir / "stall.err";
+    const auto start = std::chrono::steady_clock::now();
+    const wmfc::test::Child child =
+        wmfc::test::spawn_wmfc({"monitor", "--bands", bands.string(), "--source", "-", "--raw-size",
+                                "96x48", "--fps", "10", "--frame-timeout", "1"},
+                               pipe_fds[0], out, err);
+    ::close(pipe_fds[0]);
+    ASSERT_EQ(::write(pipe_fds[1], raw.data(), bytes), static_cast<ssize_t>(bytes));
+    const int code = wmfc::test::wait_exit(child, 30);
+    const double took =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ::close(pipe_fds[1]);
+    EXPECT_EQ(code, 3) << read_file(err);
+    const std::string expected =
+        bytes == 3 * frame_bytes
+            ? "wmfc: error: stdin: the stream stalled: no bytes for 1 s (--frame-timeout) after 3 "
+              "frames\n"
+            : "wmfc: error: stdin: the stream stalled: no bytes for 1 s (--frame-timeout) inside "
+              "frame 3 (6912 of 13824 bytes)\n";
+    const std::string message = read_file(err);
+    ASSERT_GE(message.size(), expected.size()) << message;
+    EXPECT_EQ(message.substr(message.size() - expected.size()), expected) << message;
+    EXPECT_EQ(json_lines(read_file(out)).size(), 2u);
+    EXPECT_LT(took, 20.0);
+  }
+}
+
+// A frame of another size mid-stream ends the inspection with one line naming the frame.
+TEST_F(Monitor, ResolutionChangeMidStreamStopsWithTheFrameNamed) {
+  const fs::path bands = fixture_->write_bands("resize.json", 1e9, 1e9);
+  const fs::path folder = fixture_->dir / "resized";
+  fs::create_directories(folder);
+  const auto large = fixture_frames(3), small = fixture_frames(2, 64, 32);
+  for (int i = 0; i < 5; ++i) {
+    cv::imwrite(
+        (folder / fmt::format("f{:02d}.png", i)).string(),
+        i < 3 ? large[static_cast<std::size_t>(i)] : small[static_cast<std::size_t>(i - 3)]);
+  }
+  int code = -1;
+  std::string err;
+  const std::string out = monitor(
+      "--bands " + bands.string() + " --source " + folder.string() + " --fps 10", &code, &err);
+  EXPECT_EQ(code, 3);
+  EXPECT_NE(err.find("wmfc: error: " + folder.string() +
+                     ": frame 3 is 64x32, but the stream began with 96x48 frames; one inspection "
+                     "has one resolution\n"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(json_lines(out).size(), 2u);
+}
+
+// Timestamps that repeat (each twice, as a stream that resends frames) are not read: every frame
+// is classified in order at --fps, as the frames of a clean video.
+TEST_F(Monitor, RepeatedTimestampsAreClassifiedInFrameOrder) {
+  int code = -1;
+  shell_output("command -v ffmpeg >/dev/null", &code);
+  if (code != 0) GTEST_SKIP() << "no ffmpeg to make the video";
+  const fs::path dir = fixture_->dir;
+  const std::string clean = (dir / "clean.mkv").string(),
+                    repeated = (dir / "repeated.mkv").string();
+  shell_output("ffmpeg -v error -y -f lavfi -i testsrc=size=96x48:rate=10 -frames:v 8 -c:v mpeg4 " +
+                   clean + " && ffmpeg -v error -y -i " + clean +
+                   " -c copy -bsf:v 'setts=pts=floor(N/2)*100:dts=floor(N/2)*100' " + repeated,
+               &code);
+  ASSERT_EQ(code, 0);
+  ASSERT_NE(shell_output("ffprobe -v error -show_entries packet=pts_time -of csv " + repeated)
+                .find("packet,0.000000\npacket,0.000000\n"),
+            std::string::npos);
+  const fs::path bands = fixture_->write_bands("repeated.json", 1e9, 1e9);
+  std::string err;
+  const auto a = without_latency(json_lines(
+      monitor("--bands " + bands.string() + " --source " + repeated + " --fps 10", &code, &err)));
+  EXPECT_EQ(code, 0) << err;
+  const auto b = without_latency(
+      json_lines(monitor("--bands " + bands.string() + " --source " + clean + " --fps 10")));
+  ASSERT_EQ(a.size(), 8u);
+  EXPECT_EQ(a.back().at("frames"), 8);
+  EXPECT_EQ(a, b);
 }
 
 }  // namespace
