@@ -1,6 +1,7 @@
 #include "calibration/bands.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
@@ -132,7 +133,8 @@ void check_band_scores(const Reader& r, const std::vector<double>& scores,
 }
 
 MetricBand band_from_json(const Reader& r, const json& node, const std::string& metric,
-                          const std::string& path, int version) {
+                          const std::string& path, int version,
+                          const std::vector<double>& quantiles) {
   MetricBand band;
   band.metric = metric;
   const auto method = parse_quantile_method(r.get<std::string>(node, "method", path));
@@ -156,6 +158,14 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
     check_band_scores(r, band.minima, band.minima_videos, band.n(), path, "minima");
   }
   const std::string at = path + ".thresholds";
+  // The stored thresholds are at the file's quantiles, in order (write_bands writes them so).
+  std::vector<double> stored;
+  for (const json& t : r.at(node, "thresholds", path))
+    stored.push_back(r.get<double>(t, "quantile", at));
+  if (stored != quantiles) {
+    r.fail(at, fmt::format("thresholds at q = {} but the file's quantiles are {}",
+                           fmt::join(stored, ", "), fmt::join(quantiles, ", ")));
+  }
   for (const json& t : r.at(node, "thresholds", path)) {
     const auto q = r.get<double>(t, "quantile", at);
     if (version == 1) {  // one rule, the band's method, in the entry itself
@@ -351,7 +361,8 @@ Bands read_bands(const fs::path& file) {
     m.calibration = r.get<std::string>(node, "calibration", path);
     m.stats_split = r.get<std::string>(node, "stats_split", path);
     for (const auto& [metric, band] : r.at(node, "metrics", path).items()) {
-      m.metrics[metric] = band_from_json(r, band, metric, path + ".metrics." + metric, version);
+      m.metrics[metric] =
+          band_from_json(r, band, metric, path + ".metrics." + metric, version, bands.quantiles);
     }
     for (const auto& [name, entry] : r.at(node, "statistics", path).items()) {
       const std::string at = path + ".statistics." + name;

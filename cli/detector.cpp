@@ -133,6 +133,13 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features) {
   ScoringVideo v;
   v.latents = cache.latents(entry);
+  // The scorer would refuse it too, without naming the video.
+  if (v.latents.size(0) < 2) {
+    throw DataError(fmt::format(
+        "{} ({}): {} kept frame{}; a trajectory needs two or more to be scored (data.skip = {})",
+        entry.path.string(), entry.id, v.latents.size(0), v.latents.size(0) == 1 ? "" : "s",
+        data.skip));
+  }
   if (frames || features) {
     const VideoClip clip = read_video(entry.path, data.read_options());
     if (static_cast<std::int64_t>(clip.frames.size()) != v.latents.size(0)) {

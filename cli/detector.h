@@ -59,6 +59,7 @@ struct ScoringVideo {
   torch::Tensor frames;    // [T,3,H,W] uint8, or undefined
   torch::Tensor features;  // [T,7] float64 frame statistics, or undefined
 };
+// DataError naming the video when it has fewer than two kept frames (no pair to score).
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features);
 

@@ -2,6 +2,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 
 #include "cli/commands.h"
@@ -61,6 +62,12 @@ int main(int argc, char** argv) {
 
   try {
     setup_logging({global.log_level, global.quiet, global.log_file});
+    // FFmpeg's own messages about a damaged file ("ac-tex damaged at 10 7", "partial file")
+    // would come before wmfc's one line naming the file and the problem; they are kept for
+    // --log-level debug|trace, and an OPENCV_FFMPEG_LOGLEVEL the user set is left alone.
+    if (global.log_level != "debug" && global.log_level != "trace") {
+      ::setenv("OPENCV_FFMPEG_LOGLEVEL", "0", 0);  // AV_LOG_PANIC: read before OpenCV opens FFmpeg
+    }
     tune_allocator();
     // Live classification works on one frame at a time, which a second intra-op thread barely
     // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default.

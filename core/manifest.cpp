@@ -176,6 +176,13 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     if (!ids.insert(e.id).second) fail(v, where + ": duplicate id '" + e.id + "'");
     e.relative_path = text(need("path"), "path");
     e.path = (root / e.relative_path).lexically_normal();
+    // A data set is its folder: a path that leaves it would make copies, hashes and
+    // `replace_folder` of the data set miss (or reach) files that are not its own.
+    const fs::path inside = e.path.lexically_relative(root);
+    if (fs::path(e.relative_path).is_absolute() || inside.empty() || *inside.begin() == "..") {
+      fail(need("path"), where + " (" + e.id + "): path '" + e.relative_path +
+                             "' leads outside the manifest's folder (a path is relative to it)");
+    }
     const std::string cls = text(need("class"), "class");
     const auto parsed_class = parse_video_class(cls);
     if (!parsed_class)

@@ -57,6 +57,21 @@ struct FrameSink {
   }
 };
 
+// FFmpeg on a video file; DataError naming the file and what is wrong with it.
+cv::VideoCapture open_video_file(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_regular_file(path) && fs::file_size(path, ec) == 0 && !ec) {
+    throw DataError(path.string() + ": empty file (0 bytes), not a video");
+  }
+  cv::VideoCapture capture(path.string(), cv::CAP_FFMPEG);
+  if (!capture.isOpened()) {
+    throw DataError(path.string() +
+                    ": cannot open video (not a video file, or one cut off "
+                    "before its index)");
+  }
+  return capture;
+}
+
 }  // namespace
 
 std::vector<fs::path> frame_files(const fs::path& folder) {
@@ -99,9 +114,7 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
     return clip;
   }
 
-  cv::VideoCapture capture(path.string(), cv::CAP_FFMPEG);
-  if (!capture.isOpened())
-    throw DataError(path.string() + ": cannot open video (not a video file?)");
+  cv::VideoCapture capture = open_video_file(path);
   const double container_fps = capture.get(cv::CAP_PROP_FPS);
   const int expected = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_COUNT));
   cv::Mat frame;
@@ -136,9 +149,7 @@ VideoInfo probe_video(const fs::path& path) {
     info.height = first.rows;
     return info;
   }
-  cv::VideoCapture capture(path.string(), cv::CAP_FFMPEG);
-  if (!capture.isOpened())
-    throw DataError(path.string() + ": cannot open video (not a video file?)");
+  cv::VideoCapture capture = open_video_file(path);
   info.frames = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_COUNT));
   info.fps = capture.get(cv::CAP_PROP_FPS);
   info.width = static_cast<int>(capture.get(cv::CAP_PROP_FRAME_WIDTH));

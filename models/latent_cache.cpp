@@ -196,6 +196,12 @@ LatentFile read_latent_file(const fs::path& file, CacheStatus* status, std::stri
   if (!in) return corrupt("truncated payload");
   if (payload_hash(payload) != recorded_hash) return corrupt("payload hash mismatch");
   out.latents = payload.to(torch::kFloat32);
+  // A hash only says the bytes are the ones written: a latent that is NaN or Inf would poison
+  // every score computed from it.
+  if (!torch::isfinite(out.latents).all().item<bool>()) {
+    const std::int64_t bad = (~torch::isfinite(out.latents)).sum().item<std::int64_t>();
+    return corrupt(std::to_string(bad) + " latent values are NaN or Inf");
+  }
   *status = CacheStatus::kHit;
   return out;
 }
@@ -283,6 +289,10 @@ torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats
   fresh.key = key;
   fresh.video_id = entry.id;
   fresh.latents = encode_video(entry);
+  if (!torch::isfinite(fresh.latents).all().item<bool>()) {
+    throw DataError(entry.path.string() + ": the tokenizer gave NaN or Inf latents (video " +
+                    entry.id + "); nothing was written to the cache");
+  }
   write_latent_file(file, fresh);
   stats.frames_encoded += fresh.latents.size(0);
   stats.encode_seconds +=

@@ -59,7 +59,8 @@ class LatentCache {
   LatentCache(CacheOptions options, std::shared_ptr<Tokenizer> tokenizer, VideoReadOptions read);
 
   // Latents [T,C,H/16,W/16] float32 on the CPU of one video; encoded and stored first when the
-  // entry is missing, stale or corrupt. Thread-safe (one entry is encoded at a time).
+  // entry is missing, stale or corrupt. Thread-safe (one entry is encoded at a time). DataError
+  // naming the video when the tokenizer gives NaN or Inf (nothing is stored then).
   torch::Tensor latents(const ManifestEntry& entry);
   // Makes sure every entry is cached, encoding the missing ones with a progress bar; returns the
   // counts of this call.
@@ -100,8 +101,9 @@ struct LatentFile {
 };
 // Writes atomically: magic "WMFCLAT\n", uint32 header length, JSON header, raw payload.
 void write_latent_file(const std::filesystem::path& file, const LatentFile& content);
-// Reads and verifies a file. `status` is kHit on success, kCorrupt when it does not parse or its
-// size/hash do not add up (the returned tensor is then undefined, `problem` says why), kMissing
+// Reads and verifies a file. `status` is kHit on success, kCorrupt when it does not parse, its
+// size/hash do not add up or a value is NaN or Inf (the returned tensor is then undefined,
+// `problem` says why; the cache re-encodes such an entry with a warning naming it), kMissing
 // when there is no file. DataError when it was written by a newer format version.
 LatentFile read_latent_file(const std::filesystem::path& file, CacheStatus* status,
                             std::string* problem = nullptr);

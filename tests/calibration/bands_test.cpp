@@ -193,6 +193,15 @@ TEST(Bands, RefusesDamagedFiles) {
                 ": models.failure.metrics.mahalanobis.thresholds: empirical threshold at q=1 is "
                 "not the order statistic s_(k) of the stored scores");
 
+  // The file's quantiles edited, so that they no longer name the stored thresholds.
+  doc = json::parse(original);
+  doc["quantiles"] = {0.5};
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.latent_pred_error.thresholds: thresholds at q = 0.9, "
+                "0.95, 1 but the file's quantiles are 0.5");
+
   // Unsorted scores, a missing key, not a bands file.
   doc = json::parse(original);
   doc["models"]["success"]["metrics"]["mahalanobis"]["scores"][0] = 1e9;

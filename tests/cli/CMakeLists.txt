@@ -11,7 +11,7 @@ wmfc_test(test_pipeline
 # The live runtime tests build their detector with the detector setup of the binary itself
 # (wmfc_cli) and run the binary.
 wmfc_test(test_live
-  SOURCES monitor_test.cpp serve_test.cpp
+  SOURCES monitor_test.cpp serve_test.cpp bad_inputs_test.cpp
   DEPS wmfc_cli
   USES_BINARY
   TIMEOUT 120)

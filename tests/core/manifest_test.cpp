@@ -164,3 +164,23 @@ TEST(Manifest, MissingFile) {
   EXPECT_EQ(error_of([] { wmfc::load_manifest("/nope/manifest.yaml"); }),
             "/nope/manifest.yaml: manifest not found");
 }
+
+// A data set is its folder: a path that leaves it (.., absolute) is refused with the line and
+// the path; one that only passes through .. inside the folder is fine.
+TEST(Manifest, PathsThatLeaveTheManifestsFolderAreRefused) {
+  Fixture f;
+  const std::string file = (f.dir.path / "manifest.yaml").string();
+  for (const std::string path : {"../outside/a.mp4", "videos/../../x.mp4", "/etc/hostname", ".."}) {
+    EXPECT_EQ(error_of([&] {
+                wmfc::load_manifest(f.manifest("  - {id: a, path: \"" + path +
+                                               "\", class: ood, split: test, fps: 10, "
+                                               "onset_s: 0}\n"));
+              }),
+              file + ":3: videos[0] (a): path '" + path +
+                  "' leads outside the manifest's folder (a path is relative to it)")
+        << path;
+  }
+  const auto m = wmfc::load_manifest(f.manifest(
+      "  - {id: a, path: videos/../videos/a.mp4, class: ood, split: test, fps: 10, onset_s: 0}\n"));
+  EXPECT_EQ(m.videos.at(0).path, f.dir.path / "videos" / "a.mp4");
+}

@@ -119,8 +119,17 @@ TEST(Video, MissingFileIsDataError) {
 TEST(Video, NonVideoFileIsDataError) {
   TempDir dir;
   const auto file = dir.write("notes.mp4", "this is not a video at all");
-  EXPECT_EQ(error_of([&] { wmfc::read_video(file); }),
-            file.string() + ": cannot open video (not a video file?)");
+  EXPECT_EQ(
+      error_of([&] { wmfc::read_video(file); }),
+      file.string() + ": cannot open video (not a video file, or one cut off before its index)");
+  EXPECT_EQ(
+      error_of([&] { wmfc::probe_video(file); }),
+      file.string() + ": cannot open video (not a video file, or one cut off before its index)");
+  const auto empty = dir.write("empty.mp4", "");
+  EXPECT_EQ(error_of([&] { wmfc::read_video(empty); }),
+            empty.string() + ": empty file (0 bytes), not a video");
+  EXPECT_EQ(error_of([&] { wmfc::probe_video(empty); }),
+            empty.string() + ": empty file (0 bytes), not a video");
 }
 
 TEST(Video, TruncatedVideoIsDataErrorNamingTheFile) {

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <fstream>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -228,4 +229,44 @@ TEST(LatentCache, RefusesNewerFormatAndBadResolution) {
   EXPECT_EQ(error_of([&] { LatentCache(f.options, tokenizer(1), read_at(100, 32)); }),
             "latent cache: image size 100x32 (width x height) is not divisible by 16; use a "
             "resolution whose width and height are multiples of 16, e.g. 96x32");
+}
+
+// NaN or Inf latents: an entry holding them (its hash intact) is corrupt and re-encoded; a
+// tokenizer that produces them is a DataError naming the video, and nothing is stored.
+TEST(LatentCache, NonFiniteLatentsAreCorruptAndNeverStored) {
+  Fixture f;
+  LatentCache cache(f.options, tokenizer(1), read_at(64, 32));
+  const torch::Tensor good = cache.latents(f.entry);
+  const fs::path file = cache.file_for(f.entry, cache.key_for(f.entry));
+  wmfc::LatentFile poisoned;
+  poisoned.key = cache.key_for(f.entry);
+  poisoned.video_id = f.entry.id;
+  poisoned.latents = good.clone();
+  poisoned.latents.view(-1)[0] = std::numeric_limits<float>::quiet_NaN();
+  poisoned.latents.view(-1)[7] = std::numeric_limits<float>::infinity();
+  wmfc::write_latent_file(file, poisoned);
+  std::string problem;
+  CacheStatus status;
+  wmfc::read_latent_file(file, &status, &problem);
+  EXPECT_EQ(status, CacheStatus::kCorrupt);
+  EXPECT_EQ(problem, "2 latent values are NaN or Inf");
+  EXPECT_TRUE(torch::equal(cache.latents(f.entry), good));
+  EXPECT_EQ(cache.stats().rebuilt, 1);
+
+  torch::manual_seed(1);
+  wmfc::NativeAutoencoder broken(
+      wmfc::NativeAutoencoderOptions().latent_channels(4).widths({8, 8, 8}).blocks({0, 1, 0}));
+  {
+    torch::NoGradGuard no_grad;
+    broken->parameters().front().fill_(std::numeric_limits<float>::quiet_NaN());
+  }
+  wmfc::CacheOptions elsewhere = f.options;
+  elsewhere.dir = f.dir.path / "cache-broken";
+  LatentCache broken_cache(elsewhere, std::make_shared<wmfc::NativeTokenizer>(broken),
+                           read_at(64, 32));
+  EXPECT_EQ(error_of([&] { broken_cache.latents(f.entry); }),
+            f.entry.path.string() +
+                ": the tokenizer gave NaN or Inf latents (video video/0); nothing was written to "
+                "the cache");
+  EXPECT_FALSE(fs::exists(broken_cache.file_for(f.entry, broken_cache.key_for(f.entry))));
 }
