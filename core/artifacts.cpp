@@ -4,12 +4,15 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <random>
+#include <set>
 #include <sstream>
 #include <system_error>
 #include <vector>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include "core/errors.h"
@@ -19,12 +22,41 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// ".STEM.tmp-PID-HEX.EXT": the writer's process id, so that a later run can tell the
+// temporaries of killed writers from those of writers still at work.
 fs::path temporary_beside(const fs::path& path) {
   static thread_local std::mt19937_64 engine{std::random_device{}()};
   std::ostringstream name;
-  name << "." << path.stem().string() << ".tmp-" << std::hex << engine()
+  name << "." << path.stem().string() << ".tmp-" << ::getpid() << "-" << std::hex << engine()
        << path.extension().string();
   return path.parent_path() / name.str();
+}
+
+// The writer's process id in a temporary's name, or 0 when the name is not one of ours.
+pid_t temporary_writer(const std::string& name) {
+  if (name.empty() || name.front() != '.') return 0;
+  const auto at = name.find(".tmp-");
+  if (at == std::string::npos || at == 0) return 0;
+  std::size_t i = at + 5;
+  long long pid = 0;
+  const std::size_t digits_from = i;
+  while (i < name.size() && name[i] >= '0' && name[i] <= '9' && i - digits_from < 10) {
+    pid = pid * 10 + (name[i] - '0');
+    ++i;
+  }
+  if (i == digits_from || i >= name.size() || name[i] != '-' || pid < 1) return 0;
+  return static_cast<pid_t>(pid);
+}
+
+// Each folder once per process: the first atomic write into it removes what killed writers left.
+void remove_killed_temporaries_once(const fs::path& folder) {
+  static std::mutex mutex;
+  static std::set<std::string> cleaned;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!cleaned.insert(fs::absolute(folder).lexically_normal().string()).second) return;
+  }
+  remove_killed_temporaries(folder);
 }
 
 // fsync the file so that a crash after rename cannot leave an empty target. Some file systems
@@ -48,6 +80,7 @@ void atomic_write_with(const fs::path& path,
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw RuntimeError(parent.string() + ": cannot create folder: " + ec.message());
+  remove_killed_temporaries_once(parent);
   const fs::path tmp = temporary_beside(parent / path.filename());
   try {
     write(tmp);
@@ -62,6 +95,19 @@ void atomic_write_with(const fs::path& path,
     fs::remove_all(tmp, ec);
     throw;
   }
+}
+
+int remove_killed_temporaries(const fs::path& folder) {
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const pid_t pid = temporary_writer(entry.path().filename().string());
+    if (pid == 0 || pid == ::getpid()) continue;
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;  // alive, or not ours to judge
+    std::error_code gone;
+    if (fs::remove_all(entry.path(), gone) > 0 && !gone) ++removed;
+  }
+  return removed;
 }
 
 void replace_folder(const fs::path& fresh, const fs::path& target) {

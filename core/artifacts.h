@@ -16,10 +16,17 @@ namespace wmfc {
 // Writes `content` to `path` atomically (parent folders are created).
 void atomic_write_text(const std::filesystem::path& path, std::string_view content);
 
-// Calls `write(tmp)` with a temporary path in the same folder (same extension as `path`), then
-// renames it to `path`. If `write` throws, the temporary is removed and `path` is untouched.
+// Calls `write(tmp)` with a temporary path in the same folder (same extension as `path`), named
+// ".STEM.tmp-PID-HEX.EXT" after the writing process, then renames it to `path`. If `write`
+// throws, the temporary is removed and `path` is untouched. The first write of a process into a
+// folder also removes the temporaries there that killed processes left
+// (remove_killed_temporaries).
 void atomic_write_with(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path& tmp)>& write);
+
+// Removes the temporaries of atomic writes in `folder` (not below it) whose writing process no
+// longer exists; those of live processes, this one included, stay. The number removed.
+int remove_killed_temporaries(const std::filesystem::path& folder);
 
 // Puts the folder `fresh` in the place of the folder `target` (which may not exist yet) and
 // removes the old one. On Linux the two are swapped in one step (renameat2 RENAME_EXCHANGE), so

@@ -10,12 +10,15 @@
 #   - a killed synth leaves the previous data set in place, identical;
 #   - a write the file system refuses (file-size limit, as a full disk) is one error line naming
 #     the file, and the previous bands.json stays intact.
+#   - the run that ends a chain leaves no temporary of a killed write behind;
 #   scripts/crash_test.sh [KILLS] [WORKDIR]     default 20 kills per command, a fresh temp folder
+#                                               (removed at the end when there was no fault)
 # Environment: WMFC_BINARY (default build/wmfc). One summary line per command; exit 1 on a fault.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 wmfc=${WMFC_BINARY:-$root/build/wmfc}
 kills=${1:-20}
+given_work=${2:-}
 work=${2:-$(mktemp -d "${TMPDIR:-/tmp}/wmfc-crash-XXXXXX")}
 mkdir -p "$work"
 check=("$root/scripts/check_artifacts.py")
@@ -90,6 +93,10 @@ kill_loop() {
       break
     done
     "$verify" "$chains" || fault "$name: chain $chains differs from the uninterrupted run"
+    # The run that finished removed the temporaries its killed predecessors left.
+    local left
+    left=$(find "$dir" -name '.*.tmp-*' -print 2>/dev/null | head -3)
+    [[ -z $left ]] || fault "$name: temporaries of killed writes left after chain $chains: $left"
   done
   printf '%-16s %3d kills in %2d chains, %d torn artifacts, %s s\n' "$name" "$landed" "$chains" \
     "$torn" "$(elapsed "$start")"
@@ -193,4 +200,9 @@ if ((faults)); then
   echo "crash_test: $faults faults (work folder $work)" >&2
   exit 1
 fi
-echo "crash_test: no faults (work folder $work)"
+if [[ -z $given_work ]]; then
+  rm -rf "$work"
+  echo "crash_test: no faults"
+else
+  echo "crash_test: no faults (work folder $work)"
+fi

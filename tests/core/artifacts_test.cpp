@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <set>
 
 #include "core/errors.h"
 #include "tests/core/test_util.h"
@@ -113,4 +118,36 @@ TEST(Artifacts, FileHashFollowsContent) {
   EXPECT_NE(wmfc::hash_file(a), wmfc::hash_file(c));
   EXPECT_EQ(error_of([&] { wmfc::hash_file(dir.path / "missing"); }),
             (dir.path / "missing").string() + ": cannot open file");
+}
+
+// The temporaries of killed writers (their process is gone) are removed by the next process
+// that writes into the folder; a live writer's, old-style names and other files stay.
+TEST(Artifacts, NextWriteRemovesTemporariesOfKilledWriters) {
+  TempDir dir;
+  const pid_t dead = ::fork();
+  if (dead == 0) ::_exit(0);
+  ASSERT_GT(dead, 0);
+  ASSERT_EQ(::waitpid(dead, nullptr, 0), dead);  // reaped: no such process any more
+  const pid_t alive = ::getppid();
+  const std::string d = std::to_string(dead), a = std::to_string(alive);
+  for (const std::string& name :
+       std::vector<std::string>{".best.tmp-" + d + "-1f2e.pt", ".metrics.tmp-" + d + "-9.csv",
+                                ".best.tmp-" + a + "-77.pt", ".best.tmp-a1b2c3.pt", "best.pt",
+                                ".tmp-" + d + "-1.pt", "x.tmp-" + d + "-1.pt"})
+    dir.write(name, "x");
+  fs::create_directories(dir.path / (".frames.tmp-" + d + "-4") / "inner");
+  EXPECT_EQ(wmfc::remove_killed_temporaries(dir.path), 3);
+  std::set<std::string> left;
+  for (const auto& e : fs::directory_iterator(dir.path))
+    left.insert(e.path().filename().string());
+  EXPECT_EQ(left,
+            (std::set<std::string>{".best.tmp-" + a + "-77.pt", ".best.tmp-a1b2c3.pt", "best.pt",
+                                   ".tmp-" + d + "-1.pt", "x.tmp-" + d + "-1.pt"}));
+  // Through an atomic write into a fresh folder (each folder is cleaned once per process).
+  const fs::path run = dir.path / "run";
+  fs::create_directories(run);
+  std::ofstream(run / (".last.tmp-" + d + "-5.pt")) << "half";
+  wmfc::atomic_write_text(run / "metrics.csv", "epoch\n");
+  EXPECT_FALSE(fs::exists(run / (".last.tmp-" + d + "-5.pt")));
+  EXPECT_EQ(wmfc::read_text(run / "metrics.csv"), "epoch\n");
 }
