@@ -56,11 +56,12 @@ class BadInputs : public ::testing::Test {
     r.err = read_file(err);
     return r;
   }
-  // A manifest beside the videos listing `paths` (class success, split train).
+  // A manifest beside the videos listing `paths` (class success, split train), each with its
+  // file name as id: one video, one cache entry, whichever manifest lists it.
   static fs::path manifest(const std::string& name, const std::vector<std::string>& paths) {
     std::string yaml = "format_version: 1\nvideos:\n";
     for (std::size_t i = 0; i < paths.size(); ++i) {
-      yaml += "  - {id: v" + std::to_string(i) + ", path: \"" + paths[i] +
+      yaml += "  - {id: " + fs::path(paths[i]).filename().string() + ", path: \"" + paths[i] +
               "\", class: success, split: train, fps: 10, onset_s: 0}\n";
     }
     return fixture_->tmp.write(name, yaml);
@@ -161,10 +162,11 @@ TEST_F(BadInputs, FrameFolders) {
 
 TEST_F(BadInputs, ManifestPathThatLeavesItsFolder) {
   const fs::path m = manifest("escape.yaml", {"../outside.mp4"});
-  expect_one_line(wmfc_run("manifest check " + m.string()),
-                  m.string() +
-                      ":3: videos[0] (v0): path '../outside.mp4' leads outside the manifest's "
-                      "folder (a path is relative to it)");
+  expect_one_line(
+      wmfc_run("manifest check " + m.string()),
+      m.string() +
+          ":3: videos[0] (outside.mp4): path '../outside.mp4' leads outside the manifest's "
+          "folder (a path is relative to it)");
 }
 
 // A bad video after a good one: the good one's cache entry, written first, stays and is a hit.
