@@ -64,6 +64,7 @@ run_killed() {
 
 # kill_loop NAME DIR SECONDS VERIFY -- CMD...: chains of kill → check DIR → same command again,
 # until KILLS kills landed; each chain then runs to its end and VERIFY compares its result.
+# The targeted kills watch $watch for temporaries (default DIR).
 kill_loop() {
   local name=$1 dir=$2 seconds=$3 verify=$4
   shift 5
@@ -74,7 +75,7 @@ kill_loop() {
     "${prepare:-true}" "$chains"
     while :; do
       targeted=$(((landed % 4) == 3 ? 1 : 0))
-      run_killed "$dir" "$seconds" -- "$@"
+      run_killed "${watch:-$dir}" "$seconds" -- "$@"
       if ((killed)); then
         landed=$((landed + 1))
         if [[ -n ${must_exist:-} && ! -e $must_exist ]]; then
@@ -176,7 +177,8 @@ synth_verify() {
     [[ -z $(find "$work" -maxdepth 1 -name '.data.synth-partial-*' -print -quit) ]]
 }
 synth_check_kept() { :; }
-must_exist=$data/manifest.yaml prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
+# synth writes into .data.synth-partial-PID beside the data set: its temporaries are there.
+watch=$work must_exist=$data/manifest.yaml prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
   "$wmfc" "${threads[@]}" synth --config "$ex/synth.yaml" --scale micro --out "$data"
 
 # ---- a refused write (file-size limit) ------------------------------------------------------------

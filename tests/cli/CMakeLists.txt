@@ -21,7 +21,7 @@ add_test(NAME serve_soak_20s
     --wmfc $<TARGET_FILE:wmfc> --duration 20)
 set_tests_properties(serve_soak_20s PROPERTIES LABELS integration TIMEOUT 300)
 # The crash test (scripts/crash_test.sh) with 4 kills per command instead of 20, one of them
-# during an atomic write: about 2 minutes.
+# during an atomic write: about 2 minutes on 2 shared cores.
 add_test(NAME crash_test_4_kills COMMAND ${PROJECT_SOURCE_DIR}/scripts/crash_test.sh 4)
 set_tests_properties(crash_test_4_kills PROPERTIES LABELS integration TIMEOUT 900
   ENVIRONMENT WMFC_BINARY=$<TARGET_FILE:wmfc>)
