@@ -10,12 +10,15 @@
 #   - a killed synth leaves the previous data set in place, identical;
 #   - a write the file system refuses (file-size limit, as a full disk) is one error line naming
 #     the file, and the previous bands.json stays intact.
+#   - the run that ends a chain leaves no temporary of a killed write behind;
 #   scripts/crash_test.sh [KILLS] [WORKDIR]     default 20 kills per command, a fresh temp folder
+#                                               (removed at the end when there was no fault)
 # Environment: WMFC_BINARY (default build/wmfc). One summary line per command; exit 1 on a fault.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 wmfc=${WMFC_BINARY:-$root/build/wmfc}
 kills=${1:-20}
+given_work=${2:-}
 work=${2:-$(mktemp -d "${TMPDIR:-/tmp}/wmfc-crash-XXXXXX")}
 mkdir -p "$work"
 check=("$root/scripts/check_artifacts.py")
@@ -61,6 +64,7 @@ run_killed() {
 
 # kill_loop NAME DIR SECONDS VERIFY -- CMD...: chains of kill → check DIR → same command again,
 # until KILLS kills landed; each chain then runs to its end and VERIFY compares its result.
+# The targeted kills watch $watch for temporaries (default DIR).
 kill_loop() {
   local name=$1 dir=$2 seconds=$3 verify=$4
   shift 5
@@ -71,7 +75,7 @@ kill_loop() {
     "${prepare:-true}" "$chains"
     while :; do
       targeted=$(((landed % 4) == 3 ? 1 : 0))
-      run_killed "$dir" "$seconds" -- "$@"
+      run_killed "${watch:-$dir}" "$seconds" -- "$@"
       if ((killed)); then
         landed=$((landed + 1))
         if [[ -n ${must_exist:-} && ! -e $must_exist ]]; then
@@ -90,6 +94,10 @@ kill_loop() {
       break
     done
     "$verify" "$chains" || fault "$name: chain $chains differs from the uninterrupted run"
+    # The run that finished removed the temporaries its killed predecessors left.
+    local left
+    left=$(find "$dir" -name '.*.tmp-*' -print 2>/dev/null | head -3)
+    [[ -z $left ]] || fault "$name: temporaries of killed writes left after chain $chains: $left"
   done
   printf '%-16s %3d kills in %2d chains, %d torn artifacts, %s s\n' "$name" "$landed" "$chains" \
     "$torn" "$(elapsed "$start")"
@@ -169,7 +177,8 @@ synth_verify() {
     [[ -z $(find "$work" -maxdepth 1 -name '.data.synth-partial-*' -print -quit) ]]
 }
 synth_check_kept() { :; }
-must_exist=$data/manifest.yaml prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
+# synth writes into .data.synth-partial-PID beside the data set: its temporaries are there.
+watch=$work must_exist=$data/manifest.yaml prepare=synth_check_kept kill_loop synth "$work/data" "$synth_s" synth_verify -- \
   "$wmfc" "${threads[@]}" synth --config "$ex/synth.yaml" --scale micro --out "$data"
 
 # ---- a refused write (file-size limit) ------------------------------------------------------------
@@ -193,4 +202,9 @@ if ((faults)); then
   echo "crash_test: $faults faults (work folder $work)" >&2
   exit 1
 fi
-echo "crash_test: no faults (work folder $work)"
+if [[ -z $given_work ]]; then
+  rm -rf "$work"
+  echo "crash_test: no faults"
+else
+  echo "crash_test: no faults (work folder $work)"
+fi
