@@ -7,8 +7,9 @@ Writes OUT/manifest.yaml: every video of DATA/manifest.yaml as it is (its train,
 test splits unchanged), plus the success and failure videos of the train, val and calib splits
 of SELECT/manifest.yaml (a data set of the same simulator with another seed), moved to the train
 split, their ids prefixed with "<SELECT folder name>_" so that they do not collide with DATA's in
-the latent cache. SELECT's test videos are left out: the ablation classifies them. Paths are
-rewritten relative to OUT.
+the latent cache. SELECT's test videos are left out: the ablation classifies them. A manifest's
+paths must stay inside its folder, so OUT holds two links, OUT/data → DATA and
+OUT/selection → SELECT, and the paths go through them.
 Reads the one-video-a-line flow maps that `wmfc synth` writes. Standard library only.
 """
 import os
@@ -22,7 +23,7 @@ def fields(body):
     return [part.split(": ", 1) for part in re.split(r", (?=\w+: )", body)]
 
 
-def rewrite(line, manifest_dir, out_dir, id_prefix="", split=None):
+def rewrite(line, link, id_prefix="", split=None):
     match = LINE.match(line)
     if not match:
         return line
@@ -31,7 +32,7 @@ def rewrite(line, manifest_dir, out_dir, id_prefix="", split=None):
         if key == "id":
             value = id_prefix + value
         elif key == "path":
-            value = os.path.relpath(os.path.join(manifest_dir, value), out_dir)
+            value = f"{link}/{value}"
         elif key == "split" and split is not None:
             value = split
         parts.append(f"{key}: {value}")
@@ -52,9 +53,14 @@ def main(argv):
     with open(os.path.join(select, "manifest.yaml")) as f:
         select_lines = f.readlines()
     os.makedirs(out, exist_ok=True)
+    for link, target in (("data", data), ("selection", select)):
+        path = os.path.join(out, link)
+        if os.path.islink(path):
+            os.remove(path)
+        os.symlink(os.path.relpath(target, out), path)
     prefix = os.path.basename(select.rstrip("/")) + "_"
-    lines = [rewrite(line, data, out) for line in data_lines]
-    pooled = [rewrite(line, select, out, prefix, "train") for line in select_lines
+    lines = [rewrite(line, "data") for line in data_lines]
+    pooled = [rewrite(line, "selection", prefix, "train") for line in select_lines
               if value_of(line, "split") in ("train", "val", "calib")
               and value_of(line, "class") in ("success", "failure")]
     if not pooled:

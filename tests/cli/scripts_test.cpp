@@ -63,13 +63,19 @@ TEST(Scripts, PoolTrainingVideosKeepsTheDataAndMovesTheSelectionsOtherSplitsToTr
   for (const auto& e : pooled.videos)
     by_id[e.id] = {e.split, e.path};
   const std::map<std::string, std::pair<Split, fs::path>> expected = {
-      {"v000", {Split::kTrain, tmp.path / "paper/videos/v000.mp4"}},
-      {"v001", {Split::kCalib, tmp.path / "paper/videos/v001.mp4"}},
-      {"v002", {Split::kTest, tmp.path / "paper/videos/v002.mp4"}},
-      {"select_v000", {Split::kTrain, tmp.path / "select/videos/v000.mp4"}},
-      {"select_v001", {Split::kTrain, tmp.path / "select/videos/v001.mp4"}},
-      {"select_v003", {Split::kTrain, tmp.path / "select/videos/v003.mp4"}}};
+      {"v000", {Split::kTrain, tmp.path / "pooled/data/videos/v000.mp4"}},
+      {"v001", {Split::kCalib, tmp.path / "pooled/data/videos/v001.mp4"}},
+      {"v002", {Split::kTest, tmp.path / "pooled/data/videos/v002.mp4"}},
+      {"select_v000", {Split::kTrain, tmp.path / "pooled/selection/videos/v000.mp4"}},
+      {"select_v001", {Split::kTrain, tmp.path / "pooled/selection/videos/v001.mp4"}},
+      {"select_v003", {Split::kTrain, tmp.path / "pooled/selection/videos/v003.mp4"}}};
   EXPECT_EQ(by_id, expected);
+  // Through the links, the same files as the two data sets'.
+  for (const auto& [id, entry] : by_id)
+    EXPECT_TRUE(
+        fs::equivalent(entry.second, tmp.path / (id.rfind("select_", 0) == 0 ? "select" : "paper") /
+                                         "videos" / (id.substr(id.find('v')) + ".mp4")))
+        << id;
   EXPECT_EQ(pooled.videos.size(), 6u);  // the selection's test video stays out
 }
 
