@@ -91,6 +91,8 @@ void open_archive(torch::serialize::InputArchive& archive, const fs::path& file)
   } catch (const c10::Error& e) {
     throw DataError(file.string() +
                     ": not a readable wmfc tokenizer checkpoint: " + e.what_without_backtrace());
+  } catch (const std::exception& e) {  // torch::jit::ErrorReport: a damaged module pickle
+    throw DataError(file.string() + ": not a readable wmfc tokenizer checkpoint: " + e.what());
   }
 }
 
@@ -342,6 +344,8 @@ NativeAutoencoder load_native_autoencoder(const fs::path& file,
   } catch (const c10::Error& e) {
     throw DataError(file.string() +
                     ": tokenizer checkpoint weights unreadable: " + e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    throw DataError(file.string() + ": tokenizer checkpoint weights unreadable: " + e.what());
   }
   const std::string hash = native_content_hash(model);
   if (hash != info.content_hash) {

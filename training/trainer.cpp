@@ -262,7 +262,8 @@ torch::serialize::InputArchive open_checkpoint(const fs::path& path,
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path.string());
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {
+    // c10::Error, and torch::jit::ErrorReport for a damaged pickle of the archive's modules.
     throw DataError(path.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
   }
   torch::Tensor version;
@@ -307,10 +308,14 @@ template <typename Read>
 auto reading_checkpoint(const fs::path& path, Read&& read) -> decltype(read()) {
   try {
     return read();
+  } catch (const Error&) {
+    throw;
   } catch (const c10::Error& e) {
     throw DataError(path.string() + ": cannot read checkpoint: " + e.what_without_backtrace());
   } catch (const nlohmann::json::exception& e) {
     throw DataError(path.string() + ": checkpoint state is damaged: " + e.what());
+  } catch (const std::exception& e) {  // torch::jit::ErrorReport and the like
+    throw DataError(path.string() + ": cannot read checkpoint: " + e.what());
   }
 }
 
