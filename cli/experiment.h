@@ -62,7 +62,8 @@ Experiment load_experiment(const std::filesystem::path& file,
 Experiment experiment_from(Config config, const std::filesystem::path& file);
 
 // Rewrites every path of `e` as an absolute path, in the options and in e.config, so that the
-// resolved document can be used from any working directory (bands.json records it).
+// commands' logs and messages name files independently of the working directory. (bands.json
+// records its experiment with Config::resolved_yaml_relative_to, relative to its own folder.)
 void make_paths_absolute(Experiment& e);
 
 // Adds the `-c,--config` and `--set` options every experiment command takes.
