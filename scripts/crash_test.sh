@@ -44,6 +44,12 @@ run_killed() {
   shift 3
   "$@" >"$work/last.out" 2>"$work/last.err" &
   local pid=$!
+  killed=0
+  if ((${spare:-0})); then  # the kills are all in: this run goes to its end
+    status=0
+    wait "$pid" 2>/dev/null || status=$?
+    return
+  fi
   if ((targeted)); then
     local deadline
     deadline=$(awk -v s="$seconds" -v n="$(now)" 'BEGIN { printf "%.3f", n + 2 * s }')
@@ -75,6 +81,9 @@ kill_loop() {
     "${prepare:-true}" "$chains"
     while :; do
       targeted=$(((landed % 4) == 3 ? 1 : 0))
+      # Once KILLS have landed, the chain's next run is spared: on a machine slower than during
+      # the reference run every run could otherwise be killed before it ends, without end.
+      spare=$((landed >= kills ? 1 : 0))
       run_killed "${watch:-$dir}" "$seconds" -- "$@"
       if ((killed)); then
         landed=$((landed + 1))
