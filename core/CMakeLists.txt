@@ -2,9 +2,9 @@ wmfc_library(wmfc_core
   SOURCES
     artifacts.cpp config.cpp logging.cpp manifest.cpp parallel.cpp progress.cpp runtime.cpp tensor.cpp
     text.cpp
-    video.cpp
+    video.cpp zip_archive.cpp
   PUBLIC_DEPS
     wmfc_torch ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json
     Threads::Threads
   PRIVATE_DEPS
-    ${CMAKE_DL_LIBS})
+    ${CMAKE_DL_LIBS} ZLIB::ZLIB)

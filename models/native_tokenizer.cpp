@@ -7,6 +7,7 @@
 #include "core/artifacts.h"
 #include "core/config.h"
 #include "core/errors.h"
+#include "models/archive.h"
 #include "models/blocks.h"
 #include "models/haar.h"
 
@@ -86,14 +87,7 @@ void open_archive(torch::serialize::InputArchive& archive, const fs::path& file)
     throw DataError(file.string() +
                     ": tokenizer checkpoint not found (train one with `wmfc tokenizer train`)");
   }
-  try {
-    archive.load_from(file.string());
-  } catch (const c10::Error& e) {
-    throw DataError(file.string() +
-                    ": not a readable wmfc tokenizer checkpoint: " + e.what_without_backtrace());
-  } catch (const std::exception& e) {  // torch::jit::ErrorReport: a damaged module pickle
-    throw DataError(file.string() + ": not a readable wmfc tokenizer checkpoint: " + e.what());
-  }
+  load_checked_archive(archive, file, "not a readable wmfc tokenizer checkpoint");
 }
 
 TokenizerCheckpointInfo read_info(torch::serialize::InputArchive& archive, const fs::path& file) {

@@ -13,7 +13,7 @@ packages=(
   libtorch-dev libopenblas0-pthread
   libopencv-dev ffmpeg
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
-  libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev
+  libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
   python3-matplotlib python3-numpy python3-skimage python3-sklearn
 )

@@ -9,6 +9,7 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "models/archive.h"
 #include "training/interrupt.h"
 #include "training/loader.h"
 
@@ -260,12 +261,7 @@ torch::serialize::InputArchive open_checkpoint(const fs::path& path,
                                                const std::string& architecture) {
   if (!fs::exists(path)) throw DataError(path.string() + ": checkpoint not found");
   torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path.string());
-  } catch (const std::exception&) {
-    // c10::Error, and torch::jit::ErrorReport for a damaged pickle of the archive's modules.
-    throw DataError(path.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
-  }
+  load_checked_archive(archive, path, "cannot read checkpoint");
   torch::Tensor version;
   if (!archive.try_read("format_version", version)) {
     throw DataError(path.string() + ": not a wmfc checkpoint (no format version)");

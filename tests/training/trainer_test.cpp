@@ -314,7 +314,8 @@ TEST(Trainer, RefusesCheckpointOfAnotherArchitectureOrNewerFormat) {
   const auto junk = dir.write("junk.pt", "not a checkpoint");
   wmfc::Trainer reader(options(2));
   EXPECT_EQ(error_of([&] { reader.fit(other, junk); }),
-            junk.string() + ": cannot read checkpoint (corrupt or not a checkpoint)");
+            junk.string() +
+": cannot read checkpoint: not a zip archive (too short, or cut off)");
 }
 
 // A checkpoint of the right kind and architecture whose content is damaged: `format_version` a
