@@ -74,6 +74,11 @@ void add_serve_command(CLI::App& app, Registry& registry) {
       ->add_option("--queue", args.server.queue,
                    "requests that wait for a worker; beyond it /classify answers 503")
       ->check(CLI::NonNegativeNumber);
+  command
+      ->add_option("--connection-queue", args.server.connection_queue,
+                   "connections that wait for a connection thread (there are workers + queue + "
+                   "4); beyond it a connection is answered 503 unread")
+      ->check(CLI::NonNegativeNumber);
   command->add_option("--max-body-mb", args.max_body_mb, "largest request body (MiB); beyond: 413")
       ->check(CLI::PositiveNumber);
   command

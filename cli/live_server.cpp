@@ -19,9 +19,11 @@
 #include <cerrno>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -281,13 +283,83 @@ class DeadlineStream final : public httplib::Stream {
 // it whether a request failed because the client was too slow.
 thread_local const DeadlineStream* current_stream = nullptr;
 
+// True on the accepting thread while it turns a connection away (ConnectionPool::enqueue).
+thread_local bool turning_away = false;
+
+// cpp-httplib's thread pool with a bound on the connections that wait for a thread. Its own pool
+// queues every accepted connection, so a flood of slow clients would make a new client wait for
+// a thread up to --request-timeout; here a connection beyond `max_waiting` is run at once on the
+// accepting thread with `turning_away` set, and the server answers it 503 without reading it.
+class ConnectionPool final : public httplib::TaskQueue {
+ public:
+  ConnectionPool(int threads, int max_waiting) : max_waiting_(max_waiting), idle_(threads) {
+    for (int i = 0; i < threads; ++i)
+      threads_.emplace_back([this] { work(); });
+  }
+  ~ConnectionPool() override { shutdown(); }
+
+  void enqueue(std::function<void()> connection) override {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      // Connections that an idle thread will take do not wait.
+      if (!stopping_ && static_cast<int>(waiting_.size()) < idle_ + max_waiting_) {
+        waiting_.push_back(std::move(connection));
+        ready_.notify_one();
+        return;
+      }
+    }
+    turning_away = true;
+    connection();
+    turning_away = false;
+  }
+
+  // Serves the connections still waiting, then ends the threads (as httplib::ThreadPool does).
+  void shutdown() override {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (stopping_) return;
+      stopping_ = true;
+    }
+    ready_.notify_all();
+    for (std::thread& t : threads_)
+      t.join();
+  }
+
+ private:
+  void work() {
+    for (;;) {
+      std::function<void()> connection;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        ready_.wait(lock, [this] { return stopping_ || !waiting_.empty(); });
+        if (waiting_.empty()) return;  // stopping, nothing left
+        connection = std::move(waiting_.front());
+        waiting_.pop_front();
+        --idle_;
+      }
+      connection();
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++idle_;
+    }
+  }
+
+  const int max_waiting_;
+  int idle_;  // threads not serving a connection
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<std::function<void()>> waiting_;
+  bool stopping_ = false;
+  std::vector<std::thread> threads_;
+};
+
 // httplib::Server whose connections are DeadlineStreams, with its one-request entry point
 // reachable for answer_raw.
 class Server : public httplib::Server {
  public:
-  // `options` must outlive the server; `on_timeout` is called for each 408 written here.
-  Server(const ServeOptions& options, std::function<void()> on_timeout)
-      : options_(options), on_timeout_(std::move(on_timeout)) {}
+  // `options` must outlive the server; `on_answer` is called with the status of each answer
+  // written here, outside cpp-httplib's routes (408, 503).
+  Server(const ServeOptions& options, std::function<void(int status)> on_answer)
+      : options_(options), on_answer_(std::move(on_answer)) {}
 
   std::string answer(const std::string& request) {
     MemoryStream stream(request);
@@ -302,6 +374,12 @@ class Server : public httplib::Server {
   // while the server runs.
   bool process_and_close_socket(socket_t sock) override {
     DeadlineStream stream(sock, options_);
+    if (turning_away) {
+      write_busy_answer(stream);
+      ::shutdown(sock, SHUT_RDWR);
+      ::close(sock);
+      return true;
+    }
     current_stream = &stream;
     const int keep_alive_ms = static_cast<int>(std::llround(options_.keep_alive_timeout_s * 1000));
     for (int served = 0; served < options_.keep_alive_max; ++served) {
@@ -333,19 +411,33 @@ class Server : public httplib::Server {
   }
 
   void write_timeout_answer(DeadlineStream& stream) {
-    const std::string body =
-        nlohmann::json({{"error", timeout_message(options_)}, {"status", 408}}).dump() + "\n";
+    write_answer(stream, 408, "Request Timeout", timeout_message(options_));
+    on_answer_(408);
+  }
+
+  // A connection beyond --connection-queue: answered before its request is read. The answer is
+  // small and the socket new, so the write does not wait on the client.
+  void write_busy_answer(DeadlineStream& stream) {
+    write_answer(stream, 503, "Service Unavailable",
+                 fmt::format("busy: every connection thread is taken and the connection queue "
+                             "is full (--connection-queue {}); retry later",
+                             options_.connection_queue));
+    on_answer_(503);
+  }
+
+  static void write_answer(DeadlineStream& stream, int status, const char* reason,
+                           const std::string& message) {
+    const std::string body = nlohmann::json({{"error", message}, {"status", status}}).dump() + "\n";
     const std::string answer = fmt::format(
-        "HTTP/1.1 408 Request Timeout\r\nConnection: close\r\nContent-Type: "
+        "HTTP/1.1 {} {}\r\nConnection: close\r\nContent-Type: "
         "application/json\r\nContent-Length: {}\r\n\r\n{}",
-        body.size(), body);
+        status, reason, body.size(), body);
     stream.start_request();  // a fresh write deadline
     for (std::size_t sent = 0; sent < answer.size();) {
       const ssize_t n = stream.write(answer.data() + sent, answer.size() - sent);
       if (n <= 0) break;
       sent += static_cast<std::size_t>(n);
     }
-    on_timeout_();
   }
 
  public:
@@ -358,7 +450,7 @@ class Server : public httplib::Server {
 
  private:
   const ServeOptions& options_;
-  std::function<void()> on_timeout_;
+  std::function<void(int status)> on_answer_;
 };
 
 }  // namespace
@@ -376,9 +468,9 @@ struct LiveServer::Impl {
       : detector(d),
         options(std::move(o)),
         server(options,
-               [this] {
+               [this](int status) {
                  std::lock_guard<std::mutex> lock(mutex);
-                 ++counters.responses[{"other", 408}];
+                 ++counters.responses[{"other", status}];
                }),
         admission(options.workers, options.queue) {}
 
@@ -531,7 +623,8 @@ struct LiveServer::Impl {
 
   void routes() {
     const int threads = options.workers + options.queue + 4;  // + room for /healthz, /metrics
-    server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+    const int waiting = options.connection_queue;
+    server.new_task_queue = [threads, waiting] { return new ConnectionPool(threads, waiting); };
     server.set_payload_max_length(options.max_body_bytes);
     server.set_keep_alive_timeout(static_cast<time_t>(std::ceil(options.keep_alive_timeout_s)));
     server.set_keep_alive_max_count(static_cast<std::size_t>(options.keep_alive_max));
@@ -603,6 +696,9 @@ LiveServer::LiveServer(const LiveDetector& detector, ServeOptions options)
     if (!(value > 0) || value > 86400) {
       throw UsageError(fmt::format("{}: must be in (0, 86400] seconds, got {}", name, value));
     }
+  }
+  if (o.connection_queue < 0) {
+    throw UsageError("--connection-queue: must be >= 0, got " + std::to_string(o.connection_queue));
   }
   if (o.keep_alive_max < 1) {
     throw UsageError("--keep-alive-max: must be >= 1, got " + std::to_string(o.keep_alive_max));

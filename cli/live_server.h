@@ -16,6 +16,9 @@ struct ServeOptions {
   int port = 8080;                 // 0 = any free port
   int workers = 2;                 // classifications that run at the same time
   int queue = 8;                   // requests waiting for a worker; more are answered 503
+  // Connections are served by workers + queue + 4 threads; at most connection_queue accepted
+  // connections wait for one of them, and one more is answered 503 without being read.
+  int connection_queue = 16;
   std::size_t max_body_bytes = std::size_t{64} << 20;  // larger request bodies: 413
   int max_frames = 1000;                               // frames per request; more: 413
   double fps = 10;  // frame rate of the posted frames unless the request gives one

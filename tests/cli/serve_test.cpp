@@ -462,6 +462,40 @@ TEST_F(Serve, TricklingClientIsAnswered408AtTheRequestDeadline) {
   EXPECT_EQ(s.stop(), 0);
 }
 
+// Connections beyond the threads (workers + queue + 4 = 5 here) and the one that may wait for a
+// thread are answered 503 at once, unread; the waiting one is served when a thread frees.
+TEST_F(Serve, ConnectionsBeyondTheConnectionQueueAreAnswered503AtOnce) {
+  Server s(
+      *fixture_, *bands_, "connections",
+      {"--workers", "1", "--queue", "0", "--connection-queue", "1", "--keep-alive-timeout", "20"});
+  ASSERT_GT(s.port, 0);
+  std::vector<std::unique_ptr<RawClient>> silent;
+  for (int i = 0; i < 5; ++i) {
+    silent.push_back(std::make_unique<RawClient>(s.port));
+    ASSERT_GE(silent.back()->fd, 0);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // each has a thread now
+  const std::string healthz = "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+  RawClient waiting(s.port);
+  ASSERT_TRUE(waiting.send(healthz));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  RawClient turned_away(s.port);
+  ASSERT_TRUE(turned_away.send(healthz));
+  const Reply busy = parse_response(turned_away.receive(2));
+  EXPECT_EQ(busy.status, 503) << busy.body;
+  EXPECT_EQ(json::parse(busy.body),
+            json({{"status", 503},
+                  {"error",
+                   "busy: every connection thread is taken and the connection queue is full "
+                   "(--connection-queue 1); retry later"}}));
+  EXPECT_EQ(waiting.receive(0.3), "") << "served before a thread was free";
+  silent.clear();  // their threads see the connections close and take the waiting one
+  EXPECT_EQ(parse_response(waiting.receive(5)).status, 200);
+  EXPECT_NE(s.curl("/metrics").body.find("wmfc_http_requests_total{path=\"other\",code=\"503\"} 1"),
+            std::string::npos);
+  EXPECT_EQ(s.stop(), 0);
+}
+
 // SIGTERM while a request is half sent: no new connection is accepted, the request in progress
 // is answered, then the server exits 0.
 TEST_F(Serve, SigtermDrainsTheRequestInProgress) {
