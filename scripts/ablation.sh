@@ -16,7 +16,9 @@
 # Paths (environment): WMFC_DATA (data/paper), WMFC_SELECT (data/select), WMFC_RUNS
 # (runs/ablation), WMFC_ABLATION_SET (more overrides for every variant, e.g. a short smoke run:
 # "--set train.epochs=2"), WMFC_ABLATION_TESTS (the conformal tests to run, default
-# "one_sided two_sided"), WMFC_THREADS (wmfc --threads; 1 on a machine shared with other jobs);
+# "one_sided two_sided"), WMFC_THREADS (wmfc --threads; 1 on a machine shared with other jobs),
+# WMFC_BINARY (a wmfc built elsewhere, e.g. a copy kept while build/ is rebuilt; default: build/wmfc,
+# built here);
 # the tokenizer and latent cache are those of `reproduce.sh --paper`
 # (runs/paper/256x144), made here when missing. The table: scripts/ablation_table.py.
 set -euo pipefail
@@ -29,7 +31,7 @@ pooled=${WMFC_POOLED:-data/pooled}
 runs=${WMFC_RUNS:-runs/ablation}
 base=${WMFC_BASE:-runs/paper/256x144}
 select_seed=${WMFC_SELECT_SEED:-7}
-wmfc=(./build/wmfc ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
+wmfc=("${WMFC_BINARY:-./build/wmfc}" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 
 # name: the config overrides that differ from experiments/common.yaml
 flat="--set world_model.bottleneck_width=0 --set world_model.width=48"
@@ -55,7 +57,7 @@ say() { printf '\n== %s\n' "$*" >&2; }
 sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
       --set "cache.dir=$base/cache" --set "tokenizer.checkpoint=$base/tokenizer/tokenizer.pt")
 
-./scripts/build.sh
+[[ -n ${WMFC_BINARY:-} ]] || ./scripts/build.sh
 [[ -f $data/manifest.yaml ]] ||
   "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --out "$data"
 [[ -f $select/manifest.yaml ]] ||
