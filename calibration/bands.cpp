@@ -178,9 +178,42 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
   return band;
 }
 
-std::string stats_file_name(const fs::path& bands_file, const std::string& model,
-                            const std::string& name) {
-  return bands_file.stem().string() + "." + model + "." + name + ".stats";
+// "bands.success.latent." — every statistics file of one bands file, model and statistic starts
+// so; the content hash and ".stats" follow.
+std::string stats_file_prefix(const fs::path& bands_file, const std::string& model,
+                              const std::string& name) {
+  return bands_file.stem().string() + "." + model + "." + name + ".";
+}
+
+// Saves `stats` beside `bands_file` as "<stem>.<model>.<name>.<content hash>.stats" and returns
+// that name. A recalibration therefore never rewrites a file the previous bands.json refers to:
+// until the new bands.json replaces it, the previous bands stay whole even when a write fails
+// half-way (a full disk).
+std::string save_stats_file(const LatentStatistics& stats, const fs::path& bands_file,
+                            const std::string& model, const std::string& name) {
+  const std::string prefix = stats_file_prefix(bands_file, model, name);
+  const fs::path folder = bands_file.parent_path();
+  const fs::path pending = folder / (prefix + "pending.stats");
+  stats.save(pending);
+  const std::string sibling = prefix + hash_file(pending) + ".stats";
+  fs::rename(pending, folder / sibling);
+  return sibling;
+}
+
+// Removes the statistics files of `bands_file` that `kept` does not list: those of earlier
+// calibrations, named as save_stats_file names them or, before content-hashed names, as
+// "<stem>.<model>.<name>.stats".
+void remove_stale_stats_files(const fs::path& bands_file, const std::set<std::string>& kept) {
+  const std::string stem = bands_file.stem().string() + ".";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(bands_file.parent_path(), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(stem, 0) != 0 || entry.path().extension() != ".stats") continue;
+    if ((name.rfind(stem + "success.", 0) == 0 || name.rfind(stem + "failure.", 0) == 0) &&
+        kept.count(name) == 0) {
+      fs::remove(entry.path(), ec);
+    }
+  }
 }
 
 }  // namespace
@@ -294,6 +327,7 @@ void write_bands(const Bands& bands, const fs::path& file) {
               {"experiment", bands.experiment}};
   if (bands.experiment_paths_relative) doc["experiment_paths"] = "relative_to_bands_file";
   std::uintmax_t total = 0;
+  std::set<std::string> stats_files;
   for (VideoClass c : {VideoClass::kSuccess, VideoClass::kFailure}) {
     const std::string key = model_key(c);
     const ModelBands& m = bands.model(c);
@@ -302,9 +336,9 @@ void write_bands(const Bands& bands, const fs::path& file) {
       metrics[metric] = band_json(band, bands.quantiles, key);
     json statistics = json::object();
     for (const auto& [name, stats] : m.statistics) {
-      const std::string sibling = stats_file_name(file, key, name);
+      const std::string sibling = save_stats_file(stats, file, key, name);
       const fs::path path = file.parent_path() / sibling;
-      stats.save(path);
+      stats_files.insert(sibling);
       total += fs::file_size(path);
       statistics[name] = {{"file", sibling},
                           {"hash", hash_file(path)},
@@ -322,6 +356,7 @@ void write_bands(const Bands& bands, const fs::path& file) {
   }
   const std::string text = doc.dump(1) + "\n";
   atomic_write_text(file, text);
+  remove_stale_stats_files(file, stats_files);
   total += text.size();
   if (total > kSizeBudget) {
     spdlog::warn(

@@ -8,8 +8,8 @@
 #     state and metrics.csv of an uninterrupted run (timings aside), bit for bit;
 #   - encode's cache entries and calibrate's bands.json equal the uninterrupted run's;
 #   - a killed synth leaves the previous data set in place, identical;
-#   - a write the file system refuses (file-size limit, as a full disk) is one error line naming
-#     the file, and the previous bands.json stays intact.
+#   - a write the file system refuses (a file-size limit; and, as root, a full tmpfs) is one error
+#     line naming the file, and the previous bands.json stays intact.
 #   - the run that ends a chain leaves no temporary of a killed write behind;
 #   scripts/crash_test.sh [KILLS] [WORKDIR]     default 20 kills per command, a fresh temp folder
 #                                               (removed at the end when there was no fault)
@@ -206,6 +206,46 @@ elif ! diff -r "$work/bands.ref" "$work/bands" >/dev/null; then
   fault "full disk: the previous bands changed"
 fi
 printf '%-16s exit %d, bands.json intact, message: %s\n' "full disk" "$rc" "$message"
+
+# ---- a full file system: a 4 MiB tmpfs that fills up during the write (root only) ----------------
+full_fs=$work/full-fs
+mkdir -p "$full_fs"
+if [[ $(id -u) -eq 0 ]] && mount -t tmpfs -o size=4m wmfc-full "$full_fs" 2>/dev/null; then
+  trap 'umount "$full_fs" 2>/dev/null || true' EXIT
+  # A recalibration with other, larger statistics than the previous bands' (the full covariance
+  # instead of 64 PCA dims), so a rewritten file would show; room for the success model's files
+  # and half the failure model's, so the write fails half-way.
+  recal=("${cal[@]}" --set calibration.pca_dims=full)
+  "${recal[@]}" --set "calibration.bands=$work/bands3/bands.json" >/dev/null 2>&1
+  success_bytes=$(cat "$work"/bands3/bands.success.*.stats | wc -c)
+  failure_bytes=$(cat "$work"/bands3/bands.failure.*.stats | wc -c)
+  cp -a "$work/bands.ref/." "$full_fs/"
+  avail_kb=$(df --output=avail -k "$full_fs" | tail -1)
+  room_kb=$(( (success_bytes + failure_bytes / 2) / 1024 + 4 ))
+  dd if=/dev/zero of="$full_fs/filler" bs=1k count=$((avail_kb - room_kb)) 2>/dev/null
+  rc=0
+  "${recal[@]}" --set "calibration.bands=$full_fs/bands.json" \
+    >"$work/enospc.out" 2>"$work/enospc.err" || rc=$?
+  message=$(grep -v '^\[' "$work/enospc.err" | tail -1 || true)
+  changed=0
+  for f in "$work/bands.ref"/*; do
+    cmp -s "$f" "$full_fs/$(basename "$f")" || changed=1
+  done
+  verdict="previous bands intact, no temporary left"
+  if ((rc == 0)); then
+    verdict="calibrate succeeded on a full file system"
+  elif ((changed)); then
+    verdict="a file of the previous bands changed"
+  elif [[ -n $(find "$full_fs" -name '.bands.tmp-*' -print -quit) ]]; then
+    verdict="a temporary was left behind"
+  fi
+  [[ $verdict == previous* ]] || fault "full tmpfs: $verdict"
+  umount "$full_fs"
+  trap - EXIT
+  printf '%-16s exit %d, %s, message: %s\n' "full tmpfs" "$rc" "$verdict" "$message"
+else
+  printf '%-16s skipped (mounting a tmpfs needs root)\n' "full tmpfs"
+fi
 
 if ((faults)); then
   echo "crash_test: $faults faults (work folder $work)" >&2

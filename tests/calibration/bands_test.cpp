@@ -4,6 +4,9 @@
 #include <torch/torch.h>
 #include <nlohmann/json.hpp>
 
+#include <signal.h>
+#include <sys/resource.h>
+
 #include <filesystem>
 
 #include "core/artifacts.h"
@@ -66,9 +69,16 @@ TEST(Bands, RoundTripKeepsEverything) {
   const Bands b = sample_bands();
   const fs::path file = dir.path / "bands.json";
   wmfc::write_bands(b, file);
-  EXPECT_TRUE(fs::exists(dir.path / "bands.success.latent.stats"));
-  EXPECT_TRUE(fs::exists(dir.path / "bands.success.frame_stats.stats"));
-  EXPECT_TRUE(fs::exists(dir.path / "bands.failure.latent.stats"));
+  // Each statistic in a file named by its content hash, as bands.json records it.
+  const json doc = json::parse(wmfc::read_text(file));
+  for (const auto& [model, name] :
+       {std::pair{"success", "latent"}, std::pair{"success", "frame_stats"},
+        std::pair{"failure", "latent"}}) {
+    const std::string recorded = doc["models"][model]["statistics"][name]["file"];
+    EXPECT_EQ(recorded, std::string("bands.") + model + "." + name + "." +
+                            wmfc::hash_file(dir.path / recorded) + ".stats");
+  }
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()), 4);
 
   const Bands r = wmfc::read_bands(file);
   EXPECT_EQ(r.file, file);
@@ -98,7 +108,6 @@ TEST(Bands, RoundTripKeepsEverything) {
   // Stored thresholds, both rules whatever the band decides with. n = 12: conformal q = 0.9 →
   // k = ceil(11.7) = 12 (finite), q = 0.95 → k = 13 → null; empirical q = 0.9 → ceil(10.8) = 11,
   // q = 1 → 12, the maximum.
-  const json doc = json::parse(wmfc::read_text(file));
   const auto& scores = r.band(VideoClass::kSuccess, "latent_pred_error").scores;
   const json& t = doc["models"]["success"]["metrics"]["latent_pred_error"]["thresholds"];
   EXPECT_EQ(t[0]["quantile"], 0.9);
@@ -157,6 +166,44 @@ TEST(Bands, RefusesANewerFormat) {
             file.string() + ": bands format version 3 is newer than this wmfc reads (2)");
 }
 
+// A recalibration that fails half-way (here: a file-size limit, as a full disk, stops the second
+// statistics file) leaves the previous bands whole: no file they refer to was rewritten. One
+// that succeeds leaves only its own files.
+TEST(Bands, FailedRecalibrationLeavesThePreviousBandsWhole) {
+  TempDir dir;
+  const fs::path file = dir.path / "bands.json";
+  const Bands previous = sample_bands();
+  wmfc::write_bands(previous, file);
+  const std::string previous_text = wmfc::read_text(file);
+
+  Bands next = sample_bands();
+  torch::manual_seed(10);
+  next.success.statistics["latent"] =
+      wmfc::LatentStatistics::fit(torch::randn({40, 30}), wmfc::LatentStatsOptions{6});
+  next.success.statistics.erase("frame_stats");
+  next.failure.statistics["latent"] =  // far larger than the limit below
+      wmfc::LatentStatistics::fit(torch::randn({400, 300}), wmfc::LatentStatsOptions{0});
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto handler = ::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
+  rlimit small = saved;
+  small.rlim_cur = 64 * 1024;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  const std::string message = error_of([&] { wmfc::write_bands(next, file); });
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  ::signal(SIGXFSZ, handler);
+  EXPECT_NE(message.find(": cannot write: File too large"), std::string::npos) << message;
+  EXPECT_EQ(wmfc::read_text(file), previous_text);
+  const Bands read = wmfc::read_bands(file);  // every statistics file it names is intact
+  EXPECT_TRUE(read.success.statistics.at("latent").mean().equal(
+      previous.success.statistics.at("latent").mean()));
+
+  wmfc::write_bands(next, file);
+  EXPECT_EQ(wmfc::read_bands(file).success.statistics.count("frame_stats"), 0u);
+  // bands.json and its two statistics files: the previous calibration's are gone.
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path), fs::directory_iterator()), 3);
+}
+
 TEST(Bands, RefusesDamagedFiles) {
   TempDir dir;
   const fs::path file = dir.path / "bands.json";
@@ -164,7 +211,9 @@ TEST(Bands, RefusesDamagedFiles) {
   const std::string original = wmfc::read_text(file);
 
   // A statistics sibling from another calibration.
-  const fs::path sibling = dir.path / "bands.failure.latent.stats";
+  const fs::path sibling =
+      dir.path /
+      json::parse(original)["models"]["failure"]["statistics"]["latent"]["file"].get<std::string>();
   const std::string sibling_bytes = wmfc::read_text(sibling);
   wmfc::LatentStatistics::fit(torch::randn({40, 30}), wmfc::LatentStatsOptions{6}).save(sibling);
   const std::string message = error_of([&] { wmfc::read_bands(file); });
