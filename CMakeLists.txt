@@ -66,12 +66,13 @@ endif()
 include(cmake/wmfc.cmake)
 
 # ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
-foreach(dir core reading models losses training calibration eval experiments)
+foreach(dir core reading models losses training calibration eval experiments detect)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
 add_subdirectory(cli)
+include(cmake/install.cmake)
 
 if(WMFC_BUILD_TESTS)
   enable_testing()

@@ -26,21 +26,6 @@ Timing time_calls(int repeats, const std::function<void()>& call) {
   return {wall.front(), wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
-std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
-                                                       const std::string& option) {
-  const auto x = text.find('x');
-  try {
-    std::size_t used_w = 0, used_h = 0;
-    if (x != std::string::npos) {
-      const std::int64_t w = std::stoll(text.substr(0, x), &used_w);
-      const std::int64_t h = std::stoll(text.substr(x + 1), &used_h);
-      if (used_w == x && used_h == text.size() - x - 1 && w > 0 && h > 0) return {w, h};
-    }
-  } catch (const std::exception&) {
-  }
-  throw UsageError(option + ": expected WIDTHxHEIGHT, got '" + text + "'");
-}
-
 void add_frame_bench_options(CLI::App* command, FrameBenchArgs& args,
                              const std::string& config_help, const std::string& batch_help,
                              const std::string& repeats_help) {

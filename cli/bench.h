@@ -9,6 +9,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/text.h"
+
 namespace wmfc::cli {
 
 struct Timing {
@@ -19,10 +21,6 @@ struct Timing {
 
 // One untimed warm-up call, then `repeats` timed ones.
 Timing time_calls(int repeats, const std::function<void()>& call);
-
-// "256x144" → {256, 144}; UsageError naming `option` otherwise.
-std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
-                                                       const std::string& option);
 
 // The options of the benchmarks on synthetic frames (`bench losses`, `bench train`).
 struct FrameBenchArgs {

@@ -21,12 +21,12 @@
 
 #include "cli/bench.h"
 #include "cli/commands.h"
-#include "cli/frame_source.h"
-#include "cli/live.h"
 #include "cli/live_server.h"
 #include "core/errors.h"
 #include "core/runtime.h"
 #include "core/video.h"
+#include "detect/frame_source.h"
+#include "detect/live.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
 

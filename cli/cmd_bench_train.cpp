@@ -11,9 +11,9 @@
 
 #include "cli/bench.h"
 #include "cli/commands.h"
-#include "cli/experiment.h"
 #include "core/errors.h"
 #include "core/runtime.h"
+#include "detect/experiment.h"
 #include "losses/composite.h"
 #include "models/native_tokenizer.h"
 

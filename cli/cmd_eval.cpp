@@ -4,18 +4,15 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <iterator>
 
-#include "calibration/scores.h"
 #include "cli/commands.h"
-#include "cli/detector.h"
+#include "cli/options.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
-#include "core/progress.h"
+#include "detect/evaluate.h"
 #include "eval/report.h"
 #include "eval/summary.h"
 
@@ -60,13 +57,6 @@ double checked_detection_quantile(const EvalOptions& options) {
   return *q;
 }
 
-void add_seconds(std::atomic<double>& total, std::chrono::steady_clock::duration d) {
-  const double seconds = std::chrono::duration<double>(d).count();
-  double now = total.load();
-  while (!total.compare_exchange_weak(now, now + seconds)) {
-  }
-}
-
 }  // namespace
 
 void add_eval_command(CLI::App& app, Registry& registry) {
@@ -94,76 +84,15 @@ void add_eval_command(CLI::App& app, Registry& registry) {
         attach_statistics(models, bands);
 
         const Manifest manifest = load_manifest(e.data.manifest);
-        const std::vector<const ManifestEntry*> test = manifest.select(Split::kTest);
-        if (test.empty()) {
-          throw DataError(manifest.file.string() + ": the test split is empty\n" +
-                          manifest.counts_table());
-        }
         LatentCache cache(e.cache, models.tokenizer, e.data.read_options());
-        cache.ensure(test);
-
-        std::vector<std::pair<std::string, std::vector<DecisionFunction>>> functions;
-        for (const auto& metric : metrics) {
-          std::vector<DecisionFunction> per_quantile;
-          for (double q : options.quantiles) {
-            per_quantile.emplace_back(bands.band(VideoClass::kSuccess, metric),
-                                      bands.band(VideoClass::kFailure, metric), q);
-          }
-          functions.emplace_back(metric, std::move(per_quantile));
-        }
-
-        const bool frames = models.success->needs_frames();
-        const bool features = models.success->needs_frame_features();
-        // Each video's rows are collected apart and joined in manifest order, so the files do
-        // not depend on which worker finished first.
-        struct VideoRows {
-          std::vector<PerVideoRow> decisions;
-          std::vector<FrameScoreRow> frames;
-        };
-        std::vector<VideoRows> per_video(test.size());
-        std::atomic<double> read_seconds{0.0};
-        std::atomic<double> score_seconds{0.0};
-        Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
-        for_each_video(test, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
-          const auto t0 = std::chrono::steady_clock::now();
-          const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
-          const auto t1 = std::chrono::steady_clock::now();
-          const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
-          const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
-          add_seconds(read_seconds, t1 - t0);
-          add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
-          const PairTiming timing{entry.fps, e.data.skip};
-          VideoRows& out = per_video[i];
-          for (const auto& [metric, per_quantile] : functions) {
-            append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric),
-                                timing);
-            append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric),
-                                timing);
-            for (const DecisionFunction& function : per_quantile) {
-              out.decisions.push_back(
-                  per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
-            }
-          }
-        });
-        progress.finish();
-        spdlog::info(
-            "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
-            "workers)",
-            read_seconds.load(), score_seconds.load());
-        std::vector<PerVideoRow> rows;
-        std::vector<FrameScoreRow> frame_rows;
-        for (VideoRows& video : per_video) {
-          rows.insert(rows.end(), video.decisions.begin(), video.decisions.end());
-          frame_rows.insert(frame_rows.end(), std::make_move_iterator(video.frames.begin()),
-                            std::make_move_iterator(video.frames.end()));
-        }
+        const EvaluationRows rows = evaluate(e, bands, models, metrics, manifest, cache, workers);
 
         const fs::path& out = e.eval.out;
         fs::create_directories(out);
         atomic_write_text(out / "config.resolved.yaml", e.config.resolved_yaml());
-        write_per_video_csv(out / "per_video.csv", rows);
-        write_frame_scores_csv(out / "frame_scores.csv", frame_rows);
-        const EvalReport report = build_report(rows, options.tables);
+        write_per_video_csv(out / "per_video.csv", rows.decisions);
+        write_frame_scores_csv(out / "frame_scores.csv", rows.frames);
+        const EvalReport report = build_report(rows.decisions, options.tables);
         write_report(report, out);
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

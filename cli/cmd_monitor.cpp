@@ -8,9 +8,10 @@
 #include <string>
 
 #include "cli/commands.h"
-#include "cli/frame_source.h"
-#include "cli/live.h"
-#include "training/interrupt.h"
+#include "cli/options.h"
+#include "core/interrupt.h"
+#include "detect/frame_source.h"
+#include "detect/live.h"
 
 namespace wmfc::cli {
 namespace {

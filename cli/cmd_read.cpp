@@ -12,10 +12,10 @@
 #include <vector>
 
 #include "cli/commands.h"
-#include "cli/frame_source.h"
-#include "cli/live.h"
 #include "core/errors.h"
 #include "core/text.h"
+#include "detect/frame_source.h"
+#include "detect/live.h"
 #include "reading/reader.h"
 
 namespace wmfc::cli {

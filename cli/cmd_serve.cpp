@@ -10,9 +10,10 @@
 #include <thread>
 
 #include "cli/commands.h"
-#include "cli/live.h"
 #include "cli/live_server.h"
-#include "training/interrupt.h"
+#include "cli/options.h"
+#include "core/interrupt.h"
+#include "detect/live.h"
 
 namespace wmfc::cli {
 namespace {

@@ -9,11 +9,12 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "cli/experiment.h"
+#include "cli/options.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/manifest.h"
 #include "core/runtime.h"
+#include "detect/experiment.h"
 #include "training/tokenizer_task.h"
 #include "training/trainer.h"
 

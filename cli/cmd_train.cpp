@@ -9,10 +9,11 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "cli/detector.h"
-#include "cli/experiment.h"
+#include "cli/options.h"
 #include "core/manifest.h"
 #include "core/runtime.h"
+#include "detect/detector.h"
+#include "detect/experiment.h"
 #include "models/latent_cache.h"
 #include "training/predictors.h"
 #include "training/trainer.h"

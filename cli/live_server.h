@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "cli/live.h"
+#include "detect/live.h"
 
 namespace wmfc::cli {
 

@@ -4,6 +4,7 @@
 # precompiled header reused by all targets it costs that once per build.
 
 add_library(wmfc_torch INTERFACE)
+set_target_properties(wmfc_torch PROPERTIES EXPORT_NAME torch_deps)
 target_include_directories(wmfc_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(wmfc_torch INTERFACE ${TORCH_LIBRARIES})
 
@@ -11,11 +12,20 @@ add_library(wmfc_pch STATIC ${CMAKE_CURRENT_LIST_DIR}/pch.cpp)
 target_link_libraries(wmfc_pch PUBLIC wmfc_torch)
 target_precompile_headers(wmfc_pch PRIVATE <torch/torch.h>)
 
+# Headers are included by their path from the repository root ("core/config.h"); installed, the
+# same paths lie under include/wmfc/. The installed target is wmfc::<folder> (cmake/install.cmake).
+function(wmfc_public_headers name)
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include/wmfc>)
+  string(REGEX REPLACE "^wmfc_" "" short ${name})
+  set_target_properties(${name} PROPERTIES EXPORT_NAME ${short})
+endfunction()
+
 # wmfc_library(NAME SOURCES a.cpp b.cpp PUBLIC_DEPS ... PRIVATE_DEPS ...)
 function(wmfc_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  wmfc_public_headers(${name})
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   target_precompile_headers(${name} REUSE_FROM wmfc_pch)
 endfunction()

@@ -2,6 +2,8 @@
 
 #include <sstream>
 
+#include "core/errors.h"
+
 namespace wmfc {
 
 std::optional<double> parse_number(const std::string& text) {
@@ -23,6 +25,21 @@ std::vector<std::string> split(const std::string& text, char separator) {
     out.push_back(field);
   if (text.empty() || text.back() == separator) out.emplace_back();
   return out;
+}
+
+std::pair<std::int64_t, std::int64_t> parse_resolution(const std::string& text,
+                                                       const std::string& option) {
+  const auto x = text.find('x');
+  try {
+    std::size_t used_w = 0, used_h = 0;
+    if (x != std::string::npos) {
+      const std::int64_t w = std::stoll(text.substr(0, x), &used_w);
+      const std::int64_t h = std::stoll(text.substr(x + 1), &used_h);
+      if (used_w == x && used_h == text.size() - x - 1 && w > 0 && h > 0) return {w, h};
+    }
+  } catch (const std::exception&) {
+  }
+  throw UsageError(option + ": expected WIDTHxHEIGHT, got '" + text + "'");
 }
 
 }  // namespace wmfc

@@ -12,7 +12,7 @@
 #include "fuzz/fuzz_util.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
-#include "tests/cli/live_fixture.h"
+#include "tests/detect/live_fixture.h"
 #include "training/trainer.h"
 
 namespace {

@@ -1,6 +1,6 @@
 // The experiment configuration as `wmfc` reads it: a YAML file with `base:` inheritance, `--set`
 // overrides, then every typed options reader with its range checks and the unknown-key check
-// (cli::load_experiment), and the resolved document written back and compared.
+// (wmfc::load_experiment), and the resolved document written back and compared.
 //
 // Input: main.yaml, optionally followed by "\n#@base\n" and base.yaml (the main file can name it
 // with `base: base.yaml`), optionally followed by "\n#@set\n" and one `key.path=value` per line.
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "cli/experiment.h"
+#include "detect/experiment.h"
 #include "core/config.h"
 #include "fuzz/fuzz_util.h"
 
@@ -32,7 +32,7 @@ WMFC_FUZZ_TARGET(fuzz_config) {
     if (!line.empty()) overrides.emplace_back(line);
 
   WMFC_FUZZ_EXPECTED_ERRORS({
-    const cli::Experiment e = cli::load_experiment(main_file, overrides);
+    const wmfc::Experiment e = wmfc::load_experiment(main_file, overrides);
     const std::string resolved = e.config.resolved_yaml();
     // The resolved document is what a run folder records: it must parse again and equal itself.
     const Config again = Config::parse(resolved, "resolved");

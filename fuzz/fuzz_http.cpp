@@ -7,10 +7,10 @@
 #include <memory>
 #include <string>
 
-#include "cli/live.h"
+#include "detect/live.h"
 #include "cli/live_server.h"
 #include "fuzz/fuzz_util.h"
-#include "tests/cli/live_fixture.h"
+#include "tests/detect/live_fixture.h"
 
 WMFC_FUZZ_TARGET(fuzz_http) {
   using namespace wmfc;
@@ -18,8 +18,8 @@ WMFC_FUZZ_TARGET(fuzz_http) {
   // The fixture's detector: a native tokenizer and two world models of a few hundred weights,
   // bands with thresholds that make every classification run to its end.
   static test::LiveFixture* fixture = new test::LiveFixture();
-  static const cli::LiveDetector detector =
-      cli::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), test::kMetric, 0.9);
+  static const wmfc::LiveDetector detector =
+      wmfc::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), test::kMetric, 0.9);
   static cli::LiveServer* server = [] {
     cli::ServeOptions options;
     options.max_body_bytes = 1 << 20;

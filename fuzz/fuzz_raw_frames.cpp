@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <string>
 
-#include "cli/frame_source.h"
+#include "detect/frame_source.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_raw_frames) {
@@ -34,9 +34,9 @@ WMFC_FUZZ_TARGET(fuzz_raw_frames) {
   ::close(fd);
 
   WMFC_FUZZ_EXPECTED_ERRORS({
-    cli::RawFrameFormat raw = cli::parse_raw_size(raw_size, "--raw-size");
+    wmfc::RawFrameFormat raw = wmfc::parse_raw_size(raw_size, "--raw-size");
     raw.pixel_format = raw_format;
-    const auto source = cli::open_frame_source("-", raw);
+    const auto source = wmfc::open_frame_source("-", raw);
     std::size_t frames = 0;
     while (const auto frame = source->next()) {
       fuzz::require(frame->cols == raw.width && frame->rows == raw.height,

@@ -10,7 +10,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "models/archive.h"
-#include "training/interrupt.h"
+#include "core/interrupt.h"
 #include "training/loader.h"
 
 namespace wmfc {

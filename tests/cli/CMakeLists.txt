@@ -9,9 +9,9 @@ wmfc_test(test_pipeline
   USES_BINARY
   TIMEOUT 1800)
 # The live runtime tests build their detector with the detector setup of the binary itself
-# (wmfc_cli) and run the binary.
+# (wmfc_detect) and run the binary.
 wmfc_test(test_live
-  SOURCES detector_test.cpp monitor_test.cpp serve_test.cpp bad_inputs_test.cpp
+  SOURCES monitor_test.cpp serve_test.cpp bad_inputs_test.cpp
   DEPS wmfc_cli
   USES_BINARY
   TIMEOUT 120)

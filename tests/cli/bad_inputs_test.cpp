@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "core/video.h"
-#include "tests/cli/live_fixture.h"
+#include "tests/detect/live_fixture.h"
 #include "tests/cli/spawn.h"
 
 namespace fs = std::filesystem;

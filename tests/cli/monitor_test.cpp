@@ -1,6 +1,6 @@
-// `wmfc monitor` end to end on a tiny untrained detector (tests/cli/live_fixture.h): the decision
-// and detection frame of the offline (`wmfc eval`) path, stdin raw frames, --until-decision, each
-// action, errors, SIGINT.
+// `wmfc monitor` end to end on a tiny untrained detector (tests/detect/live_fixture.h): the
+// decision and detection frame of the offline (`wmfc eval`) path, stdin raw frames,
+// --until-decision, each action, errors, SIGINT.
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
@@ -11,9 +11,9 @@
 #include <chrono>
 #include <memory>
 
-#include "cli/frame_source.h"
-#include "tests/cli/live_fixture.h"
+#include "detect/frame_source.h"
 #include "tests/cli/spawn.h"
+#include "tests/detect/live_fixture.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -72,19 +72,12 @@ fs::path Monitor::raw_;
 std::vector<cv::Mat>* Monitor::decoded_ = nullptr;
 
 TEST_F(Monitor, VideoFileReachesTheOfflineDecisionAtTheSameFrame) {
-  const auto [s, f] = fixture_->offline_scores(*decoded_);
+  const auto midway = fixture_->write_midway_bands("mid.json", *decoded_);
+  const std::vector<double>& s = midway.success;
+  const std::vector<double>& f = midway.failure;
   ASSERT_EQ(s.size(), 11u);
-  std::vector<double> sorted_s = s, sorted_f = f;
-  std::sort(sorted_s.begin(), sorted_s.end());
-  std::sort(sorted_f.begin(), sorted_f.end());
-  // Thresholds midway between two scores: live and offline scores agree to ~1e-7, not bit for bit.
-  const fs::path bands = fixture_->write_bands("mid.json", (sorted_s[5] + sorted_s[6]) / 2,
-                                               (sorted_f[9] + sorted_f[10]) / 2);
-  const wmfc::Bands read = wmfc::read_bands(bands);
-  const wmfc::DecisionFunction function(read.band(wmfc::VideoClass::kSuccess, "latent_pred_error"),
-                                        read.band(wmfc::VideoClass::kFailure, "latent_pred_error"),
-                                        0.9);
-  const wmfc::VideoDecision expected = function.decide(s, f, wmfc::PairTiming{10.0, 1});
+  const fs::path& bands = midway.file;
+  const wmfc::VideoDecision& expected = midway.expected;
   ASSERT_TRUE(expected.detection.fired());
 
   int code = -1;
@@ -191,7 +184,7 @@ TEST_F(Monitor, EachClassEndsWithItsAction) {
 // Found by fuzz_raw_frames (fuzz/regressions/fuzz_raw_frames): --raw-size 99999999x99999999
 // asked for one frame of 3e16 bytes before reading it.
 TEST(RawFrames, OversizedRawSizeIsRefusedBeforeAnyAllocation) {
-  using wmfc::cli::parse_raw_size;
+  using wmfc::parse_raw_size;
   using wmfc::test::error_of;
   EXPECT_EQ(error_of([] { parse_raw_size("99999999x99999999", "--raw-size"); }),
             "--raw-size: at most 16384 pixels a side and 67108864 pixels a frame, got "

@@ -10,7 +10,7 @@
 #include "core/errors.h"
 #include "tests/core/test_util.h"
 #include "training/callbacks.h"
-#include "training/interrupt.h"
+#include "core/interrupt.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::error_of;

@@ -3,8 +3,6 @@
 // (defaults included) can be written into the run folder.
 #pragma once
 
-#include <CLI/CLI.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -20,7 +18,7 @@
 #include "training/task.h"
 #include "training/train_options.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 
 // `calibration:` beyond the scoring options: which runs to calibrate and where the bands go.
 //   calibration:
@@ -66,10 +64,6 @@ Experiment experiment_from(Config config, const std::filesystem::path& file);
 // records its experiment with Config::resolved_yaml_relative_to, relative to its own folder.)
 void make_paths_absolute(Experiment& e);
 
-// Adds the `-c,--config` and `--set` options every experiment command takes.
-void add_experiment_options(CLI::App* command, std::string& config,
-                            std::vector<std::string>& overrides);
-
 // How a training command treats a run folder that may hold an earlier run.
 //   kFresh  the folder must not hold a run (unless --overwrite)
 //   kLast   `--resume`: continue from last.pt, which must exist
@@ -77,15 +71,6 @@ void add_experiment_options(CLI::App* command, std::string& config,
 //           line for a preemptible job's first start and every restart, like Lightning's
 //           ckpt_path="last"); the log says which it did
 enum class ResumeMode { kFresh, kLast, kAuto };
-
-// The `--resume [auto]` and `--overwrite` options of the training commands.
-struct RunFolderFlags {
-  std::string resume;  // "" (bare --resume), "last" or "auto"
-  bool overwrite = false;
-  CLI::Option* resume_option = nullptr;
-  ResumeMode mode() const;
-};
-void add_run_folder_options(CLI::App* command, RunFolderFlags& flags);
 
 // Prepares a run folder (DESIGN §6) and returns whether training continues from last.pt. A
 // folder that already holds a run is refused unless resumed (its config.resolved.yaml must match
@@ -110,4 +95,4 @@ struct FitResult {
 FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
                             const std::string& architecture, ResumeMode resume, bool overwrite);
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

@@ -1,4 +1,4 @@
-#include "training/interrupt.h"
+#include "core/interrupt.h"
 
 #include <unistd.h>
 #include <atomic>

@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-namespace wmfc::cli {
+namespace wmfc {
 
 // Raw frames on stdin: width·height·channels bytes per frame, rows top to bottom, no header.
 struct RawFrameFormat {
@@ -51,4 +51,4 @@ struct FrameSourceOptions {
 std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
                                                const FrameSourceOptions& options = {});
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

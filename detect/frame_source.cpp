@@ -1,4 +1,4 @@
-#include "cli/frame_source.h"
+#include "detect/frame_source.h"
 
 #include <poll.h>
 #include <unistd.h>
@@ -16,12 +16,12 @@
 #include <filesystem>
 #include <vector>
 
-#include "cli/bench.h"
 #include "core/errors.h"
+#include "core/interrupt.h"
+#include "core/text.h"
 #include "core/video.h"
-#include "training/interrupt.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 namespace fs = std::filesystem;
 
 RawFrameFormat parse_raw_size(const std::string& text, const std::string& option) {
@@ -231,4 +231,4 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const Ra
   return std::make_unique<CaptureSource>(spec, cv::CAP_FFMPEG);
 }
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

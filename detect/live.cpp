@@ -1,4 +1,4 @@
-#include "cli/live.h"
+#include "detect/live.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -9,11 +9,11 @@
 #include <numeric>
 
 #include "calibration/bands.h"
-#include "cli/detector.h"
 #include "core/errors.h"
-#include "training/interrupt.h"
+#include "core/interrupt.h"
+#include "detect/detector.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 namespace fs = std::filesystem;
 
 std::unique_ptr<LiveClassifier> LiveDetector::classifier(double fps) const {
@@ -57,21 +57,6 @@ LiveDetector load_live_detector(const fs::path& bands_file, const std::string& m
                bands_file.string(), metric, quantile, d.function->eta_success().eta,
                d.function->eta_failure().eta, d.width, d.height, d.skip);
   return d;
-}
-
-void add_detector_options(CLI::App* command, DetectorArgs& args) {
-  command->add_option("--bands", args.bands, "bands.json written by `wmfc calibrate`")
-      ->required()
-      ->check(CLI::ExistingFile);
-  command->add_option("--metric", args.metric, "score whose bands decide");
-  command
-      ->add_option("--quantile", args.quantile,
-                   "level q = 1 - alpha of the thresholds (rule and test: the bands')")
-      ->check(CLI::Range(0.0, 1.0));
-}
-
-LiveDetector load_live_detector(const DetectorArgs& args) {
-  return load_live_detector(args.bands, args.metric, args.quantile);
 }
 
 namespace {
@@ -260,4 +245,4 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
   return s;
 }
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <torch/torch.h>
-#include <CLI/CLI.hpp>
 
 #include <cstdint>
 #include <functional>
@@ -14,12 +13,12 @@
 
 #include "calibration/bands.h"
 #include "calibration/scorer.h"
-#include "cli/experiment.h"
 #include "core/manifest.h"
 #include "core/progress.h"
+#include "detect/experiment.h"
 #include "models/latent_cache.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 
 struct DetectorModels {
   std::shared_ptr<Tokenizer> tokenizer;
@@ -70,7 +69,4 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
 void for_each_video(const std::vector<const ManifestEntry*>& videos, int workers,
                     Progress& progress,
                     const std::function<void(std::size_t index, const ManifestEntry& video)>& task);
-// The --workers option of calibrate and eval.
-void add_workers_option(CLI::App* command, int& workers);
-
-}  // namespace wmfc::cli
+}  // namespace wmfc

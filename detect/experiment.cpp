@@ -1,16 +1,15 @@
-#include "cli/experiment.h"
+#include "detect/experiment.h"
 
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/interrupt.h"
 #include "core/logging.h"
 #include "training/callbacks.h"
-#include "training/interrupt.h"
 #include "training/trainer.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 namespace fs = std::filesystem;
 
 namespace {
@@ -80,30 +79,6 @@ void make_paths_absolute(Experiment& e) {
   fix(e.calibration.failure_run, "calibration.failure_run");
   fix(e.calibration.bands, "calibration.bands");
   fix(e.eval.out, "eval.out");
-}
-
-void add_experiment_options(CLI::App* command, std::string& config,
-                            std::vector<std::string>& overrides) {
-  command->add_option("-c,--config", config, "experiment config (experiments/*.yaml)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  command->add_option("--set", overrides, "override a config key: key.path=value (repeatable)");
-}
-
-ResumeMode RunFolderFlags::mode() const {
-  if (resume_option == nullptr || resume_option->count() == 0) return ResumeMode::kFresh;
-  return resume == "auto" ? ResumeMode::kAuto : ResumeMode::kLast;
-}
-
-void add_run_folder_options(CLI::App* command, RunFolderFlags& flags) {
-  flags.resume_option =
-      command
-          ->add_option("--resume", flags.resume,
-                       "continue the run in train.out from its last.pt; `--resume auto` starts "
-                       "fresh when there is no last.pt yet (one command line for every restart)")
-          ->expected(0, 1)
-          ->check(CLI::IsMember({"last", "auto"}));
-  command->add_flag("--overwrite", flags.overwrite, "replace a previous run in train.out");
 }
 
 namespace {
@@ -190,4 +165,4 @@ FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
   return {trainer.epoch(), checkpoint->best_model_path(), checkpoint->best_model_score()};
 }
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

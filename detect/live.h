@@ -3,7 +3,6 @@
 // print, the monitor loop and latency percentiles. Field lists: docs/runtime.md.
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -15,12 +14,12 @@
 #include <vector>
 
 #include "calibration/scorer.h"
-#include "cli/frame_source.h"
+#include "detect/frame_source.h"
 #include "eval/decision.h"
 #include "eval/live.h"
 #include "reading/reader.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 
 // Everything one live classification needs; read-only once built, shared by server threads.
 struct LiveDetector {
@@ -40,21 +39,12 @@ struct LiveDetector {
   std::int64_t source_frames_for(std::int64_t kept) const;
 };
 
-// --bands, --metric, --quantile: which detector `monitor` and `serve` load.
-struct DetectorArgs {
-  std::string bands;
-  std::string metric = "latent_pred_error";
-  double quantile = 0.9;
-};
-void add_detector_options(CLI::App* command, DetectorArgs& args);
-
 // The setup `wmfc eval` uses, from a bands file alone: bands → the experiment they record →
 // tokenizer and both best.pt (provenance checked against the bands) → statistics attached →
 // the decision function of `metric` at `quantile`. DataError naming the file when the bands
 // lack the metric or were calibrated with other models.
 LiveDetector load_live_detector(const std::filesystem::path& bands_file, const std::string& metric,
                                 double quantile);
-LiveDetector load_live_detector(const DetectorArgs& args);
 
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
 // min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
@@ -110,4 +100,4 @@ struct MonitorSummary {
 MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out);
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

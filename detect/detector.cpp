@@ -1,4 +1,4 @@
-#include "cli/detector.h"
+#include "detect/detector.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -17,7 +17,7 @@
 #include "training/trainer.h"
 #include "training/world_model_task.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 namespace fs = std::filesystem;
 
 PairScorer& DetectorModels::scorer(VideoClass model) const {
@@ -176,9 +176,4 @@ void for_each_video(
       &progress);
 }
 
-void add_workers_option(CLI::App* command, int& workers) {
-  command->add_option("--workers", workers, "videos scored at once (0 = one per --threads thread)")
-      ->check(CLI::NonNegativeNumber);
-}
-
-}  // namespace wmfc::cli
+}  // namespace wmfc

@@ -4,9 +4,9 @@
 #include <filesystem>
 
 #include "calibration/bands.h"
-#include "cli/detector.h"
-#include "cli/live.h"
-#include "tests/cli/live_fixture.h"
+#include "detect/detector.h"
+#include "detect/live.h"
+#include "tests/detect/live_fixture.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::kMetric;
@@ -46,10 +46,10 @@ TEST(Detector, BandsFileFindsItsModelsAfterTheRunFolderIsCopiedElsewhere) {
   const fs::path copied = robot.path / "run/bands.json";
   const wmfc::Bands read = wmfc::read_bands(copied);
   EXPECT_TRUE(read.experiment_paths_relative);
-  const wmfc::cli::Experiment e = wmfc::cli::experiment_of(read);
+  const wmfc::Experiment e = wmfc::experiment_of(read);
   EXPECT_EQ(e.tokenizer.checkpoint, robot.path / "run/tok/tokenizer.pt");
   EXPECT_EQ(e.calibration.success_run, robot.path / "run/success");
-  const wmfc::cli::LiveDetector detector = wmfc::cli::load_live_detector(copied, kMetric, 0.9);
+  const wmfc::LiveDetector detector = wmfc::load_live_detector(copied, kMetric, 0.9);
   EXPECT_EQ(detector.width, 64);
   EXPECT_EQ(detector.height, 32);
 }

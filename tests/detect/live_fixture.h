@@ -12,17 +12,19 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "calibration/bands.h"
-#include "cli/detector.h"
-#include "cli/experiment.h"
 #include "core/tensor.h"
 #include "core/video.h"
+#include "detect/detector.h"
+#include "detect/experiment.h"
 #include "eval/decision.h"
 #include "models/native_tokenizer.h"
 #include "tests/core/test_util.h"
@@ -65,8 +67,8 @@ struct LiveFixture {
   TempDir tmp;
   fs::path dir = tmp.path;
   fs::path config;  // the experiment (absolute paths)
-  cli::Experiment experiment;
-  cli::DetectorModels models;
+  wmfc::Experiment experiment;
+  wmfc::DetectorModels models;
 
   LiveFixture() {
     torch::manual_seed(5);
@@ -85,7 +87,7 @@ struct LiveFixture {
         "  bands: {0}/bands.json\n  metrics: [latent_pred_error]\n",
         dir.string());
     config = tmp.write("experiment.yaml", yaml);
-    experiment = cli::load_experiment(config, {});
+    experiment = wmfc::load_experiment(config, {});
     const auto tokenizer = load_tokenizer(experiment.tokenizer);
     int seed = 11;
     for (const char* name : {"success", "failure"}) {
@@ -105,7 +107,7 @@ struct LiveFixture {
       fs::create_directories(dir / name);
       trainer.save_checkpoint(dir / name / "best.pt");
     }
-    models = cli::load_detector_models(experiment, {kMetric});
+    models = wmfc::load_detector_models(experiment, {kMetric});
   }
 
   // bands.json whose thresholds at q = 0.9 are η_s and η_f (nine equal calibration scores).
@@ -126,6 +128,31 @@ struct LiveFixture {
     const fs::path file = dir / name;
     wmfc::write_bands(bands, file);
     return file;
+  }
+
+  // bands.json whose thresholds lie midway between two of the offline scores of `frames` (the
+  // 6th and 7th of the success model's, the 10th and 11th of the failure model's, so the success
+  // detector fires within the video): live and offline scores agree to ~1e-7, not bit for bit, and
+  // a threshold on a score would make the decision a coin toss. Also the per-pair offline scores
+  // and the decision the offline path gives at 10 fps.
+  struct MidwayBands {
+    fs::path file;
+    std::vector<double> success, failure;
+    VideoDecision expected;
+  };
+  MidwayBands write_midway_bands(const std::string& name,
+                                 const std::vector<cv::Mat>& frames) const {
+    MidwayBands m;
+    std::tie(m.success, m.failure) = offline_scores(frames);
+    std::vector<double> s = m.success, f = m.failure;
+    std::sort(s.begin(), s.end());
+    std::sort(f.begin(), f.end());
+    m.file = write_bands(name, (s[5] + s[6]) / 2, (f[9] + f[10]) / 2);
+    const Bands read = read_bands(m.file);
+    const DecisionFunction function(read.band(VideoClass::kSuccess, kMetric),
+                                    read.band(VideoClass::kFailure, kMetric), 0.9);
+    m.expected = function.decide(m.success, m.failure, PairTiming{10.0, 1});
+    return m;
   }
 
   // Per-pair scores of `frames` (source frames, any size) through the offline path: resized as

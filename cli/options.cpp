@@ -1,0 +1,49 @@
+#include "cli/options.h"
+
+namespace wmfc::cli {
+
+void add_experiment_options(CLI::App* command, std::string& config,
+                            std::vector<std::string>& overrides) {
+  command->add_option("-c,--config", config, "experiment config (experiments/*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--set", overrides, "override a config key: key.path=value (repeatable)");
+}
+
+ResumeMode RunFolderFlags::mode() const {
+  if (resume_option == nullptr || resume_option->count() == 0) return ResumeMode::kFresh;
+  return resume == "auto" ? ResumeMode::kAuto : ResumeMode::kLast;
+}
+
+void add_run_folder_options(CLI::App* command, RunFolderFlags& flags) {
+  flags.resume_option =
+      command
+          ->add_option("--resume", flags.resume,
+                       "continue the run in train.out from its last.pt; `--resume auto` starts "
+                       "fresh when there is no last.pt yet (one command line for every restart)")
+          ->expected(0, 1)
+          ->check(CLI::IsMember({"last", "auto"}));
+  command->add_flag("--overwrite", flags.overwrite, "replace a previous run in train.out");
+}
+
+void add_workers_option(CLI::App* command, int& workers) {
+  command->add_option("--workers", workers, "videos scored at once (0 = one per --threads thread)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+void add_detector_options(CLI::App* command, DetectorArgs& args) {
+  command->add_option("--bands", args.bands, "bands.json written by `wmfc calibrate`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--metric", args.metric, "score whose bands decide");
+  command
+      ->add_option("--quantile", args.quantile,
+                   "level q = 1 - alpha of the thresholds (rule and test: the bands')")
+      ->check(CLI::Range(0.0, 1.0));
+}
+
+LiveDetector load_live_detector(const DetectorArgs& args) {
+  return wmfc::load_live_detector(args.bands, args.metric, args.quantile);
+}
+
+}  // namespace wmfc::cli

@@ -1,0 +1,40 @@
+// Command-line options several subcommands share, parsed into the plain values the library
+// (detect/) takes.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+#include <vector>
+
+#include "detect/experiment.h"
+#include "detect/live.h"
+
+namespace wmfc::cli {
+
+// Adds the `-c,--config` and `--set` options every experiment command takes.
+void add_experiment_options(CLI::App* command, std::string& config,
+                            std::vector<std::string>& overrides);
+
+// The `--resume [auto]` and `--overwrite` options of the training commands.
+struct RunFolderFlags {
+  std::string resume;  // "" (bare --resume), "last" or "auto"
+  bool overwrite = false;
+  CLI::Option* resume_option = nullptr;
+  ResumeMode mode() const;
+};
+void add_run_folder_options(CLI::App* command, RunFolderFlags& flags);
+
+// The --workers option of calibrate and eval.
+void add_workers_option(CLI::App* command, int& workers);
+
+// --bands, --metric, --quantile: which detector `monitor` and `serve` load.
+struct DetectorArgs {
+  std::string bands;
+  std::string metric = "latent_pred_error";
+  double quantile = 0.9;
+};
+void add_detector_options(CLI::App* command, DetectorArgs& args);
+LiveDetector load_live_detector(const DetectorArgs& args);
+
+}  // namespace wmfc::cli
