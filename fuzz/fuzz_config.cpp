@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "detect/experiment.h"
 #include "core/config.h"
+#include "detect/experiment.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_config) {

@@ -7,8 +7,8 @@
 #include <memory>
 #include <string>
 
-#include "detect/live.h"
 #include "cli/live_server.h"
+#include "detect/live.h"
 #include "fuzz/fuzz_util.h"
 #include "tests/detect/live_fixture.h"
 

@@ -9,8 +9,8 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
-#include "models/archive.h"
 #include "core/interrupt.h"
+#include "models/archive.h"
 #include "training/loader.h"
 
 namespace wmfc {

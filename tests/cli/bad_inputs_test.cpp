@@ -6,8 +6,8 @@
 #include <fstream>
 
 #include "core/video.h"
-#include "tests/detect/live_fixture.h"
 #include "tests/cli/spawn.h"
+#include "tests/detect/live_fixture.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::fixture_frames;

@@ -8,9 +8,9 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/interrupt.h"
 #include "tests/core/test_util.h"
 #include "training/callbacks.h"
-#include "core/interrupt.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::error_of;
@@ -314,8 +314,7 @@ TEST(Trainer, RefusesCheckpointOfAnotherArchitectureOrNewerFormat) {
   const auto junk = dir.write("junk.pt", "not a checkpoint");
   wmfc::Trainer reader(options(2));
   EXPECT_EQ(error_of([&] { reader.fit(other, junk); }),
-            junk.string() +
-": cannot read checkpoint: not a zip archive (too short, or cut off)");
+            junk.string() + ": cannot read checkpoint: not a zip archive (too short, or cut off)");
 }
 
 // A checkpoint of the right kind and architecture whose content is damaged: `format_version` a
