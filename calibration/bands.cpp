@@ -185,19 +185,26 @@ std::string stats_file_prefix(const fs::path& bands_file, const std::string& mod
   return bands_file.stem().string() + "." + model + "." + name + ".";
 }
 
-// Saves `stats` beside `bands_file` as "<stem>.<model>.<name>.<content hash>.stats" and returns
-// that name. A recalibration therefore never rewrites a file the previous bands.json refers to:
+struct StatsFile {
+  std::string name;  // "<stem>.<model>.<name>.<content hash>.stats", beside the bands file
+  std::string hash;  // its content hash
+};
+
+// Saves `stats` beside `bands_file` as "<stem>.<model>.<name>.<content hash>.stats". A
+// recalibration therefore never rewrites a file the previous bands.json refers to:
 // until the new bands.json replaces it, the previous bands stay whole even when a write fails
 // half-way (a full disk).
-std::string save_stats_file(const LatentStatistics& stats, const fs::path& bands_file,
-                            const std::string& model, const std::string& name) {
+StatsFile save_stats_file(const LatentStatistics& stats, const fs::path& bands_file,
+                          const std::string& model, const std::string& name) {
   const std::string prefix = stats_file_prefix(bands_file, model, name);
   const fs::path folder = bands_file.parent_path();
   const fs::path pending = folder / (prefix + "pending.stats");
   stats.save(pending);
-  const std::string sibling = prefix + hash_file(pending) + ".stats";
-  fs::rename(pending, folder / sibling);
-  return sibling;
+  StatsFile saved;
+  saved.hash = hash_file(pending);
+  saved.name = prefix + saved.hash + ".stats";
+  fs::rename(pending, folder / saved.name);
+  return saved;
 }
 
 // Removes the statistics files of `bands_file` that `kept` does not list: those of earlier
@@ -336,12 +343,11 @@ void write_bands(const Bands& bands, const fs::path& file) {
       metrics[metric] = band_json(band, bands.quantiles, key);
     json statistics = json::object();
     for (const auto& [name, stats] : m.statistics) {
-      const std::string sibling = save_stats_file(stats, file, key, name);
-      const fs::path path = file.parent_path() / sibling;
-      stats_files.insert(sibling);
-      total += fs::file_size(path);
-      statistics[name] = {{"file", sibling},
-                          {"hash", hash_file(path)},
+      const StatsFile saved = save_stats_file(stats, file, key, name);
+      stats_files.insert(saved.name);
+      total += fs::file_size(file.parent_path() / saved.name);
+      statistics[name] = {{"file", saved.name},
+                          {"hash", saved.hash},
                           {"dim", stats.dim()},
                           {"subspace_dims", stats.subspace_dims()},
                           {"pca", !stats.full()},
