@@ -35,6 +35,11 @@ find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+# cpp-httplib (Debian's libcpp-httplib-dev, for serve/ and `wmfc bench monitor`) is a compiled
+# library; its pkg-config file carries the feature macros the library was built with, which must
+# match the header's.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 if(WMFC_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
@@ -66,7 +71,7 @@ endif()
 include(cmake/wmfc.cmake)
 
 # ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
-foreach(dir core reading models losses training calibration eval experiments detect)
+foreach(dir core reading models losses training calibration eval experiments detect serve)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -16,8 +16,8 @@ std::vector<double> to_vector(const torch::Tensor& values) {
   return std::vector<double>(v.data_ptr<double>(), v.data_ptr<double>() + v.numel());
 }
 
-bool uses(const std::vector<std::string>& metrics, Metric metric) {
-  return std::find(metrics.begin(), metrics.end(), metric_key(metric)) != metrics.end();
+bool uses(const std::vector<Metric>& metrics, Metric metric) {
+  return std::find(metrics.begin(), metrics.end(), metric) != metrics.end();
 }
 
 }  // namespace
@@ -33,14 +33,16 @@ PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, C
       batch_size_(std::max<std::int64_t>(1, batch_size)),
       precision_(precision) {
   for (const auto& key : metrics_) {
-    if (!parse_metric(key)) throw RuntimeError("scorer: unknown metric '" + key + "'");
+    const std::optional<Metric> metric = parse_metric(key);
+    if (!metric) throw RuntimeError("scorer: unknown metric '" + key + "'");
+    parsed_.push_back(*metric);
   }
   model_->eval();
   if (loss_) loss_->eval();
 }
 
 void PairScorer::set_latent_statistics(LatentStatistics statistics) {
-  if (uses(metrics_, Metric::kPcaResidual) && statistics.full()) {
+  if (uses(parsed_, Metric::kPcaResidual) && statistics.full()) {
     throw ConfigError("pca_residual needs a PCA subspace, but the latent statistics span all " +
                       std::to_string(statistics.dim()) + " dims; set calibration.pca_dims below " +
                       std::to_string(statistics.dim()) +
@@ -54,16 +56,16 @@ void PairScorer::set_frame_statistics(LatentStatistics statistics) {
 }
 
 bool PairScorer::needs_frames() const {
-  return uses(metrics_, Metric::kReconstructionError) || uses(metrics_, Metric::kTrainingLoss);
+  return uses(parsed_, Metric::kReconstructionError) || uses(parsed_, Metric::kTrainingLoss);
 }
 
 bool PairScorer::needs_frame_features() const {
-  return uses(metrics_, Metric::kFrameStats);
+  return uses(parsed_, Metric::kFrameStats);
 }
 
 bool PairScorer::needs_latent_statistics() const {
-  return uses(metrics_, Metric::kMahalanobis) || uses(metrics_, Metric::kPcaResidual) ||
-         uses(metrics_, Metric::kL2ToMean) || uses(metrics_, Metric::kCosineToMean);
+  return uses(parsed_, Metric::kMahalanobis) || uses(parsed_, Metric::kPcaResidual) ||
+         uses(parsed_, Metric::kL2ToMean) || uses(parsed_, Metric::kCosineToMean);
 }
 
 PairScores PairScorer::score_pairs(const PairBatch& batch) const {
@@ -87,8 +89,9 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
     return *latent_stats_;
   };
 
-  for (const auto& key : metrics_) {
-    switch (*parse_metric(key)) {
+  for (std::size_t m = 0; m < metrics_.size(); ++m) {
+    const std::string& key = metrics_[m];
+    switch (parsed_[m]) {
       case Metric::kReconstructionError:
         out[key] = to_vector(mean_squared_error(frame, next_frame));
         break;
@@ -152,7 +155,7 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
                     std::to_string(frames.defined() ? frames.size(0) : 0) +
                     " frames (stale latent cache?)");
   }
-  const bool std_needed = uses(metrics_, Metric::kLatentStd);
+  const bool std_needed = uses(parsed_, Metric::kLatentStd);
   const std::vector<double> stds =
       std_needed ? latent_std_scores(latents, latent_std_window_) : std::vector<double>{};
 

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration/scores.h"
 #include "calibration/statistics.h"
 #include "losses/composite.h"
 #include "models/tokenizer.h"
@@ -80,6 +81,7 @@ class PairScorer {
   std::shared_ptr<Tokenizer> tokenizer_;
   mutable CompositeLoss loss_;
   std::vector<std::string> metrics_;
+  std::vector<Metric> parsed_;  // metrics_, parsed once (parallel to it)
   std::int64_t latent_std_window_;
   std::int64_t batch_size_;
   InferencePrecision precision_;

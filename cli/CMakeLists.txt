@@ -3,15 +3,12 @@
 file(GLOB WMFC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM WMFC_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 set(WMFC_CLI_LIBS wmfc_core)
-foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_experiments wmfc_detect)
+foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_experiments wmfc_detect wmfc_serve)
   if(TARGET ${lib})
     list(APPEND WMFC_CLI_LIBS ${lib})
   endif()
 endforeach()
-# cpp-httplib (Debian's libcpp-httplib-dev) is a compiled library; its pkg-config file carries the
-# feature macros the library was built with, which must match the header's.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# The HTTP client of `wmfc bench monitor` uses cpp-httplib too.
 wmfc_library(wmfc_cli
   SOURCES ${WMFC_CLI_SOURCES}
   PUBLIC_DEPS ${WMFC_CLI_LIBS} CLI11::CLI11 PkgConfig::HTTPLIB)

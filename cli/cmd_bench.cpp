@@ -10,6 +10,7 @@
 
 #include "cli/bench.h"
 #include "cli/commands.h"
+#include "cli/options.h"
 #include "core/config.h"
 #include "core/errors.h"
 #include "core/runtime.h"
@@ -40,13 +41,12 @@ void bench_models(const ModelsBenchArgs& args) {
   WorldModelOptions world_options =
       WorldModelOptions().latent_channels(tokenizer_options.native.latent_channels());
   if (!args.config_path.empty()) {
-    const Config config = Config::load(args.config_path, args.overrides);
-    const Section root = config.root();
-    tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
-    world_options = world_model_options_from(root.child("world_model"),
-                                             tokenizer_options.native.latent_channels());
-    root.child("tokenizer").reject_unknown();
-    root.child("world_model").reject_unknown();
+    read_config_sections(
+        args.config_path, args.overrides, {"tokenizer", "world_model"}, [&](const Section& root) {
+          tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
+          world_options = world_model_options_from(root.child("world_model"),
+                                                   tokenizer_options.native.latent_channels());
+        });
   } else if (!args.overrides.empty()) {
     throw UsageError("--set needs --config");
   }

@@ -9,6 +9,7 @@
 
 #include "cli/bench.h"
 #include "cli/commands.h"
+#include "cli/options.h"
 #include "core/config.h"
 #include "core/errors.h"
 #include "core/runtime.h"
@@ -28,12 +29,11 @@ void bench_losses(const FrameBenchArgs& args) {
   LossOptions loss_options;
   TokenizerOptions tokenizer_options;
   if (!args.config_path.empty()) {
-    const Config config = Config::load(args.config_path, args.overrides);
-    const Section root = config.root();
-    loss_options = loss_options_from(root.child("loss"));
-    tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
-    root.child("loss").reject_unknown();
-    root.child("tokenizer").reject_unknown();
+    read_config_sections(args.config_path, args.overrides, {"loss", "tokenizer"},
+                         [&](const Section& root) {
+                           loss_options = loss_options_from(root.child("loss"));
+                           tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
+                         });
   } else if (!args.overrides.empty()) {
     throw UsageError("--set needs --config");
   }

@@ -21,7 +21,6 @@
 
 #include "cli/bench.h"
 #include "cli/commands.h"
-#include "cli/live_server.h"
 #include "core/errors.h"
 #include "core/runtime.h"
 #include "core/video.h"
@@ -29,6 +28,7 @@
 #include "detect/live.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
+#include "serve/live_server.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;

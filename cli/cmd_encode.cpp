@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "cli/options.h"
 #include "core/config.h"
 #include "core/manifest.h"
 #include "models/data_options.h"
@@ -20,15 +21,16 @@ void add_encode_command(CLI::App& app, Registry& registry) {
   static std::vector<std::string> overrides;
   CLI::App* encode =
       registry.add(app, "encode", "encode every video of the manifest into the latent cache", [] {
-        const Config config = Config::load(config_path, overrides);
-        const Section root = config.root();
-        const DataOptions data = data_options_from(root.child("data"));
-        const CacheOptions cache_options = cache_options_from(root.child("cache"));
-        const TokenizerOptions tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
+        DataOptions data;
+        CacheOptions cache_options;
+        TokenizerOptions tokenizer_options;
         // Only these sections are this command's: an experiment config also carries train/loss/…
-        for (const char* section : {"data", "cache", "tokenizer"}) {
-          root.child(section).reject_unknown();
-        }
+        read_config_sections(config_path, overrides, {"data", "cache", "tokenizer"},
+                             [&](const Section& root) {
+                               data = data_options_from(root.child("data"));
+                               cache_options = cache_options_from(root.child("cache"));
+                               tokenizer_options = tokenizer_options_from(root.child("tokenizer"));
+                             });
         const Manifest manifest = load_manifest(data.manifest);
         LatentCache cache(cache_options, load_tokenizer(tokenizer_options), data.read_options());
         std::vector<const ManifestEntry*> entries;

@@ -10,10 +10,10 @@
 #include <thread>
 
 #include "cli/commands.h"
-#include "cli/live_server.h"
 #include "cli/options.h"
 #include "core/interrupt.h"
 #include "detect/live.h"
+#include "serve/live_server.h"
 
 namespace wmfc::cli {
 namespace {

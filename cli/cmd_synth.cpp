@@ -90,40 +90,12 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
 }
 
 void run_dials(const DialArgs& a) {
-  const fs::path folder(a.photos);
-  if (!fs::is_directory(folder)) throw DataError(folder.string() + ": photo folder not found");
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(folder)) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png"))
-      files.push_back(e.path());
-  }
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw DataError(folder.string() + ": no .jpg/.png photos");
-  std::vector<synth::PhotoDial> found;
-  std::string missing;
-  for (const auto& f : files) {
-    const cv::Mat image = cv::imread(f.string(), cv::IMREAD_COLOR);
-    if (image.empty()) throw DataError(f.string() + ": cannot decode photo");
-    const auto dial = reading::find_dial(image);
-    if (!dial) {
-      missing += "# " + f.filename().string() + ": no dial found, annotate by hand\n";
-      spdlog::warn("{}: no dial found", f.string());
-      continue;
-    }
-    synth::PhotoDial p;
-    p.file = f.filename().string();
-    p.path = f;
-    p.size = image.size();
-    p.dial = *dial;
-    found.push_back(p);
-  }
-  atomic_write_text(a.out, synth::photo_csv(found) + missing);
-  std::printf("%s: dial outlines of %zu of %zu photos\n", a.out.c_str(), found.size(),
-              files.size());
+  const synth::PhotoAnnotation annotation = synth::annotate_photos(a.photos);
+  atomic_write_text(a.out, synth::photo_csv(annotation.found) + annotation.missing);
+  std::printf("%s: dial outlines of %zu of %zu photos\n", a.out.c_str(), annotation.found.size(),
+              annotation.photos);
   if (!a.sheet.empty()) {
-    write_png(a.sheet, synth::photo_sheet(found));
+    write_png(a.sheet, synth::photo_sheet(annotation.found));
     std::printf("sheet: %s\n", a.sheet.c_str());
   }
 }

@@ -2,6 +2,16 @@
 
 namespace wmfc::cli {
 
+void read_config_sections(const std::string& file, const std::vector<std::string>& overrides,
+                          const std::vector<std::string>& sections,
+                          const std::function<void(const Section& root)>& read) {
+  const Config config = Config::load(file, overrides);
+  const Section root = config.root();
+  read(root);
+  for (const auto& section : sections)
+    root.child(section).reject_unknown();
+}
+
 void add_experiment_options(CLI::App* command, std::string& config,
                             std::vector<std::string>& overrides) {
   command->add_option("-c,--config", config, "experiment config (experiments/*.yaml)")

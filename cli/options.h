@@ -4,8 +4,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <functional>
 #include <string>
 #include <vector>
+
+#include "core/config.h"
 
 #include "detect/experiment.h"
 #include "detect/live.h"
@@ -15,6 +18,13 @@ namespace wmfc::cli {
 // Adds the `-c,--config` and `--set` options every experiment command takes.
 void add_experiment_options(CLI::App* command, std::string& config,
                             std::vector<std::string>& overrides);
+
+// The commands that need a few sections of an experiment config (encode, the benchmarks): loads
+// `file` with `overrides`, lets `read` take the typed options of `sections` from the root, and
+// then refuses unknown keys inside those sections only (the others belong to other commands).
+void read_config_sections(const std::string& file, const std::vector<std::string>& overrides,
+                          const std::vector<std::string>& sections,
+                          const std::function<void(const Section& root)>& read);
 
 // The `--resume [auto]` and `--overwrite` options of the training commands.
 struct RunFolderFlags {

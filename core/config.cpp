@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <sstream>
 
@@ -270,6 +271,33 @@ std::string Config::resolved_yaml_relative_to(const fs::path& dir) const {
   }
   YAML::Emitter out;
   out << resolved;
+  return std::string(out.c_str()) + "\n";
+}
+
+std::string Config::resolved_yaml_of(const std::vector<std::string>& sections,
+                                     const std::vector<std::string>& ignore) const {
+  std::set<std::string> dropped(ignore.begin(), ignore.end());
+  for (const auto& entry : state_->paths)
+    dropped.insert(entry.first);
+  // Copies `node` (at key path `path`) without the dropped key paths.
+  const std::function<YAML::Node(const YAML::Node&, const std::string&)> kept =
+      [&](const YAML::Node& node, const std::string& path) {
+        if (!node.IsMap()) return YAML::Clone(node);
+        YAML::Node copy(YAML::NodeType::Map);
+        for (const auto& item : node) {
+          const std::string key = join(path, item.first.as<std::string>());
+          if (dropped.count(key) == 0) copy[item.first.as<std::string>()] = kept(item.second, key);
+        }
+        return copy;
+      };
+  const YAML::Node& resolved = state_->resolved;  // const: a lookup must not add the key
+  YAML::Node out_node(YAML::NodeType::Map);
+  for (const auto& section : sections) {
+    if (resolved[section] && dropped.count(section) == 0)
+      out_node[section] = kept(resolved[section], section);
+  }
+  YAML::Emitter out;
+  out << out_node;
   return std::string(out.c_str()) + "\n";
 }
 

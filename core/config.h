@@ -41,6 +41,12 @@ class Config {
   // Config::parse(text, origin, dir) reads the same paths back, and after the folder is moved or
   // copied the paths inside it follow it (bands.json records its experiment this way).
   std::string resolved_yaml_relative_to(const std::filesystem::path& dir) const;
+  // The resolved values of the top-level `sections` only, in that order, without the values read
+  // by Section::path (where files lie, not what they hold) and without the key paths in `ignore`
+  // ("calibration.quantiles"). A key added to one of the sections later enters it unasked: what
+  // a hash of this text stands for cannot fall behind the options.
+  std::string resolved_yaml_of(const std::vector<std::string>& sections,
+                               const std::vector<std::string>& ignore = {}) const;
   // Keys whose values differ between two resolved documents ("train.lr: 0.001 → 0.002"),
   // ignoring the key paths in `ignore`. Used to check that --resume continues the same run.
   static std::vector<std::string> differences(const std::string& yaml_a, const std::string& yaml_b,

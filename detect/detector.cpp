@@ -13,9 +13,9 @@
 #include "core/runtime.h"
 #include "core/tensor.h"
 #include "core/video.h"
+#include "models/checkpoint.h"
 #include "models/tokenizer_factory.h"
-#include "training/trainer.h"
-#include "training/world_model_task.h"
+#include "training/train_options.h"
 
 namespace wmfc {
 namespace fs = std::filesystem;
@@ -34,24 +34,12 @@ fs::path best_checkpoint(const fs::path& run) {
 }
 
 std::string scoring_config_hash(const Experiment& e) {
-  const CalibrationOptions& c = e.calibration.options;
-  std::string metrics;
-  for (const auto& m : c.metrics)
-    metrics += m + ",";
-  const LossOptions& l = e.loss;
-  const std::string text = fmt::format(
-      "data {}x{} skip {} trim {}\ntokenizer {}\n{}\n"
-      "loss mse {} ssim {} cross {} m {} w {} hyb {} lat {} perc {} {} {} {} {} centre {} {}x{}\n"
-      "calibration {} {} pca {} solver {} window {} metrics {} tokenizer {} test {}\n",
-      e.data.width, e.data.height, e.data.skip, e.data.trim_frames, e.tokenizer.backend,
-      to_string(e.world_model), l.mse_weight(), l.ssim_weight(), static_cast<int>(l.cross_mode()),
-      l.cross_margin(), l.cross_weight(), l.hybrid_weight(), l.latent_weight(),
-      l.perceptual_weight(), static_cast<int>(l.perceptual().backend()), l.perceptual().lpips_net(),
-      l.perceptual().scale(), l.perceptual().stages(), l.centre_weight(), l.centre_width(),
-      l.centre_height(), to_string(c.quantile_method), to_string(c.stats_split),
-      c.statistics.pca_dims, static_cast<int>(c.statistics.solver), c.latent_std_window, metrics,
-      to_string(c.tokenizer_precision), to_string(c.test));
-  return hash_text(text);
+  // Whole sections, so that an option added to one of them later cannot be missed here. Paths
+  // (the manifest, the checkpoints, the bands) say where files lie: the models are hashed by
+  // content, and the same bands must score any manifest. The calibrated quantiles are levels
+  // the bands are written at, not a part of the scores.
+  return hash_text(e.config.resolved_yaml_of(
+      {"data", "tokenizer", "world_model", "loss", "calibration"}, {"calibration.quantiles"}));
 }
 
 namespace {
@@ -66,10 +54,12 @@ std::shared_ptr<PairScorer> load_scorer(const Experiment& e, const std::shared_p
       load_model_weights(checkpoint, *model, world_model_architecture(e.world_model, *tok));
   // The run must have trained the class it is used for.
   const Config trained = Config::parse(resolved, checkpoint.string());
-  const std::string trained_class = trained.root().child("train").text("class", "");
-  if (trained_class != to_string(model_class)) {
-    throw UsageError(checkpoint.string() + ": this is the world model of class '" + trained_class +
-                     "', but it is configured as the " + to_string(model_class) + " model");
+  const VideoClass trained_class =
+      train_options_from(trained.root().child("train"), 0, {}).video_class;
+  if (trained_class != model_class) {
+    throw UsageError(checkpoint.string() + ": this is the world model of class '" +
+                     to_string(trained_class) + "', but it is configured as the " +
+                     to_string(model_class) + " model");
   }
   model->to(tok->device());
   hash = hash_file(checkpoint);
@@ -136,7 +126,9 @@ Experiment experiment_of(const Bands& bands) {
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features) {
   ScoringVideo v;
-  v.latents = cache.latents(entry);
+  // A cold cache decodes the video to encode it: those frames are the pixels, decoded once.
+  std::vector<cv::Mat> decoded;
+  v.latents = cache.latents(entry, frames || features ? &decoded : nullptr);
   // The scorer would refuse it too, without naming the video.
   if (v.latents.size(0) < 2) {
     throw DataError(fmt::format(
@@ -145,14 +137,13 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
         data.skip));
   }
   if (frames || features) {
-    const VideoClip clip = read_video(entry.path, data.read_options());
-    if (static_cast<std::int64_t>(clip.frames.size()) != v.latents.size(0)) {
-      throw DataError(entry.path.string() + ": " + std::to_string(clip.frames.size()) +
-                      " frames but " + std::to_string(v.latents.size(0)) +
-                      " cached latents (stale latent cache?)");
+    if (decoded.empty()) decoded = read_video(entry.path, data.read_options()).frames;
+    if (static_cast<std::int64_t>(decoded.size()) != v.latents.size(0)) {
+      throw DataError(entry.path.string() + ": " + std::to_string(decoded.size()) + " frames but " +
+                      std::to_string(v.latents.size(0)) + " cached latents (stale latent cache?)");
     }
-    if (frames) v.frames = frames_to_bytes(clip.frames);
-    if (features) v.features = frame_stats_features(clip.frames);
+    if (frames) v.frames = frames_to_bytes(decoded);
+    if (features) v.features = frame_stats_features(decoded);
   }
   return v;
 }

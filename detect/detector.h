@@ -32,8 +32,8 @@ struct DetectorModels {
 // The best.pt of a `wmfc train` run folder; UsageError naming the folder when it is missing.
 std::filesystem::path best_checkpoint(const std::filesystem::path& run);
 
-// Hash of everything that determines the scores: resolution, skip, trim, tokenizer backend,
-// world-model architecture, loss weights and the calibration scoring options.
+// Hash of everything that determines the scores: the resolved data, tokenizer, world_model, loss
+// and calibration sections (Config::resolved_yaml_of), without paths and calibration.quantiles.
 std::string scoring_config_hash(const Experiment& e);
 
 // Loads the tokenizer and both runs' best.pt (architecture checked) into scorers of `metrics`.

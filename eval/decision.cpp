@@ -140,7 +140,7 @@ void RunningDecision::push(double score_success, double score_failure) {
   // One-sided, η_lo = −inf never fires.
   const auto fire = [&](Firing& firing, double running_max, double running_min, double eta,
                         double eta_low) {
-    if (firing.fired() || !(running_max > eta || running_min < eta_low)) return;
+    if (firing.fired() || !leaves_band(running_max, running_min, eta, eta_low)) return;
     firing.pair = t;
     firing.frame = timing_.frame_of_pair(t);
     firing.seconds = timing_.seconds_of_pair(t);

@@ -40,6 +40,13 @@ struct PairTiming {
   double seconds_of_pair(std::int64_t t) const;
 };
 
+// The firing rule of one detector, the only statement of it: the trajectory has left the band
+// when the maximum of its scores is above η or (two-sided) their minimum is below η_lo (−inf for a
+// one-sided test, which never fires). NaN never leaves: a minimum that was not recorded.
+inline bool leaves_band(double max_score, double min_score, double eta, double eta_low) {
+  return max_score > eta || min_score < eta_low;
+}
+
 // The four-way rule on one pair of detector outputs; `undecided` (optional) reports (0,0).
 VideoClass combine_detectors(bool d_success, bool d_failure, double p_success, double p_failure,
                              bool* undecided = nullptr);

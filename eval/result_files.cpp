@@ -1,8 +1,8 @@
 // per_video.csv and frame_scores.csv (declared in eval/report.h; formats in docs/calibration.md).
 #include <cmath>
 #include <limits>
-#include <map>
-#include <set>
+#include <optional>
+#include <variant>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
@@ -14,97 +14,130 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Columns of format version 2, in file order.
-const std::vector<std::string> kPerVideoColumns = {"id",
-                                                   "class",
-                                                   "scenario",
-                                                   "fps",
-                                                   "onset_s",
-                                                   "metric",
-                                                   "quantile",
-                                                   "method",
-                                                   "test",
-                                                   "pairs",
-                                                   "n_success",
-                                                   "n_failure",
-                                                   "eta_success",
-                                                   "eta_failure",
-                                                   "eta_low_success",
-                                                   "eta_low_failure",
-                                                   "eta_conformal_success",
-                                                   "eta_conformal_failure",
-                                                   "eta_conformal_low_success",
-                                                   "eta_conformal_low_failure",
-                                                   "score_success",
-                                                   "score_failure",
-                                                   "min_success",
-                                                   "min_failure",
-                                                   "p_success",
-                                                   "p_failure",
-                                                   "t_success_s",
-                                                   "t_failure_s",
-                                                   "k_hat_s",
-                                                   "k_hat_frame",
-                                                   "decision_at_detection",
-                                                   "decision_at_end",
-                                                   "undecided"};
+// One column of per_video.csv: its name and the field of PerVideoRow it holds. This table is the
+// file's only list of columns: the writer, the reader and the header all walk it.
+using Field =
+    std::variant<std::string PerVideoRow::*, double PerVideoRow::*, std::int64_t PerVideoRow::*,
+                 bool PerVideoRow::*, VideoClass PerVideoRow::*, QuantileMethod PerVideoRow::*,
+                 ScoreTest PerVideoRow::*>;
+struct Column {
+  const char* name;
+  Field field;
+  bool since_version_2 = false;  // version 1 (one-sided, one rule, no minima) lacked it
+};
 
-// The columns version 1 lacked: a one-sided test under one rule, no minima.
-const std::set<std::string> kSinceVersion2 = {"test",
-                                              "eta_low_success",
-                                              "eta_low_failure",
-                                              "eta_conformal_success",
-                                              "eta_conformal_failure",
-                                              "eta_conformal_low_success",
-                                              "eta_conformal_low_failure",
-                                              "min_success",
-                                              "min_failure"};
+const std::vector<Column>& per_video_columns() {
+  using R = PerVideoRow;
+  static const std::vector<Column> columns = {
+      {"id", &R::id},
+      {"class", &R::video_class},
+      {"scenario", &R::scenario},
+      {"fps", &R::fps},
+      {"onset_s", &R::onset_s},
+      {"metric", &R::metric},
+      {"quantile", &R::quantile},
+      {"method", &R::method},
+      {"test", &R::test, true},
+      {"pairs", &R::pairs},
+      {"n_success", &R::n_success},
+      {"n_failure", &R::n_failure},
+      {"eta_success", &R::eta_success},
+      {"eta_failure", &R::eta_failure},
+      {"eta_low_success", &R::eta_low_success, true},
+      {"eta_low_failure", &R::eta_low_failure, true},
+      {"eta_conformal_success", &R::eta_conformal_success, true},
+      {"eta_conformal_failure", &R::eta_conformal_failure, true},
+      {"eta_conformal_low_success", &R::eta_conformal_low_success, true},
+      {"eta_conformal_low_failure", &R::eta_conformal_low_failure, true},
+      {"score_success", &R::score_success},
+      {"score_failure", &R::score_failure},
+      {"min_success", &R::min_success, true},
+      {"min_failure", &R::min_failure, true},
+      {"p_success", &R::p_success},
+      {"p_failure", &R::p_failure},
+      {"t_success_s", &R::t_success_s},
+      {"t_failure_s", &R::t_failure_s},
+      {"k_hat_s", &R::k_hat_s},
+      {"k_hat_frame", &R::k_hat_frame},
+      {"decision_at_detection", &R::decision_at_detection},
+      {"decision_at_end", &R::decision_at_end},
+      {"undecided", &R::undecided},
+  };
+  return columns;
+}
 
-VideoClass class_field(const CsvDocument& doc, std::size_t row, std::size_t col) {
-  const auto c = parse_video_class(doc.rows[row][col]);
-  if (!c) doc.fail(row, col, "expected success|failure|ood, got '" + doc.rows[row][col] + "'");
-  return *c;
+template <typename... Fs>
+struct Overloaded : Fs... {
+  using Fs::operator()...;
+};
+template <typename... Fs>
+Overloaded(Fs...) -> Overloaded<Fs...>;
+
+std::string field_text(const PerVideoRow& r, const Field& field) {
+  using R = PerVideoRow;
+  return std::visit(Overloaded{[&](std::string R::*f) { return r.*f; },
+                               [&](double R::*f) { return csv_number(r.*f); },
+                               [&](std::int64_t R::*f) { return csv_integer(r.*f); },
+                               [&](bool R::*f) { return std::string(r.*f ? "1" : "0"); },
+                               [&](auto f) { return std::string(to_string(r.*f)); }},
+                    field);
+}
+
+// Parses `doc`'s field (row, col) into the row's member; DataError naming file, line and column.
+void read_field(PerVideoRow& r, const Field& field, const CsvDocument& doc, std::size_t row,
+                std::size_t col) {
+  using R = PerVideoRow;
+  const std::string& text = doc.rows[row][col];
+  const auto parsed = [&](auto value, const char* expected) {
+    if (!value) doc.fail(row, col, std::string("expected ") + expected + ", got '" + text + "'");
+    return *value;
+  };
+  std::visit(
+      Overloaded{
+          [&](std::string R::*f) { r.*f = text; },
+          [&](double R::*f) { r.*f = doc.number(row, col); },
+          [&](std::int64_t R::*f) { r.*f = doc.integer(row, col); },
+          [&](bool R::*f) {
+            r.*f = parsed(text == "1"   ? std::optional<bool>(true)
+                          : text == "0" ? std::optional<bool>(false)
+                                        : std::nullopt,
+                          "0 or 1");
+          },
+          [&](VideoClass R::*f) { r.*f = parsed(parse_video_class(text), "success|failure|ood"); },
+          [&](QuantileMethod R::*f) {
+            r.*f = parsed(parse_quantile_method(text), "conformal|empirical");
+          },
+          [&](ScoreTest R::*f) { r.*f = parsed(parse_score_test(text), "one_sided|two_sided"); }},
+      field);
+}
+
+// What a version-1 row means for the columns it lacks: a one-sided test (no lower thresholds),
+// minima not recorded, and conformal thresholds only where its one rule was the conformal one.
+void version_1_defaults(PerVideoRow& r) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+  const bool conformal = r.method == QuantileMethod::kConformal;
+  r.test = ScoreTest::kOneSided;
+  r.eta_low_success = r.eta_low_failure = -kInf;
+  r.eta_conformal_success = conformal ? r.eta_success : kUnknown;
+  r.eta_conformal_failure = conformal ? r.eta_failure : kUnknown;
+  r.eta_conformal_low_success = r.eta_conformal_low_failure = -kInf;
+  r.min_success = r.min_failure = kUnknown;
 }
 
 }  // namespace
 
 void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& rows) {
-  std::string out =
-      csv_header_comment("per_video", kPerVideoFormatVersion) + csv_row(kPerVideoColumns);
+  std::vector<std::string> header;
+  for (const Column& c : per_video_columns())
+    header.push_back(c.name);
+  std::string out = csv_header_comment("per_video", kPerVideoFormatVersion) + csv_row(header);
+  std::vector<std::string> fields;
   for (const auto& r : rows) {
-    out += csv_row({r.id,
-                    to_string(r.video_class),
-                    r.scenario,
-                    csv_number(r.fps),
-                    csv_number(r.onset_s),
-                    r.metric,
-                    csv_number(r.quantile),
-                    to_string(r.method),
-                    to_string(r.test),
-                    csv_integer(r.pairs),
-                    csv_integer(r.n_success),
-                    csv_integer(r.n_failure),
-                    csv_number(r.eta_success),
-                    csv_number(r.eta_failure),
-                    csv_number(r.eta_low_success),
-                    csv_number(r.eta_low_failure),
-                    csv_number(r.eta_conformal_success),
-                    csv_number(r.eta_conformal_failure),
-                    csv_number(r.eta_conformal_low_success),
-                    csv_number(r.eta_conformal_low_failure),
-                    csv_number(r.score_success),
-                    csv_number(r.score_failure),
-                    csv_number(r.min_success),
-                    csv_number(r.min_failure),
-                    csv_number(r.p_success),
-                    csv_number(r.p_failure),
-                    csv_number(r.t_success_s),
-                    csv_number(r.t_failure_s),
-                    csv_number(r.k_hat_s),
-                    csv_integer(r.k_hat_frame),
-                    to_string(r.decision_at_detection),
-                    to_string(r.decision_at_end),
-                    r.undecided ? "1" : "0"});
+    fields.clear();
+    for (const Column& c : per_video_columns())
+      fields.push_back(field_text(r, c.field));
+    out += csv_row(fields);
   }
   atomic_write_text(file, out);
 }
@@ -112,70 +145,16 @@ void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& r
 std::vector<PerVideoRow> read_per_video_csv(const fs::path& file) {
   const CsvDocument doc = read_csv(file, "per_video", kPerVideoFormatVersion);
   const bool v1 = doc.format_version == 1;
-  std::map<std::string, std::size_t> col;
-  for (const auto& name : kPerVideoColumns) {
-    if (!(v1 && kSinceVersion2.count(name))) col[name] = doc.column(name);
+  std::vector<std::pair<const Column*, std::size_t>> present;  // column, index in the file
+  for (const Column& c : per_video_columns()) {
+    if (!(v1 && c.since_version_2)) present.emplace_back(&c, doc.column(c.name));
   }
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
   std::vector<PerVideoRow> rows;
   for (std::size_t i = 0; i < doc.rows.size(); ++i) {
-    const auto& f = doc.rows[i];
-    const auto text = [&](const char* name) -> const std::string& { return f[col.at(name)]; };
-    const auto number = [&](const char* name) { return doc.number(i, col.at(name)); };
-    const auto integer = [&](const char* name) { return doc.integer(i, col.at(name)); };
-    // A version-2 number, or `fallback` for a version-1 file.
-    const auto since_v2 = [&](const char* name, double fallback) {
-      return v1 ? fallback : number(name);
-    };
-    const auto fail = [&](const char* name, const std::string& expected) {
-      doc.fail(i, col.at(name), "expected " + expected + ", got '" + text(name) + "'");
-    };
     PerVideoRow r;
-    r.id = text("id");
-    r.video_class = class_field(doc, i, col.at("class"));
-    r.scenario = text("scenario");
-    r.fps = number("fps");
-    r.onset_s = number("onset_s");
-    r.metric = text("metric");
-    r.quantile = number("quantile");
-    const auto method = parse_quantile_method(text("method"));
-    if (!method) fail("method", "conformal|empirical");
-    r.method = *method;
-    if (!v1) {
-      const auto test = parse_score_test(text("test"));
-      if (!test) fail("test", "one_sided|two_sided");
-      r.test = *test;
-    }
-    r.pairs = integer("pairs");
-    r.n_success = integer("n_success");
-    r.n_failure = integer("n_failure");
-    r.eta_success = number("eta_success");
-    r.eta_failure = number("eta_failure");
-    r.eta_low_success = since_v2("eta_low_success", -kInf);
-    r.eta_low_failure = since_v2("eta_low_failure", -kInf);
-    // Version 1 recorded one rule: its thresholds are the conformal ones only under that rule.
-    const bool conformal = r.method == QuantileMethod::kConformal;
-    r.eta_conformal_success =
-        since_v2("eta_conformal_success", conformal ? r.eta_success : kUnknown);
-    r.eta_conformal_failure =
-        since_v2("eta_conformal_failure", conformal ? r.eta_failure : kUnknown);
-    r.eta_conformal_low_success = since_v2("eta_conformal_low_success", -kInf);
-    r.eta_conformal_low_failure = since_v2("eta_conformal_low_failure", -kInf);
-    r.score_success = number("score_success");
-    r.score_failure = number("score_failure");
-    r.min_success = since_v2("min_success", kUnknown);
-    r.min_failure = since_v2("min_failure", kUnknown);
-    r.p_success = number("p_success");
-    r.p_failure = number("p_failure");
-    r.t_success_s = number("t_success_s");
-    r.t_failure_s = number("t_failure_s");
-    r.k_hat_s = number("k_hat_s");
-    r.k_hat_frame = integer("k_hat_frame");
-    r.decision_at_detection = class_field(doc, i, col.at("decision_at_detection"));
-    r.decision_at_end = class_field(doc, i, col.at("decision_at_end"));
-    if (text("undecided") != "0" && text("undecided") != "1") fail("undecided", "0 or 1");
-    r.undecided = text("undecided") == "1";
+    for (const auto& [column, index] : present)
+      read_field(r, column->field, doc, i, index);
+    if (v1) version_1_defaults(r);
     for (double v : {r.eta_success, r.eta_failure, r.score_success, r.score_failure}) {
       if (std::isnan(v)) {
         throw DataError(file.string() + ":" + std::to_string(doc.lines[i]) +

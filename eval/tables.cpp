@@ -225,7 +225,7 @@ CoverageRow coverage_row(const Group& g) {
     const double minimum = success ? r->min_success : r->min_failure;
     if (!cell || std::isnan(eta)) continue;
     cell->total++;
-    cell->covered += score <= eta && !(minimum < eta_low);
+    cell->covered += !leaves_band(score, minimum, eta, eta_low);
   }
   const PerVideoRow& any = *g.rows.front();
   for (auto [cell, n] :
@@ -260,10 +260,10 @@ ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
 }  // namespace
 
 bool PerVideoRow::fired_success() const {
-  return score_success > eta_success || min_success < eta_low_success;
+  return leaves_band(score_success, min_success, eta_success, eta_low_success);
 }
 bool PerVideoRow::fired_failure() const {
-  return score_failure > eta_failure || min_failure < eta_low_failure;
+  return leaves_band(score_failure, min_failure, eta_failure, eta_low_failure);
 }
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {

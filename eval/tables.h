@@ -53,7 +53,7 @@ struct PerVideoRow {
   VideoClass decision(ClassReadout readout) const {
     return readout == ClassReadout::kAtDetection ? decision_at_detection : decision_at_end;
   }
-  bool fired_success() const;  // D_s = score_success > eta_success or min_success < eta_low_s.
+  bool fired_success() const;  // D_s: leaves_band (decision.h) with the success model's values
   bool fired_failure() const;
 
  private:

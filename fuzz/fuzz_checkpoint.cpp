@@ -10,6 +10,7 @@
 
 #include "core/config.h"
 #include "fuzz/fuzz_util.h"
+#include "models/checkpoint.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
 #include "tests/detect/live_fixture.h"

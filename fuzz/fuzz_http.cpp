@@ -1,4 +1,4 @@
-// One HTTP request to `wmfc serve` (cli/live_server.h) as a connection would deliver it:
+// One HTTP request to `wmfc serve` (serve/live_server.h) as a connection would deliver it:
 // cpp-httplib's request line, header and multipart parsing under the server's limits, then the
 // /classify handler (fps field, frame parts, image decoding, sizes) on a tiny untrained detector.
 // Input: the raw request bytes.
@@ -7,9 +7,9 @@
 #include <memory>
 #include <string>
 
-#include "cli/live_server.h"
 #include "detect/live.h"
 #include "fuzz/fuzz_util.h"
+#include "serve/live_server.h"
 #include "tests/detect/live_fixture.h"
 
 WMFC_FUZZ_TARGET(fuzz_http) {
@@ -20,11 +20,11 @@ WMFC_FUZZ_TARGET(fuzz_http) {
   static test::LiveFixture* fixture = new test::LiveFixture();
   static const wmfc::LiveDetector detector =
       wmfc::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), test::kMetric, 0.9);
-  static cli::LiveServer* server = [] {
-    cli::ServeOptions options;
+  static LiveServer* server = [] {
+    ServeOptions options;
     options.max_body_bytes = 1 << 20;
     options.max_frames = 8;
-    return new cli::LiveServer(detector, options);
+    return new LiveServer(detector, options);
   }();
   const std::string response =
       server->answer_raw(std::string(reinterpret_cast<const char*>(data), size));

@@ -3,8 +3,8 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 
@@ -251,12 +251,13 @@ CacheStatus LatentCache::status(const ManifestEntry& entry) {
   return status;
 }
 
-torch::Tensor LatentCache::latents(const ManifestEntry& entry) {
+torch::Tensor LatentCache::latents(const ManifestEntry& entry, std::vector<cv::Mat>* decoded) {
   std::lock_guard<std::mutex> lock(mutex_);
-  return latents_locked(entry, totals_);
+  return latents_locked(entry, totals_, decoded);
 }
 
-torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats& stats) {
+torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats& stats,
+                                          std::vector<cv::Mat>* decoded) {
   const LatentKey key = key_for(entry);
   const fs::path file = file_for(entry, key);
   CacheStatus status = CacheStatus::kMissing;
@@ -288,7 +289,7 @@ torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats
   LatentFile fresh;
   fresh.key = key;
   fresh.video_id = entry.id;
-  fresh.latents = encode_video(entry);
+  fresh.latents = encode_video(entry, decoded);
   if (!torch::isfinite(fresh.latents).all().item<bool>()) {
     throw DataError(entry.path.string() + ": the tokenizer gave NaN or Inf latents (video " +
                     entry.id + "); nothing was written to the cache");
@@ -301,10 +302,10 @@ torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats
   return key.fp16 ? fresh.latents.to(torch::kFloat16).to(torch::kFloat32) : fresh.latents;
 }
 
-torch::Tensor LatentCache::encode_video(const ManifestEntry& entry) {
+torch::Tensor LatentCache::encode_video(const ManifestEntry& entry, std::vector<cv::Mat>* decoded) {
   VideoReadOptions read = read_;
   if (read.fps <= 0) read.fps = entry.fps;  // frame folders have no container fps
-  const VideoClip clip = read_video(entry.path, read);
+  VideoClip clip = read_video(entry.path, read);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> parts;
   const auto frames = static_cast<std::int64_t>(clip.frames.size());
@@ -314,6 +315,7 @@ torch::Tensor LatentCache::encode_video(const ManifestEntry& entry) {
     parts.push_back(
         tokenizer_->encode(frames_to_tensor(batch).to(tokenizer_->device())).to(torch::kCPU));
   }
+  if (decoded) *decoded = std::move(clip.frames);
   return torch::cat(parts, 0).contiguous();
 }
 

@@ -61,7 +61,10 @@ class LatentCache {
   // Latents [T,C,H/16,W/16] float32 on the CPU of one video; encoded and stored first when the
   // entry is missing, stale or corrupt. Thread-safe (one entry is encoded at a time). DataError
   // naming the video when the tokenizer gives NaN or Inf (nothing is stored then).
-  torch::Tensor latents(const ManifestEntry& entry);
+  // `decoded` (optional): when the entry had to be encoded, receives the frames decoded for it
+  // (the kept frames, at the model resolution, BGR) so that a caller that needs the pixels too
+  // does not decode the video a second time; left empty on a cache hit.
+  torch::Tensor latents(const ManifestEntry& entry, std::vector<cv::Mat>* decoded = nullptr);
   // Makes sure every entry is cached, encoding the missing ones with a progress bar; returns the
   // counts of this call.
   CacheStats ensure(const std::vector<const ManifestEntry*>& entries);
@@ -82,8 +85,9 @@ class LatentCache {
     std::filesystem::file_time_type modified;
     std::string hash;
   };
-  torch::Tensor latents_locked(const ManifestEntry& entry, CacheStats& stats);
-  torch::Tensor encode_video(const ManifestEntry& entry);
+  torch::Tensor latents_locked(const ManifestEntry& entry, CacheStats& stats,
+                               std::vector<cv::Mat>* decoded = nullptr);
+  torch::Tensor encode_video(const ManifestEntry& entry, std::vector<cv::Mat>* decoded);
 
   CacheOptions options_;
   std::shared_ptr<Tokenizer> tokenizer_;

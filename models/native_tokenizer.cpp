@@ -9,6 +9,7 @@
 #include "core/errors.h"
 #include "models/archive.h"
 #include "models/blocks.h"
+#include "models/checkpoint.h"
 #include "models/haar.h"
 
 namespace wmfc {
@@ -75,11 +76,7 @@ void hash_tensor(Hasher& hasher, const std::string& name, const torch::Tensor& t
 
 std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
                         const fs::path& file) {
-  c10::IValue value;
-  if (!archive.try_read(key, value) || !value.isString()) {
-    throw DataError(file.string() + ": not a wmfc tokenizer checkpoint (no '" + key + "' entry)");
-  }
-  return value.toStringRef();
+  return read_checkpoint_string(archive, key, file, "wmfc tokenizer checkpoint");
 }
 
 void open_archive(torch::serialize::InputArchive& archive, const fs::path& file) {

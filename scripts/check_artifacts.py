@@ -222,14 +222,19 @@ def _canonical_checkpoint(path):
     return freeze(resolve(tree))
 
 
-def same_checkpoint(a, b):
-    """Same weights, buffers, optimizer state and trainer state, bit for bit, timings aside."""
-    ca, cb = _canonical_checkpoint(a), _canonical_checkpoint(b)
+def _same(a, b, read, detail=lambda content: ""):
+    """0 and "same A B…" when read(a) == read(b), else 1 and "DIFFER A B"."""
+    ca, cb = read(a), read(b)
     if ca != cb:
         print(f"DIFFER {a} {b}")
         return 1
-    print(f"same {a} {b}")
+    print(f"same {a} {b}{detail(ca)}")
     return 0
+
+
+def same_checkpoint(a, b):
+    """Same weights, buffers, optimizer state and trainer state, bit for bit, timings aside."""
+    return _same(a, b, _canonical_checkpoint)
 
 
 def read_metrics(path):
@@ -238,12 +243,7 @@ def read_metrics(path):
 
 
 def same_metrics(a, b):
-    ma, mb = read_metrics(a), read_metrics(b)
-    if ma != mb:
-        print(f"DIFFER {a} {b}")
-        return 1
-    print(f"same {a} {b}: {len(ma)} epochs")
-    return 0
+    return _same(a, b, read_metrics, lambda rows: f": {len(rows)} epochs")
 
 
 def main(argv):

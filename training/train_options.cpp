@@ -17,10 +17,16 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
   t.lr(s.positive("lr", 1e-3));
   t.weight_decay(s.non_negative("weight_decay", 1e-4));
   const Section clip = s.child("clip");
-  t.clip_mode(clip.choice("mode", "norm", {"norm", "value", "none"}));
+  const std::string clip_mode = clip.choice("mode", "norm", {"norm", "value", "none"});
+  t.clip_mode(clip_mode == "norm"    ? ClipMode::kNorm
+              : clip_mode == "value" ? ClipMode::kValue
+                                     : ClipMode::kNone);
   t.clip_value(clip.positive("value", 1.0));
   const Section schedule = s.child("schedule");
-  t.schedule(schedule.choice("kind", "none", {"none", "cosine", "step"}));
+  const std::string kind = schedule.choice("kind", "none", {"none", "cosine", "step"});
+  t.schedule(kind == "cosine" ? LrSchedule::kCosine
+             : kind == "step" ? LrSchedule::kStep
+                              : LrSchedule::kNone);
   t.step_size(schedule.positive_int("step_size", 10));
   t.gamma(schedule.in_range("gamma", 0.5, 1e-6, 1.0));
   t.min_lr(schedule.non_negative("min_lr", 0.0));

@@ -10,7 +10,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/interrupt.h"
-#include "models/archive.h"
+#include "models/checkpoint.h"
 #include "training/loader.h"
 
 namespace wmfc {
@@ -20,21 +20,31 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-void write_string(torch::serialize::OutputArchive& archive, const std::string& key,
-                  const std::string& value) {
-  archive.write(key, c10::IValue(value));
-}
-
-std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
-                        const fs::path& file) {
-  c10::IValue value;
-  if (!archive.try_read(key, value) || !value.isString()) {
-    throw DataError(file.string() + ": not a wmfc checkpoint (no '" + key + "')");
-  }
-  return value.toStringRef();
-}
-
 }  // namespace
+
+const char* to_string(ClipMode mode) {
+  switch (mode) {
+    case ClipMode::kNorm:
+      return "norm";
+    case ClipMode::kValue:
+      return "value";
+    case ClipMode::kNone:
+      break;
+  }
+  return "none";
+}
+
+const char* to_string(LrSchedule schedule) {
+  switch (schedule) {
+    case LrSchedule::kCosine:
+      return "cosine";
+    case LrSchedule::kStep:
+      return "step";
+    case LrSchedule::kNone:
+      break;
+  }
+  return "none";
+}
 
 Trainer::Trainer(TrainerOptions options) : options_(std::move(options)) {
   if (options_.epochs() < 1) throw ConfigError("train.epochs: must be >= 1");
@@ -64,11 +74,11 @@ std::int64_t Trainer::batches_per_epoch() const {
 
 void Trainer::set_epoch_lr(std::int64_t epoch) {
   double lr = options_.lr();
-  if (options_.schedule() == "cosine") {
+  if (options_.schedule() == LrSchedule::kCosine) {
     const double progress = static_cast<double>(epoch) / static_cast<double>(options_.epochs());
     lr = options_.min_lr() +
          0.5 * (options_.lr() - options_.min_lr()) * (1 + std::cos(kPi * progress));
-  } else if (options_.schedule() == "step") {
+  } else if (options_.schedule() == LrSchedule::kStep) {
     lr = options_.lr() *
          std::pow(options_.gamma(), static_cast<double>(epoch / options_.step_size()));
   }
@@ -89,14 +99,14 @@ std::vector<std::int64_t> Trainer::epoch_order(std::int64_t epoch, std::int64_t 
 
 double Trainer::clip_gradients() {
   auto params = task_->module().parameters();
-  if (options_.clip_mode() == "norm") {
+  if (options_.clip_mode() == ClipMode::kNorm) {
     return torch::nn::utils::clip_grad_norm_(params, options_.clip_value());
   }
   double squared = 0;
   for (const auto& p : params) {
     if (p.grad().defined()) squared += p.grad().pow(2).sum().item<double>();
   }
-  if (options_.clip_mode() == "value")
+  if (options_.clip_mode() == ClipMode::kValue)
     torch::nn::utils::clip_grad_value_(params, options_.clip_value());
   return std::sqrt(squared);
 }
@@ -148,7 +158,7 @@ void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
   if (!resume_from.empty()) load_checkpoint(resume_from);
   spdlog::info("training {}: {} epochs, batch {}, lr {}, AdamW wd {}, clip {} {}", task.describe(),
                options_.epochs(), options_.batch_size(), options_.lr(), options_.weight_decay(),
-               options_.clip_mode(), options_.clip_value());
+               to_string(options_.clip_mode()), options_.clip_value());
   for (auto& c : callbacks_)
     c->on_fit_start(*this);
   task.module().train();
@@ -222,9 +232,9 @@ void Trainer::save_checkpoint(const fs::path& path) const {
   torch::serialize::OutputArchive archive;
   archive.write("format_version",
                 torch::tensor(static_cast<std::int64_t>(kCheckpointFormatVersion)));
-  write_string(archive, "kind", "wmfc-training-checkpoint");
-  write_string(archive, "architecture", options_.architecture());
-  write_string(archive, "resolved_config", options_.resolved_config());
+  write_checkpoint_string(archive, "kind", kTrainingCheckpointKind);
+  write_checkpoint_string(archive, "architecture", options_.architecture());
+  write_checkpoint_string(archive, "resolved_config", options_.resolved_config());
 
   torch::serialize::OutputArchive model;
   for (const auto& p : task_->module().named_parameters())
@@ -249,92 +259,21 @@ void Trainer::save_checkpoint(const fs::path& path) const {
   state["elapsed_s"] = elapsed_s_;
   for (const auto& c : callbacks_)
     state["callbacks"][c->name()] = c->state();
-  write_string(archive, "trainer_state", state.dump());
+  write_checkpoint_string(archive, "trainer_state", state.dump());
 
   atomic_write_with(path, [&](const fs::path& tmp) { archive.save_to(tmp.string()); });
-}
-
-namespace {
-
-// Opens a training checkpoint and checks its format, kind and architecture.
-torch::serialize::InputArchive open_checkpoint(const fs::path& path,
-                                               const std::string& architecture) {
-  if (!fs::exists(path)) throw DataError(path.string() + ": checkpoint not found");
-  torch::serialize::InputArchive archive;
-  load_checked_archive(archive, path, "cannot read checkpoint");
-  torch::Tensor version;
-  if (!archive.try_read("format_version", version)) {
-    throw DataError(path.string() + ": not a wmfc checkpoint (no format version)");
-  }
-  check_format_version(path, "checkpoint", static_cast<int>(version.item<std::int64_t>()),
-                       kCheckpointFormatVersion);
-  if (read_string(archive, "kind", path) != "wmfc-training-checkpoint") {
-    throw DataError(path.string() + ": not a training checkpoint");
-  }
-  const std::string found = read_string(archive, "architecture", path);
-  if (found != architecture) {
-    throw DataError(path.string() + ": checkpoint is of another architecture: it holds " + found +
-                    ", the config asks for " + architecture);
-  }
-  return archive;
-}
-
-void read_weights(torch::serialize::InputArchive& archive, const fs::path& path,
-                  torch::nn::Module& module) {
-  torch::serialize::InputArchive model;
-  archive.read("model", model);
-  torch::NoGradGuard no_grad;
-  for (auto& p : module.named_parameters()) {
-    torch::Tensor value;
-    if (!model.try_read(p.key(), value) || value.sizes() != p.value().sizes()) {
-      throw DataError(path.string() + ": parameter '" + p.key() + "' missing or of another shape");
-    }
-    p.value().copy_(value);
-  }
-  for (auto& b : module.named_buffers()) {
-    torch::Tensor value;
-    if (model.try_read(b.key(), value, true)) b.value().copy_(value);
-  }
-}
-
-// Runs `read` on checkpoint `path`: LibTorch's archive reader (c10::Error) and the JSON of the
-// trainer state (nlohmann::json exceptions) are outside parsers of the file's bytes, and what they
-// throw becomes a DataError naming the file.
-template <typename Read>
-auto reading_checkpoint(const fs::path& path, Read&& read) -> decltype(read()) {
-  try {
-    return read();
-  } catch (const Error&) {
-    throw;
-  } catch (const c10::Error& e) {
-    throw DataError(path.string() + ": cannot read checkpoint: " + e.what_without_backtrace());
-  } catch (const nlohmann::json::exception& e) {
-    throw DataError(path.string() + ": checkpoint state is damaged: " + e.what());
-  } catch (const std::exception& e) {  // torch::jit::ErrorReport and the like
-    throw DataError(path.string() + ": cannot read checkpoint: " + e.what());
-  }
-}
-
-}  // namespace
-
-std::string load_model_weights(const fs::path& path, torch::nn::Module& module,
-                               const std::string& architecture) {
-  return reading_checkpoint(path, [&] {
-    auto archive = open_checkpoint(path, architecture);
-    read_weights(archive, path, module);
-    return read_string(archive, "resolved_config", path);
-  });
 }
 
 void Trainer::load_checkpoint(const fs::path& path) {
   reading_checkpoint(path, [&] {
     auto archive = open_checkpoint(path, options_.architecture());
-    read_weights(archive, path, task_->module());
+    read_checkpoint_weights(archive, path, task_->module());
     torch::serialize::InputArchive optimizer;
     archive.read("optimizer", optimizer);
     optimizer_->load(optimizer);
 
-    const auto state = nlohmann::json::parse(read_string(archive, "trainer_state", path));
+    const auto state =
+        nlohmann::json::parse(read_checkpoint_string(archive, "trainer_state", path));
     epoch_ = state.at("epoch");
     step_in_epoch_ = state.at("step_in_epoch");
     global_step_ = state.at("global_step");

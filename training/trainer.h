@@ -21,14 +21,24 @@
 
 namespace wmfc {
 
+// Gradient clipping: the global norm to clip_value (kNorm), every element to ±clip_value (kValue),
+// or none.
+enum class ClipMode { kNorm, kValue, kNone };
+const char* to_string(ClipMode mode);  // "norm" | "value" | "none"
+
+// Learning rate per epoch e of E: constant (kNone), min_lr + (lr − min_lr)(1 + cos(πe/E))/2
+// (kCosine), or lr · gamma^⌊e / step_size⌋ (kStep).
+enum class LrSchedule { kNone, kCosine, kStep };
+const char* to_string(LrSchedule schedule);  // "none" | "cosine" | "step"
+
 struct TrainerOptions {
   TORCH_ARG(std::int64_t, epochs) = 10;
   TORCH_ARG(std::int64_t, batch_size) = 32;
   TORCH_ARG(double, lr) = 1e-3;
-  TORCH_ARG(double, weight_decay) = 1e-4;      // AdamW
-  TORCH_ARG(std::string, clip_mode) = "norm";  // norm | value | none
+  TORCH_ARG(double, weight_decay) = 1e-4;  // AdamW
+  TORCH_ARG(ClipMode, clip_mode) = ClipMode::kNorm;
   TORCH_ARG(double, clip_value) = 1.0;
-  TORCH_ARG(std::string, schedule) = "none";   // none | cosine | step (per epoch)
+  TORCH_ARG(LrSchedule, schedule) = LrSchedule::kNone;
   TORCH_ARG(std::int64_t, step_size) = 10;     // step schedule: epochs between decays
   TORCH_ARG(double, gamma) = 0.5;              // step schedule: decay factor
   TORCH_ARG(double, min_lr) = 0.0;             // cosine schedule: final lr
@@ -67,14 +77,6 @@ class Callback {
   virtual nlohmann::json state() const { return nlohmann::json::object(); }
   virtual void load_state(const nlohmann::json& /*state*/) {}
 };
-
-constexpr int kCheckpointFormatVersion = 1;
-
-// Reads the model weights of a training checkpoint (best.pt / last.pt) into `module`, e.g. to
-// score with a trained world model. Refuses another architecture, a newer format or a corrupt
-// file with a DataError naming the file. Returns the checkpoint's resolved configuration.
-std::string load_model_weights(const std::filesystem::path& path, torch::nn::Module& module,
-                               const std::string& architecture);
 
 class Trainer {
  public:

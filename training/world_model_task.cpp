@@ -96,8 +96,4 @@ void WorldModelTask::to(torch::Device device) {
   tokenizer_->to(device);
 }
 
-std::string world_model_architecture(const WorldModelOptions& o, const Tokenizer& tokenizer) {
-  return to_string(o) + "@tokenizer:" + tokenizer.content_hash();
-}
-
 }  // namespace wmfc

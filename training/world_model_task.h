@@ -65,8 +65,4 @@ class WorldModelTask : public TrainingTask {
   torch::Device device_ = torch::kCPU;
 };
 
-// Architecture signature stored in world-model checkpoints: a checkpoint trained with another
-// architecture (models/world_model.h to_string) or against another tokenizer is refused.
-std::string world_model_architecture(const WorldModelOptions& options, const Tokenizer& tokenizer);
-
 }  // namespace wmfc

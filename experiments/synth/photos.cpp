@@ -1,8 +1,11 @@
 #include "experiments/synth/photos.h"
 
+#include <spdlog/spdlog.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -278,6 +281,40 @@ cv::Mat photo_sheet(const std::vector<PhotoDial>& photos, int columns, int tile_
                 cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
   }
   return sheet;
+}
+
+PhotoAnnotation annotate_photos(const fs::path& folder) {
+  if (!fs::is_directory(folder)) {
+    throw DataError(folder.string() + ": photo folder not found");
+  }
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(folder)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png"))
+      files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw DataError(folder.string() + ": no .jpg/.png photos");
+  PhotoAnnotation out;
+  out.photos = files.size();
+  for (const auto& f : files) {
+    const cv::Mat image = cv::imread(f.string(), cv::IMREAD_COLOR);
+    if (image.empty()) throw DataError(f.string() + ": cannot decode photo");
+    const auto dial = reading::find_dial(image);
+    if (!dial) {
+      out.missing += "# " + f.filename().string() + ": no dial found, annotate by hand\n";
+      spdlog::warn("{}: no dial found", f.string());
+      continue;
+    }
+    PhotoDial p;
+    p.file = f.filename().string();
+    p.path = f;
+    p.size = image.size();
+    p.dial = *dial;
+    out.found.push_back(p);
+  }
+  return out;
 }
 
 }  // namespace wmfc::synth

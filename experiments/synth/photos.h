@@ -50,6 +50,17 @@ PhotoLibrary load_photo_library(const std::filesystem::path& folder,
 // Decodes a photo of the library (BGR, EXIF orientation applied).
 cv::Mat load_photo(const PhotoDial& photo);
 
+// The dial outlines the gauge reader finds in every .jpg/.png of `folder` (sorted by name): the
+// photos found, and one "# <file>: no dial found, annotate by hand" line per photo without one
+// (a warning is logged for each). DataError naming the folder when it is missing or holds no
+// photo, and naming the photo when one does not decode. For `wmfc synth dials`.
+struct PhotoAnnotation {
+  std::vector<PhotoDial> found;
+  std::string missing;  // CSV comment lines
+  std::size_t photos = 0;
+};
+PhotoAnnotation annotate_photos(const std::filesystem::path& folder);
+
 // CSV text (ellipse form) for a list of photos.
 std::string photo_csv(const std::vector<PhotoDial>& photos);
 

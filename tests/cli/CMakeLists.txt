@@ -11,15 +11,10 @@ wmfc_test(test_pipeline
 # The live runtime tests build their detector with the detector setup of the binary itself
 # (wmfc_detect) and run the binary.
 wmfc_test(test_live
-  SOURCES monitor_test.cpp serve_test.cpp bad_inputs_test.cpp
-  DEPS wmfc_cli
+  SOURCES monitor_test.cpp bad_inputs_test.cpp
+  DEPS wmfc_detect
   USES_BINARY
   TIMEOUT 120)
-# A 20-second soak of `wmfc serve` (scripts/serve_soak.py; the 10-minute run: docs/reliability.md).
-add_test(NAME serve_soak_20s
-  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/serve_soak.py
-    --wmfc $<TARGET_FILE:wmfc> --duration 20)
-set_tests_properties(serve_soak_20s PROPERTIES LABELS integration TIMEOUT 300)
 # The crash test (scripts/crash_test.sh) with 4 kills per command instead of 20, one of them
 # during an atomic write: about 2 minutes on 2 shared cores.
 add_test(NAME crash_test_4_kills COMMAND ${PROJECT_SOURCE_DIR}/scripts/crash_test.sh 4)

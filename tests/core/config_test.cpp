@@ -224,3 +224,18 @@ TEST(Config, DifferencesListChangedKeys) {
       "train: {lr: 0.2, epochs: 4}\nloss: {w: 1}\ndata: {skip: 1}\n", {"train.epochs"});
   EXPECT_EQ(diff, (std::vector<std::string>{"loss.w: (absent) → 1", "train.lr: 0.1 → 0.2"}));
 }
+
+TEST(Config, ResolvedYamlOfSectionsLeavesOutPathsAndIgnoredKeys) {
+  Config c = Config::parse(
+      "data:\n  manifest: m.yaml\n  skip: 2\nloss:\n  w: 1\ntrain:\n  epochs: 3\n", "t.yaml", "/r");
+  const auto data = c.root().child("data");
+  data.path("manifest", "");
+  data.integer("skip", 1);
+  data.integer("trim", 100);  // a default: resolved, so it counts
+  c.root().child("loss").number("w", 0);
+  c.root().child("train").integer("epochs", 1);
+  EXPECT_EQ(c.resolved_yaml_of({"loss", "data"}), "loss:\n  w: 1\ndata:\n  skip: 2\n  trim: 100\n");
+  EXPECT_EQ(c.resolved_yaml_of({"data", "eval"}, {"data.trim"}), "data:\n  skip: 2\n");
+  // Reading did not add the sections it looked up.
+  EXPECT_EQ(c.resolved_yaml_of({"eval"}), "{}\n");
+}

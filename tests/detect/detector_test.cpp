@@ -63,3 +63,46 @@ TEST(Detector, BandsFileWithAnUnknownPathBaseIsRefused) {
   EXPECT_EQ(wmfc::test::error_of([&] { wmfc::read_bands(file); }),
             file.string() + ": experiment_paths: must be 'relative_to_bands_file'");
 }
+
+TEST(Detector, ScoringConfigHashFollowsTheScoringOptionsNotPathsOrLevels) {
+  LiveFixture f;
+  const auto hash = [&](const std::vector<std::string>& overrides) {
+    return wmfc::scoring_config_hash(wmfc::load_experiment(f.config, overrides));
+  };
+  const std::string base = hash({});
+  EXPECT_EQ(base, wmfc::scoring_config_hash(f.experiment));
+  // What scores are computed from: each changes the hash, so older bands are refused.
+  for (const char* option : {"calibration.latent_std_window=3", "loss.mse_weight=2", "data.skip=2",
+                             "world_model.history=2", "calibration.test=two_sided",
+                             "calibration.tokenizer_precision=float32"}) {
+    EXPECT_NE(hash({option}), base) << option;
+  }
+  // Where files lie, how training ran, and the levels written into the bands: the same scores.
+  for (const char* option :
+       {"data.manifest=/elsewhere/manifest.yaml", "calibration.bands=b.json",
+        "calibration.success_run=/runs/s", "tokenizer.checkpoint=/t.pt", "cache.dir=/c",
+        "train.epochs=3", "eval.out=/e", "calibration.quantiles=[0.5]"}) {
+    EXPECT_EQ(hash({option}), base) << option;
+  }
+}
+
+TEST(Detector, ColdCacheHandsTheFramesItDecodedWhichAreTheFramesAWarmCacheReads) {
+  LiveFixture f;
+  wmfc::ManifestEntry video;
+  video.id = "v";
+  video.path = f.dir / "v.avi";
+  video.fps = 10;
+  wmfc::write_video(video.path, wmfc::test::fixture_frames(6), 10.0);
+  const auto tokenizer = wmfc::load_tokenizer(f.experiment.tokenizer);
+  wmfc::LatentCache cache(f.experiment.cache, tokenizer, f.experiment.data.read_options());
+  ASSERT_EQ(cache.status(video), wmfc::CacheStatus::kMissing);
+  const wmfc::ScoringVideo cold =
+      wmfc::load_scoring_video(video, cache, f.experiment.data, true, true);
+  ASSERT_EQ(cache.status(video), wmfc::CacheStatus::kHit);
+  const wmfc::ScoringVideo warm =
+      wmfc::load_scoring_video(video, cache, f.experiment.data, true, true);
+  EXPECT_EQ(cold.frames.sizes(), (std::vector<std::int64_t>{6, 3, 32, 64}));
+  EXPECT_TRUE(torch::equal(cold.frames, warm.frames));
+  EXPECT_TRUE(torch::equal(cold.features, warm.features));
+  EXPECT_TRUE(torch::equal(cold.latents, warm.latents));
+}

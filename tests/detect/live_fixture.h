@@ -26,6 +26,7 @@
 #include "detect/detector.h"
 #include "detect/experiment.h"
 #include "eval/decision.h"
+#include "models/checkpoint.h"
 #include "models/native_tokenizer.h"
 #include "tests/core/test_util.h"
 #include "tests/eval/live_frames.h"

@@ -9,6 +9,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/interrupt.h"
+#include "models/checkpoint.h"
 #include "tests/core/test_util.h"
 #include "training/callbacks.h"
 
@@ -254,7 +255,7 @@ TEST(Trainer, GradientClippingBoundsTheNorm) {
 
   RegressionTask by_value;
   by_value.scale_ = 1000.0;
-  wmfc::Trainer value_trainer(options(1).clip_mode("value").clip_value(0.25));
+  wmfc::Trainer value_trainer(options(1).clip_mode(wmfc::ClipMode::kValue).clip_value(0.25));
   auto value_probe = std::make_shared<GradProbe>();
   value_trainer.add_callback(value_probe);
   value_trainer.fit(by_value);
@@ -369,4 +370,31 @@ TEST(Trainer, EmptyTrainingSetIsDataError) {
   RegressionTask task(0, 4);
   wmfc::Trainer trainer(options(1));
   EXPECT_EQ(error_of([&] { trainer.fit(task); }), "training set is empty: regression");
+}
+
+TEST(Trainer, LearningRateFollowsTheStepAndCosineSchedules) {
+  const auto lrs = [](wmfc::TrainerOptions o) {
+    TempDir dir;
+    RegressionTask task;
+    wmfc::Trainer trainer(o);
+    auto run = add_callbacks(trainer, dir.path);
+    trainer.fit(task);
+    std::vector<double> out;
+    for (const auto& row : run.logger->rows())
+      out.push_back(row["lr"].get<double>());
+    return out;
+  };
+  const std::vector<double> step =
+      lrs(options(5).lr(0.1).schedule(wmfc::LrSchedule::kStep).step_size(2).gamma(0.5));
+  ASSERT_EQ(step.size(), 5u);
+  const double expected_step[] = {0.1, 0.1, 0.05, 0.05, 0.025};
+  for (std::size_t e = 0; e < 5; ++e)
+    EXPECT_NEAR(step[e], expected_step[e], 1e-12) << e;
+  // lr_e = min_lr + (lr − min_lr)(1 + cos(π e / E)) / 2 with E = 4.
+  const std::vector<double> cosine =
+      lrs(options(4).lr(0.1).schedule(wmfc::LrSchedule::kCosine).min_lr(0.01));
+  ASSERT_EQ(cosine.size(), 4u);
+  const double expected_cosine[] = {0.1, 0.0868198, 0.055, 0.0231802};
+  for (std::size_t e = 0; e < 4; ++e)
+    EXPECT_NEAR(cosine[e], expected_cosine[e], 1e-6) << e;
 }

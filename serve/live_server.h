@@ -9,7 +9,7 @@
 
 #include "detect/live.h"
 
-namespace wmfc::cli {
+namespace wmfc {
 
 struct ServeOptions {
   std::string host = "127.0.0.1";  // loopback unless asked otherwise
@@ -66,4 +66,4 @@ class LiveServer {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace wmfc::cli
+}  // namespace wmfc

@@ -14,7 +14,7 @@
 #include <memory>
 #include <thread>
 
-#include "cli/live_server.h"
+#include "serve/live_server.h"
 #include "tests/cli/spawn.h"
 #include "tests/detect/live_fixture.h"
 
@@ -328,7 +328,7 @@ TEST_F(Serve, SigintStopsTheServerCleanly) {
 // the same routes and counters as a connection.
 TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
   const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
-  wmfc::cli::LiveServer server(detector, {});
+  wmfc::LiveServer server(detector, {});
   const std::string health = server.answer_raw("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(health.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << health;
   EXPECT_NE(health.find("\"status\":\"ok\""), std::string::npos) << health;
@@ -352,10 +352,10 @@ TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
 // The limits on what one request may be, answered in memory with their exact JSON bodies.
 TEST_F(Serve, RequestLimitsAnswerTheirStatusAndExactError) {
   const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
-  wmfc::cli::ServeOptions options;
+  wmfc::ServeOptions options;
   options.max_frames = 2;
   options.max_body_bytes = 100000;
-  wmfc::cli::LiveServer server(detector, options);
+  wmfc::LiveServer server(detector, options);
   const std::vector<fs::path> three{frames_ / "frame0.png", frames_ / "frame1.png",
                                     frames_ / "frame2.png"};
   const std::string body3 = multipart_body(three);
@@ -385,10 +385,10 @@ TEST_F(Serve, RequestLimitsAnswerTheirStatusAndExactError) {
 
 TEST_F(Serve, OutOfRangeTimeoutsAreUsageErrors) {
   const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, wmfc::test::kMetric, 0.9);
-  wmfc::cli::ServeOptions options;
+  wmfc::ServeOptions options;
   options.request_timeout_s = 0;
   try {
-    wmfc::cli::LiveServer server(detector, options);
+    wmfc::LiveServer server(detector, options);
     FAIL() << "no error";
   } catch (const wmfc::UsageError& e) {
     EXPECT_STREQ(e.what(), "--request-timeout: must be in (0, 86400] seconds, got 0");
