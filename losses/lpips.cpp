@@ -9,7 +9,6 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
-#include "losses/perceptual.h"
 #include "losses/shape_text.h"
 
 namespace wmfc {
@@ -30,6 +29,37 @@ nn::MaxPool2d max_pool(std::int64_t kernel, std::int64_t stride) {
 }
 
 }  // namespace
+
+torch::Tensor normalize_channels(const torch::Tensor& features) {
+  // LPIPS divides by (‖x‖ + 1e-10); clamping the norm instead keeps the gradient finite where a
+  // whole feature vector is zero (common after a ReLU) and differs by < 1e-10 elsewhere.
+  return torch::nn::functional::normalize(
+      features, torch::nn::functional::NormalizeFuncOptions().p(2).dim(1).eps(1e-10));
+}
+
+torch::Tensor lpips_distance(const std::vector<torch::Tensor>& a,
+                             const std::vector<torch::Tensor>& b,
+                             const std::vector<torch::Tensor>& weights) {
+  if (a.size() != b.size() || a.empty() || (!weights.empty() && weights.size() != a.size())) {
+    throw RuntimeError(
+        "lpips distance: expected the same number of feature maps for both images "
+        "(and of weights), got " +
+        std::to_string(a.size()) + ", " + std::to_string(b.size()) + " and " +
+        std::to_string(weights.size()));
+  }
+  torch::Tensor total;
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    if (a[l].dim() != 4 || a[l].sizes() != b[l].sizes()) {
+      throw RuntimeError("lpips distance: feature maps " + std::to_string(l) +
+                         " differ in shape or are not [B,C,H,W]");
+    }
+    torch::Tensor diff = (normalize_channels(a[l]) - normalize_channels(b[l])).square();
+    if (!weights.empty()) diff = diff * weights[l].view({1, -1, 1, 1});
+    const torch::Tensor layer = diff.sum(1).mean(std::vector<std::int64_t>{1, 2});
+    total = total.defined() ? total + layer : layer;
+  }
+  return total;
+}
 
 LpipsImpl::LpipsImpl(LpipsOptions options) : options_(std::move(options)) {
   features = nn::Sequential();

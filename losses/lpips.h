@@ -22,6 +22,16 @@ namespace wmfc {
 
 constexpr int kLpipsWeightsVersion = 1;
 
+// Features unit-normalised over channels (dim 1): x / max(‖x‖₂, 1e-10), so a zero feature
+// vector stays zero and has a finite gradient.
+torch::Tensor normalize_channels(const torch::Tensor& features);
+
+// Zhang et al. 2018, eq. 1: d = Σ_l mean_hw Σ_c w_lc (x̂_lhwc − ŷ_lhwc)² over unit-normalised
+// feature maps a[l], b[l] ([B,C_l,H_l,W_l]); `weights[l]` is [C_l], empty → all ones. → [B].
+torch::Tensor lpips_distance(const std::vector<torch::Tensor>& a,
+                             const std::vector<torch::Tensor>& b,
+                             const std::vector<torch::Tensor>& weights = {});
+
 struct LpipsOptions {
   TORCH_ARG(std::string, net) = "alex";  // "alex" | "vgg"
 };

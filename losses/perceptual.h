@@ -1,7 +1,7 @@
 // Perceptual distance LPIPS(x̂_{t+1}, x_{t+1}) of L_hyb (DESIGN §4), two backends:
-//   tokenizer (default)  LPIPS-style distance on the frozen tokenizer's first `stages` encoder
-//                        stages with uniform weights (LPIPS's `lpips=False` variant); needs no
-//                        ImageNet weights.
+//   tokenizer (default)  LPIPS-style distance (lpips_distance, losses/lpips.h) on the frozen
+//                        tokenizer's first `stages` encoder stages with uniform weights (LPIPS's
+//                        `lpips=False` variant); needs no ImageNet weights.
 //   lpips                AlexNet or VGG16 trunk with the LPIPS v0.1 lin layers, weights from a file
 //                        the user supplies (losses/lpips.h, docs/losses.md).
 // Both compare the frames after 2x2-average downscaling by `scale` (1 = model resolution).
@@ -19,16 +19,6 @@
 #include "models/tokenizer.h"
 
 namespace wmfc {
-
-// Features unit-normalised over channels (dim 1): x / max(‖x‖₂, 1e-10), so a zero feature
-// vector stays zero and has a finite gradient.
-torch::Tensor normalize_channels(const torch::Tensor& features);
-
-// Zhang et al. 2018, eq. 1: d = Σ_l mean_hw Σ_c w_lc (x̂_lhwc − ŷ_lhwc)² over unit-normalised
-// feature maps a[l], b[l] ([B,C_l,H_l,W_l]); `weights[l]` is [C_l], empty → all ones. → [B].
-torch::Tensor lpips_distance(const std::vector<torch::Tensor>& a,
-                             const std::vector<torch::Tensor>& b,
-                             const std::vector<torch::Tensor>& weights = {});
 
 enum class PerceptualBackend { kTokenizer, kLpips };
 
