@@ -3,4 +3,4 @@ wmfc_library(wmfc_eval
     csv.cpp decision.cpp live.cpp options.cpp report.cpp result_files.cpp summary.cpp tables.cpp
     text_table.cpp
   PUBLIC_DEPS
-    wmfc_core wmfc_calibration)
+    wmfc_core wmfc_models wmfc_calibration)
