@@ -53,6 +53,36 @@ double signed_distance(const std::vector<cv::Point2d>& poly, const cv::Point2d& 
   return (in ? 1.0 : -1.0) * std::sqrt(best);
 }
 
+namespace {
+
+// Even-odd ray casting; the polygons here are simple.
+bool inside_polygon(const std::vector<cv::Point2d>& poly, const cv::Point2d& p) {
+  bool in = false;
+  for (std::size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const cv::Point2d& a = poly[i];
+    const cv::Point2d& b = poly[j];
+    if ((a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x) in = !in;
+  }
+  return in;
+}
+
+}  // namespace
+
+double share_inside(const std::vector<std::vector<cv::Point2d>>& polygons,
+                    const std::vector<cv::Point2d>& points) {
+  if (points.empty()) return 0;
+  int n = 0;
+  for (const auto& p : points) {
+    for (const auto& poly : polygons) {
+      if (inside_polygon(poly, p)) {
+        ++n;
+        break;
+      }
+    }
+  }
+  return static_cast<double>(n) / points.size();
+}
+
 double ShadowCaster::transmission(const std::vector<cv::Point2d>& now, const cv::Point2d& p) const {
   const double d = signed_distance(now, p);
   const double phi = 0.5 * (1.0 + std::erf(d / (std::sqrt(2.0) * softness)));

@@ -43,6 +43,11 @@ struct ShadowCaster {
 // Signed distance from p to a simple polygon's outline, > 0 inside.
 double signed_distance(const std::vector<cv::Point2d>& polygon, const cv::Point2d& p);
 
+// Share of `points` inside at least one of the simple `polygons` (even-odd rule), [0, 1]; 0 when
+// there are no points. How much of the dial (its sample points) or of the needle is covered.
+double share_inside(const std::vector<std::vector<cv::Point2d>>& polygons,
+                    const std::vector<cv::Point2d>& points);
+
 // Specular highlight on the dial glass: an elliptical Gaussian of added intensity (1 = white),
 // confined to the glass, moving against the camera's aim (a reflection), plus a veiling haze
 // over the whole frame.

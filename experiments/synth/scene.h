@@ -42,7 +42,8 @@ struct Scene {
   double reading = 0.5;             // needle position, fraction of the scale
 };
 
-// The layout of a procedural scene (no pixels yet), world units mm, target dial at the origin.
+// The layout of a procedural scene (no pixels yet), world units mm, target dial at the origin
+// (procedural_layout.h).
 struct ProceduralLayout;
 struct ProceduralScene {
   GaugeStyle gauge;
@@ -62,5 +63,10 @@ Scene photo_scene(const PhotoDial& photo, const cv::Mat& image);
 
 // Builds the mipmap of a layer from its level 0.
 void build_levels(SceneLayer* layer, int min_size = 48);
+
+// The scene as seen through plane-to-frame homography `h`: BGR, `frame` size. Each layer is
+// warped from the mipmap level that matches the zoom; the fine layer is used where it is finer
+// than the base, and the base is skipped when the fine layer's core fills the frame.
+cv::Mat compose_frame(const Scene& scene, const cv::Matx33d& h, cv::Size frame);
 
 }  // namespace wmfc::synth
