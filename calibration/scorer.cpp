@@ -143,6 +143,25 @@ torch::Tensor PairScorer::history_of(const torch::Tensor& latents, std::int64_t 
   return history_window(latents, t, history());
 }
 
+PairBatch PairScorer::pair_batch(const torch::Tensor& latents, std::int64_t t0, std::int64_t t1,
+                                 const torch::Tensor& frames) const {
+  PairBatch batch;
+  if (history() == 1) {
+    batch.history = latents.slice(0, t0, t1);
+  } else {
+    std::vector<torch::Tensor> rows;
+    for (std::int64_t t = t0; t < t1; ++t)
+      rows.push_back(history_of(latents, t));
+    batch.history = torch::stack(rows);
+  }
+  batch.next_latent = latents.slice(0, t0 + 1, t1 + 1);
+  if (frames.defined()) {
+    batch.current_frame = bytes_to_unit(frames.slice(0, t0, t1));
+    batch.next_frame = bytes_to_unit(frames.slice(0, t0 + 1, t1 + 1));
+  }
+  return batch;
+}
+
 PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Tensor& frames,
                                    const torch::Tensor& features) const {
   if (!latents.defined() || latents.dim() != 4 || latents.size(0) < 2) {
@@ -162,20 +181,7 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
   PairScores out;
   for (std::int64_t t0 = 0; t0 < pairs; t0 += batch_size_) {
     const std::int64_t t1 = std::min(pairs, t0 + batch_size_);
-    PairBatch batch;
-    if (history() == 1) {
-      batch.history = latents.slice(0, t0, t1);
-    } else {
-      std::vector<torch::Tensor> rows;
-      for (std::int64_t t = t0; t < t1; ++t)
-        rows.push_back(history_of(latents, t));
-      batch.history = torch::stack(rows);
-    }
-    batch.next_latent = latents.slice(0, t0 + 1, t1 + 1);
-    if (needs_frames()) {
-      batch.current_frame = bytes_to_unit(frames.slice(0, t0, t1));
-      batch.next_frame = bytes_to_unit(frames.slice(0, t0 + 1, t1 + 1));
-    }
+    PairBatch batch = pair_batch(latents, t0, t1, needs_frames() ? frames : torch::Tensor());
     if (needs_frame_features()) batch.next_frame_features = features.slice(0, t0 + 1, t1 + 1);
     if (std_needed) batch.latent_std.assign(stds.begin() + t0, stds.begin() + t1);
     for (auto& [key, values] : score_pairs(batch)) {

@@ -67,9 +67,7 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const torch::Tensor window =
       torch::stack(std::vector<torch::Tensor>(kept.latents.begin(), kept.latents.end()));
   const std::int64_t last = window.size(0) - 1;  // z_{t+1}
-  PairBatch batch;
-  batch.history = success_->history_of(window, last - 1).unsqueeze(0);
-  batch.next_latent = window.slice(0, last, last + 1);
+  PairBatch batch = success_->pair_batch(window, last - 1, last);
   if (success_->needs_frames() || failure_->needs_frames()) {
     batch.current_frame = bytes_to_unit(previous_frame);
     batch.next_frame = bytes_to_unit(bytes);
@@ -84,7 +82,7 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const std::string& metric = function_.metric();
   const double s = success_->score_pairs(batch).at(metric).at(0);
   if (failure_->history() != success_->history()) {
-    batch.history = failure_->history_of(window, last - 1).unsqueeze(0);
+    batch.history = failure_->pair_batch(window, last - 1, last).history;
   }
   const double f = failure_->score_pairs(batch).at(metric).at(0);
   running_->push(s, f);
