@@ -2,7 +2,8 @@
 //   per_video.csv     one row per test video × metric × quantile: the whole evaluation; every
 //                     table below is a function of it (tables_from_per_video_csv)
 //   frame_scores.csv  every per-pair score, for the detection-band figures
-//   accuracy.*, detection_times.*, auroc.*, coverage.*   in md, tex (booktabs), csv and json
+//   accuracy.*, detection_times.*, auroc.*, coverage.*   in md, tex (booktabs), csv and json,
+//                     each table described once and written by eval/table_model.h's writers
 //   report.md         all tables and the thresholds, as printed to stdout, and the verdict
 //                     (eval/summary.h)
 #pragma once
