@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace wmfc {
@@ -72,6 +73,20 @@ class Section {
   // Like `text` but the value must be one of `choices`.
   std::string choice(const std::string& key, const std::string& fallback,
                      const std::vector<std::string>& choices) const;
+  // The same for an enum: `choices` pairs each accepted text with its value; `fallback` is a text
+  // among them.
+  template <typename Enum>
+  Enum choice(const std::string& key, const std::string& fallback,
+              const std::vector<std::pair<std::string, Enum>>& choices) const {
+    std::vector<std::string> texts;
+    for (const auto& c : choices)
+      texts.push_back(c.first);
+    const std::string chosen = choice(key, fallback, texts);
+    for (const auto& c : choices) {
+      if (c.first == chosen) return c.second;
+    }
+    return choices.front().second;  // not reached: choice() accepted one of them
+  }
   // A path; relative values resolve against the directory of the file that set them.
   std::filesystem::path path(const std::string& key, const std::string& fallback) const;
   std::vector<double> numbers(const std::string& key, const std::vector<double>& fallback) const;

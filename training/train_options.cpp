@@ -8,8 +8,8 @@ namespace wmfc {
 TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
                                    const std::string& default_out) {
   TrainRunOptions o;
-  const std::string cls = s.choice("class", "success", {"success", "failure"});
-  o.video_class = cls == "success" ? VideoClass::kSuccess : VideoClass::kFailure;
+  o.video_class = s.choice<VideoClass>(
+      "class", "success", {{"success", VideoClass::kSuccess}, {"failure", VideoClass::kFailure}});
   o.out = s.path("out", default_out);
   TrainerOptions& t = o.trainer;
   t.epochs(s.positive_int("epochs", 10));
@@ -17,25 +17,23 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
   t.lr(s.positive("lr", 1e-3));
   t.weight_decay(s.non_negative("weight_decay", 1e-4));
   const Section clip = s.child("clip");
-  const std::string clip_mode = clip.choice("mode", "norm", {"norm", "value", "none"});
-  t.clip_mode(clip_mode == "norm"    ? ClipMode::kNorm
-              : clip_mode == "value" ? ClipMode::kValue
-                                     : ClipMode::kNone);
+  t.clip_mode(clip.choice<ClipMode>(
+      "mode", "norm",
+      {{"norm", ClipMode::kNorm}, {"value", ClipMode::kValue}, {"none", ClipMode::kNone}}));
   t.clip_value(clip.positive("value", 1.0));
   const Section schedule = s.child("schedule");
-  const std::string kind = schedule.choice("kind", "none", {"none", "cosine", "step"});
-  t.schedule(kind == "cosine" ? LrSchedule::kCosine
-             : kind == "step" ? LrSchedule::kStep
-                              : LrSchedule::kNone);
+  t.schedule(schedule.choice<LrSchedule>(
+      "kind", "none",
+      {{"none", LrSchedule::kNone}, {"cosine", LrSchedule::kCosine}, {"step", LrSchedule::kStep}}));
   t.step_size(schedule.positive_int("step_size", 10));
   t.gamma(schedule.in_range("gamma", 0.5, 1e-6, 1.0));
   t.min_lr(schedule.non_negative("min_lr", 0.0));
   const Section early = s.child("early_stopping");
   o.patience = early.positive_int("patience", 15);
   o.min_delta = early.non_negative("min_delta", 1e-5);
-  o.objective = s.choice("objective", "composite", {"composite", "latent"}) == "latent"
-                    ? WorldModelObjective::kLatent
-                    : WorldModelObjective::kComposite;
+  o.objective = s.choice<WorldModelObjective>(
+      "objective", "composite",
+      {{"composite", WorldModelObjective::kComposite}, {"latent", WorldModelObjective::kLatent}});
   o.latent_warmup_epochs = s.int_in_range("latent_warmup_epochs", 0, 0, 100000);
   o.val_split = s.in_range("val_split", 0.3, 0.01, 0.99);
   const Section workers = s.child("workers");
