@@ -35,7 +35,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
-# cpp-httplib (Debian's libcpp-httplib-dev, for serve/ and `wmfc bench monitor`) is a compiled
+# cpp-httplib (Debian's libcpp-httplib-dev, for serve/ and bench/'s clients) is a compiled
 # library; its pkg-config file carries the feature macros the library was built with, which must
 # match the header's.
 find_package(PkgConfig REQUIRED)
@@ -71,7 +71,7 @@ endif()
 include(cmake/wmfc.cmake)
 
 # ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
-foreach(dir core reading models losses training calibration eval experiments detect serve)
+foreach(dir core reading models losses training calibration eval experiments detect serve bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

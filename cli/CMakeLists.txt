@@ -3,15 +3,14 @@
 file(GLOB WMFC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM WMFC_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 set(WMFC_CLI_LIBS wmfc_core)
-foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_experiments wmfc_detect wmfc_serve)
+foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_experiments wmfc_detect wmfc_serve wmfc_bench)
   if(TARGET ${lib})
     list(APPEND WMFC_CLI_LIBS ${lib})
   endif()
 endforeach()
-# The HTTP client of `wmfc bench monitor` uses cpp-httplib too.
 wmfc_library(wmfc_cli
   SOURCES ${WMFC_CLI_SOURCES}
-  PUBLIC_DEPS ${WMFC_CLI_LIBS} CLI11::CLI11 PkgConfig::HTTPLIB)
+  PUBLIC_DEPS ${WMFC_CLI_LIBS} CLI11::CLI11)
 target_compile_definitions(wmfc_cli PRIVATE WMFC_VERSION="${PROJECT_VERSION}")
 
 add_executable(wmfc main.cpp)

@@ -315,7 +315,7 @@ def peak_mib():
 
 
 def time_calls(repeats, call):
-    """One untimed warm-up call, then `repeats` timed ones: best and median ms (bench.cpp)."""
+    """One untimed warm-up call, then `repeats` timed ones: best and median ms (bench/measure.h)."""
     call()
     wall = []
     for _ in range(repeats):
@@ -326,7 +326,7 @@ def time_calls(repeats, call):
     return wall[0], wall[len(wall) // 2]
 
 
-def upper_median(values):  # bench_train.cpp's median: v[n/2] of the sorted values
+def upper_median(values):  # bench/measure.h upper_median: v[n/2] of the sorted values
     return sorted(values)[len(values) // 2]
 
 
@@ -402,7 +402,7 @@ def bench_tokenizer(args):
 
 
 def synthetic_frames(n, width, height):
-    """cmd_bench_monitor.cpp's video: a moving gradient with uniform noise in [0,16), BGR uint8."""
+    """bench/monitor.h synthetic_frames: a moving gradient, uniform noise in [0,16), BGR uint8."""
     rng = np.random.default_rng(0)
     x = np.arange(width)[None, :]
     y = np.arange(height)[:, None]

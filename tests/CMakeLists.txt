@@ -1,5 +1,5 @@
 include(GoogleTest)
-foreach(dir core reading models losses training calibration eval experiments detect serve cli)
+foreach(dir core reading models losses training calibration eval experiments detect serve bench cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

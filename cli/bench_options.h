@@ -1,26 +1,15 @@
-// Helpers shared by the `wmfc bench <what>` commands (cmd_bench*.cpp).
+// Options shared by the `wmfc bench <what>` commands (cmd_bench*.cpp); the measurements are in
+// bench/.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
-#include <cstdint>
-#include <functional>
 #include <string>
-#include <utility>
 #include <vector>
 
-#include "core/text.h"
+#include "bench/measure.h"
 
 namespace wmfc::cli {
-
-struct Timing {
-  double best_ms = 0;
-  double median_ms = 0;
-  double cpu_ms = 0;  // median process CPU time (all threads): the work, on a shared machine
-};
-
-// One untimed warm-up call, then `repeats` timed ones.
-Timing time_calls(int repeats, const std::function<void()>& call);
 
 // The options of the benchmarks on synthetic frames (`bench losses`, `bench train`).
 struct FrameBenchArgs {
@@ -36,5 +25,12 @@ struct FrameBenchArgs {
 void add_frame_bench_options(CLI::App* command, FrameBenchArgs& args,
                              const std::string& config_help, const std::string& batch_help,
                              const std::string& repeats_help);
+
+// UsageError "--set needs --config" when there are `overrides` but no `config_path`.
+void check_overrides_have_config(const std::string& config_path,
+                                 const std::vector<std::string>& overrides);
+
+// "256x144" → the frame size; UsageError naming `option` otherwise.
+bench::FrameSize frame_size(const std::string& text, const std::string& option);
 
 }  // namespace wmfc::cli

@@ -1,0 +1,143 @@
+// bench/: upper medians and call counts of the timing helpers, parameter counts against the
+// PyTorch reference (scripts/bench_reference.py params, docs/results.md), and every measurement
+// run once on tiny inputs, its results checked for shape and consistency.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "bench/losses.h"
+#include "bench/measure.h"
+#include "bench/models.h"
+#include "bench/monitor.h"
+#include "bench/train.h"
+
+namespace wmfc::bench {
+namespace {
+
+TEST(BenchMeasure, UpperMedianIsTheMiddleOfTheSortedValues) {
+  EXPECT_EQ(upper_median({5.0}), 5.0);
+  EXPECT_EQ(upper_median({4.0, 1.0, 3.0}), 3.0);
+  EXPECT_EQ(upper_median({3.0, 1.0, 2.0, 4.0}), 3.0);  // v[n/2], not the mean of the middle two
+}
+
+TEST(BenchMeasure, TimeCallsWarmsUpOnceThenTimesEveryRepeat) {
+  int calls = 0;
+  const Timing t = time_calls(4, [&] { ++calls; });
+  EXPECT_EQ(calls, 5);
+  EXPECT_GE(t.best_ms, 0.0);
+  EXPECT_LE(t.best_ms, t.median_ms);
+  EXPECT_GE(t.cpu_ms, 0.0);
+}
+
+TEST(BenchMeasure, ParameterCountCountsEveryScalar) {
+  torch::nn::Linear linear(3, 2);  // 3·2 weights + 2 biases
+  EXPECT_EQ(parameter_count(*linear), 8);
+}
+
+TEST(BenchModels, ParameterCountsMatchThePyTorchReference) {
+  ModelsBenchOptions options;
+  options.resolutions = {{32, 16}};
+  options.batch = 1;
+  options.repeats = 1;
+  const ModelsBenchResult r = bench_models(options);
+  EXPECT_EQ(r.tokenizer_parameters, 3353296);    // native widths [48,96,192], blocks [1,1,2]
+  EXPECT_EQ(r.world_model_parameters, 1002896);  // WorldModelOptions defaults
+  EXPECT_GT(r.threads, 0);
+  ASSERT_EQ(r.tokenizer.size(), 1u);
+  EXPECT_GT(r.tokenizer[0].encode.best_ms, 0.0);
+  EXPECT_GT(r.tokenizer[0].decode_bfloat16.median_ms, 0.0);
+  ASSERT_EQ(r.world_model.size(), 1u);
+  EXPECT_EQ(r.world_model[0].latent.channels, 16);
+  EXPECT_EQ(r.world_model[0].latent.height, 1);
+  EXPECT_EQ(r.world_model[0].latent.width, 2);
+  EXPECT_GT(r.world_model[0].forward_backward.best_ms, 0.0);
+
+  // The flat residual world model of experiments/common.yaml.
+  options.world_model = WorldModelOptions().width(48).bottleneck_width(0).residual(true);
+  EXPECT_EQ(bench_models(options).world_model_parameters, 97024);
+}
+
+// The options of a run on `batch` frame pairs of 32x32 with one timed call.
+template <typename Options>
+Options tiny_run(int batch) {
+  Options options;
+  options.resolution = {32, 32};
+  options.batch = batch;
+  options.repeats = 1;
+  return options;
+}
+
+TEST(BenchLosses, TimesEveryPartOfTheDefaultLoss) {
+  LossesBenchOptions options = tiny_run<LossesBenchOptions>(1);
+  const LossesBenchResult r = bench_losses(options);
+  EXPECT_FALSE(r.loss.empty());
+  EXPECT_GT(r.pixel_terms.best_ms, 0.0);
+  ASSERT_TRUE(r.perceptual.has_value());  // the default perceptual backend: the tokenizer
+  EXPECT_EQ(r.perceptual_name.rfind("tokenizer", 0), 0u) << r.perceptual_name;
+  EXPECT_GT(r.composite.best_ms, 0.0);
+  EXPECT_GT(r.composite_per_sample.best_ms, 0.0);
+
+  options.loss.perceptual_weight(0);
+  const LossesBenchResult without = bench_losses(options);
+  EXPECT_FALSE(without.perceptual.has_value());
+  EXPECT_EQ(without.perceptual_name, "off");
+}
+
+TEST(BenchTrain, PartsAddUpToTheStep) {
+  const TrainBenchResult r = bench_train(tiny_run<TrainBenchOptions>(2));
+  const std::vector<std::string> order = {"world model forward", "decode (frozen tokenizer)",
+                                          "loss forward", "backward", "optimizer step"};
+  ASSERT_EQ(r.parts.size(), order.size());
+  double sum = 0;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    EXPECT_EQ(r.parts[i].name, order[i]);
+    EXPECT_GE(r.parts[i].median_ms, 0.0);
+    sum += r.parts[i].median_ms;
+  }
+  EXPECT_DOUBLE_EQ(r.step_ms, sum);
+  EXPECT_DOUBLE_EQ(r.pairs_per_second, 1000.0 * 2 / r.step_ms);
+  EXPECT_GE(r.perceptual_ms, 0.0);
+  EXPECT_EQ(r.perceptual_name.rfind("tokenizer", 0), 0u) << r.perceptual_name;
+}
+
+TEST(BenchMonitor, SyntheticFramesAreSeededAndDiffer) {
+  const std::vector<cv::Mat> a = synthetic_frames(3, 32, 16);
+  const std::vector<cv::Mat> b = synthetic_frames(3, 32, 16);
+  ASSERT_EQ(a.size(), 3u);
+  for (std::size_t t = 0; t < a.size(); ++t) {
+    EXPECT_EQ(a[t].type(), CV_8UC3);
+    EXPECT_EQ(a[t].cols, 32);
+    EXPECT_EQ(a[t].rows, 16);
+    EXPECT_EQ(cv::norm(a[t], b[t], cv::NORM_INF), 0.0);
+  }
+  EXPECT_GT(cv::norm(a[0], a[1], cv::NORM_INF), 0.0);
+  // Pixel (0,0) of frame 0 is the gradient's 0 plus noise in [0,16).
+  const cv::Vec3b p = a[0].at<cv::Vec3b>(0, 0);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT(p[c], 16);
+}
+
+TEST(BenchMonitor, MonitorsEveryPairAndServesEveryRequest) {
+  MonitorBenchOptions options;
+  options.resolution = {32, 32};
+  options.frames = 4;
+  options.clients = 2;
+  options.requests = 2;
+  options.workers = 1;
+  options.world_width = 8;
+  options.world_depth = 1;
+  const MonitorBenchResult r = bench_monitor(options);
+  EXPECT_EQ(r.monitor.frames, 4);
+  EXPECT_EQ(r.monitor.pairs, 3);  // the unreachable bands never decide early
+  EXPECT_EQ(r.monitor.latency.count(), 3u);
+  EXPECT_EQ(r.serve_failures, 0);
+  EXPECT_EQ(r.serve_latency.count(), 4u);  // 2 clients × 2 timed requests, warm-ups left out
+  EXPECT_GT(r.serve_requests_per_second, 0.0);
+  EXPECT_NE(r.video.find("wmfc-bench-monitor-"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::path(r.video).parent_path()));
+}
+
+}  // namespace
+}  // namespace wmfc::bench
