@@ -143,19 +143,10 @@ void run_readability(const ReadabilityArgs& a) {
       "sweep):\n%s",
       a.data.c_str(), ro.window_s, 100 * ro.tolerance,
       synth::readability_table(r.scenarios, r.by_scenario).c_str());
-  int agree = 0;
-  for (const auto& v : r.videos)
-    agree += synth::label_agrees(v.video_class, v.readability, ro) ? 1 : 0;
-  std::printf("%d of %zu videos read as their class says\n", agree, r.videos.size());
+  std::printf("%d of %zu videos read as their class says\n", synth::videos_agreeing(r, ro),
+              r.videos.size());
   if (!a.csv.empty()) {
-    std::string out = "id,scenario,class,frames,correct,last_correct,agrees\n";
-    for (const auto& v : r.videos) {
-      out += v.id + "," + v.scenario + "," + to_string(v.video_class) + "," +
-             std::to_string(v.readability.frames) + "," + std::to_string(v.readability.correct) +
-             "," + (v.readability.last_correct ? "1" : "0") + "," +
-             (synth::label_agrees(v.video_class, v.readability, ro) ? "1" : "0") + "\n";
-    }
-    atomic_write_text(a.csv, out);
+    atomic_write_text(a.csv, synth::dataset_readability_csv(r, ro));
     std::printf("per video: %s\n", a.csv.c_str());
   }
 }

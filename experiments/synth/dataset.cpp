@@ -465,4 +465,23 @@ DatasetReadability measure_dataset_readability(const fs::path& manifest_path,
   return out;
 }
 
+int videos_agreeing(const DatasetReadability& r, const ReadabilityOptions& options) {
+  int agree = 0;
+  for (const auto& v : r.videos)
+    agree += label_agrees(v.video_class, v.readability, options) ? 1 : 0;
+  return agree;
+}
+
+std::string dataset_readability_csv(const DatasetReadability& r,
+                                    const ReadabilityOptions& options) {
+  std::string out = "id,scenario,class,frames,correct,last_correct,agrees\n";
+  for (const auto& v : r.videos) {
+    out += v.id + "," + v.scenario + "," + to_string(v.video_class) + "," +
+           std::to_string(v.readability.frames) + "," + std::to_string(v.readability.correct) +
+           "," + (v.readability.last_correct ? "1" : "0") + "," +
+           (label_agrees(v.video_class, v.readability, options) ? "1" : "0") + "\n";
+  }
+  return out;
+}
+
 }  // namespace wmfc::synth

@@ -87,6 +87,10 @@ struct DatasetReadability {
 };
 DatasetReadability measure_dataset_readability(const std::filesystem::path& manifest,
                                                const ReadabilityOptions& options, int threads);
+// Videos whose reading agrees with their class (label_agrees).
+int videos_agreeing(const DatasetReadability& r, const ReadabilityOptions& options);
+// One row per video: id,scenario,class,frames,correct,last_correct,agrees (with a header line).
+std::string dataset_readability_csv(const DatasetReadability& r, const ReadabilityOptions& options);
 
 // First, middle and last frame of a few videos per scenario, one row per video with its id,
 // scenario, severity and onset, for looking at a data set at a glance.
