@@ -6,7 +6,8 @@
 #   scripts/fuzz.sh all 600              every target, 10 minutes each
 #   scripts/fuzz.sh --build              only build them
 # Environment: WMFC_FUZZ_BUILD_DIR (default build-fuzz), WMFC_JOBS (build jobs, default nproc),
-# WMFC_FUZZ_RUNS (stop each target after this many inputs instead of after SECONDS).
+# WMFC_FUZZ_RUNS (also stop each target after this many inputs, when that comes before SECONDS:
+# WMFC_FUZZ_RUNS=1000000 scripts/fuzz.sh all 1800 runs the campaign of docs/reliability.md).
 # The working corpus grows in build-fuzz/corpus/<target> (seeded from fuzz/corpus/<target>); a
 # crashing input is written to build-fuzz/findings/<target>/, the log to build-fuzz/logs/.
 # One summary line per target on stdout; the exit code is 1 when any target found something.
@@ -56,11 +57,8 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$findings" "$(dirname "$log")"
   args=(-timeout=30 -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$findings/")
   if [[ -f $root/fuzz/dict/$t.dict ]]; then args+=(-dict="$root/fuzz/dict/$t.dict"); fi
-  if [[ -n ${WMFC_FUZZ_RUNS:-} ]]; then
-    args+=(-runs="$WMFC_FUZZ_RUNS")
-  else
-    args+=(-max_total_time="$seconds")
-  fi
+  args+=(-max_total_time="$seconds")
+  if [[ -n ${WMFC_FUZZ_RUNS:-} ]]; then args+=(-runs="$WMFC_FUZZ_RUNS"); fi
   start=$(date +%s)
   rc=0
   "$build/fuzz/$t" "${args[@]}" "$corpus" "$root/fuzz/corpus/$t" >"$log" 2>&1 || rc=$?
