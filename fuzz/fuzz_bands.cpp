@@ -18,7 +18,11 @@ WMFC_FUZZ_TARGET(fuzz_bands) {
     for (const ModelBands* m : {&bands.success, &bands.failure}) {
       for (const auto& [metric, band] : m->metrics) {
         (void)metric;
-        fuzz::require(band.videos.size() == band.scores.size(), "scores without their videos");
+        // Video ids are optional ("videos" is written when known); listed, one per score.
+        fuzz::require(band.videos.empty() || band.videos.size() == band.scores.size(),
+                      "scores without their videos");
+        fuzz::require(band.minima_videos.empty() || band.minima_videos.size() == band.minima.size(),
+                      "minima without their videos");
         for (const double q : bands.quantiles) {
           (void)band.threshold(q);
           (void)band.lower_threshold(q);
