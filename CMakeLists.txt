@@ -35,6 +35,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+# Gloo (Debian's libgloo-dev): the headers of LibTorch's c10d Gloo process group (core/distributed.h).
+find_package(Gloo REQUIRED)
 # cpp-httplib (Debian's libcpp-httplib-dev, for serve/ and bench/'s clients) is a compiled
 # library; its pkg-config file carries the feature macros the library was built with, which must
 # match the header's.

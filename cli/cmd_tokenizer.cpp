@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "cli/options.h"
+#include "core/distributed.h"
 #include "detect/experiment.h"
 #include "detect/train.h"
 
@@ -33,6 +34,7 @@ void add_tokenizer_command(CLI::App& app, Registry& registry) {
       registry.add(*tokenizer, "train", "train the native tokenizer and export it frozen", [] {
         const Experiment e = load_experiment(config_path, overrides);
         const TokenizerRun run = train_tokenizer(e, run_flags.mode(), run_flags.overwrite);
+        if (!is_main_process()) return;  // a data-parallel job reports once, from rank 0
         std::printf("trained native tokenizer: %lld epochs, best val_loss %.6g → %s\n",
                     static_cast<long long>(run.fit.epochs), run.fit.best_score,
                     e.tokenizer.checkpoint.string().c_str());

@@ -9,6 +9,7 @@
 
 #include "cli/commands.h"
 #include "cli/options.h"
+#include "core/distributed.h"
 #include "detect/detector.h"
 #include "detect/experiment.h"
 #include "detect/train.h"
@@ -34,6 +35,7 @@ void add_train_command(CLI::App& app, Registry& registry) {
   CLI::App* train = registry.add(app, "train", "train the latent world model of one class", [] {
     const Experiment e = load_experiment(config_path, overrides);
     const FitResult fit = train_world_model(e, run_flags.mode(), run_flags.overwrite);
+    if (!is_main_process()) return;  // a data-parallel job reports once, from rank 0
     std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
                 to_string(e.train.video_class), static_cast<long long>(fit.epochs), fit.best_score,
                 fit.best_path.string().c_str());

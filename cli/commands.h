@@ -43,6 +43,7 @@ void add_calibrate_command(CLI::App& app, Registry& registry);
 void add_eval_command(CLI::App& app, Registry& registry);
 void add_monitor_command(CLI::App& app, Registry& registry);
 void add_serve_command(CLI::App& app, Registry& registry);
+void add_launch_command(CLI::App& app, Registry& registry);
 void add_bench_command(CLI::App& app, Registry& registry);
 void add_bench_losses_command(CLI::App& app, Registry& registry);
 void add_bench_train_command(CLI::App& app, Registry& registry);

@@ -1,11 +1,14 @@
 // wmfc: runtime failure classification with latent world models and conformal prediction.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <thread>
 
 #include "cli/commands.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/logging.h"
 #include "core/runtime.h"
@@ -46,6 +49,7 @@ int main(int argc, char** argv) {
   cli::add_eval_command(app, registry);
   cli::add_monitor_command(app, registry);
   cli::add_serve_command(app, registry);
+  cli::add_launch_command(app, registry);
   cli::add_bench_command(app, registry);
   cli::add_bench_losses_command(app, registry);
   cli::add_bench_train_command(app, registry);
@@ -61,7 +65,26 @@ int main(int argc, char** argv) {
   }
 
   try {
-    setup_logging({global.log_level, global.quiet, global.log_file});
+    // A rank of a data-parallel job (WORLD_SIZE > 1, set by `wmfc launch` or torchrun) joins
+    // its group first; ranks other than 0 log warnings only, unless --log-level says otherwise.
+    const DistributedOptions distributed = distributed_options_from_environment();
+    LoggingOptions logging;
+    logging.level = global.log_level;
+    logging.quiet = global.quiet;
+    logging.file = global.log_file;
+    if (distributed.world_size > 1) {
+      const bool data_parallel =
+          app.got_subcommand("train") || (app.got_subcommand("tokenizer") &&
+                                          app.get_subcommand("tokenizer")->got_subcommand("train"));
+      if (!data_parallel) {
+        throw UsageError("WORLD_SIZE=" + std::to_string(distributed.world_size) +
+                         ": only `train` and `tokenizer train` run data-parallel; run this "
+                         "command in one process");
+      }
+      logging.prefix = "[rank " + std::to_string(distributed.rank) + "] ";
+      if (distributed.rank != 0 && app.count("--log-level") == 0) logging.level = "warn";
+    }
+    setup_logging(logging);
     // FFmpeg's own messages about a damaged file ("ac-tex damaged at 10 7", "partial file")
     // would come before wmfc's one line naming the file and the problem; they are kept for
     // --log-level debug|trace, and an OPENCV_FFMPEG_LOGLEVEL the user set is left alone.
@@ -72,7 +95,15 @@ int main(int argc, char** argv) {
     // Live classification works on one frame at a time, which a second intra-op thread barely
     // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default.
     const bool live = app.got_subcommand("monitor") || app.got_subcommand("serve");
-    set_threads(global.threads == 0 && live ? 1 : global.threads);
+    int threads = global.threads == 0 && live ? 1 : global.threads;
+    if (distributed.world_size > 1 && threads == 0) {
+      // The ranks on one machine share its cores.
+      const char* local_world = std::getenv("LOCAL_WORLD_SIZE");
+      const int ranks_here = local_world ? std::max(1, std::atoi(local_world)) : 1;
+      threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / ranks_here);
+    }
+    set_threads(threads);
+    if (distributed.world_size > 1) join_default_group_from_environment();
     if (!registry.run_selected()) throw UsageError("no subcommand given");
     return 0;
   } catch (const Error& e) {

@@ -18,7 +18,7 @@ void setup_logging(const LoggingOptions& options) {
   if (options.quiet && level < spdlog::level::warn) level = spdlog::level::warn;
   auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
   console->set_level(level);
-  console->set_pattern("[%H:%M:%S] %^%l%$ %v");
+  console->set_pattern(options.prefix + "[%H:%M:%S] %^%l%$ %v");
   auto logger = std::make_shared<spdlog::logger>("wmfc", console);
   logger->set_level(spdlog::level::trace);
   logger->flush_on(spdlog::level::info);

@@ -11,6 +11,7 @@ struct LoggingOptions {
   std::string level = "info";  // trace|debug|info|warn|error|off
   bool quiet = false;          // only warnings and errors on stderr, no progress bars
   std::filesystem::path file;  // also log (at debug level) to this file when not empty
+  std::string prefix;          // before every stderr line, e.g. "[rank 1] " in a data-parallel job
 };
 
 void setup_logging(const LoggingOptions& options);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "core/artifacts.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/interrupt.h"
 #include "core/logging.h"
@@ -151,9 +152,26 @@ FitResult fit_in_run_folder(TrainingTask& task, const Experiment& e,
   TrainerOptions options = run.trainer;
   options.resolved_config(e.config.resolved_yaml());
   options.architecture(architecture);
-  const bool resuming = prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
+  // Data parallel: rank 0 prepares the folder; every rank then resumes as it decided, from the
+  // same last.pt, which they must all see (a shared filesystem on several machines).
+  const auto group = default_group();
+  bool resuming = false;
+  if (group) {
+    resuming = group->main_first([&] {
+      return prepare_run_folder(run.out, options.resolved_config(), resume, overwrite) ? "resume"
+                                                                                       : "fresh";
+    }) == "resume";
+    if (resuming && !fs::exists(run.out / "last.pt")) {
+      throw DataError((run.out / "last.pt").string() + ": rank " + std::to_string(group->rank()) +
+                      " does not see the checkpoint rank 0 resumes from; the run folder must be "
+                      "on a filesystem every rank sees");
+    }
+  } else {
+    resuming = prepare_run_folder(run.out, options.resolved_config(), resume, overwrite);
+  }
 
   Trainer trainer(options);
+  trainer.distribute(group);
   trainer.add_callback(std::make_shared<EarlyStopping>("val_loss", run.patience, run.min_delta,
                                                        "min", run.monitored_from()));
   trainer.add_callback(std::make_shared<MetricsLogger>(run.out));

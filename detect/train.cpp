@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <optional>
+
 #include "core/artifacts.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/manifest.h"
 #include "core/runtime.h"
@@ -66,6 +69,7 @@ TokenizerRun train_tokenizer(const Experiment& e, ResumeMode resume, bool overwr
   const std::string architecture = "native_tokenizer" + e.tokenizer.native.to_json();
   TokenizerRun out;
   out.fit = fit_in_run_folder(task, e, architecture, resume, overwrite);
+  if (!is_main_process()) return out;  // rank 0 exports and assesses the tokenizer
 
   // The best epoch's weights become the frozen tokenizer.
   NativeAutoencoder best(e.tokenizer.native);
@@ -93,15 +97,18 @@ FitResult train_world_model(const Experiment& e, ResumeMode resume, bool overwri
   const bool frames = run.objective == WorldModelObjective::kComposite;
   auto tokenizer = load_tokenizer(e.tokenizer);
   LatentCache cache(e.cache, tokenizer, e.data.read_options());
-  PairDataset train_pairs =
-      load_pair_dataset(split.train, cache, e.data, e.world_model.history(), frames);
-  PairDataset val_pairs =
-      load_pair_dataset(split.val, cache, e.data, e.world_model.history(), frames);
+  // Data parallel: rank 0 fills a cold cache; the other ranks then read it.
+  std::optional<PairDataset> train_pairs;
+  std::optional<PairDataset> val_pairs;
+  main_process_first([&] {
+    train_pairs = load_pair_dataset(split.train, cache, e.data, e.world_model.history(), frames);
+    val_pairs = load_pair_dataset(split.val, cache, e.data, e.world_model.history(), frames);
+  });
 
   seed_everything(e.seed);
   WorldModel model(e.world_model);
   CompositeLoss loss(e.loss, tokenizer);
-  WorldModelTask task(model, tokenizer, loss, std::move(train_pairs), std::move(val_pairs),
+  WorldModelTask task(model, tokenizer, loss, std::move(*train_pairs), std::move(*val_pairs),
                       to_string(run.video_class),
                       WorldModelTaskOptions()
                           .objective(run.objective)

@@ -7,7 +7,8 @@
 #   scripts/fuzz.sh --build              only build them
 # Environment: WMFC_FUZZ_BUILD_DIR (default build-fuzz), WMFC_JOBS (build jobs, default nproc),
 # WMFC_FUZZ_RUNS (also stop each target after this many inputs, when that comes before SECONDS:
-# WMFC_FUZZ_RUNS=1000000 scripts/fuzz.sh all 1800 runs the campaign of docs/reliability.md).
+# WMFC_FUZZ_RUNS=1000000 scripts/fuzz.sh all 1800 runs the campaign of docs/reliability.md),
+# WMFC_FUZZ_NO_BUILD=1 (run the targets already in the build folder, as they are).
 # The working corpus grows in build-fuzz/corpus/<target> (seeded from fuzz/corpus/<target>); a
 # crashing input is written to build-fuzz/findings/<target>/, the log to build-fuzz/logs/.
 # One summary line per target on stdout; the exit code is 1 when any target found something.
@@ -37,11 +38,13 @@ if [[ $selected != all ]]; then
 fi
 
 "$root/scripts/install_deps.sh" --fuzz
-if [[ ! -f "$build/CMakeCache.txt" ]]; then
-  cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++-14 \
-    -DWMFC_FUZZ=ON -DWMFC_BUILD_TESTS=OFF >/dev/null
+if [[ -z ${WMFC_FUZZ_NO_BUILD:-} ]]; then
+  if [[ ! -f "$build/CMakeCache.txt" ]]; then
+    cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++-14 \
+      -DWMFC_FUZZ=ON -DWMFC_BUILD_TESTS=OFF >/dev/null
+  fi
+  cmake --build "$build" --parallel "$jobs" --target "${targets[@]}"
 fi
-cmake --build "$build" --parallel "$jobs" --target "${targets[@]}"
 ((only_build)) && exit 0
 
 # Leaks and undefined behaviour are findings; LibTorch keeps to one thread so that a target

@@ -127,6 +127,7 @@ void ModelCheckpoint::load_state(const nlohmann::json& state) {
 // ---------------------------------------------------------------------------------
 
 void ProgressBar::on_batch_end(Trainer& trainer, const std::map<std::string, double>& terms) {
+  if (!trainer.is_main()) return;
   if (!bar_) {
     bar_ = std::make_unique<Progress>("epoch " + std::to_string(trainer.epoch() + 1) + "/" +
                                           std::to_string(trainer.options().epochs()),
@@ -141,6 +142,7 @@ void ProgressBar::on_batch_end(Trainer& trainer, const std::map<std::string, dou
 
 void ProgressBar::on_epoch_end(Trainer& trainer, const EpochMetrics& metrics) {
   bar_.reset();
+  if (!trainer.is_main()) return;
   std::ostringstream line;
   line << "epoch " << metrics.epoch << "/" << trainer.options().epochs();
   for (const char* key :
@@ -160,10 +162,11 @@ void ProgressBar::on_interrupt(Trainer& /*trainer*/) {
 
 MetricsLogger::MetricsLogger(fs::path dir) : dir_(std::move(dir)) {}
 
-void MetricsLogger::on_epoch_end(Trainer& /*trainer*/, const EpochMetrics& metrics) {
+void MetricsLogger::on_epoch_end(Trainer& trainer, const EpochMetrics& metrics) {
   nlohmann::json row = metrics.values;
   row["epoch"] = metrics.epoch;
   rows_.push_back(row);
+  if (!trainer.is_main()) return;  // the rows are kept for the checkpoint's state
 
   std::set<std::string> columns;
   for (const auto& r : rows_) {

@@ -66,7 +66,7 @@ class ModelCheckpoint : public Callback {
   std::int64_t best_epoch_ = 0;
 };
 
-// A bar over the batches of an epoch (on a terminal) and one log line per epoch.
+// A bar over the batches of an epoch (on a terminal) and one log line per epoch, on rank 0 only.
 class ProgressBar : public Callback {
  public:
   std::string name() const override { return "progress_bar"; }
@@ -79,7 +79,7 @@ class ProgressBar : public Callback {
 };
 
 // metrics.csv and metrics.jsonl in the run folder: one row per epoch with every loss term,
-// lr, grad norm, pairs/s and epoch time. Rewritten atomically each epoch.
+// lr, grad norm, pairs/s and epoch time. Rewritten atomically each epoch, by rank 0 only.
 class MetricsLogger : public Callback {
  public:
   explicit MetricsLogger(std::filesystem::path dir);

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "core/artifacts.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/interrupt.h"
 #include "models/checkpoint.h"
@@ -19,6 +20,41 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+// One rank's part of an epoch from `position` on. The global batches are consecutive chunks of
+// batch × world samples of `order`; rank r takes the r-th of `world` consecutive parts of each
+// (⌈len / world⌉ samples), so a rank is without samples only in a last batch shorter than the
+// world. In one process: order[position…] in chunks of `batch`.
+struct EpochShard {
+  std::vector<std::int64_t> order;   // this rank's samples, batch after batch
+  std::vector<std::int64_t> local;   // per step: this rank's samples
+  std::vector<std::int64_t> global;  // per step: every rank's samples
+};
+
+EpochShard shard_epoch(const std::vector<std::int64_t>& order, std::int64_t position,
+                       std::int64_t batch, std::int64_t world, std::int64_t rank) {
+  EpochShard shard;
+  const auto n = static_cast<std::int64_t>(order.size());
+  for (std::int64_t start = position; start < n; start += batch * world) {
+    const std::int64_t length = std::min(batch * world, n - start);
+    const std::int64_t part = (length + world - 1) / world;
+    const std::int64_t begin = std::min(length, part * rank);
+    const std::int64_t end = std::min(length, part * (rank + 1));
+    for (std::int64_t i = begin; i < end; ++i)
+      shard.order.push_back(order[static_cast<std::size_t>(start + i)]);
+    shard.local.push_back(end - begin);
+    shard.global.push_back(length);
+  }
+  return shard;
+}
+
+// The logged terms of a loss ("loss" is its total).
+std::map<std::string, double> terms_of(const StepLoss& loss) {
+  std::map<std::string, double> terms{{"loss", loss.total.item<double>()}};
+  for (const auto& [name, value] : loss.terms)
+    terms[name] = value.item<double>();
+  return terms;
+}
 
 }  // namespace
 
@@ -55,6 +91,14 @@ void Trainer::add_callback(std::shared_ptr<Callback> callback) {
   callbacks_.push_back(std::move(callback));
 }
 
+void Trainer::distribute(std::shared_ptr<DistributedGroup> group) {
+  group_ = std::move(group);
+}
+
+bool Trainer::is_main() const {
+  return !group_ || group_->is_main();
+}
+
 void Trainer::request_stop(const std::string& reason) {
   if (!stop_requested_) spdlog::info("stopping after this epoch: {}", reason);
   stop_requested_ = true;
@@ -68,8 +112,8 @@ double Trainer::current_lr() const {
 }
 
 std::int64_t Trainer::batches_per_epoch() const {
-  return task_ ? (task_->size(Phase::kTrain) + options_.batch_size() - 1) / options_.batch_size()
-               : 0;
+  const std::int64_t global_batch = options_.batch_size() * (group_ ? group_->size() : 1);
+  return task_ ? (task_->size(Phase::kTrain) + global_batch - 1) / global_batch : 0;
 }
 
 void Trainer::set_epoch_lr(std::int64_t epoch) {
@@ -111,17 +155,48 @@ double Trainer::clip_gradients() {
   return std::sqrt(squared);
 }
 
-void Trainer::check_finite(const StepLoss& loss) const {
+void Trainer::check_finite(const std::map<std::string, double>& terms) const {
   auto fail = [&](const std::string& term) {
     throw RuntimeError("non-finite loss at epoch " + std::to_string(epoch_ + 1) + " step " +
                        std::to_string(step_in_epoch_ + 1) + " (global step " +
                        std::to_string(global_step_ + 1) + "): term '" + term +
                        "' is NaN or Inf; best.pt is left as it was");
   };
-  for (const auto& [name, value] : loss.terms) {
-    if (!std::isfinite(value.item<double>())) fail(name);
+  for (const auto& [name, value] : terms) {
+    if (name != "loss" && !std::isfinite(value)) fail(name);
   }
-  if (!std::isfinite(loss.total.item<double>())) fail("total");
+  if (!std::isfinite(terms.at("loss"))) fail("total");
+}
+
+std::map<std::string, double> Trainer::reduce_step(const std::map<std::string, double>& terms,
+                                                   std::int64_t local_samples,
+                                                   std::int64_t global_samples, bool* stop) {
+  torch::NoGradGuard no_grad;
+  // Each rank's loss is the mean over its part: weighted by the part's share, the sum over the
+  // ranks is the mean over the global batch.
+  const double share = static_cast<double>(local_samples) / static_cast<double>(global_samples);
+  std::vector<torch::Tensor> tensors;
+  for (auto& p : task_->module().parameters()) {
+    if (!p.requires_grad()) continue;
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    if (local_samples != global_samples) p.grad().mul_(share);
+    tensors.push_back(p.grad());
+  }
+  auto scalars = torch::zeros({static_cast<std::int64_t>(terms.size()) + 1}, torch::kFloat64);
+  auto values = scalars.accessor<double, 1>();
+  std::int64_t i = 0;
+  for (const auto& [name, value] : terms)
+    values[i++] = value * static_cast<double>(local_samples);
+  values[i] = *stop ? 1.0 : 0.0;
+  tensors.push_back(scalars);
+  group_->all_reduce_sum(tensors);
+
+  std::map<std::string, double> reduced;
+  i = 0;
+  for (const auto& [name, value] : terms)
+    reduced[name] = values[i++] / static_cast<double>(global_samples);
+  *stop = values[i] > 0;
+  return reduced;
 }
 
 std::map<std::string, double> Trainer::validate() {
@@ -130,17 +205,39 @@ std::map<std::string, double> Trainer::validate() {
   if (n == 0) return sums;
   torch::NoGradGuard no_grad;
   task_->module().eval();
-  std::vector<std::int64_t> order(static_cast<std::size_t>(n));
-  std::iota(order.begin(), order.end(), 0);
-  BatchLoader loader(*task_, Phase::kVal, order, options_.batch_size(),
-                     static_cast<int>(options_.val_workers()));
-  for (std::int64_t b = 0; b < loader.batches(); ++b) {
-    const Batch batch = loader.next();
-    const StepLoss loss = task_->loss(batch, Phase::kVal);
-    check_finite(loss);
-    sums["loss"] += loss.total.item<double>() * batch.size;
-    for (const auto& [name, value] : loss.terms)
-      sums[name] += value.item<double>() * batch.size;
+  // Distributed: rank r validates the r-th of `world` consecutive blocks of the pairs.
+  const std::int64_t world = group_ ? group_->size() : 1;
+  const std::int64_t rank = group_ ? group_->rank() : 0;
+  std::vector<std::int64_t> order;
+  for (std::int64_t i = n * rank / world; i < n * (rank + 1) / world; ++i)
+    order.push_back(i);
+  auto add = [&](const StepLoss& loss, double weight) {
+    const auto terms = terms_of(loss);
+    check_finite(terms);
+    for (const auto& [name, value] : terms)
+      sums[name] += value * weight;
+  };
+  if (order.empty()) {
+    // A rank without pairs still names every term (with weight 0) for the reduction.
+    add(task_->loss(task_->load(Phase::kVal, {0}), Phase::kVal), 0.0);
+  } else {
+    BatchLoader loader(*task_, Phase::kVal, order, options_.batch_size(),
+                       static_cast<int>(options_.val_workers()));
+    for (std::int64_t b = 0; b < loader.batches(); ++b) {
+      const Batch batch = loader.next();
+      add(task_->loss(batch, Phase::kVal), static_cast<double>(batch.size));
+    }
+  }
+  if (group_) {
+    auto reduced = torch::zeros({static_cast<std::int64_t>(sums.size())}, torch::kFloat64);
+    auto values = reduced.accessor<double, 1>();
+    std::int64_t i = 0;
+    for (const auto& [name, value] : sums)
+      values[i++] = value;
+    group_->all_reduce_sum({reduced});
+    i = 0;
+    for (auto& [name, value] : sums)
+      value = values[i++];
   }
   for (auto& [name, value] : sums)
     value /= static_cast<double>(n);
@@ -156,6 +253,16 @@ void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
       task.module().parameters(),
       torch::optim::AdamWOptions(options_.lr()).weight_decay(options_.weight_decay()));
   if (!resume_from.empty()) load_checkpoint(resume_from);
+  if (group_) {
+    // Every rank starts from rank 0's weights (they agree already when seeded alike).
+    torch::NoGradGuard no_grad;
+    std::vector<torch::Tensor> state;
+    for (const auto& p : task.module().parameters())
+      state.push_back(p.detach());
+    for (const auto& b : task.module().buffers())
+      state.push_back(b.detach());
+    group_->broadcast(state);
+  }
   spdlog::info("training {}: {} epochs, batch {}, lr {}, AdamW wd {}, clip {} {}", task.describe(),
                options_.epochs(), options_.batch_size(), options_.lr(), options_.weight_decay(),
                to_string(options_.clip_mode()), options_.clip_value());
@@ -163,35 +270,51 @@ void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
     c->on_fit_start(*this);
   task.module().train();
 
+  const std::int64_t world = group_ ? group_->size() : 1;
+  const std::int64_t rank = group_ ? group_->rank() : 0;
   while (epoch_ < options_.epochs() && !stop_requested_) {
     set_epoch_lr(epoch_);
     task.set_epoch(epoch_);
     const auto order = epoch_order(epoch_, n_train);
-    BatchLoader loader(task, Phase::kTrain, order, options_.batch_size(),
-                       static_cast<int>(options_.train_workers()), step_in_epoch_);
+    // samples_: how far into this epoch's order training went (a resumed run goes on there).
+    const EpochShard shard =
+        shard_epoch(order, static_cast<std::int64_t>(samples_), options_.batch_size(), world, rank);
+    BatchLoader loader(task, Phase::kTrain, shard.order, options_.batch_size(),
+                       static_cast<int>(options_.train_workers()));
     auto started = std::chrono::steady_clock::now();
-    for (std::int64_t step = step_in_epoch_; step < loader.batches(); ++step) {
-      const Batch batch = loader.next();
+    for (std::size_t s = 0; s < shard.local.size(); ++s) {
+      const std::int64_t local = shard.local[s];
+      const std::int64_t global = shard.global[s];
+      // A rank without samples in this step computes one with weight 0, so that it takes part
+      // in the reduction with every gradient.
+      const Batch batch = local > 0 ? loader.next() : task.load(Phase::kTrain, {order.front()});
       const StepLoss loss = task.loss(batch, Phase::kTrain);
-      check_finite(loss);
+      std::map<std::string, double> terms = terms_of(loss);
+      // A stop signal on any rank stops every rank after the same step.
+      bool stop = group_ && stop_signal_received();
       optimizer_->zero_grad();
-      loss.total.backward();
+      if (group_) {
+        loss.total.backward();
+        terms = reduce_step(terms, local, global, &stop);
+        check_finite(terms);
+      } else {
+        check_finite(terms);
+        loss.total.backward();
+      }
       const double grad_norm = clip_gradients();
       optimizer_->step();
 
-      std::map<std::string, double> terms{{"loss", loss.total.item<double>()}};
-      for (const auto& [name, value] : loss.terms)
-        terms[name] = value.item<double>();
       for (const auto& [name, value] : terms)
-        sums_[name] += value * batch.size;
-      samples_ += static_cast<double>(batch.size);
+        sums_[name] += value * static_cast<double>(global);
+      samples_ += static_cast<double>(global);
       grad_norm_sum_ += grad_norm;
       ++step_in_epoch_;
       ++global_step_;
       for (auto& c : callbacks_)
         c->on_batch_end(*this, terms);
 
-      if (stop_signal_received()) {
+      if (!group_) stop = stop_signal_received();
+      if (stop) {
         elapsed_s_ +=
             std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
         for (auto& c : callbacks_)
@@ -226,9 +349,12 @@ void Trainer::fit(TrainingTask& task, const fs::path& resume_from) {
   }
   for (auto& c : callbacks_)
     c->on_fit_end(*this);
+  // Rank 0 has written its last checkpoint when the others go on.
+  if (group_) group_->barrier();
 }
 
 void Trainer::save_checkpoint(const fs::path& path) const {
+  if (!is_main()) return;
   torch::serialize::OutputArchive archive;
   archive.write("format_version",
                 torch::tensor(static_cast<std::int64_t>(kCheckpointFormatVersion)));

@@ -4,6 +4,14 @@
 // Determinism: the sample order of epoch e is a permutation seeded by (seed, e), so a run resumed
 // from last.pt — even one interrupted mid-epoch — ends with exactly the weights and metrics of an
 // uninterrupted run.
+//
+// Data parallel (distribute()): each of the group's N ranks takes its part of every global batch
+// of N × batch_size samples of that permutation, the gradients are summed over the ranks weighted
+// by each part's size (the mean over the global batch, as one process with the N-times batch
+// computes it) and every rank applies the same step. Validation pairs are split between the ranks
+// and their sums reduced, so every rank sees the same metrics and early stopping stops all of
+// them at the same epoch; only rank 0 writes checkpoints. A checkpoint records how many samples
+// of the epoch were trained, so a run resumes at any world size.
 #pragma once
 
 #include <torch/torch.h>
@@ -20,6 +28,8 @@
 #include "training/task.h"
 
 namespace wmfc {
+
+class DistributedGroup;
 
 // Gradient clipping: the global norm to clip_value (kNorm), every element to ±clip_value (kValue),
 // or none.
@@ -84,6 +94,12 @@ class Trainer {
 
   void add_callback(std::shared_ptr<Callback> callback);
 
+  // Trains data-parallel in `group` (before fit; null: a single process). Every rank of the group
+  // must run the same task, options and callbacks.
+  void distribute(std::shared_ptr<DistributedGroup> group);
+  // True in a single process and on rank 0: the one that writes files and logs progress.
+  bool is_main() const;
+
   // Trains `task` from scratch, or continues from the checkpoint `resume_from` when given.
   // Throws RuntimeError on a non-finite loss (naming epoch, step and term) and Interrupted when a
   // stop signal arrived (after callbacks saved their state).
@@ -94,13 +110,14 @@ class Trainer {
   bool stop_requested() const { return stop_requested_; }
 
   // Writes a complete checkpoint (model, optimizer, epoch/step, callback state, seed, resolved
-  // config, format version) atomically.
+  // config, format version) atomically; on ranks other than 0 it writes nothing.
   void save_checkpoint(const std::filesystem::path& path) const;
 
   const TrainerOptions& options() const { return options_; }
   std::int64_t epoch() const { return epoch_; }  // epochs completed
   std::int64_t global_step() const { return global_step_; }
   std::int64_t step_in_epoch() const { return step_in_epoch_; }
+  // Steps of a whole epoch: batches of batch_size × world size samples.
   std::int64_t batches_per_epoch() const;
   double current_lr() const;
   TrainingTask& task() const { return *task_; }
@@ -110,19 +127,27 @@ class Trainer {
   void set_epoch_lr(std::int64_t epoch);
   std::vector<std::int64_t> epoch_order(std::int64_t epoch, std::int64_t size) const;
   double clip_gradients();
+  // Distributed: sums the ranks' gradients, each scaled by local / global samples, and the
+  // per-sample terms; returns the global batch's terms and whether any rank was asked to stop.
+  std::map<std::string, double> reduce_step(const std::map<std::string, double>& terms,
+                                            std::int64_t local_samples, std::int64_t global_samples,
+                                            bool* stop);
   std::map<std::string, double> validate();
-  void check_finite(const StepLoss& loss) const;
+  // Throws RuntimeError naming the first non-finite term ("loss" is the total).
+  void check_finite(const std::map<std::string, double>& terms) const;
 
   TrainerOptions options_;
   std::vector<std::shared_ptr<Callback>> callbacks_;
   TrainingTask* task_ = nullptr;
+  std::shared_ptr<DistributedGroup> group_;
   std::unique_ptr<torch::optim::AdamW> optimizer_;
   std::int64_t epoch_ = 0;          // completed epochs
   std::int64_t step_in_epoch_ = 0;  // completed steps of the epoch in progress
   std::int64_t global_step_ = 0;
   bool stop_requested_ = false;
   std::string stop_reason_;
-  // Running sums of the epoch in progress (saved on interrupt for an exact resume).
+  // Running sums of the epoch in progress (saved on interrupt for an exact resume), over the
+  // samples of every rank; samples_ is also where in the epoch's order training goes on.
   std::map<std::string, double> sums_;
   double samples_ = 0;
   double grad_norm_sum_ = 0;

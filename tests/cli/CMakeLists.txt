@@ -2,6 +2,12 @@ wmfc_test(test_cli
   SOURCES cli_test.cpp scripts_test.cpp
   DEPS wmfc_core
   USES_BINARY)
+# Data-parallel training through `wmfc launch` (loopback; about 20 s).
+wmfc_test(test_launch
+  SOURCES launch_test.cpp
+  DEPS wmfc_core
+  USES_BINARY
+  TIMEOUT 300)
 wmfc_test(test_pipeline
   SOURCES pipeline_test.cpp
   DEPS wmfc_core
