@@ -11,6 +11,7 @@
 #include "calibration/scores.h"
 #include "cli/commands.h"
 #include "cli/options.h"
+#include "core/distributed.h"
 #include "detect/calibrate.h"
 
 namespace wmfc::cli {
@@ -72,6 +73,7 @@ void add_calibrate_command(CLI::App& app, Registry& registry) {
         LatentCache cache(e.cache, models.tokenizer, e.data.read_options());
 
         const Bands bands = calibrate(e, models, manifest, cache, workers);
+        if (!is_main_process()) return;  // data parallel: rank 0 writes and reports
         write_bands(bands, e.calibration.bands);
         log_threshold_notes(bands, c.metrics, bands.quantiles);
         const double seconds =

@@ -1,7 +1,9 @@
 // `wmfc encode --config CFG`: fills the latent cache for every video of the manifest, at the
 // model resolution, with the configured frozen tokenizer (sections data, cache, tokenizer).
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -9,6 +11,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/config.h"
+#include "core/distributed.h"
 #include "core/manifest.h"
 #include "models/data_options.h"
 #include "models/latent_cache.h"
@@ -39,7 +42,33 @@ void add_encode_command(CLI::App& app, Registry& registry) {
         spdlog::info("encoding {} videos of {} at {}x{} (skip {}, trim {}) into {}", entries.size(),
                      manifest.file.string(), data.width, data.height, data.skip, data.trim_frames,
                      cache_options.dir.string());
-        const CacheStats stats = cache.ensure(entries);
+        CacheStats stats;
+        if (const auto group = default_group()) {
+          // Data parallel: rank r encodes videos r, r + N, …; rank 0 adds up what they did.
+          std::vector<const ManifestEntry*> mine;
+          for (std::size_t i = static_cast<std::size_t>(group->rank()); i < entries.size();
+               i += static_cast<std::size_t>(group->size()))
+            mine.push_back(entries[i]);
+          const CacheStats own = cache.ensure(mine);
+          const auto all = group->gather_strings(nlohmann::json{
+              {"hits", own.hits},
+              {"misses", own.misses},
+              {"rebuilt", own.rebuilt},
+              {"frames", own.frames_encoded},
+              {"seconds", own.encode_seconds}}.dump());
+          if (!group->is_main()) return;
+          for (const auto& text : all) {
+            const auto rank = nlohmann::json::parse(text);
+            stats.hits += rank.at("hits").get<std::int64_t>();
+            stats.misses += rank.at("misses").get<std::int64_t>();
+            stats.rebuilt += rank.at("rebuilt").get<std::int64_t>();
+            stats.frames_encoded += rank.at("frames").get<std::int64_t>();
+            // The ranks encode side by side: the job took as long as the slowest.
+            stats.encode_seconds = std::max(stats.encode_seconds, rank.at("seconds").get<double>());
+          }
+        } else {
+          stats = cache.ensure(entries);
+        }
         const double rate =
             stats.encode_seconds > 0 ? stats.frames_encoded / stats.encode_seconds : 0;
         std::printf("latent cache %s (tokenizer %s %s)\n", cache_options.dir.string().c_str(),

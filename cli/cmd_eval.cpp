@@ -11,6 +11,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/artifacts.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "detect/evaluate.h"
 #include "eval/report.h"
@@ -86,6 +87,7 @@ void add_eval_command(CLI::App& app, Registry& registry) {
         const Manifest manifest = load_manifest(e.data.manifest);
         LatentCache cache(e.cache, models.tokenizer, e.data.read_options());
         const EvaluationRows rows = evaluate(e, bands, models, metrics, manifest, cache, workers);
+        if (!is_main_process()) return;  // data parallel: rank 0 writes and reports
 
         const fs::path& out = e.eval.out;
         fs::create_directories(out);

@@ -39,8 +39,8 @@ void add_launch_command(CLI::App& app, Registry& registry) {
   static std::vector<std::string> command;
   CLI::App* launch = registry.add(
       app, "launch",
-      "run `train` or `tokenizer train` data-parallel as N processes (torchrun's environment: "
-      "WORLD_SIZE, RANK, LOCAL_RANK, MASTER_ADDR, MASTER_PORT)",
+      "run train, tokenizer train, encode, calibrate or eval as N data-parallel processes "
+      "(torchrun's environment: WORLD_SIZE, RANK, LOCAL_RANK, MASTER_ADDR, MASTER_PORT)",
       [] {
         const int code = launch_ranks(options, this_program(), command);
         if (code != 0) {

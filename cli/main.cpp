@@ -73,13 +73,14 @@ int main(int argc, char** argv) {
     logging.quiet = global.quiet;
     logging.file = global.log_file;
     if (distributed.world_size > 1) {
-      const bool data_parallel =
-          app.got_subcommand("train") || (app.got_subcommand("tokenizer") &&
-                                          app.get_subcommand("tokenizer")->got_subcommand("train"));
+      const bool data_parallel = app.got_subcommand("train") || app.got_subcommand("encode") ||
+                                 app.got_subcommand("calibrate") || app.got_subcommand("eval") ||
+                                 (app.got_subcommand("tokenizer") &&
+                                  app.get_subcommand("tokenizer")->got_subcommand("train"));
       if (!data_parallel) {
         throw UsageError("WORLD_SIZE=" + std::to_string(distributed.world_size) +
-                         ": only `train` and `tokenizer train` run data-parallel; run this "
-                         "command in one process");
+                         ": only train, tokenizer train, encode, calibrate and eval run "
+                         "data-parallel; run this command in one process");
       }
       logging.prefix = "[rank " + std::to_string(distributed.rank) + "] ";
       if (distributed.rank != 0 && app.count("--log-level") == 0) logging.level = "warn";

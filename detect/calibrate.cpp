@@ -7,9 +7,11 @@
 
 #include "calibration/frame_stats.h"
 #include "calibration/scores.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "core/video.h"
+#include "detect/shard.h"
 
 namespace wmfc {
 namespace {
@@ -80,7 +82,7 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
     const auto calib_videos = required(manifest, Split::kCalib, model, "calibrate on");
     std::vector<const ManifestEntry*> all = stats_videos;
     all.insert(all.end(), calib_videos.begin(), calib_videos.end());
-    cache.ensure(all);
+    main_process_first([&] { cache.ensure(all); });  // data parallel: rank 0 fills the cache
 
     PairScorer& scorer = models.scorer(model);
     ModelBands& mb = model == VideoClass::kSuccess ? bands.success : bands.failure;
@@ -89,20 +91,30 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
         fmt::format("calib split, class {}, {} videos", to_string(model), calib_videos.size());
     fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
 
-    // Per video, per metric, the trajectory maximum (and minimum); kept in manifest order.
-    std::vector<std::map<std::string, double>> per_video(calib_videos.size());
-    std::vector<std::map<std::string, double>> per_video_min(calib_videos.size());
+    // Per video, per metric, the trajectory maximum and minimum, kept in manifest order (a
+    // data-parallel job scores a share of the videos per rank; rank 0 makes the bands).
     Progress progress(fmt::format("{} calibration", to_string(model)),
                       static_cast<std::int64_t>(calib_videos.size()), "videos");
-    for_each_video(calib_videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
-      const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
-                                                scorer.needs_frame_features());
-      for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features)) {
-        per_video[i][metric] = trajectory_score(pairs);
-        per_video_min[i][metric] = trajectory_minimum(pairs);
-      }
-    });
+    const std::vector<std::string> packed = for_each_video_sharded(
+        calib_videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+          const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
+                                                    scorer.needs_frame_features());
+          PairScores extremes;
+          for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features))
+            extremes[metric] = {trajectory_score(pairs), trajectory_minimum(pairs)};
+          return pack_scores({extremes});
+        });
     progress.finish();
+    if (!is_main_process()) continue;
+    std::vector<std::map<std::string, double>> per_video(calib_videos.size());
+    std::vector<std::map<std::string, double>> per_video_min(calib_videos.size());
+    for (std::size_t i = 0; i < calib_videos.size(); ++i) {
+      const std::vector<PairScores> scores = unpack_scores(packed[i]);
+      for (const auto& [metric, extremes] : scores.at(0)) {
+        per_video[i][metric] = extremes.at(0);
+        per_video_min[i][metric] = extremes.at(1);
+      }
+    }
     std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
     for (std::size_t i = 0; i < calib_videos.size(); ++i) {
       for (const auto& [metric, score] : per_video[i])

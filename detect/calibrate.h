@@ -15,7 +15,8 @@ namespace wmfc {
 // video, `workers` videos at once (0 = one per thread). The bands record the models' provenance
 // and the experiment with its paths relative to the folder of e.calibration.bands; they are not
 // written here. DataError naming the manifest when a model has no statistics or calibration
-// videos.
+// videos. In a data-parallel job every rank fits the statistics and scores its share of the
+// calibration videos; the bands returned on rank 0 are complete, elsewhere they hold no metrics.
 Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& manifest,
                 LatentCache& cache, int workers);
 

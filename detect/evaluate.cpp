@@ -7,8 +7,10 @@
 #include <iterator>
 
 #include "calibration/scores.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/progress.h"
+#include "detect/shard.h"
 
 namespace wmfc {
 namespace {
@@ -31,7 +33,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
     throw DataError(manifest.file.string() + ": the test split is empty\n" +
                     manifest.counts_table());
   }
-  cache.ensure(test);
+  main_process_first([&] { cache.ensure(test); });  // data parallel: rank 0 fills the cache
 
   std::vector<std::pair<std::string, std::vector<DecisionFunction>>> functions;
   for (const auto& metric : metrics) {
@@ -45,20 +47,38 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
 
   const bool frames = models.success->needs_frames();
   const bool features = models.success->needs_frame_features();
-  // Each video's rows are collected apart and joined in manifest order, so the files do
-  // not depend on which worker finished first.
-  std::vector<EvaluationRows> per_video(test.size());
   std::atomic<double> read_seconds{0.0};
   std::atomic<double> score_seconds{0.0};
   Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
-  for_each_video(test, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
-    const auto t1 = std::chrono::steady_clock::now();
-    const PairScores s = models.success->score_video(v.latents, v.frames, v.features);
-    const PairScores f = models.failure->score_video(v.latents, v.frames, v.features);
-    add_seconds(read_seconds, t1 - t0);
-    add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+  // Both models' scores of every video, packed (a data-parallel job scores a share of the videos
+  // per rank and rank 0 gets them all).
+  const std::vector<std::string> packed = for_each_video_sharded(
+      test, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
+        const auto t1 = std::chrono::steady_clock::now();
+        std::string scores =
+            pack_scores({models.success->score_video(v.latents, v.frames, v.features),
+                         models.failure->score_video(v.latents, v.frames, v.features)});
+        add_seconds(read_seconds, t1 - t0);
+        add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+        return scores;
+      });
+  progress.finish();
+  spdlog::info(
+      "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
+      "workers)",
+      read_seconds.load(), score_seconds.load());
+  if (!is_main_process()) return {};
+
+  // Each video's rows are collected apart and joined in manifest order, so the files do
+  // not depend on which worker finished first.
+  std::vector<EvaluationRows> per_video(test.size());
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    const ManifestEntry& entry = *test[i];
+    const std::vector<PairScores> scores = unpack_scores(packed[i]);
+    const PairScores& s = scores.at(0);
+    const PairScores& f = scores.at(1);
     const PairTiming timing{entry.fps, e.data.skip};
     EvaluationRows& out = per_video[i];
     for (const auto& [metric, per_quantile] : functions) {
@@ -69,12 +89,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
             per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
       }
     }
-  });
-  progress.finish();
-  spdlog::info(
-      "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
-      "workers)",
-      read_seconds.load(), score_seconds.load());
+  }
   EvaluationRows rows;
   for (EvaluationRows& video : per_video) {
     rows.decisions.insert(rows.decisions.end(), video.decisions.begin(), video.decisions.end());

@@ -23,7 +23,9 @@ struct EvaluationRows {
 // Decides every test video of `manifest` with the decision functions of `metrics` at
 // e.eval.options.quantiles (the bands' statistics already attached to `models`, provenance
 // checked), `workers` videos at once (0 = one per thread). The rows do not depend on which
-// worker finished first. DataError naming the manifest when its test split is empty.
+// worker finished first. DataError naming the manifest when its test split is empty. In a
+// data-parallel job each rank scores its share of the videos (detect/shard.h) and the rows are
+// returned on rank 0; the other ranks return none.
 EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorModels& models,
                         const std::vector<std::string>& metrics, const Manifest& manifest,
                         LatentCache& cache, int workers);

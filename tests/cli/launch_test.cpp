@@ -190,12 +190,56 @@ TEST_F(Launch, AKilledRankEndsTheJob) {
       << err;
 }
 
+// encode, calibrate and eval with 2 ranks write byte for byte what one process writes.
+TEST_F(Launch, ShardedEncodeCalibrateAndEvalWriteWhatOneProcessWrites) {
+  const fs::path d = dir_->path / "sharded";
+  for (const char* model : {"success", "failure"}) {
+    auto r = run_wmfc("--quiet --threads 1 train -c " + experiments() + "/" + model + ".yaml" +
+                      sets_ + " --set train.epochs=1 --set train.out=" + (d / model).string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  const std::string one = "--quiet --threads 1 ";
+  const std::string two = "--quiet launch --nproc 2 -- --quiet --threads 1 ";
+  const std::string encode = "encode -c " + experiments() + "/common.yaml" + sets_;
+  auto r = run_wmfc(one + encode + " --set cache.dir=" + (d / "cache1").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc(two + encode + " --set cache.dir=" + (d / "cache2").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("videos 9: 0 hits, 9 misses"), std::string::npos) << r.output;
+  int diff = -1;
+  wmfc::test::shell_output("diff -r " + (d / "cache1").string() + " " + (d / "cache2").string(),
+                           &diff);
+  EXPECT_EQ(diff, 0) << "latent caches differ";
+
+  const std::string runs = sets_ + " --set calibration.success_run=" + (d / "success").string() +
+                           " --set calibration.failure_run=" + (d / "failure").string();
+  const std::string calibrate = "calibrate -c " + experiments() + "/paper.yaml" + runs;
+  r = run_wmfc(one + calibrate + " --set calibration.bands=" + (d / "b1/bands.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc(two + calibrate + " --set calibration.bands=" + (d / "b2/bands.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  wmfc::test::shell_output("diff -r " + (d / "b1").string() + " " + (d / "b2").string(), &diff);
+  EXPECT_EQ(diff, 0) << "bands differ";
+
+  const std::string eval = "eval -c " + experiments() + "/paper.yaml" + runs +
+                           " --set calibration.bands=" + (d / "b1/bands.json").string();
+  r = run_wmfc(one + eval + " --set eval.out=" + (d / "e1").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc(two + eval + " --set eval.out=" + (d / "e2").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Everything but the lines that name the output folder.
+  wmfc::test::shell_output(
+      "diff -r -I '" + d.string() + "/e[12]' " + (d / "e1").string() + " " + (d / "e2").string(),
+      &diff);
+  EXPECT_EQ(diff, 0) << "eval results differ";
+}
+
 TEST_F(Launch, OtherCommandsRefuseToRunAsRanks) {
-  auto r =
-      run_wmfc("--quiet launch --nproc 2 -- encode -c " + experiments() + "/common.yaml" + sets_);
+  auto r = run_wmfc("--quiet launch --nproc 2 -- predictors -c " + experiments() + "/success.yaml" +
+                    sets_);
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("wmfc: error: WORLD_SIZE=2: only `train` and `tokenizer train` run "
-                          "data-parallel; run this command in one process"),
+  EXPECT_NE(r.output.find("wmfc: error: WORLD_SIZE=2: only train, tokenizer train, encode, "
+                          "calibrate and eval run data-parallel; run this command in one process"),
             std::string::npos)
       << r.output;
   r = run_wmfc("launch --nproc 2");
