@@ -57,6 +57,9 @@ endif()
 if(WMFC_SANITIZE)
   add_compile_options(-fsanitize=${WMFC_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${WMFC_SANITIZE})
+  # Whatever links the installed static libraries needs the sanitizers' runtimes too (the
+  # package test builds examples/robot_client against them): wmfc_torch carries the flag out.
+  set(WMFC_SANITIZE_LINK_OPTION -fsanitize=${WMFC_SANITIZE})
 endif()
 
 if(WMFC_FUZZ)
