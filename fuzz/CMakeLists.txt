@@ -26,10 +26,13 @@ if(WMFC_FUZZ)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dict/${name}.dict)
       set(dict -dict=${CMAKE_CURRENT_SOURCE_DIR}/dict/${name}.dict)
     endif()
-    # A short run from the seeds, no corpus written: 10,000 inputs.
+    # A short run from the seeds: 10,000 inputs. libFuzzer writes the inputs it adds into the
+    # first corpus folder, so that is an emptied one in the build tree, never the seeds.
+    set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus_10k/${name})
     add_test(NAME ${name}_10k
-             COMMAND ${name} -runs=10000 -seed=1 -timeout=30 -rss_limit_mb=4096 ${dict}
-                     ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+             COMMAND sh -c "rm -rf '${work}' && mkdir -p '${work}' && exec \"$0\" \"$@\""
+                     $<TARGET_FILE:${name}> -runs=10000 -seed=1 -timeout=30 -rss_limit_mb=4096
+                     ${dict} ${work} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
     set_tests_properties(${name}_10k PROPERTIES LABELS integration TIMEOUT 900)
   endforeach()
   add_custom_target(fuzz DEPENDS ${WMFC_FUZZ_TARGETS})
