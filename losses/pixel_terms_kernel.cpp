@@ -5,14 +5,12 @@
 
 #include <algorithm>
 
+#include "core/simd.h"
 #include "losses/pixel_terms_row_loops.h"
 
 namespace wmfc::pixel_kernel {
 
 namespace {
-
-// Functions compiled for AVX-512, AVX2 and the baseline; the loader picks the best the CPU has.
-#define WMFC_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 
 // The streaming passes over one image plane, with what every plane of a batch shares.
 template <typename T>

@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "core/simd.h"
+
 namespace wmfc {
 
 namespace {
@@ -51,7 +53,7 @@ inline __attribute__((always_inline)) float exp_reduced(float x) {
 
 // In blocks of kChunk values through a float buffer: three simple loops vectorise where one loop
 // mixing 16- and 32-bit lanes does not.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void silu_bfloat16(
+WMFC_SIMD_CLONES void silu_bfloat16(
     const std::uint16_t* __restrict__ in, std::uint16_t* __restrict__ out, std::int64_t n) {
   constexpr std::int64_t kChunk = 1024;
   float x[kChunk];
