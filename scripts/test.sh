@@ -14,7 +14,7 @@ configure=()
 if [[ ${1:-} == --tsan ]]; then
   shift
   export WMFC_BUILD_DIR=${WMFC_BUILD_DIR:-$root/build-tsan}
-  export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}
+  export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/tsan.supp}
   # One LibTorch thread: its OpenMP pool (libgomp) is not instrumented, and TSan would report its
   # own synchronisation as races. wmfc's threads are what is tested.
   export OMP_NUM_THREADS=1

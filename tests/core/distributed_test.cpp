@@ -1,6 +1,7 @@
 #include "core/distributed.h"
 
 #include <gtest/gtest.h>
+#include <spdlog/spdlog.h>
 #include <stdlib.h>
 
 #include <functional>
@@ -13,6 +14,10 @@
 using wmfc::test::error_of;
 
 namespace {
+
+// The logger exists before a test starts threads that log, as main sets logging up before any
+// work (libspdlog's own lazy set-up is invisible to ThreadSanitizer).
+const auto kLogger = spdlog::default_logger();
 
 wmfc::DistributedOptions rank_options(int rank, int world, int port, int timeout_s = 20) {
   wmfc::DistributedOptions o;

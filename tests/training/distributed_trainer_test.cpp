@@ -1,6 +1,7 @@
 // Data-parallel training (Trainer::distribute) against one process with the whole batch: the ranks
 // run as threads of this test, each with its own Gloo process group on a loopback port.
 #include <gtest/gtest.h>
+#include <spdlog/spdlog.h>
 
 #include <functional>
 #include <thread>
@@ -19,6 +20,10 @@ using wmfc::test::StopAfter;
 using wmfc::test::TempDir;
 
 namespace {
+
+// The logger exists before a test starts threads that log, as main sets logging up before any
+// work (libspdlog's own lazy set-up is invisible to ThreadSanitizer).
+const auto kLogger = spdlog::default_logger();
 
 wmfc::DistributedOptions rank_options(int rank, int world, int port) {
   wmfc::DistributedOptions o;
