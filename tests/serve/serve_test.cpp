@@ -412,16 +412,20 @@ TEST_F(Serve, TricklingClientIsAnswered408AtTheRequestDeadline) {
     const auto body_at = request.find("\r\n\r\n") + 4;
     ASSERT_TRUE(client.send(request.substr(0, body_at)));
     std::string raw;
+    // Another client is answered meanwhile; from its own thread, so that the trickle goes on
+    // while it waits (a slow answer must not make this client fall silent).
+    std::thread other;
+    int other_status = 0;
     for (std::size_t i = body_at; i < request.size() && raw.empty(); ++i) {
       if (!client.send(request.substr(i, 1))) break;
+      if (i == body_at + 1) other = std::thread([&] { other_status = s.curl("/healthz").status; });
       raw = client.receive(0.4);
-      if (i == body_at + 1) {
-        EXPECT_EQ(s.curl("/healthz").status, 200);
-      }
     }
     raw += client.receive(2);
     const double took =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (other.joinable()) other.join();
+    EXPECT_EQ(other_status, 200);
     const Reply r = parse_response(raw);
     EXPECT_EQ(r.status, 408) << raw;
     EXPECT_EQ(json::parse(r.body),
