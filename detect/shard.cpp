@@ -27,6 +27,7 @@ class Reader {
     return value;
   }
   void take(void* into, std::size_t n) {
+    if (n == 0) return;  // `into` may be the null data() of an empty vector
     if (bytes_.size() - at_ < n) throw DataError("packed scores: cut short");
     std::memcpy(into, bytes_.data() + at_, n);
     at_ += n;
@@ -96,7 +97,8 @@ std::string pack_scores(const std::vector<PairScores>& scores) {
       put<std::uint64_t>(out, metric.size());
       out += metric;
       put<std::uint64_t>(out, values.size());
-      out.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
+      if (!values.empty())
+        out.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
     }
   }
   return out;
