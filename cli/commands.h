@@ -48,6 +48,7 @@ void add_bench_command(CLI::App& app, Registry& registry);
 void add_bench_losses_command(CLI::App& app, Registry& registry);
 void add_bench_train_command(CLI::App& app, Registry& registry);
 void add_bench_monitor_command(CLI::App& app, Registry& registry);
+void add_bench_score_command(CLI::App& app, Registry& registry);
 // The `wmfc bench` parent (created on first use): `bench losses`, `bench train` … attach to it.
 CLI::App* bench_command(CLI::App& app, Registry& registry);
 

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   cli::add_bench_losses_command(app, registry);
   cli::add_bench_train_command(app, registry);
   cli::add_bench_monitor_command(app, registry);
+  cli::add_bench_score_command(app, registry);
 
   try {
     app.parse(argc, argv);

@@ -25,12 +25,12 @@ depend on the weights):
              bottleneck 128 x 2 blocks, direct form) score latent_pred_error, latent_std over the
              last 8 latents, a JSON line per pair to /dev/null. Frames come from memory (the C++
              decodes them from a video file; that cost is in its figure only).
-  score      PairScorer::score_video of a 100-frame video with the default metrics of
-             calibration (all nine) and the common.yaml world model; no `wmfc bench` measures
-             this, so it has no C++ figure beside it.
+  score      `wmfc bench score -c experiments/common.yaml --frames 100`: PairScorer::score_video
+             of a 100-frame video with the default metrics of calibration (all nine), the
+             common.yaml world model and the float32 decoder, in batches of 32 pairs.
   params     parameter counts of every module, to check against `wmfc bench models`.
 
---compare runs `wmfc bench train|models|monitor` and the commands above in turn (C++, Python,
+--compare runs `wmfc bench train|models|monitor|score` and the commands above in turn (C++, Python,
 C++, Python, ...) at each thread count, `--runs` times, and prints one Markdown table of the
 medians with the C++/Python ratios. The binary: $WMFC_BIN (default ./build/wmfc). Peak memory is
 each process's ru_maxrss (os.wait4).
@@ -635,6 +635,14 @@ def cxx_monitor(binary, threads, frames):
             "peak_mib": rss}
 
 
+def cxx_score(binary, threads, frames, repeats):
+    out, rss = run_measured([binary, "--threads", str(threads), "--log-level", "warn", "bench",
+                             "score", "-c", "experiments/common.yaml", "--frames", str(frames),
+                             "--repeats", str(repeats)], threads)
+    return {"pairs_per_s": number(r"^score_video .* ([\d.]+) pairs/s", out, "score_video pairs/s"),
+            "peak_mib": rss}
+
+
 def python_side(figure, threads, extra):
     command = [sys.executable, os.path.abspath(__file__), figure, "--threads", str(threads)]
     out, rss = run_measured(command + extra, threads)
@@ -689,8 +697,10 @@ def compare(args):
                 p = python_side("monitor", threads, ["--frames", str(args.frames)])
                 add(threads, "monitor scoring", c, p, rate_and_memory)
             if "score" in args.figures:
-                p = python_side("score", threads, ["--frames", str(args.frames)])
-                add(threads, "score_video (9 metrics)", None, p, rate_and_memory)
+                c = cxx_score(binary, threads, args.frames, args.score_repeats)
+                p = python_side("score", threads, ["--frames", str(args.frames), "--repeats",
+                                                   str(args.score_repeats)])
+                add(threads, "score_video (9 metrics)", c, p, rate_and_memory)
 
     for cxx_tok, py_tok, cxx_wm, py_wm in checks:
         if (cxx_tok, cxx_wm) != (py_tok, py_wm):
@@ -739,9 +749,10 @@ def main():
     parser.add_argument("--train-repeats", type=int, default=3, help="--compare: train steps")
     parser.add_argument("--tokenizer-repeats", type=int, default=2,
                         help="--compare: tokenizer calls")
+    parser.add_argument("--score-repeats", type=int, default=3, help="--compare: score calls")
     parser.add_argument("--figures", nargs="+", default=["train", "tokenizer", "monitor", "score"],
                         choices=["train", "tokenizer", "monitor", "score"],
-                        help="--compare: the figures measured (score: Python only, no C++ bench)")
+                        help="--compare: the figures measured")
     args = parser.parse_args()
     try:
         args.width, args.height = (int(v) for v in args.resolution.split("x"))

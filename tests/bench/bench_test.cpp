@@ -11,7 +11,10 @@
 #include "bench/measure.h"
 #include "bench/models.h"
 #include "bench/monitor.h"
+#include "bench/score.h"
 #include "bench/train.h"
+#include "calibration/scores.h"
+#include "core/errors.h"
 
 namespace wmfc::bench {
 namespace {
@@ -100,6 +103,31 @@ TEST(BenchTrain, PartsAddUpToTheStep) {
   EXPECT_DOUBLE_EQ(r.pairs_per_second, 1000.0 * 2 / r.step_ms);
   EXPECT_GE(r.perceptual_ms, 0.0);
   EXPECT_EQ(r.perceptual_name.rfind("tokenizer", 0), 0u) << r.perceptual_name;
+}
+
+TEST(BenchScore, ScoresEveryPairWithEveryMetric) {
+  ScoreBenchOptions options = tiny_run<ScoreBenchOptions>(2);
+  options.frames = 5;
+  options.pca_dims = 4;
+  options.statistics_samples = 20;
+  const ScoreBenchResult r = bench_score(options);
+  EXPECT_EQ(r.pairs, 4);
+  ASSERT_EQ(r.metrics.size(), all_metrics().size());
+  for (std::size_t i = 0; i < r.metrics.size(); ++i)
+    EXPECT_EQ(r.metrics[i], metric_key(all_metrics()[i]));
+  EXPECT_GT(r.video.best_ms, 0.0);
+  EXPECT_DOUBLE_EQ(r.pairs_per_second, 1000.0 * 4 / r.video.best_ms);
+  EXPECT_LE(r.median_pairs_per_second, r.pairs_per_second);
+
+  options.metrics = {"latent_pred_error"};
+  EXPECT_EQ(bench_score(options).metrics, options.metrics);
+  options.frames = 1;
+  try {
+    bench_score(options);
+    FAIL() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(), "bench score: --frames must be at least 2");
+  }
 }
 
 TEST(BenchMonitor, SyntheticFramesAreSeededAndDiffer) {
