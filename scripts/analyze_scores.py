@@ -167,7 +167,7 @@ LATENT_MAGIC = b"WMFCLAT\n"
 
 def read_latents(path):
     """A latent cache file (models/latent_cache.h): magic, uint32 header length, JSON header,
-    float32 or float16 payload → array [T, C*h*w]."""
+    float32 or float16 payload → float64 array of the header's shape [T, C, h, w]."""
     data = path.read_bytes()
     if data[:8] != LATENT_MAGIC or len(data) < 12:
         sys.exit(f"analyze_scores: {path}: not a wmfc latent file")
@@ -175,7 +175,7 @@ def read_latents(path):
     header = json.loads(data[12:12 + length])
     dtype = np.float16 if header["key"].get("fp16") else np.float32
     latents = np.frombuffer(data[12 + length:], dtype=dtype).astype(np.float64)
-    return latents.reshape(header["shape"][0], -1)
+    return latents.reshape(header["shape"])
 
 
 def persistence_table(table, cache_dir):
@@ -204,6 +204,7 @@ def persistence_table(table, cache_dir):
                                  f"video {vid} (expected 1: point --latent-cache at one tokenizer's "
                                  "folder)")
                     z = read_latents(files[vid][0])
+                    z = z.reshape(z.shape[0], -1)
                     persistence[vid] = np.mean((z[1:] - z[:-1]) ** 2, axis=1)
                 errors = np.array([s for _, s in sorted(pairs)])
                 if len(errors) != len(persistence[vid]):
