@@ -248,9 +248,12 @@ class CompositeLoss:
         self.c1, self.c2 = 0.01 ** 2, 0.03 ** 2
 
     def filter(self, planes):
-        """Valid separable Gaussian filtering of every channel of [B,K,H,W] (depthwise conv)."""
+        """Valid separable Gaussian filtering of every channel of [B,K,H,W] (depthwise conv).
+        Channels-last: PyTorch 1.13 runs this depthwise convolution through oneDNN then, and
+        on a plain NCHW tensor through a generic kernel some 60 times slower on one thread."""
         k = planes.size(1)
         n = self.window
+        planes = channels_last(planes)
         planes = F.conv2d(planes, self.taps.view(1, 1, 1, n).expand(k, 1, 1, n), groups=k)
         return F.conv2d(planes, self.taps.view(1, 1, n, 1).expand(k, 1, n, 1), groups=k)
 
