@@ -106,7 +106,8 @@ std::string pack_scores(const std::vector<PairScores>& scores) {
 
 std::vector<PairScores> unpack_scores(const std::string& bytes) {
   Reader reader(bytes);
-  // A count can never exceed the bytes left: a damaged one fails here, not in an allocation.
+  // No count can exceed the size of the whole packet: a damaged one fails here, before it sizes
+  // an allocation.
   auto count = [&] {
     const auto n = reader.get<std::uint64_t>();
     if (n > bytes.size()) throw DataError("packed scores: damaged count");
