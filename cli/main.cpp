@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", global.quiet, "only warnings and errors, no progress bars");
   app.add_option("--log-file", global.log_file, "also write the log to this file");
   app.add_option("--threads", global.threads,
-                 "worker threads (0 = all cores; monitor and serve: one per classification)")
+                 "worker threads (0 = all cores; monitor, serve and bench monitor: one per "
+                 "classification)")
       ->check(CLI::NonNegativeNumber);
 
   cli::Registry registry;
@@ -95,8 +96,11 @@ int main(int argc, char** argv) {
     }
     tune_allocator();
     // Live classification works on one frame at a time, which a second intra-op thread barely
-    // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default.
-    const bool live = app.got_subcommand("monitor") || app.got_subcommand("serve");
+    // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default,
+    // also in `bench monitor`, which measures those two commands as they run.
+    const bool live =
+        app.got_subcommand("monitor") || app.got_subcommand("serve") ||
+        (app.got_subcommand("bench") && app.get_subcommand("bench")->got_subcommand("monitor"));
     int threads = global.threads == 0 && live ? 1 : global.threads;
     if (distributed.world_size > 1 && threads == 0) {
       // The ranks on one machine share its cores.

@@ -25,6 +25,18 @@ TEST(Cli, InfoReportsThreadsAndOpenBlas) {
   EXPECT_NE(info.output.find("FFMPEG"), std::string::npos) << info.output;
 }
 
+TEST(Cli, BenchMonitorRunsWithTheLiveCommandsOneThread) {
+  const std::string tiny =
+      "bench monitor --resolution 32x32 --frames 3 --clients 1 --requests 1 --workers 1 "
+      "--world-width 8 --world-depth 1";
+  auto r = run_wmfc(tiny);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("wmfc bench monitor: 1 threads"), std::string::npos) << r.output;
+  r = run_wmfc("--threads 2 " + tiny);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("wmfc bench monitor: 2 threads"), std::string::npos) << r.output;
+}
+
 TEST(Cli, UnknownOptionIsUsageError) {
   auto r = run_wmfc("info --frobnicate");
   EXPECT_EQ(r.exit_code, 2);
