@@ -178,10 +178,27 @@ def read_latents(path):
     return latents.reshape(header["shape"])
 
 
+class LatentFolder:
+    """The latent files under a cache folder by video id, read with read_latents. A video with
+    none, or with several (a cache of more than one tokenizer), ends the program with a message
+    that starts with `program` and names `option`, the command-line option that gave the folder."""
+
+    def __init__(self, folder, program, option):
+        self.folder, self.program, self.option = folder, program, option
+        self.files = defaultdict(list)
+        for path in Path(folder).rglob("*.latent"):
+            self.files[path.stem].append(path)
+
+    def latents(self, vid):
+        found = self.files.get(vid, [])
+        if len(found) != 1:
+            sys.exit(f"{self.program}: {self.folder}: {len(found)} latent files for video {vid} "
+                     f"(expected 1: point {self.option} at one tokenizer's folder)")
+        return read_latents(found[0])
+
+
 def persistence_table(table, cache_dir):
-    files = defaultdict(list)
-    for path in cache_dir.rglob("*.latent"):
-        files[path.stem].append(path)
+    folder = LatentFolder(cache_dir, "analyze_scores", "--latent-cache")
     persistence = {}
     print("## Latent prediction error over the persistence error\n")
     print("Per pair, mean((ẑ_{t+1} − z_{t+1})²) / mean((z_{t+1} − z_t)²): how much worse the world "
@@ -199,11 +216,7 @@ def persistence_table(table, cache_dir):
                 if cls not in (negative, positive):
                     continue
                 if vid not in persistence:
-                    if len(files[vid]) != 1:
-                        sys.exit(f"analyze_scores: {cache_dir}: {len(files[vid])} latent files for "
-                                 f"video {vid} (expected 1: point --latent-cache at one tokenizer's "
-                                 "folder)")
-                    z = read_latents(files[vid][0])
+                    z = folder.latents(vid)
                     z = z.reshape(z.shape[0], -1)
                     persistence[vid] = np.mean((z[1:] - z[:-1]) ** 2, axis=1)
                 errors = np.array([s for _, s in sorted(pairs)])

@@ -27,7 +27,6 @@ Usage (Debian's python3, numpy and scikit-learn):
 """
 import argparse
 import math
-import re
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -36,9 +35,8 @@ import numpy as np
 from sklearn.covariance import LedoitWolf
 from sklearn.metrics import roc_auc_score
 
-from analyze_scores import CONTRASTS, read_latents
-
-MANIFEST_LINE = re.compile(r"^\s*- \{(.*)\}\s*$")
+from analyze_scores import CONTRASTS, LatentFolder
+from pool_training_videos import LINE, fields
 
 
 def read_manifest(path):
@@ -50,26 +48,13 @@ def read_manifest(path):
     except OSError as e:
         sys.exit(f"latent_statistics_study: {path}: cannot open file ({e.strerror})")
     for line in lines:
-        match = MANIFEST_LINE.match(line)
+        match = LINE.match(line)
         if match:
-            fields = dict(part.split(": ", 1) for part in re.split(r", (?=\w+: )", match.group(1)))
-            videos.append((fields["id"], fields["class"], fields["split"], fields["scenario"]))
+            video = dict(fields(match.group(2)))
+            videos.append((video["id"], video["class"], video["split"], video["scenario"]))
     if not videos:
         sys.exit(f"latent_statistics_study: {path}: no videos")
     return videos
-
-
-class Cache:
-    def __init__(self, folder):
-        self.files = defaultdict(list)
-        for path in Path(folder).rglob("*.latent"):
-            self.files[path.stem].append(path)
-
-    def latents(self, vid):
-        if len(self.files[vid]) != 1:
-            sys.exit(f"latent_statistics_study: {len(self.files[vid])} latent files for video "
-                     f"{vid} (expected 1: point the cache at one tokenizer's folder)")
-        return read_latents(self.files[vid][0])
 
 
 def channel_moments(z):
@@ -179,9 +164,10 @@ def main():
     parser.add_argument("--features", nargs="+", default=list(FEATURES), choices=list(FEATURES))
     args = parser.parse_args()
     manifest = read_manifest(args.manifest)
-    cache = Cache(args.cache)
+    cache = LatentFolder(args.cache, "latent_statistics_study", "--cache")
     eval_manifest = read_manifest(args.eval_manifest) if args.eval_manifest else manifest
-    eval_cache = Cache(args.eval_cache) if args.eval_cache else cache
+    eval_cache = (LatentFolder(args.eval_cache, "latent_statistics_study", "--eval-cache")
+                  if args.eval_cache else cache)
     eval_videos = [(v, c) for v, c, s, _ in eval_manifest if s == "test"]
     scenarios = {v: scenario for v, _, s, scenario in eval_manifest if s == "test"}
     if not eval_videos:
