@@ -35,6 +35,13 @@ void run_bench_monitor(const MonitorBenchArgs& args) {
               static_cast<double>(m.pairs) / m.seconds);
   std::printf("monitor  latency frame arrival -> decision line: %s (target p99 < 100 ms)\n",
               m.latency.summary().c_str());
+  std::printf("monitor  by stage, ms   %8s %8s %8s %8s %8s\n", "mean", "p50", "p95", "p99", "max");
+  for (const auto& [name, stats] : m.stages.named()) {
+    std::printf("monitor    %-13s %8.2f %8.2f %8.2f %8.2f %8.2f%s\n", name, stats->mean(),
+                stats->percentile(0.50), stats->percentile(0.95), stats->percentile(0.99),
+                stats->percentile(1.0),
+                std::string(name) == "read" ? "  (before arrival: not in the latency)" : "");
+  }
   std::printf(
       "serve    /classify of 2 frames, %d concurrent clients, %d workers: %s, %.1f "
       "requests/s, %d failed (target p99 < 150 ms)\n",

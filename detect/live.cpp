@@ -197,6 +197,16 @@ nlohmann::json gauge_reading_json(const reading::GaugeReading& r) {
   return j;
 }
 
+std::vector<std::pair<const char*, const LatencyStats*>> MonitorStages::named() const {
+  return {{"read", &read},
+          {"prepare", &prepare},
+          {"encode", &encode},
+          {"score_success", &score_success},
+          {"score_failure", &score_failure},
+          {"decide", &decide},
+          {"write", &write}};
+}
+
 MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out) {
   const double fps = options.fps > 0 ? options.fps : source.fps();
@@ -210,9 +220,11 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
   std::chrono::steady_clock::time_point first;
   cv::Mat last;  // a success reports the gauge reading of the last frame
   while (!stop_signal_received() && (max_frames == 0 || s.frames < max_frames)) {
+    const auto asked = std::chrono::steady_clock::now();
     const std::optional<cv::Mat> frame = source.next();
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
+    s.stages.read.add(std::chrono::duration<double, std::milli>(arrival - asked).count());
     // The classifier would resize any frame to the model's size; but a new size mid-stream is
     // another camera mode or another source, not the inspection that began.
     if (!last.empty() && frame->size() != last.size()) {
@@ -225,10 +237,19 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     if (s.frames++ == 0) first = arrival;
     const std::optional<LiveUpdate> update = classifier->push(*frame);
     if (!update) continue;
+    const auto decided = std::chrono::steady_clock::now();
     nlohmann::json line = pair_json(*update);
     line["latency_ms"] = milliseconds_since(arrival);
     write_line(out, line);
-    s.latency.add(milliseconds_since(arrival));
+    const auto written = std::chrono::steady_clock::now();
+    s.latency.add(std::chrono::duration<double, std::milli>(written - arrival).count());
+    s.stages.write.add(std::chrono::duration<double, std::milli>(written - decided).count());
+    const LiveStageTimes& t = update->stages;
+    s.stages.prepare.add(t.prepare);
+    s.stages.encode.add(t.encode);
+    s.stages.score_success.add(t.score_success);
+    s.stages.score_failure.add(t.score_failure);
+    s.stages.decide.add(t.decide);
     ++s.pairs;
     if (options.until_decision && update->action) break;
   }

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calibration/scorer.h"
@@ -83,12 +84,23 @@ struct MonitorOptions {
   std::int64_t trim_frames = -1;  // kept frames to classify, 0 = all; -1 = data.trim_frames
 };
 
+// The monitor loop's time by stage, ms. `read`: one per source frame (decoding a video file,
+// waiting for a camera); it comes before a frame's arrival, so no latency includes it. The others
+// are per pair (eval/live.h LiveStageTimes), `write` the pair line's JSON and its flushed write;
+// together they are the latency.
+struct MonitorStages {
+  LatencyStats read, prepare, encode, score_success, score_failure, decide, write;
+  // Every stage with its name, in the loop's order.
+  std::vector<std::pair<const char*, const LatencyStats*>> named() const;
+};
+
 struct MonitorSummary {
   std::int64_t frames = 0;   // source frames read
   std::int64_t pairs = 0;    // pair lines printed
   double seconds = 0;        // wall time from the first frame to the final line
   bool interrupted = false;  // a stop signal ended the stream
   LatencyStats latency;      // per pair: frame arrival → its line written and flushed
+  MonitorStages stages;      // where the time went
   nlohmann::json final;      // the final line
 };
 

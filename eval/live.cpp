@@ -1,6 +1,7 @@
 #include "eval/live.h"
 
 #include <algorithm>
+#include <chrono>
 #include <deque>
 #include <utility>
 
@@ -16,6 +17,24 @@ struct LiveClassifier::Kept {
   std::deque<torch::Tensor> latents;  // [C,h,w], the newest last
   torch::Tensor frame;                // the newest kept frame, [1,3,H,W] uint8 RGB
 };
+
+namespace {
+
+// Milliseconds since the previous call (or construction): consecutive stages of one pair.
+class StageClock {
+ public:
+  double lap() {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
+    last_ = now;
+    return ms;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
 
 const char* live_state_name(const std::optional<VideoClass>& decided) {
   return decided ? to_string(*decided) : "pending";
@@ -46,12 +65,16 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   if (index % options_.timing.skip != 0) return std::nullopt;
 
   torch::NoGradGuard no_grad;
+  StageClock clock;
+  LiveStageTimes stages;
   const cv::Mat resized = frame.cols == options_.width && frame.rows == options_.height
                               ? frame
                               : compress_frame(frame, options_.width, options_.height);
   const torch::Tensor bytes = frames_to_bytes({resized});
-  const torch::Tensor latent =
-      tokenizer_->encode(bytes_to_unit(bytes).to(tokenizer_->device())).to(torch::kCPU).squeeze(0);
+  const torch::Tensor unit = bytes_to_unit(bytes).to(tokenizer_->device());
+  stages.prepare = clock.lap();
+  const torch::Tensor latent = tokenizer_->encode(unit).to(torch::kCPU).squeeze(0);
+  stages.encode = clock.lap();
   Kept& kept = *kept_;
   const torch::Tensor previous_frame = kept.frame;
   kept.latents.push_back(latent);
@@ -79,17 +102,24 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const std::int64_t n = std::min<std::int64_t>(w, window.size(0));
   batch.latent_std = {latent_std_scores(window.slice(0, window.size(0) - n), w).back()};
 
+  stages.prepare += clock.lap();  // the pair's batch is preparation too
+
   const std::string& metric = function_.metric();
   const double s = success_->score_pairs(batch).at(metric).at(0);
+  stages.score_success = clock.lap();
   if (failure_->history() != success_->history()) {
     batch.history = failure_->pair_batch(window, last - 1, last).history;
   }
   const double f = failure_->score_pairs(batch).at(metric).at(0);
+  stages.score_failure = clock.lap();
   running_->push(s, f);
   ++pairs_;
   last_success_ = s;
   last_failure_ = f;
-  return update(s, f);
+  LiveUpdate u = update(s, f);
+  stages.decide = clock.lap();
+  u.stages = stages;
+  return u;
 }
 
 LiveUpdate LiveClassifier::update(double s, double f) const {

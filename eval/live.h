@@ -24,6 +24,13 @@ struct LiveOptions {
   PairTiming timing;  // fps of the source and data.skip: every skip-th frame is kept
 };
 
+// Where one frame pair's time went, milliseconds of wall clock (docs/runtime.md, "Latency by
+// stage"): resizing and converting the frame, the tokenizer's encode, each world model's scoring,
+// and the running decision.
+struct LiveStageTimes {
+  double prepare = 0, encode = 0, score_success = 0, score_failure = 0, decide = 0;
+};
+
 // The state after one frame pair.
 struct LiveUpdate {
   std::int64_t pair = 0;   // pair index t (kept frames t, t+1)
@@ -35,6 +42,7 @@ struct LiveUpdate {
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
   std::string state;
   std::optional<Action> action;  // set once the state is not pending
+  LiveStageTimes stages;         // of this pair (zero from finish())
 };
 
 class LiveClassifier {

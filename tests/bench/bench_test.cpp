@@ -160,6 +160,18 @@ TEST(BenchMonitor, MonitorsEveryPairAndServesEveryRequest) {
   EXPECT_EQ(r.monitor.frames, 4);
   EXPECT_EQ(r.monitor.pairs, 3);  // the unreachable bands never decide early
   EXPECT_EQ(r.monitor.latency.count(), 3u);
+  // Every frame read once, every pair timed by stage; the stages inside the latency add up to
+  // no more than it (the clock reads between them are the rest).
+  EXPECT_EQ(r.monitor.stages.read.count(), 4u);
+  double stage_sum = 0;
+  for (const auto& [name, stats] : r.monitor.stages.named()) {
+    if (std::string(name) == "read") continue;
+    EXPECT_EQ(stats->count(), 3u) << name;
+    EXPECT_GE(stats->percentile(0.0), 0.0) << name;
+    stage_sum += stats->mean();
+  }
+  EXPECT_GT(r.monitor.stages.encode.mean(), 0.0);
+  EXPECT_LE(stage_sum, r.monitor.latency.mean());
   EXPECT_EQ(r.serve_failures, 0);
   EXPECT_EQ(r.serve_latency.count(), 4u);  // 2 clients × 2 timed requests, warm-ups left out
   EXPECT_GT(r.serve_requests_per_second, 0.0);
