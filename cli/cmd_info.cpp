@@ -17,6 +17,7 @@ void add_info_command(CLI::App& app, Registry& registry) {
     std::printf("opencv      %s\n", opencv_version().c_str());
     std::printf("threads     %d\n", threads_in_use());
     std::printf("blas        %s\n", blas.c_str());
+    if (const int n = blas_threads(); n > 0) std::printf("blas threads %d\n", n);
     const std::string flag = native_bfloat16_flag();
     const std::string bfloat16 =
         flag.empty() ? "emulated (calibration.tokenizer_precision auto = float32)"

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/progress.h"
+#include "core/runtime.h"
 
 namespace wmfc {
 
@@ -25,6 +26,10 @@ void parallel_for_each(std::int64_t n, int workers, int threads_per_worker,
   }
   const int count = static_cast<int>(std::min<std::int64_t>(workers, n));
   const int caller_threads = torch::get_num_threads();
+  // OpenBLAS's pool is shared by all workers: at the caller's size, the workers' calls compete
+  // for it (calibrate at 2 workers: 12 % slower).
+  const int caller_blas_threads = blas_threads();
+  set_blas_threads(threads_per_worker);
   std::atomic<std::int64_t> next{0};
   std::atomic<bool> failed{false};
   std::mutex mutex;
@@ -57,6 +62,7 @@ void parallel_for_each(std::int64_t n, int workers, int threads_per_worker,
   for (auto& thread : threads)
     thread.join();
   torch::set_num_threads(caller_threads);
+  if (caller_blas_threads > 0) set_blas_threads(caller_blas_threads);
   if (error) std::rethrow_exception(error);
 }
 

@@ -11,7 +11,8 @@ class Progress;
 
 // Runs task(i) for every i in [0, n) on `workers` threads, each taking the next index as it
 // becomes free; the calling thread is one of them. While they run, LibTorch's intra-op thread
-// count is `threads_per_worker` (it is process-wide; the caller's count is restored at the end).
+// count and OpenBLAS's are `threads_per_worker` (both process-wide; the caller's counts are
+// restored at the end).
 // `progress` (optional) advances by one after each task, under a lock. The first exception a
 // task throws keeps the remaining indices from starting and is rethrown once every worker has
 // stopped. workers <= 1 runs the tasks in order on the calling thread.

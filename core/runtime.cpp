@@ -6,6 +6,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/videoio/registry.hpp>
 
+#include <dlfcn.h>
 #include <malloc.h>
 
 #include <cstdlib>
@@ -20,6 +21,22 @@ void set_threads(int threads) {
       threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   torch::set_num_threads(n);
   cv::setNumThreads(n);
+  set_blas_threads(n);
+}
+
+void set_blas_threads(int threads) {
+  if (std::getenv("OPENBLAS_NUM_THREADS")) return;
+  // OpenBLAS is reached through LibTorch's BLAS, not linked here: look its setter up by name, so
+  // another BLAS (which has no such threads) just lacks the symbol.
+  using SetBlasThreads = void (*)(int);
+  if (auto* set = reinterpret_cast<SetBlasThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    set(std::max(1, threads));
+}
+
+int blas_threads() {
+  using GetBlasThreads = int (*)();
+  auto* get = reinterpret_cast<GetBlasThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  return get ? get() : 0;
 }
 
 void tune_allocator() {

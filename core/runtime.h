@@ -6,10 +6,16 @@
 
 namespace wmfc {
 
-// Sets LibTorch's intra-op threads and OpenCV's threads. 0 = all cores (LibTorch here
-// defaults to one thread, so this must be called at start-up).
+// Sets LibTorch's intra-op threads, OpenCV's threads and, when the loaded BLAS is OpenBLAS and
+// OPENBLAS_NUM_THREADS is not set, OpenBLAS's own threads, which LibTorch does not set: left
+// at the core count, they spin beside a one-thread run (docs/runtime.md, "Where the tail came
+// from"). 0 = all cores (LibTorch here defaults to one thread, so this must be called at start-up).
 void set_threads(int threads);
 int threads_in_use();
+// OpenBLAS's own threads (a process-wide pool): set to `threads` unless OPENBLAS_NUM_THREADS is
+// set; a no-op under another BLAS. blas_threads() reads it, 0 when the BLAS is not OpenBLAS.
+void set_blas_threads(int threads);
+int blas_threads();
 
 // Keeps freed tensor memory in the process instead of returning it to the kernel after every
 // operation: glibc otherwise maps and unmaps each large activation buffer (tens of MB at the

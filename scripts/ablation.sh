@@ -50,6 +50,11 @@ declare -A variants=(
 pool="--set data.manifest=$pooled/manifest.yaml --set train.epochs=20"
 variants[unet_dir_k2_pool]="${variants[unet_dir_k2]} $pool"
 variants[unet_res_k2_pool]="${variants[unet_res_k2]} $pool"
+# Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
+# where the camera goes, on the pooled videos; lr 3e-4, since the pooled failure model at 1e-3
+# collapsed to persistence in its second epoch (docs/results.md).
+skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
+variants[unet_res_k2_skip5_pool]="${variants[unet_res_k2]} --set data.manifest=$pooled/manifest.yaml $skip5"
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
 
@@ -81,6 +86,10 @@ for name in "${order[@]}"; do
   read -r -a extra <<<"${variants[$name]} ${WMFC_ABLATION_SET:-}"
   out=$runs/$name
   mkdir -p "$out"
+  # The variant's own frames (data.skip, data.trim_frames, its manifest): all cache hits unless
+  # it changes them.
+  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}"
+  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}" "${select_sets[@]}"
   printf '%s\n' "${variants[$name]}" >"$out/variant.txt"
   for model in success failure; do
     say "$name: world model $model"

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -45,12 +46,18 @@ TEST(ParallelForEach, OneWorkerRunsInOrderOnTheCallingThread) {
 
 TEST(ParallelForEach, EachWorkerGetsItsThreadCountAndTheCallerKeepsItsOwn) {
   wmfc::set_threads(2);
+  const int blas = wmfc::blas_threads();  // 2, or what OPENBLAS_NUM_THREADS says
+  ASSERT_GT(blas, 0) << "LibTorch's BLAS is not OpenBLAS";
   std::atomic<int> wrong{0};
+  std::atomic<int> wrong_blas{0};
   wmfc::parallel_for_each(8, 2, 1, [&](std::int64_t) {
     if (torch::get_num_threads() != 1) ++wrong;
+    if (!std::getenv("OPENBLAS_NUM_THREADS") && wmfc::blas_threads() != 1) ++wrong_blas;
   });
   EXPECT_EQ(wrong.load(), 0);
+  EXPECT_EQ(wrong_blas.load(), 0);
   EXPECT_EQ(torch::get_num_threads(), 2);
+  EXPECT_EQ(wmfc::blas_threads(), blas);
 }
 
 TEST(ParallelForEach, RethrowsTheFirstErrorAfterAllWorkersStop) {
