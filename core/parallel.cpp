@@ -27,7 +27,7 @@ void parallel_for_each(std::int64_t n, int workers, int threads_per_worker,
   const int count = static_cast<int>(std::min<std::int64_t>(workers, n));
   const int caller_threads = torch::get_num_threads();
   // OpenBLAS's pool is shared by all workers: at the caller's size, the workers' calls compete
-  // for it (calibrate at 2 workers: 12 % slower).
+  // for it (calibrate at 2 workers: 12 % slower, docs/runtime.md).
   const int caller_blas_threads = blas_threads();
   set_blas_threads(threads_per_worker);
   std::atomic<std::int64_t> next{0};
