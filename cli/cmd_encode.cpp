@@ -13,6 +13,7 @@
 #include "core/config.h"
 #include "core/distributed.h"
 #include "core/manifest.h"
+#include "detect/shard.h"
 #include "models/data_options.h"
 #include "models/latent_cache.h"
 #include "models/tokenizer_factory.h"
@@ -44,10 +45,10 @@ void add_encode_command(CLI::App& app, Registry& registry) {
                      cache_options.dir.string());
         CacheStats stats;
         if (const auto group = default_group()) {
-          // Data parallel: rank r encodes videos r, r + N, …; rank 0 adds up what they did.
+          // Data parallel: each rank encodes its share (videos_of_rank); rank 0 adds up what they
+          // did.
           std::vector<const ManifestEntry*> mine;
-          for (std::size_t i = static_cast<std::size_t>(group->rank()); i < entries.size();
-               i += static_cast<std::size_t>(group->size()))
+          for (const std::size_t i : videos_of_rank(entries.size()))
             mine.push_back(entries[i]);
           const CacheStats own = cache.ensure(mine);
           const auto all = group->gather_strings(nlohmann::json{

@@ -68,18 +68,24 @@ std::vector<std::string> gathered(DistributedGroup& group, std::size_t videos,
 
 }  // namespace
 
-std::vector<std::string> for_each_video_sharded(
-    const std::vector<const ManifestEntry*>& videos, int workers, Progress& progress,
-    const std::function<std::string(std::size_t index, const ManifestEntry& video)>& task) {
+std::vector<std::size_t> videos_of_rank(std::size_t count) {
   const auto group = default_group();
   const std::size_t world = group ? static_cast<std::size_t>(group->size()) : 1;
   const std::size_t rank = group ? static_cast<std::size_t>(group->rank()) : 0;
   std::vector<std::size_t> indices;
-  std::vector<const ManifestEntry*> mine;
-  for (std::size_t i = rank; i < videos.size(); i += world) {
+  for (std::size_t i = rank; i < count; i += world)
     indices.push_back(i);
+  return indices;
+}
+
+std::vector<std::string> for_each_video_sharded(
+    const std::vector<const ManifestEntry*>& videos, int workers, Progress& progress,
+    const std::function<std::string(std::size_t index, const ManifestEntry& video)>& task) {
+  const auto group = default_group();
+  const std::vector<std::size_t> indices = videos_of_rank(videos.size());
+  std::vector<const ManifestEntry*> mine;
+  for (const std::size_t i : indices)
     mine.push_back(videos[i]);
-  }
   std::vector<std::string> results(mine.size());
   for_each_video(mine, workers, progress, [&](std::size_t k, const ManifestEntry& entry) {
     results[k] = task(indices[k], entry);

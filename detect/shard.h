@@ -14,10 +14,14 @@
 
 namespace wmfc {
 
-// Runs task(index, video) for this rank's videos, `workers` at once (for_each_video), and returns
-// on rank 0 — or in a single process — what the task returned for every video, by index; on the
-// other ranks an empty vector. The first error of a task is rethrown on its rank; the others then
-// fail in the gathering, naming that a rank ended.
+// The indices of the `count` videos this rank handles, in order: rank, rank + N, … of a job of
+// N ranks; in a single process all of them.
+std::vector<std::size_t> videos_of_rank(std::size_t count);
+
+// Runs task(index, video) for this rank's videos (videos_of_rank), `workers` at once
+// (for_each_video), and returns on rank 0 — or in a single process — what the task returned for
+// every video, by index; on the other ranks an empty vector. The first error of a task is rethrown
+// on its rank; the others then fail in the gathering, naming that a rank ended.
 std::vector<std::string> for_each_video_sharded(
     const std::vector<const ManifestEntry*>& videos, int workers, Progress& progress,
     const std::function<std::string(std::size_t index, const ManifestEntry& video)>& task);

@@ -56,6 +56,27 @@ std::map<std::string, double> terms_of(const StepLoss& loss) {
   return terms;
 }
 
+// `terms`' values × `scale` in key order, as float64, and `extra` zeros after them: a tensor for
+// all_reduce_sum.
+torch::Tensor terms_tensor(const std::map<std::string, double>& terms, double scale,
+                           std::int64_t extra) {
+  auto packed = torch::zeros({static_cast<std::int64_t>(terms.size()) + extra}, torch::kFloat64);
+  auto values = packed.accessor<double, 1>();
+  std::int64_t i = 0;
+  for (const auto& [name, value] : terms)
+    values[i++] = value * scale;
+  return packed;
+}
+
+// The inverse of terms_tensor: each value of `terms`, in key order, becomes packed[i] / divisor.
+void terms_from_tensor(const torch::Tensor& packed, double divisor,
+                       std::map<std::string, double>& terms) {
+  const auto values = packed.accessor<double, 1>();
+  std::int64_t i = 0;
+  for (auto& [name, value] : terms)
+    value = values[i++] / divisor;
+}
+
 }  // namespace
 
 const char* to_string(ClipMode mode) {
@@ -182,20 +203,16 @@ std::map<std::string, double> Trainer::reduce_step(const std::map<std::string, d
     if (local_samples != global_samples) p.grad().mul_(share);
     tensors.push_back(p.grad());
   }
-  auto scalars = torch::zeros({static_cast<std::int64_t>(terms.size()) + 1}, torch::kFloat64);
-  auto values = scalars.accessor<double, 1>();
-  std::int64_t i = 0;
-  for (const auto& [name, value] : terms)
-    values[i++] = value * static_cast<double>(local_samples);
-  values[i] = *stop ? 1.0 : 0.0;
+  // The terms weighted by this rank's samples, then the stop vote.
+  torch::Tensor scalars = terms_tensor(terms, static_cast<double>(local_samples), 1);
+  const auto last = static_cast<std::int64_t>(terms.size());
+  scalars[last] = *stop ? 1.0 : 0.0;
   tensors.push_back(scalars);
   group_->all_reduce_sum(tensors);
 
-  std::map<std::string, double> reduced;
-  i = 0;
-  for (const auto& [name, value] : terms)
-    reduced[name] = values[i++] / static_cast<double>(global_samples);
-  *stop = values[i] > 0;
+  std::map<std::string, double> reduced = terms;
+  terms_from_tensor(scalars, static_cast<double>(global_samples), reduced);
+  *stop = scalars[last].item<double>() > 0;
   return reduced;
 }
 
@@ -229,15 +246,9 @@ std::map<std::string, double> Trainer::validate() {
     }
   }
   if (group_) {
-    auto reduced = torch::zeros({static_cast<std::int64_t>(sums.size())}, torch::kFloat64);
-    auto values = reduced.accessor<double, 1>();
-    std::int64_t i = 0;
-    for (const auto& [name, value] : sums)
-      values[i++] = value;
+    torch::Tensor reduced = terms_tensor(sums, 1.0, 0);
     group_->all_reduce_sum({reduced});
-    i = 0;
-    for (auto& [name, value] : sums)
-      value = values[i++];
+    terms_from_tensor(reduced, 1.0, sums);
   }
   for (auto& [name, value] : sums)
     value /= static_cast<double>(n);

@@ -224,7 +224,9 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   }
 
   // One video at a time gives the same rows in the same order as two at once (the default on
-  // two or more cores); scores agree to float precision, decisions exactly.
+  // two or more cores); scores (and their running minima) agree to float precision, decisions
+  // exactly. Two workers run OpenBLAS at one thread each, one worker at two, which may round the
+  // float64 statistics differently in the last bits.
   r = run_wmfc(
       "--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
       " --quantile 0.9 0.95 1.0 --workers 1 --set eval.out=" + (dir.path / "eval-serial").string());
@@ -236,7 +238,8 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
     for (std::size_t i = 0; i < serial.size(); ++i) {
       for (const auto& [column, text] : serial[i]) {
         const std::string& other = parallel[i].at(column);
-        if (column.rfind("score", 0) == 0 || column.rfind("p_", 0) == 0) {
+        if (column.rfind("score", 0) == 0 || column.rfind("min_", 0) == 0 ||
+            column.rfind("p_", 0) == 0) {
           EXPECT_NEAR(number(text), number(other), 1e-5 * std::abs(number(text)) + 1e-9)
               << file << " row " << i << " " << column;
         } else {

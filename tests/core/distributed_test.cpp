@@ -9,24 +9,17 @@
 
 #include "core/errors.h"
 #include "core/launcher.h"
+#include "tests/core/loopback.h"
 #include "tests/core/test_util.h"
 
 using wmfc::test::error_of;
+using wmfc::test::rank_options;
 
 namespace {
 
 // The logger exists before a test starts threads that log, as main sets logging up before any
 // work (libspdlog's own lazy set-up is invisible to ThreadSanitizer).
 const auto kLogger = spdlog::default_logger();
-
-wmfc::DistributedOptions rank_options(int rank, int world, int port, int timeout_s = 20) {
-  wmfc::DistributedOptions o;
-  o.rank = rank;
-  o.world_size = world;
-  o.master_port = port;
-  o.timeout = std::chrono::seconds(timeout_s);
-  return o;
-}
 
 // Sets environment variables for the test's lifetime.
 class Environment {

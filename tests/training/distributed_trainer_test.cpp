@@ -8,6 +8,7 @@
 
 #include "core/distributed.h"
 #include "core/launcher.h"
+#include "tests/core/loopback.h"
 #include "tests/core/test_util.h"
 #include "tests/training/regression_task.h"
 
@@ -15,6 +16,7 @@ namespace fs = std::filesystem;
 using wmfc::test::add_callbacks;
 using wmfc::test::flat_weights;
 using wmfc::test::options;
+using wmfc::test::rank_options;
 using wmfc::test::RegressionTask;
 using wmfc::test::StopAfter;
 using wmfc::test::TempDir;
@@ -24,15 +26,6 @@ namespace {
 // The logger exists before a test starts threads that log, as main sets logging up before any
 // work (libspdlog's own lazy set-up is invisible to ThreadSanitizer).
 const auto kLogger = spdlog::default_logger();
-
-wmfc::DistributedOptions rank_options(int rank, int world, int port) {
-  wmfc::DistributedOptions o;
-  o.rank = rank;
-  o.world_size = world;
-  o.master_port = port;
-  o.timeout = std::chrono::seconds(20);
-  return o;
-}
 
 // Runs `body(rank, group)` on `world` threads, one group each; rethrows the first failure.
 void run_ranks(int world,
