@@ -52,8 +52,10 @@ variants[unet_dir_k2_pool]="${variants[unet_dir_k2]} $pool"
 variants[unet_res_k2_pool]="${variants[unet_res_k2]} $pool"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
 # where the camera goes, on the pooled videos; lr 3e-4, since the pooled failure model at 1e-3
-# collapsed to persistence in its second epoch (docs/results.md).
+# collapsed to persistence in its second epoch (docs/results.md; unet_res_k2_pool_lr3e-4 is the
+# pooled variant at that rate).
 skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
+variants[unet_res_k2_pool_lr3e-4]="${variants[unet_res_k2_pool]} --set train.lr=0.0003"
 variants[unet_res_k2_skip5_pool]="${variants[unet_res_k2]} --set data.manifest=$pooled/manifest.yaml $skip5"
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
