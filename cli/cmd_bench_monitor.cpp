@@ -40,7 +40,7 @@ void run_bench_monitor(const MonitorBenchArgs& args) {
     std::printf("monitor    %-13s %8.2f %8.2f %8.2f %8.2f %8.2f%s\n", name, stats->mean(),
                 stats->percentile(0.50), stats->percentile(0.95), stats->percentile(0.99),
                 stats->percentile(1.0),
-                std::string(name) == "read" ? "  (before arrival: not in the latency)" : "");
+                stats == &m.stages.read ? "  (before arrival: not in the latency)" : "");
   }
   std::printf(
       "serve    /classify of 2 frames, %d concurrent clients, %d workers: %s, %.1f "

@@ -160,9 +160,13 @@ std::string LatencyStats::summary() const {
                      count());
 }
 
+double milliseconds_between(std::chrono::steady_clock::time_point start,
+                            std::chrono::steady_clock::time_point end) {
+  return std::chrono::duration<double, std::milli>(end - start).count();
+}
+
 double milliseconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
+  return milliseconds_between(start, std::chrono::steady_clock::now());
 }
 
 std::int64_t peak_resident_bytes() {
@@ -224,7 +228,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     const std::optional<cv::Mat> frame = source.next();
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
-    s.stages.read.add(std::chrono::duration<double, std::milli>(arrival - asked).count());
+    s.stages.read.add(milliseconds_between(asked, arrival));
     // The classifier would resize any frame to the model's size; but a new size mid-stream is
     // another camera mode or another source, not the inspection that began.
     if (!last.empty() && frame->size() != last.size()) {
@@ -242,8 +246,8 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     line["latency_ms"] = milliseconds_since(arrival);
     write_line(out, line);
     const auto written = std::chrono::steady_clock::now();
-    s.latency.add(std::chrono::duration<double, std::milli>(written - arrival).count());
-    s.stages.write.add(std::chrono::duration<double, std::milli>(written - decided).count());
+    s.latency.add(milliseconds_between(arrival, written));
+    s.stages.write.add(milliseconds_between(decided, written));
     const LiveStageTimes& t = update->stages;
     s.stages.prepare.add(t.prepare);
     s.stages.encode.add(t.encode);

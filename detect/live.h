@@ -73,6 +73,8 @@ class LatencyStats {
   std::vector<double> values_;
 };
 
+double milliseconds_between(std::chrono::steady_clock::time_point start,
+                            std::chrono::steady_clock::time_point end);
 double milliseconds_since(std::chrono::steady_clock::time_point start);
 
 // Peak resident memory of this process (VmHWM of /proc/self/status), bytes; 0 when unknown.

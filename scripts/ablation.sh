@@ -50,12 +50,12 @@ declare -A variants=(
 pool="--set data.manifest=$pooled/manifest.yaml --set train.epochs=20"
 variants[unet_dir_k2_pool]="${variants[unet_dir_k2]} $pool"
 variants[unet_res_k2_pool]="${variants[unet_res_k2]} $pool"
-# Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
-# where the camera goes, on the pooled videos; lr 3e-4, since the pooled failure model at 1e-3
-# collapsed to persistence in its second epoch (docs/results.md; unet_res_k2_pool_lr3e-4 is the
-# pooled variant at that rate).
-skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
+# At lr 3e-4: the pooled failure model at 1e-3 collapsed to persistence in its second epoch
+# (docs/results.md).
 variants[unet_res_k2_pool_lr3e-4]="${variants[unet_res_k2_pool]} --set train.lr=0.0003"
+# Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
+# where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
+skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
 variants[unet_res_k2_skip5_pool]="${variants[unet_res_k2]} --set data.manifest=$pooled/manifest.yaml $skip5"
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
@@ -71,25 +71,22 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
   "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$select_seed" --out "$select"
 [[ -f $base/tokenizer/tokenizer.pt ]] ||
   "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$base/tokenizer"
-"${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}"
-if [[ " ${order[*]}" == *_pool* ]]; then
-  [[ -f $pooled/manifest.yaml ]] || /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
-  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" --set "data.manifest=$pooled/manifest.yaml"
+if [[ " ${order[*]}" == *_pool* && ! -f $pooled/manifest.yaml ]]; then
+  /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
 fi
-# Only the selection set's test videos are classified: encode just those.
+# Only the selection set's test videos are classified: the loop encodes just those.
 { sed -n '1,/^videos:/p' "$select/manifest.yaml"; grep 'split: test' "$select/manifest.yaml"; } \
   >"$select/manifest_test.yaml"
 # Its own latent cache: the cache names entries by video id, and both data sets have a v000.
 select_sets=(--set "data.manifest=$select/manifest_test.yaml" --set "cache.dir=$base/cache_select")
-"${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${select_sets[@]}"
 
 for name in "${order[@]}"; do
   [[ -n ${variants[$name]+x} ]] || { echo "ablation.sh: unknown variant $name" >&2; exit 2; }
   read -r -a extra <<<"${variants[$name]} ${WMFC_ABLATION_SET:-}"
   out=$runs/$name
   mkdir -p "$out"
-  # The variant's own frames (data.skip, data.trim_frames, its manifest): all cache hits unless
-  # it changes them.
+  # The variant's frames (its manifest, data.skip, data.trim_frames) for training and for the
+  # selection set: encoded by the first variant that needs them, cache hits after.
   "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}"
   "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}" "${select_sets[@]}"
   printf '%s\n' "${variants[$name]}" >"$out/variant.txt"

@@ -165,7 +165,7 @@ TEST(BenchMonitor, MonitorsEveryPairAndServesEveryRequest) {
   EXPECT_EQ(r.monitor.stages.read.count(), 4u);
   double stage_sum = 0;
   for (const auto& [name, stats] : r.monitor.stages.named()) {
-    if (std::string(name) == "read") continue;
+    if (stats == &r.monitor.stages.read) continue;
     EXPECT_EQ(stats->count(), 3u) << name;
     EXPECT_GE(stats->percentile(0.0), 0.0) << name;
     stage_sum += stats->mean();
