@@ -57,6 +57,10 @@ variants[unet_res_k2_pool_lr3e-4]="${variants[unet_res_k2_pool]} --set train.lr=
 # where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
 skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
 variants[unet_res_k2_skip5_pool]="${variants[unet_res_k2]} --set data.manifest=$pooled/manifest.yaml $skip5"
+# Pairs a second apart (every 10th frame: 10 kept frames), the horizon at which a success
+# converges on the gauge and a failure does not.
+skip10="--set data.skip=10 --set data.trim_frames=10 --set train.epochs=60 --set train.lr=0.0003"
+variants[unet_res_k2_skip10_pool]="${variants[unet_res_k2]} --set data.manifest=$pooled/manifest.yaml $skip10"
 order=(flat_res_k1 unet_dir_k2 unet_res_k2)  # the table of docs/results.md; the others by name
 [[ $# -gt 0 ]] && order=("$@")
 

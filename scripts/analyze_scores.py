@@ -13,12 +13,15 @@ and prints, as Markdown:
      its videos of the trajectory's median and maximum score, success model;
   5. with --latent-cache (the run's cache.dir): AUROC of the latent prediction error divided by
      the persistence error mean((z_{t+1} - z_t)^2) of the same pair, a score with the camera's
-     motion divided out.
+     motion divided out;
+  6. with --by-second METRIC …: AUROC of each second's mean score (the pairs that end in it),
+     from the first second of the trajectory to the last: when in a video the classes differ,
+     and in which direction (below 0.5: the positive class scores lower).
 
 Usage (Debian's python3, numpy and scikit-learn):
   /usr/bin/python3 scripts/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
       --truth data/paper/truth [--per-video runs/paper/256x144/eval/per_video.csv]
-      [--latent-cache runs/paper/256x144/cache]
+      [--latent-cache runs/paper/256x144/cache] [--by-second latent_pred_error]
 """
 import argparse
 import csv
@@ -40,6 +43,7 @@ AGGREGATIONS = {
     "q90": lambda s: np.quantile(s, 0.9),
     "mean": np.mean,
     "median": np.median,
+    "min": np.min,
 }
 # (model, negative class, positive class): the detector of `model` should score `positive` higher.
 CONTRASTS = [
@@ -232,6 +236,60 @@ def persistence_table(table, cache_dir):
     print()
 
 
+def by_second_table(table, metrics, truth_dir):
+    """AUROC per second of the video, the mean of the pairs whose later frame falls in it."""
+    fps = {}
+    print("## AUROC of each second's mean pair score\n")
+    print("Second s holds the pairs whose later frame lies in [s, s+1) s; below 0.5 the positive "
+          "class scores lower than the model's own class.\n")
+    rows = []
+    for metric in metrics:
+        for model, negative, positive in CONTRASTS:
+            videos = table.get((metric, model))
+            if not videos:
+                continue
+            by_second = defaultdict(lambda: ([], []))  # second → (labels, means)
+            for vid, (cls, pairs) in videos.items():
+                if cls not in (negative, positive):
+                    continue
+                if vid not in fps:
+                    fps[vid] = frame_rate(truth_dir / f"{vid}.csv")
+                seconds = defaultdict(list)
+                for frame, score in pairs:
+                    seconds[int(frame // fps[vid])].append(score)
+                for second, scores in seconds.items():
+                    labels, means = by_second[second]
+                    labels.append(1 if cls == positive else 0)
+                    means.append(float(np.mean(scores)))
+            cells = {second: (f"{roc_auc_score(labels, means):.2f}"
+                              if 0 < sum(labels) < len(labels) else "–")
+                     for second, (labels, means) in by_second.items()}
+            rows.append((f"{metric} | {model}: {negative} vs {positive}", cells))
+    if not rows:
+        sys.exit(f"analyze_scores: --by-second: no scores of {', '.join(metrics)}")
+    seconds = sorted({second for _, cells in rows for second in cells})
+    print("| Metric | model: negative vs positive | " +
+          " | ".join(f"{s}–{s + 1} s" for s in seconds) + " |")
+    print("|---|---|" + "---:|" * len(seconds))
+    for name, cells in rows:
+        print(f"| {name} | " + " | ".join(cells.get(s, "–") for s in seconds) + " |")
+    print()
+
+
+def frame_rate(truth_file):
+    """Frames per second of a video, from its ground truth's time column `t`."""
+    if not truth_file.is_file():
+        sys.exit(f"analyze_scores: {truth_file}: no ground truth for this video")
+    with open(truth_file, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if len(rows) < 2 or "t" not in rows[0]:
+        sys.exit(f"analyze_scores: {truth_file}: needs a time column t and two frames")
+    step = (float(rows[-1]["t"]) - float(rows[0]["t"])) / (len(rows) - 1)
+    if not step > 0:
+        sys.exit(f"analyze_scores: {truth_file}: its time column t does not increase")
+    return round(1.0 / step)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frame-scores", required=True, type=Path)
@@ -240,6 +298,8 @@ def main():
     parser.add_argument("--per-video", type=Path, help="eval's per_video.csv (for scenarios)")
     parser.add_argument("--latent-cache", type=Path,
                         help="the run's latent cache folder (cache.dir), for the persistence ratio")
+    parser.add_argument("--by-second", nargs="+", default=[], metavar="METRIC",
+                        help="AUROC of each second's mean score for these metrics")
     args = parser.parse_args()
     if not args.truth.is_dir():
         sys.exit(f"analyze_scores: {args.truth}: not a folder of ground-truth CSVs")
@@ -252,6 +312,8 @@ def main():
         if not args.latent_cache.is_dir():
             sys.exit(f"analyze_scores: {args.latent_cache}: not a latent cache folder")
         persistence_table(table, args.latent_cache)
+    if args.by_second:
+        by_second_table(table, args.by_second, args.truth)
 
 
 if __name__ == "__main__":

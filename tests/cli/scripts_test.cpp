@@ -100,3 +100,83 @@ TEST(Scripts, CoverageCeilingMatchesTheSymmetryAndASimulation) {
   EXPECT_NE(table.find("| other | 20 | 40 | 0.90 | 18 | 0.857 | 0.429 |"), std::string::npos)
       << table;
 }
+
+namespace {
+
+// A frame_scores.csv of latent_pred_error for both models and the ground truth the script reads
+// (frame, time t and the dial's position), 20 frames at 10 fps: second 0 holds pairs ending on
+// frames 1-9, second 1 those ending on frames 10-19.
+void write_score_files(const fs::path& folder) {
+  fs::create_directories(folder / "truth");
+  std::ofstream scores(folder / "frame_scores.csv");
+  scores << "# wmfc frame_scores format_version 1\nid,class,metric,model,pair,frame,time_s,score\n";
+  for (int v = 0; v < 6; ++v) {
+    const bool ood = v >= 3;
+    const std::string id = "v00" + std::to_string(v);
+    std::ofstream truth(folder / "truth" / (id + ".csv"));
+    truth << "frame,t,dial_x,dial_y,dial_radius\n";
+    for (int frame = 0; frame < 20; ++frame)
+      truth << frame << "," << frame / 10.0 << "," << 100 + frame << ",50,20\n";
+    for (const char* model : {"success", "failure"}) {
+      for (int frame = 1; frame < 20; ++frame) {
+        // The OOD videos score higher in the first second and lower in the second.
+        const double base = frame < 10 ? (ood ? 2.0 : 1.0) : (ood ? 0.5 : 1.0);
+        scores << id << "," << (ood ? "ood" : "success") << ",latent_pred_error," << model << ","
+               << frame - 1 << "," << frame << "," << frame / 10.0 << ","
+               << base + 0.01 * v + 0.001 * frame << "\n";
+      }
+    }
+  }
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+}  // namespace
+
+TEST(Scripts, AnalyzeScoresGivesTheMinimumAndEachSecondsAurocInTheirDirection) {
+  TempDir tmp;
+  write_score_files(tmp.path);
+  const fs::path out = tmp.path / "analysis.md";
+  const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
+                              "/scripts/analyze_scores.py --frame-scores " +
+                              (tmp.path / "frame_scores.csv").string() + " --truth " +
+                              (tmp.path / "truth").string() + " --by-second latent_pred_error > " +
+                              out.string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const std::string text = read_text(out);
+  // Aggregations max, q90, mean, median, min: the OOD videos' maxima are all higher, their
+  // medians (9 high pairs, 10 low) and minima all lower.
+  EXPECT_NE(text.find("| latent_pred_error | success: success vs ood | 1.000 | 1.000 | 1.000 | "
+                      "0.000 | 0.000 |"),
+            std::string::npos)
+      << text;
+  // By second: OOD above success in the first, below in the second; no failure videos, so the
+  // contrasts that need them have no AUROC.
+  EXPECT_NE(text.find("| latent_pred_error | success: success vs ood | 1.00 | 0.00 |"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("| latent_pred_error | success: success vs failure | – | – |"),
+            std::string::npos)
+      << text;
+}
+
+TEST(Scripts, AnalyzeScoresNamesATruthFileWithoutTimes) {
+  TempDir tmp;
+  write_score_files(tmp.path);
+  std::ofstream(tmp.path / "truth" / "v000.csv") << "frame,dial_x,dial_y,dial_radius\n0,1,1,20\n"
+                                                    "1,2,1,20\n";
+  const fs::path err = tmp.path / "stderr.txt";
+  const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
+                              "/scripts/analyze_scores.py --frame-scores " +
+                              (tmp.path / "frame_scores.csv").string() + " --truth " +
+                              (tmp.path / "truth").string() +
+                              " --by-second latent_pred_error > /dev/null 2> " + err.string();
+  EXPECT_NE(std::system(command.c_str()), 0) << command;
+  EXPECT_NE(read_text(err).find((tmp.path / "truth" / "v000.csv").string() +
+                                ": needs a time column t and two frames"),
+            std::string::npos)
+      << read_text(err);
+}
