@@ -100,9 +100,21 @@ FitResult train_world_model(const Experiment& e, ResumeMode resume, bool overwri
   // Data parallel: rank 0 fills a cold cache; the other ranks then read it.
   std::optional<PairDataset> train_pairs;
   std::optional<PairDataset> val_pairs;
+  std::optional<PairDataset> contrast_train, contrast_val;
   main_process_first([&] {
     train_pairs = load_pair_dataset(split.train, cache, e.data, e.world_model.history(), frames);
     val_pairs = load_pair_dataset(split.val, cache, e.data, e.world_model.history(), frames);
+    if (run.contrast_weight > 0) {
+      // The other class's train and val videos (the split its own model trains on), from the
+      // pair at which an observer can tell their class.
+      const VideoClass other =
+          run.video_class == VideoClass::kSuccess ? VideoClass::kFailure : VideoClass::kSuccess;
+      const VideoSplit other_split = split_videos(manifest, other, run.val_split, e.seed);
+      contrast_train = load_pair_dataset(other_split.train, cache, e.data, e.world_model.history(),
+                                         false, PairsFrom::kOnset);
+      contrast_val = load_pair_dataset(other_split.val, cache, e.data, e.world_model.history(),
+                                       false, PairsFrom::kOnset);
+    }
   });
 
   seed_everything(e.seed);
@@ -112,7 +124,10 @@ FitResult train_world_model(const Experiment& e, ResumeMode resume, bool overwri
                       to_string(run.video_class),
                       WorldModelTaskOptions()
                           .objective(run.objective)
-                          .latent_warmup_epochs(run.latent_warmup_epochs));
+                          .latent_warmup_epochs(run.latent_warmup_epochs)
+                          .contrast_weight(run.contrast_weight)
+                          .contrast_factor(run.contrast_factor));
+  if (contrast_train) task.set_contrast_pairs(std::move(*contrast_train), std::move(*contrast_val));
   task.to(resolve_device(run.device));
   return fit_in_run_folder(task, e, world_model_architecture(e.world_model, *tokenizer), resume,
                            overwrite);

@@ -53,6 +53,9 @@ variants[unet_res_k2_pool]="${variants[unet_res_k2]} $pool"
 # At lr 3e-4: the pooled failure model at 1e-3 collapsed to persistence in its second epoch
 # (docs/results.md).
 variants[unet_res_k2_pool_lr3e-4]="${variants[unet_res_k2_pool]} --set train.lr=0.0003"
+# Outlier exposure (train.contrast): each model also sees the other class's train pairs after
+# their onset and is pushed to predict them no better than twice persistence.
+variants[unet_res_k2_pool_lr3e-4_contrast]="${variants[unet_res_k2_pool_lr3e-4]} --set train.contrast.weight=1"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
 # where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
 skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"

@@ -1,6 +1,7 @@
 #include "training/pair_dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "core/errors.h"
@@ -26,8 +27,12 @@ void PairDataset::add(VideoSample video) {
     throw DataError(video.id + ": " + std::to_string(frames) +
                     " kept frame(s), a pair needs at least 2 (data.skip, data.trim_frames)");
   }
+  if (video.first_pair < 0 || video.first_pair > frames - 2) {
+    throw DataError(video.id + ": first pair " + std::to_string(video.first_pair) +
+                    " outside the video's pairs 0 … " + std::to_string(frames - 2));
+  }
   const auto index = static_cast<std::int32_t>(videos_.size());
-  for (std::int64_t t = 0; t + 1 < frames; ++t) {
+  for (std::int64_t t = video.first_pair; t + 1 < frames; ++t) {
     pairs_.emplace_back(index, static_cast<std::int32_t>(t));
   }
   videos_.push_back(std::move(video));
@@ -57,14 +62,26 @@ Batch PairDataset::collate(const std::vector<std::int64_t>& indices, bool with_f
   return batch;
 }
 
+std::int64_t first_pair_at_onset(double onset_s, double fps, std::int64_t skip,
+                                 std::int64_t kept_frames) {
+  const double later_frame = std::ceil(onset_s * fps / static_cast<double>(skip) - 1e-9);
+  const auto t = static_cast<std::int64_t>(later_frame) - 1;
+  return std::clamp<std::int64_t>(t, 0, std::max<std::int64_t>(0, kept_frames - 2));
+}
+
 PairDataset load_pair_dataset(const std::vector<const ManifestEntry*>& entries, LatentCache& cache,
-                              const DataOptions& data, std::int64_t history, bool with_frames) {
+                              const DataOptions& data, std::int64_t history, bool with_frames,
+                              PairsFrom from) {
   cache.ensure(entries);
   PairDataset dataset(history);
   for (const ManifestEntry* entry : entries) {
     VideoSample sample;
     sample.id = entry->id;
     sample.latents = cache.latents(*entry);
+    if (from == PairsFrom::kOnset) {
+      sample.first_pair =
+          first_pair_at_onset(entry->onset_s, entry->fps, data.skip, sample.latents.size(0));
+    }
     if (with_frames) {
       VideoReadOptions read = data.read_options();
       read.fps = entry->fps;

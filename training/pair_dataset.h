@@ -22,8 +22,9 @@ class LatentCache;
 
 struct VideoSample {
   std::string id;
-  torch::Tensor latents;  // [T,C,h,w] float32
-  torch::Tensor frames;   // [T,3,H,W] uint8 RGB; undefined when the dataset needs no frames
+  torch::Tensor latents;        // [T,C,h,w] float32
+  torch::Tensor frames;         // [T,3,H,W] uint8 RGB; undefined when the dataset needs no frames
+  std::int64_t first_pair = 0;  // the video's pairs are first_pair … T−2 (at most T−2)
 };
 
 class PairDataset {
@@ -48,11 +49,24 @@ class PairDataset {
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;  // (video, t)
 };
 
+// Which pairs of a video a dataset holds.
+enum class PairsFrom {
+  kStart,  // every pair
+  kOnset,  // the pairs whose later frame is at or after the video's onset_s (when an observer
+           // can tell its class), at least the last pair
+};
+
+// The first pair t whose later frame, source frame (t+1)·skip, comes at or after onset_s:
+// t = ⌈onset_s·fps/skip⌉ − 1, within [0, kept_frames − 2].
+std::int64_t first_pair_at_onset(double onset_s, double fps, std::int64_t skip,
+                                 std::int64_t kept_frames);
+
 // Reads `entries` into a dataset: latents from `cache` (encoding what is missing), frames decoded
 // at the model resolution when `with_frames`. DataError when a video's frame and latent counts
 // disagree or a video has fewer than 2 frames.
 PairDataset load_pair_dataset(const std::vector<const ManifestEntry*>& entries, LatentCache& cache,
-                              const DataOptions& data, std::int64_t history, bool with_frames);
+                              const DataOptions& data, std::int64_t history, bool with_frames,
+                              PairsFrom from = PairsFrom::kStart);
 
 // Splits the train videos of one class into train/val by video: the manifest's val split when it
 // has one for that class, else a seeded `val_fraction` of the train videos (at least one each).

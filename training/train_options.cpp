@@ -35,6 +35,14 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
       "objective", "composite",
       {{"composite", WorldModelObjective::kComposite}, {"latent", WorldModelObjective::kLatent}});
   o.latent_warmup_epochs = s.int_in_range("latent_warmup_epochs", 0, 0, 100000);
+  const Section contrast = s.child("contrast");
+  o.contrast_weight = contrast.non_negative("weight", 0.0);
+  o.contrast_factor = contrast.positive("factor", 2.0);
+  if (o.contrast_weight > 0 && o.objective != WorldModelObjective::kLatent) {
+    contrast.fail("weight",
+                  "the contrast term needs train.objective: latent (it compares latent "
+                  "errors), got composite");
+  }
   o.val_split = s.in_range("val_split", 0.3, 0.01, 0.99);
   const Section workers = s.child("workers");
   t.train_workers(workers.int_in_range("train", 3, 1, 64));

@@ -12,6 +12,8 @@
 //     early_stopping: {patience: 15, min_delta: 0.00001}   # counted after the warm-up
 //     objective: composite      # world models: composite (the paper) | latent (latent term only)
 //     latent_warmup_epochs: 0   # world models, composite: first epochs on the latent term alone
+//     contrast: {weight: 0.0, factor: 2.0}   # world models, latent objective: outlier exposure
+//                               # on the other class's train pairs after their onset (below)
 //     val_split: 0.3            # share of train videos held out when the manifest has no val split
 //     workers: {train: 3, val: 1}
 //     device: auto              # auto (CUDA when available, else CPU) | cpu | cuda
@@ -49,6 +51,10 @@ struct TrainRunOptions {
   // starts counting after them.
   WorldModelObjective objective = WorldModelObjective::kComposite;
   std::int64_t latent_warmup_epochs = 0;
+  // World models, latent objective only: the other class as outliers (WorldModelTaskOptions).
+  // weight 0 (the default, the paper) trains on the model's own class alone.
+  double contrast_weight = 0.0;
+  double contrast_factor = 2.0;
   // The first epoch early stopping counts (after a warm-up).
   std::int64_t monitored_from() const {
     return objective == WorldModelObjective::kComposite ? latent_warmup_epochs : 0;

@@ -1,6 +1,9 @@
 #include "training/world_model_task.h"
 
+#include <random>
 #include <sstream>
+
+#include "core/errors.h"
 
 namespace wmfc {
 
@@ -29,8 +32,14 @@ WorldModelTask::WorldModelTask(WorldModel model, std::shared_ptr<Tokenizer> toke
       loss_(std::move(loss)),
       train_(std::move(train)),
       val_(std::move(val)),
+      contrast_train_(train_.history()),
+      contrast_val_(train_.history()),
       name_(std::move(name)),
-      options_(options) {}
+      options_(options) {
+  if (contrast() && options_.objective() != WorldModelObjective::kLatent) {
+    throw ConfigError("train.contrast: the contrast term needs train.objective: latent");
+  }
+}
 
 std::int64_t WorldModelTask::size(Phase phase) const {
   return pairs(phase).size();
@@ -38,6 +47,28 @@ std::int64_t WorldModelTask::size(Phase phase) const {
 
 void WorldModelTask::set_epoch(std::int64_t epoch) {
   warming_up_ = epoch < options_.latent_warmup_epochs();
+  epoch_ = epoch;
+}
+
+void WorldModelTask::set_contrast_pairs(PairDataset train, PairDataset val) {
+  for (const auto& [pairs, split] :
+       {std::pair<const PairDataset*, const char*>{&train, "train"}, {&val, "val"}}) {
+    if (contrast() && pairs->size() == 0) {
+      throw DataError(std::string("train.contrast: no ") + split +
+                      " pairs of the other class to contrast " + name_ + " with");
+    }
+    if (pairs->history() != train_.history()) {
+      throw DataError("train.contrast: the other class's pairs have a history of " +
+                      std::to_string(pairs->history()) + " latents, the model's " +
+                      std::to_string(train_.history()));
+    }
+  }
+  contrast_train_ = std::move(train);
+  contrast_val_ = std::move(val);
+}
+
+bool WorldModelTask::contrast() const {
+  return options_.contrast_weight() > 0;
 }
 
 bool WorldModelTask::latent_only(Phase phase) const {
@@ -47,7 +78,27 @@ bool WorldModelTask::latent_only(Phase phase) const {
 
 Batch WorldModelTask::load(Phase phase, const std::vector<std::int64_t>& indices) const {
   // A latent-only step decodes nothing, so its batches need no frames.
-  return pairs(phase).collate(indices, !latent_only(phase));
+  Batch batch = pairs(phase).collate(indices, !latent_only(phase));
+  if (contrast()) {
+    const PairDataset& pool = phase == Phase::kTrain ? contrast_train_ : contrast_val_;
+    if (pool.size() == 0) {
+      throw DataError("train.contrast: no pairs of the other class (set_contrast_pairs)");
+    }
+    // The other class's pairs of a batch follow from the epoch (validation: always the same)
+    // and the batch's first own pair (each starts one batch of the epoch) alone, so a resumed
+    // epoch loads the same ones and loader workers share no state.
+    const std::int64_t epoch = phase == Phase::kTrain ? epoch_ : 0;
+    std::mt19937_64 engine(static_cast<std::uint64_t>(epoch) * 1000003ULL +
+                           static_cast<std::uint64_t>(indices.empty() ? 0 : indices.front()));
+    std::uniform_int_distribution<std::int64_t> pick(0, pool.size() - 1);
+    std::vector<std::int64_t> others(indices.size());
+    for (auto& other : others)
+      other = pick(engine);
+    const Batch other = pool.collate(others, false);
+    batch.tensors["contrast_z_t"] = other.at("z_t");
+    batch.tensors["contrast_z_next"] = other.at("z_next");
+  }
+  return batch;
 }
 
 StepLoss WorldModelTask::loss(const Batch& batch, Phase phase) {
@@ -61,6 +112,17 @@ StepLoss WorldModelTask::loss(const Batch& batch, Phase phase) {
     const torch::Tensor predicted = model_->forward(on_device.at("z_t")).next_latent;
     step.total = loss_->latent->forward(predicted, on_device.at("z_next")).mean();
     step.terms["latent"] = step.total.detach();
+    if (contrast()) {
+      const torch::Tensor& z_t = on_device.at("contrast_z_t");
+      const torch::Tensor& z_next = on_device.at("contrast_z_next");
+      const torch::Tensor model_error =
+          loss_->latent->forward(model_->forward(z_t).next_latent, z_next);
+      const torch::Tensor persistence_error = loss_->latent->forward(newest_latent(z_t), z_next);
+      const torch::Tensor hinge =
+          torch::relu(options_.contrast_factor() * persistence_error - model_error).mean();
+      step.total = step.total + options_.contrast_weight() * hinge;
+      step.terms["contrast"] = hinge.detach();
+    }
     return step;
   }
   const LossTerms terms = world_model_loss(model_, *tokenizer_, loss_, on_device, Reduction::kMean);
@@ -80,6 +142,12 @@ std::string WorldModelTask::describe() const {
     << val_.size() << " pairs; ";
   if (options_.objective() == WorldModelObjective::kLatent) {
     s << "objective: the latent term alone, mean((z^_{t+1} - z_{t+1})^2)";
+    if (contrast()) {
+      s << ", + " << options_.contrast_weight() << " * mean(max(0, " << options_.contrast_factor()
+        << " * persistence error - error)) on " << contrast_train_.videos() << " videos / "
+        << contrast_train_.size() << " pairs of the other class after their onset ("
+        << contrast_val_.videos() << " / " << contrast_val_.size() << " in validation)";
+    }
     return s.str();
   }
   if (options_.latent_warmup_epochs() > 0) {

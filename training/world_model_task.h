@@ -30,6 +30,16 @@ struct WorldModelTaskOptions {
   // decoding, so such an epoch costs a fraction of a composite one. Validation stays the
   // composite loss, so val_loss is one quantity over the run.
   TORCH_ARG(std::int64_t, latent_warmup_epochs) = 0;
+  // Outlier exposure, latent objective only: with contrast_weight > 0 each training batch of the
+  // model's own pairs comes with as many pairs of the other class (set_contrast_pairs: the other
+  // class's train pairs after their onset), and the loss adds
+  //   contrast_weight · mean(max(0, contrast_factor · ‖z_t − z_{t+1}‖² − ‖ẑ_{t+1} − z_{t+1}‖²))
+  // (per-pair means over the latent): the model is pushed to predict the other class's pairs no
+  // better than contrast_factor times persistence, and predicts its own class as before.
+  // Validation is the same objective on the val videos of both classes (the other class's
+  // drawn alike every epoch), so early stopping keeps the epoch that does both best.
+  TORCH_ARG(double, contrast_weight) = 0.0;
+  TORCH_ARG(double, contrast_factor) = 2.0;
 };
 
 class WorldModelTask : public TrainingTask {
@@ -46,12 +56,18 @@ class WorldModelTask : public TrainingTask {
   std::string describe() const override;
   void to(torch::Device device) override;
 
+  // The other class's train and val pairs for the contrast term; DataError when either is empty
+  // while the term is on.
+  void set_contrast_pairs(PairDataset train, PairDataset val);
+
   WorldModel& model() { return model_; }
   const PairDataset& pairs(Phase phase) const { return phase == Phase::kTrain ? train_ : val_; }
   // Whether the training epoch in progress is a latent-only warm-up epoch.
   bool warming_up() const { return warming_up_; }
   // Whether `phase` runs on the latent term alone in the epoch in progress.
   bool latent_only(Phase phase) const;
+  // Whether training adds the contrast term (options contrast_weight > 0).
+  bool contrast() const;
 
  private:
   WorldModel model_;
@@ -59,9 +75,12 @@ class WorldModelTask : public TrainingTask {
   CompositeLoss loss_;
   PairDataset train_;
   PairDataset val_;
+  PairDataset contrast_train_;
+  PairDataset contrast_val_;
   std::string name_;
   WorldModelTaskOptions options_;
   bool warming_up_ = false;
+  std::int64_t epoch_ = 0;
   torch::Device device_ = torch::kCPU;
 };
 

@@ -57,6 +57,14 @@ TEST(Cli, BadConfigIsOneLineWithFileLineAndKey) {
   EXPECT_EQ(r.output, "wmfc: error: " + warmup.string() +
                           ":4: train.latent_warmup_epochs: must be in [0, 100000], got -2\n");
 
+  const auto contrast =
+      dir.write("contrast.yaml", "data:\n  manifest: m.yaml\ntrain:\n  contrast:\n    weight: 1\n");
+  r = run_wmfc("train -c " + contrast.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "wmfc: error: " + contrast.string() +
+                          ":5: train.contrast.weight: the contrast term needs train.objective: "
+                          "latent (it compares latent errors), got composite\n");
+
   const auto typo = dir.write("typo.yaml", "data:\n  manifest: m.yaml\ntrian:\n  lr: 1\n");
   r = run_wmfc("train -c " + typo.string());
   EXPECT_EQ(r.exit_code, 2);

@@ -90,6 +90,26 @@ TEST(PairDataset, TooShortOrMismatchedVideoIsDataError) {
             "bad: 4 frames but 5 latents (stale latent cache?)");
 }
 
+TEST(PairDataset, PairsFromTheOnsetStartAtTheFirstLaterFrameAtOrAfterIt) {
+  // 10 fps: onset 2.5 s is source frame 25, the later frame of pair 24 (skip 1) or of pair 4
+  // (skip 5, kept frame 5); before the first frame, pair 0; beyond the kept frames, the last pair.
+  EXPECT_EQ(wmfc::first_pair_at_onset(2.5, 10, 1, 100), 24);
+  EXPECT_EQ(wmfc::first_pair_at_onset(2.5, 10, 5, 20), 4);
+  EXPECT_EQ(wmfc::first_pair_at_onset(2.51, 10, 5, 20), 5);
+  EXPECT_EQ(wmfc::first_pair_at_onset(0.0, 10, 1, 100), 0);
+  EXPECT_EQ(wmfc::first_pair_at_onset(30.0, 10, 1, 100), 98);
+  wmfc::PairDataset dataset;
+  auto late = video("late", 6, 0);
+  late.first_pair = 3;
+  dataset.add(late);
+  ASSERT_EQ(dataset.size(), 2);  // pairs 3 and 4
+  EXPECT_EQ(dataset.collate({0}).at("z_t")[0][0][0][0].item<float>(), 3.0f);
+  auto beyond = video("beyond", 6, 0);
+  beyond.first_pair = 5;
+  EXPECT_EQ(error_of([&] { dataset.add(beyond); }),
+            "beyond: first pair 5 outside the video's pairs 0 … 4");
+}
+
 TEST(SplitVideos, UsesValSplitWhenPresent) {
   const auto m = manifest_with(3, 2);
   const auto split = wmfc::split_videos(m, wmfc::VideoClass::kSuccess, 0.3, 1);

@@ -124,6 +124,68 @@ TEST(WorldModelTask, TrainerLogsTheWarmUpEpochsAsLatentOnly) {
   EXPECT_TRUE(rows[2].contains("train_rec"));
 }
 
+TEST(WorldModelTask, ContrastAddsTheHingeOnTheOtherClassesPairs) {
+  Fixture f;
+  wmfc::PairDataset others{2};
+  others.add(drifting_video("o", 7, 0.3, *f.tokenizer));
+  // The untrained residual model predicts persistence, so on every pair its error equals
+  // persistence's and the hinge max(0, 3·p − p) is 2·p.
+  wmfc::WorldModel model = f.model(/*residual=*/true);
+  wmfc::WorldModelTask task(model, f.tokenizer, f.loss(), f.train, f.val, "success",
+                            wmfc::WorldModelTaskOptions()
+                                .objective(wmfc::WorldModelObjective::kLatent)
+                                .contrast_weight(0.5)
+                                .contrast_factor(3.0));
+  wmfc::PairDataset val_others{2};
+  val_others.add(drifting_video("w", 4, 0.3, *f.tokenizer));
+  task.set_contrast_pairs(others, val_others);
+  task.set_epoch(4);
+  const wmfc::Batch batch = task.load(Phase::kTrain, {2, 0, 5});
+  ASSERT_EQ(batch.at("contrast_z_t").sizes(), batch.at("z_t").sizes());
+  const torch::Tensor z_t = batch.at("contrast_z_t").select(1, 1);  // the newest latent
+  const double persistence = torch::mse_loss(z_t, batch.at("contrast_z_next")).item<double>();
+  const wmfc::StepLoss step = task.loss(batch, Phase::kTrain);
+  ASSERT_EQ(step.terms.count("contrast"), 1u);
+  EXPECT_NEAR(step.terms.at("contrast").item<double>(), 2.0 * persistence, 1e-7);
+  EXPECT_NEAR(step.total.item<double>(),
+              step.terms.at("latent").item<double>() + 0.5 * 2.0 * persistence, 1e-7);
+  // The same epoch and batch draw the same pairs of the other class (a resumed epoch repeats
+  // them); another epoch draws others.
+  EXPECT_TRUE(torch::equal(task.load(Phase::kTrain, {2, 0, 5}).at("contrast_z_next"),
+                           batch.at("contrast_z_next")));
+  task.set_epoch(5);
+  EXPECT_FALSE(torch::equal(task.load(Phase::kTrain, {2, 0, 5}).at("contrast_z_next"),
+                            batch.at("contrast_z_next")));
+  // Validation holds the term too, on the other class's val pairs, drawn alike every epoch.
+  const wmfc::Batch val = task.load(Phase::kVal, first(2));
+  EXPECT_EQ(task.loss(val, Phase::kVal).terms.count("contrast"), 1u);
+  task.set_epoch(6);
+  EXPECT_TRUE(torch::equal(task.load(Phase::kVal, first(2)).at("contrast_z_next"),
+                           val.at("contrast_z_next")));
+  EXPECT_FALSE(torch::equal(val.at("contrast_z_next")[0], batch.at("contrast_z_next")[0]));
+}
+
+TEST(WorldModelTask, ContrastNeedsTheLatentObjectiveAndPairsOfTheOtherClass) {
+  Fixture f;
+  const auto options = wmfc::WorldModelTaskOptions().contrast_weight(1.0);
+  EXPECT_EQ(error_of([&] {
+              wmfc::WorldModelTask(f.model(), f.tokenizer, f.loss(), f.train, f.val, "success",
+                                   options);
+            }),
+            "train.contrast: the contrast term needs train.objective: latent");
+  wmfc::WorldModelTask task(
+      f.model(), f.tokenizer, f.loss(), f.train, f.val, "success",
+      wmfc::WorldModelTaskOptions(options).objective(wmfc::WorldModelObjective::kLatent));
+  EXPECT_EQ(error_of([&] { task.set_contrast_pairs(f.train, wmfc::PairDataset(2)); }),
+            "train.contrast: no val pairs of the other class to contrast success with");
+  wmfc::PairDataset single{1};
+  single.add(drifting_video("s", 3, 0.1, *f.tokenizer));
+  EXPECT_EQ(error_of([&] { task.set_contrast_pairs(f.train, single); }),
+            "train.contrast: the other class's pairs have a history of 1 latents, the model's 2");
+  EXPECT_EQ(error_of([&] { task.load(Phase::kTrain, first(2)); }),
+            "train.contrast: no pairs of the other class (set_contrast_pairs)");
+}
+
 TEST(Predictors, FloorPersistenceAndModelOnKnownPairs) {
   Fixture f;
   wmfc::WorldModel persistence_model = f.model(/*residual=*/true);  // untrained: ẑ = z_t
