@@ -13,6 +13,9 @@
 # selection set join the train split (scripts/pool_training_videos.py writes that manifest into
 # WMFC_POOLED, data/pooled); validation, calibration and the classified videos stay the same.
 #
+# Variants ending in `_pool2` add the train, val and calib videos of a third data set (seed 9,
+# WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2).
+#
 # Paths (environment): WMFC_DATA (data/paper), WMFC_SELECT (data/select), WMFC_RUNS
 # (runs/ablation), WMFC_ABLATION_SET (more overrides for every variant, e.g. a short smoke run:
 # "--set train.epochs=2"), WMFC_ABLATION_TESTS (the conformal tests to run, default
@@ -28,6 +31,9 @@ cd "$root"
 data=${WMFC_DATA:-data/paper}
 select=${WMFC_SELECT:-data/select}
 pooled=${WMFC_POOLED:-data/pooled}
+pooled2=${WMFC_POOLED2:-data/pooled2}
+extra=${WMFC_EXTRA:-data/extra}
+extra_seed=${WMFC_EXTRA_SEED:-9}
 runs=${WMFC_RUNS:-runs/ablation}
 base=${WMFC_BASE:-runs/paper/256x144}
 select_seed=${WMFC_SELECT_SEED:-7}
@@ -56,6 +62,10 @@ variants[unet_res_k2_pool_lr3e-4]="${variants[unet_res_k2_pool]} --set train.lr=
 # Outlier exposure (train.contrast): each model also sees the other class's train pairs after
 # their onset and is pushed to predict them no better than twice persistence.
 variants[unet_res_k2_pool_lr3e-4_contrast]="${variants[unet_res_k2_pool_lr3e-4]} --set train.contrast.weight=1"
+# Twice those videos again (a third data set, seed 9: WMFC_EXTRA) at the same number of steps
+# (10 epochs), with the other class as outliers.
+pool2="--set data.manifest=$pooled2/manifest.yaml --set train.epochs=10"
+variants[unet_res_k2_pool2_lr3e-4_contrast]="${variants[unet_res_k2]} $pool2 --set train.lr=0.0003 --set train.contrast.weight=1"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
 # where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
 skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
@@ -80,6 +90,11 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
   "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$base/tokenizer"
 if [[ " ${order[*]}" == *_pool* && ! -f $pooled/manifest.yaml ]]; then
   /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
+fi
+if [[ " ${order[*]}" == *_pool2* && ! -f $pooled2/manifest.yaml ]]; then
+  [[ -f $extra/manifest.yaml ]] ||
+    "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$extra_seed" --out "$extra"
+  /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$extra" "$pooled2"
 fi
 # Only the selection set's test videos are classified: the loop encodes just those.
 { sed -n '1,/^videos:/p' "$select/manifest.yaml"; grep 'split: test' "$select/manifest.yaml"; } \

@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
 """A manifest with more training videos, for the data-scale rows of scripts/ablation.sh.
 
-    scripts/pool_training_videos.py DATA SELECT OUT
+    scripts/pool_training_videos.py DATA SELECT [MORE ...] OUT
 
 Writes OUT/manifest.yaml: every video of DATA/manifest.yaml as it is (its train, val, calib and
 test splits unchanged), plus the success and failure videos of the train, val and calib splits
 of SELECT/manifest.yaml (a data set of the same simulator with another seed), moved to the train
 split, their ids prefixed with "<SELECT folder name>_" so that they do not collide with DATA's in
-the latent cache. SELECT's test videos are left out: the ablation classifies them. A manifest's
-paths must stay inside its folder, so OUT holds two links, OUT/data → DATA and
-OUT/selection → SELECT, and the paths go through them.
+the latent cache. SELECT's test videos are left out: the ablation classifies them. Each further
+data set MORE adds its train, val and calib videos the same way. A manifest's paths must stay
+inside its folder, so OUT holds links, OUT/data → DATA, OUT/selection → SELECT and OUT/selection2, … →
+MORE, and the paths go through them.
 Reads the one-video-a-line flow maps that `wmfc synth` writes. Standard library only.
 """
 import os
@@ -45,26 +46,30 @@ def value_of(line, key):
 
 
 def main(argv):
-    if len(argv) != 4:
+    if len(argv) < 4:
         sys.exit(__doc__)
-    data, select, out = (os.path.abspath(a) for a in argv[1:])
+    data, *selections, out = (os.path.abspath(a) for a in argv[1:])
     with open(os.path.join(data, "manifest.yaml")) as f:
         data_lines = f.readlines()
-    with open(os.path.join(select, "manifest.yaml")) as f:
-        select_lines = f.readlines()
     os.makedirs(out, exist_ok=True)
-    for link, target in (("data", data), ("selection", select)):
+    links = ["selection"] + [f"selection{i}" for i in range(2, len(selections) + 1)]
+    for link, target in [("data", data)] + list(zip(links, selections)):
         path = os.path.join(out, link)
         if os.path.islink(path):
             os.remove(path)
         os.symlink(os.path.relpath(target, out), path)
-    prefix = os.path.basename(select.rstrip("/")) + "_"
     lines = [rewrite(line, "data") for line in data_lines]
-    pooled = [rewrite(line, "selection", prefix, "train") for line in select_lines
-              if value_of(line, "split") in ("train", "val", "calib")
-              and value_of(line, "class") in ("success", "failure")]
-    if not pooled:
-        sys.exit(f"{select}/manifest.yaml: no train, val or calib videos")
+    pooled = []
+    for link, select in zip(links, selections):
+        with open(os.path.join(select, "manifest.yaml")) as f:
+            select_lines = f.readlines()
+        prefix = os.path.basename(select.rstrip("/")) + "_"
+        more = [rewrite(line, link, prefix, "train") for line in select_lines
+                if value_of(line, "split") in ("train", "val", "calib")
+                and value_of(line, "class") in ("success", "failure")]
+        if not more:
+            sys.exit(f"{select}/manifest.yaml: no train, val or calib videos")
+        pooled += more
     target = os.path.join(out, "manifest.yaml")
     with open(target + ".tmp", "w") as f:
         f.writelines(lines + pooled)

@@ -39,6 +39,23 @@ void write_manifest(
   wmfc::save_manifest(m, folder / "manifest.yaml");
 }
 
+using PooledVideos = std::map<std::string, std::pair<wmfc::Split, fs::path>>;
+
+// Runs pool_training_videos.py on the data sets `folders` (DATA SELECT [MORE ...]) into `out`
+// and reads back each video's split and path by id.
+PooledVideos pool_videos(const std::vector<fs::path>& folders, const fs::path& out) {
+  std::string command =
+      "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) + "/scripts/pool_training_videos.py";
+  for (const auto& folder : folders)
+    command += " " + folder.string();
+  command += " " + out.string() + " 2>/dev/null";
+  EXPECT_EQ(std::system(command.c_str()), 0) << command;
+  PooledVideos by_id;
+  for (const auto& e : wmfc::load_manifest(out / "manifest.yaml").videos)
+    by_id[e.id] = {e.split, e.path};
+  return by_id;
+}
+
 }  // namespace
 
 TEST(Scripts, PoolTrainingVideosKeepsTheDataAndMovesTheSelectionsOtherSplitsToTrain) {
@@ -52,17 +69,9 @@ TEST(Scripts, PoolTrainingVideosKeepsTheDataAndMovesTheSelectionsOtherSplitsToTr
                                        {"v001", VideoClass::kFailure, Split::kCalib},
                                        {"v002", VideoClass::kOod, Split::kTest},
                                        {"v003", VideoClass::kFailure, Split::kTrain}});
-  const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
-                              "/scripts/pool_training_videos.py " + (tmp.path / "paper").string() +
-                              " " + (tmp.path / "select").string() + " " +
-                              (tmp.path / "pooled").string() + " 2>/dev/null";
-  ASSERT_EQ(std::system(command.c_str()), 0) << command;
-
-  const wmfc::Manifest pooled = wmfc::load_manifest(tmp.path / "pooled/manifest.yaml");
-  std::map<std::string, std::pair<Split, fs::path>> by_id;
-  for (const auto& e : pooled.videos)
-    by_id[e.id] = {e.split, e.path};
-  const std::map<std::string, std::pair<Split, fs::path>> expected = {
+  const PooledVideos by_id =
+      pool_videos({tmp.path / "paper", tmp.path / "select"}, tmp.path / "pooled");
+  const PooledVideos expected = {
       {"v000", {Split::kTrain, tmp.path / "pooled/data/videos/v000.mp4"}},
       {"v001", {Split::kCalib, tmp.path / "pooled/data/videos/v001.mp4"}},
       {"v002", {Split::kTest, tmp.path / "pooled/data/videos/v002.mp4"}},
@@ -76,7 +85,27 @@ TEST(Scripts, PoolTrainingVideosKeepsTheDataAndMovesTheSelectionsOtherSplitsToTr
         fs::equivalent(entry.second, tmp.path / (id.rfind("select_", 0) == 0 ? "select" : "paper") /
                                          "videos" / (id.substr(id.find('v')) + ".mp4")))
         << id;
-  EXPECT_EQ(pooled.videos.size(), 6u);  // the selection's test video stays out
+  EXPECT_EQ(by_id.size(), 6u);  // the selection's test video stays out
+}
+
+TEST(Scripts, PoolTrainingVideosTakesFurtherDataSetsThroughLinksOfTheirOwn) {
+  using wmfc::Split;
+  using wmfc::VideoClass;
+  TempDir tmp;
+  write_manifest(tmp.path / "paper", {{"v000", VideoClass::kSuccess, Split::kTrain}});
+  write_manifest(tmp.path / "select", {{"v000", VideoClass::kFailure, Split::kCalib},
+                                       {"v001", VideoClass::kOod, Split::kTest}});
+  write_manifest(tmp.path / "more", {{"v000", VideoClass::kSuccess, Split::kVal},
+                                     {"v001", VideoClass::kFailure, Split::kTest}});
+  const PooledVideos expected = {
+      {"v000", {Split::kTrain, tmp.path / "pooled/data/videos/v000.mp4"}},
+      {"select_v000", {Split::kTrain, tmp.path / "pooled/selection/videos/v000.mp4"}},
+      {"more_v000", {Split::kTrain, tmp.path / "pooled/selection2/videos/v000.mp4"}}};
+  EXPECT_EQ(pool_videos({tmp.path / "paper", tmp.path / "select", tmp.path / "more"},
+                        tmp.path / "pooled"),
+            expected);
+  EXPECT_TRUE(fs::equivalent(tmp.path / "pooled/selection2/videos/v000.mp4",
+                             tmp.path / "more/videos/v000.mp4"));
 }
 
 TEST(Scripts, CoverageCeilingMatchesTheSymmetryAndASimulation) {
