@@ -105,6 +105,18 @@ def p_value(calibration, score):
     return (1 + np.sum(calibration >= score)) / (len(calibration) + 1)
 
 
+def hybrid_class(d_success, d_failure, p_success, p_failure):
+    """The four-way rule of eval/decision.h: (1,1) → ood, (1,0) → failure, (0,1) → success, (0,0)
+    → the class of the larger conformal p-value (ties to success)."""
+    if d_success and d_failure:
+        return "ood"
+    if d_success:
+        return "failure"
+    if d_failure:
+        return "success"
+    return "success" if p_success >= p_failure else "failure"
+
+
 def study(name, manifest, cache, eval_videos, eval_cache, q, scenarios):
     feature = FEATURES[name]
     pca_dims = 64 if name == "flat_pca" else 0
@@ -134,17 +146,9 @@ def study(name, manifest, cache, eval_videos, eval_cache, q, scenarios):
         counts[0] += 1
         counts[1] += d_s
         counts[2] += d_f
-        if d_s and d_f:
-            decided = "ood"
-        elif d_s:
-            decided = "failure"
-        elif d_f:
-            decided = "success"
-        else:
-            undecided += 1
-            p_s = p_value(calibration["success"], scores["success"][vid])
-            p_f = p_value(calibration["failure"], scores["failure"][vid])
-            decided = "success" if p_s >= p_f else "failure"
+        undecided += not (d_s or d_f)
+        decided = hybrid_class(d_s, d_f, p_value(calibration["success"], scores["success"][vid]),
+                               p_value(calibration["failure"], scores["failure"][vid]))
         total[cls] += 1
         correct[cls] += decided == cls
     accuracy = [100.0 * correct[c] / total[c] if total[c] else float("nan")

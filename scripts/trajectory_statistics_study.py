@@ -36,7 +36,6 @@ Usage (Debian's python3 with python3-torch, numpy and scikit-learn):
       --runs runs/paper/256x144 [--check <eval folder>/frame_scores.csv] [--quantile 0.9]
 """
 import argparse
-import math
 import re
 import sys
 from collections import Counter
@@ -48,7 +47,7 @@ import torch.nn.functional as F
 from sklearn.metrics import roc_auc_score
 
 from analyze_scores import CONTRASTS, LatentFolder, read_frame_scores
-from latent_statistics_study import read_manifest
+from latent_statistics_study import empirical_threshold, hybrid_class, p_value, read_manifest
 
 MODELS = ("success", "failure")
 WARM_UP = 10
@@ -156,10 +155,6 @@ def extremes(series, transform):
     return out
 
 
-def threshold_rank(n, q):
-    return max(1, math.ceil(n * q - 1e-9))
-
-
 def classify(calibration, calib_classes, test, test_classes, two_sided, q):
     """Accuracy (%) per class (ood, failure, success) and the (0,0) count under the hybrid rule.
     calibration/test: {(id, model): (max, min)}; *_classes: {id: class} of each set (the two
@@ -167,31 +162,23 @@ def classify(calibration, calib_classes, test, test_classes, two_sided, q):
     level = (1 + q) / 2 if two_sided else q
     bands = {}
     for model in MODELS:
-        highs = np.sort([hi for (v, m), (hi, _) in calibration.items() if m == model and
-                         calib_classes[v] == model])
-        lows = np.sort([lo for (v, m), (_, lo) in calibration.items() if m == model and
-                        calib_classes[v] == model])
-        k = threshold_rank(len(highs), level)
-        eta_low = lows[len(lows) - k] if two_sided else -np.inf
-        bands[model] = (highs, lows, highs[k - 1], eta_low)
+        # The lower tail as the upper tail of the negated minima.
+        highs = np.array([hi for (v, m), (hi, _) in calibration.items() if m == model and
+                          calib_classes[v] == model])
+        neg_lows = np.array([-lo for (v, m), (_, lo) in calibration.items() if m == model and
+                             calib_classes[v] == model])
+        eta_low = -empirical_threshold(neg_lows, level) if two_sided else -np.inf
+        bands[model] = (highs, neg_lows, empirical_threshold(highs, level), eta_low)
     correct, total, undecided = Counter(), Counter(), 0
     for vid in sorted({v for v, _ in test}):
         fired, p = {}, {}
-        for model, (highs, lows, eta, eta_low) in bands.items():
+        for model, (highs, neg_lows, eta, eta_low) in bands.items():
             hi, lo = test[(vid, model)]
             fired[model] = hi > eta or lo < eta_low
-            p_upper = (1 + np.sum(highs >= hi)) / (len(highs) + 1)
-            p_lower = (1 + np.sum(lows <= lo)) / (len(lows) + 1)
-            p[model] = min(1.0, 2 * min(p_upper, p_lower)) if two_sided else p_upper
-        if fired["success"] and fired["failure"]:
-            decided = "ood"
-        elif fired["success"]:
-            decided = "failure"
-        elif fired["failure"]:
-            decided = "success"
-        else:
-            undecided += 1
-            decided = "success" if p["success"] >= p["failure"] else "failure"
+            p_upper = p_value(highs, hi)
+            p[model] = min(1.0, 2 * min(p_upper, p_value(neg_lows, -lo))) if two_sided else p_upper
+        undecided += not (fired["success"] or fired["failure"])
+        decided = hybrid_class(fired["success"], fired["failure"], p["success"], p["failure"])
         total[test_classes[vid]] += 1
         correct[test_classes[vid]] += decided == test_classes[vid]
     return [100.0 * correct[c] / total[c] for c in ("ood", "failure", "success")], undecided

@@ -66,7 +66,7 @@ class WorldModelTask : public TrainingTask {
   bool warming_up() const { return warming_up_; }
   // Whether `phase` runs on the latent term alone in the epoch in progress.
   bool latent_only(Phase phase) const;
-  // Whether training adds the contrast term (options contrast_weight > 0).
+  // Whether the loss adds the contrast term, in training and validation (contrast_weight > 0).
   bool contrast() const;
 
  private:

@@ -4,12 +4,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <map>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "core/artifacts.h"
 #include "core/manifest.h"
 #include "tests/core/test_util.h"
 
@@ -120,8 +120,7 @@ TEST(Scripts, CoverageCeilingMatchesTheSymmetryAndASimulation) {
                               "other:20:40 --quantiles 0.9 > " +
                               out.string();
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
-  std::ifstream in(out);
-  const std::string table((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string table = wmfc::read_text(out);
   EXPECT_NE(table.find("| success | 45 | 45 | 0.90 | 41 | 0.891 | 0.500 |"), std::string::npos)
       << table;
   EXPECT_NE(table.find("| failure | 37 | 37 | 0.90 | 34 | 0.895 | 0.500 |"), std::string::npos)
@@ -158,11 +157,6 @@ void write_score_files(const fs::path& folder) {
   }
 }
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 }  // namespace
 
 TEST(Scripts, AnalyzeScoresGivesTheMinimumAndEachSecondsAurocInTheirDirection) {
@@ -175,7 +169,7 @@ TEST(Scripts, AnalyzeScoresGivesTheMinimumAndEachSecondsAurocInTheirDirection) {
                               (tmp.path / "truth").string() + " --by-second latent_pred_error > " +
                               out.string();
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
-  const std::string text = read_text(out);
+  const std::string text = wmfc::read_text(out);
   // Aggregations max, q90, mean, median, min: the OOD videos' maxima are all higher, their
   // medians (9 high pairs, 10 low) and minima all lower.
   EXPECT_NE(text.find("| latent_pred_error | success: success vs ood | 1.000 | 1.000 | 1.000 | "
@@ -204,8 +198,8 @@ TEST(Scripts, AnalyzeScoresNamesATruthFileWithoutTimes) {
                               (tmp.path / "truth").string() +
                               " --by-second latent_pred_error > /dev/null 2> " + err.string();
   EXPECT_NE(std::system(command.c_str()), 0) << command;
-  EXPECT_NE(read_text(err).find((tmp.path / "truth" / "v000.csv").string() +
-                                ": needs a time column t and two frames"),
+  EXPECT_NE(wmfc::read_text(err).find((tmp.path / "truth" / "v000.csv").string() +
+                                      ": needs a time column t and two frames"),
             std::string::npos)
-      << read_text(err);
+      << wmfc::read_text(err);
 }
