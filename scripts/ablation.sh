@@ -14,7 +14,14 @@
 # WMFC_POOLED, data/pooled); validation, calibration and the classified videos stay the same.
 #
 # Variants ending in `_pool2` add the train, val and calib videos of a third data set (seed 9,
-# WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2).
+# WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2). Variants ending in `_pool3`
+# add those of two more (seeds 10 and 11, data/extra2 and data/extra3; pooled into
+# WMFC_POOLED3, data/pooled3), `_pool4` those of four more again (seeds 12 to 15, data/extra4 to
+# data/extra7; WMFC_POOLED4, data/pooled4).
+#
+# WMFC_CONFIRM=data/confirm also classifies the test videos of a *confirmation* set
+# (WMFC_CONFIRM_SEED, 8; made when missing) with each test's bands, into
+# <variant>/<test>/confirm: a second unseen set that checks what the selection set chose.
 #
 # Paths (environment): WMFC_DATA (data/paper), WMFC_SELECT (data/select), WMFC_RUNS
 # (runs/ablation), WMFC_ABLATION_SET (more overrides for every variant, e.g. a short smoke run:
@@ -34,9 +41,13 @@ pooled=${WMFC_POOLED:-data/pooled}
 pooled2=${WMFC_POOLED2:-data/pooled2}
 extra=${WMFC_EXTRA:-data/extra}
 extra_seed=${WMFC_EXTRA_SEED:-9}
+pooled3=${WMFC_POOLED3:-data/pooled3}
+pooled4=${WMFC_POOLED4:-data/pooled4}
 runs=${WMFC_RUNS:-runs/ablation}
 base=${WMFC_BASE:-runs/paper/256x144}
 select_seed=${WMFC_SELECT_SEED:-7}
+confirm=${WMFC_CONFIRM:-}
+confirm_seed=${WMFC_CONFIRM_SEED:-8}
 wmfc=("${WMFC_BINARY:-./build/wmfc}" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 
 # name: the config overrides that differ from experiments/common.yaml
@@ -66,6 +77,12 @@ variants[unet_res_k2_pool_lr3e-4_contrast]="${variants[unet_res_k2_pool_lr3e-4]}
 # (10 epochs), with the other class as outliers.
 pool2="--set data.manifest=$pooled2/manifest.yaml --set train.epochs=10"
 variants[unet_res_k2_pool2_lr3e-4_contrast]="${variants[unet_res_k2]} $pool2 --set train.lr=0.0003 --set train.contrast.weight=1"
+# Twice those videos again (seeds 10 and 11), at the same number of steps (5 epochs), and twice
+# again (seeds 12 to 15) at 3 epochs (1.2 times the steps).
+pool3="--set data.manifest=$pooled3/manifest.yaml --set train.epochs=5"
+variants[unet_res_k2_pool3_lr3e-4_contrast]="${variants[unet_res_k2]} $pool3 --set train.lr=0.0003 --set train.contrast.weight=1"
+pool4="--set data.manifest=$pooled4/manifest.yaml --set train.epochs=3"
+variants[unet_res_k2_pool4_lr3e-4_contrast]="${variants[unet_res_k2]} $pool4 --set train.lr=0.0003 --set train.contrast.weight=1"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
 # where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
 skip5="--set data.skip=5 --set data.trim_frames=20 --set train.epochs=60 --set train.lr=0.0003"
@@ -91,41 +108,65 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
 if [[ " ${order[*]}" == *_pool* && ! -f $pooled/manifest.yaml ]]; then
   /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
 fi
-if [[ " ${order[*]}" == *_pool2* && ! -f $pooled2/manifest.yaml ]]; then
-  [[ -f $extra/manifest.yaml ]] ||
-    "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$extra_seed" --out "$extra"
-  /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$extra" "$pooled2"
-fi
-# Only the selection set's test videos are classified: the loop encodes just those.
-{ sed -n '1,/^videos:/p' "$select/manifest.yaml"; grep 'split: test' "$select/manifest.yaml"; } \
-  >"$select/manifest_test.yaml"
-# Its own latent cache: the cache names entries by video id, and both data sets have a v000.
+# make_pool OUT N: a manifest OUT/manifest.yaml with the training videos of DATA, SELECT and the
+# first N further data sets (data/extra, data/extra2, …: seeds 9, 10, …), made when missing.
+make_pool() {
+  local out=$1 n=$2 more=() dir i
+  [[ -f $out/manifest.yaml ]] && return
+  for ((i = 0; i < n; i++)); do
+    dir=$extra$( ((i == 0)) || echo $((i + 1)))
+    [[ -f $dir/manifest.yaml ]] ||
+      "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed $((extra_seed + i)) \
+        --out "$dir"
+    more+=("$dir")
+  done
+  /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "${more[@]}" "$out"
+}
+[[ " ${order[*]}" != *_pool2* ]] || make_pool "$pooled2" 1
+[[ " ${order[*]}" != *_pool3* ]] || make_pool "$pooled3" 3
+[[ " ${order[*]}" != *_pool4* ]] || make_pool "$pooled4" 7
+# Only the selection (and confirmation) set's test videos are classified: the loop encodes just
+# those, into a latent cache of their own (the cache names entries by video id, and every data set
+# has a v000).
+test_videos() {
+  { sed -n '1,/^videos:/p' "$1/manifest.yaml"; grep 'split: test' "$1/manifest.yaml"; } \
+    >"$1/manifest_test.yaml"
+}
+test_videos "$select"
 select_sets=(--set "data.manifest=$select/manifest_test.yaml" --set "cache.dir=$base/cache_select")
+if [[ -n $confirm ]]; then
+  [[ -f $confirm/manifest.yaml ]] ||
+    "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$confirm_seed" --out "$confirm"
+  test_videos "$confirm"
+  confirm_sets=(--set "data.manifest=$confirm/manifest_test.yaml" --set "cache.dir=$base/cache_confirm")
+fi
 
 for name in "${order[@]}"; do
   [[ -n ${variants[$name]+x} ]] || { echo "ablation.sh: unknown variant $name" >&2; exit 2; }
-  read -r -a extra <<<"${variants[$name]} ${WMFC_ABLATION_SET:-}"
+  read -r -a overrides <<<"${variants[$name]} ${WMFC_ABLATION_SET:-}"
   out=$runs/$name
   mkdir -p "$out"
   # The variant's frames (its manifest, data.skip, data.trim_frames) for training and for the
   # selection set: encoded by the first variant that needs them, cache hits after.
-  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}"
-  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${extra[@]}" "${select_sets[@]}"
+  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${overrides[@]}"
+  "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${overrides[@]}" "${select_sets[@]}"
+  [[ -z $confirm ]] ||
+    "${wmfc[@]}" encode -c experiments/common.yaml "${sets[@]}" "${overrides[@]}" "${confirm_sets[@]}"
   printf '%s\n' "${variants[$name]}" >"$out/variant.txt"
   for model in success failure; do
     say "$name: world model $model"
     if [[ ! -f $out/$model/predictors.json ]]; then
       start=$(date +%s)
-      "${wmfc[@]}" train -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" \
+      "${wmfc[@]}" train -c "experiments/$model.yaml" "${sets[@]}" "${overrides[@]}" \
         --set "train.out=$out/$model" --overwrite
       echo "$(( $(date +%s) - start ))" >"$out/$model/train_seconds.txt"
     fi
-    "${wmfc[@]}" predictors -c "experiments/$model.yaml" "${sets[@]}" "${extra[@]}" \
+    "${wmfc[@]}" predictors -c "experiments/$model.yaml" "${sets[@]}" "${overrides[@]}" \
       --set "train.out=$out/$model" --split calib --latent-only >/dev/null
   done
   for test in ${WMFC_ABLATION_TESTS:-one_sided two_sided}; do
     say "$name: calibrate and classify the selection set ($test)"
-    eval_sets=("${sets[@]}" "${extra[@]}" --set "calibration.success_run=$out/success"
+    eval_sets=("${sets[@]}" "${overrides[@]}" --set "calibration.success_run=$out/success"
                --set "calibration.failure_run=$out/failure" --set "calibration.test=$test"
                --set "calibration.bands=$out/$test/bands.json")
     [[ -f $out/$test/bands.json ]] ||
@@ -133,6 +174,9 @@ for name in "${order[@]}"; do
     [[ -f $out/$test/select/accuracy.csv ]] ||
       "${wmfc[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" "${select_sets[@]}" \
         --set "eval.out=$out/$test/select" --quantile 0.9 0.95 1.0 >/dev/null
+    [[ -z $confirm || -f $out/$test/confirm/accuracy.csv ]] ||
+      "${wmfc[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" "${confirm_sets[@]}" \
+        --set "eval.out=$out/$test/confirm" --quantile 0.9 0.95 1.0 >/dev/null
   done
 done
 

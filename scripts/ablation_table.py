@@ -1,18 +1,20 @@
 #!/usr/bin/env python3
 """The ablation table of scripts/ablation.sh, in Markdown on stdout.
 
-    scripts/ablation_table.py RUNS [VARIANT ...]   (default: every folder of RUNS)
+    scripts/ablation_table.py [--on SET] RUNS [VARIANT ...]   (default: every folder of RUNS)
 
-Per variant (a folder RUNS/<name> with success/, failure/, one_sided/select/, two_sided/select/):
+SET is the classified set: select (the default) or confirm (WMFC_CONFIRM of ablation.sh).
+Per variant (a folder RUNS/<name> with success/, failure/, one_sided/SET/, two_sided/SET/):
   - the latent error of each world model over that of persistence on the calibration pairs of
     its own class and of the other (predictors_latent_calib.json): < 1 beats persistence;
   - training time of both models;
   - per test (one-sided, two-sided) and for the latent prediction error at q = 0.90: the
-    accuracies OOD (Total), Fail (Total), Succ (Total) and the (0,0) count on the selection set;
+    accuracies OOD (Total), Fail (Total), Succ (Total) and the (0,0) count on that set;
   - the best metric of that run by the mean of the three accuracies, and the frame-statistics
     baseline's mean.
 Standard library only.
 """
+import argparse
 import csv
 import json
 import os
@@ -37,8 +39,8 @@ def ratios(run, model):
     return by_class.get(model), by_class.get(other)
 
 
-def accuracy(run, test):
-    path = os.path.join(run, test, "select", "accuracy.csv")
+def accuracy(run, test, on):
+    path = os.path.join(run, test, on, "accuracy.csv")
     if not os.path.exists(path):
         return None
     rows = [r for r in read_csv(path) if float(r["quantile"]) == float(QUANTILE)]
@@ -62,10 +64,13 @@ def fmt_ratio(x):
 
 
 def main(argv):
-    if len(argv) < 2:
-        sys.exit(__doc__)
-    runs = argv[1]
-    names = argv[2:] or sorted(
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--on", default="select", choices=["select", "confirm"])
+    parser.add_argument("runs")
+    parser.add_argument("variants", nargs="*")
+    args = parser.parse_args(argv[1:])
+    runs = args.runs
+    names = args.variants or sorted(
         d for d in os.listdir(runs) if os.path.isdir(os.path.join(runs, d))
     )
     print(
@@ -80,7 +85,7 @@ def main(argv):
         times = [seconds(run, m) for m in ("success", "failure")]
         total = None if None in times else sum(times)
         for test in ("one_sided", "two_sided"):
-            acc = accuracy(run, test)
+            acc = accuracy(run, test, args.on)
             if acc is None:
                 continue
             main_acc, undecided, videos = acc[MAIN_METRIC]

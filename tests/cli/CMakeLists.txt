@@ -1,6 +1,6 @@
 wmfc_test(test_cli
   SOURCES cli_test.cpp scripts_test.cpp
-  DEPS wmfc_core
+  DEPS wmfc_eval wmfc_training
   USES_BINARY)
 # Data-parallel training through `wmfc launch` (loopback; about 20 s).
 wmfc_test(test_launch

@@ -11,7 +11,10 @@
 
 #include "core/artifacts.h"
 #include "core/manifest.h"
+#include "eval/report.h"
+#include "eval/tables.h"
 #include "tests/core/test_util.h"
+#include "training/predictors.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::TempDir;
@@ -202,4 +205,83 @@ TEST(Scripts, AnalyzeScoresNamesATruthFileWithoutTimes) {
                                       ": needs a time column t and two frames"),
             std::string::npos)
       << wmfc::read_text(err);
+}
+
+namespace {
+
+// A variant folder of scripts/ablation.sh: both models' latent predictor reports on the
+// calibration pairs, their training times, and a one-sided accuracy table on each classified set
+// (the latent prediction error and the frame-statistics baseline at q = 0.90).
+void write_variant(const fs::path& run, int confirm_ood_hits) {
+  for (const auto& [model, own, other] :
+       {std::tuple{"success", 0.7, 0.8}, std::tuple{"failure", 1.0, 2.5}}) {
+    wmfc::PredictorReport report;
+    report.model = model;
+    report.split = "calib";
+    for (const std::string data : {"success", "failure"}) {
+      const double ratio = data == model ? own : other;
+      wmfc::PredictorRow row;
+      row.data = data;
+      row.videos = 4;
+      row.pairs = 40;
+      row.errors[static_cast<std::size_t>(wmfc::Predictor::kPersistence)].latent = 0.01;
+      row.errors[static_cast<std::size_t>(wmfc::Predictor::kModel)].latent = 0.01 * ratio;
+      report.rows.push_back(row);
+    }
+    fs::create_directories(run / model);
+    wmfc::write_predictor_report(run / model / "predictors_latent_calib.json", report);
+    std::ofstream(run / model / "train_seconds.txt") << "100\n";
+  }
+  for (const auto& [set, ood_hits] :
+       {std::pair{"select", 5}, std::pair{"confirm", confirm_ood_hits}}) {
+    wmfc::EvalReport report;
+    report.quantiles = {0.9};
+    report.metrics = {"latent_pred_error", "frame_stats"};
+    wmfc::AccuracyTable table;
+    table.quantile = 0.9;
+    for (const auto& metric : report.metrics) {
+      wmfc::AccuracyRow row;
+      row.metric = metric;
+      row.ood_total = {metric == "frame_stats" ? 8 : ood_hits, 10};
+      row.failure_total = {6, 10};
+      row.success_total = {metric == "frame_stats" ? 2 : 7, 10};
+      row.ood_by_success = row.ood_by_failure = row.ood_total;
+      row.undecided = 3;
+      row.videos = 30;
+      table.rows.push_back(row);
+    }
+    report.accuracy = {table};
+    fs::create_directories(run / "one_sided" / set);
+    std::ofstream(run / "one_sided" / set / "accuracy.csv")
+        << wmfc::render_table(report, wmfc::ReportTable::kAccuracy, wmfc::TableFormat::kCsv);
+  }
+}
+
+}  // namespace
+
+TEST(Scripts, AblationTableReadsTheSetItIsAskedFor) {
+  TempDir tmp;
+  write_variant(tmp.path / "runs" / "v", 9);
+  const auto table = [&](const std::string& on) {
+    const fs::path out = tmp.path / ("table_" + on + ".md");
+    const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
+                                "/scripts/ablation_table.py" + (on.empty() ? "" : " --on " + on) +
+                                " " + (tmp.path / "runs").string() + " v > " + out.string();
+    EXPECT_EQ(std::system(command.c_str()), 0) << command;
+    return wmfc::read_text(out);
+  };
+  // Success model 0.7 / 0.8 of persistence, failure model 1.0 / 2.5; latent prediction error
+  // 50 / 60 / 70 % (mean 60) on the selection set, frame statistics 80 / 60 / 20 (mean 53.3).
+  const std::string select = table("");
+  EXPECT_NE(select.find("| v | 0.700 / 0.800 | 1.000 / 2.500 | 200 | one-sided | "
+                        "50.0 / 60.0 / 70.0 | 3/30 | latent_pred_error (60.0) | 53.3 |"),
+            std::string::npos)
+      << select;
+  EXPECT_EQ(table("select"), select);
+  // On the confirmation set the latent prediction error's OOD is 90 %: mean 73.3.
+  const std::string confirm = table("confirm");
+  EXPECT_NE(confirm.find("| v | 0.700 / 0.800 | 1.000 / 2.500 | 200 | one-sided | "
+                         "90.0 / 60.0 / 70.0 | 3/30 | latent_pred_error (73.3) | 53.3 |"),
+            std::string::npos)
+      << confirm;
 }
