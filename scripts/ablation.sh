@@ -81,6 +81,9 @@ variants[unet_res_k2_pool2_lr3e-4_contrast]="${variants[unet_res_k2]} $pool2 --s
 # again (seeds 12 to 15) at 3 epochs (1.2 times the steps).
 pool3="--set data.manifest=$pooled3/manifest.yaml --set train.epochs=5"
 variants[unet_res_k2_pool3_lr3e-4_contrast]="${variants[unet_res_k2]} $pool3 --set train.lr=0.0003 --set train.contrast.weight=1"
+# The same at two and four times the steps (10 and 20 epochs).
+variants[unet_res_k2_pool3_lr3e-4_contrast_e10]="${variants[unet_res_k2_pool3_lr3e-4_contrast]} --set train.epochs=10"
+variants[unet_res_k2_pool3_lr3e-4_contrast_e20]="${variants[unet_res_k2_pool3_lr3e-4_contrast]} --set train.epochs=20"
 pool4="--set data.manifest=$pooled4/manifest.yaml --set train.epochs=3"
 variants[unet_res_k2_pool4_lr3e-4_contrast]="${variants[unet_res_k2]} $pool4 --set train.lr=0.0003 --set train.contrast.weight=1"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
