@@ -78,13 +78,14 @@ variants[unet_res_k2_pool_lr3e-4_contrast]="${variants[unet_res_k2_pool_lr3e-4]}
 pool2="--set data.manifest=$pooled2/manifest.yaml --set train.epochs=10"
 variants[unet_res_k2_pool2_lr3e-4_contrast]="${variants[unet_res_k2]} $pool2 --set train.lr=0.0003 --set train.contrast.weight=1"
 # Twice those videos again (seeds 10 and 11), at the same number of steps (5 epochs), and twice
-# again (seeds 12 to 15) at 3 epochs (1.2 times the steps).
+# again (seeds 12 to 15) at 5 epochs (the steps of the 10-epoch `_pool3` row, the best of
+# docs/results.md).
 pool3="--set data.manifest=$pooled3/manifest.yaml --set train.epochs=5"
 variants[unet_res_k2_pool3_lr3e-4_contrast]="${variants[unet_res_k2]} $pool3 --set train.lr=0.0003 --set train.contrast.weight=1"
 # The same at two and four times the steps (10 and 20 epochs).
 variants[unet_res_k2_pool3_lr3e-4_contrast_e10]="${variants[unet_res_k2_pool3_lr3e-4_contrast]} --set train.epochs=10"
 variants[unet_res_k2_pool3_lr3e-4_contrast_e20]="${variants[unet_res_k2_pool3_lr3e-4_contrast]} --set train.epochs=20"
-pool4="--set data.manifest=$pooled4/manifest.yaml --set train.epochs=3"
+pool4="--set data.manifest=$pooled4/manifest.yaml --set train.epochs=5"
 variants[unet_res_k2_pool4_lr3e-4_contrast]="${variants[unet_res_k2]} $pool4 --set train.lr=0.0003 --set train.contrast.weight=1"
 # Pairs 0.5 s apart (every 5th frame: 20 kept frames of the 10 s videos), so that a pair carries
 # where the camera goes, on the pooled videos, at lr 3e-4 and at most 60 epochs.
@@ -139,7 +140,8 @@ test_videos "$select"
 select_sets=(--set "data.manifest=$select/manifest_test.yaml" --set "cache.dir=$base/cache_select")
 if [[ -n $confirm ]]; then
   [[ -f $confirm/manifest.yaml ]] ||
-    "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$confirm_seed" --out "$confirm"
+    "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$confirm_seed" \
+      --out "$confirm"
   test_videos "$confirm"
   confirm_sets=(--set "data.manifest=$confirm/manifest_test.yaml" --set "cache.dir=$base/cache_confirm")
 fi
