@@ -109,9 +109,6 @@ sets=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144
   "${wmfc[@]}" synth --config experiments/synth.yaml --scale paper --seed "$select_seed" --out "$select"
 [[ -f $base/tokenizer/tokenizer.pt ]] ||
   "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$base/tokenizer"
-if [[ " ${order[*]}" == *_pool* && ! -f $pooled/manifest.yaml ]]; then
-  /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "$pooled"
-fi
 # make_pool OUT N: a manifest OUT/manifest.yaml with the training videos of DATA, SELECT and the
 # first N further data sets (data/extra, data/extra2, …: seeds 9, 10, …), made when missing.
 make_pool() {
@@ -126,9 +123,17 @@ make_pool() {
   done
   /usr/bin/python3 scripts/pool_training_videos.py "$data" "$select" "${more[@]}" "$out"
 }
-[[ " ${order[*]}" != *_pool2* ]] || make_pool "$pooled2" 1
-[[ " ${order[*]}" != *_pool3* ]] || make_pool "$pooled3" 3
-[[ " ${order[*]}" != *_pool4* ]] || make_pool "$pooled4" 7
+# wants SUFFIX: whether a variant asked for has SUFFIX as a word of its name (`_pool` is a word
+# of unet_res_k2_pool and unet_res_k2_pool_lr3e-4, not of unet_res_k2_pool2_lr3e-4_contrast).
+wants() {
+  local name
+  for name in "${order[@]}"; do [[ $name == *"$1" || $name == *"$1"_* ]] && return 0; done
+  return 1
+}
+if wants _pool; then make_pool "$pooled" 0; fi
+if wants _pool2; then make_pool "$pooled2" 1; fi
+if wants _pool3; then make_pool "$pooled3" 3; fi
+if wants _pool4; then make_pool "$pooled4" 7; fi
 # Only the selection (and confirmation) set's test videos are classified: the loop encodes just
 # those, into a latent cache of their own (the cache names entries by video id, and every data set
 # has a v000).
