@@ -9,13 +9,13 @@
 #   ./scripts/ablation.sh                 the variants of docs/results.md (`order` below)
 #   ./scripts/ablation.sh flat_res_k1 …   only these
 #
-# Variants ending in `_pool` train on more videos: the train, val and calib videos of the
+# Variants with the word `_pool` in their name (unet_res_k2_pool, unet_res_k2_pool_lr3e-4, …)
+# train on more videos: the train, val and calib videos of the
 # selection set join the train split (scripts/pool_training_videos.py writes that manifest into
 # WMFC_POOLED, data/pooled); validation, calibration and the classified videos stay the same.
 #
-# Variants ending in `_pool2` add the train, val and calib videos of a third data set (seed 9,
-# WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2). Variants ending in `_pool3`
-# add those of two more (seeds 10 and 11, data/extra2 and data/extra3; pooled into
+# Variants with the word `_pool2` add the train, val and calib videos of a third data set (seed
+# 9, WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2). Those with `_pool3` add those of two more (seeds 10 and 11, data/extra2 and data/extra3; pooled into
 # WMFC_POOLED3, data/pooled3), `_pool4` those of four more again (seeds 12 to 15, data/extra4 to
 # data/extra7; WMFC_POOLED4, data/pooled4).
 #
