@@ -10,13 +10,14 @@
 #   ./scripts/ablation.sh flat_res_k1 …   only these
 #
 # Variants with the word `_pool` in their name (unet_res_k2_pool, unet_res_k2_pool_lr3e-4, …)
-# train on more videos: the train, val and calib videos of the
-# selection set join the train split (scripts/pool_training_videos.py writes that manifest into
-# WMFC_POOLED, data/pooled); validation, calibration and the classified videos stay the same.
+# train on more videos: the train, val and calib videos of the selection set join the train
+# split (scripts/pool_training_videos.py writes that manifest into WMFC_POOLED, data/pooled);
+# validation, calibration and the classified videos stay the same.
 #
 # Variants with the word `_pool2` add the train, val and calib videos of a third data set (seed
-# 9, WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2). Those with `_pool3` add those of two more (seeds 10 and 11, data/extra2 and data/extra3; pooled into
-# WMFC_POOLED3, data/pooled3), `_pool4` those of four more again (seeds 12 to 15, data/extra4 to
+# 9, WMFC_EXTRA, data/extra; pooled into WMFC_POOLED2, data/pooled2). Those with `_pool3` add
+# those of two more (seeds 10 and 11, data/extra2 and data/extra3; pooled into WMFC_POOLED3,
+# data/pooled3), `_pool4` those of four more again (seeds 12 to 15, data/extra4 to
 # data/extra7; WMFC_POOLED4, data/pooled4).
 #
 # WMFC_CONFIRM=data/confirm also classifies the test videos of a *confirmation* set
