@@ -1,6 +1,7 @@
 // The experiment scripts that rewrite wmfc's files, run on files written by wmfc itself.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include "core/manifest.h"
 #include "eval/report.h"
 #include "eval/tables.h"
+#include "models/latent_cache.h"
 #include "tests/core/test_util.h"
 #include "training/predictors.h"
 
@@ -284,4 +286,81 @@ TEST(Scripts, AblationTableReadsTheSetItIsAskedFor) {
                          "90.0 / 60.0 / 70.0 | 3/30 | latent_pred_error (73.3) | 53.3 |"),
             std::string::npos)
       << confirm;
+}
+
+namespace {
+
+// A latent video whose every frame is the same linear pattern in the dial's own coordinates,
+// ((x, y) − dial centre) / dial radius, sampled at the centres of a 16 × 9 grid over a 640 × 360
+// frame, plus `drift` × frame: the dial moves by (30, −10) px and grows by 10 % a frame. Bilinear
+// resampling reproduces a linear pattern exactly, so the camera's motion explains every change
+// but the drift.
+void write_moving_dial(const fs::path& root, const std::string& id, double drift) {
+  constexpr int kFrames = 4, kChannels = 2, kRows = 9, kCols = 16;
+  wmfc::LatentFile file;
+  file.video_id = id;
+  file.key.tokenizer_hash = "0123456789abcdef";
+  file.key.video_hash = id;
+  file.key.width = 256;
+  file.key.height = 144;
+  file.latents = torch::zeros({kFrames, kChannels, kRows, kCols});
+  auto z = file.latents.accessor<float, 4>();
+  std::ofstream truth(root / "truth" / (id + ".csv"));
+  truth << "frame,t,dial_x,dial_y,dial_radius\n";
+  for (int t = 0; t < kFrames; ++t) {
+    const double cx = 200 + 30 * t, cy = 180 - 10 * t, r = 40 * std::pow(1.1, t);
+    truth << t << "," << t / 10.0 << "," << cx << "," << cy << "," << r << "\n";
+    for (int i = 0; i < kRows; ++i) {
+      for (int j = 0; j < kCols; ++j) {
+        const double u = ((j + 0.5) * 40 - cx) / r, v = ((i + 0.5) * 40 - cy) / r;
+        z[t][0][i][j] = static_cast<float>(u + 0.5 * v + drift * t);
+        z[t][1][i][j] = static_cast<float>(-0.3 * u + v);
+      }
+    }
+  }
+  wmfc::write_latent_file(root / "cache" / (id + ".latent"), file);
+}
+
+}  // namespace
+
+TEST(Scripts, MotionCompensationStudyExplainsTheCamerasMotionExactly) {
+  TempDir tmp;
+  fs::create_directories(tmp.path / "truth");
+  fs::create_directories(tmp.path / "cache");
+  wmfc::Manifest manifest;
+  for (const auto& [id, video_class, scenario] :
+       std::vector<std::tuple<std::string, wmfc::VideoClass, std::string>>{
+           {"v000", wmfc::VideoClass::kSuccess, "success"},
+           {"v001", wmfc::VideoClass::kSuccess, "success"},
+           {"v002", wmfc::VideoClass::kOod, "glare"},
+           {"v003", wmfc::VideoClass::kOod, "glare"}}) {
+    wmfc::ManifestEntry e;
+    e.id = id;
+    e.relative_path = "videos/" + id + ".mp4";
+    e.video_class = video_class;
+    e.split = wmfc::Split::kTest;
+    e.fps = 10;
+    e.scenario = scenario;
+    manifest.videos.push_back(e);
+    write_moving_dial(tmp.path, id, video_class == wmfc::VideoClass::kOod ? 0.2 : 0.0);
+  }
+  fs::create_directories(tmp.path / "videos");
+  for (const auto& e : manifest.videos)
+    std::ofstream(tmp.path / e.relative_path) << "";
+  wmfc::save_manifest(manifest, tmp.path / "manifest.yaml");
+  const fs::path out = tmp.path / "study.md";
+  const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
+                              "/scripts/motion_compensation_study.py --manifest " +
+                              (tmp.path / "manifest.yaml").string() + " --truth " +
+                              (tmp.path / "truth").string() + " --cache " +
+                              (tmp.path / "cache").string() + " > " + out.string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const std::string text = wmfc::read_text(out);
+  // Without drift the moved frame is the next one: nothing of the change is left.
+  EXPECT_NE(text.find("| success | success | 2 | 0.000 (0.000–0.000) | 0.000 (0.000–0.000) |"),
+            std::string::npos)
+      << text;
+  // With it, only the drift is left, so the compensated error orders the classes perfectly
+  // where the persistence error, mostly motion, need not; no failure videos, no second contrast.
+  EXPECT_NE(text.find("| compensated | max | 1.000 | – |"), std::string::npos) << text;
 }
