@@ -35,7 +35,10 @@ void write_manifest(
     e.split = split;
     e.fps = 10;
     e.onset_s = 2.5;
-    e.scenario = video_class == wmfc::VideoClass::kOod ? "glare" : "";
+    // A scenario of each class, as `wmfc synth` writes them.
+    e.scenario = video_class == wmfc::VideoClass::kOod       ? "glare"
+                 : video_class == wmfc::VideoClass::kSuccess ? "success"
+                                                             : "occlusion";
     m.videos.push_back(e);
   }
   fs::create_directories(folder / "videos");
@@ -327,27 +330,12 @@ TEST(Scripts, MotionCompensationStudyExplainsTheCamerasMotionExactly) {
   TempDir tmp;
   fs::create_directories(tmp.path / "truth");
   fs::create_directories(tmp.path / "cache");
-  wmfc::Manifest manifest;
-  for (const auto& [id, video_class, scenario] :
-       std::vector<std::tuple<std::string, wmfc::VideoClass, std::string>>{
-           {"v000", wmfc::VideoClass::kSuccess, "success"},
-           {"v001", wmfc::VideoClass::kSuccess, "success"},
-           {"v002", wmfc::VideoClass::kOod, "glare"},
-           {"v003", wmfc::VideoClass::kOod, "glare"}}) {
-    wmfc::ManifestEntry e;
-    e.id = id;
-    e.relative_path = "videos/" + id + ".mp4";
-    e.video_class = video_class;
-    e.split = wmfc::Split::kTest;
-    e.fps = 10;
-    e.scenario = scenario;
-    manifest.videos.push_back(e);
-    write_moving_dial(tmp.path, id, video_class == wmfc::VideoClass::kOod ? 0.2 : 0.0);
-  }
-  fs::create_directories(tmp.path / "videos");
-  for (const auto& e : manifest.videos)
-    std::ofstream(tmp.path / e.relative_path) << "";
-  wmfc::save_manifest(manifest, tmp.path / "manifest.yaml");
+  write_manifest(tmp.path, {{"v000", wmfc::VideoClass::kSuccess, wmfc::Split::kTest},
+                            {"v001", wmfc::VideoClass::kSuccess, wmfc::Split::kTest},
+                            {"v002", wmfc::VideoClass::kOod, wmfc::Split::kTest},
+                            {"v003", wmfc::VideoClass::kOod, wmfc::Split::kTest}});
+  for (const auto& e : wmfc::load_manifest(tmp.path / "manifest.yaml").videos)
+    write_moving_dial(tmp.path, e.id, e.video_class == wmfc::VideoClass::kOod ? 0.2 : 0.0);
   const fs::path out = tmp.path / "study.md";
   const std::string command = "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
                               "/scripts/motion_compensation_study.py --manifest " +
