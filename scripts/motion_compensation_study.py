@@ -80,10 +80,12 @@ def pair_errors(z, track, size):
     inside = (grid[..., 0].abs() <= 1.0 - 1.0 / w) & (grid[..., 1].abs() <= 1.0 - 1.0 / h)
     weight = inside.to(z.dtype).unsqueeze(1)
     cells = weight.sum(dim=(1, 2, 3)) * z.shape[1]
-    compensated = (((moved - after) ** 2) * weight).sum(dim=(1, 2, 3)) / cells.clamp(min=1)
-    persistence = (((before - after) ** 2) * weight).sum(dim=(1, 2, 3)) / cells.clamp(min=1)
+
+    def error(predicted):
+        return (((predicted - after) ** 2) * weight).sum(dim=(1, 2, 3)) / cells.clamp(min=1)
+
     keep = cells > 0
-    return persistence[keep].numpy(), compensated[keep].numpy()
+    return error(before)[keep].numpy(), error(moved)[keep].numpy()
 
 
 def main():
