@@ -76,7 +76,7 @@ endif()
 include(cmake/wmfc.cmake)
 
 # ---- libraries, one per folder (DESIGN §2) -----------------------------------------------------
-foreach(dir core reading models losses training calibration eval experiments detect serve bench)
+foreach(dir core reading models losses training calibration eval simulator pipeline serve bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -19,7 +19,7 @@
 #include "core/errors.h"
 #include "core/runtime.h"
 #include "core/video.h"
-#include "detect/frame_source.h"
+#include "pipeline/frame_source.h"
 #include "serve/live_server.h"
 
 namespace wmfc::bench {

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "bench/measure.h"
-#include "detect/live.h"
+#include "pipeline/live.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
 

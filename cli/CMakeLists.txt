@@ -3,7 +3,7 @@
 file(GLOB WMFC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM WMFC_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 set(WMFC_CLI_LIBS wmfc_core)
-foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_experiments wmfc_detect wmfc_serve wmfc_bench)
+foreach(lib wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval wmfc_simulator wmfc_pipeline wmfc_serve wmfc_bench)
   if(TARGET ${lib})
     list(APPEND WMFC_CLI_LIBS ${lib})
   endif()

@@ -5,7 +5,7 @@
 #include "bench/score.h"
 #include "cli/bench_options.h"
 #include "cli/commands.h"
-#include "detect/experiment.h"
+#include "pipeline/experiment.h"
 
 namespace wmfc::cli {
 namespace {

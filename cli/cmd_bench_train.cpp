@@ -6,7 +6,7 @@
 #include "bench/train.h"
 #include "cli/bench_options.h"
 #include "cli/commands.h"
-#include "detect/experiment.h"
+#include "pipeline/experiment.h"
 
 namespace wmfc::cli {
 namespace {

@@ -12,7 +12,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/distributed.h"
-#include "detect/calibrate.h"
+#include "pipeline/calibrate.h"
 
 namespace wmfc::cli {
 namespace {

@@ -13,7 +13,7 @@
 #include "core/config.h"
 #include "core/distributed.h"
 #include "core/manifest.h"
-#include "detect/shard.h"
+#include "pipeline/shard.h"
 #include "models/data_options.h"
 #include "models/latent_cache.h"
 #include "models/tokenizer_factory.h"

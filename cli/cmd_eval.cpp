@@ -13,7 +13,7 @@
 #include "core/artifacts.h"
 #include "core/distributed.h"
 #include "core/errors.h"
-#include "detect/evaluate.h"
+#include "pipeline/evaluate.h"
 #include "eval/report.h"
 #include "eval/summary.h"
 

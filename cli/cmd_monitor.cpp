@@ -10,8 +10,8 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/interrupt.h"
-#include "detect/frame_source.h"
-#include "detect/live.h"
+#include "pipeline/frame_source.h"
+#include "pipeline/live.h"
 
 namespace wmfc::cli {
 namespace {

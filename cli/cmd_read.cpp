@@ -14,8 +14,8 @@
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/text.h"
-#include "detect/frame_source.h"
-#include "detect/live.h"
+#include "pipeline/frame_source.h"
+#include "pipeline/live.h"
 #include "reading/reader.h"
 
 namespace wmfc::cli {

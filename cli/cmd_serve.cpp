@@ -12,7 +12,7 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/interrupt.h"
-#include "detect/live.h"
+#include "pipeline/live.h"
 #include "serve/live_server.h"
 
 namespace wmfc::cli {

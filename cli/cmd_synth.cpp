@@ -1,4 +1,4 @@
-// `wmfc synth`: the gauge-inspection simulator (experiments/synth), plus two helpers for
+// `wmfc synth`: the gauge-inspection simulator (simulator/), plus two helpers for
 // photo-backed scenes: `synth dials` finds the dial in each photo of a folder and writes the
 // CSV, `synth check-dials` draws a CSV's outlines on a contact sheet for checking by eye.
 #include <spdlog/spdlog.h>
@@ -16,9 +16,9 @@
 #include "core/config.h"
 #include "core/errors.h"
 #include "core/runtime.h"
-#include "experiments/synth/dataset.h"
-#include "experiments/synth/options.h"
-#include "experiments/synth/photos.h"
+#include "simulator/dataset.h"
+#include "simulator/options.h"
+#include "simulator/photos.h"
 #include "reading/dial.h"
 
 namespace wmfc::cli {

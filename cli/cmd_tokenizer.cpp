@@ -7,8 +7,8 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/distributed.h"
-#include "detect/experiment.h"
-#include "detect/train.h"
+#include "pipeline/experiment.h"
+#include "pipeline/train.h"
 
 namespace wmfc::cli {
 namespace {

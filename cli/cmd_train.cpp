@@ -10,9 +10,9 @@
 #include "cli/commands.h"
 #include "cli/options.h"
 #include "core/distributed.h"
-#include "detect/detector.h"
-#include "detect/experiment.h"
-#include "detect/train.h"
+#include "pipeline/detector.h"
+#include "pipeline/experiment.h"
+#include "pipeline/train.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
 // Command-line options several subcommands share, parsed into the plain values the library
-// (detect/) takes.
+// (pipeline/) takes.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -10,8 +10,8 @@
 
 #include "core/config.h"
 
-#include "detect/experiment.h"
-#include "detect/live.h"
+#include "pipeline/experiment.h"
+#include "pipeline/live.h"
 
 namespace wmfc::cli {
 

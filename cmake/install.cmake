@@ -1,14 +1,14 @@
 # `cmake --install build --prefix P`: the binary, the detector's libraries and their public headers,
 # and the CMake package, so that another project can
 #   find_package(wmfc REQUIRED)                       # with -DCMAKE_PREFIX_PATH=P
-#   target_link_libraries(app PRIVATE wmfc::detect)   # detect/inspection.h: docs/embedding.md
+#   target_link_libraries(app PRIVATE wmfc::pipeline)   # pipeline/inspection.h: docs/embedding.md
 # The libraries are static; their LibTorch, OpenCV, yaml-cpp, spdlog, fmt, nlohmann-json and zlib
 # dependencies are found again by wmfcConfig.cmake (all from Debian's archive).
 include(CMakePackageConfigHelpers)
 
 set(WMFC_INSTALLED_LIBRARIES
     wmfc_core wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration wmfc_eval
-    wmfc_detect)
+    wmfc_pipeline)
 install(TARGETS wmfc RUNTIME DESTINATION bin)
 install(TARGETS wmfc_torch ${WMFC_INSTALLED_LIBRARIES} EXPORT wmfcTargets
         ARCHIVE DESTINATION lib)

@@ -13,7 +13,7 @@
 #include "models/checkpoint.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
-#include "tests/detect/live_fixture.h"
+#include "tests/pipeline/live_fixture.h"
 #include "training/trainer.h"
 
 namespace {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/config.h"
-#include "detect/experiment.h"
+#include "pipeline/experiment.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_config) {

@@ -7,10 +7,10 @@
 #include <memory>
 #include <string>
 
-#include "detect/live.h"
+#include "pipeline/live.h"
 #include "fuzz/fuzz_util.h"
 #include "serve/live_server.h"
-#include "tests/detect/live_fixture.h"
+#include "tests/pipeline/live_fixture.h"
 
 WMFC_FUZZ_TARGET(fuzz_http) {
   using namespace wmfc;

@@ -1,4 +1,4 @@
-// The photo-outline CSV of photo-backed scenes (experiments/synth/photos.h): one ellipse or
+// The photo-outline CSV of photo-backed scenes (simulator/photos.h): one ellipse or
 // circle per photo, checked against the decoded photo. The scratch folder holds two small real
 // photos of a drawn dial, gauge.png (160x120) and tall.jpg (90x140).
 #include <opencv2/imgcodecs.hpp>
@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <tuple>
 
-#include "experiments/synth/photos.h"
+#include "simulator/photos.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_photo_csv) {

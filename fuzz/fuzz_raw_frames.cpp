@@ -1,5 +1,5 @@
 // The raw-frame stream `wmfc monitor --source - --raw-size WxH --raw-format F` reads on stdin
-// (detect/frame_source.h): the --raw-size text, the pixel format and the frame bytes.
+// (pipeline/frame_source.h): the --raw-size text, the pixel format and the frame bytes.
 //
 // Input: "<raw-size> <raw-format>\n" then the bytes of the stream, which the target puts on
 // file descriptor 0 (a memfd) before reading it frame by frame to the end.
@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <string>
 
-#include "detect/frame_source.h"
+#include "pipeline/frame_source.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_raw_frames) {

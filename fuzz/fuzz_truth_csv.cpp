@@ -1,9 +1,9 @@
-// The per-frame ground-truth CSV of a synthetic video (experiments/synth/dataset.h,
+// The per-frame ground-truth CSV of a synthetic video (simulator/dataset.h,
 // truth/<id>.csv), as the readability checks and the analysis scripts' C++ side read it.
 #include <cstddef>
 #include <cstdint>
 
-#include "experiments/synth/dataset.h"
+#include "simulator/dataset.h"
 #include "fuzz/fuzz_util.h"
 
 WMFC_FUZZ_TARGET(fuzz_truth_csv) {

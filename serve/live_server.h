@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "detect/live.h"
+#include "pipeline/live.h"
 
 namespace wmfc {
 

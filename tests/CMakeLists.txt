@@ -1,5 +1,5 @@
 include(GoogleTest)
-foreach(dir core reading models losses training calibration eval experiments detect serve bench cli)
+foreach(dir core reading models losses training calibration eval simulator pipeline serve bench cli studies)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -9,4 +9,4 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(wmfc 0.1 REQUIRED)
 add_executable(robot_client main.cpp)
-target_link_libraries(robot_client PRIVATE wmfc::detect)
+target_link_libraries(robot_client PRIVATE wmfc::pipeline)

@@ -1,7 +1,7 @@
 // robot_client BANDS VIDEO [FPS]: classifies one recorded inspection frame by frame with the
 // embedded detector, as a robot's control loop would with its camera, and acts on the first
 // decision. Prints one JSON line per frame pair and the final decision, as `wmfc monitor` does.
-#include <detect/inspection.h>
+#include <pipeline/inspection.h>
 
 #include <opencv2/videoio.hpp>
 

@@ -15,10 +15,10 @@ wmfc_test(test_pipeline
   USES_BINARY
   TIMEOUT 1800)
 # The live runtime tests build their detector with the detector setup of the binary itself
-# (wmfc_detect) and run the binary.
+# (wmfc_pipeline) and run the binary.
 wmfc_test(test_live
   SOURCES monitor_test.cpp bad_inputs_test.cpp
-  DEPS wmfc_detect
+  DEPS wmfc_pipeline
   USES_BINARY
   TIMEOUT 120)
 # The crash test (scripts/crash_test.sh) with 4 kills per command instead of 20, one of them

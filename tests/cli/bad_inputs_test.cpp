@@ -7,7 +7,7 @@
 
 #include "core/video.h"
 #include "tests/cli/spawn.h"
-#include "tests/detect/live_fixture.h"
+#include "tests/pipeline/live_fixture.h"
 
 namespace fs = std::filesystem;
 using wmfc::test::fixture_frames;

@@ -1,4 +1,4 @@
-// `wmfc monitor` end to end on a tiny untrained detector (tests/detect/live_fixture.h): the
+// `wmfc monitor` end to end on a tiny untrained detector (tests/pipeline/live_fixture.h): the
 // decision and detection frame of the offline (`wmfc eval`) path, stdin raw frames,
 // --until-decision, each action, errors, SIGINT.
 #include <gtest/gtest.h>
@@ -11,9 +11,9 @@
 #include <chrono>
 #include <memory>
 
-#include "detect/frame_source.h"
+#include "pipeline/frame_source.h"
 #include "tests/cli/spawn.h"
-#include "tests/detect/live_fixture.h"
+#include "tests/pipeline/live_fixture.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

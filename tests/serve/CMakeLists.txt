@@ -1,5 +1,5 @@
 # `wmfc serve` end to end (the binary, over loopback) and LiveServer in process (answer_raw,
-# option checks), on the tiny detector of tests/detect/live_fixture.h.
+# option checks), on the tiny detector of tests/pipeline/live_fixture.h.
 wmfc_test(test_serve
   SOURCES serve_test.cpp
   DEPS wmfc_serve

@@ -16,7 +16,7 @@
 
 #include "serve/live_server.h"
 #include "tests/cli/spawn.h"
-#include "tests/detect/live_fixture.h"
+#include "tests/pipeline/live_fixture.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

@@ -1,0 +1,135 @@
+#include "pipeline/calibrate.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <map>
+
+#include "calibration/frame_stats.h"
+#include "calibration/scores.h"
+#include "core/distributed.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "core/video.h"
+#include "pipeline/shard.h"
+
+namespace wmfc {
+namespace {
+
+std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split, VideoClass c,
+                                           const std::string& purpose) {
+  auto entries = manifest.select(split, c);
+  if (entries.empty()) {
+    throw DataError(manifest.file.string() + ": no " + to_string(split) + " videos of class " +
+                    to_string(c) + " to " + purpose + "\n" + manifest.counts_table());
+  }
+  return entries;
+}
+
+// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, and the
+// same for their frame statistics (full space: 7 dims).
+void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
+                    LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
+                    int workers) {
+  const bool latent = scorer.needs_latent_statistics();
+  const bool frames = scorer.needs_frame_features();
+  if (!latent && !frames) return;
+  std::vector<torch::Tensor> latents(videos.size());
+  std::vector<torch::Tensor> features(videos.size());
+  Progress progress(fmt::format("{} statistics", to_string(model)),
+                    static_cast<std::int64_t>(videos.size()), "videos");
+  for_each_video(videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
+    if (latent) latents[i] = cache.latents(entry).flatten(1);
+    if (frames)
+      features[i] = frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
+  });
+  progress.finish();
+  if (latent) {
+    const LatentStatistics stats =
+        LatentStatistics::fit(torch::cat(latents), e.calibration.options.statistics);
+    spdlog::info(
+        "{} latent statistics: {} samples of {} dims, PCA {} dims keeping {:.1f}% of the "
+        "variance, Ledoit-Wolf shrinkage rho = {:.4f}",
+        to_string(model), stats.n_samples(), stats.dim(), stats.subspace_dims(),
+        100.0 * stats.explained_variance(), stats.shrinkage());
+    scorer.set_latent_statistics(stats);
+    bands.statistics["latent"] = stats;
+  }
+  if (frames) {
+    LatentStatsOptions full;
+    full.pca_dims = 0;
+    const LatentStatistics stats = LatentStatistics::fit(torch::cat(features), full);
+    spdlog::info("{} frame statistics: {} frames, Ledoit-Wolf shrinkage rho = {:.4f}",
+                 to_string(model), stats.n_samples(), stats.shrinkage());
+    scorer.set_frame_statistics(stats);
+    bands.statistics["frame_stats"] = stats;
+  }
+}
+
+}  // namespace
+
+Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& manifest,
+                LatentCache& cache, int workers) {
+  const CalibrationOptions& c = e.calibration.options;
+  Bands bands;
+  bands.quantiles = c.quantiles;
+  bands.provenance = models.provenance;
+  bands.experiment = e.config.resolved_yaml_relative_to(
+      std::filesystem::absolute(e.calibration.bands).lexically_normal().parent_path());
+  bands.experiment_paths_relative = true;
+  for (VideoClass model : {VideoClass::kSuccess, VideoClass::kFailure}) {
+    const auto stats_videos = required(manifest, c.stats_split, model, "fit statistics on");
+    const auto calib_videos = required(manifest, Split::kCalib, model, "calibrate on");
+    std::vector<const ManifestEntry*> all = stats_videos;
+    all.insert(all.end(), calib_videos.begin(), calib_videos.end());
+    main_process_first([&] { cache.ensure(all); });  // data parallel: rank 0 fills the cache
+
+    PairScorer& scorer = models.scorer(model);
+    ModelBands& mb = model == VideoClass::kSuccess ? bands.success : bands.failure;
+    mb.stats_split = to_string(c.stats_split);
+    mb.calibration =
+        fmt::format("calib split, class {}, {} videos", to_string(model), calib_videos.size());
+    fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
+
+    // Per video, per metric, the trajectory maximum and minimum, kept in manifest order (a
+    // data-parallel job scores a share of the videos per rank; rank 0 makes the bands).
+    Progress progress(fmt::format("{} calibration", to_string(model)),
+                      static_cast<std::int64_t>(calib_videos.size()), "videos");
+    const std::vector<std::string> packed = for_each_video_sharded(
+        calib_videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+          const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
+                                                    scorer.needs_frame_features());
+          PairScores extremes;
+          for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features))
+            extremes[metric] = {trajectory_score(pairs), trajectory_minimum(pairs)};
+          return pack_scores({extremes});
+        });
+    progress.finish();
+    if (!is_main_process()) continue;
+    std::vector<std::map<std::string, double>> per_video(calib_videos.size());
+    std::vector<std::map<std::string, double>> per_video_min(calib_videos.size());
+    for (std::size_t i = 0; i < calib_videos.size(); ++i) {
+      const std::vector<PairScores> scores = unpack_scores(packed[i]);
+      for (const auto& [metric, extremes] : scores.at(0)) {
+        per_video[i][metric] = extremes.at(0);
+        per_video_min[i][metric] = extremes.at(1);
+      }
+    }
+    std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
+    for (std::size_t i = 0; i < calib_videos.size(); ++i) {
+      for (const auto& [metric, score] : per_video[i])
+        maxima[metric].emplace_back(calib_videos[i]->id, score);
+      for (const auto& [metric, score] : per_video_min[i])
+        minima[metric].emplace_back(calib_videos[i]->id, score);
+    }
+    for (auto& [metric, video_maxima] : maxima) {
+      mb.metrics[metric] = c.test == ScoreTest::kTwoSided
+                               ? make_two_sided_band(metric, std::move(video_maxima),
+                                                     std::move(minima[metric]), c.quantile_method)
+                               : make_band(metric, std::move(video_maxima), c.quantile_method);
+    }
+  }
+  return bands;
+}
+
+}  // namespace wmfc

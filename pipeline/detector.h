@@ -1,0 +1,72 @@
+// Setup shared by `wmfc calibrate`, `eval`, `monitor` and `serve`: the frozen tokenizer and the
+// two trained world models of an experiment, each wrapped in a PairScorer, plus the provenance
+// hashes that tie a bands file to exactly these models.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calibration/bands.h"
+#include "calibration/scorer.h"
+#include "core/manifest.h"
+#include "core/progress.h"
+#include "pipeline/experiment.h"
+#include "models/latent_cache.h"
+
+namespace wmfc {
+
+struct DetectorModels {
+  std::shared_ptr<Tokenizer> tokenizer;
+  std::shared_ptr<PairScorer> success;
+  std::shared_ptr<PairScorer> failure;
+  Provenance provenance;  // hashes of the config sections, tokenizer and checkpoints loaded
+
+  PairScorer& scorer(VideoClass model) const;
+};
+
+// The best.pt of a `wmfc train` run folder; UsageError naming the folder when it is missing.
+std::filesystem::path best_checkpoint(const std::filesystem::path& run);
+
+// Hash of everything that determines the scores: the resolved data, tokenizer, world_model, loss
+// and calibration sections (Config::resolved_yaml_of), without paths and calibration.quantiles.
+std::string scoring_config_hash(const Experiment& e);
+
+// Loads the tokenizer and both runs' best.pt (architecture checked) into scorers of `metrics`.
+DetectorModels load_detector_models(const Experiment& e, const std::vector<std::string>& metrics);
+
+// Hands the bands' statistics to the scorers that need them.
+void attach_statistics(DetectorModels& models, const Bands& bands);
+
+// Logs infinite_threshold_notes (calibration/bands.h) of `metrics` at `quantiles`: one line per
+// cause, a warning when the detectors' own thresholds are +inf, an info line when only the
+// coverage table's are.
+void log_threshold_notes(const Bands& bands, const std::vector<std::string>& metrics,
+                         const std::vector<double>& quantiles);
+
+// The experiment recorded in a bands file (for monitor and serve). DataError naming the file
+// when it records none.
+Experiment experiment_of(const Bands& bands);
+
+// One video, ready for PairScorer::score_video.
+struct ScoringVideo {
+  torch::Tensor latents;   // [T,C,h,w] float32
+  torch::Tensor frames;    // [T,3,H,W] uint8, or undefined
+  torch::Tensor features;  // [T,7] float64 frame statistics, or undefined
+};
+// DataError naming the video when it has fewer than two kept frames (no pair to score).
+ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
+                                const DataOptions& data, bool frames, bool features);
+
+// Runs task(index, video) for every video, `workers` at once (0 = one per --threads thread, never
+// more than there are videos), each on an equal share of the threads; advances `progress` after
+// each video. Two videos on one thread each run faster than one video on two threads
+// (docs/calibration.md). The first error a task throws is rethrown (core/parallel.h).
+void for_each_video(const std::vector<const ManifestEntry*>& videos, int workers,
+                    Progress& progress,
+                    const std::function<void(std::size_t index, const ManifestEntry& video)>& task);
+}  // namespace wmfc

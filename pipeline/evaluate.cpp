@@ -1,0 +1,102 @@
+#include "pipeline/evaluate.h"
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <iterator>
+
+#include "calibration/scores.h"
+#include "core/distributed.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "pipeline/shard.h"
+
+namespace wmfc {
+namespace {
+
+void add_seconds(std::atomic<double>& total, std::chrono::steady_clock::duration d) {
+  const double seconds = std::chrono::duration<double>(d).count();
+  double now = total.load();
+  while (!total.compare_exchange_weak(now, now + seconds)) {
+  }
+}
+
+}  // namespace
+
+EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorModels& models,
+                        const std::vector<std::string>& metrics, const Manifest& manifest,
+                        LatentCache& cache, int workers) {
+  const EvalOptions& options = e.eval.options;
+  const std::vector<const ManifestEntry*> test = manifest.select(Split::kTest);
+  if (test.empty()) {
+    throw DataError(manifest.file.string() + ": the test split is empty\n" +
+                    manifest.counts_table());
+  }
+  main_process_first([&] { cache.ensure(test); });  // data parallel: rank 0 fills the cache
+
+  std::vector<std::pair<std::string, std::vector<DecisionFunction>>> functions;
+  for (const auto& metric : metrics) {
+    std::vector<DecisionFunction> per_quantile;
+    for (double q : options.quantiles) {
+      per_quantile.emplace_back(bands.band(VideoClass::kSuccess, metric),
+                                bands.band(VideoClass::kFailure, metric), q);
+    }
+    functions.emplace_back(metric, std::move(per_quantile));
+  }
+
+  const bool frames = models.success->needs_frames();
+  const bool features = models.success->needs_frame_features();
+  std::atomic<double> read_seconds{0.0};
+  std::atomic<double> score_seconds{0.0};
+  Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
+  // Both models' scores of every video, packed (a data-parallel job scores a share of the videos
+  // per rank and rank 0 gets them all).
+  const std::vector<std::string> packed = for_each_video_sharded(
+      test, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
+        const auto t1 = std::chrono::steady_clock::now();
+        std::string scores =
+            pack_scores({models.success->score_video(v.latents, v.frames, v.features),
+                         models.failure->score_video(v.latents, v.frames, v.features)});
+        add_seconds(read_seconds, t1 - t0);
+        add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+        return scores;
+      });
+  progress.finish();
+  spdlog::info(
+      "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
+      "workers)",
+      read_seconds.load(), score_seconds.load());
+  if (!is_main_process()) return {};
+
+  // Each video's rows are collected apart and joined in manifest order, so the files do
+  // not depend on which worker finished first.
+  std::vector<EvaluationRows> per_video(test.size());
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    const ManifestEntry& entry = *test[i];
+    const std::vector<PairScores> scores = unpack_scores(packed[i]);
+    const PairScores& s = scores.at(0);
+    const PairScores& f = scores.at(1);
+    const PairTiming timing{entry.fps, e.data.skip};
+    EvaluationRows& out = per_video[i];
+    for (const auto& [metric, per_quantile] : functions) {
+      append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric), timing);
+      append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric), timing);
+      for (const DecisionFunction& function : per_quantile) {
+        out.decisions.push_back(
+            per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
+      }
+    }
+  }
+  EvaluationRows rows;
+  for (EvaluationRows& video : per_video) {
+    rows.decisions.insert(rows.decisions.end(), video.decisions.begin(), video.decisions.end());
+    rows.frames.insert(rows.frames.end(), std::make_move_iterator(video.frames.begin()),
+                       std::make_move_iterator(video.frames.end()));
+  }
+  return rows;
+}
+
+}  // namespace wmfc

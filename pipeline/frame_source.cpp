@@ -1,0 +1,234 @@
+#include "pipeline/frame_source.h"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
+#include "core/errors.h"
+#include "core/interrupt.h"
+#include "core/text.h"
+#include "core/video.h"
+
+namespace wmfc {
+namespace fs = std::filesystem;
+
+RawFrameFormat parse_raw_size(const std::string& text, const std::string& option) {
+  const auto [width, height] = parse_resolution(text, option);
+  // Each frame is allocated before it is read: a typo must not ask for terabytes.
+  if (width > kMaxRawSide || height > kMaxRawSide || width * height > kMaxRawPixels) {
+    throw UsageError(option + ": at most " + std::to_string(kMaxRawSide) + " pixels a side and " +
+                     std::to_string(kMaxRawPixels) + " pixels a frame, got '" + text + "'");
+  }
+  RawFrameFormat raw;
+  raw.width = static_cast<int>(width);
+  raw.height = static_cast<int>(height);
+  return raw;
+}
+
+namespace {
+
+// Gray and BGRA captures become BGR, the frame type LiveClassifier takes (as in read_video).
+cv::Mat to_bgr(const cv::Mat& frame) {
+  cv::Mat bgr = frame;
+  if (frame.channels() == 1) cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);
+  if (frame.channels() == 4) cv::cvtColor(frame, bgr, cv::COLOR_BGRA2BGR);
+  return bgr;
+}
+
+std::string seconds_text(double s) {
+  return fmt::format("{} s", s);
+}
+
+class CaptureSource final : public FrameSource {
+ public:
+  // `api` CAP_FFMPEG: a video file, whose frame count is checked at its end. `timeout_s` > 0:
+  // FFmpeg's open and read timeouts (streams), and a read that fails after that long is a stall
+  // rather than the end of the stream.
+  CaptureSource(std::string spec, int api, double timeout_s = 0)
+      : name_(std::move(spec)), timeout_s_(timeout_s) {
+    if (timeout_s_ > 0) {
+      const int ms = static_cast<int>(std::llround(timeout_s_ * 1000));
+      capture_.open(name_, api,
+                    {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, ms});
+    } else {
+      capture_.open(name_, api);
+    }
+    if (!capture_.isOpened()) {
+      throw DataError(name_ + ": cannot open as a video, camera or stream (OpenCV back ends: " +
+                      "FFmpeg for files and URLs, V4L2 for /dev/video*)");
+    }
+    fps_ = capture_.get(cv::CAP_PROP_FPS);
+    if (!(fps_ > 0) || fps_ > 1000) fps_ = 0;  // cameras and streams often report none
+    if (api == cv::CAP_FFMPEG)
+      expected_ = static_cast<std::int64_t>(capture_.get(cv::CAP_PROP_FRAME_COUNT));
+  }
+  std::optional<cv::Mat> next() override {
+    cv::Mat frame;
+    const auto start = std::chrono::steady_clock::now();
+    if (!capture_.read(frame) || frame.empty()) {
+      const double waited =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (timeout_s_ > 0 && waited >= 0.9 * timeout_s_ && !stop_signal_received()) {
+        throw DataError(name_ + ": the stream stalled: no frame for " + seconds_text(timeout_s_) +
+                        " after " + std::to_string(index_) + " frames (--frame-timeout)");
+      }
+      // A video file whose container promises more frames than decode (one of slack, as
+      // read_video allows) is truncated: its end is not the inspection's end.
+      if (expected_ > 0 && index_ < expected_ - 1 && !stop_signal_received()) {
+        throw DataError(name_ + ": truncated or corrupt: decoding stopped at frame " +
+                        std::to_string(index_) + " of " + std::to_string(expected_));
+      }
+      return std::nullopt;
+    }
+    ++index_;
+    return to_bgr(frame);
+  }
+  double fps() const override { return fps_; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  std::string name_;
+  double timeout_s_;
+  cv::VideoCapture capture_;
+  double fps_ = 0;
+  std::int64_t index_ = 0;
+  std::int64_t expected_ = 0;  // frames a video file's container promises; 0: unknown
+};
+
+class FolderSource final : public FrameSource {
+ public:
+  explicit FolderSource(std::string spec) : name_(std::move(spec)), files_(frame_files(name_)) {
+    if (files_.empty()) throw DataError(name_ + ": folder holds no .png/.jpg frames");
+  }
+  std::optional<cv::Mat> next() override {
+    if (index_ >= files_.size()) return std::nullopt;
+    const fs::path& file = files_[index_];
+    cv::Mat frame = cv::imread(file.string(), cv::IMREAD_COLOR);
+    if (frame.empty()) {
+      throw DataError(file.string() + ": frame " + std::to_string(index_) + " cannot be decoded");
+    }
+    ++index_;
+    return frame;
+  }
+  double fps() const override { return 0; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  std::string name_;
+  std::vector<fs::path> files_;
+  std::size_t index_ = 0;
+};
+
+class RawStdinSource final : public FrameSource {
+ public:
+  RawStdinSource(const RawFrameFormat& raw, double timeout_s) : raw_(raw), timeout_s_(timeout_s) {
+    if (raw_.pixel_format == "bgr24" || raw_.pixel_format == "rgb24") {
+      channels_ = 3;
+    } else if (raw_.pixel_format == "gray8") {
+      channels_ = 1;
+    } else {
+      throw UsageError("--raw-format: expected bgr24, rgb24 or gray8, got '" + raw_.pixel_format +
+                       "'");
+    }
+    if (raw_.width <= 0 || raw_.height <= 0) {
+      throw UsageError("--source -: raw frames on stdin need --raw-size WIDTHxHEIGHT");
+    }
+  }
+  std::optional<cv::Mat> next() override {
+    cv::Mat frame(raw_.height, raw_.width, channels_ == 3 ? CV_8UC3 : CV_8UC1);
+    const std::size_t size = frame.total() * frame.elemSize();
+    std::size_t got = 0;
+    while (got < size) {
+      if (!wait_for_bytes(got, size)) return std::nullopt;
+      const ssize_t n = ::read(STDIN_FILENO, frame.data + got, size - got);
+      if (n == 0) break;
+      if (n < 0) {
+        if (errno == EINTR && !stop_signal_received()) continue;
+        if (errno == EINTR) return std::nullopt;
+        throw DataError(name_ + ": cannot read frame " + std::to_string(index_) + ": " +
+                        std::strerror(errno));
+      }
+      got += static_cast<std::size_t>(n);
+    }
+    if (got == 0) return std::nullopt;
+    if (got < size) {
+      throw DataError(name_ + ": the stream ended inside frame " + std::to_string(index_) + " (" +
+                      std::to_string(got) + " of " + std::to_string(size) + " bytes of a " +
+                      std::to_string(raw_.width) + "x" + std::to_string(raw_.height) + " " +
+                      raw_.pixel_format + " frame)");
+    }
+    ++index_;
+    if (raw_.pixel_format == "rgb24") cv::cvtColor(frame, frame, cv::COLOR_RGB2BGR);
+    return to_bgr(frame);
+  }
+  double fps() const override { return 0; }
+  const std::string& name() const override { return name_; }
+
+ private:
+  // Waits for stdin to have bytes, at most the frame timeout: false on a stop signal, DataError
+  // on a stall. `got` of `size` bytes of the current frame have arrived.
+  bool wait_for_bytes(std::size_t got, std::size_t size) const {
+    if (!(timeout_s_ > 0)) return true;
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(timeout_s_));
+    for (;;) {
+      if (stop_signal_received()) return false;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      pollfd p{STDIN_FILENO, POLLIN, 0};
+      const int ready = ::poll(&p, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
+      if (ready > 0) return true;
+      if (ready < 0 && errno == EINTR) continue;
+      if (ready < 0) return true;  // read() reports the error
+      if (stop_signal_received()) return false;
+      throw DataError(fmt::format(
+          "{}: the stream stalled: no bytes for {} (--frame-timeout) {}", name_,
+          seconds_text(timeout_s_),
+          got == 0 ? fmt::format("after {} frames", index_)
+                   : fmt::format("inside frame {} ({} of {} bytes)", index_, got, size)));
+    }
+  }
+
+  RawFrameFormat raw_;
+  double timeout_s_;
+  std::string name_ = "stdin";
+  int channels_ = 3;
+  std::int64_t index_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
+                                               const FrameSourceOptions& options) {
+  if (!(options.frame_timeout_s >= 0) || options.frame_timeout_s > 86400) {
+    throw UsageError(fmt::format("--frame-timeout: must be in [0, 86400] seconds, got {}",
+                                 options.frame_timeout_s));
+  }
+  if (spec == "-") return std::make_unique<RawStdinSource>(raw, options.frame_timeout_s);
+  if (spec.find("://") != std::string::npos) {
+    return std::make_unique<CaptureSource>(spec, cv::CAP_ANY, options.frame_timeout_s);
+  }
+  if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
+  if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);
+  if (spec.rfind("/dev/", 0) == 0) return std::make_unique<CaptureSource>(spec, cv::CAP_V4L2);
+  std::error_code ec;
+  if (fs::is_regular_file(spec) && fs::file_size(spec, ec) == 0 && !ec) {
+    throw DataError(spec + ": empty file (0 bytes), not a video");
+  }
+  return std::make_unique<CaptureSource>(spec, cv::CAP_FFMPEG);
+}
+
+}  // namespace wmfc

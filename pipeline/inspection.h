@@ -1,0 +1,116 @@
+// The detector a robot links (`find_package(wmfc)`, `wmfc::pipeline`; docs/embedding.md): load it
+// once from a bands file, then classify each gauge inspection frame by frame.
+//
+//   const wmfc::Detector detector = wmfc::Detector::load("runs/paper/256x144/bands.json");
+//   wmfc::Inspection inspection = detector.inspect(/*fps=*/10);
+//   while (camera >> frame)
+//     if (auto pair = inspection.push(frame); pair && pair->action) act(*pair->action);
+//   const wmfc::InspectionResult result = inspection.finish();
+//
+// The decisions are those of `wmfc monitor` and `wmfc eval` for the same frames (docs/runtime.md).
+//
+// Thread-safety: a Detector is immutable once loaded; any number of threads may share it, each
+// with Inspections of its own. An Inspection is used by one thread at a time.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace wmfc {
+
+class LiveClassifier;
+struct LiveDetector;
+
+// The state after one frame pair.
+struct PairResult {
+  std::int64_t pair = 0;                            // pair index t (kept frames t and t+1)
+  std::int64_t frame = 0;                           // source frame that completed the pair
+  double seconds = 0.0;                             // its time in the stream, frame / fps
+  double score_success = 0.0, score_failure = 0.0;  // this pair's scores of both world models
+  // "pending" until a detector fires, then "success" | "failure" | "ood".
+  std::string state;
+  // Once the state is not pending: "proceed" | "revisit_later" | "zoom_and_retry".
+  std::optional<std::string> action;
+  double latency_ms = 0.0;  // time push() took for this frame: resize, encode, score, decide
+  nlohmann::json json;      // the line `wmfc monitor` prints for this pair
+};
+
+// The decision over the whole inspection.
+struct InspectionResult {
+  std::string decision;     // "success" | "failure" | "ood"
+  std::string action;       // "proceed" | "revisit_later" | "zoom_and_retry"
+  bool undecided = false;   // neither detector fired: the (0,0) rule decided
+  std::int64_t frames = 0;  // source frames pushed
+  std::int64_t pairs = 0;   // frame pairs scored
+  nlohmann::json json;      // the final line of `wmfc monitor` (with the gauge reading)
+};
+
+struct DetectorOptions {
+  std::string metric = "latent_pred_error";  // score whose bands decide (one the bands hold)
+  double quantile = 0.9;                     // level q = 1 − α of the thresholds
+};
+
+class Inspection;
+
+class Detector {
+ public:
+  // Loads `bands_file` (written by `wmfc calibrate`), the tokenizer and both world models it
+  // records (paths relative to the bands file's folder, so a run folder can be copied to the
+  // robot), and checks that they are the models the bands were calibrated with. DataError naming
+  // the file otherwise; UsageError for a metric or quantile the bands do not hold.
+  static Detector load(const std::filesystem::path& bands_file,
+                       const DetectorOptions& options = {});
+
+  // A new inspection whose camera runs at `fps` frames per second (> 0; UsageError otherwise).
+  Inspection inspect(double fps) const;
+
+  int width() const;  // model resolution; frames of any size are resized to it
+  int height() const;
+  std::int64_t skip() const;  // every skip-th frame is kept (data.skip)
+
+  Detector(const Detector&);
+  Detector& operator=(const Detector&);
+  Detector(Detector&&) noexcept;
+  Detector& operator=(Detector&&) noexcept;
+  ~Detector();
+
+ private:
+  explicit Detector(std::shared_ptr<const LiveDetector> live);
+  std::shared_ptr<const LiveDetector> live_;
+};
+
+class Inspection {
+ public:
+  // One camera frame, 8-bit BGR of any size (DataError otherwise; every frame of an inspection
+  // must have the size of the first). Frames that data.skip drops and the first kept frame
+  // return nothing; every other kept frame completes a pair and returns its state.
+  std::optional<PairResult> push(const cv::Mat& bgr);
+  // The same from raw bytes: `height` rows of `width` BGR pixels (3 bytes each), `stride` bytes
+  // apart (0 = width · 3). The bytes are copied.
+  std::optional<PairResult> push_bgr(const std::uint8_t* bytes, int width, int height,
+                                     std::size_t stride = 0);
+  // The decision over every frame pushed. DataError when fewer than two frames were kept.
+  InspectionResult finish() const;
+
+  Inspection(Inspection&&) noexcept;
+  Inspection& operator=(Inspection&&) noexcept;
+  ~Inspection();
+
+ private:
+  friend class Detector;
+  Inspection(std::shared_ptr<const LiveDetector> live, std::unique_ptr<LiveClassifier> classifier);
+  std::shared_ptr<const LiveDetector> live_;
+  std::unique_ptr<LiveClassifier> classifier_;
+  std::int64_t frames_ = 0;
+  cv::Mat last_frame_;
+};
+
+}  // namespace wmfc

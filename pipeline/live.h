@@ -1,0 +1,117 @@
+// What `wmfc monitor`, `wmfc serve` and `wmfc bench monitor` share: the live detector (tokenizer,
+// both world models and the decision function, loaded once), the JSON lines and responses they
+// print, the monitor loop and latency percentiles. Field lists: docs/runtime.md.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "calibration/scorer.h"
+#include "pipeline/frame_source.h"
+#include "eval/decision.h"
+#include "eval/live.h"
+#include "reading/reader.h"
+
+namespace wmfc {
+
+// Everything one live classification needs; read-only once built, shared by server threads.
+struct LiveDetector {
+  std::shared_ptr<Tokenizer> tokenizer;
+  std::shared_ptr<const PairScorer> success;
+  std::shared_ptr<const PairScorer> failure;
+  std::shared_ptr<const DecisionFunction> function;
+  int width = 256;  // model resolution (data.resolution of the recorded experiment)
+  int height = 144;
+  std::int64_t skip = 1;         // data.skip
+  std::int64_t trim_frames = 0;  // data.trim_frames: kept frames per trajectory, 0 = all
+
+  // A fresh classifier for one inspection whose source runs at `fps` (> 0, UsageError otherwise).
+  // Held by pointer: a LiveClassifier refers to its own DecisionFunction and must not move.
+  std::unique_ptr<LiveClassifier> classifier(double fps) const;
+  // Source frames to read so that at most `kept` frames are kept (0 = no limit: 0).
+  std::int64_t source_frames_for(std::int64_t kept) const;
+};
+
+// The setup `wmfc eval` uses, from a bands file alone: bands → the experiment they record →
+// tokenizer and both best.pt (provenance checked against the bands) → statistics attached →
+// the decision function of `metric` at `quantile`. DataError naming the file when the bands
+// lack the metric or were calibrated with other models.
+LiveDetector load_live_detector(const std::filesystem::path& bands_file, const std::string& metric,
+                                double quantile);
+
+// One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
+// min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
+nlohmann::json pair_json(const LiveUpdate& update);
+// The decision over the whole stream (monitor's last line, serve's /classify response;
+// "event": "final"). `frames`: source frames read. A success carries the gauge reading of
+// `last_frame` ("reading"; the reader finds the dial itself), anything else "reading": null.
+nlohmann::json final_json(const LiveUpdate& update, std::int64_t frames, const cv::Mat& last_frame);
+
+// A gauge reading (docs/reader.md) as JSON: readable, reason, angle_deg, value, confidence,
+// contrast, snr, and the dial used (when one was found).
+nlohmann::json gauge_reading_json(const reading::GaugeReading& r);
+
+// Latencies in milliseconds; nearest-rank percentiles. Not thread-safe.
+class LatencyStats {
+ public:
+  void add(double ms) { values_.push_back(ms); }
+  std::size_t count() const { return values_.size(); }
+  double percentile(double q) const;  // q in [0,1]; 0 when empty
+  double mean() const;
+  // "p50 12.3 ms, p95 15.0 ms, p99 18.2 ms, max 20.1 ms (n = 99)"
+  std::string summary() const;
+
+ private:
+  std::vector<double> values_;
+};
+
+double milliseconds_between(std::chrono::steady_clock::time_point start,
+                            std::chrono::steady_clock::time_point end);
+double milliseconds_since(std::chrono::steady_clock::time_point start);
+
+// Peak resident memory of this process (VmHWM of /proc/self/status), bytes; 0 when unknown.
+std::int64_t peak_resident_bytes();
+
+struct MonitorOptions {
+  double fps = 0;                 // frames per second; 0 = the source's (UsageError when none)
+  bool until_decision = false;    // stop at the first pair whose state is not pending
+  std::int64_t trim_frames = -1;  // kept frames to classify, 0 = all; -1 = data.trim_frames
+};
+
+// The monitor loop's time by stage, ms. `read`: one per source frame (decoding a video file,
+// waiting for a camera); it comes before a frame's arrival, so no latency includes it. The others
+// are per pair (eval/live.h LiveStageTimes), `write` the pair line's JSON and its flushed write;
+// together they are the latency.
+struct MonitorStages {
+  LatencyStats read, prepare, encode, score_success, score_failure, decide, write;
+  // Every stage with its name, in the loop's order.
+  std::vector<std::pair<const char*, const LatencyStats*>> named() const;
+};
+
+struct MonitorSummary {
+  std::int64_t frames = 0;   // source frames read
+  std::int64_t pairs = 0;    // pair lines printed
+  double seconds = 0;        // wall time from the first frame to the final line
+  bool interrupted = false;  // a stop signal ended the stream
+  LatencyStats latency;      // per pair: frame arrival → its line written and flushed
+  MonitorStages stages;      // where the time went
+  nlohmann::json final;      // the final line
+};
+
+// Reads `source` to its end (or the first decision, or a stop signal), writing one pair line per
+// frame pair and then the final line to `out`, each flushed. DataError when fewer than two frames
+// were kept, and when a frame's size differs from the first frame's (the lines so far stay
+// written); Interrupted when a stop signal came before the first pair. Frames are taken in the
+// order they arrive at `fps`: source timestamps, repeated or not, are not read.
+MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
+                           const MonitorOptions& options, std::FILE* out);
+
+}  // namespace wmfc

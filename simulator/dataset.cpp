@@ -1,0 +1,487 @@
+#include "simulator/dataset.h"
+
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "core/artifacts.h"
+#include "core/errors.h"
+#include "core/parallel.h"
+#include "core/progress.h"
+#include "core/text.h"
+#include "core/video.h"
+#include "simulator/random.h"
+
+namespace wmfc::synth {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kTruthHeader =
+    "frame,t,visible_fraction,occluded_fraction,needle_occluded_fraction,view_angle_deg,"
+    "perturbation,dial_x,dial_y,dial_radius,dial_inside,at_limit,outline_x,outline_y,outline_rx,"
+    "outline_ry,outline_angle_deg,needle_angle_deg,scale_sweep_deg";
+constexpr std::size_t kTruthColumns = 19;
+
+// Removes a folder when the scope is left without `keep()` (a failed or interrupted run).
+class TempFolder {
+ public:
+  explicit TempFolder(fs::path path) : path_(std::move(path)) {}
+  ~TempFolder() {
+    if (path_.empty()) return;
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  void keep() { path_.clear(); }
+
+ private:
+  fs::path path_;
+};
+
+// Removes the partial data sets `<parent>/<prefix><pid>` that synth runs killed before they
+// finished left behind (their process no longer exists).
+void remove_killed_partials(const fs::path& parent, const std::string& prefix) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(parent, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::optional<double> pid = parse_number(name.substr(prefix.size()));
+    if (!pid || *pid < 1 || *pid != std::floor(*pid)) continue;
+    if (::kill(static_cast<pid_t>(*pid), 0) == 0 || errno != ESRCH) continue;
+    spdlog::info("removing {}, left by a synth run that was killed", entry.path().string());
+    fs::remove_all(entry.path(), ec);
+  }
+}
+
+// OpenCV's own thread pool would fight the video workers for the same cores.
+class OpenCvThreads {
+ public:
+  explicit OpenCvThreads(int n) : previous_(cv::getNumThreads()) { cv::setNumThreads(n); }
+  ~OpenCvThreads() { cv::setNumThreads(previous_); }
+
+ private:
+  int previous_;
+};
+
+std::string truth_csv(const std::vector<FrameTruth>& truth) {
+  std::string out = std::string(kTruthHeader) + "\n";
+  char line[512];
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    const FrameTruth& f = truth[k];
+    std::snprintf(line, sizeof(line),
+                  "%zu,%.3f,%.4f,%.4f,%.4f,%.2f,%.4f,%.1f,%.1f,%.1f,%d,%d,%.2f,%.2f,%.2f,%.2f,%.3f,"
+                  "%.3f,%.1f\n",
+                  k, f.t, f.visible_fraction, f.occluded_fraction, f.needle_occluded_fraction,
+                  f.view_angle_deg, f.perturbation, f.dial_center.x, f.dial_center.y, f.dial_radius,
+                  f.dial_inside ? 1 : 0, f.at_limit ? 1 : 0, f.outline.center.x, f.outline.center.y,
+                  f.outline.rx, f.outline.ry, f.outline.angle * 180.0 / M_PI, f.needle_angle_deg,
+                  f.scale_sweep_deg);
+    out += line;
+  }
+  return out;
+}
+
+// Counts one video into its scenario's readability.
+void add_to(ScenarioReadability* r, const VideoReadability& v, int redraws,
+            const ReadabilityOptions& options) {
+  ++r->videos;
+  r->readable += v.frames > 0 && v.last_correct && v.share() >= options.success_min_share ? 1 : 0;
+  r->last_correct += v.last_correct ? 1 : 0;
+  r->label_redraws += redraws;
+  r->errors.insert(r->errors.end(), v.errors.begin(), v.errors.end());
+}
+
+}  // namespace
+
+std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
+  const ScaleOptions& scale = options.selected_scale();
+  std::vector<PlannedVideo> out;
+  int index = 0;
+  std::size_t failures = 0, oods = 0;
+  double photo_quota[3] = {0, 0, 0};  // running photo-backed quota per class (error diffusion)
+  int photo_given[3] = {0, 0, 0};
+  for (int split = 0; split < 4; ++split) {
+    const SplitCounts& c = scale.splits[static_cast<std::size_t>(split)];
+    const int counts[3] = {c.success, c.failure, c.ood};
+    for (int cls = 0; cls < 3; ++cls) {
+      std::vector<PlannedVideo> group;
+      for (int i = 0; i < counts[cls]; ++i) {
+        PlannedVideo v;
+        v.split = static_cast<Split>(split);
+        v.video_class = static_cast<VideoClass>(cls);
+        if (cls == 0) {
+          v.spec.scenario = Scenario::kSuccess;
+        } else if (cls == 1) {
+          v.spec.scenario =
+              options.failure_scenarios[failures++ % options.failure_scenarios.size()];
+        } else {
+          v.spec.scenario = options.ood_scenarios[oods++ % options.ood_scenarios.size()];
+        }
+        v.spec.seed = mix_seed(options.seed, static_cast<std::uint64_t>(index));
+        Rng draw(mix_seed(v.spec.seed, 0x5e7e));
+        const double u = draw.uniform();
+        v.spec.severity = cls == 0 ? 0.0 : std::pow(u, options.severity_exponent);
+        char id[32];
+        std::snprintf(id, sizeof(id), "v%03d", index);
+        v.spec.id = id;
+        group.push_back(v);
+        ++index;
+      }
+      // Photo-backed videos: exactly the configured share of each class (wide_angle is
+      // never photo-backed, renderer.h), spread over the splits, chosen by a seeded shuffle.
+      photo_quota[cls] += options.photos.fraction * counts[cls];
+      const int want = static_cast<int>(std::lround(photo_quota[cls])) - photo_given[cls];
+      std::vector<std::size_t> able;
+      for (std::size_t i = 0; i < group.size(); ++i) {
+        if (group[i].spec.scenario != Scenario::kWideAngle) able.push_back(i);
+      }
+      Rng shuffle(mix_seed(options.seed, 0x9090 + static_cast<std::uint64_t>(split * 3 + cls)));
+      for (std::size_t i = able.size(); i > 1; --i) {
+        std::swap(able[i - 1],
+                  able[static_cast<std::size_t>(shuffle.integer(0, static_cast<int>(i) - 1))]);
+      }
+      const int take = std::max(0, std::min(want, static_cast<int>(able.size())));
+      for (int k = 0; k < take; ++k)
+        group[able[static_cast<std::size_t>(k)]].spec.photo_backed = true;
+      photo_given[cls] += take;
+      out.insert(out.end(), group.begin(), group.end());
+    }
+  }
+  return out;
+}
+
+cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
+  const int per_row = 2, label = 18, gap = 6;
+  int tile_height = tile_width * 9 / 16;
+  if (!videos.empty() && !videos.front().frames.empty()) {
+    const cv::Mat& f = videos.front().frames.front();
+    tile_height = tile_width * f.rows / std::max(1, f.cols);
+  }
+  const int row_width = 3 * tile_width + 2;
+  const int rows = std::max(1, static_cast<int>((videos.size() + per_row - 1) / per_row));
+  cv::Mat sheet(rows * (tile_height + label + gap), per_row * (row_width + gap), CV_8UC3,
+                cv::Scalar(32, 32, 32));
+  for (std::size_t i = 0; i < videos.size(); ++i) {
+    const SheetVideo& v = videos[i];
+    const int x0 = static_cast<int>(i % per_row) * (row_width + gap);
+    const int y0 = static_cast<int>(i / per_row) * (tile_height + label + gap);
+    char text[256];
+    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", v.id.c_str(),
+                  v.scenario.c_str(), v.severity, v.onset_s, v.scene.c_str());
+    cv::putText(sheet, text, cv::Point(x0 + 3, y0 + 13), cv::FONT_HERSHEY_SIMPLEX, 0.42,
+                cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
+    for (std::size_t k = 0; k < v.frames.size() && k < 3; ++k) {
+      cv::Mat tile;
+      cv::resize(v.frames[k], tile, cv::Size(tile_width, tile_height), 0, 0, cv::INTER_AREA);
+      tile.copyTo(sheet(cv::Rect(x0 + static_cast<int>(k) * (tile_width + 1), y0 + label,
+                                 tile_width, tile_height)));
+    }
+  }
+  return sheet;
+}
+
+DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out_arg, int threads,
+                                const fs::path& sheet_path) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<PlannedVideo> plan = plan_dataset(options);
+  const RenderOptions render = options.render_for_scale();
+  std::optional<PhotoLibrary> photos;
+  if (options.photos.fraction > 0) {
+    photos = load_photo_library(options.photos.folder, options.photos.circles);
+  }
+
+  fs::path out = fs::absolute(out_arg).lexically_normal();
+  if (out.filename().empty()) out = out.parent_path();
+  if (fs::exists(out)) {
+    if (!fs::is_directory(out)) throw UsageError(out.string() + ": exists and is not a folder");
+    if (!fs::is_empty(out) && !fs::exists(out / "manifest.yaml")) {
+      throw UsageError(out.string() +
+                       ": exists, is not empty and holds no manifest.yaml; refusing to replace it");
+    }
+  }
+  const fs::path parent = out.parent_path();
+  fs::create_directories(parent);
+  const std::string partial = "." + out.filename().string() + ".synth-partial-";
+  remove_killed_partials(parent, partial);
+  const fs::path tmp = parent / (partial + std::to_string(static_cast<long>(::getpid())));
+  fs::remove_all(tmp);
+  fs::create_directories(tmp / "videos");
+  fs::create_directories(tmp / "truth");
+  TempFolder guard(tmp);
+
+  // A few videos per scenario go on the contact sheet.
+  std::vector<int> sheet_slot(plan.size(), -1);
+  std::map<Scenario, int> taken;
+  int slots = 0;
+  if (!sheet_path.empty()) {
+    for (Scenario s :
+         {Scenario::kSuccess, Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle,
+          Scenario::kShadow, Scenario::kGlare, Scenario::kBlur, Scenario::kLowLight}) {
+      for (std::size_t i = 0; i < plan.size(); ++i) {
+        if (plan[i].spec.scenario == s && taken[s] < options.contact_sheet_videos) {
+          sheet_slot[i] = slots++;
+          ++taken[s];
+        }
+      }
+    }
+  }
+  std::vector<SheetVideo> sheet(static_cast<std::size_t>(slots));
+
+  Manifest manifest;
+  manifest.videos.resize(plan.size());
+  std::vector<std::string> scene_rows(plan.size());
+  std::vector<int> photo_used(plan.size(), 0);
+  std::vector<VideoReadability> readabilities(plan.size());
+  std::vector<int> redraws(plan.size(), 0);
+  DatasetSummary summary;
+  {
+    OpenCvThreads single(1);
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const int workers = std::max(
+        1, std::min(static_cast<int>(plan.size()), threads > 0 ? threads : static_cast<int>(hw)));
+    std::atomic<std::size_t> next{0};
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;
+    std::mutex mutex;
+    Progress progress("synth", static_cast<std::int64_t>(plan.size()), "videos");
+    auto work = [&] {
+      while (!failed) {
+        const std::size_t i = next++;
+        if (i >= plan.size()) break;
+        try {
+          const PlannedVideo& p = plan[i];
+          RenderedVideo video = render_video(p.spec, render, photos ? &*photos : nullptr);
+          const std::string rel = "videos/" + p.spec.id + options.video_extension;
+          write_video(tmp / rel, video.frames, render.fps);
+          atomic_write_text(tmp / "truth" / (p.spec.id + ".csv"), truth_csv(video.truth));
+          ManifestEntry e;
+          e.id = p.spec.id;
+          e.relative_path = rel;
+          e.path = out / rel;
+          e.video_class = p.video_class;
+          e.split = p.split;
+          e.fps = render.fps;
+          e.onset_s = video.onset_s;
+          e.scenario = to_string(p.spec.scenario);
+          e.severity = p.video_class == VideoClass::kSuccess
+                           ? -1.0
+                           : std::round(p.spec.severity * 1000) / 1000;
+          manifest.videos[i] = e;
+          char share[32];
+          std::snprintf(share, sizeof(share), "%.2f", video.readability.share());
+          scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," +
+                          (video.photo ? "1" : "0") + "," + std::to_string(video.attempts) + "," +
+                          std::to_string(video.label_redraws) + "," + share + "\n";
+          readabilities[i] = video.readability;
+          redraws[i] = video.label_redraws;
+          photo_used[i] = video.photo ? 1 : (p.spec.photo_backed ? -1 : 0);
+          if (sheet_slot[i] >= 0) {
+            SheetVideo& s = sheet[static_cast<std::size_t>(sheet_slot[i])];
+            s.id = p.spec.id;
+            s.scenario = e.scenario;
+            s.severity = p.spec.severity;
+            s.onset_s = video.onset_s;
+            s.scene = video.scene;
+            const std::size_t n = video.frames.size();
+            s.frames = {video.frames.front().clone(), video.frames[n / 2].clone(),
+                        video.frames.back().clone()};
+          }
+          std::lock_guard<std::mutex> lock(mutex);
+          summary.frames += static_cast<int>(video.truth.size());
+          progress.advance();
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (!error) error = std::current_exception();
+          failed = true;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w)
+      pool.emplace_back(work);
+    for (auto& t : pool)
+      t.join();
+    if (error) std::rethrow_exception(error);
+    progress.finish();
+  }
+
+  save_manifest(manifest, tmp / "manifest.yaml");
+  std::string scenes = "id,scenario,scene,photo,draws,label_redraws,final_read_share\n";
+  for (const auto& row : scene_rows)
+    scenes += row;
+  atomic_write_text(tmp / "scenes.csv", scenes);
+
+  // Swap the finished folder in: a kill at any moment leaves the old data set or the new one.
+  replace_folder(tmp, out);
+  guard.keep();
+
+  if (!sheet_path.empty()) {
+    const cv::Mat image = contact_sheet(sheet);
+    atomic_write_with(sheet_path, [&](const fs::path& t) {
+      if (!cv::imwrite(t.string(), image))
+        throw RuntimeError(sheet_path.string() + ": cannot write contact sheet");
+    });
+  }
+  summary.videos = static_cast<int>(plan.size());
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    summary.photo_backed += photo_used[i] == 1 ? 1 : 0;
+    summary.photo_fallbacks += photo_used[i] == -1 ? 1 : 0;
+    const std::string name = to_string(plan[i].spec.scenario);
+    ++summary.per_scenario[name];
+    add_to(&summary.readability[name], readabilities[i], redraws[i], render.readability);
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+std::string readability_table(const std::vector<std::string>& scenarios,
+                              const std::map<std::string, ScenarioReadability>& by_scenario,
+                              bool with_redraws) {
+  std::string out =
+      "| scenario | videos | readable at the end | last frame read right | median angle error |";
+  out += with_redraws ? " label redraws |\n|---|---:|---:|---:|---:|---:|\n"
+                      : "\n|---|---:|---:|---:|---:|\n";
+  char line[256];
+  for (const auto& name : scenarios) {
+    const auto it = by_scenario.find(name);
+    if (it == by_scenario.end()) continue;
+    const ScenarioReadability& r = it->second;
+    std::vector<double> e = r.errors;
+    std::string median = "-";
+    if (!e.empty()) {
+      std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
+      char m[32];
+      std::snprintf(m, sizeof(m), "%.2f°", e[e.size() / 2]);
+      median = m;
+    }
+    const double n = std::max(1, r.videos);
+    std::snprintf(line, sizeof(line), "| %s | %d | %.0f %% | %.0f %% | %s |", name.c_str(),
+                  r.videos, 100.0 * r.readable / n, 100.0 * r.last_correct / n, median.c_str());
+    out += line;
+    out += with_redraws ? " " + std::to_string(r.label_redraws) + " |\n" : "\n";
+  }
+  return out;
+}
+
+std::vector<FrameTruth> read_truth_csv(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path.string() + ": cannot open ground-truth CSV");
+  std::string line;
+  if (!std::getline(in, line) || line != kTruthHeader) {
+    throw DataError(path.string() + ":1: header must be '" + std::string(kTruthHeader) + "'");
+  }
+  std::vector<FrameTruth> out;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    const std::string where = path.string() + ":" + std::to_string(number) + ": ";
+    std::vector<double> v;
+    for (const std::string& field : split(line, ',')) {
+      // "nan" is how an unknown needle angle is written.
+      const auto x = parse_number(field);
+      if (!x) throw DataError(where + "'" + field + "' is not a number");
+      v.push_back(*x);
+    }
+    if (v.size() != kTruthColumns) {
+      throw DataError(where + "expected " + std::to_string(kTruthColumns) + " fields, got " +
+                      std::to_string(v.size()));
+    }
+    if (v[0] != static_cast<double>(out.size())) {
+      throw DataError(where + "frame " + line.substr(0, line.find(',')) +
+                      " out of order (expected " + std::to_string(out.size()) + ")");
+    }
+    FrameTruth f;
+    f.t = v[1];
+    f.visible_fraction = v[2];
+    f.occluded_fraction = v[3];
+    f.needle_occluded_fraction = v[4];
+    f.view_angle_deg = v[5];
+    f.perturbation = v[6];
+    f.dial_center = {v[7], v[8]};
+    f.dial_radius = v[9];
+    f.dial_inside = v[10] != 0;
+    f.at_limit = v[11] != 0;
+    f.outline.center = {v[12], v[13]};
+    f.outline.rx = v[14];
+    f.outline.ry = v[15];
+    f.outline.angle = v[16] * M_PI / 180.0;
+    f.needle_angle_deg = v[17];
+    f.scale_sweep_deg = v[18];
+    if (!(f.outline.rx > 0) || !(f.outline.ry > 0) || !(f.scale_sweep_deg > 0)) {
+      throw DataError(where + "outline radii and scale sweep must be > 0");
+    }
+    out.push_back(f);
+  }
+  if (out.empty()) throw DataError(path.string() + ": no frames");
+  return out;
+}
+
+DatasetReadability measure_dataset_readability(const fs::path& manifest_path,
+                                               const ReadabilityOptions& options, int threads) {
+  const Manifest manifest = load_manifest(manifest_path, false);
+  const fs::path folder = manifest_path.parent_path();
+  DatasetReadability out;
+  out.videos.resize(manifest.videos.size());
+  Progress progress("readability", static_cast<std::int64_t>(manifest.videos.size()), "videos");
+  parallel_for_each(
+      static_cast<std::int64_t>(manifest.videos.size()), threads, 1,
+      [&](std::int64_t i) {
+        const ManifestEntry& e = manifest.videos[static_cast<std::size_t>(i)];
+        const std::vector<FrameTruth> truth = read_truth_csv(folder / "truth" / (e.id + ".csv"));
+        const VideoClip clip = read_video(e.path);
+        if (clip.frames.size() != truth.size()) {
+          throw DataError(e.path.string() + ": " + std::to_string(clip.frames.size()) +
+                          " frames, its ground truth has " + std::to_string(truth.size()));
+        }
+        const int n = static_cast<int>(truth.size());
+        const int onset = static_cast<int>(std::lround(e.onset_s * e.fps));
+        StoredVideoReadability& v = out.videos[static_cast<std::size_t>(i)];
+        v.id = e.id;
+        v.scenario = e.scenario;
+        v.video_class = e.video_class;
+        v.readability = measure_readability(
+            clip.frames, truth, readability_window_start(n, onset, e.fps, options), options);
+      },
+      &progress);
+  progress.finish();
+  for (const auto& v : out.videos) {
+    if (!out.by_scenario.count(v.scenario)) out.scenarios.push_back(v.scenario);
+    add_to(&out.by_scenario[v.scenario], v.readability, 0, options);
+  }
+  return out;
+}
+
+int videos_agreeing(const DatasetReadability& r, const ReadabilityOptions& options) {
+  int agree = 0;
+  for (const auto& v : r.videos)
+    agree += label_agrees(v.video_class, v.readability, options) ? 1 : 0;
+  return agree;
+}
+
+std::string dataset_readability_csv(const DatasetReadability& r,
+                                    const ReadabilityOptions& options) {
+  std::string out = "id,scenario,class,frames,correct,last_correct,agrees\n";
+  for (const auto& v : r.videos) {
+    out += v.id + "," + v.scenario + "," + to_string(v.video_class) + "," +
+           std::to_string(v.readability.frames) + "," + std::to_string(v.readability.correct) +
+           "," + (v.readability.last_correct ? "1" : "0") + "," +
+           (label_agrees(v.video_class, v.readability, options) ? "1" : "0") + "\n";
+  }
+  return out;
+}
+
+}  // namespace wmfc::synth

@@ -1,0 +1,97 @@
+#include "simulator/renderer.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "core/errors.h"
+#include "simulator/frames.h"
+#include "simulator/plan.h"
+#include "simulator/scene.h"
+#include "simulator/truth.h"
+
+namespace wmfc::synth {
+
+int RenderOptions::frames() const {
+  return std::max(1, static_cast<int>(std::lround(duration_s * fps)));
+}
+
+namespace {
+
+constexpr int kPhotoAttempts = 20;
+constexpr int kMaxAttempts = 60;
+
+}  // namespace
+
+RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
+                           const PhotoLibrary* photos, bool pixels) {
+  const bool photos_available = photos != nullptr && !photos->photos.empty();
+  std::string last_reason = "no feasible draw";
+  int label_redraws = 0;
+  for (int attempt = 0; attempt < kMaxAttempts; ++attempt) {
+    // An oblique view of a flat photo would skew the photo's own 3-D content: wide_angle is
+    // always procedural.
+    const bool use_photo = spec.photo_backed && spec.scenario != Scenario::kWideAngle &&
+                           photos_available && attempt < kPhotoAttempts;
+    if (spec.photo_backed && spec.scenario != Scenario::kWideAngle && photos_available &&
+        attempt == kPhotoAttempts) {
+      spdlog::debug("{}: no photo fits {} after {} draws; using a procedural scene", spec.id,
+                    to_string(spec.scenario), kPhotoAttempts);
+    }
+    Rng rng(mix_seed(spec.seed, static_cast<std::uint64_t>(attempt)));
+    std::optional<Plan> plan = make_plan(spec, options, photos, rng, use_photo, &last_reason);
+    if (!plan) {
+      spdlog::debug("{} draw {}: {}", spec.id, attempt, last_reason);
+      continue;
+    }
+    RenderedVideo video;
+    video.truth = all_truth(*plan, options);
+    std::string why;
+    if (!scenario_holds(video.truth, spec.scenario, options.onset, options.frame, &why)) {
+      last_reason = why;
+      spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, plan->photo ? "photo" : "procedural",
+                    why);
+      continue;
+    }
+    video.onset_frame = onset_frame(video.truth, spec.scenario, options.onset, options.frame);
+    video.onset_s = video.onset_frame / options.fps;
+    video.photo = plan->photo;
+    video.attempts = attempt + 1;
+    video.scene = plan->photo ? photos->photos[static_cast<std::size_t>(plan->photo_index)].file
+                              : "procedural:" + plan->procedural.wall_name;
+    if (pixels) {
+      Scene scene;
+      if (plan->photo) {
+        const PhotoDial& p = photos->photos[static_cast<std::size_t>(plan->photo_index)];
+        scene = photo_scene(p, load_photo(p));
+      } else {
+        const double fine_ppu = fine_resolution(options, plan->dial.major());
+        scene = paint_procedural_scene(
+            plan->procedural, plan->view_bounds, fine_ppu, plan->coarse_factor,
+            mix_seed(spec.seed, 1000 + static_cast<std::uint64_t>(attempt)));
+      }
+      video.frames = render_frames(*plan, scene, options,
+                                   mix_seed(spec.seed, 2000 + static_cast<std::uint64_t>(attempt)));
+      const ReadabilityOptions& ro = options.readability;
+      const int first = readability_window_start(static_cast<int>(video.frames.size()),
+                                                 video.onset_frame, options.fps, ro);
+      video.readability = measure_readability(video.frames, video.truth, first, ro);
+      if (ro.enforce && !label_agrees(class_of(spec.scenario), video.readability, ro)) {
+        ++label_redraws;
+        last_reason = "reads " + std::to_string(video.readability.correct) + " of " +
+                      std::to_string(video.readability.frames) + " final frames right";
+        spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, video.scene, last_reason);
+        continue;
+      }
+      video.label_redraws = label_redraws;
+    }
+    return video;
+  }
+  throw RuntimeError(spec.id + ": could not draw a " + to_string(spec.scenario) +
+                     " video of severity " + std::to_string(spec.severity) + " in " +
+                     std::to_string(kMaxAttempts) + " tries (last: " + last_reason + ")");
+}
+
+}  // namespace wmfc::synth

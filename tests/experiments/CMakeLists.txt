@@ -1,6 +1,0 @@
-wmfc_test(test_experiments
-  SOURCES synth_options_test.cpp synth_photos_test.cpp synth_render_test.cpp synth_dataset_test.cpp
-    synth_readability_test.cpp
-  DEPS wmfc_experiments
-  LABEL unit
-  TIMEOUT 120)
