@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs every Debian package wmfc needs (DESIGN §3) that is not installed yet.
-#   scripts/install_deps.sh          the build, the tests and the scripts
+#   scripts/install_deps.sh          the build, the tests, the scripts and the studies
 #   scripts/install_deps.sh --fuzz   also clang-14 and libclang-rt-14-dev (scripts/fuzz.sh)
 #   scripts/install_deps.sh --bench  also python3-torch (PyTorch 1.13 for /usr/bin/python3): the
 #                                    reference side of scripts/bench_reference.py, never needed
@@ -15,7 +15,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
-  python3-matplotlib python3-numpy python3-skimage python3-sklearn
+  python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
 )
 
 # `--fuzz`: also what scripts/fuzz.sh needs: clang and its libFuzzer and sanitizer runtimes.

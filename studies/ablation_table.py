@@ -1,7 +1,7 @@
-#!/usr/bin/env python3
-"""The ablation table of scripts/ablation.sh, in Markdown on stdout.
+#!/usr/bin/python3
+"""The ablation table of studies/ablation.sh, in Markdown on stdout.
 
-    scripts/ablation_table.py [--on SET] RUNS [VARIANT ...]   (default: every folder of RUNS)
+    studies/ablation_table.py [--on SET] RUNS [VARIANT ...]   (default: every folder of RUNS)
 
 SET is the classified set: select (the default) or confirm (WMFC_CONFIRM of ablation.sh).
 Per variant (a folder RUNS/<name> with success/, failure/, one_sided/SET/, two_sided/SET/):
@@ -12,28 +12,21 @@ Per variant (a folder RUNS/<name> with success/, failure/, one_sided/SET/, two_s
     accuracies OOD (Total), Fail (Total), Succ (Total) and the (0,0) count on that set;
   - the best metric of that run by the mean of the three accuracies, and the frame-statistics
     baseline's mean.
-Standard library only.
+Reads wmfc's files through studies/wmfc_outputs.py.
 """
 import argparse
-import csv
-import json
 import os
 import sys
+
+from wmfc_outputs import DataError, read_accuracy, read_predictors
 
 QUANTILE = "0.9"
 MAIN_METRIC = "latent_pred_error"
 BASELINE = "frame_stats"
 
 
-def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(line for line in f if not line.startswith("#")))
-
-
 def ratios(run, model):
-    path = os.path.join(run, model, "predictors_latent_calib.json")
-    with open(path) as f:
-        report = json.load(f)
+    report = read_predictors(os.path.join(run, model, "predictors_latent_calib.json"))
     by_class = {row["data"]: row["latent_ratio"] for row in report["rows"]}
     other = "failure" if model == "success" else "success"
     return by_class.get(model), by_class.get(other)
@@ -43,7 +36,7 @@ def accuracy(run, test, on):
     path = os.path.join(run, test, on, "accuracy.csv")
     if not os.path.exists(path):
         return None
-    rows = [r for r in read_csv(path) if float(r["quantile"]) == float(QUANTILE)]
+    rows = [r for r in read_accuracy(path) if float(r["quantile"]) == float(QUANTILE)]
     out = {}
     for r in rows:
         acc = [float(r[k]) for k in ("ood_total", "fail_total", "succ_total")]
@@ -73,6 +66,13 @@ def main(argv):
     names = args.variants or sorted(
         d for d in os.listdir(runs) if os.path.isdir(os.path.join(runs, d))
     )
+    try:
+        table(runs, names, args.on)
+    except DataError as e:
+        sys.exit(f"ablation_table: {e}")
+
+
+def table(runs, names, on):
     print(
         "| variant | success model: own / other | failure model: own / other | train s "
         "| test | latent pred. error OOD / Fail / Succ | (0,0) | best metric (mean) | baseline mean |"
@@ -85,7 +85,7 @@ def main(argv):
         times = [seconds(run, m) for m in ("success", "failure")]
         total = None if None in times else sum(times)
         for test in ("one_sided", "two_sided"):
-            acc = accuracy(run, test, args.on)
+            acc = accuracy(run, test, on)
             if acc is None:
                 continue
             main_acc, undecided, videos = acc[MAIN_METRIC]

@@ -18,16 +18,14 @@ and prints, as Markdown:
      from the first second of the trajectory to the last: when in a video the classes differ,
      and in which direction (below 0.5: the positive class scores lower).
 
-Usage (Debian's python3, numpy and scikit-learn):
-  /usr/bin/python3 scripts/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
+Reads wmfc's files through studies/wmfc_outputs.py. Usage (Debian's python3, numpy, scipy,
+scikit-learn and yaml):
+  /usr/bin/python3 studies/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
       --truth data/paper/truth [--per-video runs/paper/256x144/eval/per_video.csv]
       [--latent-cache runs/paper/256x144/cache] [--by-second latent_pred_error]
 """
 import argparse
-import csv
-import json
 import math
-import struct
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -36,7 +34,8 @@ import numpy as np
 from scipy.stats import spearmanr
 from sklearn.metrics import roc_auc_score
 
-from wmfc_plotting import DataError, read_wmfc_csv
+from wmfc_outputs import (DataError, LatentFolder, read_frame_scores, read_per_video,
+                          read_truth)
 
 AGGREGATIONS = {
     "max": np.max,
@@ -54,27 +53,14 @@ CONTRASTS = [
 ]
 
 
-def read_frame_scores(path):
-    """{(metric, model): {id: (class, [(frame, score), ...])}}"""
-    table = defaultdict(dict)
-    try:
-        rows = read_wmfc_csv(path, "frame_scores")
-    except DataError as e:
-        sys.exit(f"analyze_scores: {e}")
-    for row in rows:
-        videos = table[(row["metric"], row["model"])]
-        entry = videos.setdefault(row["id"], (row["class"], []))
-        entry[1].append((int(row["frame"]), float(row["score"])))
-    if not table:
-        sys.exit(f"analyze_scores: {path}: no scores")
-    return table
+def fail(message):
+    sys.exit(f"analyze_scores: {message}")
 
 
 def dial_speed(truth_file):
     """Per frame f ≥ 1: the dial's image motion from f-1 to f in dial radii (centre shift plus
     relative change of the radius), the camera's pan/tilt/zoom speed as the image shows it."""
-    with open(truth_file, newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_truth(truth_file)
     speed = {}
     for prev, cur in zip(rows, rows[1:]):
         r0, r1 = float(prev["dial_radius"]), float(cur["dial_radius"])
@@ -123,7 +109,7 @@ def motion_table(table, truth_dir):
             if vid not in speeds:
                 truth = truth_dir / f"{vid}.csv"
                 if not truth.is_file():
-                    sys.exit(f"analyze_scores: {truth}: no ground truth for video {vid}")
+                    fail(f"{truth}: no ground truth for video {vid}")
                 speeds[vid] = dial_speed(truth)
             speed = speeds[vid]
             pairs = [(f, s) for f, s in pairs if f in speed]
@@ -143,10 +129,7 @@ def motion_table(table, truth_dir):
 
 
 def scenario_table(table, per_video):
-    try:
-        scenario = {row["id"]: row["scenario"] for row in read_wmfc_csv(per_video, "per_video")}
-    except DataError as e:
-        sys.exit(f"analyze_scores: {e}")
+    scenario = {row["id"]: row["scenario"] for row in read_per_video(per_video)}
     print("## Per scenario, success model: median over videos of the trajectory's "
           "median / maximum pair score\n")
     metrics = sorted(m for m, model in table if model == "success")
@@ -166,43 +149,8 @@ def scenario_table(table, per_video):
     print()
 
 
-LATENT_MAGIC = b"WMFCLAT\n"
-
-
-def read_latents(path):
-    """A latent cache file (models/latent_cache.h): magic, uint32 header length, JSON header,
-    float32 or float16 payload → float64 array of the header's shape [T, C, h, w]."""
-    data = path.read_bytes()
-    if data[:8] != LATENT_MAGIC or len(data) < 12:
-        sys.exit(f"analyze_scores: {path}: not a wmfc latent file")
-    (length,) = struct.unpack("<I", data[8:12])
-    header = json.loads(data[12:12 + length])
-    dtype = np.float16 if header["key"].get("fp16") else np.float32
-    latents = np.frombuffer(data[12 + length:], dtype=dtype).astype(np.float64)
-    return latents.reshape(header["shape"])
-
-
-class LatentFolder:
-    """The latent files under a cache folder by video id, read with read_latents. A video with
-    none, or with several (a cache of more than one tokenizer), ends the program with a message
-    that starts with `program` and names `option`, the command-line option that gave the folder."""
-
-    def __init__(self, folder, program, option):
-        self.folder, self.program, self.option = folder, program, option
-        self.files = defaultdict(list)
-        for path in Path(folder).rglob("*.latent"):
-            self.files[path.stem].append(path)
-
-    def latents(self, vid):
-        found = self.files.get(vid, [])
-        if len(found) != 1:
-            sys.exit(f"{self.program}: {self.folder}: {len(found)} latent files for video {vid} "
-                     f"(expected 1: point {self.option} at one tokenizer's folder)")
-        return read_latents(found[0])
-
-
 def persistence_table(table, cache_dir):
-    folder = LatentFolder(cache_dir, "analyze_scores", "--latent-cache")
+    folder = LatentFolder(cache_dir)
     persistence = {}
     print("## Latent prediction error over the persistence error\n")
     print("Per pair, mean((ẑ_{t+1} − z_{t+1})²) / mean((z_{t+1} − z_t)²): how much worse the world "
@@ -225,8 +173,8 @@ def persistence_table(table, cache_dir):
                     persistence[vid] = np.mean((z[1:] - z[:-1]) ** 2, axis=1)
                 errors = np.array([s for _, s in sorted(pairs)])
                 if len(errors) != len(persistence[vid]):
-                    sys.exit(f"analyze_scores: video {vid}: {len(errors)} scored pairs but "
-                             f"{len(persistence[vid]) + 1} cached latents")
+                    fail(f"video {vid}: {len(errors)} scored pairs but "
+                         f"{len(persistence[vid]) + 1} cached latents")
                 labels.append(1 if cls == positive else 0)
                 ratios.append(float(aggregate(errors / np.maximum(persistence[vid], 1e-12))))
                 raws.append(float(aggregate(errors)))
@@ -266,7 +214,7 @@ def by_second_table(table, metrics, truth_dir):
                      for second, (labels, means) in by_second.items()}
             rows.append((f"{metric} | {model}: {negative} vs {positive}", cells))
     if not rows:
-        sys.exit(f"analyze_scores: --by-second: no scores of {', '.join(metrics)}")
+        fail(f"--by-second: no scores of {', '.join(metrics)}")
     seconds = sorted({second for _, cells in rows for second in cells})
     print("| Metric | model: negative vs positive | " +
           " | ".join(f"{s}–{s + 1} s" for s in seconds) + " |")
@@ -279,14 +227,13 @@ def by_second_table(table, metrics, truth_dir):
 def frame_rate(truth_file):
     """Frames per second of a video, from its ground truth's time column `t`."""
     if not truth_file.is_file():
-        sys.exit(f"analyze_scores: {truth_file}: no ground truth for this video")
-    with open(truth_file, newline="") as f:
-        rows = list(csv.DictReader(f))
+        fail(f"{truth_file}: no ground truth for this video")
+    rows = read_truth(truth_file)
     if len(rows) < 2 or "t" not in rows[0]:
-        sys.exit(f"analyze_scores: {truth_file}: needs a time column t and two frames")
+        fail(f"{truth_file}: needs a time column t and two frames")
     step = (float(rows[-1]["t"]) - float(rows[0]["t"])) / (len(rows) - 1)
     if not step > 0:
-        sys.exit(f"analyze_scores: {truth_file}: its time column t does not increase")
+        fail(f"{truth_file}: its time column t does not increase")
     return round(1.0 / step)
 
 
@@ -302,18 +249,19 @@ def main():
                         help="AUROC of each second's mean score for these metrics")
     args = parser.parse_args()
     if not args.truth.is_dir():
-        sys.exit(f"analyze_scores: {args.truth}: not a folder of ground-truth CSVs")
-    table = read_frame_scores(args.frame_scores)
-    auroc_table(table)
-    motion_table(table, args.truth)
-    if args.per_video:
-        scenario_table(table, args.per_video)
-    if args.latent_cache:
-        if not args.latent_cache.is_dir():
-            sys.exit(f"analyze_scores: {args.latent_cache}: not a latent cache folder")
-        persistence_table(table, args.latent_cache)
-    if args.by_second:
-        by_second_table(table, args.by_second, args.truth)
+        fail(f"{args.truth}: not a folder of ground-truth CSVs")
+    try:
+        table = read_frame_scores(args.frame_scores)
+        auroc_table(table)
+        motion_table(table, args.truth)
+        if args.per_video:
+            scenario_table(table, args.per_video)
+        if args.latent_cache:
+            persistence_table(table, args.latent_cache)
+        if args.by_second:
+            by_second_table(table, args.by_second, args.truth)
+    except DataError as e:
+        fail(e)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """What the decision rule allows a perfect detector: the chance that a class's accuracy reaches a
 target when the other model's detector never errs (docs/results.md, "The bar and the coverage").
 
-    scripts/coverage_ceiling.py [CLASS:N_CALIB:N_TEST ...] [--quantiles 0.9 0.95] [--target 0.9]
+    studies/coverage_ceiling.py [CLASS:N_CALIB:N_TEST ...] [--quantiles 0.9 0.95] [--target 0.9]
 
 A success video is classified success only when it stays inside the success band, D_s = 0 (and
 the failure detector fires); likewise a failure video must stay inside the failure band. With

@@ -18,23 +18,20 @@ with most motion weigh most), the same for its largest pair, and the AUROC of ea
 predictor's trajectory maximum and mean for success against OOD and against failure (a
 predictor whose error separates the classes with no model).
 
-Usage (Debian's python3 with python3-torch, numpy and scikit-learn):
-  /usr/bin/python3 scripts/motion_compensation_study.py --manifest data/select/manifest_test.yaml \\
+Reads the manifest, truth files and latents through studies/wmfc_outputs.py. Usage (Debian's
+python3 with numpy, scikit-learn and yaml):
+  /usr/bin/python3 studies/motion_compensation_study.py --manifest data/select/manifest_test.yaml \\
       --truth data/select/truth \\
       --cache runs/paper/256x144/cache_select/<tokenizer>/256x144-skip1-trim100-f32
 """
 import argparse
-import csv
 import sys
 from collections import defaultdict
 
 import numpy as np
-import torch
-import torch.nn.functional as F
 from sklearn.metrics import roc_auc_score
 
-from analyze_scores import LatentFolder
-from latent_statistics_study import read_manifest
+from wmfc_outputs import DataError, LatentFolder, read_manifest, read_truth
 
 CONTRASTS = (("success", "ood"), ("success", "failure"))
 
@@ -45,11 +42,7 @@ def fail(message):
 
 def read_dial_track(path):
     """[(x, y, radius)] per frame of a truth file, in video pixels."""
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except OSError as e:
-        fail(f"{path}: cannot open file ({e.strerror})")
+    rows = read_truth(path)
     try:
         return np.array([[float(r["dial_x"]), float(r["dial_y"]), float(r["dial_radius"])]
                          for r in rows])
@@ -57,35 +50,52 @@ def read_dial_track(path):
         fail(f"{path}: not a truth file with dial_x, dial_y and dial_radius ({e})")
 
 
+def bilinear(grid, x, y):
+    """Bilinear samples of grid [P, C, h, w] at the cell coordinates x, y [P, h, w] (cell
+    centres at integers), each clamped to the grid first: the edge cells continue outwards."""
+    h, w = grid.shape[2], grid.shape[3]
+    x, y = np.clip(x, 0, w - 1), np.clip(y, 0, h - 1)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    wx, wy = (x - x0)[:, None], (y - y0)[:, None]
+    p = np.arange(len(grid))[:, None, None]
+
+    def at(yy, xx):  # [P, C, h, w]: grid[p, :, yy, xx] for every output cell
+        return np.moveaxis(grid[p, :, yy, xx], -1, 1)
+
+    return ((1 - wy) * ((1 - wx) * at(y0, x0) + wx * at(y0, x1)) +
+            wy * ((1 - wx) * at(y1, x0) + wx * at(y1, x1)))
+
+
 def pair_errors(z, track, size):
     """Per pair: (persistence error, compensated error). z: [T, C, h, w]; track: [T, 3] in
     video pixels of a frame of `size` (width, height)."""
-    z = torch.from_numpy(z)
     before, after = z[:-1], z[1:]
-    width, height = size
-    scale = track[1:, 2] / track[:-1, 2]
-    # affine_grid maps an output location (frame t+1, normalised to [-1, 1]) to its source in
-    # frame t: p = (p' - c_{t+1}) / s + c_t, written in normalised coordinates.
-    theta = torch.zeros(len(scale), 2, 3, dtype=z.dtype)
-    for axis, extent in ((0, width), (1, height)):
-        c0, c1 = track[:-1, axis], track[1:, axis]
-        theta[:, axis, axis] = torch.from_numpy(1.0 / scale)
-        theta[:, axis, 2] = torch.from_numpy(1.0 / scale - 1.0 + 2.0 * (c0 - c1 / scale) / extent)
-    grid = F.affine_grid(theta, list(before.shape), align_corners=False)
-    moved = F.grid_sample(before, grid, mode="bilinear", padding_mode="border",
-                          align_corners=False)
-    # The cells whose source lies between the outermost cell centres, where bilinear sampling
-    # needs no padding: [P, h, w].
     h, w = z.shape[2], z.shape[3]
-    inside = (grid[..., 0].abs() <= 1.0 - 1.0 / w) & (grid[..., 1].abs() <= 1.0 - 1.0 / h)
-    weight = inside.to(z.dtype).unsqueeze(1)
-    cells = weight.sum(dim=(1, 2, 3)) * z.shape[1]
+    scale = track[1:, 2] / track[:-1, 2]
+    # Each cell of frame t+1 takes its value from where the similarity puts it in frame t:
+    # p = (p' - c_{t+1}) / s + c_t, in coordinates normalised to [-1, 1] over the frame (cell
+    # centres at (2j + 1) / w - 1, the convention of PyTorch's affine_grid, align_corners=False).
+    cells = {}
+    for axis, (extent, count) in enumerate(((size[0], w), (size[1], h))):
+        c0, c1 = track[:-1, axis], track[1:, axis]
+        offset = 1.0 / scale - 1.0 + 2.0 * (c0 - c1 / scale) / extent
+        centres = (2.0 * np.arange(count) + 1.0) / count - 1.0
+        cells[axis] = centres[None, :] / scale[:, None] + offset[:, None]  # [P, count]
+    source_x = np.broadcast_to(cells[0][:, None, :], (len(scale), h, w))
+    source_y = np.broadcast_to(cells[1][:, :, None], (len(scale), h, w))
+    moved = bilinear(before, ((source_x + 1) * w - 1) / 2, ((source_y + 1) * h - 1) / 2)
+    # The cells whose source lies between the outermost cell centres, where bilinear sampling
+    # needs no edge values: [P, 1, h, w].
+    inside = (np.abs(source_x) <= 1.0 - 1.0 / w) & (np.abs(source_y) <= 1.0 - 1.0 / h)
+    weight = inside.astype(z.dtype)[:, None]
+    cells = weight.sum(axis=(1, 2, 3)) * z.shape[1]
 
     def error(predicted):
-        return (((predicted - after) ** 2) * weight).sum(dim=(1, 2, 3)) / cells.clamp(min=1)
+        return (((predicted - after) ** 2) * weight).sum(axis=(1, 2, 3)) / np.maximum(cells, 1)
 
     keep = cells > 0
-    return error(before)[keep].numpy(), error(moved)[keep].numpy()
+    return error(before)[keep], error(moved)[keep]
 
 
 def main():
@@ -97,17 +107,21 @@ def main():
                         metavar=("W", "H"), help="the videos' size in pixels (synth.resolution)")
     args = parser.parse_args()
 
-    folder = LatentFolder(args.cache, "motion_compensation_study", "--cache")
-    videos = [(v, c, sc) for v, c, s, sc in read_manifest(args.manifest) if s == "test"]
-    if not videos:
-        fail(f"{args.manifest}: no test videos")
-    series = {}
-    for vid, _, _ in videos:
-        z = folder.latents(vid)
-        track = read_dial_track(f"{args.truth}/{vid}.csv")
-        if len(track) != len(z):
-            fail(f"video {vid}: {len(z)} cached latents but {len(track)} truth frames")
-        series[vid] = pair_errors(z, track, args.frame_size)
+    try:
+        folder = LatentFolder(args.cache)
+        videos = [(v["id"], v["class"], v.get("scenario", v["class"]))
+                  for v in read_manifest(args.manifest) if v["split"] == "test"]
+        if not videos:
+            fail(f"{args.manifest}: no test videos")
+        series = {}
+        for vid, _, _ in videos:
+            z = folder.latents(vid)
+            track = read_dial_track(f"{args.truth}/{vid}.csv")
+            if len(track) != len(z):
+                fail(f"video {vid}: {len(z)} cached latents but {len(track)} truth frames")
+            series[vid] = pair_errors(z, track, args.frame_size)
+    except DataError as e:
+        fail(e)
 
     print("## Compensated over persistence error (median over the videos, interquartile range)\n")
     print("| scenario | class | videos | summed over the pairs | largest pair |")

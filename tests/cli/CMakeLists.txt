@@ -1,5 +1,5 @@
 wmfc_test(test_cli
-  SOURCES cli_test.cpp scripts_test.cpp
+  SOURCES cli_test.cpp
   DEPS wmfc_eval wmfc_training
   USES_BINARY)
 # Data-parallel training through `wmfc launch` (loopback; about 20 s).

@@ -1,0 +1,389 @@
+"""What wmfc writes, read for the studies (studies/README.md); the one place they read it from.
+
+    read_per_video(path), read_frame_scores(path), read_accuracy(path)   eval's CSV files
+    read_predictors(path)                 `wmfc predictors`' JSON report
+    read_manifest(path), write_manifest(path, videos), split_manifest(folder, split)
+    read_truth(path)                      the simulator's truth/<id>.csv
+    read_latent_file(path), LatentFolder(folder).latents(video_id)   the latent cache
+    load_config(path)                     an experiment config, `base:` chain followed
+
+Formats: docs/calibration.md ("Files"), core/manifest.h, models/latent_cache.h, core/config.h.
+Scores and decisions are never computed here: they are wmfc's, read from its files.
+Errors are DataError naming the file. Needs python3-yaml and python3-numpy (Debian).
+
+As a command, for shell drivers (studies/ablation.sh), see USAGE.
+"""
+import csv
+import json
+import math
+import os
+import struct
+import sys
+import tempfile
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+# The newest format version of each file this module reads.
+CSV_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2}
+MANIFEST_VERSION = 1
+PREDICTORS_VERSION = 1
+LATENT_VERSION = 1
+LATENT_MAGIC = b"WMFCLAT\n"
+CLASSES = ("success", "failure", "ood")
+SPLITS = ("train", "val", "calib", "test")
+MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity")
+MAX_BASE_DEPTH = 16
+USAGE = """usage:
+  wmfc_outputs.py config FILE KEY [--path]     a key of a config (`base:` followed), as YAML
+                                               flow text; --path: a path, resolved against the
+                                               file that set it, relative to the working folder
+  wmfc_outputs.py split-manifest FOLDER SPLIT  writes FOLDER/manifest_SPLIT.yaml, the videos of
+                                               one split of FOLDER/manifest.yaml"""
+
+
+class DataError(Exception):
+    pass
+
+
+# ---- eval's CSV files --------------------------------------------------------------------------
+
+def read_csv(path, kind):
+    """Rows of a wmfc CSV file as dicts of text; checks its `# wmfc <kind> format_version N`."""
+    try:
+        with open(path, newline="") as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        raise DataError(f"{path}: cannot open file ({e.strerror})")
+    if not lines or not lines[0].startswith("#"):
+        raise DataError(f"{path}: not a wmfc {kind} file (no `# wmfc {kind} format_version` line)")
+    parts = lines[0].split()
+    if len(parts) < 5 or parts[1] != "wmfc" or parts[3] != "format_version":
+        raise DataError(f"{path}: not a wmfc {kind} file")
+    if parts[2] != kind:
+        raise DataError(f"{path}: is a wmfc {parts[2]} file, expected {kind}")
+    if int(parts[4]) > CSV_VERSIONS[kind]:
+        raise DataError(f"{path}: {kind} format version {parts[4]} is newer than this module "
+                        f"reads ({CSV_VERSIONS[kind]})")
+    return list(csv.DictReader(line for line in lines[1:] if not line.startswith("#")))
+
+
+def number(text):
+    """A CSV number: '' is NaN (none), 'inf' is +inf."""
+    return float("nan") if text == "" else float(text)
+
+
+def read_per_video(path):
+    """per_video.csv: one row per test video × metric × quantile (decisions, thresholds,
+    trajectory scores, p-values; docs/calibration.md)."""
+    return read_csv(path, "per_video")
+
+
+def read_accuracy(path):
+    """accuracy.csv: one row per quantile × metric."""
+    return read_csv(path, "accuracy")
+
+
+def read_frame_scores(path):
+    """frame_scores.csv as {(metric, model): {id: (class, [(frame, score), ...])}}, the pairs in
+    file order."""
+    table = defaultdict(dict)
+    for row in read_csv(path, "frame_scores"):
+        videos = table[(row["metric"], row["model"])]
+        entry = videos.setdefault(row["id"], (row["class"], []))
+        entry[1].append((int(row["frame"]), float(row["score"])))
+    if not table:
+        raise DataError(f"{path}: no scores")
+    return dict(table)
+
+
+# ---- wmfc predictors ---------------------------------------------------------------------------
+
+def read_predictors(path):
+    """A `wmfc predictors` report (training/predictors.h): {model, split, ..., rows: [{data,
+    videos, pairs, latent_ratio, floor, persistence, model}]}."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except (OSError, ValueError) as e:
+        raise DataError(f"{path}: cannot read the predictor report ({e})")
+    if not isinstance(doc, dict) or doc.get("kind") != "wmfc-predictors":
+        raise DataError(f"{path}: not a wmfc predictor report")
+    if doc.get("format_version", 0) > PREDICTORS_VERSION:
+        raise DataError(f"{path}: predictor report format version {doc['format_version']} is "
+                        f"newer than this module reads ({PREDICTORS_VERSION})")
+    return doc
+
+
+# ---- manifests ---------------------------------------------------------------------------------
+
+def _load_yaml(path, what):
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise DataError(f"{path}: cannot open file ({e.strerror})")
+    try:
+        # Every scalar as text, as yaml-cpp gives it to wmfc; numbers are converted where read.
+        return yaml.load(text, Loader=yaml.BaseLoader)
+    except yaml.YAMLError as e:
+        raise DataError(f"{path}: malformed YAML in {what}: {e}")
+
+
+def read_manifest(path):
+    """The videos of a data-set manifest (core/manifest.h), in file order, as dicts with the
+    manifest's keys: id, path (relative to the manifest's folder), class, split, fps and onset_s
+    (floats), and scenario and severity where given."""
+    doc = _load_yaml(path, "a manifest")
+    if not isinstance(doc, dict):
+        raise DataError(f"{path}: a manifest must be a map with `videos:`")
+    version = int(doc.get("format_version", "1"))
+    if version > MANIFEST_VERSION:
+        raise DataError(f"{path}: manifest format version {version} is newer than this module "
+                        f"reads ({MANIFEST_VERSION})")
+    entries = doc.get("videos")
+    if not isinstance(entries, list) or not entries:
+        raise DataError(f"{path}: the manifest lists no videos")
+    videos, ids = [], set()
+    for i, entry in enumerate(entries):
+        where = f"{path}: videos[{i}]"
+        if not isinstance(entry, dict):
+            raise DataError(f"{where}: must be a map")
+        unknown = sorted(set(entry) - set(MANIFEST_KEYS))
+        if unknown:
+            raise DataError(f"{where}.{unknown[0]}: unknown key")
+        missing = [k for k in MANIFEST_KEYS[:6] if k not in entry]
+        if missing:
+            raise DataError(f"{where}: missing `{missing[0]}`")
+        video = dict(entry)
+        if video["class"] not in CLASSES:
+            raise DataError(f"{where} ({video['id']}): unknown class '{video['class']}'")
+        if video["split"] not in SPLITS:
+            raise DataError(f"{where} ({video['id']}): unknown split '{video['split']}'")
+        if video["id"] in ids:
+            raise DataError(f"{where}: duplicate id '{video['id']}'")
+        ids.add(video["id"])
+        for key in ("fps", "onset_s", "severity"):
+            if key in video:
+                try:
+                    video[key] = float(video[key])
+                except (TypeError, ValueError):
+                    raise DataError(f"{where}.{key}: must be a number, got '{video[key]}'")
+        videos.append(video)
+    return videos
+
+
+def _atomic_write(path, text):
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def write_manifest(path, videos):
+    """Writes a manifest of `videos` (dicts as read_manifest gives them; paths relative to the
+    folder of `path`) atomically, one flow map per video as `wmfc synth` writes them."""
+    def plain(value):
+        return int(value) if isinstance(value, float) and value.is_integer() else value
+
+    entries = [{key: plain(video[key]) for key in MANIFEST_KEYS if key in video}
+               for video in videos]
+    text = yaml.safe_dump({"format_version": MANIFEST_VERSION, "videos": entries},
+                          sort_keys=False, default_flow_style=None, allow_unicode=True,
+                          width=math.inf)
+    _atomic_write(path, text)
+
+
+def split_manifest(folder, split):
+    """Writes FOLDER/manifest_<split>.yaml, the videos of one split of FOLDER/manifest.yaml (the
+    same folder, so their paths stay as they are); returns its path."""
+    folder = Path(folder)
+    videos = [v for v in read_manifest(folder / "manifest.yaml") if v["split"] == split]
+    if not videos:
+        raise DataError(f"{folder / 'manifest.yaml'}: no {split} videos")
+    out = folder / f"manifest_{split}.yaml"
+    write_manifest(out, videos)
+    return out
+
+
+# ---- the simulator's ground truth ---------------------------------------------------------------
+
+def read_truth(path):
+    """The rows of a truth/<id>.csv file (frame, t, dial_x, dial_y, dial_radius, …) as dicts of
+    text."""
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except OSError as e:
+        raise DataError(f"{path}: cannot open file ({e.strerror})")
+
+
+# ---- the latent cache --------------------------------------------------------------------------
+
+def _latent_header(path, data):
+    if data[:8] != LATENT_MAGIC or len(data) < 12:
+        raise DataError(f"{path}: not a wmfc latent file")
+    (length,) = struct.unpack("<I", data[8:12])
+    try:
+        header = json.loads(data[12:12 + length])
+    except ValueError as e:
+        raise DataError(f"{path}: bad latent file header ({e})")
+    if header.get("format_version", 0) > LATENT_VERSION:
+        raise DataError(f"{path}: latent cache format version {header['format_version']} is "
+                        f"newer than this module reads ({LATENT_VERSION})")
+    return header, 12 + length
+
+
+def read_latent_file(path):
+    """A latent cache file (models/latent_cache.h: magic "WMFCLAT\\n", uint32 header length, JSON
+    header, float32 or float16 payload) → (header, float32 array [T, C, h, w]). The payload's
+    size and values are checked, not its hash."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise DataError(f"{path}: cannot open file ({e.strerror})")
+    header, offset = _latent_header(path, data)
+    try:
+        dtype = {"float32": np.float32, "float16": np.float16}[header["key"]["dtype"]]
+        shape = [int(s) for s in header["shape"]]
+        payload_bytes = int(header["payload_bytes"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise DataError(f"{path}: bad latent file header ({e!r})")
+    if len(shape) != 4 or math.prod(shape) * np.dtype(dtype).itemsize != payload_bytes:
+        raise DataError(f"{path}: header shape {shape} and payload size disagree")
+    if len(data) - offset != payload_bytes:
+        raise DataError(f"{path}: payload is {len(data) - offset} bytes, expected {payload_bytes}")
+    latents = np.frombuffer(data, dtype=dtype, offset=offset).reshape(shape).astype(np.float32)
+    if not np.isfinite(latents).all():
+        raise DataError(f"{path}: latent values are NaN or Inf")
+    return header, latents
+
+
+class LatentFolder:
+    """The latent files under a cache folder, by the video id of their headers. `latents(id)`
+    needs exactly one file for the video: a folder with several (the cache of more than one
+    tokenizer or frame key) is an error that says to point at one tokenizer's folder."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise DataError(f"{folder}: not a latent cache folder")
+        self.files = defaultdict(list)
+        for path in sorted(self.folder.rglob("*.latent")):
+            with open(path, "rb") as f:
+                start = f.read(12)
+                length = struct.unpack("<I", start[8:12])[0] if len(start) == 12 else 0
+                header, _ = _latent_header(path, start + f.read(length))
+            self.files[header.get("video_id", path.stem)].append(path)
+
+    def latents(self, video_id):
+        """float64 [T, C, h, w]."""
+        found = self.files.get(video_id, [])
+        if len(found) != 1:
+            raise DataError(f"{self.folder}: {len(found)} latent files for video {video_id} "
+                            "(expected 1: point at one tokenizer's folder)")
+        return read_latent_file(found[0])[1].astype(np.float64)
+
+
+# ---- experiment configs ------------------------------------------------------------------------
+
+class Config:
+    """An experiment config as wmfc reads it (core/config.h): `base: other.yaml` followed
+    (relative to the including file), maps merged key by key, the including file winning.
+    Values are YAML text as in the file (scalars as text, lists and maps as such)."""
+
+    def __init__(self, path):
+        self.file = Path(path).absolute()
+        self.origin = {}  # key path → folder of the file that set it (absolute)
+        self.root = self._load(self.file, 0)
+
+    def _load(self, path, depth):
+        if depth > MAX_BASE_DEPTH:
+            raise DataError(f"{path}: `base:` chain is too deep (a cycle?)")
+        if not path.is_file():
+            raise DataError(f"{path}: config file not found")
+        doc = _load_yaml(path, "a config")
+        if doc is None:
+            doc = {}
+        if not isinstance(doc, dict):
+            raise DataError(f"{path}: the document must be a map of keys")
+        base = {}
+        if "base" in doc:
+            if not isinstance(doc["base"], str):
+                raise DataError(f"{path}: base: must be a file name")
+            base = self._load(path.parent / doc.pop("base"), depth + 1)
+        self._record(doc, "", path.parent)
+        return _merge(base, doc)
+
+    def _record(self, node, key_path, folder):
+        if key_path:
+            self.origin[key_path] = folder
+        if isinstance(node, dict):
+            for key, value in node.items():
+                self._record(value, f"{key_path}.{key}" if key_path else key, folder)
+
+    def get(self, key_path, default=None):
+        node = self.root
+        for part in key_path.split("."):
+            if not isinstance(node, dict) or part not in node:
+                return default
+            node = node[part]
+        return node
+
+    def path(self, key_path):
+        """The value of a path key, resolved against the folder of the file that set it."""
+        value = self.get(key_path)
+        if not isinstance(value, str):
+            raise DataError(f"{self.file}: {key_path}: not set to a path")
+        return (self.origin[key_path] / value) if not os.path.isabs(value) else Path(value)
+
+
+def _merge(base, over):
+    if not isinstance(base, dict) or not isinstance(over, dict):
+        return over
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = _merge(out[key], value) if isinstance(out.get(key), dict) else value
+    return out
+
+
+def load_config(path):
+    return Config(path)
+
+
+def flow_text(value):
+    """A config value as YAML flow text, as `--set key=value` takes it."""
+    if isinstance(value, list):
+        return "[" + ", ".join(flow_text(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {flow_text(v)}" for k, v in value.items()) + "}"
+    return value
+
+
+def main(argv):
+    args = argv[1:]
+    try:
+        rest = [a for a in args[1:] if a != "--path"]
+        if args[:1] == ["config"] and len(rest) == 2:
+            resolve = "--path" in args
+            file, key = rest
+            config = load_config(file)
+            if config.get(key) is None:
+                raise DataError(f"{file}: {key}: not set")
+            print(os.path.relpath(config.path(key)) if resolve else flow_text(config.get(key)))
+        elif len(args) == 3 and args[0] == "split-manifest":
+            print(split_manifest(args[1], args[2]))
+        else:
+            sys.exit(USAGE)
+    except DataError as e:
+        sys.exit(f"wmfc_outputs: {e}")
+
+
+if __name__ == "__main__":
+    main(sys.argv)

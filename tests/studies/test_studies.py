@@ -1,0 +1,550 @@
+"""The studies (studies/README.md) on files written as wmfc writes them (fixtures.py), with
+Debian's python3 and no torch. Run: /usr/bin/python3 -m unittest discover -s tests/studies -v.
+With WMFC_BINARY (ctest sets it), the pooled manifests are also checked by `wmfc manifest check`."""
+import json
+import os
+import re
+import subprocess
+import unittest
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from fixtures import (ROOT, STUDIES, TempDir, accuracy_csv, no_torch_path, predictor_report,
+                      run_study, write_latent_file, write_manifest)
+from wmfc_outputs import load_config
+
+WMFC = os.environ.get("WMFC_BINARY", "")
+
+
+def pooled_videos(manifest):
+    """{id: (split, path)} of a manifest, read with plain YAML (not the studies' reader)."""
+    doc = yaml.safe_load(Path(manifest).read_text())
+    return {v["id"]: (v["split"], Path(manifest).parent / v["path"]) for v in doc["videos"]}
+
+
+class PoolTrainingVideos(TempDir, unittest.TestCase):
+    def pool(self, *folders):
+        run_study(self.tmp, "pool_training_videos.py", *folders, self.tmp / "pooled")
+        manifest = self.tmp / "pooled" / "manifest.yaml"
+        if WMFC:
+            check = subprocess.run([WMFC, "manifest", "check", "--no-probe", str(manifest)],
+                                   capture_output=True, text=True)
+            self.assertEqual(check.returncode, 0, check.stderr)
+            self.assertIn(f"{len(pooled_videos(manifest))} videos, valid", check.stdout)
+        return pooled_videos(manifest)
+
+    def test_keeps_the_data_and_moves_the_selections_other_splits_to_train(self):
+        write_manifest(self.tmp / "paper", [("v000", "success", "train"),
+                                            ("v001", "failure", "calib"),
+                                            ("v002", "ood", "test")])
+        write_manifest(self.tmp / "select", [("v000", "success", "val"),
+                                             ("v001", "failure", "calib"),
+                                             ("v002", "ood", "test"),
+                                             ("v003", "failure", "train")])
+        by_id = self.pool(self.tmp / "paper", self.tmp / "select")
+        pooled = self.tmp / "pooled"
+        self.assertEqual(by_id, {
+            "v000": ("train", pooled / "data/videos/v000.mp4"),
+            "v001": ("calib", pooled / "data/videos/v001.mp4"),
+            "v002": ("test", pooled / "data/videos/v002.mp4"),
+            "select_v000": ("train", pooled / "selection/videos/v000.mp4"),
+            "select_v001": ("train", pooled / "selection/videos/v001.mp4"),
+            "select_v003": ("train", pooled / "selection/videos/v003.mp4")})
+        # Through the links, the same files as the two data sets'; the selection's test video
+        # stays out.
+        for vid, (_, path) in by_id.items():
+            source = "select" if vid.startswith("select_") else "paper"
+            self.assertTrue(os.path.samefile(
+                path, self.tmp / source / "videos" / f"{vid[vid.index('v'):]}.mp4"), vid)
+
+    def test_takes_further_data_sets_through_links_of_their_own(self):
+        write_manifest(self.tmp / "paper", [("v000", "success", "train")])
+        write_manifest(self.tmp / "select", [("v000", "failure", "calib"),
+                                             ("v001", "ood", "test")])
+        write_manifest(self.tmp / "more", [("v000", "success", "val"),
+                                           ("v001", "failure", "test")])
+        pooled = self.tmp / "pooled"
+        self.assertEqual(self.pool(self.tmp / "paper", self.tmp / "select", self.tmp / "more"), {
+            "v000": ("train", pooled / "data/videos/v000.mp4"),
+            "select_v000": ("train", pooled / "selection/videos/v000.mp4"),
+            "more_v000": ("train", pooled / "selection2/videos/v000.mp4")})
+        self.assertTrue(os.path.samefile(pooled / "selection2/videos/v000.mp4",
+                                         self.tmp / "more/videos/v000.mp4"))
+
+    def test_keeps_every_field_of_a_video(self):
+        write_manifest(self.tmp / "paper", [("v000", "success", "train")], fps=12.5, onset_s=3)
+        write_manifest(self.tmp / "select", [("v000", "failure", "val")])
+        run_study(self.tmp, "pool_training_videos.py", self.tmp / "paper", self.tmp / "select",
+                  self.tmp / "pooled")
+        doc = yaml.safe_load((self.tmp / "pooled" / "manifest.yaml").read_text())
+        self.assertEqual(doc["format_version"], 1)
+        self.assertEqual(doc["videos"], [
+            {"id": "v000", "path": "data/videos/v000.mp4", "class": "success", "split": "train",
+             "fps": 12.5, "onset_s": 3, "scenario": "success"},
+            {"id": "select_v000", "path": "selection/videos/v000.mp4", "class": "failure",
+             "split": "train", "fps": 10, "onset_s": 2.5, "scenario": "occlusion"}])
+
+
+class CoverageCeiling(TempDir, unittest.TestCase):
+    def test_matches_the_symmetry_and_a_simulation(self):
+        # With as many test as calibration trajectories, "at least k of the test scores are <=
+        # the k-th calibration score" has probability 1/2 by symmetry between the two samples.
+        # For 20 calibration and 40 test trajectories, 10^5 simulated draws (uniform scores,
+        # seed 2) give 0.432.
+        table = run_study(self.tmp, "coverage_ceiling.py", "success:45:45", "failure:37:37",
+                          "other:20:40", "--quantiles", "0.9").stdout
+        self.assertIn("| success | 45 | 45 | 0.90 | 41 | 0.891 | 0.500 |", table)
+        self.assertIn("| failure | 37 | 37 | 0.90 | 34 | 0.895 | 0.500 |", table)
+        self.assertIn("| other | 20 | 40 | 0.90 | 18 | 0.857 | 0.429 |", table)
+
+
+def write_score_files(folder):
+    """A frame_scores.csv of latent_pred_error for both models and the ground truth
+    analyze_scores.py reads (frame, time t and the dial's position), 20 frames at 10 fps:
+    second 0 holds the pairs ending on frames 1-9, second 1 those ending on frames 10-19."""
+    (folder / "truth").mkdir(parents=True)
+    lines = ["# wmfc frame_scores format_version 1", "id,class,metric,model,pair,frame,time_s,score"]
+    for v in range(6):
+        ood = v >= 3
+        vid = f"v00{v}"
+        truth = ["frame,t,dial_x,dial_y,dial_radius"]
+        truth += [f"{f},{f / 10.0:g},{100 + f},50,20" for f in range(20)]
+        (folder / "truth" / f"{vid}.csv").write_text("\n".join(truth) + "\n")
+        for model in ("success", "failure"):
+            for frame in range(1, 20):
+                # The OOD videos score higher in the first second and lower in the second.
+                base = (2.0 if ood else 1.0) if frame < 10 else (0.5 if ood else 1.0)
+                lines.append(f"{vid},{'ood' if ood else 'success'},latent_pred_error,{model},"
+                             f"{frame - 1},{frame},{frame / 10.0:g},"
+                             f"{base + 0.01 * v + 0.001 * frame:g}")
+    (folder / "frame_scores.csv").write_text("\n".join(lines) + "\n")
+
+
+class AnalyzeScores(TempDir, unittest.TestCase):
+    def test_gives_the_minimum_and_each_seconds_auroc_in_their_direction(self):
+        write_score_files(self.tmp)
+        text = run_study(self.tmp, "analyze_scores.py", "--frame-scores",
+                         self.tmp / "frame_scores.csv", "--truth", self.tmp / "truth",
+                         "--by-second", "latent_pred_error").stdout
+        # Aggregations max, q90, mean, median, min: the OOD videos' maxima are all higher, their
+        # medians (9 high pairs, 10 low) and minima all lower.
+        self.assertIn("| latent_pred_error | success: success vs ood | 1.000 | 1.000 | 1.000 | "
+                      "0.000 | 0.000 |", text)
+        # By second: OOD above success in the first, below in the second; no failure videos, so
+        # the contrasts that need them have no AUROC.
+        self.assertIn("| latent_pred_error | success: success vs ood | 1.00 | 0.00 |", text)
+        self.assertIn("| latent_pred_error | success: success vs failure | – | – |", text)
+
+    def test_names_a_truth_file_without_times(self):
+        write_score_files(self.tmp)
+        (self.tmp / "truth" / "v000.csv").write_text(
+            "frame,dial_x,dial_y,dial_radius\n0,1,1,20\n1,2,1,20\n")
+        process = run_study(self.tmp, "analyze_scores.py", "--frame-scores",
+                            self.tmp / "frame_scores.csv", "--truth", self.tmp / "truth",
+                            "--by-second", "latent_pred_error", check=False)
+        self.assertNotEqual(process.returncode, 0)
+        self.assertIn(f"{self.tmp / 'truth' / 'v000.csv'}: needs a time column t and two frames",
+                      process.stderr)
+
+    def test_divides_by_the_persistence_error_of_the_cached_latents(self):
+        # Two success and two OOD videos of 3 frames whose latents change by 1 per frame
+        # (persistence error 1) for success and by 2 (error 4) for OOD; the model's errors are 2
+        # on every pair of every video, so only the ratio orders the classes (OOD lower).
+        lines = ["# wmfc frame_scores format_version 1",
+                 "id,class,metric,model,pair,frame,time_s,score"]
+        (self.tmp / "truth").mkdir()
+        for v, cls in enumerate(("success", "success", "ood", "ood")):
+            step = 1.0 if cls == "success" else 2.0
+            z = np.stack([np.full((2, 1, 2), step * t + 0.01 * v) for t in range(3)])
+            write_latent_file(self.tmp / "cache" / "tok" / f"v{v}.latent", f"v{v}", z)
+            (self.tmp / "truth" / f"v{v}.csv").write_text(
+                "frame,t,dial_x,dial_y,dial_radius\n" +
+                "".join(f"{t},{t / 10:g},{100 + t},50,20\n" for t in range(3)))
+            lines += [f"v{v},{cls},latent_pred_error,success,{t - 1},{t},{t / 10:g},2"
+                      for t in (1, 2)]
+        (self.tmp / "frame_scores.csv").write_text("\n".join(lines) + "\n")
+        text = run_study(self.tmp, "analyze_scores.py", "--frame-scores",
+                         self.tmp / "frame_scores.csv", "--truth", self.tmp / "truth",
+                         "--latent-cache", self.tmp / "cache").stdout
+        self.assertIn("| success: success vs ood | 0.000 (0.500) | 0.000 (0.500) | "
+                      "0.000 (0.500) | 0.000 (0.500) | 0.000 (0.500) |", text)
+
+
+def write_variant(run, confirm_ood_hits):
+    """A variant folder of studies/ablation.sh: both models' latent predictor reports on the
+    calibration pairs, their training times, and a one-sided accuracy table on each classified
+    set (the latent prediction error and the frame-statistics baseline at q = 0.90)."""
+    for model, own, other in (("success", 0.7, 0.8), ("failure", 1.0, 2.5)):
+        ratios = {model: own, "failure" if model == "success" else "success": other}
+        (run / model).mkdir(parents=True)
+        (run / model / "predictors_latent_calib.json").write_text(
+            json.dumps(predictor_report(model, "calib", ratios), indent=2))
+        (run / model / "train_seconds.txt").write_text("100\n")
+    for on, ood_hits in (("select", 5), ("confirm", confirm_ood_hits)):
+        (run / "one_sided" / on).mkdir(parents=True)
+        (run / "one_sided" / on / "accuracy.csv").write_text(accuracy_csv([
+            (0.9, "latent_pred_error", ood_hits, 6, 7, 10, 3, 30),
+            (0.9, "frame_stats", 8, 6, 2, 10, 3, 30)]))
+
+
+class AblationTable(TempDir, unittest.TestCase):
+    def table(self, *on):
+        return run_study(self.tmp, "ablation_table.py", *on, self.tmp / "runs", "v").stdout
+
+    def test_reads_the_set_it_is_asked_for(self):
+        write_variant(self.tmp / "runs" / "v", 9)
+        # Success model 0.7 / 0.8 of persistence, failure model 1.0 / 2.5; latent prediction
+        # error 50 / 60 / 70 % (mean 60) on the selection set, frame statistics 80 / 60 / 20
+        # (mean 53.3).
+        select = self.table()
+        self.assertIn("| v | 0.700 / 0.800 | 1.000 / 2.500 | 200 | one-sided | "
+                      "50.0 / 60.0 / 70.0 | 3/30 | latent_pred_error (60.0) | 53.3 |", select)
+        self.assertEqual(self.table("--on", "select"), select)
+        # On the confirmation set the latent prediction error's OOD is 90 %: mean 73.3.
+        self.assertIn("| v | 0.700 / 0.800 | 1.000 / 2.500 | 200 | one-sided | "
+                      "90.0 / 60.0 / 70.0 | 3/30 | latent_pred_error (73.3) | 53.3 |",
+                      self.table("--on", "confirm"))
+
+    def test_refuses_a_table_of_a_newer_format(self):
+        write_variant(self.tmp / "runs" / "v", 9)
+        path = self.tmp / "runs" / "v" / "one_sided" / "select" / "accuracy.csv"
+        path.write_text(path.read_text().replace("format_version 2", "format_version 3"))
+        process = run_study(self.tmp, "ablation_table.py", self.tmp / "runs", "v", check=False)
+        self.assertNotEqual(process.returncode, 0)
+        self.assertIn(f"{path}: accuracy format version 3 is newer", process.stderr)
+
+
+def write_moving_dial(root, vid, drift):
+    """A latent video whose every frame is the same linear pattern in the dial's own coordinates,
+    ((x, y) − dial centre) / dial radius, sampled at the centres of a 16 × 9 grid over a
+    640 × 360 frame, plus `drift` × frame: the dial moves by (30, −10) px and grows by 10 % a
+    frame. Bilinear resampling reproduces a linear pattern exactly, so the camera's motion
+    explains every change but the drift."""
+    frames, rows, cols = 4, 9, 16
+    z = np.zeros((frames, 2, rows, cols))
+    truth = ["frame,t,dial_x,dial_y,dial_radius"]
+    for t in range(frames):
+        cx, cy, r = 200 + 30 * t, 180 - 10 * t, 40 * 1.1 ** t
+        truth.append(f"{t},{t / 10:g},{cx},{cy},{r!r}")
+        u = ((np.arange(cols) + 0.5) * 40 - cx)[None, :] / r
+        v = ((np.arange(rows) + 0.5) * 40 - cy)[:, None] / r
+        z[t, 0] = u + 0.5 * v + drift * t
+        z[t, 1] = -0.3 * u + v
+    (root / "truth" / f"{vid}.csv").write_text("\n".join(truth) + "\n")
+    write_latent_file(root / "cache" / f"{vid}.latent", vid, z)
+
+
+class MotionCompensationStudy(TempDir, unittest.TestCase):
+    def test_explains_the_cameras_motion_exactly(self):
+        (self.tmp / "truth").mkdir()
+        rows = [("v000", "success", "test"), ("v001", "success", "test"),
+                ("v002", "ood", "test"), ("v003", "ood", "test")]
+        write_manifest(self.tmp, rows)
+        for vid, video_class, _ in rows:
+            write_moving_dial(self.tmp, vid, 0.2 if video_class == "ood" else 0.0)
+        text = run_study(self.tmp, "motion_compensation_study.py", "--manifest",
+                         self.tmp / "manifest.yaml", "--truth", self.tmp / "truth", "--cache",
+                         self.tmp / "cache").stdout
+        # Without drift the moved frame is the next one: nothing of the change is left.
+        self.assertIn("| success | success | 2 | 0.000 (0.000–0.000) | 0.000 (0.000–0.000) |",
+                      text)
+        # With it, only the drift is left, so the compensated error orders the classes
+        # perfectly where the persistence error, mostly motion, need not; no failure videos, no
+        # second contrast.
+        self.assertIn("| compensated | max | 1.000 | – |", text)
+
+    def test_samples_as_scipy_does(self):
+        # Bilinear sampling with the edge cells continued outwards, against scipy.ndimage's
+        # order-1 spline with mode "nearest", at random points in and around the grid.
+        from scipy.ndimage import map_coordinates
+        import motion_compensation_study as study
+        rng = np.random.default_rng(5)
+        grid = rng.normal(size=(3, 2, 9, 16))
+        x = rng.uniform(-2.0, 17.0, size=(3, 9, 16))
+        y = rng.uniform(-2.0, 10.0, size=(3, 9, 16))
+        ours = study.bilinear(grid, x, y)
+        for p in range(3):
+            for c in range(2):
+                np.testing.assert_allclose(
+                    ours[p, c], map_coordinates(grid[p, c], [y[p], x[p]], order=1,
+                                                mode="nearest"), rtol=0, atol=1e-12)
+
+    def test_compares_only_the_cells_whose_source_is_inside_the_grid(self):
+        # A pan by one cell (40 px) to the right with no zoom: the first column's source lies
+        # outside the grid and is left out, every other cell of frame 1 is the cell left of it
+        # in frame 0. Random latents: the compensated error is 0 on the 15 columns compared,
+        # and persistence's is the mean squared difference of neighbouring columns there.
+        import motion_compensation_study as study
+        rng = np.random.default_rng(3)
+        z0 = rng.normal(size=(1, 9, 16))
+        z1 = np.concatenate([rng.normal(size=(1, 9, 1)), z0[:, :, :-1]], axis=2)
+        persistence, compensated = study.pair_errors(
+            np.stack([z0, z1]), np.array([[300, 180, 40], [340, 180, 40]], float), (640, 360))
+        self.assertAlmostEqual(compensated[0], 0.0, places=12)
+        self.assertAlmostEqual(persistence[0], float(np.mean((z1 - z0)[:, :, 1:] ** 2)),
+                               places=12)
+
+
+# The effective overrides of every ablation variant: the --set strings the variants were
+# bash strings of in the ablation.sh before experiments/ablation/ (commit 4d18ece), final values,
+# paths relative to the repository. Every variant file must set these and no other keys.
+PAPER_DATA = {"data.manifest": "data/paper/manifest.yaml", "data.resolution": ["256", "144"],
+              "cache.dir": "runs/paper/256x144/cache",
+              "tokenizer.checkpoint": "runs/paper/256x144/tokenizer/tokenizer.pt"}
+FLAT = {"world_model.bottleneck_width": "0", "world_model.width": "48"}
+UNET = {"world_model.bottleneck_width": "128", "world_model.width": "64"}
+LATENT = {"train.objective": "latent", "train.epochs": "60"}
+RESIDUAL, DIRECT = {"world_model.residual": "true"}, {"world_model.residual": "false"}
+
+
+def history(k):
+    return {"world_model.history": str(k)}
+
+
+def pool(name, epochs):
+    return {"data.manifest": f"data/{name}/manifest.yaml", "train.epochs": str(epochs)}
+
+
+LR, CONTRAST = {"train.lr": "0.0003"}, {"train.contrast.weight": "1"}
+UNET_RES_K2 = {**PAPER_DATA, **UNET, **RESIDUAL, **history(2), **LATENT}
+EXPECTED_VARIANTS = {
+    "flat_res_k1": {**PAPER_DATA, **FLAT, **RESIDUAL, **history(1)},
+    "flat_res_k2": {**PAPER_DATA, **FLAT, **RESIDUAL, **history(2), **LATENT},
+    "unet_dir_k1": {**PAPER_DATA, **UNET, **DIRECT, **history(1), **LATENT},
+    "unet_dir_k2": {**PAPER_DATA, **UNET, **DIRECT, **history(2), **LATENT},
+    "unet_res_k2": UNET_RES_K2,
+    "unet_dir_k2_pool": {**UNET_RES_K2, **DIRECT, **pool("pooled", 20)},
+    "unet_res_k2_pool": {**UNET_RES_K2, **pool("pooled", 20)},
+    "unet_res_k2_pool_lr3e-4": {**UNET_RES_K2, **pool("pooled", 20), **LR},
+    "unet_res_k2_pool_lr3e-4_contrast": {**UNET_RES_K2, **pool("pooled", 20), **LR, **CONTRAST},
+    "unet_res_k2_pool2_lr3e-4_contrast": {**UNET_RES_K2, **pool("pooled2", 10), **LR,
+                                          **CONTRAST},
+    "unet_res_k2_pool3_lr3e-4_contrast": {**UNET_RES_K2, **pool("pooled3", 5), **LR, **CONTRAST},
+    "unet_res_k2_pool3_lr3e-4_contrast_e10": {**UNET_RES_K2, **pool("pooled3", 10), **LR,
+                                              **CONTRAST},
+    "unet_res_k2_pool3_lr3e-4_contrast_e20": {**UNET_RES_K2, **pool("pooled3", 20), **LR,
+                                              **CONTRAST},
+    "unet_res_k2_pool4_lr3e-4_contrast": {**UNET_RES_K2, **pool("pooled4", 5), **LR, **CONTRAST},
+    "unet_res_k2_skip5_pool": {**UNET_RES_K2, **pool("pooled", 60), **LR, "data.skip": "5",
+                               "data.trim_frames": "20"},
+    "unet_res_k2_skip10_pool": {**UNET_RES_K2, **pool("pooled", 60), **LR, "data.skip": "10",
+                                "data.trim_frames": "10"},
+}
+PATH_KEYS = {"data.manifest", "cache.dir", "tokenizer.checkpoint"}
+
+
+def leaves(node, prefix=""):
+    if not isinstance(node, dict):
+        return {prefix: node}
+    out = {}
+    for key, value in node.items():
+        out.update(leaves(value, f"{prefix}.{key}" if prefix else key))
+    return out
+
+
+class AblationVariants(unittest.TestCase):
+    def test_every_variant_sets_the_overrides_it_had_as_a_bash_string(self):
+        folder = ROOT / "experiments" / "ablation"
+        files = sorted(p.stem for p in folder.glob("*.yaml") if not p.name.startswith("_"))
+        self.assertEqual(files, sorted(EXPECTED_VARIANTS))
+        for name, expected in EXPECTED_VARIANTS.items():
+            config = load_config(folder / f"{name}.yaml")
+            mine = {}
+            for key, value in leaves(config.root).items():
+                if Path(os.path.normpath(config.origin[key])) != folder:
+                    continue  # set by experiments/paper.yaml or common.yaml
+                mine[key] = (os.path.relpath(config.path(key), ROOT) if key in PATH_KEYS
+                             else value)
+            self.assertEqual(mine, expected, name)
+            # The rest is the main job's configuration: paper.yaml over common.yaml.
+            self.assertEqual(Path(os.path.normpath(config.origin["calibration.quantile_method"])),
+                             ROOT / "experiments")
+            self.assertEqual(config.get("calibration.quantile_method"), "empirical")
+
+
+FAKE_WMFC = '''#!/usr/bin/python3
+# A stand-in for wmfc that logs its arguments and writes what studies/ablation.sh reads next.
+import json, os, sys
+from pathlib import Path
+sys.path.insert(0, {tests!r})
+from fixtures import accuracy_csv, predictor_report, write_manifest
+args = sys.argv[1:]
+with open(os.environ["FAKE_WMFC_LOG"], "a") as log:
+    log.write(json.dumps(args) + "\\n")
+sets = dict(args[i + 1].split("=", 1) for i, a in enumerate(args) if a == "--set")
+def write(path, text):
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(text)
+if args[0] == "synth":
+    write_manifest(args[args.index("--out") + 1], [
+        ("v000", "success", "train"), ("v001", "failure", "train"), ("v002", "success", "val"),
+        ("v003", "failure", "val"), ("v004", "success", "calib"), ("v005", "failure", "calib"),
+        ("v006", "success", "test"), ("v007", "ood", "test")])
+elif args[:2] == ["tokenizer", "train"]:
+    write(Path(sets["train.out"]) / "tokenizer.pt", "")
+elif args[0] == "train":
+    write(Path(sets["train.out"]) / "predictors.json", "{{}}")
+elif args[0] == "predictors":
+    model = sets["train.class"]
+    other = "failure" if model == "success" else "success"
+    write(Path(sets["train.out"]) / "predictors_latent_calib.json",
+          json.dumps(predictor_report(model, "calib", {{model: 0.9, other: 1.1}})))
+elif args[0] == "calibrate":
+    write(sets["calibration.bands"], "{{}}")
+elif args[0] == "eval":
+    write(Path(sets["eval.out"]) / "accuracy.csv", accuracy_csv([
+        (0.9, "latent_pred_error", 5, 6, 7, 10, 3, 30), (0.9, "frame_stats", 8, 6, 2, 10, 3, 30)]))
+'''
+
+
+class AblationDriver(TempDir, unittest.TestCase):
+    def setUp(self):
+        super().setUp()
+        self.fake = self.tmp / "wmfc"
+        self.fake.write_text(FAKE_WMFC.format(tests=str(Path(__file__).resolve().parent)))
+        self.fake.chmod(0o755)
+        self.log = self.tmp / "wmfc.log"
+        variants = self.tmp / "variants"
+        variants.mkdir()
+        (variants / "_base.yaml").write_text(
+            f"base: {ROOT / 'experiments' / 'paper.yaml'}\n"
+            "data: {manifest: ../paper/manifest.yaml, resolution: [256, 144]}\n"
+            "cache: {dir: ../cache}\n"
+            "tokenizer: {checkpoint: ../tokenizer/tokenizer.pt}\n")
+        (variants / "small.yaml").write_text("base: _base.yaml\nworld_model: {width: 8}\n")
+        (variants / "small_pool.yaml").write_text(
+            "base: small.yaml\ndata: {manifest: ../pooled/manifest.yaml}\n")
+        self.variants = [variants / "small.yaml", variants / "small_pool.yaml"]
+
+    def drive(self, *args, check=True):
+        env = {k: v for k, v in os.environ.items() if not k.startswith("WMFC_")}
+        env.update(WMFC_BINARY=str(self.fake), FAKE_WMFC_LOG=str(self.log),
+                   PYTHONPATH=str(no_torch_path(self.tmp)), PYTHONDONTWRITEBYTECODE="1")
+        if self.log.exists():
+            self.log.unlink()
+        process = subprocess.run(
+            [str(STUDIES / "ablation.sh"), "--runs", str(self.tmp / "runs"), "--data",
+             str(self.tmp / "paper"), "--select", str(self.tmp / "select"), "--extra",
+             str(self.tmp / "extra"), *map(str, args)],
+            capture_output=True, text=True, env=env, cwd=self.tmp)
+        if check:
+            self.assertEqual(process.returncode, 0, process.stderr)
+        commands = ([json.loads(line) for line in self.log.read_text().splitlines()]
+                    if self.log.exists() else [])
+        return process, commands
+
+    def path(self, text):
+        """A path as the driver passes it (relative to the repository) made absolute."""
+        return Path(os.path.normpath(ROOT / text))
+
+    def test_runs_the_variant_files_it_is_given(self):
+        process, commands = self.drive("--test", "one_sided", "--set", "train.epochs=2",
+                                       *self.variants)
+        runs = self.tmp / "runs"
+        # The data sets: the paper-scale data (default seed), the selection set (seed 7), no
+        # further set for `pooled`; the tokenizer once, on DATA, where the variant names it.
+        synth = [c for c in commands if c[0] == "synth"]
+        self.assertEqual(synth, [
+            ["synth", "--config", "experiments/synth.yaml", "--scale", "paper", "--out",
+             str(self.tmp / "paper")],
+            ["synth", "--config", "experiments/synth.yaml", "--scale", "paper", "--seed", "7",
+             "--out", str(self.tmp / "select")]])
+        tokenizer = [c for c in commands if c[0] == "tokenizer"]
+        self.assertEqual(len(tokenizer), 1)
+        sets = dict(tokenizer[0][i + 1].split("=", 1) for i, a in enumerate(tokenizer[0])
+                    if a == "--set")
+        self.assertEqual(tokenizer[0][:4], ["tokenizer", "train", "-c", "experiments/tokenizer.yaml"])
+        self.assertEqual(sets["data.manifest"], f"{self.tmp}/paper/manifest.yaml")
+        self.assertEqual(sets["data.resolution"], "[256, 144]")
+        self.assertEqual(self.path(sets["cache.dir"]), self.tmp / "cache")
+        self.assertEqual(self.path(sets["tokenizer.checkpoint"]),
+                         self.tmp / "tokenizer" / "tokenizer.pt")
+        self.assertEqual(self.path(sets["train.out"]), self.tmp / "tokenizer")
+        # The selection set's test videos only, and the pool of DATA's videos and SELECT's
+        # train, val and calib success and failure videos.
+        self.assertEqual(pooled_videos(self.tmp / "select" / "manifest_test.yaml"),
+                         {"v006": ("test", self.tmp / "select/videos/v006.mp4"),
+                          "v007": ("test", self.tmp / "select/videos/v007.mp4")})
+        self.assertEqual(list(pooled_videos(self.tmp / "pooled" / "manifest.yaml")),
+                         [f"v00{i}" for i in range(8)] + [f"select_v00{i}" for i in range(6)])
+        # Every command of a variant takes its file with -c, the --set of the command line, then
+        # its own settings.
+        small = [c[1:] for c in commands if c[1:3] == ["-c", str(self.variants[0])]]
+        select_cache = f"cache.dir={os.path.relpath(self.tmp / 'cache', ROOT)}_select"
+        common = ["-c", str(self.variants[0]), "--set", "train.epochs=2"]
+        model = {m: ["--set", f"train.class={m}", "--set", f"train.out={runs}/small/{m}"]
+                 for m in ("success", "failure")}
+        bands = ["--set", f"calibration.success_run={runs}/small/success",
+                 "--set", f"calibration.failure_run={runs}/small/failure",
+                 "--set", "calibration.test=one_sided",
+                 "--set", f"calibration.bands={runs}/small/one_sided/bands.json"]
+        self.assertEqual([c[0] for c in commands if c[1:3] == ["-c", str(self.variants[0])]],
+                         ["encode", "encode", "train", "predictors", "train", "predictors",
+                          "calibrate", "eval"])
+        self.assertEqual(small, [
+            common,
+            common + ["--set", f"data.manifest={self.tmp}/select/manifest_test.yaml",
+                      "--set", select_cache],
+            common + model["success"] + ["--overwrite"],
+            common + model["success"] + ["--split", "calib", "--latent-only"],
+            common + model["failure"] + ["--overwrite"],
+            common + model["failure"] + ["--split", "calib", "--latent-only"],
+            common + bands,
+            common + bands + ["--set", f"data.manifest={self.tmp}/select/manifest_test.yaml",
+                              "--set", select_cache,
+                              "--set", f"eval.out={runs}/small/one_sided/select",
+                              "--quantile", "0.9", "0.95", "1.0"]])
+        self.assertEqual((runs / "small" / "variant.txt").read_text(), f"{self.variants[0]}\n")
+        self.assertTrue((runs / "small_pool" / "success" / "train_seconds.txt").is_file())
+        # The table of both variants (the fake's predictors: 0.9 own, 1.1 other).
+        for name in ("small", "small_pool"):
+            self.assertIn(f"| {name} | 0.900 / 1.100 | 0.900 / 1.100 |", process.stdout)
+        self.assertNotIn("two-sided", process.stdout)
+
+        # Again: the trained models, bands and tables are kept; the reports are made again.
+        _, again = self.drive("--test", "one_sided", *self.variants)
+        self.assertEqual(sorted({c[0] for c in again}), ["encode", "predictors"])
+
+    def test_names_what_it_cannot_run(self):
+        process, _ = self.drive(check=False)
+        self.assertEqual(process.returncode, 2)
+        self.assertIn("no variant files", process.stderr)
+        process, _ = self.drive(self.tmp / "missing.yaml", check=False)
+        self.assertEqual(process.returncode, 2)
+        self.assertIn(f"{self.tmp / 'missing.yaml'}: not a variant file", process.stderr)
+        other = self.tmp / "other"
+        other.mkdir()
+        (other / "small.yaml").write_text("base: ../variants/small.yaml\n")
+        process, _ = self.drive(self.variants[0], other / "small.yaml", check=False)
+        self.assertEqual(process.returncode, 2)
+        self.assertIn("two variant files named small.yaml", process.stderr)
+        process, _ = self.drive("--runs", check=False)
+        self.assertEqual(process.returncode, 2)
+        self.assertIn("--runs needs a value", process.stderr)
+        (self.tmp / "variants" / "elsewhere.yaml").write_text(
+            "base: small.yaml\ndata: {manifest: ../nowhere/manifest.yaml}\n")
+        process, commands = self.drive(self.tmp / "variants" / "elsewhere.yaml", check=False)
+        self.assertEqual(process.returncode, 2)
+        self.assertRegex(process.stderr, r"nowhere/manifest\.yaml: no such data set")
+        self.assertFalse([c for c in commands if c[0] in ("train", "encode")])
+
+
+class Registered(unittest.TestCase):
+    def test_every_test_case_runs_under_ctest(self):
+        # tests/studies/CMakeLists.txt names each test case: a case it misses would never run
+        # in ./scripts/test.sh.
+        import test_wmfc_outputs
+        cmake = (Path(__file__).parent / "CMakeLists.txt").read_text()
+        listed = set(re.findall(r"\b(test_\w+)\.(\w+)\b", cmake))
+        for module in (__import__(__name__), test_wmfc_outputs):
+            for name in dir(module):
+                case = getattr(module, name)
+                if isinstance(case, type) and issubclass(case, unittest.TestCase) and \
+                        case.__module__ == module.__name__:
+                    self.assertIn((module.__name__, name), listed)
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,144 @@
+"""studies/wmfc_outputs.py, the studies' one reader of wmfc's files, on files written as wmfc
+writes them (fixtures.py)."""
+import subprocess
+import unittest
+from pathlib import Path
+
+import numpy as np
+
+from fixtures import PYTHON, STUDIES, TempDir, write_latent_file, write_manifest
+from wmfc_outputs import (DataError, LatentFolder, load_config, read_csv, read_frame_scores,
+                          read_latent_file, read_manifest, split_manifest, write_manifest
+                          as write_manifest_of)
+
+
+class LatentFiles(TempDir, unittest.TestCase):
+    def test_reads_float32_and_float16_payloads_in_their_shape(self):
+        z = np.arange(2 * 3 * 2 * 4, dtype=np.float32).reshape(2, 3, 2, 4) / 8
+        write_latent_file(self.tmp / "a.latent", "a", z)
+        write_latent_file(self.tmp / "b.latent", "b", z, fp16=True)
+        for name in ("a", "b"):
+            header, latents = read_latent_file(self.tmp / f"{name}.latent")
+            self.assertEqual(header["video_id"], name)
+            self.assertEqual(latents.dtype, np.float32)
+            np.testing.assert_array_equal(latents, z)  # multiples of 1/8 are exact in float16
+
+    def test_refuses_a_truncated_or_foreign_file(self):
+        z = np.zeros((2, 1, 1, 2))
+        write_latent_file(self.tmp / "a.latent", "a", z)
+        data = (self.tmp / "a.latent").read_bytes()
+        (self.tmp / "short.latent").write_bytes(data[:-4])
+        with self.assertRaisesRegex(DataError, r"short\.latent: payload is 12 bytes, expected 16"):
+            read_latent_file(self.tmp / "short.latent")
+        (self.tmp / "other.latent").write_bytes(b"NOTLATNT" + data[8:])
+        with self.assertRaisesRegex(DataError, r"other\.latent: not a wmfc latent file"):
+            read_latent_file(self.tmp / "other.latent")
+        write_latent_file(self.tmp / "nan.latent", "nan", np.full((2, 1, 1, 2), np.nan))
+        with self.assertRaisesRegex(DataError, "NaN or Inf"):
+            read_latent_file(self.tmp / "nan.latent")
+
+    def test_a_folder_finds_each_video_by_its_header_and_refuses_two_files(self):
+        write_latent_file(self.tmp / "tok1" / "256x144" / "v_0.latent", "v/0", np.ones((2, 1, 1, 1)))
+        folder = LatentFolder(self.tmp / "tok1")
+        self.assertEqual(folder.latents("v/0").dtype, np.float64)  # ids a file name mangles
+        np.testing.assert_array_equal(folder.latents("v/0"), np.ones((2, 1, 1, 1)))
+        write_latent_file(self.tmp / "tok2" / "256x144" / "v_0.latent", "v/0", np.ones((2, 1, 1, 1)))
+        with self.assertRaisesRegex(DataError, "2 latent files for video v/0"):
+            LatentFolder(self.tmp).latents("v/0")
+        with self.assertRaisesRegex(DataError, "0 latent files for video v1"):
+            folder.latents("v1")
+
+
+class CsvFiles(TempDir, unittest.TestCase):
+    def write(self, text):
+        (self.tmp / "f.csv").write_text(text)
+        return self.tmp / "f.csv"
+
+    def test_reads_the_rows_of_the_kind_asked_for(self):
+        path = self.write("# wmfc frame_scores format_version 1\n"
+                          "id,class,metric,model,pair,frame,time_s,score\n"
+                          "v0,ood,latent_pred_error,success,0,1,0.1,0.5\n"
+                          "v0,ood,latent_pred_error,success,1,2,0.2,inf\n")
+        self.assertEqual(read_frame_scores(path),
+                         {("latent_pred_error", "success"): {"v0": ("ood", [(1, 0.5),
+                                                                             (2, float("inf"))])}})
+        with self.assertRaisesRegex(DataError, "is a wmfc frame_scores file, expected per_video"):
+            read_csv(path, "per_video")
+
+    def test_refuses_a_newer_version_and_a_file_without_its_header(self):
+        with self.assertRaisesRegex(DataError, "per_video format version 3 is newer"):
+            read_csv(self.write("# wmfc per_video format_version 3\nid\n"), "per_video")
+        with self.assertRaisesRegex(DataError, "not a wmfc per_video file"):
+            read_csv(self.write("id,class\n"), "per_video")
+
+
+class Manifests(TempDir, unittest.TestCase):
+    def test_reads_the_videos_as_wmfc_does_and_writes_them_back(self):
+        write_manifest(self.tmp, [("007", "success", "train"), ("v1", "ood", "test")], fps=12.5)
+        videos = read_manifest(self.tmp / "manifest.yaml")
+        # Text stays text (yaml-cpp gives wmfc the scalar "007"); numbers are numbers.
+        self.assertEqual(videos[0], {"id": "007", "path": "videos/007.mp4", "class": "success",
+                                     "split": "train", "fps": 12.5, "onset_s": 2.5,
+                                     "scenario": "success"})
+        write_manifest_of(self.tmp / "copy.yaml", videos)
+        self.assertEqual(read_manifest(self.tmp / "copy.yaml"), videos)
+        self.assertIn("- {id: '007', path: videos/007.mp4, class: success, split: train, "
+                      "fps: 12.5, onset_s: 2.5, scenario: success}",
+                      (self.tmp / "copy.yaml").read_text())
+        out = split_manifest(self.tmp, "test")
+        self.assertEqual(out, self.tmp / "manifest_test.yaml")
+        self.assertEqual([v["id"] for v in read_manifest(out)], ["v1"])
+
+    def test_names_what_is_wrong(self):
+        path = self.tmp / "m.yaml"
+        path.write_text("videos:\n  - {id: a, path: a.mp4, class: good, split: train, fps: 1, "
+                        "onset_s: 0}\n")
+        with self.assertRaisesRegex(DataError, r"m\.yaml: videos\[0\] \(a\): unknown class 'good'"):
+            read_manifest(path)
+        path.write_text("videos:\n  - {id: a, path: a.mp4, class: ood, split: test, fps: 1, "
+                        "onset_s: 0, colour: red}\n")
+        with self.assertRaisesRegex(DataError, r"videos\[0\]\.colour: unknown key"):
+            read_manifest(path)
+        path.write_text("format_version: 2\nvideos: []\n")
+        with self.assertRaisesRegex(DataError, "manifest format version 2 is newer"):
+            read_manifest(path)
+
+
+class Configs(TempDir, unittest.TestCase):
+    def test_follows_base_and_resolves_paths_against_the_file_that_set_them(self):
+        (self.tmp / "a" / "b").mkdir(parents=True)
+        (self.tmp / "a" / "common.yaml").write_text(
+            "data: {manifest: ../data/m.yaml, skip: 1}\ncache: {dir: cache}\n"
+            "train: {epochs: 10, clip: {mode: norm, value: 1.0}}\n")
+        (self.tmp / "a" / "b" / "variant.yaml").write_text(
+            "base: ../common.yaml\ndata: {skip: 5}\ncache: {dir: ../../runs/cache}\n"
+            "train: {clip: {value: 2.0}}\n")
+        config = load_config(self.tmp / "a" / "b" / "variant.yaml")
+        self.assertEqual(config.get("data.skip"), "5")                      # the includer wins
+        self.assertEqual(config.get("train.clip"), {"mode": "norm", "value": "2.0"})  # maps merge
+        self.assertEqual(config.get("train.epochs"), "10")
+        self.assertEqual(config.path("data.manifest").resolve(), self.tmp / "data" / "m.yaml")
+        self.assertEqual(config.path("cache.dir").resolve(), self.tmp / "runs" / "cache")
+        self.assertIsNone(config.get("train.lr"))
+
+    def test_refuses_a_cycle(self):
+        (self.tmp / "x.yaml").write_text("base: y.yaml\n")
+        (self.tmp / "y.yaml").write_text("base: x.yaml\n")
+        with self.assertRaisesRegex(DataError, r"`base:` chain is too deep \(a cycle\?\)"):
+            load_config(self.tmp / "x.yaml")
+
+    def test_the_command_prints_a_value_or_a_path(self):
+        (self.tmp / "c.yaml").write_text("data: {resolution: [256, 144], manifest: d/m.yaml}\n")
+        def run(*args):
+            return subprocess.run([PYTHON, str(STUDIES / "wmfc_outputs.py"), *args],
+                                  capture_output=True, text=True, cwd=self.tmp)
+        self.assertEqual(run("config", "c.yaml", "data.resolution").stdout, "[256, 144]\n")
+        self.assertEqual(run("config", "c.yaml", "data.manifest", "--path").stdout,
+                         "d/m.yaml\n")
+        missing = run("config", "c.yaml", "data.skip")
+        self.assertEqual(missing.returncode, 1)
+        self.assertIn("c.yaml: data.skip: not set", missing.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
