@@ -363,6 +363,21 @@ class AblationVariants(unittest.TestCase):
                              ROOT / "experiments")
             self.assertEqual(config.get("calibration.quantile_method"), "empirical")
 
+    @unittest.skipUnless(WMFC, "needs WMFC_BINARY (ctest sets it)")
+    def test_wmfc_takes_every_variant(self):
+        # wmfc reads the whole configuration (unknown keys and bad values are errors naming the
+        # file) before it looks for the run folder, which does not exist here.
+        for path in sorted((ROOT / "experiments" / "ablation").glob("[!_]*.yaml")):
+            with self.subTest(variant=path.stem):
+                missing = Path("/nonexistent/wmfc-studies-run")
+                process = subprocess.run(
+                    [WMFC, "predictors", "-c", str(path), "--set", "train.class=success",
+                     "--set", f"train.out={missing}", "--split", "calib", "--latent-only"],
+                    capture_output=True, text=True, cwd=ROOT)
+                self.assertNotEqual(process.returncode, 0)
+                self.assertIn(f"{missing}: ", process.stderr)
+                self.assertNotIn("unknown key", process.stderr)
+
 
 FAKE_WMFC = '''#!/usr/bin/python3
 # A stand-in for wmfc that logs its arguments and writes what studies/ablation.sh reads next.
