@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Chooses world-model settings without the test split (studies/README.md, "The ablation"). For
-# each variant file it is given: trains the success and failure world models, reports the three
-# predictors (floor, persistence, model) on the calibration pairs, fits the bands on the
-# calibration split, and classifies the test videos of a *selection* data set: the same
-# simulator with another seed (new scenes, photos, operators and conditions), never the test
-# split of the data the tables are reported on. Prints studies/ablation_table.py's table.
+# Chooses world-model settings without the test split (studies/README.md, "Choosing the world
+# model without the test split"). For each variant file it is given: trains the success and
+# failure world models, reports the three predictors (floor, persistence, model) on the
+# calibration pairs, fits the bands on the calibration split, and classifies the test videos of
+# a *selection* data set: the same simulator with another seed (new scenes, photos, operators
+# and conditions), never the test split of the data the tables are reported on. Prints
+# studies/ablation_table.py's table.
 #
 #   studies/ablation.sh [options] experiments/ablation/VARIANT.yaml ...
 #
