@@ -41,7 +41,7 @@
 # set that checks what the selection set chose; cache <cache.dir>_confirm).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-cd "$root"
+caller=$PWD
 
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 runs=runs/ablation data=data/paper select=data/select select_seed=7 extra=data/extra
@@ -69,6 +69,12 @@ while (($#)); do
   esac
 done
 ((${#tests[@]})) || tests=(one_sided two_sided)
+# Paths on the command line are the caller's; the commands run in the repository.
+here() { [[ $1 == /* || $caller == "$root" ]] && printf '%s' "$1" || printf '%s' "$caller/$1"; }
+runs=$(here "$runs") data=$(here "$data") select=$(here "$select") extra=$(here "$extra")
+for i in "${!variants[@]}"; do variants[$i]=$(here "${variants[$i]}"); done
+confirm=${WMFC_CONFIRM:+$(here "$WMFC_CONFIRM")}
+cd "$root"
 if ((${#variants[@]} == 0)); then
   echo "ablation.sh: no variant files (e.g. experiments/ablation/unet_res_k2.yaml; see --help)" >&2
   exit 2
@@ -84,7 +90,6 @@ for variant in "${variants[@]}"; do
   seen[$name]=1
   names+=("$name")
 done
-confirm=${WMFC_CONFIRM:-}
 wmfc=("${WMFC_BINARY:-./build/wmfc}" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 outputs=(/usr/bin/python3 studies/wmfc_outputs.py)
 

@@ -455,8 +455,9 @@ class AblationDriver(TempDir, unittest.TestCase):
         return Path(os.path.normpath(ROOT / text))
 
     def test_runs_the_variant_files_it_is_given(self):
+        # The variant files relative to the caller's folder, as a user would give them.
         process, commands = self.drive("--test", "one_sided", "--set", "train.epochs=2",
-                                       *self.variants)
+                                       *(p.relative_to(self.tmp) for p in self.variants))
         runs = self.tmp / "runs"
         # The data sets: the paper-scale data (default seed), the selection set (seed 7), no
         # further set for `pooled`; the tokenizer once, on DATA, where the variant names it.
