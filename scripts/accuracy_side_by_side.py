@@ -2,15 +2,17 @@
 """Accuracy of two runs side by side, like the paper's main (512x288) and appendix (256x144) tables.
 
 Reads the accuracy.csv files `wmfc eval` writes and prints, per quantile found in both, one
-Markdown table with the Total columns of each run next to each other.
+Markdown table with the Total columns of each run next to each other. The metrics' names are
+those wmfc wrote in the accuracy.json beside the first accuracy.csv.
 
 Usage:
   /usr/bin/python3 scripts/accuracy_side_by_side.py \
       512x288=runs/paper/512x288/eval/accuracy.csv 256x144=runs/paper/256x144/eval/accuracy.csv
 """
+import os
 import sys
 
-from wmfc_plotting import DataError, metric_label, read_wmfc_csv
+from wmfc_plotting import DataError, read_labels, read_wmfc_csv
 
 COLUMNS = [("ood_total", "OOD (Total)"), ("fail_total", "Fail (Total)"),
            ("succ_total", "Succ (Total)")]
@@ -39,6 +41,15 @@ def main():
     if len(runs) < 2:
         sys.exit("accuracy_side_by_side: give two or more LABEL=accuracy.csv arguments")
     first = runs[0][1]
+    first_csv = sys.argv[1].partition("=")[2]
+    try:  # accuracy.json: the same tables with each metric's label, beside accuracy.csv
+        labels = read_labels(os.path.join(os.path.dirname(os.path.abspath(first_csv)),
+                                          "accuracy.json"))
+        for table in first.values():
+            for metric in table:
+                labels.label(metric)
+    except DataError as e:
+        sys.exit(f"accuracy_side_by_side: {e}")
     for quantile in first:
         if not all(quantile in t for _, t in runs):
             continue
@@ -47,7 +58,7 @@ def main():
         print("| " + " | ".join(head) + " |")
         print("|---|" + "---:|" * (len(head) - 1))
         for metric in first[quantile]:
-            cells = [metric_label(metric)]
+            cells = [labels.label(metric)]
             for key, _ in COLUMNS:
                 for _, table in runs:
                     row = table[quantile].get(metric)

@@ -5,11 +5,15 @@ detection-band figure): a column per video, a row per model.
     scripts/plot_detection_bands.py --frame-scores runs/x/frame_scores.csv
         --per-video runs/x/per_video.csv [--bands runs/x/bands.json] [--metric latent_pred_error]
         [--quantile 0.95] [--videos s003 o017] [--out runs/x/detection_bands_latent_pred_error.png]
+        [--labels runs/x/accuracy.json]
 
 Each panel shows the per-pair score (thin), its running maximum (thick, what the detector
 tests), η (dashed), the human onset k_human (dotted grey) and the detector's first firing k̂
 (solid red). A two-sided test adds the running minimum (thick, orange) and the lower threshold
 η_lo (dash-dotted). Default videos: the first success and the first OOD video in the files.
+The thresholds are those wmfc wrote: the ones the videos were decided with (per_video.csv), else
+the ones bands.json records; a level neither file holds is an error. The metric's name is that
+of wmfc's tables (--labels, default: accuracy.json beside per_video.csv).
 """
 import argparse
 import math
@@ -24,7 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import wmfc_plotting as wp  # noqa: E402
 
-MODELS = ("success", "failure")
+MODELS = wp.MODELS
 
 
 def series(frame_rows, video, metric, model):
@@ -57,6 +61,8 @@ def main(argv=None):
     parser.add_argument("--videos", nargs="*", help="video ids (default: a success and an OOD one)")
     parser.add_argument("--out", help="PNG path (default: detection_bands_<metric>.png beside "
                                       "--per-video)")
+    parser.add_argument("--labels", help="an eval table's JSON file with the metric labels "
+                                         "(default: accuracy.json beside --per-video)")
     args = parser.parse_args(argv)
 
     try:
@@ -90,13 +96,12 @@ def main(argv=None):
                   file=sys.stderr)
             return 3
 
-    etas = wp.thresholds_from_rows(rows, args.metric, args.quantile)
-    lows = wp.lower_thresholds_from_rows(rows, args.metric, args.quantile)
-    if etas is None and bands:
-        etas = tuple(wp.band_threshold(bands, m, args.metric, args.quantile) for m in MODELS)
-    if etas is None:
-        print(f"error: no threshold for '{args.metric}' at q={args.quantile:g}: it was not "
-              "evaluated; pass --bands", file=sys.stderr)
+    try:
+        thresholds = wp.decision_thresholds(rows, args.per_video, args.metric, args.quantile,
+                                            bands, args.bands)
+        label = wp.read_labels(wp.labels_path(args.per_video, args.labels)).label(args.metric)
+    except wp.DataError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 3
 
     fig, axes = plt.subplots(2, len(videos), figsize=(4.6 * len(videos), 5.8), squeeze=False)
@@ -106,10 +111,9 @@ def main(argv=None):
             ax = axes[row][col]
             times, scores = series(frame_rows, video, args.metric, model)
             peak = running_max(scores)
-            eta = etas[row]
+            eta, low = thresholds[model]
             ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6, label="pair score")
             ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
-            low = lows[row] if lows else None
             fired = []
             if eta is not None and math.isfinite(eta):
                 ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
@@ -135,7 +139,7 @@ def main(argv=None):
                     title += f"\ndecision: {meta['decision_at_detection']}"
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("time (s)")
-            ax.set_ylabel(wp.metric_label(args.metric))
+            ax.set_ylabel(label)
             ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     out = args.out or os.path.join(os.path.dirname(os.path.abspath(args.per_video)),

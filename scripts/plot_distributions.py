@@ -4,10 +4,13 @@ paper's distribution figure): one PNG per metric with a panel per model, and a g
 
     scripts/plot_distributions.py --per-video runs/x/per_video.csv [--bands runs/x/bands.json]
         [--quantile 0.95] [--metrics latent_pred_error mahalanobis] [--out-dir runs/x]
+        [--labels runs/x/accuracy.json]
 
 Colours as in the paper: blue = the model's own (nominal) class, red = OOD, green = the other
-known class. The dashed black line is η at --quantile (from per_video.csv, else from bands.json).
-With --bands the calibration scores are drawn as a grey outline.
+known class. The dashed black line is η at --quantile as wmfc wrote it: the threshold the videos
+were decided with (per_video.csv), else the one bands.json records; a level neither file holds
+is an error. With --bands the calibration scores are drawn as a grey outline. The metrics' names
+and order are those of wmfc's tables (--labels, default: accuracy.json beside per_video.csv).
 """
 import argparse
 import math
@@ -22,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import wmfc_plotting as wp  # noqa: E402
 
-MODELS = ("success", "failure")
+MODELS = wp.MODELS
 OTHER = {"success": "failure", "failure": "success"}
 
 
@@ -52,7 +55,7 @@ def bins_for(values):
     return [lo + (hi - lo) * i / count for i in range(count + 1)], False
 
 
-def draw_panel(ax, metric, model, scores, eta, calibration, quantile):
+def draw_panel(ax, name, model, scores, eta, calibration, quantile):
     own, other = model, OTHER[model]
     groups = [(own, scores[own], "tab:blue", f"nominal ({own})"),
               ("ood", scores["ood"], "tab:red", "OOD"),
@@ -79,7 +82,7 @@ def draw_panel(ax, metric, model, scores, eta, calibration, quantile):
                     transform=ax.transAxes, fontsize=8)
     if log:
         ax.set_xscale("log")
-    ax.set_title(f"{wp.metric_label(metric)}: {model} model", fontsize=10)
+    ax.set_title(f"{name}: {model} model", fontsize=10)
     ax.set_xlabel("trajectory score (max over frame pairs)")
     ax.set_ylabel("videos")
     ax.legend(fontsize=7)
@@ -88,42 +91,47 @@ def draw_panel(ax, metric, model, scores, eta, calibration, quantile):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--per-video", required=True, help="per_video.csv of a wmfc eval run")
-    parser.add_argument("--bands", help="bands.json: adds calibration scores (and η if needed)")
+    parser.add_argument("--bands", help="bands.json: adds calibration scores (and η at a level "
+                                         "per_video.csv does not hold)")
     parser.add_argument("--quantile", type=float, default=0.95,
                         help="level of the threshold line (default: 0.95, as in the paper)")
     parser.add_argument("--metrics", nargs="*", help="metric keys (default: all in the file)")
     parser.add_argument("--out-dir", help="folder for the PNGs (default: that of --per-video)")
+    parser.add_argument("--labels", help="an eval table's JSON file with the metric labels "
+                                         "(default: accuracy.json beside --per-video)")
     args = parser.parse_args(argv)
 
     try:
         rows = wp.read_wmfc_csv(args.per_video, "per_video")
         bands = wp.read_bands(args.bands) if args.bands else None
+        labels = wp.read_labels(wp.labels_path(args.per_video, args.labels))
+        if not rows:
+            raise wp.DataError(f"{args.per_video}: no rows")
+        metrics = args.metrics or labels.sorted({r["metric"] for r in rows})
+        names = {m: labels.label(m) for m in metrics}
+        for m in metrics:
+            if not any(r["metric"] == m for r in rows):
+                raise wp.DataError(f"{args.per_video}: no rows for metric '{m}'")
+        etas = {m: wp.decision_thresholds(rows, args.per_video, m, args.quantile, bands, args.bands)
+                for m in metrics}
     except wp.DataError as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
-    if not rows:
-        print(f"error: {args.per_video}: no rows", file=sys.stderr)
-        return 3
-    metrics = args.metrics or sorted({r["metric"] for r in rows}, key=wp.metric_sort_key)
     out_dir = args.out_dir or os.path.dirname(os.path.abspath(args.per_video))
 
     grid, axes = plt.subplots(2, len(metrics), figsize=(4.2 * len(metrics), 6.4), squeeze=False)
     written = []
     for col, metric in enumerate(metrics):
         scores = trajectory_scores(rows, metric)
-        if not any(scores["success"].values()):
-            print(f"error: {args.per_video}: no rows for metric '{metric}'", file=sys.stderr)
-            return 3
-        etas = wp.thresholds_from_rows(rows, metric, args.quantile)
         fig, panels = plt.subplots(1, 2, figsize=(9.5, 3.6))
         for i, model in enumerate(MODELS):
-            eta = etas[i] if etas else (wp.band_threshold(bands, model, metric, args.quantile)
-                                        if bands else None)
+            eta = etas[metric][model][0]
             calibration = None
             if bands and metric in bands["models"][model]["metrics"]:
                 calibration = bands["models"][model]["metrics"][metric]["scores"]
             for ax in (panels[i], axes[i][col]):
-                draw_panel(ax, metric, model, scores[model], eta, calibration, args.quantile)
+                draw_panel(ax, names[metric], model, scores[model], eta, calibration,
+                           args.quantile)
         fig.tight_layout()
         path = os.path.join(out_dir, f"distributions_{metric}.png")
         wp.save_figure(fig, path)

@@ -1,6 +1,9 @@
-"""Shared readers for the wmfc scripts (per_video.csv, frame_scores.csv, accuracy.csv, bands.json).
+"""Shared readers for the wmfc scripts (per_video.csv, frame_scores.csv, accuracy.csv, bands.json,
+and the eval tables' JSON files).
 
-Formats: docs/calibration.md. Only the Python standard library and matplotlib are used.
+Formats: docs/calibration.md. Only the Python standard library and matplotlib are used. The
+scripts draw what wmfc wrote: thresholds from per_video.csv or bands.json (never recomputed from
+the scores) and metric labels and order from an eval table's JSON file (accuracy.json).
 """
 import csv
 import json
@@ -8,32 +11,11 @@ import math
 import os
 import tempfile
 
-SUPPORTED_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2, "bands": 2}
-
-LABELS = {
-    "reconstruction_error": "Reconstruct. error",
-    "latent_pred_error": "Latent pred. error",
-    "latent_std": "Latent std dev.",
-    "mahalanobis": "Mahalanobis",
-    "pca_residual": "PCA residual (SPE)",
-    "l2_to_mean": "Latent dist. (L2)",
-    "cosine_to_mean": "Latent cosine dist.",
-    "training_loss": "Training Loss",
-    "frame_stats": "Frame stats (baseline)",
-}
-ORDER = list(LABELS)
-
+MODELS = ("success", "failure")
+SUPPORTED_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2, "bands": 2, "tables": 2}
 
 class DataError(Exception):
     pass
-
-
-def metric_label(key):
-    return LABELS.get(key, key)
-
-
-def metric_sort_key(key):
-    return (ORDER.index(key) if key in ORDER else len(ORDER), key)
 
 
 def read_wmfc_csv(path, kind):
@@ -77,51 +59,130 @@ def read_bands(path):
     return doc
 
 
-def robust_ceil(x):
-    return math.ceil(x - 1e-9 * max(1.0, abs(x)))
-
-
-def threshold(scores, q, method):
-    """The order-statistic threshold of calibration/conformal.h (sorted scores)."""
-    n = len(scores)
-    k = robust_ceil((n + 1) * q) if method == "conformal" else max(1, robust_ceil(n * q))
-    return math.inf if k > n else scores[k - 1]
-
-
-def tail_level(q, test):
-    """Level of each tail's order statistic: q one-sided, (1+q)/2 two-sided."""
-    return q if test == "one_sided" else 0.5 * (1.0 + q)
-
-
-def band_threshold(bands, model, metric, q):
-    """The detectors' upper threshold of a band at level q (two-sided: its upper tail)."""
-    band = bands["models"][model]["metrics"].get(metric)
-    if band is None:
-        return None
-    return threshold(band["scores"], tail_level(q, band.get("test", "one_sided")), band["method"])
-
-
 def same_quantile(a, b):
     return abs(a - b) <= 1e-9
 
 
+def levels_text(levels):
+    return ", ".join(f"{q:g}" for q in sorted(levels)) or "none"
+
+
+def read_labels(path):
+    """Metric labels and their order as wmfc wrote them in an eval table's JSON file
+    (accuracy.json, auroc.json, …: a `label` beside each row's `metric`)."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except OSError as e:
+        raise DataError(f"{path}: cannot read the metric labels ({e.strerror}); `wmfc eval` "
+                        "writes them in its accuracy.json")
+    except ValueError as e:
+        raise DataError(f"{path}: cannot read the metric labels ({e})")
+    if (not isinstance(doc, dict) or not str(doc.get("kind", "")).startswith("wmfc-") or
+            ("rows" not in doc and "tables" not in doc)):
+        raise DataError(f"{path}: not a wmfc table JSON file (accuracy.json, auroc.json, …)")
+    if doc.get("format_version", 0) > SUPPORTED_VERSIONS["tables"]:
+        raise DataError(f"{path}: table format version {doc['format_version']} is newer than "
+                        f"this script reads ({SUPPORTED_VERSIONS['tables']})")
+    rows = list(doc.get("rows", []))
+    for table in doc.get("tables", []):
+        rows += table.get("rows", [])
+    labels = {}
+    for r in rows:
+        if "metric" not in r or "label" not in r:
+            raise DataError(f"{path}: a row without 'metric' and 'label'")
+        labels.setdefault(r["metric"], r["label"])
+    if not labels:
+        raise DataError(f"{path}: no rows, so no metric labels")
+    return MetricLabels(path, labels)
+
+
+class MetricLabels:
+    """The labels of one table file, in its row order (wmfc's metric order)."""
+
+    def __init__(self, path, labels):
+        self.path = path
+        self.labels = labels
+        self.order = list(labels)
+
+    def label(self, metric):
+        if metric not in self.labels:
+            raise DataError(f"{self.path}: no label for metric '{metric}' (it labels "
+                            f"{', '.join(self.order)})")
+        return self.labels[metric]
+
+    def sorted(self, metrics):
+        """`metrics` in the file's order; a metric it does not list is an error."""
+        for m in metrics:
+            self.label(m)
+        return sorted(metrics, key=self.order.index)
+
+
+def labels_path(per_video, labels=None):
+    """--labels, or accuracy.json beside per_video.csv (where `wmfc eval` writes both)."""
+    return labels or os.path.join(os.path.dirname(os.path.abspath(per_video)), "accuracy.json")
+
+
+def rows_at(rows, metric, q):
+    """The per_video rows of `metric` at level q (one per video)."""
+    return [r for r in rows if r["metric"] == metric and same_quantile(number(r["quantile"]), q)]
+
+
 def thresholds_from_rows(rows, metric, q):
     """(eta_success, eta_failure) of `metric` at level q from per_video rows, or None."""
-    for r in rows:
-        if r["metric"] == metric and same_quantile(number(r["quantile"]), q):
-            return number(r["eta_success"]), number(r["eta_failure"])
+    for r in rows_at(rows, metric, q):
+        return number(r["eta_success"]), number(r["eta_failure"])
     return None
 
 
 def lower_thresholds_from_rows(rows, metric, q):
     """(eta_low_success, eta_low_failure) of a two-sided test from per_video rows, or None
     (one-sided, or a version-1 file)."""
-    for r in rows:
-        if r["metric"] == metric and same_quantile(number(r["quantile"]), q):
-            if r.get("test", "one_sided") != "two_sided":
-                return None
-            return number(r["eta_low_success"]), number(r["eta_low_failure"])
+    for r in rows_at(rows, metric, q):
+        if r.get("test", "one_sided") != "two_sided":
+            return None
+        return number(r["eta_low_success"]), number(r["eta_low_failure"])
     return None
+
+
+def band_thresholds(bands, path, model, metric, q):
+    """(eta, eta_low) that bands.json records for a model's band at level q, by the band's own
+    rule (`method`), or None when q is not recorded; eta_low is None for a one-sided band. null
+    is ±inf (wmfc writes an infinite threshold so)."""
+    band = bands["models"].get(model, {}).get("metrics", {}).get(metric)
+    if band is None:
+        raise DataError(f"{path}: no band for metric '{metric}' of the {model} model")
+    recorded = [t for t in band.get("thresholds", []) if same_quantile(t["quantile"], q)]
+    if not recorded:
+        return None
+    entry = recorded[0]
+    if bands.get("format_version", 1) >= 2:  # one entry per rule; version 1: the band's rule only
+        entry = entry[band["method"]]
+    eta = math.inf if entry["eta"] is None else float(entry["eta"])
+    if band.get("test", "one_sided") != "two_sided":
+        return eta, None
+    low = entry["eta_low"]
+    return eta, -math.inf if low is None else float(low)
+
+
+def decision_thresholds(rows, per_video, metric, q, bands=None, bands_path=None):
+    """{model: (eta, eta_low)} of `metric` at level q as wmfc wrote them: the thresholds the
+    videos were decided with (per_video.csv) when q was evaluated, else those bands.json records.
+    eta_low is None for a one-sided test. DataError when neither file holds q."""
+    etas = thresholds_from_rows(rows, metric, q)
+    if etas is not None:
+        lows = lower_thresholds_from_rows(rows, metric, q)
+        return {m: (etas[i], lows[i] if lows else None) for i, m in enumerate(MODELS)}
+    evaluated = {number(r["quantile"]) for r in rows if r["metric"] == metric}
+    missing = (f"no threshold for '{metric}' at q={q:g}: {per_video} holds q = "
+               f"{levels_text(evaluated)}")
+    if bands is None:
+        raise DataError(f"{missing}; pass --bands for the calibrated thresholds")
+    out = {m: band_thresholds(bands, bands_path, m, metric, q) for m in MODELS}
+    if None in out.values():
+        raise DataError(f"{missing} and {bands_path} q = {levels_text(bands.get('quantiles', []))}"
+                        " (the levels of calibration.quantiles and of `wmfc eval --quantile`)")
+    return out
 
 
 def save_figure(fig, path):

@@ -1,4 +1,5 @@
-// The plotting scripts on the hand-made result files: they run, and write real PNGs.
+// The plotting scripts on the hand-made result files: they run, and write real PNGs; they take
+// the metric labels and the thresholds from wmfc's files and refuse a level those do not hold.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -11,6 +12,7 @@ namespace {
 
 const fs::path kSource = WMFC_SOURCE_DIR;
 const fs::path kData = kSource / "tests/eval/data";
+const std::string kLabels = " --labels " + (kData / "accuracy_small.json").string();
 
 bool is_png(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -41,7 +43,8 @@ TEST_F(Plots, Distributions) {
   ASSERT_EQ(
       run("/usr/bin/python3 " + (kSource / "scripts/plot_distributions.py").string() +
           " --per-video " + (kData / "per_video_small.csv").string() + " --bands " +
-          (kData / "bands_small.json").string() + " --quantile 0.9 --out-dir " + out.string()),
+          (kData / "bands_small.json").string() + " --quantile 0.9 --out-dir " + out.string() +
+          kLabels),
       0);
   EXPECT_TRUE(is_png(out / "distributions.png"));
   EXPECT_TRUE(is_png(out / "distributions_latent_pred_error.png"));
@@ -53,16 +56,35 @@ TEST_F(Plots, DetectionBands) {
   ASSERT_EQ(run("/usr/bin/python3 " + (kSource / "scripts/plot_detection_bands.py").string() +
                 " --frame-scores " + (kData / "frame_scores_small.csv").string() + " --per-video " +
                 (kData / "per_video_small.csv").string() +
-                " --metric mahalanobis --videos s2 f1 o3 --quantile 0.95 --out " + png.string()),
+                " --metric mahalanobis --videos s2 f1 o3 --quantile 0.95 --out " + png.string() +
+                kLabels),
             0);
   EXPECT_TRUE(is_png(png));
+}
+
+// q = 0.99 is neither evaluated (per_video_small.csv: 0.9, 0.95) nor calibrated
+// (bands_small.json: 0.9, 0.95, 1): no threshold is recomputed from the scores.
+TEST_F(Plots, RefusesALevelNotRecorded) {
+  EXPECT_NE(run("/usr/bin/python3 " + (kSource / "scripts/plot_distributions.py").string() +
+                " --per-video " + (kData / "per_video_small.csv").string() + " --bands " +
+                (kData / "bands_small.json").string() + " --quantile 0.99 --out-dir " +
+                out.string() + kLabels + " 2>/dev/null"),
+            0);
+  EXPECT_FALSE(fs::exists(out / "distributions.png"));
+  EXPECT_NE(run("/usr/bin/python3 " + (kSource / "scripts/plot_detection_bands.py").string() +
+                " --frame-scores " + (kData / "frame_scores_small.csv").string() + " --per-video " +
+                (kData / "per_video_small.csv").string() + " --bands " +
+                (kData / "bands_small.json").string() + " --quantile 0.99 --out " +
+                (out / "x.png").string() + kLabels + " 2>/dev/null"),
+            0);
+  EXPECT_FALSE(fs::exists(out / "x.png"));
 }
 
 TEST_F(Plots, RefusesAnUnknownVideo) {
   EXPECT_NE(run("/usr/bin/python3 " + (kSource / "scripts/plot_detection_bands.py").string() +
                 " --frame-scores " + (kData / "frame_scores_small.csv").string() + " --per-video " +
                 (kData / "per_video_small.csv").string() + " --videos nope --out " +
-                (out / "x.png").string() + " 2>/dev/null"),
+                (out / "x.png").string() + kLabels + " 2>/dev/null"),
             0);
   EXPECT_FALSE(fs::exists(out / "x.png"));
 }
