@@ -61,7 +61,7 @@ void add_bench_monitor_command(CLI::App& app, Registry& registry) {
   CLI::App* command = registry.add(
       *bench_command(app, registry), "monitor",
       "live runtime: monitor pairs/s and latency, serve /classify latency, peak memory",
-      [] { run_bench_monitor(args); });
+      [] { run_bench_monitor(args); }, kLive);
   command->add_option("--resolution", args.resolution, "model resolution WIDTHxHEIGHT");
   command->add_option("--video", o.video,
                       "video to monitor (default: a synthetic one at the resolution)");

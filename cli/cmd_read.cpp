@@ -1,12 +1,10 @@
 // `wmfc read SOURCE`: the gauge reader on a photo, a frame folder, a video, a camera or raw
 // frames on stdin. One JSON line per frame read on stdout (docs/reader.md).
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -14,9 +12,8 @@
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/text.h"
-#include "pipeline/frame_source.h"
 #include "pipeline/live.h"
-#include "reading/reader.h"
+#include "pipeline/stages.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;
@@ -68,51 +65,22 @@ reading::GaugeScale parse_scale(const std::string& text) {
   return {v[0], v[1], v[2], v[3]};
 }
 
-bool is_image_file(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-  return fs::is_regular_file(p) &&
-         (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp" || ext == ".tif" ||
-          ext == ".tiff" || ext == ".webp");
-}
-
-void run_read(const ReadArgs& a) {
-  std::optional<reading::Ellipse> dial;
-  if (!a.dial.empty()) dial = parse_dial(a.dial);
-  std::optional<reading::GaugeScale> scale;
-  if (!a.scale.empty()) scale = parse_scale(a.scale);
+void read(const ReadArgs& a) {
+  stage::ReadRequest request;
+  request.source = a.source;
+  if (!a.dial.empty()) request.dial = parse_dial(a.dial);
+  if (!a.scale.empty()) request.scale = parse_scale(a.scale);
   if (a.last < 0) throw UsageError("--last: must be >= 0, got " + std::to_string(a.last));
-
-  auto emit = [&](std::int64_t index, const cv::Mat& frame) {
-    nlohmann::json line = {{"frame", index}};
-    line.update(gauge_reading_json(reading::read_gauge(frame, dial, a.reader, scale)));
+  request.last = a.last;
+  if (!a.raw_size.empty()) request.raw = parse_raw_size(a.raw_size, "--raw-size");
+  request.raw.pixel_format = a.raw_format;
+  request.reader = a.reader;
+  stage::read(request, [](std::int64_t frame, const reading::GaugeReading& reading) {
+    nlohmann::json line = {{"frame", frame}};
+    line.update(gauge_reading_json(reading));
     std::printf("%s\n", line.dump().c_str());
     std::fflush(stdout);
-  };
-
-  if (is_image_file(a.source)) {
-    const cv::Mat image = cv::imread(a.source, cv::IMREAD_COLOR);
-    if (image.empty()) throw DataError(a.source + ": cannot decode image");
-    emit(0, image);
-    return;
-  }
-  RawFrameFormat raw;
-  if (!a.raw_size.empty()) raw = parse_raw_size(a.raw_size, "--raw-size");
-  raw.pixel_format = a.raw_format;
-  const std::unique_ptr<FrameSource> source = open_frame_source(a.source, raw);
-  std::deque<std::pair<std::int64_t, cv::Mat>> kept;
-  std::int64_t index = 0;
-  for (auto frame = source->next(); frame; frame = source->next(), ++index) {
-    if (a.last == 0) {
-      emit(index, *frame);
-      continue;
-    }
-    kept.emplace_back(index, std::move(*frame));
-    if (static_cast<int>(kept.size()) > a.last) kept.pop_front();
-  }
-  if (index == 0) throw DataError(source->name() + ": no frames");
-  for (const auto& [i, frame] : kept)
-    emit(i, frame);
+  });
 }
 
 }  // namespace
@@ -122,7 +90,7 @@ void add_read_command(CLI::App& app, Registry& registry) {
   CLI::App* command = registry.add(
       app, "read",
       "read an analog gauge: needle angle, value and confidence per frame (one JSON line each)",
-      [] { run_read(args); });
+      [] { read(args); });
   command
       ->add_option("source", args.source,
                    "photo, video file, frame folder, /dev/videoN, stream URL, or - for raw frames "

@@ -26,7 +26,7 @@ struct ServeArgs {
 
 void serve(ServeArgs args) {
   install_stop_signals();
-  const LiveDetector detector = load_live_detector(args.detector);
+  const LiveDetector detector = load_live_detector(args.detector.bands, args.detector.options);
   args.server.max_body_bytes = static_cast<std::size_t>(args.max_body_mb * (1 << 20));
   LiveServer server(detector, args.server);
   const int port = server.bind();
@@ -64,7 +64,8 @@ void serve(ServeArgs args) {
 void add_serve_command(CLI::App& app, Registry& registry) {
   static ServeArgs args;
   CLI::App* command = registry.add(
-      app, "serve", "classify posted inspections over HTTP (POST /classify)", [] { serve(args); });
+      app, "serve", "classify posted inspections over HTTP (POST /classify)", [] { serve(args); },
+      kLive);
   add_detector_options(command, args.detector);
   command->add_option("--host", args.server.host, "address to bind (loopback by default)");
   command->add_option("--port", args.server.port, "TCP port (0 = any free port)")

@@ -16,10 +16,10 @@
 #include "core/config.h"
 #include "core/errors.h"
 #include "core/runtime.h"
+#include "reading/dial.h"
 #include "simulator/dataset.h"
 #include "simulator/options.h"
 #include "simulator/photos.h"
-#include "reading/dial.h"
 
 namespace wmfc::cli {
 namespace fs = std::filesystem;

@@ -1,29 +1,22 @@
 // `wmfc train --config experiments/success.yaml`: trains the latent world model of one class
 // (train.class) on the latents of the frozen tokenizer, into the run folder train.out, and ends
-// with the predictor report of its validation pairs (training/predictors.h).
+// with the predictor report of its validation pairs (stage::train; training/predictors.h).
 // `wmfc predictors --config experiments/success.yaml [--split val]`: the same report for the
-// run's best.pt on the train, val or calib split.
+// run's best.pt on the train, val or calib split (stage::predictors).
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 
 #include "cli/commands.h"
 #include "cli/options.h"
-#include "core/distributed.h"
-#include "pipeline/detector.h"
-#include "pipeline/experiment.h"
-#include "pipeline/train.h"
+#include "pipeline/stages.h"
 
 namespace wmfc::cli {
-namespace fs = std::filesystem;
-
 namespace {
 
-// Writes the report to `file` and prints it on stdout as a Markdown table.
-void publish(const PredictorReport& report, const fs::path& file) {
-  write_predictor_report(file, report);
-  std::printf("\n%s\n", report.markdown().c_str());
-  spdlog::info("predictor report → {}", file.string());
+void print(const stage::PredictorsResult& r) {
+  std::printf("\n%s\n", r.report.markdown().c_str());
+  spdlog::info("predictor report → {}", r.file.string());
 }
 
 }  // namespace
@@ -32,16 +25,18 @@ void add_train_command(CLI::App& app, Registry& registry) {
   static std::string config_path;
   static std::vector<std::string> overrides;
   static RunFolderFlags run_flags;
-  CLI::App* train = registry.add(app, "train", "train the latent world model of one class", [] {
-    const Experiment e = load_experiment(config_path, overrides);
-    const FitResult fit = train_world_model(e, run_flags.mode(), run_flags.overwrite);
-    if (!is_main_process()) return;  // a data-parallel job reports once, from rank 0
-    std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
-                to_string(e.train.video_class), static_cast<long long>(fit.epochs), fit.best_score,
-                fit.best_path.string().c_str());
-    publish(predictor_report(e, fit.best_path, Split::kVal, /*with_loss=*/true),
-            e.train.out / "predictors.json");
-  });
+  CLI::App* train = registry.add(
+      app, "train", "train the latent world model of one class",
+      [] {
+        const Experiment e = load_experiment(config_path, overrides);
+        const stage::TrainResult r = stage::train(e, run_flags.mode(), run_flags.overwrite);
+        if (!r.complete) return;
+        std::printf("trained %s world model: %lld epochs, best val_loss %.6g → %s\n",
+                    to_string(e.train.video_class), static_cast<long long>(r.fit.epochs),
+                    r.fit.best_score, r.fit.best_path.string().c_str());
+        print(r.predictors);
+      },
+      kDataParallel);
   add_experiment_options(train, config_path, overrides);
   add_run_folder_options(train, run_flags);
 }
@@ -57,12 +52,7 @@ void add_predictors_command(CLI::App& app, Registry& registry) {
       "on the pairs of both classes",
       [] {
         const Experiment e = load_experiment(config_path, overrides);
-        const Split split = *parse_split(split_name);
-        const std::string stem = latent_only ? "predictors_latent" : "predictors";
-        const fs::path file =
-            e.train.out /
-            (split == Split::kVal ? stem + ".json" : stem + "_" + split_name + ".json");
-        publish(predictor_report(e, best_checkpoint(e.train.out), split, !latent_only), file);
+        print(stage::predictors(e, *parse_split(split_name), latent_only));
       });
   add_experiment_options(command, config_path, overrides);
   command

@@ -19,16 +19,34 @@ struct GlobalOptions {
   int threads = 0;  // 0 = all cores
 };
 
+// What `main` must know of a command before it runs it.
+struct CommandTraits {
+  bool data_parallel = false;  // may run as one rank of a data-parallel job (`wmfc launch`)
+  bool live = false;  // classifies frame by frame: one thread unless --threads says otherwise
+};
+inline constexpr CommandTraits kDataParallel{true, false};
+inline constexpr CommandTraits kLive{false, true};
+
 class Registry {
  public:
   // Adds a subcommand under `parent` whose `action` runs when it is the one given.
   CLI::App* add(CLI::App& parent, const std::string& name, const std::string& description,
-                std::function<void()> action);
+                std::function<void()> action, CommandTraits traits = {});
+  // The traits of the deepest subcommand that was parsed (defaults when none was).
+  CommandTraits selected_traits() const;
+  // The data-parallel commands' names ("tokenizer train, train, … and eval"), for messages.
+  std::string data_parallel_names() const;
   // Runs the action of the deepest subcommand that was parsed; false when none was.
   bool run_selected() const;
 
  private:
-  std::vector<std::pair<CLI::App*, std::function<void()>>> actions_;
+  struct Command {
+    CLI::App* app;
+    std::function<void()> action;
+    CommandTraits traits;
+  };
+  const Command* selected() const;
+  std::vector<Command> commands_;
 };
 
 void add_info_command(CLI::App& app, Registry& registry);

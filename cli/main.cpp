@@ -74,15 +74,12 @@ int main(int argc, char** argv) {
     logging.level = global.log_level;
     logging.quiet = global.quiet;
     logging.file = global.log_file;
+    const cli::CommandTraits traits = registry.selected_traits();
     if (distributed.world_size > 1) {
-      const bool data_parallel = app.got_subcommand("train") || app.got_subcommand("encode") ||
-                                 app.got_subcommand("calibrate") || app.got_subcommand("eval") ||
-                                 (app.got_subcommand("tokenizer") &&
-                                  app.get_subcommand("tokenizer")->got_subcommand("train"));
-      if (!data_parallel) {
-        throw UsageError("WORLD_SIZE=" + std::to_string(distributed.world_size) +
-                         ": only train, tokenizer train, encode, calibrate and eval run "
-                         "data-parallel; run this command in one process");
+      if (!traits.data_parallel) {
+        throw UsageError("WORLD_SIZE=" + std::to_string(distributed.world_size) + ": only " +
+                         registry.data_parallel_names() +
+                         " run data-parallel; run this command in one process");
       }
       logging.prefix = "[rank " + std::to_string(distributed.rank) + "] ";
       if (distributed.rank != 0 && app.count("--log-level") == 0) logging.level = "warn";
@@ -98,10 +95,7 @@ int main(int argc, char** argv) {
     // Live classification works on one frame at a time, which a second intra-op thread barely
     // speeds up and OpenMP's barrier waits slow down (docs/runtime.md): one thread by default,
     // also in `bench monitor`, which measures those two commands as they run.
-    const bool live =
-        app.got_subcommand("monitor") || app.got_subcommand("serve") ||
-        (app.got_subcommand("bench") && app.get_subcommand("bench")->got_subcommand("monitor"));
-    int threads = global.threads == 0 && live ? 1 : global.threads;
+    int threads = global.threads == 0 && traits.live ? 1 : global.threads;
     if (distributed.world_size > 1 && threads == 0) {
       // The ranks on one machine share its cores.
       const char* local_world = std::getenv("LOCAL_WORLD_SIZE");

@@ -45,15 +45,11 @@ void add_detector_options(CLI::App* command, DetectorArgs& args) {
   command->add_option("--bands", args.bands, "bands.json written by `wmfc calibrate`")
       ->required()
       ->check(CLI::ExistingFile);
-  command->add_option("--metric", args.metric, "score whose bands decide");
+  command->add_option("--metric", args.options.metric, "score whose bands decide");
   command
-      ->add_option("--quantile", args.quantile,
+      ->add_option("--quantile", args.options.quantile,
                    "level q = 1 - alpha of the thresholds (rule and test: the bands')")
       ->check(CLI::Range(0.0, 1.0));
-}
-
-LiveDetector load_live_detector(const DetectorArgs& args) {
-  return wmfc::load_live_detector(args.bands, args.metric, args.quantile);
 }
 
 }  // namespace wmfc::cli

@@ -11,7 +11,7 @@
 #include "core/config.h"
 
 #include "pipeline/experiment.h"
-#include "pipeline/live.h"
+#include "pipeline/inspection.h"
 
 namespace wmfc::cli {
 
@@ -41,10 +41,8 @@ void add_workers_option(CLI::App* command, int& workers);
 // --bands, --metric, --quantile: which detector `monitor` and `serve` load.
 struct DetectorArgs {
   std::string bands;
-  std::string metric = "latent_pred_error";
-  double quantile = 0.9;
+  DetectorOptions options;
 };
 void add_detector_options(CLI::App* command, DetectorArgs& args);
-LiveDetector load_live_detector(const DetectorArgs& args);
 
 }  // namespace wmfc::cli

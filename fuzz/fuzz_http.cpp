@@ -7,8 +7,8 @@
 #include <memory>
 #include <string>
 
-#include "pipeline/live.h"
 #include "fuzz/fuzz_util.h"
+#include "pipeline/live.h"
 #include "serve/live_server.h"
 #include "tests/pipeline/live_fixture.h"
 
@@ -19,7 +19,7 @@ WMFC_FUZZ_TARGET(fuzz_http) {
   // bands with thresholds that make every classification run to its end.
   static test::LiveFixture* fixture = new test::LiveFixture();
   static const wmfc::LiveDetector detector =
-      wmfc::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), test::kMetric, 0.9);
+      wmfc::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), {test::kMetric, 0.9});
   static LiveServer* server = [] {
     ServeOptions options;
     options.max_body_bytes = 1 << 20;

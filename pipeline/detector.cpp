@@ -99,6 +99,18 @@ void attach_statistics(DetectorModels& models, const Bands& bands) {
   }
 }
 
+DetectorModels open_detector(const Bands& bands, const std::vector<std::string>& metrics,
+                             const Experiment& e) {
+  DetectorModels models = load_detector_models(e, metrics);
+  check_provenance(bands, models.provenance);
+  attach_statistics(models, bands);
+  return models;
+}
+
+DetectorModels open_detector(const Bands& bands, const std::vector<std::string>& metrics) {
+  return open_detector(bands, metrics, experiment_of(bands));
+}
+
 void log_threshold_notes(const Bands& bands, const std::vector<std::string>& metrics,
                          const std::vector<double>& quantiles) {
   for (const ThresholdNote& note : infinite_threshold_notes(bands, metrics, quantiles)) {

@@ -15,8 +15,8 @@
 #include "calibration/scorer.h"
 #include "core/manifest.h"
 #include "core/progress.h"
-#include "pipeline/experiment.h"
 #include "models/latent_cache.h"
+#include "pipeline/experiment.h"
 
 namespace wmfc {
 
@@ -41,6 +41,16 @@ DetectorModels load_detector_models(const Experiment& e, const std::vector<std::
 
 // Hands the bands' statistics to the scorers that need them.
 void attach_statistics(DetectorModels& models, const Bands& bands);
+
+// The detector that `bands` were calibrated for, ready to score `metrics`: the tokenizer and both
+// world models of `e` (load_detector_models), checked to be the models the bands record
+// (check_provenance: DataError naming the bands file otherwise), with the bands' statistics
+// attached. The one place eval, monitor, serve and the public API (Detector::load) open models.
+DetectorModels open_detector(const Bands& bands, const std::vector<std::string>& metrics,
+                             const Experiment& e);
+// The same with the experiment the bands record (experiment_of), as a run folder copied to a
+// robot holds it.
+DetectorModels open_detector(const Bands& bands, const std::vector<std::string>& metrics);
 
 // Logs infinite_threshold_notes (calibration/bands.h) of `metrics` at `quantiles`: one line per
 // cause, a warning when the detectors' own thresholds are +inf, an info line when only the

@@ -5,8 +5,8 @@
 #include <chrono>
 
 #include "core/errors.h"
-#include "pipeline/live.h"
 #include "eval/live.h"
+#include "pipeline/live.h"
 
 namespace wmfc {
 
@@ -18,11 +18,7 @@ Detector& Detector::operator=(Detector&&) noexcept = default;
 Detector::~Detector() = default;
 
 Detector Detector::load(const std::filesystem::path& bands_file, const DetectorOptions& options) {
-  if (!(options.quantile > 0 && options.quantile <= 1)) {
-    throw UsageError(fmt::format("quantile: must be in (0, 1], got {}", options.quantile));
-  }
-  return Detector(std::make_shared<const LiveDetector>(
-      load_live_detector(bands_file, options.metric, options.quantile)));
+  return Detector(std::make_shared<const LiveDetector>(load_live_detector(bands_file, options)));
 }
 
 Inspection Detector::inspect(double fps) const {

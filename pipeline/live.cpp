@@ -31,16 +31,18 @@ std::int64_t LiveDetector::source_frames_for(std::int64_t kept) const {
   return kept > 0 ? (kept - 1) * skip + 1 : 0;
 }
 
-LiveDetector load_live_detector(const fs::path& bands_file, const std::string& metric,
-                                double quantile) {
+LiveDetector load_live_detector(const fs::path& bands_file, const DetectorOptions& options) {
+  const std::string& metric = options.metric;
+  const double quantile = options.quantile;
+  if (!(quantile > 0 && quantile <= 1)) {
+    throw UsageError(fmt::format("quantile: must be in (0, 1], got {}", quantile));
+  }
   const Bands bands = read_bands(bands_file);
   // The bands of the metric first: a wrong --metric fails before any model is loaded.
   MetricBand success_band = bands.band(VideoClass::kSuccess, metric);
   MetricBand failure_band = bands.band(VideoClass::kFailure, metric);
   const Experiment e = experiment_of(bands);
-  DetectorModels models = load_detector_models(e, {metric});
-  check_provenance(bands, models.provenance);
-  attach_statistics(models, bands);
+  const DetectorModels models = open_detector(bands, {metric}, e);
   log_threshold_notes(bands, {metric}, {quantile});
 
   LiveDetector d;

@@ -15,9 +15,10 @@
 #include <vector>
 
 #include "calibration/scorer.h"
-#include "pipeline/frame_source.h"
 #include "eval/decision.h"
 #include "eval/live.h"
+#include "pipeline/frame_source.h"
+#include "pipeline/inspection.h"
 #include "reading/reader.h"
 
 namespace wmfc {
@@ -40,12 +41,12 @@ struct LiveDetector {
   std::int64_t source_frames_for(std::int64_t kept) const;
 };
 
-// The setup `wmfc eval` uses, from a bands file alone: bands → the experiment they record →
-// tokenizer and both best.pt (provenance checked against the bands) → statistics attached →
-// the decision function of `metric` at `quantile`. DataError naming the file when the bands
-// lack the metric or were calibrated with other models.
-LiveDetector load_live_detector(const std::filesystem::path& bands_file, const std::string& metric,
-                                double quantile);
+// The live detector of a bands file: the detector it was calibrated for (open_detector, with the
+// experiment the bands record) and the decision function of options.metric at options.quantile.
+// DataError naming the file when the bands lack the metric or were calibrated with other models;
+// UsageError for a quantile outside (0, 1].
+LiveDetector load_live_detector(const std::filesystem::path& bands_file,
+                                const DetectorOptions& options);
 
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
 // min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.

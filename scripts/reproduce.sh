@@ -6,6 +6,10 @@
 #   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
 #   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
+#
+# It prints one line per stage, then the accuracy table at q = 0.90, the verdict, and where the
+# report, the figures and the logs are. Every stage's whole output (tables, thresholds, the
+# debug log) goes to runs/SCALE/logs/STAGE.log; a stage that fails prints the end of its log.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -19,7 +23,7 @@ for arg in "$@"; do
     --paper) scale=paper ;;
     --fullres) fullres=1 ;;
     --force) force=1 ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown option $arg (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -33,7 +37,7 @@ end_stage() {
 say() {
   end_stage
   stage=$*
-  printf '\n== %s\n' "$*" >&2
+  printf '== %s\n' "$*" >&2
 }
 
 say "packages"
@@ -41,10 +45,38 @@ say "packages"
 say "build"
 WMFC_TARGET=wmfc ./scripts/build.sh  # the binary only; test.sh builds the tests
 wmfc=./build/wmfc                                     # also an input of the freshness checks
-run=("$wmfc" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})  # WMFC_THREADS: on a shared machine, 1
-
 data=data/$scale
 runs=runs/$scale
+logs=$runs/logs
+mkdir -p "$logs"
+# Progress bars on a terminal; elsewhere (CI, a pipe) nothing but warnings. The full log of
+# every stage goes to its file either way.
+if [[ -t 2 ]]; then console=(--log-level warn); else console=(--quiet); fi
+# WMFC_THREADS: on a shared machine, 1.
+threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
+
+# wmfc_step NAME PATTERN ARGS...: runs `wmfc ARGS` with its results and its log in
+# $logs/NAME.log and prints the lines of its results that match PATTERN (the stage's summary).
+# On failure: the end of the log and its path, and the job stops with the command's exit code.
+wmfc_step() {
+  local name=$1 pattern=$2
+  shift 2
+  local log=$logs/$name.log results=$logs/$name.out
+  rm -f "$log"
+  local rc=0
+  "$wmfc" "${threads[@]}" "${console[@]}" --log-file "$log" "$@" >"$results" || rc=$?
+  cat "$results" >>"$log"
+  rm -f "$results"
+  if ((rc != 0)); then
+    echo "reproduce.sh: wmfc $1 failed (exit $rc); the end of $log:" >&2
+    tail -n 20 "$log" >&2
+    exit "$rc"
+  fi
+  grep -E "$pattern" "$log" | grep -v '^\[' | sed 's/^/   /' >&2 || true
+}
+
+# up_to_date FILE: the message of a skipped stage.
+up_to_date() { echo "   up to date: $1" >&2; }
 
 # fresh OUTPUT INPUT...: whether OUTPUT exists and is newer than every INPUT.
 fresh() {
@@ -66,20 +98,22 @@ run_resolution() {
 
   say "tokenizer ($tag)"
   if fresh "$out/tokenizer/tokenizer.pt" "$data/manifest.yaml" experiments/tokenizer.yaml experiments/common.yaml; then
-    echo "up to date: $out/tokenizer/tokenizer.pt" >&2
+    up_to_date "$out/tokenizer/tokenizer.pt"
   else
-    "${run[@]}" tokenizer train -c experiments/tokenizer.yaml "${sets[@]}" --set "train.out=$out/tokenizer" --overwrite
+    wmfc_step "tokenizer_$tag" '^tokenizer .*PSNR' tokenizer train -c experiments/tokenizer.yaml \
+      "${sets[@]}" --set "train.out=$out/tokenizer" --overwrite
   fi
 
   say "latent cache ($tag)"
-  "${run[@]}" encode -c experiments/common.yaml "${sets[@]}"
+  wmfc_step "encode_$tag" '^videos |^encoded [1-9]' encode -c experiments/common.yaml "${sets[@]}"
 
   for model in success failure; do
     say "world model: $model ($tag)"
     if fresh "$out/$model/best.pt" "$out/tokenizer/tokenizer.pt" "experiments/$model.yaml" experiments/common.yaml; then
-      echo "up to date: $out/$model/best.pt" >&2
+      up_to_date "$out/$model/best.pt"
     else
-      "${run[@]}" train -c "experiments/$model.yaml" "${sets[@]}" --set "train.out=$out/$model" --overwrite
+      wmfc_step "train_${model}_$tag" '^trained ' train -c "experiments/$model.yaml" "${sets[@]}" \
+        --set "train.out=$out/$model" --overwrite
     fi
   done
 
@@ -91,45 +125,63 @@ run_resolution() {
   # bands from another scoring config. They take minutes, training takes longer, so only they do.
   if fresh "$out/bands.json" "$out/success/best.pt" "$out/failure/best.pt" \
        experiments/paper.yaml "$wmfc"; then
-    echo "up to date: $out/bands.json" >&2
+    up_to_date "$out/bands.json"
   else
-    "${run[@]}" calibrate -c experiments/paper.yaml "${eval_sets[@]}" >&2
+    wmfc_step "calibrate_$tag" '^wrote ' calibrate -c experiments/paper.yaml "${eval_sets[@]}"
   fi
 
   say "eval ($tag)"
   if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc"; then
-    echo "up to date: $out/eval/per_video.csv" >&2
+    up_to_date "$out/eval/per_video.csv"
   else
-    "${run[@]}" eval -c experiments/paper.yaml "${eval_sets[@]}" --quantile 0.9 0.95 1.0 >&2
+    wmfc_step "eval_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
+      --quantile 0.9 0.95 1.0
   fi
 
   say "figures ($tag)"
-  /usr/bin/python3 scripts/plot_distributions.py --per-video "$out/eval/per_video.csv" \
-    --bands "$out/bands.json" --quantile 0.95 --out-dir "$out/eval" >&2
-  /usr/bin/python3 scripts/plot_detection_bands.py --frame-scores "$out/eval/frame_scores.csv" \
-    --per-video "$out/eval/per_video.csv" --bands "$out/bands.json" --quantile 0.95 >&2
+  {
+    /usr/bin/python3 scripts/plot_distributions.py --per-video "$out/eval/per_video.csv" \
+      --bands "$out/bands.json" --quantile 0.95 --out-dir "$out/eval"
+    /usr/bin/python3 scripts/plot_detection_bands.py --frame-scores "$out/eval/frame_scores.csv" \
+      --per-video "$out/eval/per_video.csv" --bands "$out/bands.json" --quantile 0.95
+  } >"$logs/figures_$tag.log" 2>&1 || {
+    echo "reproduce.sh: the figures failed; the end of $logs/figures_$tag.log:" >&2
+    tail -n 20 "$logs/figures_$tag.log" >&2
+    exit 1
+  }
+  echo "   $(cd "$out/eval" && ls -- *.png | wc -l) figures in $out/eval" >&2
 }
 
 say "simulator data ($scale) → $data"
 if fresh "$data/manifest.yaml" experiments/synth.yaml; then
-  echo "up to date: $data/manifest.yaml" >&2
+  up_to_date "$data/manifest.yaml"
 else
-  "${run[@]}" synth --config experiments/synth.yaml --scale "$scale" --out "$data"
+  wmfc_step "synth" '^wrote |^the gauge reader|^\|' \
+    synth --config experiments/synth.yaml --scale "$scale" --out "$data"
 fi
-"${run[@]}" manifest check "$data/manifest.yaml"
+wmfc_step "manifest" ': [0-9]+ videos|^(split|train|val|calib|test|all) ' manifest check "$data/manifest.yaml"
 
 run_resolution 256 144
 if [[ $fullres -eq 1 ]]; then
   run_resolution 512 288
 fi
 
+end_stage
+# The results: the accuracy at q = 0.90 and the detection times (every level and table are in
+# the report), the verdict, and where everything is.
 for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
-  for table in "$runs/$tag/eval/accuracy.md" "$runs/$tag/eval/detection_times.md"; do
-    if [[ -f "$table" ]]; then
-      printf '\n### %s (%s)\n\n' "$(basename "$table" .md)" "$tag"
-      cat "$table"
-    fi
-  done
+  eval_dir=$runs/$tag/eval
+  printf '\n# Results (%s, %s)\n\n' "$scale" "$tag"
+  printf '%s\n' "Accuracy: the share of each class's test videos given their class (Total), and of the" \
+    "OOD videos on which the success (Succ) or failure (Fail) model's detector fired; (0,0):" \
+    "videos inside both bands, decided by the larger p-value. Detection time: when a detector" \
+    "fired, relative to the moment a human observer can tell (negative = earlier)." ""
+  # The q = 0.90 table of accuracy.md: from its heading to the next table's.
+  awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$eval_dir/accuracy.md"
+  cat "$eval_dir/detection_times.md"
+  printf '\n'
+  sed -n '/^## Verdict/,$p' "$eval_dir/report.md"
+  printf '\nFigures: %s/*.png; the whole output of every stage: %s/\n' "$eval_dir" "$logs"
 done
 
 if [[ $fullres -eq 1 ]]; then
@@ -139,16 +191,5 @@ if [[ $fullres -eq 1 ]]; then
     "512x288=$runs/512x288/eval/accuracy.csv" "256x144=$runs/256x144/eval/accuracy.csv"
 fi
 
-# The verdict of each run (the end of its report.md) and the figures drawn from it.
-for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
-  report=$runs/$tag/eval/report.md
-  if [[ -f "$report" ]] && grep -q '^## Verdict' "$report"; then
-    printf '\n# %s\n\n' "$tag"
-    sed -n '/^## Verdict/,$p' "$report"
-    printf '\nFigures: %s\n' "$(cd "$runs/$tag/eval" && ls -- *.png 2>/dev/null | tr '\n' ' ' || true)"
-  fi
-done
-
-end_stage
 printf '\n== wall time by stage (%d s in all)\n' "$SECONDS" >&2
 printf '%s\n' "${stage_times[@]}" >&2

@@ -238,7 +238,7 @@ TEST_F(Launch, OtherCommandsRefuseToRunAsRanks) {
   auto r = run_wmfc("--quiet launch --nproc 2 -- predictors -c " + experiments() + "/success.yaml" +
                     sets_);
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("wmfc: error: WORLD_SIZE=2: only train, tokenizer train, encode, "
+  EXPECT_NE(r.output.find("wmfc: error: WORLD_SIZE=2: only tokenizer train, train, encode, "
                           "calibrate and eval run data-parallel; run this command in one process"),
             std::string::npos)
       << r.output;
