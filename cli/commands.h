@@ -51,6 +51,7 @@ class Registry {
 
 void add_info_command(CLI::App& app, Registry& registry);
 void add_manifest_command(CLI::App& app, Registry& registry);
+void add_config_command(CLI::App& app, Registry& registry);
 void add_train_command(CLI::App& app, Registry& registry);
 void add_predictors_command(CLI::App& app, Registry& registry);
 void add_tokenizer_command(CLI::App& app, Registry& registry);

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   cli::Registry registry;
   cli::add_info_command(app, registry);
   cli::add_manifest_command(app, registry);
+  cli::add_config_command(app, registry);
   cli::add_tokenizer_command(app, registry);
   cli::add_train_command(app, registry);
   cli::add_predictors_command(app, registry);

@@ -251,6 +251,23 @@ std::string Config::resolved_yaml() const {
   return std::string(out.c_str()) + "\n";
 }
 
+std::string Config::resolved_value_relative_to(const std::string& key_path,
+                                               const fs::path& dir) const {
+  YAML::Node node = YAML::Load(resolved_yaml_relative_to(dir));
+  std::stringstream split(key_path);
+  for (std::string part; std::getline(split, part, '.');) {
+    if (!node.IsMap() || !node[part]) {
+      throw UsageError(key_path + ": not a key of the resolved configuration");
+    }
+    // reset() rebinds the handle; assigning a YAML::Node would overwrite the node it refers to.
+    node.reset(node[part]);
+  }
+  if (node.IsScalar()) return node.Scalar();
+  YAML::Emitter out;
+  out << YAML::Flow << node;
+  return out.c_str();
+}
+
 std::string Config::resolved_yaml_relative_to(const fs::path& dir) const {
   YAML::Node resolved = YAML::Clone(state_->resolved);
   for (const auto& [key_path, absolute] : state_->paths) {

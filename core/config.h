@@ -42,6 +42,10 @@ class Config {
   // Config::parse(text, origin, dir) reads the same paths back, and after the folder is moved or
   // copied the paths inside it follow it (bands.json records its experiment this way).
   std::string resolved_yaml_relative_to(const std::filesystem::path& dir) const;
+  // One key of that document ("data.resolution"): a scalar as its text, a sequence or map in YAML
+  // flow style ("[256, 144]"). UsageError naming the key when the document has none.
+  std::string resolved_value_relative_to(const std::string& key_path,
+                                         const std::filesystem::path& dir) const;
   // The resolved values of the top-level `sections` only, in that order, without the values read
   // by Section::path (where files lie, not what they hold) and without the key paths in `ignore`
   // ("calibration.quantiles"). A key added to one of the sections later enters it unasked: what

@@ -71,6 +71,34 @@ TEST(Cli, BadConfigIsOneLineWithFileLineAndKey) {
   EXPECT_EQ(r.output, "wmfc: error: " + typo.string() + ":3: trian: unknown key\n");
 }
 
+TEST(Cli, ConfigShowPrintsTheResolvedConfigurationAndOneKey) {
+  TempDir dir;
+  dir.write("common.yaml", "data:\n  manifest: data/m.yaml\n  skip: 1\ntrain:\n  epochs: 10\n");
+  const auto variant = dir.write(
+      "sub/variant.yaml", "base: ../common.yaml\ndata:\n  skip: 5\n  resolution: [128, 64]\n");
+  const std::string show = "config show -c " + variant.string();
+  // The including file wins, the base's keys stay, a path resolves against the file that set it
+  // (absolute: the test's folder is outside the working directory).
+  auto r = run_wmfc(show + " --key data.skip");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output, "5\n");
+  EXPECT_EQ(run_wmfc(show + " --key train.epochs").output, "10\n");
+  EXPECT_EQ(run_wmfc(show + " --key data.resolution").output, "[128, 64]\n");
+  EXPECT_EQ(run_wmfc(show + " --key data.manifest").output,
+            (dir.path / "data" / "m.yaml").string() + "\n");
+  // Overrides apply, defaults are filled in.
+  EXPECT_EQ(run_wmfc(show + " --set data.skip=2 --key data.skip").output, "2\n");
+  EXPECT_EQ(run_wmfc(show + " --key train.batch_size").output, "32\n");
+  r = run_wmfc(show);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("skip: 5"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("batch_size: 32"), std::string::npos) << r.output;
+  // A key the configuration does not have is a usage error naming it.
+  r = run_wmfc(show + " --key data.skipp");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "wmfc: error: data.skipp: not a key of the resolved configuration\n");
+}
+
 TEST(Cli, PredictorsRefuseTheTestSplit) {
   TempDir dir;
   const auto config = dir.write("c.yaml", "data:\n  manifest: m.yaml\n");
