@@ -232,7 +232,7 @@ TEST(Tables, RejectRowsOfTwoRules) {
 // The detection-time table's level: the configured one when evaluated; with one level evaluated,
 // that level; unset, 0.95 when evaluated, else the lowest.
 TEST(Tables, DetectionQuantileChoice) {
-  using wmfc::pipelineion_quantile;
+  using wmfc::detection_quantile;
   const std::vector<double> paper = {0.9, 0.95, 1.0};
   EXPECT_EQ(detection_quantile(TableOptions{}, paper), 0.95);
   EXPECT_EQ(detection_quantile(TableOptions{}, {0.9, 1.0}), 0.9);
