@@ -1,6 +1,6 @@
 wmfc_library(wmfc_core
   SOURCES
-    artifacts.cpp config.cpp distributed.cpp interrupt.cpp launcher.cpp logging.cpp manifest.cpp parallel.cpp progress.cpp runtime.cpp tensor.cpp
+    artifacts.cpp classes.cpp config.cpp distributed.cpp interrupt.cpp launcher.cpp logging.cpp manifest.cpp parallel.cpp progress.cpp runtime.cpp tensor.cpp
     text.cpp
     video.cpp zip_archive.cpp
   PUBLIC_DEPS
