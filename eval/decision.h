@@ -1,14 +1,14 @@
-// The hybrid decision (DESIGN §4 "Decision", paper Eq. 1–3): two conformal detectors
-//   D_s = ℓ_s > η_s (success model, success calibration band)
-//   D_f = ℓ_f > η_f (failure model, failure calibration band)
-// with η under the bands' decision rule (default the paper's empirical quantile, conformal.h);
-// the finite-sample conformal η is carried beside it for the coverage table. With a two-sided
-// test (calibration.test) a detector also fires when the running minimum of its scores falls
-// below a lower threshold η_lo, and the p-values are two-sided (conformal.h).
-// on the running maximum of each model's per-pair scores, combined as
+// The hybrid decision (DESIGN §4 "Decision", paper Eq. 1–3): one conformal detector per model
+// class c (core/classes.h; success and failure today), D_c = ℓ_c > η_c (c's model, c's
+// calibration band), on the running maximum of c's model's per-pair scores, with η under the
+// bands' decision rule (default the paper's empirical quantile, conformal.h); the finite-sample
+// conformal η is carried beside it for the coverage table. With a two-sided test
+// (calibration.test) a detector also fires when the running minimum of its scores falls below a
+// lower threshold η_lo, and the p-values are two-sided (conformal.h). The detectors combine as
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
-// Detection time k̂ = the first pair at which either detector fires.
+// Detection time k̂ = the first pair at which any detector fires. Everything per class is held
+// in a PerClass, indexed by VideoClass.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,7 @@
 
 #include "calibration/bands.h"
 #include "calibration/conformal.h"
+#include "core/classes.h"
 #include "core/manifest.h"
 
 namespace wmfc {
@@ -47,8 +48,12 @@ inline bool leaves_band(double max_score, double min_score, double eta, double e
   return max_score > eta || min_score < eta_low;
 }
 
-// The four-way rule on one pair of detector outputs; `undecided` (optional) reports (0,0).
-VideoClass combine_detectors(bool d_success, bool d_failure, double p_success, double p_failure,
+// The four-way rule on the detectors of one trajectory, as the general decision (DESIGN §4) with
+// one score: the prediction set Γ is the classes whose detector has not fired; Γ empty → OOD,
+// one class → that class, several → the class of the largest conformal p-value (a tie → the
+// earlier in kModelClasses, success), reported in `undecided` (optional). With success and
+// failure this is the four-way rule above.
+VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>& p,
                              bool* undecided = nullptr);
 
 // Live-monitor action for a class (paper §V): success → proceed to the next gauge, known failure
@@ -65,28 +70,37 @@ struct Firing {
   bool fired() const { return pair >= 0; }
 };
 
+// One class's thresholds at one quantile, from its band.
+struct ClassThresholds {
+  ConformalThreshold eta;      // the detector's threshold η_c under the bands' rule (`method`)
+  ConformalThreshold eta_low;  // two-sided: the lower threshold η_lo; one-sided: −inf
+  // The conformal-rule thresholds ⌈(n+1)q⌉ at the same level, for the coverage table; equal to
+  // eta, eta_low when the rule is the conformal one.
+  ConformalThreshold eta_conformal;
+  ConformalThreshold eta_conformal_low;
+};
+
+// One class's side of a video's decision: its thresholds, its model's trajectory statistics and
+// its detector.
+struct ClassDecision : ClassThresholds {
+  std::int64_t n = 0;  // calibration trajectories of the band
+  double score = 0;    // trajectory score ℓ_c: the maximum over the pairs
+  double min = 0;      // the minimum over the pairs (the lower tail)
+  double p = 0;        // conformal p-value p_c of the trajectory (two-sided: both tails)
+  Firing firing;       // the detector's first firing
+};
+
 struct VideoDecision {
   std::string metric;
   double quantile = 0.0;
-  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
+  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of each class's eta
   ScoreTest test = ScoreTest::kOneSided;
   std::int64_t pairs = 0;
-  ConformalThreshold eta_success, eta_failure;  // the detectors' thresholds (rule `method`)
-  // Two-sided: the detectors' lower thresholds; one-sided: −inf.
-  ConformalThreshold eta_low_success, eta_low_failure;
-  // The conformal-rule thresholds ⌈(n+1)q⌉ at the same level, for the coverage table; equal to
-  // eta_* when method is kConformal.
-  ConformalThreshold conformal_success, conformal_failure;
-  ConformalThreshold conformal_low_success, conformal_low_failure;
-  std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
-  double score_success = 0, score_failure = 0;  // trajectory scores ℓ_s, ℓ_f (max over pairs)
-  double min_success = 0, min_failure = 0;      // minima over the pairs (the lower tail)
-  double p_success = 0, p_failure = 0;          // conformal p-values (two-sided: both tails)
-  Firing success, failure;                      // each detector's first firing
-  Firing detection;                             // k̂: the earlier of the two (ties: same pair)
+  PerClass<ClassDecision> classes;
+  Firing detection;                                // k̂: the earliest firing (ties: same pair)
   VideoClass at_detection = VideoClass::kSuccess;  // class read at k̂ (at the end if none fired)
   VideoClass at_end = VideoClass::kSuccess;        // class from the whole trajectory
-  bool undecided = false;                          // (0,0): neither fired, resolved by p-values
+  bool undecided = false;                          // inside every band (0,0), resolved by p-values
 
   VideoClass decision(ClassReadout readout) const {
     return readout == ClassReadout::kAtDetection ? at_detection : at_end;
@@ -94,43 +108,28 @@ struct VideoDecision {
 };
 
 // The full decision function of one metric at one quantile. Thresholds are computed once here
-// (with the +inf warning, if any, logged once).
+// (with the +inf warning, if any, logged once). RuntimeError when the bands are of different
+// metrics, rules or tests.
 class DecisionFunction {
  public:
-  DecisionFunction(MetricBand success, MetricBand failure, double quantile);
+  DecisionFunction(PerClass<MetricBand> bands, double quantile);
 
-  // Per-pair scores of one video from the success and the failure model (same pairs, same
-  // length >= 1, no NaN; DataError otherwise).
-  VideoDecision decide(const std::vector<double>& pair_scores_success,
-                       const std::vector<double>& pair_scores_failure,
+  // Per-pair scores of one video from each class's model (same pairs, same length >= 1, no NaN;
+  // DataError otherwise).
+  VideoDecision decide(const PerClass<std::vector<double>>& pair_scores,
                        const PairTiming& timing) const;
 
-  const ConformalThreshold& eta_success() const { return eta_success_; }
-  const ConformalThreshold& eta_failure() const { return eta_failure_; }
-  const ConformalThreshold& conformal_success() const { return conformal_success_; }
-  const ConformalThreshold& conformal_failure() const { return conformal_failure_; }
-  const ConformalThreshold& eta_low_success() const { return eta_low_success_; }
-  const ConformalThreshold& eta_low_failure() const { return eta_low_failure_; }
-  const ConformalThreshold& conformal_low_success() const { return conformal_low_success_; }
-  const ConformalThreshold& conformal_low_failure() const { return conformal_low_failure_; }
-  ScoreTest test() const { return success_.test; }
+  const ClassThresholds& thresholds(VideoClass c) const { return thresholds_[c]; }
+  const MetricBand& band(VideoClass c) const { return bands_[c]; }
+  ScoreTest test() const { return bands_[kModelClasses.front()].test; }
+  QuantileMethod method() const { return bands_[kModelClasses.front()].method; }
   double quantile() const { return quantile_; }
-  const std::string& metric() const { return success_.metric; }
-  const MetricBand& success_band() const { return success_; }
-  const MetricBand& failure_band() const { return failure_; }
+  const std::string& metric() const { return bands_[kModelClasses.front()].metric; }
 
  private:
-  MetricBand success_;
-  MetricBand failure_;
+  PerClass<MetricBand> bands_;
   double quantile_;
-  ConformalThreshold eta_success_;
-  ConformalThreshold eta_failure_;
-  ConformalThreshold conformal_success_;
-  ConformalThreshold conformal_failure_;
-  ConformalThreshold eta_low_success_;
-  ConformalThreshold eta_low_failure_;
-  ConformalThreshold conformal_low_success_;
-  ConformalThreshold conformal_low_failure_;
+  PerClass<ClassThresholds> thresholds_;
 };
 
 // The same decision, one frame pair at a time (live monitoring): after pushing the pairs of a
@@ -141,8 +140,8 @@ class RunningDecision {
   // `function` must outlive this object.
   RunningDecision(const DecisionFunction& function, const PairTiming& timing);
 
-  // The next pair's scores from the success and the failure model; DataError when one is NaN.
-  void push(double score_success, double score_failure);
+  // The next pair's score from each class's model; DataError when one is NaN.
+  void push(const PerClass<double>& scores);
   // The decision over the pairs pushed so far (pairs = 0: nothing pushed yet).
   const VideoDecision& current() const { return d_; }
   // Whether a detector has fired, i.e. k̂ is known.

@@ -41,12 +41,10 @@ const char* live_state_name(const std::optional<VideoClass>& decided) {
 }
 
 LiveClassifier::LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
-                               std::shared_ptr<const PairScorer> success,
-                               std::shared_ptr<const PairScorer> failure, DecisionFunction function,
-                               LiveOptions options)
+                               PerClass<std::shared_ptr<const PairScorer>> scorers,
+                               DecisionFunction function, LiveOptions options)
     : tokenizer_(std::move(tokenizer)),
-      success_(std::move(success)),
-      failure_(std::move(failure)),
+      scorers_(std::move(scorers)),
       function_(std::move(function)),
       options_(options),
       kept_(std::make_shared<Kept>()) {
@@ -79,9 +77,17 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const torch::Tensor previous_frame = kept.frame;
   kept.latents.push_back(latent);
   kept.frame = bytes;
-  // Enough latents for either model's history and the latent_std window.
-  const std::size_t keep = static_cast<std::size_t>(
-      std::max({success_->history(), failure_->history(), success_->latent_std_window()}) + 1);
+  const PairScorer& first = *scorers_[kModelClasses.front()];
+  bool needs_frames = false, needs_frame_features = false;
+  std::int64_t history = 0;
+  for (const auto& [c, scorer] : scorers_) {
+    needs_frames = needs_frames || scorer->needs_frames();
+    needs_frame_features = needs_frame_features || scorer->needs_frame_features();
+    history = std::max(history, scorer->history());
+  }
+  // Enough latents for every model's history and the latent_std window.
+  const std::size_t keep =
+      static_cast<std::size_t>(std::max(history, first.latent_std_window()) + 1);
   while (kept.latents.size() > keep)
     kept.latents.pop_front();
   if (!previous_frame.defined()) return std::nullopt;
@@ -90,46 +96,45 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   const torch::Tensor window =
       torch::stack(std::vector<torch::Tensor>(kept.latents.begin(), kept.latents.end()));
   const std::int64_t last = window.size(0) - 1;  // z_{t+1}
-  PairBatch batch = success_->pair_batch(window, last - 1, last);
-  if (success_->needs_frames() || failure_->needs_frames()) {
+  PairBatch batch = first.pair_batch(window, last - 1, last);
+  if (needs_frames) {
     batch.current_frame = bytes_to_unit(previous_frame);
     batch.next_frame = bytes_to_unit(bytes);
   }
-  if (success_->needs_frame_features() || failure_->needs_frame_features()) {
-    batch.next_frame_features = frame_stats_features({resized});
-  }
-  const std::int64_t w = success_->latent_std_window();
+  if (needs_frame_features) batch.next_frame_features = frame_stats_features({resized});
+  const std::int64_t w = first.latent_std_window();
   const std::int64_t n = std::min<std::int64_t>(w, window.size(0));
   batch.latent_std = {latent_std_scores(window.slice(0, window.size(0) - n), w).back()};
 
   stages.prepare += clock.lap();  // the pair's batch is preparation too
 
   const std::string& metric = function_.metric();
-  const double s = success_->score_pairs(batch).at(metric).at(0);
-  stages.score_success = clock.lap();
-  if (failure_->history() != success_->history()) {
-    batch.history = failure_->pair_batch(window, last - 1, last).history;
+  PerClass<double> scores;
+  std::int64_t batch_history = first.history();
+  for (const auto& [c, scorer] : scorers_) {
+    if (scorer->history() != batch_history) {  // the history of this model's own length
+      batch.history = scorer->pair_batch(window, last - 1, last).history;
+      batch_history = scorer->history();
+    }
+    scores[c] = scorer->score_pairs(batch).at(metric).at(0);
+    stages.score[c] = clock.lap();
   }
-  const double f = failure_->score_pairs(batch).at(metric).at(0);
-  stages.score_failure = clock.lap();
-  running_->push(s, f);
+  running_->push(scores);
   ++pairs_;
-  last_success_ = s;
-  last_failure_ = f;
-  LiveUpdate u = update(s, f);
+  last_scores_ = scores;
+  LiveUpdate u = update(scores);
   stages.decide = clock.lap();
   u.stages = stages;
   return u;
 }
 
-LiveUpdate LiveClassifier::update(double s, double f) const {
+LiveUpdate LiveClassifier::update(const PerClass<double>& scores) const {
   LiveUpdate u;
   u.decision = running_->current();
   u.pair = u.decision.pairs - 1;
   u.frame = options_.timing.frame_of_pair(u.pair);
   u.seconds = options_.timing.seconds_of_pair(u.pair);
-  u.score_success = s;
-  u.score_failure = f;
+  u.scores = scores;
   std::optional<VideoClass> decided;
   if (running_->decided()) decided = u.decision.at_end;
   u.state = live_state_name(decided);
@@ -142,7 +147,7 @@ LiveUpdate LiveClassifier::finish() const {
     throw DataError("live classification needs at least two kept frames, got " +
                     std::to_string(kept_->latents.size()));
   }
-  LiveUpdate u = update(last_success_, last_failure_);
+  LiveUpdate u = update(last_scores_);
   u.state = to_string(u.decision.at_end);
   u.action = action_for(u.decision.at_end);
   return u;

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "calibration/scorer.h"
+#include "core/classes.h"
 #include "eval/decision.h"
 #include "models/tokenizer.h"
 
@@ -28,16 +29,18 @@ struct LiveOptions {
 // stage"): resizing and converting the frame, the tokenizer's encode, each world model's scoring,
 // and the running decision.
 struct LiveStageTimes {
-  double prepare = 0, encode = 0, score_success = 0, score_failure = 0, decide = 0;
+  double prepare = 0, encode = 0;
+  PerClass<double> score;  // class c's world model
+  double decide = 0;
 };
 
 // The state after one frame pair.
 struct LiveUpdate {
-  std::int64_t pair = 0;   // pair index t (kept frames t, t+1)
-  std::int64_t frame = 0;  // source frame that completed the pair, PairTiming::frame_of_pair
-  double seconds = 0.0;    // PairTiming::seconds_of_pair
-  double score_success = 0, score_failure = 0;  // this pair's scores
-  VideoDecision decision;  // over the pairs so far (running maxima, thresholds, p-values)
+  std::int64_t pair = 0;    // pair index t (kept frames t, t+1)
+  std::int64_t frame = 0;   // source frame that completed the pair, PairTiming::frame_of_pair
+  double seconds = 0.0;     // PairTiming::seconds_of_pair
+  PerClass<double> scores;  // this pair's score under each class's model
+  VideoDecision decision;   // over the pairs so far (running maxima, thresholds, p-values)
   // "pending" until a detector fires; then the class read at k̂, updated as the second detector
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
   std::string state;
@@ -47,9 +50,10 @@ struct LiveUpdate {
 
 class LiveClassifier {
  public:
-  // The scorers must score `function.metric()`; they and the tokenizer are shared, read-only.
-  LiveClassifier(std::shared_ptr<Tokenizer> tokenizer, std::shared_ptr<const PairScorer> success,
-                 std::shared_ptr<const PairScorer> failure, DecisionFunction function,
+  // Each class's scorer must score `function.metric()`; they and the tokenizer are shared,
+  // read-only. The first model class's scorer builds each pair's batch (latent_std window).
+  LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
+                 PerClass<std::shared_ptr<const PairScorer>> scorers, DecisionFunction function,
                  LiveOptions options);
 
   // One source frame (8-bit BGR, any size; DataError otherwise). Frames that data.skip drops
@@ -64,18 +68,17 @@ class LiveClassifier {
 
  private:
   struct Kept;  // the kept frames and latents the next pair needs
-  LiveUpdate update(double s, double f) const;
+  LiveUpdate update(const PerClass<double>& scores) const;
 
   std::shared_ptr<Tokenizer> tokenizer_;
-  std::shared_ptr<const PairScorer> success_;
-  std::shared_ptr<const PairScorer> failure_;
+  PerClass<std::shared_ptr<const PairScorer>> scorers_;
   DecisionFunction function_;
   LiveOptions options_;
   std::unique_ptr<RunningDecision> running_;
   std::shared_ptr<Kept> kept_;
   std::int64_t frames_seen_ = 0;
   std::int64_t pairs_ = 0;
-  double last_success_ = 0, last_failure_ = 0;
+  PerClass<double> last_scores_;
 };
 
 // State names: "pending" | "success" | "failure" | "ood".

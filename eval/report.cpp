@@ -8,6 +8,7 @@
 
 #include "calibration/scores.h"
 #include "core/artifacts.h"
+#include "core/classes.h"
 #include "eval/summary.h"
 #include "eval/table_model.h"
 
@@ -24,9 +25,19 @@ std::string readout_text(ClassReadout r) {
                                          : "class read on the whole trajectory";
 }
 
+// "3 success, 2 failure, 3 OOD test videos"
 std::string videos_text(const EvalReport& r) {
-  return std::to_string(r.videos_success) + " success, " + std::to_string(r.videos_failure) +
-         " failure, " + std::to_string(r.videos_ood) + " OOD test videos";
+  std::string out;
+  for (VideoClass c : kVideoClasses) {
+    out += (out.empty() ? "" : ", ") + std::to_string(r.videos.at(c)) + " " +
+           (c == VideoClass::kOod ? "OOD" : to_string(c));
+  }
+  return out + " test videos";
+}
+
+// A model class as the paper's column headers abbreviate it: "Succ", "Fail".
+const char* abbreviation(VideoClass c) {
+  return c == VideoClass::kSuccess ? "Succ" : "Fail";
 }
 
 // A row without cells: the metric's key and its label as in the paper's tables.
@@ -36,8 +47,12 @@ TableRow row_of(const std::string& metric) {
 
 // ---- accuracy ------------------------------------------------------------------------------
 
+// The rates in the paper's column order: OOD (Succ), OOD (Fail), OOD (Total), Fail (Total),
+// Succ (Total).
 std::vector<const Rate*> accuracy_rates(const AccuracyRow& r) {
-  return {&r.ood_by_success, &r.ood_by_failure, &r.ood_total, &r.failure_total, &r.success_total};
+  using C = VideoClass;
+  return {&r.ood_by[C::kSuccess], &r.ood_by[C::kFailure], &r.ood_total, &r.class_total[C::kFailure],
+          &r.class_total[C::kSuccess]};
 }
 
 // Per column of rates, the best percentage of `table`, as the paper marks its best metric; NaN
@@ -65,11 +80,10 @@ TableModel accuracy_model(const EvalReport& report) {
   t.json_kind = "wmfc-accuracy";
   t.quantiles = TableModel::Quantiles::kPerQuantile;
   t.rule = ThresholdRule{report.method, report.test};
-  t.json_fields = {{"readout", to_string(report.readout)},
-                   {"videos",
-                    {{"success", report.videos_success},
-                     {"failure", report.videos_failure},
-                     {"ood", report.videos_ood}}}};
+  nlohmann::ordered_json videos = nlohmann::ordered_json::object();
+  for (VideoClass c : kVideoClasses)
+    videos[to_string(c)] = report.videos.at(c);
+  t.json_fields = {{"readout", to_string(report.readout)}, {"videos", videos}};
   t.latex_comment = "accuracy table (booktabs, subcaption)";
   t.latex_subtables = true;
   t.latex_caption =
@@ -135,8 +149,9 @@ TableModel detection_model(const EvalReport& report) {
   s.latex_label = "tab:detection_times";
   for (const auto& row : table.rows) {
     TableRow r = row_of(row.metric);
-    for (const MeanSe* m : {&row.ood_by_success, &row.ood_by_failure, &row.success_by_failure,
-                            &row.failure_by_success})
+    using C = VideoClass;
+    for (const MeanSe* m : {&row.ood_by[C::kSuccess], &row.ood_by[C::kFailure],
+                            &row.other_by[C::kFailure], &row.other_by[C::kSuccess]})
       r.cells.push_back({*m});
     s.rows.push_back(r);
   }
@@ -165,9 +180,10 @@ TableModel auroc_model(const EvalReport& report) {
   s.latex_label = "tab:auroc";
   for (const auto& row : report.auroc) {
     TableRow r = row_of(row.metric);
-    for (double v : {row.success_vs_ood, row.success_vs_failure, row.success_vs_rest,
-                     row.failure_vs_ood, row.failure_vs_success, row.failure_vs_rest})
-      r.cells.push_back({v});
+    for (const auto& [c, a] : row.classes) {
+      for (double v : {a.vs_ood, a.vs_other, a.vs_rest})
+        r.cells.push_back({v});
+    }
     s.rows.push_back(r);
   }
   t.sections.push_back(s);
@@ -184,10 +200,11 @@ TableModel coverage_model(const EvalReport& report) {
   t.quantiles = TableModel::Quantiles::kPerQuantile;
   t.rule = ThresholdRule{QuantileMethod::kConformal, report.test};  // always the conformal η
   t.latex_comment = "coverage table (booktabs, graphicx)";
-  t.columns = {{"Succ model on success", "success", CellKind::kCoverage},
-               {"CP band", "", CellKind::kBand},
-               {"Fail model on failure", "failure", CellKind::kCoverage},
-               {"CP band", "", CellKind::kBand}};
+  for (VideoClass c : kModelClasses) {
+    t.columns.push_back({std::string(abbreviation(c)) + " model on " + to_string(c), to_string(c),
+                         CellKind::kCoverage});
+    t.columns.push_back({"CP band", "", CellKind::kBand});
+  }
   for (const auto& table : report.coverage) {
     TableSection s;
     s.quantile = table.quantile;
@@ -201,7 +218,8 @@ TableModel coverage_model(const EvalReport& report) {
     s.latex_label = "tab:coverage-" + percent_label(table.quantile);
     for (const auto& row : table.rows) {
       TableRow r = row_of(row.metric);
-      r.cells = {{row.success}, {row.success}, {row.failure}, {row.failure}};
+      for (const auto& [c, cell] : row.classes)
+        r.cells.insert(r.cells.end(), {{cell}, {cell}});  // coverage, then its band
       s.rows.push_back(r);
     }
     t.sections.push_back(s);

@@ -19,7 +19,9 @@
 
 namespace wmfc {
 
-constexpr int kPerVideoFormatVersion = 2;  // 2: the conformal thresholds beside the decision's
+// 2: the conformal thresholds beside the decision's; 3: the columns follow PerVideoRow, the shared
+// ones first, then "<field>_<class>" per ClassRow field (t_<class>_s became fired_s_<class>).
+constexpr int kPerVideoFormatVersion = 3;
 constexpr int kFrameScoresFormatVersion = 1;
 constexpr int kTablesFormatVersion = 2;  // 2: a `rule` column / field naming the threshold rule
 

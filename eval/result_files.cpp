@@ -5,6 +5,7 @@
 #include <variant>
 
 #include "core/artifacts.h"
+#include "core/classes.h"
 #include "core/errors.h"
 #include "eval/csv.h"
 #include "eval/report.h"
@@ -14,8 +15,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// One column of per_video.csv: its name and the field of PerVideoRow it holds. This table is the
-// file's only list of columns: the writer, the reader and the header all walk it.
+// per_video.csv's columns: one per shared field of PerVideoRow, then one per field of ClassRow and
+// model class, "<field>_<class>" (class_key). These two tables are the file's only list of
+// columns: the writer, the reader and the header all walk them.
 using Field =
     std::variant<std::string PerVideoRow::*, double PerVideoRow::*, std::int64_t PerVideoRow::*,
                  bool PerVideoRow::*, VideoClass PerVideoRow::*, QuantileMethod PerVideoRow::*,
@@ -24,6 +26,15 @@ struct Column {
   const char* name;
   Field field;
   bool since_version_2 = false;  // version 1 (one-sided, one rule, no minima) lacked it
+};
+
+using ClassField = std::variant<double ClassRow::*, std::int64_t ClassRow::*>;
+struct ClassColumn {
+  const char* name;  // the field; the column is class_key(name, c)
+  ClassField field;
+  bool since_version_2 = false;
+  // Versions 1 and 2 named the column "<before_3>_<class>_s" (firing times: t_success_s).
+  const char* before_3 = nullptr;
 };
 
 const std::vector<Column>& per_video_columns() {
@@ -39,24 +50,6 @@ const std::vector<Column>& per_video_columns() {
       {"method", &R::method},
       {"test", &R::test, true},
       {"pairs", &R::pairs},
-      {"n_success", &R::n_success},
-      {"n_failure", &R::n_failure},
-      {"eta_success", &R::eta_success},
-      {"eta_failure", &R::eta_failure},
-      {"eta_low_success", &R::eta_low_success, true},
-      {"eta_low_failure", &R::eta_low_failure, true},
-      {"eta_conformal_success", &R::eta_conformal_success, true},
-      {"eta_conformal_failure", &R::eta_conformal_failure, true},
-      {"eta_conformal_low_success", &R::eta_conformal_low_success, true},
-      {"eta_conformal_low_failure", &R::eta_conformal_low_failure, true},
-      {"score_success", &R::score_success},
-      {"score_failure", &R::score_failure},
-      {"min_success", &R::min_success, true},
-      {"min_failure", &R::min_failure, true},
-      {"p_success", &R::p_success},
-      {"p_failure", &R::p_failure},
-      {"t_success_s", &R::t_success_s},
-      {"t_failure_s", &R::t_failure_s},
       {"k_hat_s", &R::k_hat_s},
       {"k_hat_frame", &R::k_hat_frame},
       {"decision_at_detection", &R::decision_at_detection},
@@ -64,6 +57,29 @@ const std::vector<Column>& per_video_columns() {
       {"undecided", &R::undecided},
   };
   return columns;
+}
+
+const std::vector<ClassColumn>& per_video_class_columns() {
+  using C = ClassRow;
+  static const std::vector<ClassColumn> columns = {
+      {"n", &C::n},
+      {"eta", &C::eta},
+      {"eta_low", &C::eta_low, true},
+      {"eta_conformal", &C::eta_conformal, true},
+      {"eta_conformal_low", &C::eta_conformal_low, true},
+      {"score", &C::score},
+      {"min", &C::min, true},
+      {"p", &C::p},
+      {"fired_s", &C::fired_s, false, "t"},
+  };
+  return columns;
+}
+
+// The name of class c's column in a file of `version`.
+std::string column_name(const ClassColumn& column, VideoClass c, int version) {
+  if (version < 3 && column.before_3)
+    return std::string(column.before_3) + "_" + to_string(c) + "_s";
+  return class_key(column.name, c);
 }
 
 template <typename... Fs>
@@ -118,25 +134,38 @@ void version_1_defaults(PerVideoRow& r) {
   constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
   const bool conformal = r.method == QuantileMethod::kConformal;
   r.test = ScoreTest::kOneSided;
-  r.eta_low_success = r.eta_low_failure = -kInf;
-  r.eta_conformal_success = conformal ? r.eta_success : kUnknown;
-  r.eta_conformal_failure = conformal ? r.eta_failure : kUnknown;
-  r.eta_conformal_low_success = r.eta_conformal_low_failure = -kInf;
-  r.min_success = r.min_failure = kUnknown;
+  for (auto [c, cr] : r.classes) {
+    cr.eta_low = -kInf;
+    cr.eta_conformal = conformal ? cr.eta : kUnknown;
+    cr.eta_conformal_low = -kInf;
+    cr.min = kUnknown;
+  }
 }
 
 }  // namespace
 
 void write_per_video_csv(const fs::path& file, const std::vector<PerVideoRow>& rows) {
   std::vector<std::string> header;
-  for (const Column& c : per_video_columns())
-    header.push_back(c.name);
+  for (const Column& column : per_video_columns())
+    header.push_back(column.name);
+  for (const ClassColumn& column : per_video_class_columns()) {
+    for (VideoClass c : kModelClasses)
+      header.push_back(column_name(column, c, kPerVideoFormatVersion));
+  }
   std::string out = csv_header_comment("per_video", kPerVideoFormatVersion) + csv_row(header);
   std::vector<std::string> fields;
   for (const auto& r : rows) {
     fields.clear();
-    for (const Column& c : per_video_columns())
-      fields.push_back(field_text(r, c.field));
+    for (const Column& column : per_video_columns())
+      fields.push_back(field_text(r, column.field));
+    for (const ClassColumn& column : per_video_class_columns()) {
+      for (VideoClass c : kModelClasses) {
+        fields.push_back(std::visit(
+            Overloaded{[&](double ClassRow::*f) { return csv_number(r.classes[c].*f); },
+                       [&](std::int64_t ClassRow::*f) { return csv_integer(r.classes[c].*f); }},
+            column.field));
+      }
+    }
     out += csv_row(fields);
   }
   atomic_write_text(file, out);
@@ -146,17 +175,36 @@ std::vector<PerVideoRow> read_per_video_csv(const fs::path& file) {
   const CsvDocument doc = read_csv(file, "per_video", kPerVideoFormatVersion);
   const bool v1 = doc.format_version == 1;
   std::vector<std::pair<const Column*, std::size_t>> present;  // column, index in the file
-  for (const Column& c : per_video_columns()) {
-    if (!(v1 && c.since_version_2)) present.emplace_back(&c, doc.column(c.name));
+  for (const Column& column : per_video_columns()) {
+    if (!(v1 && column.since_version_2)) present.emplace_back(&column, doc.column(column.name));
+  }
+  struct PresentClassColumn {
+    const ClassColumn* column;
+    VideoClass c;
+    std::size_t index;  // in the file
+  };
+  std::vector<PresentClassColumn> present_per_class;
+  for (const ClassColumn& column : per_video_class_columns()) {
+    if (v1 && column.since_version_2) continue;
+    for (VideoClass c : kModelClasses) {
+      present_per_class.push_back(
+          {&column, c, doc.column(column_name(column, c, doc.format_version))});
+    }
   }
   std::vector<PerVideoRow> rows;
   for (std::size_t i = 0; i < doc.rows.size(); ++i) {
     PerVideoRow r;
     for (const auto& [column, index] : present)
       read_field(r, column->field, doc, i, index);
+    for (const auto& [column, c, index] : present_per_class) {
+      ClassRow& cr = r.classes[c];
+      std::visit(Overloaded{[&](double ClassRow::*f) { cr.*f = doc.number(i, index); },
+                            [&](std::int64_t ClassRow::*f) { cr.*f = doc.integer(i, index); }},
+                 column->field);
+    }
     if (v1) version_1_defaults(r);
-    for (double v : {r.eta_success, r.eta_failure, r.score_success, r.score_failure}) {
-      if (std::isnan(v)) {
+    for (const auto& [c, cr] : r.classes) {
+      if (std::isnan(cr.eta) || std::isnan(cr.score)) {
         throw DataError(file.string() + ":" + std::to_string(doc.lines[i]) +
                         ": thresholds and scores must be numbers (inf allowed for thresholds)");
       }

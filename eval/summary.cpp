@@ -27,8 +27,8 @@ std::string percent_text(double p) {
 // "OOD 9.43 %, Fail 32.43 %, Succ 40.00 % (mean 27.29 %)"
 std::string accuracies_text(const AccuracyRow& row) {
   return "OOD " + percent_text(row.ood_total.percent()) + ", Fail " +
-         percent_text(row.failure_total.percent()) + ", Succ " +
-         percent_text(row.success_total.percent()) + " (mean " +
+         percent_text(row.class_total[VideoClass::kFailure].percent()) + ", Succ " +
+         percent_text(row.class_total[VideoClass::kSuccess].percent()) + " (mean " +
          percent_text(mean_class_accuracy(row)) + ")";
 }
 
@@ -46,7 +46,9 @@ bool ranks_above(const AccuracyRow& a, const AccuracyRow& b) {
 double mean_class_accuracy(const AccuracyRow& row) {
   double sum = 0.0;
   int classes = 0;
-  for (const Rate* r : {&row.ood_total, &row.failure_total, &row.success_total}) {
+  // The paper's order of the columns, which is the order of the sum.
+  for (const Rate* r : {&row.ood_total, &row.class_total[VideoClass::kFailure],
+                        &row.class_total[VideoClass::kSuccess]}) {
     if (r->total == 0) continue;
     sum += r->percent();
     ++classes;
@@ -122,16 +124,13 @@ std::string thresholds_markdown(const EvalReport& report) {
     if (both) t.header.push_back("CP η q=" + text::quantile_text(q));
   }
   for (const ThresholdRow& row : report.thresholds) {
-    for (const bool success : {true, false}) {
-      std::vector<std::string> cells = {metric_label(row.metric), success ? "success" : "failure",
-                                        std::to_string(success ? row.n_success : row.n_failure)};
-      for (const ThresholdCell& c : row.cells) {
-        cells.push_back(success ? cell(c.eta_low_success, c.eta_success)
-                                : cell(c.eta_low_failure, c.eta_failure));
-        if (both) {
-          cells.push_back(success ? cell(c.conformal_low_success, c.conformal_success)
-                                  : cell(c.conformal_low_failure, c.conformal_failure));
-        }
+    for (VideoClass c : kModelClasses) {
+      std::vector<std::string> cells = {metric_label(row.metric), to_string(c),
+                                        std::to_string(row.n[c])};
+      for (const ThresholdCell& at : row.cells) {
+        const ThresholdCell::Class& t_c = at.classes[c];
+        cells.push_back(cell(t_c.eta_low, t_c.eta));
+        if (both) cells.push_back(cell(t_c.eta_conformal_low, t_c.eta_conformal));
       }
       t.rows.push_back(cells);
     }

@@ -63,34 +63,33 @@ std::vector<Group> group_rows(const std::vector<PerVideoRow>& rows,
   return groups;
 }
 
-// A video's trajectory maxima and minima under both models; NaN minima (not recorded) compare
+// A video's trajectory maxima and minima under every model; NaN minima (not recorded) compare
 // equal.
-struct TrajectoryScores {
-  double max_success, max_failure, min_success, min_failure;
-  bool operator==(const TrajectoryScores& o) const {
-    const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
-    return max_success == o.max_success && max_failure == o.max_failure &&
-           same(min_success, o.min_success) && same(min_failure, o.min_failure);
+bool same_trajectory(const PerVideoRow& a, const PerVideoRow& b) {
+  const auto same = [](double x, double y) { return x == y || (std::isnan(x) && std::isnan(y)); };
+  for (const auto& [c, r] : a.classes) {
+    if (!(r.score == b.classes[c].score && same(r.min, b.classes[c].min))) return false;
   }
-};
+  return true;
+}
 
 void validate(const std::vector<PerVideoRow>& rows, const std::vector<Group>& groups) {
   if (rows.empty()) throw DataError("per-video results: no rows");
   std::set<std::tuple<std::string, std::string, long long>> seen;
-  std::map<std::pair<std::string, std::string>, TrajectoryScores> scores;
+  std::map<std::pair<std::string, std::string>, const PerVideoRow*> first_of_video;
   for (const auto& r : rows) {
     const auto key = std::make_tuple(r.id, r.metric, std::llround(r.quantile * 1e9));
     if (!seen.insert(key).second)
       throw DataError("per-video results: " + row_name(r) + " appears twice");
-    if (r.fired_success() == std::isnan(r.t_success_s) ||
-        r.fired_failure() == std::isnan(r.t_failure_s)) {
-      throw DataError("per-video results: " + row_name(r) +
-                      ": a detector's firing time must be given exactly when its score exceeds "
-                      "its threshold");
+    for (const auto& [c, cr] : r.classes) {
+      if (r.fired(c) == std::isnan(cr.fired_s)) {
+        throw DataError("per-video results: " + row_name(r) +
+                        ": a detector's firing time must be given exactly when its score exceeds "
+                        "its threshold");
+      }
     }
-    const TrajectoryScores these{r.score_success, r.score_failure, r.min_success, r.min_failure};
-    const auto [it, inserted] = scores.emplace(std::make_pair(r.id, r.metric), these);
-    if (!inserted && !(it->second == these)) {
+    const auto [it, inserted] = first_of_video.emplace(std::make_pair(r.id, r.metric), &r);
+    if (!inserted && !same_trajectory(*it->second, r)) {
       throw DataError("per-video results: " + row_name(r) +
                       ": trajectory scores differ from the same video's row at another quantile");
     }
@@ -131,82 +130,65 @@ AccuracyRow accuracy_row(const Group& g, ClassReadout readout) {
     const VideoClass decided = r->decision(readout);
     ++row.videos;
     if (r->undecided) ++row.undecided;
-    switch (r->video_class) {
-      case VideoClass::kOod:
-        row.ood_by_success.total++, row.ood_by_failure.total++, row.ood_total.total++;
-        row.ood_by_success.hits += r->fired_success();
-        row.ood_by_failure.hits += r->fired_failure();
-        row.ood_total.hits += decided == VideoClass::kOod;
-        break;
-      case VideoClass::kFailure:
-        row.failure_total.total++;
-        row.failure_total.hits += decided == VideoClass::kFailure;
-        break;
-      case VideoClass::kSuccess:
-        row.success_total.total++;
-        row.success_total.hits += decided == VideoClass::kSuccess;
-        break;
+    if (r->video_class == VideoClass::kOod) {
+      row.ood_total.total++;
+      row.ood_total.hits += decided == VideoClass::kOod;
+      for (auto [c, rate] : row.ood_by) {
+        rate.total++;
+        rate.hits += r->fired(c);
+      }
+    } else {
+      Rate& rate = row.class_total[r->video_class];
+      rate.total++;
+      rate.hits += decided == r->video_class;
     }
   }
   return row;
 }
 
 DetectionRow detection_row(const Group& g) {
-  std::vector<double> ood_s, ood_f, succ_f, fail_s;
-  std::int64_t n_ood = 0, n_succ = 0, n_fail = 0;
+  PerClass<std::vector<double>> ood, other;  // k̂_c − k_human per detector c
+  std::int64_t n_ood = 0;
+  PerClass<std::int64_t> n_other;
   for (const auto* r : g.rows) {
-    switch (r->video_class) {
-      case VideoClass::kOod:
-        ++n_ood;
-        if (r->fired_success()) ood_s.push_back(r->t_success_s - r->onset_s);
-        if (r->fired_failure()) ood_f.push_back(r->t_failure_s - r->onset_s);
-        break;
-      case VideoClass::kSuccess:
-        ++n_succ;
-        if (r->fired_failure()) succ_f.push_back(r->t_failure_s - r->onset_s);
-        break;
-      case VideoClass::kFailure:
-        ++n_fail;
-        if (r->fired_success()) fail_s.push_back(r->t_success_s - r->onset_s);
-        break;
+    const bool is_ood = r->video_class == VideoClass::kOod;
+    n_ood += is_ood;
+    for (const auto& [c, cr] : r->classes) {
+      if (!is_ood && r->video_class == c) continue;  // c's own videos are not in the table
+      if (!is_ood) ++n_other[c];
+      if (r->fired(c)) (is_ood ? ood : other)[c].push_back(cr.fired_s - r->onset_s);
     }
   }
   DetectionRow row;
   row.metric = g.metric;
-  row.ood_by_success = mean_and_standard_error(ood_s, n_ood);
-  row.ood_by_failure = mean_and_standard_error(ood_f, n_ood);
-  row.success_by_failure = mean_and_standard_error(succ_f, n_succ);
-  row.failure_by_success = mean_and_standard_error(fail_s, n_fail);
+  for (VideoClass c : kModelClasses) {
+    row.ood_by[c] = mean_and_standard_error(ood[c], n_ood);
+    row.other_by[c] = mean_and_standard_error(other[c], n_other[c]);
+  }
   return row;
 }
 
 AurocRow auroc_row(const Group& g) {
-  std::vector<double> s_succ, s_fail, s_ood, f_succ, f_fail, f_ood;
+  // Per model m, the trajectory scores of the videos of each class.
+  PerClass<std::map<VideoClass, std::vector<double>>> scores;
   for (const auto* r : g.rows) {
-    switch (r->video_class) {
-      case VideoClass::kSuccess:
-        s_succ.push_back(r->score_success), f_succ.push_back(r->score_failure);
-        break;
-      case VideoClass::kFailure:
-        s_fail.push_back(r->score_success), f_fail.push_back(r->score_failure);
-        break;
-      case VideoClass::kOod:
-        s_ood.push_back(r->score_success), f_ood.push_back(r->score_failure);
-        break;
-    }
+    for (const auto& [m, cr] : r->classes)
+      scores[m][r->video_class].push_back(cr.score);
   }
-  auto joined = [](std::vector<double> a, const std::vector<double>& b) {
-    a.insert(a.end(), b.begin(), b.end());
-    return a;
-  };
   AurocRow row;
   row.metric = g.metric;
-  row.success_vs_ood = auroc(s_succ, s_ood);
-  row.success_vs_failure = auroc(s_succ, s_fail);
-  row.success_vs_rest = auroc(s_succ, joined(s_fail, s_ood));
-  row.failure_vs_ood = auroc(f_fail, f_ood);
-  row.failure_vs_success = auroc(f_fail, f_succ);
-  row.failure_vs_rest = auroc(f_fail, joined(f_succ, f_ood));
+  for (auto [m, a] : row.classes) {
+    auto& of = scores[m];
+    std::vector<double> other;
+    for (VideoClass c : kModelClasses) {
+      if (c != m) other.insert(other.end(), of[c].begin(), of[c].end());
+    }
+    std::vector<double> rest = other;
+    rest.insert(rest.end(), of[VideoClass::kOod].begin(), of[VideoClass::kOod].end());
+    a.vs_ood = auroc(of[m], of[VideoClass::kOod]);
+    a.vs_other = auroc(of[m], other);
+    a.vs_rest = auroc(of[m], rest);
+  }
   return row;
 }
 
@@ -214,30 +196,25 @@ CoverageRow coverage_row(const Group& g) {
   CoverageRow row;
   row.metric = g.metric;
   for (const auto* r : g.rows) {
-    CoverageCell* cell = r->video_class == VideoClass::kSuccess   ? &row.success
-                         : r->video_class == VideoClass::kFailure ? &row.failure
-                                                                  : nullptr;
+    if (r->video_class == VideoClass::kOod) continue;
+    CoverageCell& cell = row.classes[r->video_class];
+    const ClassRow& own = r->classes[r->video_class];
     // The conformal η, whatever rule decides; NaN (not recorded) leaves the cell empty.
-    const bool success = r->video_class == VideoClass::kSuccess;
-    const double eta = success ? r->eta_conformal_success : r->eta_conformal_failure;
-    const double eta_low = success ? r->eta_conformal_low_success : r->eta_conformal_low_failure;
-    const double score = success ? r->score_success : r->score_failure;
-    const double minimum = success ? r->min_success : r->min_failure;
-    if (!cell || std::isnan(eta)) continue;
-    cell->total++;
-    cell->covered += !leaves_band(score, minimum, eta, eta_low);
+    if (std::isnan(own.eta_conformal)) continue;
+    cell.total++;
+    cell.covered += !leaves_band(own.score, own.min, own.eta_conformal, own.eta_conformal_low);
   }
   const PerVideoRow& any = *g.rows.front();
-  for (auto [cell, n] :
-       {std::make_pair(&row.success, any.n_success), std::make_pair(&row.failure, any.n_failure)}) {
-    cell->n_calibration = n;
+  for (auto [c, cell] : row.classes) {
+    const std::int64_t n = any.classes[c].n;
+    cell.n_calibration = n;
     // One-sided, P(inside) = k/(n+1) with k = ⌈(n+1)q⌉. Two-sided, each tail's miss rate is at
     // most α/2 and at least α/2 − 1/(n+1), so P(inside) lies in [q, (1+q)/2 + 1/(n+1)].
     const double slack = 1.0 / (static_cast<double>(n) + 1.0);
-    cell->band_low = g.quantile;
-    cell->band_high = any.test == ScoreTest::kOneSided
-                          ? g.quantile + slack
-                          : std::min(1.0, tail_level(g.quantile, any.test) + slack);
+    cell.band_low = g.quantile;
+    cell.band_high = any.test == ScoreTest::kOneSided
+                         ? g.quantile + slack
+                         : std::min(1.0, tail_level(g.quantile, any.test) + slack);
   }
   return row;
 }
@@ -246,24 +223,26 @@ ThresholdRow threshold_row(const std::vector<const Group*>& groups) {
   ThresholdRow row;
   row.metric = groups.front()->metric;
   const PerVideoRow& first = *groups.front()->rows.front();
-  row.n_success = first.n_success;
-  row.n_failure = first.n_failure;
+  for (auto [c, n] : row.n)
+    n = first.classes[c].n;
   for (const Group* g : groups) {
     const PerVideoRow& r = *g->rows.front();
-    row.cells.push_back({g->quantile, r.eta_success, r.eta_failure, r.eta_low_success,
-                         r.eta_low_failure, r.eta_conformal_success, r.eta_conformal_failure,
-                         r.eta_conformal_low_success, r.eta_conformal_low_failure});
+    ThresholdCell cell;
+    cell.quantile = g->quantile;
+    for (auto [c, t] : cell.classes) {
+      const ClassRow& cr = r.classes[c];
+      t = {cr.eta, cr.eta_low, cr.eta_conformal, cr.eta_conformal_low};
+    }
+    row.cells.push_back(cell);
   }
   return row;
 }
 
 }  // namespace
 
-bool PerVideoRow::fired_success() const {
-  return leaves_band(score_success, min_success, eta_success, eta_low_success);
-}
-bool PerVideoRow::fired_failure() const {
-  return leaves_band(score_failure, min_failure, eta_failure, eta_low_failure);
+bool PerVideoRow::fired(VideoClass c) const {
+  const ClassRow& r = classes[c];
+  return leaves_band(r.score, r.min, r.eta, r.eta_low);
 }
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
@@ -276,31 +255,25 @@ PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& d) {
   r.metric = d.metric;
   r.quantile = d.quantile;
   r.method = d.method;
-  r.pairs = d.pairs;
-  r.n_success = d.n_success;
-  r.n_failure = d.n_failure;
-  r.eta_success = d.eta_success.eta;
-  r.eta_failure = d.eta_failure.eta;
-  r.eta_conformal_success = d.conformal_success.eta;
-  r.eta_conformal_failure = d.conformal_failure.eta;
   r.test = d.test;
-  r.eta_low_success = d.eta_low_success.eta;
-  r.eta_low_failure = d.eta_low_failure.eta;
-  r.eta_conformal_low_success = d.conformal_low_success.eta;
-  r.eta_conformal_low_failure = d.conformal_low_failure.eta;
-  r.min_success = d.min_success;
-  r.min_failure = d.min_failure;
-  r.score_success = d.score_success;
-  r.score_failure = d.score_failure;
-  r.p_success = d.p_success;
-  r.p_failure = d.p_failure;
-  r.t_success_s = d.success.seconds;
-  r.t_failure_s = d.failure.seconds;
+  r.pairs = d.pairs;
   r.k_hat_s = d.detection.seconds;
   r.k_hat_frame = d.detection.frame;
   r.decision_at_detection = d.at_detection;
   r.decision_at_end = d.at_end;
   r.undecided = d.undecided;
+  for (auto [c, cr] : r.classes) {
+    const ClassDecision& cd = d.classes[c];
+    cr.n = cd.n;
+    cr.eta = cd.eta.eta;
+    cr.eta_low = cd.eta_low.eta;
+    cr.eta_conformal = cd.eta_conformal.eta;
+    cr.eta_conformal_low = cd.eta_conformal_low.eta;
+    cr.score = cd.score;
+    cr.min = cd.min;
+    cr.p = cd.p;
+    cr.fired_s = cd.firing.seconds;
+  }
   return r;
 }
 
@@ -385,11 +358,8 @@ EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions
   report.method = rows.front().method;
   report.test = rows.front().test;
 
-  for (const auto* r : groups.front().rows) {
-    report.videos_success += r->video_class == VideoClass::kSuccess;
-    report.videos_failure += r->video_class == VideoClass::kFailure;
-    report.videos_ood += r->video_class == VideoClass::kOod;
-  }
+  for (const auto* r : groups.front().rows)
+    report.videos[r->video_class]++;
   const std::optional<double> chosen = detection_quantile(options, report.quantiles);
   if (!chosen) {
     std::string have;

@@ -12,14 +12,37 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "core/classes.h"
 #include "core/manifest.h"
 #include "eval/decision.h"
 
 namespace wmfc {
+
+// One class's columns of a per_video.csv row: its side of the video's decision (ClassDecision,
+// eval/decision.h, with the same names), as numbers.
+struct ClassRow {
+  std::int64_t n = 0;      // calibration trajectories of the band
+  double eta = 0.0;        // the detector's threshold; may be +inf
+  double eta_low = -kInf;  // two-sided lower threshold; −inf one-sided
+  // Conformal-rule thresholds (coverage table); may be ±inf. NaN = not recorded (a version-1
+  // file whose method was empirical).
+  double eta_conformal = 0.0;
+  double eta_conformal_low = -kInf;
+  double score = 0.0;  // trajectory maximum
+  double min = kNaN;   // trajectory minimum; NaN = not recorded
+  double p = 0.0;      // conformal p-value
+  // First firing of the detector, seconds (ClassDecision::firing.seconds); NaN = never.
+  double fired_s = 0.0;
+
+ private:
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+};
 
 // One row of per_video.csv: one test video × metric × quantile (format in docs/calibration.md).
 struct PerVideoRow {
@@ -30,35 +53,21 @@ struct PerVideoRow {
   double onset_s = 0.0;  // k_human: when a human observer can tell the class
   std::string metric;
   double quantile = 0.0;
-  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of eta_success, eta_failure
+  QuantileMethod method = QuantileMethod::kEmpirical;  // rule of each class's eta
   ScoreTest test = ScoreTest::kOneSided;
   std::int64_t pairs = 0;
-  std::int64_t n_success = 0, n_failure = 0;    // calibration trajectories per band
-  double eta_success = 0.0, eta_failure = 0.0;  // the detectors' thresholds; may be +inf
-  double eta_low_success = -kInf, eta_low_failure = -kInf;  // two-sided; −inf one-sided
-  // Conformal-rule thresholds (coverage table); may be ±inf. NaN = not recorded (a version-1
-  // file whose method was empirical).
-  double eta_conformal_success = 0.0, eta_conformal_failure = 0.0;
-  double eta_conformal_low_success = -kInf, eta_conformal_low_failure = -kInf;
-  double score_success = 0.0, score_failure = 0.0;  // trajectory maxima
-  double min_success = kNaN, min_failure = kNaN;    // trajectory minima; NaN = not recorded
-  double p_success = 0.0, p_failure = 0.0;
-  double t_success_s = 0.0, t_failure_s = 0.0;  // first firing of each detector; NaN = never
-  double k_hat_s = 0.0;                         // NaN = neither fired
+  double k_hat_s = 0.0;  // NaN = no detector fired
   std::int64_t k_hat_frame = -1;
   VideoClass decision_at_detection = VideoClass::kSuccess;
   VideoClass decision_at_end = VideoClass::kSuccess;
-  bool undecided = false;  // (0,0), resolved by p-values
+  bool undecided = false;  // inside every band (0,0), resolved by p-values
+  PerClass<ClassRow> classes;
 
   VideoClass decision(ClassReadout readout) const {
     return readout == ClassReadout::kAtDetection ? decision_at_detection : decision_at_end;
   }
-  bool fired_success() const;  // D_s: leaves_band (decision.h) with the success model's values
-  bool fired_failure() const;
-
- private:
-  static constexpr double kInf = std::numeric_limits<double>::infinity();
-  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  // D_c: leaves_band (decision.h) with class c's values.
+  bool fired(VideoClass c) const;
 };
 
 PerVideoRow per_video_row(const ManifestEntry& video, const VideoDecision& decision);
@@ -70,13 +79,12 @@ struct Rate {
   double percent() const;
 };
 
+// The paper's columns OOD (Succ), OOD (Fail), OOD (Total), Fail (Total), Succ (Total).
 struct AccuracyRow {
   std::string metric;
-  Rate ood_by_success;         // OOD (Succ): OOD videos with D_s = 1
-  Rate ood_by_failure;         // OOD (Fail): OOD videos with D_f = 1
+  PerClass<Rate> ood_by;       // OOD (Succ), OOD (Fail): OOD videos on which c's detector fired
   Rate ood_total;              // OOD (Total): OOD videos classified OOD
-  Rate failure_total;          // Fail (Total): failure videos classified failure
-  Rate success_total;          // Succ (Total): success videos classified success
+  PerClass<Rate> class_total;  // Fail (Total), Succ (Total): c's videos classified c
   std::int64_t undecided = 0;  // (0,0) decisions over all test videos
   std::int64_t videos = 0;
 };
@@ -96,12 +104,11 @@ struct MeanSe {
 };
 MeanSe mean_and_standard_error(const std::vector<double>& values, std::int64_t total);
 
+// The paper's columns OOD (Succ), OOD (Fail), Success (Fail), Failure (Succ).
 struct DetectionRow {
   std::string metric;
-  MeanSe ood_by_success;      // OOD (Succ): OOD videos, success-model detector
-  MeanSe ood_by_failure;      // OOD (Fail): OOD videos, failure-model detector
-  MeanSe success_by_failure;  // Success (Fail): success videos, failure-model detector
-  MeanSe failure_by_success;  // Failure (Succ): failure videos, success-model detector
+  PerClass<MeanSe> ood_by;    // OOD videos, c's detector
+  PerClass<MeanSe> other_by;  // the other model classes' videos, c's detector
 };
 
 struct DetectionTable {
@@ -113,11 +120,16 @@ struct DetectionTable {
 // sklearn.metrics.roc_auc_score; higher positive scores = better. NaN when a side is empty.
 double auroc(const std::vector<double>& negatives, const std::vector<double>& positives);
 
-// Each model's own class is the negative (nominal) class.
+// Class c's model, c's own test videos as the negative (nominal) class against the positives.
+struct ModelAuroc {
+  double vs_ood = 0;    // OOD videos
+  double vs_other = 0;  // the other model classes' videos
+  double vs_rest = 0;   // both
+};
+
 struct AurocRow {
   std::string metric;
-  double success_vs_ood = 0, success_vs_failure = 0, success_vs_rest = 0;  // success model
-  double failure_vs_ood = 0, failure_vs_success = 0, failure_vs_rest = 0;  // failure model
+  PerClass<ModelAuroc> classes;
 };
 
 // Share of a model's own-class test videos inside its band (score <= η, and minimum >= η_lo when
@@ -135,8 +147,7 @@ struct CoverageCell {
 
 struct CoverageRow {
   std::string metric;
-  CoverageCell success;  // success test videos, success model
-  CoverageCell failure;  // failure test videos, failure model
+  PerClass<CoverageCell> classes;  // c's test videos, c's model
 };
 
 struct CoverageTable {
@@ -144,19 +155,20 @@ struct CoverageTable {
   std::vector<CoverageRow> rows;
 };
 
-// The thresholds of one metric at one quantile, both models, under both rules (lower ones −inf
-// for a one-sided test).
+// The thresholds of one metric at one quantile, every model, under both rules (lower ones −inf
+// for a one-sided test); the same names as ClassRow.
 struct ThresholdCell {
+  struct Class {
+    double eta = 0.0, eta_low = 0.0;                      // decision rule
+    double eta_conformal = 0.0, eta_conformal_low = 0.0;  // conformal rule (NaN: not recorded)
+  };
   double quantile = 0.0;
-  double eta_success = 0.0, eta_failure = 0.0;  // decision rule
-  double eta_low_success = 0.0, eta_low_failure = 0.0;
-  double conformal_success = 0.0, conformal_failure = 0.0;  // conformal rule (NaN: not recorded)
-  double conformal_low_success = 0.0, conformal_low_failure = 0.0;
+  PerClass<Class> classes;
 };
 
 struct ThresholdRow {
   std::string metric;
-  std::int64_t n_success = 0, n_failure = 0;
+  PerClass<std::int64_t> n;
   std::vector<ThresholdCell> cells;  // one per quantile, ascending
 };
 
@@ -180,7 +192,10 @@ struct EvalReport {
   ScoreTest test = ScoreTest::kOneSided;               // test of every row
   std::vector<double> quantiles;                       // ascending
   std::vector<std::string> metrics;                    // table order
-  std::int64_t videos_success = 0, videos_failure = 0, videos_ood = 0;
+  std::map<VideoClass, std::int64_t> videos = {        // test videos of each class (every class)
+      {VideoClass::kSuccess, 0},
+      {VideoClass::kFailure, 0},
+      {VideoClass::kOod, 0}};
   std::vector<AccuracyTable> accuracy;  // one per quantile
   DetectionTable detection;
   std::vector<AurocRow> auroc;

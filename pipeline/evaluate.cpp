@@ -39,8 +39,9 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
   for (const auto& metric : metrics) {
     std::vector<DecisionFunction> per_quantile;
     for (double q : options.quantiles) {
-      per_quantile.emplace_back(bands.band(VideoClass::kSuccess, metric),
-                                bands.band(VideoClass::kFailure, metric), q);
+      per_quantile.emplace_back(PerClass<MetricBand>{bands.band(VideoClass::kSuccess, metric),
+                                                     bands.band(VideoClass::kFailure, metric)},
+                                q);
     }
     functions.emplace_back(metric, std::move(per_quantile));
   }
@@ -86,7 +87,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
       append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric), timing);
       for (const DecisionFunction& function : per_quantile) {
         out.decisions.push_back(
-            per_video_row(entry, function.decide(s.at(metric), f.at(metric), timing)));
+            per_video_row(entry, function.decide({s.at(metric), f.at(metric)}, timing)));
       }
     }
   }

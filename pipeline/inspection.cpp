@@ -66,8 +66,8 @@ std::optional<PairResult> Inspection::push(const cv::Mat& bgr) {
   r.pair = update->pair;
   r.frame = update->frame;
   r.seconds = update->seconds;
-  r.score_success = update->score_success;
-  r.score_failure = update->score_failure;
+  r.score_success = update->scores[VideoClass::kSuccess];
+  r.score_failure = update->scores[VideoClass::kFailure];
   r.state = update->state;
   if (update->action) r.action = to_string(*update->action);
   r.latency_ms = milliseconds_since(start);

@@ -24,7 +24,8 @@ std::unique_ptr<LiveClassifier> LiveDetector::classifier(double fps) const {
   options.width = width;
   options.height = height;
   options.timing = PairTiming{fps, skip};
-  return std::make_unique<LiveClassifier>(tokenizer, success, failure, *function, options);
+  return std::make_unique<LiveClassifier>(
+      tokenizer, PerClass<std::shared_ptr<const PairScorer>>{success, failure}, *function, options);
 }
 
 std::int64_t LiveDetector::source_frames_for(std::int64_t kept) const {
@@ -47,15 +48,16 @@ LiveDetector load_live_detector(const fs::path& bands_file, const std::string& m
   d.tokenizer = models.tokenizer;
   d.success = models.success;
   d.failure = models.failure;
-  d.function = std::make_shared<const DecisionFunction>(std::move(success_band),
-                                                        std::move(failure_band), quantile);
+  d.function = std::make_shared<const DecisionFunction>(
+      PerClass<MetricBand>{std::move(success_band), std::move(failure_band)}, quantile);
   d.width = e.data.width;
   d.height = e.data.height;
   d.skip = e.data.skip;
   d.trim_frames = e.data.trim_frames;
   spdlog::info("{}: {} at q = {} (eta_success {:.6g}, eta_failure {:.6g}), {}x{}, skip {}",
-               bands_file.string(), metric, quantile, d.function->eta_success().eta,
-               d.function->eta_failure().eta, d.width, d.height, d.skip);
+               bands_file.string(), metric, quantile,
+               d.function->thresholds(VideoClass::kSuccess).eta.eta,
+               d.function->thresholds(VideoClass::kFailure).eta.eta, d.width, d.height, d.skip);
   return d;
 }
 
@@ -77,10 +79,10 @@ nlohmann::json firing_json(const Firing& f) {
 // A two-sided test's lower tail: the running minima and the lower thresholds.
 void add_lower_tail(nlohmann::json& j, const VideoDecision& d) {
   if (d.test == ScoreTest::kOneSided) return;
-  j["min_success"] = d.min_success;
-  j["min_failure"] = d.min_failure;
-  j["eta_low_success"] = threshold_json(d.eta_low_success);
-  j["eta_low_failure"] = threshold_json(d.eta_low_failure);
+  for (const auto& [c, cd] : d.classes) {
+    j[class_key("min", c)] = cd.min;
+    j[class_key("eta_low", c)] = threshold_json(cd.eta_low);
+  }
 }
 
 void write_line(std::FILE* out, const nlohmann::json& j) {
@@ -93,20 +95,14 @@ void write_line(std::FILE* out, const nlohmann::json& j) {
 
 nlohmann::json pair_json(const LiveUpdate& u) {
   const VideoDecision& d = u.decision;
-  nlohmann::json j = {{"event", "pair"},
-                      {"pair", u.pair},
-                      {"frame", u.frame},
-                      {"time_s", u.seconds},
-                      {"score_success", u.score_success},
-                      {"score_failure", u.score_failure},
-                      {"max_success", d.score_success},
-                      {"max_failure", d.score_failure},
-                      {"eta_success", threshold_json(d.eta_success)},
-                      {"eta_failure", threshold_json(d.eta_failure)},
-                      {"fired_success", d.success.fired()},
-                      {"fired_failure", d.failure.fired()},
-                      {"state", u.state},
-                      {"action", action_json(u.action)}};
+  nlohmann::json j = {{"event", "pair"},     {"pair", u.pair},   {"frame", u.frame},
+                      {"time_s", u.seconds}, {"state", u.state}, {"action", action_json(u.action)}};
+  for (const auto& [c, cd] : d.classes) {
+    j[class_key("score", c)] = u.scores[c];
+    j[class_key("max", c)] = cd.score;
+    j[class_key("eta", c)] = threshold_json(cd.eta);
+    j[class_key("fired", c)] = cd.firing.fired();
+  }
   add_lower_tail(j, d);
   return j;
 }
@@ -122,17 +118,14 @@ nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames, const cv::Ma
                       {"decision_at_detection", to_string(d.at_detection)},
                       {"frames", frames},
                       {"pairs", d.pairs},
-                      {"max_success", d.score_success},
-                      {"max_failure", d.score_failure},
-                      {"eta_success", threshold_json(d.eta_success)},
-                      {"eta_failure", threshold_json(d.eta_failure)},
-                      {"p_success", d.p_success},
-                      {"p_failure", d.p_failure},
-                      {"n_success", d.n_success},
-                      {"n_failure", d.n_failure},
-                      {"detection", firing_json(d.detection)},
-                      {"success_fired", firing_json(d.success)},
-                      {"failure_fired", firing_json(d.failure)}};
+                      {"detection", firing_json(d.detection)}};
+  for (const auto& [c, cd] : d.classes) {
+    j[class_key("max", c)] = cd.score;
+    j[class_key("eta", c)] = threshold_json(cd.eta);
+    j[class_key("p", c)] = cd.p;
+    j[class_key("n", c)] = cd.n;
+    j[class_key("firing", c)] = firing_json(cd.firing);
+  }
   add_lower_tail(j, d);
   // The robot's job is the reading: a success reports it.
   j["reading"] = u.state == "success" && !last_frame.empty()
@@ -251,8 +244,8 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     const LiveStageTimes& t = update->stages;
     s.stages.prepare.add(t.prepare);
     s.stages.encode.add(t.encode);
-    s.stages.score_success.add(t.score_success);
-    s.stages.score_failure.add(t.score_failure);
+    s.stages.score_success.add(t.score[VideoClass::kSuccess]);
+    s.stages.score_failure.add(t.score[VideoClass::kFailure]);
     s.stages.decide.add(t.decide);
     ++s.pairs;
     if (options.until_decision && update->action) break;

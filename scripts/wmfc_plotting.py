@@ -8,7 +8,7 @@ import math
 import os
 import tempfile
 
-SUPPORTED_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2, "bands": 2}
+SUPPORTED_VERSIONS = {"per_video": 3, "frame_scores": 1, "accuracy": 2, "bands": 2}
 
 LABELS = {
     "reconstruction_error": "Reconstruct. error",

@@ -114,8 +114,10 @@ TEST_F(Monitor, VideoFileReachesTheOfflineDecisionAtTheSameFrame) {
   if (!final.at("reading").is_null()) {
     EXPECT_TRUE(final.at("reading").contains("readable"));
   }
-  EXPECT_DOUBLE_EQ(final.at("eta_success").get<double>(), expected.eta_success.eta);
-  EXPECT_DOUBLE_EQ(final.at("p_success").get<double>(), expected.p_success);
+  EXPECT_DOUBLE_EQ(final.at("eta_success").get<double>(),
+                   expected.classes[wmfc::VideoClass::kSuccess].eta.eta);
+  EXPECT_DOUBLE_EQ(final.at("p_success").get<double>(),
+                   expected.classes[wmfc::VideoClass::kSuccess].p);
   // The latency summary on stderr.
   EXPECT_NE(err.find("latency frame arrival -> decision line: p50"), std::string::npos) << err;
   EXPECT_NE(err.find("p99"), std::string::npos) << err;

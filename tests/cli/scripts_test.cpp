@@ -248,9 +248,9 @@ void write_variant(const fs::path& run, int confirm_ood_hits) {
       wmfc::AccuracyRow row;
       row.metric = metric;
       row.ood_total = {metric == "frame_stats" ? 8 : ood_hits, 10};
-      row.failure_total = {6, 10};
-      row.success_total = {metric == "frame_stats" ? 2 : 7, 10};
-      row.ood_by_success = row.ood_by_failure = row.ood_total;
+      row.class_total[wmfc::VideoClass::kFailure] = {6, 10};
+      row.class_total[wmfc::VideoClass::kSuccess] = {metric == "frame_stats" ? 2 : 7, 10};
+      row.ood_by = {row.ood_total, row.ood_total};
       row.undecided = 3;
       row.videos = 30;
       table.rows.push_back(row);

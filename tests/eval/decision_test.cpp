@@ -7,6 +7,7 @@
 
 #include "core/errors.h"
 #include "tests/calibration/test_helpers.h"
+#include "tests/eval/model_classes.h"
 
 using wmfc::Action;
 using wmfc::combine_detectors;
@@ -15,6 +16,8 @@ using wmfc::PairTiming;
 using wmfc::QuantileMethod;
 using wmfc::VideoClass;
 using wmfc::testing::error_of;
+using wmfc::testing::kF;
+using wmfc::testing::kS;
 
 namespace {
 
@@ -29,7 +32,7 @@ wmfc::MetricBand band(double step, const std::string& metric = "latent_pred_erro
 }
 
 const DecisionFunction& decision() {
-  static const DecisionFunction d(band(1.0), band(10.0), 0.9);
+  static const DecisionFunction d({band(1.0), band(10.0)}, 0.9);
   return d;
 }
 
@@ -39,18 +42,18 @@ const PairTiming kTiming{10.0, 2};  // 10 fps, skip 2: pair t is decided at fram
 
 TEST(CombineDetectors, EveryBranch) {
   bool undecided = true;
-  EXPECT_EQ(combine_detectors(false, true, 0.1, 0.9, &undecided), VideoClass::kSuccess);
+  EXPECT_EQ(combine_detectors({false, true}, {0.1, 0.9}, &undecided), VideoClass::kSuccess);
   EXPECT_FALSE(undecided);
-  EXPECT_EQ(combine_detectors(true, false, 0.9, 0.1, &undecided), VideoClass::kFailure);
+  EXPECT_EQ(combine_detectors({true, false}, {0.9, 0.1}, &undecided), VideoClass::kFailure);
   EXPECT_FALSE(undecided);
-  EXPECT_EQ(combine_detectors(true, true, 0.9, 0.9, &undecided), VideoClass::kOod);
+  EXPECT_EQ(combine_detectors({true, true}, {0.9, 0.9}, &undecided), VideoClass::kOod);
   EXPECT_FALSE(undecided);
   // (0,0): the larger conformal p-value decides, a tie goes to success.
-  EXPECT_EQ(combine_detectors(false, false, 0.6, 0.2, &undecided), VideoClass::kSuccess);
+  EXPECT_EQ(combine_detectors({false, false}, {0.6, 0.2}, &undecided), VideoClass::kSuccess);
   EXPECT_TRUE(undecided);
-  EXPECT_EQ(combine_detectors(false, false, 0.2, 0.6, &undecided), VideoClass::kFailure);
+  EXPECT_EQ(combine_detectors({false, false}, {0.2, 0.6}, &undecided), VideoClass::kFailure);
   EXPECT_TRUE(undecided);
-  EXPECT_EQ(combine_detectors(false, false, 0.5, 0.5, &undecided), VideoClass::kSuccess);
+  EXPECT_EQ(combine_detectors({false, false}, {0.5, 0.5}, &undecided), VideoClass::kSuccess);
   EXPECT_TRUE(undecided);
 }
 
@@ -70,9 +73,9 @@ TEST(PairTiming, PairIsDecidedWhenItsSecondFrameArrives) {
 }
 
 TEST(DecisionFunction, ThresholdsFromTheBands) {
-  EXPECT_EQ(decision().eta_success().eta, 9.0);
-  EXPECT_EQ(decision().eta_failure().eta, 90.0);
-  EXPECT_EQ(decision().conformal_success().eta, 9.0);  // the same rule
+  EXPECT_EQ(decision().thresholds(kS).eta.eta, 9.0);
+  EXPECT_EQ(decision().thresholds(kF).eta.eta, 90.0);
+  EXPECT_EQ(decision().thresholds(kS).eta_conformal.eta, 9.0);  // the same rule
 }
 
 // The paper's rule: at q = 1 the detectors use the calibration maximum, while the conformal
@@ -82,36 +85,36 @@ TEST(DecisionFunction, EmpiricalRuleWithTheConformalThresholdBeside) {
   const auto empirical = [](double step) {
     return band(step, "latent_pred_error", QuantileMethod::kEmpirical);
   };
-  const DecisionFunction top(empirical(1.0), empirical(10.0), 1.0);
-  EXPECT_EQ(top.eta_success().eta, 9.0);
-  EXPECT_EQ(top.eta_failure().eta, 90.0);
-  EXPECT_TRUE(top.conformal_success().infinite());
-  EXPECT_EQ(top.conformal_failure().rank, 10);
-  const auto d = top.decide({1, 9.5}, {5, 50}, kTiming);
+  const DecisionFunction top({empirical(1.0), empirical(10.0)}, 1.0);
+  EXPECT_EQ(top.thresholds(kS).eta.eta, 9.0);
+  EXPECT_EQ(top.thresholds(kF).eta.eta, 90.0);
+  EXPECT_TRUE(top.thresholds(kS).eta_conformal.infinite());
+  EXPECT_EQ(top.thresholds(kF).eta_conformal.rank, 10);
+  const auto d = top.decide({{1, 9.5}, {5, 50}}, kTiming);
   EXPECT_EQ(d.method, QuantileMethod::kEmpirical);
-  EXPECT_EQ(d.success.pair, 1);  // 9.5 > the maximum 9
-  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.classes[kS].firing.pair, 1);  // 9.5 > the maximum 9
+  EXPECT_FALSE(d.classes[kF].firing.fired());
   EXPECT_EQ(d.at_end, VideoClass::kFailure);
-  EXPECT_TRUE(d.conformal_success.infinite());
-  const DecisionFunction q85(empirical(1.0), empirical(10.0), 0.85);
-  EXPECT_EQ(q85.eta_success().rank, 8);
-  EXPECT_EQ(q85.eta_success().eta, 8.0);
-  EXPECT_EQ(q85.conformal_success().rank, 9);
-  EXPECT_EQ(q85.conformal_failure().eta, 90.0);
+  EXPECT_TRUE(d.classes[kS].eta_conformal.infinite());
+  const DecisionFunction q85({empirical(1.0), empirical(10.0)}, 0.85);
+  EXPECT_EQ(q85.thresholds(kS).eta.rank, 8);
+  EXPECT_EQ(q85.thresholds(kS).eta.eta, 8.0);
+  EXPECT_EQ(q85.thresholds(kS).eta_conformal.rank, 9);
+  EXPECT_EQ(q85.thresholds(kF).eta_conformal.eta, 90.0);
 }
 
 // Failure detector fires first (pair 1), success detector later (pair 2): read at k̂ the video
 // is a success, on the whole trajectory it is OOD.
 TEST(DecisionFunction, ClassIsReadAtTheFirstDetection) {
-  const auto d = decision().decide({1, 5, 10, 3}, {20, 95, 0, 0}, kTiming);
+  const auto d = decision().decide({{1, 5, 10, 3}, {20, 95, 0, 0}}, kTiming);
   EXPECT_EQ(d.pairs, 4);
-  EXPECT_EQ(d.score_success, 10.0);
-  EXPECT_EQ(d.score_failure, 95.0);
-  EXPECT_EQ(d.success.pair, 2);
-  EXPECT_EQ(d.success.frame, 6);
-  EXPECT_DOUBLE_EQ(d.success.seconds, 0.6);
-  EXPECT_EQ(d.failure.pair, 1);
-  EXPECT_DOUBLE_EQ(d.failure.seconds, 0.4);
+  EXPECT_EQ(d.classes[kS].score, 10.0);
+  EXPECT_EQ(d.classes[kF].score, 95.0);
+  EXPECT_EQ(d.classes[kS].firing.pair, 2);
+  EXPECT_EQ(d.classes[kS].firing.frame, 6);
+  EXPECT_DOUBLE_EQ(d.classes[kS].firing.seconds, 0.6);
+  EXPECT_EQ(d.classes[kF].firing.pair, 1);
+  EXPECT_DOUBLE_EQ(d.classes[kF].firing.seconds, 0.4);
   EXPECT_EQ(d.detection.pair, 1);
   EXPECT_EQ(d.detection.frame, 4);
   EXPECT_DOUBLE_EQ(d.detection.seconds, 0.4);
@@ -119,27 +122,27 @@ TEST(DecisionFunction, ClassIsReadAtTheFirstDetection) {
   EXPECT_EQ(d.at_end, VideoClass::kOod);
   EXPECT_EQ(d.decision(wmfc::ClassReadout::kAtEnd), VideoClass::kOod);
   EXPECT_FALSE(d.undecided);
-  EXPECT_DOUBLE_EQ(d.p_success, 1.0 / 10.0);  // 10 exceeds every success calibration score
-  EXPECT_DOUBLE_EQ(d.p_failure, 1.0 / 10.0);
-  EXPECT_EQ(d.n_success, 9);
+  EXPECT_DOUBLE_EQ(d.classes[kS].p, 1.0 / 10.0);  // 10 exceeds every success calibration score
+  EXPECT_DOUBLE_EQ(d.classes[kF].p, 1.0 / 10.0);
+  EXPECT_EQ(d.classes[kS].n, 9);
   EXPECT_EQ(d.metric, "latent_pred_error");
   EXPECT_EQ(d.quantile, 0.9);
 }
 
 TEST(DecisionFunction, BothFiringOnOnePairIsOod) {
-  const auto d = decision().decide({1, 20, 0}, {5, 100, 0}, kTiming);
+  const auto d = decision().decide({{1, 20, 0}, {5, 100, 0}}, kTiming);
   EXPECT_EQ(d.detection.pair, 1);
   EXPECT_EQ(d.at_detection, VideoClass::kOod);
   EXPECT_EQ(d.at_end, VideoClass::kOod);
 }
 
 TEST(DecisionFunction, KnownFailureAndSuccess) {
-  const auto failure = decision().decide({2, 9.5, 1}, {10, 20, 30}, kTiming);  // 9.5 > 9
+  const auto failure = decision().decide({{2, 9.5, 1}, {10, 20, 30}}, kTiming);  // 9.5 > 9
   EXPECT_EQ(failure.at_detection, VideoClass::kFailure);
   EXPECT_EQ(failure.at_end, VideoClass::kFailure);
   EXPECT_EQ(failure.detection.pair, 1);
-  EXPECT_FALSE(failure.failure.fired());
-  const auto success = decision().decide({2, 3, 1}, {10, 91, 30}, kTiming);
+  EXPECT_FALSE(failure.classes[kF].firing.fired());
+  const auto success = decision().decide({{2, 3, 1}, {10, 91, 30}}, kTiming);
   EXPECT_EQ(success.at_detection, VideoClass::kSuccess);
   EXPECT_EQ(success.at_end, VideoClass::kSuccess);
 }
@@ -147,48 +150,52 @@ TEST(DecisionFunction, KnownFailureAndSuccess) {
 // Scores equal to η do not fire (D = ℓ > η, strictly).
 TEST(DecisionFunction, NeitherFiresThenPValuesDecide) {
   // ℓ_s = 9 → p_s = (1+1)/10; ℓ_f = 15 → p_f = (1+8)/10 → failure.
-  const auto f = decision().decide({9, 9, 9}, {15, 0, 0}, kTiming);
+  const auto f = decision().decide({{9, 9, 9}, {15, 0, 0}}, kTiming);
   EXPECT_TRUE(f.undecided);
   EXPECT_FALSE(f.detection.fired());
   EXPECT_EQ(f.detection.frame, -1);
   EXPECT_TRUE(std::isnan(f.detection.seconds));
-  EXPECT_DOUBLE_EQ(f.p_success, 0.2);
-  EXPECT_DOUBLE_EQ(f.p_failure, 0.9);
+  EXPECT_DOUBLE_EQ(f.classes[kS].p, 0.2);
+  EXPECT_DOUBLE_EQ(f.classes[kF].p, 0.9);
   EXPECT_EQ(f.at_detection, VideoClass::kFailure);
   EXPECT_EQ(f.at_end, VideoClass::kFailure);
   // ℓ_s = 5 → p_s = 6/10; ℓ_f = 50 → p_f = 6/10: a tie → success.
-  const auto tie = decision().decide({5}, {50}, kTiming);
+  const auto tie = decision().decide({{5}, {50}}, kTiming);
   EXPECT_TRUE(tie.undecided);
-  EXPECT_DOUBLE_EQ(tie.p_success, tie.p_failure);
+  EXPECT_DOUBLE_EQ(tie.classes[kS].p, tie.classes[kF].p);
   EXPECT_EQ(tie.at_detection, VideoClass::kSuccess);
 }
 
 TEST(DecisionFunction, InfiniteThresholdNeverFires) {
-  const DecisionFunction d(band(1.0), band(10.0), 0.95);  // n = 9 < 19: both +inf
-  EXPECT_TRUE(d.eta_success().infinite());
-  const auto r = d.decide({1e30}, {1e30}, kTiming);
-  EXPECT_FALSE(r.success.fired());
+  const DecisionFunction d({band(1.0), band(10.0)}, 0.95);  // n = 9 < 19: both +inf
+  EXPECT_TRUE(d.thresholds(kS).eta.infinite());
+  const auto r = d.decide({{1e30}, {1e30}}, kTiming);
+  EXPECT_FALSE(r.classes[kS].firing.fired());
   EXPECT_TRUE(r.undecided);
 }
 
 TEST(DecisionFunction, RejectsMismatchedInput) {
   EXPECT_EQ(error_of([] {
-              decision().decide({1, 2}, {1}, kTiming);
+              decision().decide({{1, 2}, {1}}, kTiming);
             }),
             "latent_pred_error: the two models scored 2 and 1 frame pairs; expected the same, "
             "non-zero number");
-  EXPECT_EQ(error_of([] { decision().decide({}, {}, kTiming); }),
+  EXPECT_EQ(error_of([] {
+              decision().decide({{}, {}}, kTiming);
+            }),
             "latent_pred_error: the two models scored 0 and 0 frame pairs; expected the same, "
             "non-zero number");
   EXPECT_EQ(error_of([] {
-              decision().decide({1, NAN}, {1, 2}, kTiming);
+              decision().decide({{1, NAN}, {1, 2}}, kTiming);
             }),
             "latent_pred_error: frame pair 1 has a NaN score (success nan, failure 2)");
   EXPECT_EQ(error_of([] {
-              decision().decide({1}, {1}, PairTiming{0.0, 1});
+              decision().decide({{1}, {1}}, PairTiming{0.0, 1});
             }),
             "latent_pred_error: frame timing needs fps > 0 and skip >= 1, got fps 0, skip 1");
-  EXPECT_EQ(error_of([] { DecisionFunction(band(1.0), band(1.0, "mahalanobis"), 0.9); }),
+  EXPECT_EQ(error_of([] {
+              DecisionFunction({band(1.0), band(1.0, "mahalanobis")}, 0.9);
+            }),
             "decision function: success band is for 'latent_pred_error', failure band for "
             "'mahalanobis'");
 }
@@ -212,36 +219,38 @@ wmfc::MetricBand two_sided(double step) {
 // A score that falls below every calibration minimum fires the lower tail, on its running
 // minimum, at the first pair that leaves the band; its p-value is the lower tail's, doubled.
 TEST(DecisionFunction, TwoSidedFiresOnTheRunningMinimum) {
-  const DecisionFunction f(two_sided(1.0), two_sided(10.0), 0.8);
+  const DecisionFunction f({two_sided(1.0), two_sided(10.0)}, 0.8);
   EXPECT_EQ(f.test(), wmfc::ScoreTest::kTwoSided);
-  EXPECT_EQ(f.eta_success().eta, 9.0);
-  EXPECT_DOUBLE_EQ(f.eta_low_success().eta, 0.1);
-  EXPECT_DOUBLE_EQ(f.eta_low_failure().eta, 1.0);
+  EXPECT_EQ(f.thresholds(kS).eta.eta, 9.0);
+  EXPECT_DOUBLE_EQ(f.thresholds(kS).eta_low.eta, 0.1);
+  EXPECT_DOUBLE_EQ(f.thresholds(kF).eta_low.eta, 1.0);
   // Success model: 0.5, 0.3, 0.05 → running min 0.05 < 0.1 at pair 2. Failure model: 2, 1.5, 3
   // stays inside [1, 90].
-  const auto d = f.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
+  const auto d = f.decide({{0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}}, kTiming);
   EXPECT_EQ(d.test, wmfc::ScoreTest::kTwoSided);
-  EXPECT_EQ(d.min_success, 0.05);
-  EXPECT_EQ(d.score_success, 4.0);
-  EXPECT_EQ(d.success.pair, 2);
-  EXPECT_FALSE(d.failure.fired());
+  EXPECT_EQ(d.classes[kS].min, 0.05);
+  EXPECT_EQ(d.classes[kS].score, 4.0);
+  EXPECT_EQ(d.classes[kS].firing.pair, 2);
+  EXPECT_FALSE(d.classes[kF].firing.fired());
   EXPECT_EQ(d.at_detection, VideoClass::kFailure);  // outside the success band only
   EXPECT_EQ(d.at_end, VideoClass::kFailure);
   // p_s: max 4 → p_hi = (1 + 6)/10; min 0.05 → p_lo = 1/10 → 2/10.
-  EXPECT_DOUBLE_EQ(d.p_success, 0.2);
+  EXPECT_DOUBLE_EQ(d.classes[kS].p, 0.2);
   // p_f: max 3 → p_hi = 1; min 1.5 → p_lo = (1 + 1)/10 → 0.4.
-  EXPECT_DOUBLE_EQ(d.p_failure, 0.4);
+  EXPECT_DOUBLE_EQ(d.classes[kF].p, 0.4);
   // The same scores under one-sided bands fire nothing.
-  const DecisionFunction one(band(1.0, "reconstruction_error", QuantileMethod::kEmpirical),
-                             band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
-  const auto o = one.decide({0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}, kTiming);
-  EXPECT_FALSE(o.success.fired());
+  const DecisionFunction one({band(1.0, "reconstruction_error", QuantileMethod::kEmpirical),
+                              band(10.0, "reconstruction_error", QuantileMethod::kEmpirical)},
+                             0.8);
+  const auto o = one.decide({{0.5, 0.3, 0.05, 4.0}, {2.0, 1.5, 3.0, 3.0}}, kTiming);
+  EXPECT_FALSE(o.classes[kS].firing.fired());
   EXPECT_TRUE(o.undecided);
-  EXPECT_EQ(o.eta_low_success.eta, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(o.classes[kS].eta_low.eta, -std::numeric_limits<double>::infinity());
   // Bands of two tests do not make one decision function.
   EXPECT_EQ(error_of([] {
-              DecisionFunction(two_sided(1.0),
-                               band(10.0, "reconstruction_error", QuantileMethod::kEmpirical), 0.8);
+              DecisionFunction(
+                  {two_sided(1.0), band(10.0, "reconstruction_error", QuantileMethod::kEmpirical)},
+                  0.8);
             }),
             "decision function: the reconstruction_error bands use different tests (two_sided, "
             "one_sided)");

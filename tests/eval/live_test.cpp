@@ -105,12 +105,12 @@ void expect_same_decision(const VideoDecision& live, const VideoDecision& offlin
   EXPECT_EQ(live.undecided, offline.undecided);
   EXPECT_EQ(live.detection.pair, offline.detection.pair);
   EXPECT_EQ(live.detection.frame, offline.detection.frame);
-  EXPECT_EQ(live.success.pair, offline.success.pair);
-  EXPECT_EQ(live.failure.pair, offline.failure.pair);
-  EXPECT_NEAR(live.score_success, offline.score_success, 1e-5 * (1 + offline.score_success));
-  EXPECT_NEAR(live.score_failure, offline.score_failure, 1e-5 * (1 + offline.score_failure));
-  EXPECT_DOUBLE_EQ(live.p_success, offline.p_success);
-  EXPECT_DOUBLE_EQ(live.p_failure, offline.p_failure);
+  for (const VideoClass c : wmfc::kModelClasses) {
+    const wmfc::ClassDecision &l = live.classes[c], &o = offline.classes[c];
+    EXPECT_EQ(l.firing.pair, o.firing.pair) << wmfc::to_string(c);
+    EXPECT_NEAR(l.score, o.score, 1e-5 * (1 + o.score)) << wmfc::to_string(c);
+    EXPECT_DOUBLE_EQ(l.p, o.p) << wmfc::to_string(c);
+  }
 }
 
 struct Case {
@@ -136,21 +136,24 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   std::sort(sorted_f.begin(), sorted_f.end());
   // Midway between two scores: live and offline scores agree to ~1e-7, not bit for bit.
   const std::size_t m = sorted_s.size() / 2, n = sorted_f.size();
-  const DecisionFunction function(band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2),
-                                  band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2), 0.9);
+  const DecisionFunction function({band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2),
+                                   band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2)},
+                                  0.9);
   const PairTiming timing{10.0, c.skip};
-  const VideoDecision expected = function.decide(offline.success, offline.failure, timing);
+  const VideoDecision expected = function.decide({offline.success, offline.failure}, timing);
   ASSERT_TRUE(expected.detection.fired());
 
-  LiveClassifier classifier(tokenizer, s, f, function, LiveOptions{kWidth, kHeight, timing});
+  LiveClassifier classifier(tokenizer, {s, f}, function, LiveOptions{kWidth, kHeight, timing});
   const Live live = run_live(frames, classifier);
   ASSERT_EQ(live.updates.size(), offline.success.size());
   for (std::size_t t = 0; t < live.updates.size(); ++t) {
     const LiveUpdate& u = live.updates[t];
     EXPECT_EQ(u.pair, static_cast<std::int64_t>(t));
     EXPECT_EQ(u.frame, timing.frame_of_pair(u.pair));
-    EXPECT_NEAR(u.score_success, offline.success[t], 1e-5 * (1 + offline.success[t])) << t;
-    EXPECT_NEAR(u.score_failure, offline.failure[t], 1e-5 * (1 + offline.failure[t])) << t;
+    EXPECT_NEAR(u.scores[VideoClass::kSuccess], offline.success[t], 1e-5 * (1 + offline.success[t]))
+        << t;
+    EXPECT_NEAR(u.scores[VideoClass::kFailure], offline.failure[t], 1e-5 * (1 + offline.failure[t]))
+        << t;
     // Pending until k̂, decided from k̂ on.
     EXPECT_EQ(u.state == "pending", u.pair < expected.detection.pair) << t;
     EXPECT_EQ(u.action.has_value(), u.pair >= expected.detection.pair) << t;
@@ -189,9 +192,9 @@ TEST_P(LiveActions, EachClassGivesItsAction) {
   const std::string metric = "latent_pred_error";
   const auto s = scorer(tokenizer, 2, {metric});
   const auto f = scorer(tokenizer, 3, {metric});
-  const DecisionFunction function(band_at(metric, c.eta_success), band_at(metric, c.eta_failure),
+  const DecisionFunction function({band_at(metric, c.eta_success), band_at(metric, c.eta_failure)},
                                   0.9);
-  LiveClassifier classifier(tokenizer, s, f, function,
+  LiveClassifier classifier(tokenizer, {s, f}, function,
                             LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
   const Live live = run_live(video(4), classifier);
   ASSERT_EQ(live.updates.size(), 3u);
@@ -229,9 +232,9 @@ TEST(LiveClassifier, RefusesBadFramesAndTooShortStreams) {
   const auto tokenizer = tiny_tokenizer();
   const auto s = scorer(tokenizer, 2, {"latent_pred_error"});
   const auto f = scorer(tokenizer, 3, {"latent_pred_error"});
-  const DecisionFunction function(band_at("latent_pred_error", 1.0),
-                                  band_at("latent_pred_error", 1.0), 0.9);
-  LiveClassifier classifier(tokenizer, s, f, function,
+  const DecisionFunction function(
+      {band_at("latent_pred_error", 1.0), band_at("latent_pred_error", 1.0)}, 0.9);
+  LiveClassifier classifier(tokenizer, {s, f}, function,
                             LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
   try {
     classifier.push(cv::Mat(32, 64, CV_8UC1));

@@ -11,6 +11,7 @@
 #include "eval/csv.h"
 #include "eval/summary.h"
 #include "tests/calibration/test_helpers.h"
+#include "tests/eval/model_classes.h"
 #include "tests/eval/per_video_small.h"
 
 namespace fs = std::filesystem;
@@ -18,7 +19,9 @@ using nlohmann::json;
 using wmfc::ReportTable;
 using wmfc::TableFormat;
 using wmfc::testing::error_of;
+using wmfc::testing::kF;
 using wmfc::testing::kPerVideoSmallCsv;
+using wmfc::testing::kS;
 using wmfc::testing::TempDir;
 
 namespace {
@@ -48,8 +51,8 @@ TEST(PerVideoCsv, RoundTripIsExact) {
   auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
   ASSERT_EQ(rows.size(), 32u);
   rows[0].scenario = "glare, strong \"sun\"";  // needs quoting
-  rows[0].score_success = 1.0 / 3.0;
-  rows[0].eta_success = 0.4;  // 1/3 < 0.4: D_s stays 0
+  rows[0].classes[kS].score = 1.0 / 3.0;
+  rows[0].classes[kS].eta = 0.4;  // 1/3 < 0.4: D_s stays 0
   const fs::path file = dir.path / "per_video.csv";
   wmfc::write_per_video_csv(file, rows);
   const auto back = wmfc::read_per_video_csv(file);
@@ -63,34 +66,30 @@ TEST(PerVideoCsv, RoundTripIsExact) {
     EXPECT_EQ(a.quantile, b.quantile);
     EXPECT_EQ(a.method, b.method);
     EXPECT_EQ(a.pairs, b.pairs);
-    EXPECT_EQ(a.n_success, b.n_success);
-    EXPECT_EQ(a.n_failure, b.n_failure);
-    for (auto [x, y] : {std::pair{a.fps, b.fps},
-                        {a.onset_s, b.onset_s},
-                        {a.eta_success, b.eta_success},
-                        {a.eta_failure, b.eta_failure},
-                        {a.eta_conformal_success, b.eta_conformal_success},
-                        {a.eta_conformal_failure, b.eta_conformal_failure},
-                        {a.score_success, b.score_success},
-                        {a.score_failure, b.score_failure},
-                        {a.p_success, b.p_success},
-                        {a.p_failure, b.p_failure},
-                        {a.t_success_s, b.t_success_s},
-                        {a.t_failure_s, b.t_failure_s},
-                        {a.k_hat_s, b.k_hat_s}}) {
+    for (auto [x, y] : {std::pair{a.fps, b.fps}, {a.onset_s, b.onset_s}, {a.k_hat_s, b.k_hat_s}})
       EXPECT_TRUE(same(x, y)) << i << ": " << x << " vs " << y;
+    for (const auto c : wmfc::kModelClasses) {
+      const auto &ac = a.classes[c], &bc = b.classes[c];
+      EXPECT_EQ(ac.n, bc.n);
+      for (auto [x, y] : {std::pair{ac.eta, bc.eta},
+                          {ac.eta_conformal, bc.eta_conformal},
+                          {ac.score, bc.score},
+                          {ac.p, bc.p},
+                          {ac.fired_s, bc.fired_s}}) {
+        EXPECT_TRUE(same(x, y)) << i << " " << wmfc::to_string(c) << ": " << x << " vs " << y;
+      }
     }
     EXPECT_EQ(a.k_hat_frame, b.k_hat_frame);
     EXPECT_EQ(a.decision_at_detection, b.decision_at_detection);
     EXPECT_EQ(a.decision_at_end, b.decision_at_end);
     EXPECT_EQ(a.undecided, b.undecided);
   }
-  EXPECT_TRUE(std::isinf(back[8].eta_failure));  // latent_pred_error at q = 0.95
+  EXPECT_TRUE(std::isinf(back[8].classes[kF].eta));  // latent_pred_error at q = 0.95
   // The version-1 fixture decided with the conformal rule: its thresholds are the conformal ones.
-  EXPECT_TRUE(std::isinf(back[8].eta_conformal_failure));
-  EXPECT_EQ(back[1].eta_conformal_success, back[1].eta_success);
-  EXPECT_EQ(back[0].eta_conformal_success, 1.0);  // row 0's η_s was edited to 0.4 above
-  EXPECT_EQ(wmfc::read_csv(file, "per_video", wmfc::kPerVideoFormatVersion).format_version, 2);
+  EXPECT_TRUE(std::isinf(back[8].classes[kF].eta_conformal));
+  EXPECT_EQ(back[1].classes[kS].eta_conformal, back[1].classes[kS].eta);
+  EXPECT_EQ(back[0].classes[kS].eta_conformal, 1.0);  // row 0's η_s was edited to 0.4 above
+  EXPECT_EQ(wmfc::read_csv(file, "per_video", wmfc::kPerVideoFormatVersion).format_version, 3);
 }
 
 // A version-1 file under the empirical rule did not record the conformal thresholds: they read
@@ -105,11 +104,11 @@ TEST(PerVideoCsv, Version1EmpiricalRowsHaveNoConformalThresholds) {
   wmfc::atomic_write_text(file, text);
   const auto rows = wmfc::read_per_video_csv(file);
   EXPECT_EQ(rows[0].method, wmfc::QuantileMethod::kEmpirical);
-  EXPECT_EQ(rows[0].eta_success, 1.0);
-  EXPECT_TRUE(std::isnan(rows[0].eta_conformal_success));
+  EXPECT_EQ(rows[0].classes[kS].eta, 1.0);
+  EXPECT_TRUE(std::isnan(rows[0].classes[kS].eta_conformal));
   const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
   EXPECT_EQ(report.method, wmfc::QuantileMethod::kEmpirical);
-  EXPECT_EQ(report.coverage[0].rows[0].success.total, 0);
+  EXPECT_EQ(report.coverage[0].rows[0].classes[kS].total, 0);
   EXPECT_NE(wmfc::render_table(report, ReportTable::kCoverage, TableFormat::kMarkdown)
                 .find("| Latent pred. error | –                     |"),
             std::string::npos)
@@ -121,9 +120,9 @@ TEST(PerVideoCsv, ReaderErrorsNameFileAndLine) {
   const fs::path file = dir.path / "per_video.csv";
   std::string text = wmfc::read_text(kPerVideoSmallCsv);
   wmfc::atomic_write_text(file,
-                          "# wmfc per_video format_version 3\n" + text.substr(text.find('\n') + 1));
+                          "# wmfc per_video format_version 4\n" + text.substr(text.find('\n') + 1));
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
-            file.string() + ": per_video format version 3 is newer than this wmfc reads (2)");
+            file.string() + ": per_video format version 4 is newer than this wmfc reads (3)");
   wmfc::atomic_write_text(file, "# wmfc frame_scores format_version 1\nid\n");
   EXPECT_EQ(error_of([&] { wmfc::read_per_video_csv(file); }),
             file.string() + ": is a wmfc frame_scores file, expected per_video");
@@ -335,11 +334,11 @@ TEST(Report, ThresholdsTableShowsBothRules) {
   const auto report = wmfc::build_report(rows, wmfc::TableOptions{});
   ASSERT_EQ(report.thresholds.size(), 2u);
   EXPECT_EQ(report.thresholds[0].metric, "latent_pred_error");
-  EXPECT_EQ(report.thresholds[0].n_success, 10);
-  EXPECT_EQ(report.thresholds[0].n_failure, 8);
+  EXPECT_EQ(report.thresholds[0].n[kS], 10);
+  EXPECT_EQ(report.thresholds[0].n[kF], 8);
   ASSERT_EQ(report.thresholds[0].cells.size(), 2u);
   EXPECT_EQ(report.thresholds[0].cells[1].quantile, 0.95);
-  EXPECT_TRUE(std::isinf(report.thresholds[0].cells[1].conformal_failure));
+  EXPECT_TRUE(std::isinf(report.thresholds[0].cells[1].classes[kF].eta_conformal));
   const std::string md = wmfc::report_markdown(report);
   EXPECT_NE(md.find("| Metric             | Model   | n   | η q=0.90 | CP η q=0.90 | η q=0.95 | "
                     "CP η q=0.95 |"),
@@ -360,8 +359,8 @@ TEST(Report, ThresholdsTableShowsBothRules) {
 TEST(Report, NoBoldInAColumnWithoutABestValue) {
   wmfc::EvalReport report = small_report();
   for (auto& row : report.accuracy[0].rows) {
-    row.ood_by_failure = {0, 3};  // 0.00 for both metrics
-    row.failure_total = {1, 2};   // 50.00 for both
+    row.ood_by[kF] = {0, 3};       // 0.00 for both metrics
+    row.class_total[kF] = {1, 2};  // 50.00 for both
   }
   const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
   EXPECT_NE(md.find("| Latent pred. error | 100.00     | 0.00       | 33.33       | 50.00        | "
@@ -428,7 +427,7 @@ std::vector<wmfc::PerVideoRow> two_sided_rows() {
     return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
                                      wmfc::QuantileMethod::kEmpirical);
   };
-  const wmfc::DecisionFunction f(band(1.0), band(10.0), 0.8);
+  const wmfc::DecisionFunction f({band(1.0), band(10.0)}, 0.8);
   const wmfc::PairTiming timing{10.0, 1};
   struct Video {
     const char* id;
@@ -447,7 +446,7 @@ std::vector<wmfc::PerVideoRow> two_sided_rows() {
     e.video_class = v.c;
     e.fps = 10.0;
     e.onset_s = 0.5;
-    rows.push_back(wmfc::per_video_row(e, f.decide(v.s, v.f, timing)));
+    rows.push_back(wmfc::per_video_row(e, f.decide({v.s, v.f}, timing)));
   }
   return rows;
 }
@@ -457,13 +456,13 @@ std::vector<wmfc::PerVideoRow> two_sided_rows() {
 TEST(Report, TwoSidedRowsTablesAndCaptions) {
   const auto rows = two_sided_rows();
   EXPECT_EQ(rows[0].test, wmfc::ScoreTest::kTwoSided);
-  EXPECT_DOUBLE_EQ(rows[0].eta_low_failure, 1.0);
-  EXPECT_DOUBLE_EQ(rows[1].min_success, 0.05);
-  EXPECT_TRUE(rows[1].fired_success());   // on its minimum
-  EXPECT_FALSE(rows[1].fired_failure());  // 5..6 inside [1, 90]
+  EXPECT_DOUBLE_EQ(rows[0].classes[kF].eta_low, 1.0);
+  EXPECT_DOUBLE_EQ(rows[1].classes[kS].min, 0.05);
+  EXPECT_TRUE(rows[1].fired(kS));   // on its minimum
+  EXPECT_FALSE(rows[1].fired(kF));  // 5..6 inside [1, 90]
   // Conformal at tail level 0.9 with n = 9: k = 9 <= n, finite: [m_(1), s_(9)].
-  EXPECT_DOUBLE_EQ(rows[0].eta_conformal_low_success, 0.1);
-  EXPECT_EQ(rows[0].eta_conformal_success, 9.0);
+  EXPECT_DOUBLE_EQ(rows[0].classes[kS].eta_conformal_low, 0.1);
+  EXPECT_EQ(rows[0].classes[kS].eta_conformal, 9.0);
 
   TempDir dir;
   const fs::path file = dir.path / "per_video.csv";
@@ -472,13 +471,13 @@ TEST(Report, TwoSidedRowsTablesAndCaptions) {
   ASSERT_EQ(back.size(), 3u);
   for (std::size_t i = 0; i < rows.size(); ++i) {
     EXPECT_EQ(back[i].test, rows[i].test);
-    for (auto [x, y] : {std::pair{rows[i].eta_low_success, back[i].eta_low_success},
-                        {rows[i].eta_low_failure, back[i].eta_low_failure},
-                        {rows[i].eta_conformal_low_success, back[i].eta_conformal_low_success},
-                        {rows[i].eta_conformal_low_failure, back[i].eta_conformal_low_failure},
-                        {rows[i].min_success, back[i].min_success},
-                        {rows[i].min_failure, back[i].min_failure}}) {
-      EXPECT_TRUE(same(x, y)) << i << ": " << x << " vs " << y;
+    for (const auto c : wmfc::kModelClasses) {
+      const auto &a = rows[i].classes[c], &b = back[i].classes[c];
+      for (auto [x, y] : {std::pair{a.eta_low, b.eta_low},
+                          {a.eta_conformal_low, b.eta_conformal_low},
+                          {a.min, b.min}}) {
+        EXPECT_TRUE(same(x, y)) << i << " " << wmfc::to_string(c) << ": " << x << " vs " << y;
+      }
     }
   }
 
@@ -486,13 +485,13 @@ TEST(Report, TwoSidedRowsTablesAndCaptions) {
   EXPECT_EQ(report.test, wmfc::ScoreTest::kTwoSided);
   const auto& acc = report.accuracy[0].rows[0];
   EXPECT_EQ(acc.ood_total.hits, 1);
-  EXPECT_EQ(acc.failure_total.hits, 1);
-  EXPECT_EQ(acc.success_total.hits, 1);
+  EXPECT_EQ(acc.class_total[kF].hits, 1);
+  EXPECT_EQ(acc.class_total[kS].hits, 1);
   // Coverage: s1's success-model band holds (0.5 .. 2.0 inside [0.1, 9]); f1's failure band holds.
   const auto& cov = report.coverage[0].rows[0];
-  EXPECT_EQ(cov.success.covered, 1);
-  EXPECT_EQ(cov.failure.covered, 1);
-  EXPECT_DOUBLE_EQ(cov.success.band_high, 1.0);  // min(1, 0.9 + 1/10)
+  EXPECT_EQ(cov.classes[kS].covered, 1);
+  EXPECT_EQ(cov.classes[kF].covered, 1);
+  EXPECT_DOUBLE_EQ(cov.classes[kS].band_high, 1.0);  // min(1, 0.9 + 1/10)
   const std::string md = wmfc::render_table(report, ReportTable::kAccuracy, TableFormat::kMarkdown);
   EXPECT_NE(md.find("thresholds: two-sided: η is the ⌈n·q′⌉-th smallest of the n calibration "
                     "maxima and η_lo the ⌈n·q′⌉-th largest of their minima, q′ = (1+q)/2; a "

@@ -150,9 +150,9 @@ struct LiveFixture {
     std::sort(f.begin(), f.end());
     m.file = write_bands(name, (s[5] + s[6]) / 2, (f[9] + f[10]) / 2);
     const Bands read = read_bands(m.file);
-    const DecisionFunction function(read.band(VideoClass::kSuccess, kMetric),
-                                    read.band(VideoClass::kFailure, kMetric), 0.9);
-    m.expected = function.decide(m.success, m.failure, PairTiming{10.0, 1});
+    const DecisionFunction function(
+        {read.band(VideoClass::kSuccess, kMetric), read.band(VideoClass::kFailure, kMetric)}, 0.9);
+    m.expected = function.decide({m.success, m.failure}, PairTiming{10.0, 1});
     return m;
   }
 
