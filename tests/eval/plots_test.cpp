@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "eval/report.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -45,6 +47,16 @@ TEST_F(Plots, Distributions) {
       0);
   EXPECT_TRUE(is_png(out / "distributions.png"));
   EXPECT_TRUE(is_png(out / "distributions_latent_pred_error.png"));
+  EXPECT_TRUE(is_png(out / "distributions_mahalanobis.png"));
+}
+
+// The per_video.csv that `wmfc eval` writes today (format version 3) plots as well.
+TEST_F(Plots, DistributionsOfTheCurrentFormat) {
+  const fs::path csv = out / "per_video.csv";
+  wmfc::write_per_video_csv(csv, wmfc::read_per_video_csv(kData / "per_video_small.csv"));
+  ASSERT_EQ(run("/usr/bin/python3 " + (kSource / "scripts/plot_distributions.py").string() +
+                " --per-video " + csv.string() + " --quantile 0.9 --out-dir " + out.string()),
+            0);
   EXPECT_TRUE(is_png(out / "distributions_mahalanobis.png"));
 }
 

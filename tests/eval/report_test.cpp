@@ -518,3 +518,153 @@ TEST(Report, TwoSidedRowsTablesAndCaptions) {
             "test, video 's1', metric 'latent_pred_error', q=0.9 a two_sided one; every table "
             "needs one test");
 }
+
+namespace {
+
+const fs::path kFixtures = fs::path(WMFC_SOURCE_DIR) / "tests/eval/data";
+
+// Every field of two rows equal (NaN equals NaN).
+void expect_same_rows(const std::vector<wmfc::PerVideoRow>& a,
+                      const std::vector<wmfc::PerVideoRow>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const auto &x = a[i], &y = b[i];
+    EXPECT_EQ(x.id, y.id) << i;
+    EXPECT_EQ(x.video_class, y.video_class) << i;
+    EXPECT_EQ(x.scenario, y.scenario) << i;
+    EXPECT_EQ(x.metric, y.metric) << i;
+    EXPECT_EQ(x.method, y.method) << i;
+    EXPECT_EQ(x.test, y.test) << i;
+    EXPECT_EQ(x.pairs, y.pairs) << i;
+    EXPECT_EQ(x.k_hat_frame, y.k_hat_frame) << i;
+    EXPECT_EQ(x.decision_at_detection, y.decision_at_detection) << i;
+    EXPECT_EQ(x.decision_at_end, y.decision_at_end) << i;
+    EXPECT_EQ(x.undecided, y.undecided) << i;
+    for (auto [u, v] : {std::pair{x.fps, y.fps},
+                        {x.onset_s, y.onset_s},
+                        {x.quantile, y.quantile},
+                        {x.k_hat_s, y.k_hat_s}})
+      EXPECT_TRUE(same(u, v)) << i << ": " << u << " vs " << v;
+    for (const auto c : wmfc::kModelClasses) {
+      const auto &xc = x.classes[c], &yc = y.classes[c];
+      EXPECT_EQ(xc.n, yc.n) << i;
+      for (auto [u, v] : {std::pair{xc.eta, yc.eta},
+                          {xc.eta_low, yc.eta_low},
+                          {xc.eta_conformal, yc.eta_conformal},
+                          {xc.eta_conformal_low, yc.eta_conformal_low},
+                          {xc.score, yc.score},
+                          {xc.min, yc.min},
+                          {xc.p, yc.p},
+                          {xc.fired_s, yc.fired_s}})
+        EXPECT_TRUE(same(u, v)) << i << " " << wmfc::to_string(c) << ": " << u << " vs " << v;
+    }
+  }
+}
+
+// The rows of tests/eval/data/per_video_two_sided_v2.csv, which the wmfc of per_video format
+// version 2 (before per-class records) wrote from these videos: two-sided empirical bands of
+// n = 9 with maxima step·(1..9) and minima step·(1..9)/10, q ∈ {0.5, 0.8, 0.9, 1}, 10 fps, skip 2.
+std::vector<wmfc::PerVideoRow> two_sided_v2_rows() {
+  const auto band = [](double step) {
+    std::vector<std::pair<std::string, double>> maxima, minima;
+    for (int i = 1; i <= 9; ++i) {
+      maxima.emplace_back("c" + std::to_string(i), step * i);
+      minima.emplace_back("c" + std::to_string(i), step * i / 10.0);
+    }
+    return wmfc::make_two_sided_band("reconstruction_error", maxima, minima,
+                                     wmfc::QuantileMethod::kEmpirical);
+  };
+  struct Video {
+    const char* id;
+    wmfc::VideoClass c;
+    std::vector<double> s, f;
+  };
+  const Video videos[] = {
+      {"s1", kS, {0.5, 2.0, 3}, {0.5, 0.2, 30}},
+      {"s2", kS, {5, 6, 7}, {50, 60, 70}},
+      {"s3", kS, {1, 8.5, 9.5}, {10, 95, 1}},
+      {"f1", kF, {0.05, 2.0, 20}, {5.0, 6.0, 7}},
+      {"f2", kF, {4, 4, 4}, {45, 40, 85}},
+      {"o1", wmfc::VideoClass::kOod, {0.02, 0.5, 100}, {0.3, 0.4, 200}},
+      {"o2", wmfc::VideoClass::kOod, {10, 0.5, 1}, {100, 0.4, 1}},
+      {"o3", wmfc::VideoClass::kOod, {3, 3, 3}, {30, 30, 30}},
+  };
+  std::vector<wmfc::PerVideoRow> rows;
+  for (double q : {0.5, 0.8, 0.9, 1.0}) {
+    const wmfc::DecisionFunction f({band(1.0), band(10.0)}, q);
+    for (const Video& v : videos) {
+      wmfc::ManifestEntry e;
+      e.id = v.id;
+      e.video_class = v.c;
+      e.fps = 10.0;
+      e.onset_s = 0.3;
+      e.scenario = "x";
+      rows.push_back(wmfc::per_video_row(e, f.decide({v.s, v.f}, wmfc::PairTiming{10.0, 2})));
+    }
+  }
+  return rows;
+}
+
+// Every table in every format, as tests/eval/data/tables_*.golden holds them.
+std::string all_tables(const wmfc::EvalReport& report) {
+  std::string out;
+  for (auto t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes, ReportTable::kAuroc,
+                 ReportTable::kCoverage}) {
+    for (auto [f, ext] : {std::pair{TableFormat::kMarkdown, ".md"},
+                          {TableFormat::kLatex, ".tex"},
+                          {TableFormat::kCsv, ".csv"},
+                          {TableFormat::kJson, ".json"}}) {
+      out += std::string("==> ") + wmfc::table_stem(t) + ext + " <==\n" +
+             wmfc::render_table(report, t, f);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+// Version 3's columns follow the record: the shared fields, then each ClassRow field per class.
+TEST(PerVideoCsv, Version3HeaderDerivesFromTheRecord) {
+  TempDir dir;
+  const fs::path file = dir.path / "per_video.csv";
+  wmfc::write_per_video_csv(file, wmfc::read_per_video_csv(kPerVideoSmallCsv));
+  const std::string text = wmfc::read_text(file);
+  EXPECT_EQ(text.substr(0, text.find('\n', text.find('\n') + 1) + 1),
+            "# wmfc per_video format_version 3\n"
+            "id,class,scenario,fps,onset_s,metric,quantile,method,test,pairs,k_hat_s,k_hat_frame,"
+            "decision_at_detection,decision_at_end,undecided,n_success,n_failure,eta_success,"
+            "eta_failure,eta_low_success,eta_low_failure,eta_conformal_success,"
+            "eta_conformal_failure,eta_conformal_low_success,eta_conformal_low_failure,"
+            "score_success,score_failure,min_success,min_failure,p_success,p_failure,"
+            "fired_s_success,fired_s_failure\n");
+}
+
+// A file of the previous version (its firing times in t_<class>_s) reads as the rows today's
+// decision gives on the same videos, and rewrites as version 3 without a change.
+TEST(PerVideoCsv, Version2FileReadsAsTodaysDecisions) {
+  const fs::path v2 = kFixtures / "per_video_two_sided_v2.csv";
+  EXPECT_EQ(wmfc::read_csv(v2, "per_video", wmfc::kPerVideoFormatVersion).format_version, 2);
+  const auto rows = wmfc::read_per_video_csv(v2);
+  ASSERT_EQ(rows.size(), 32u);
+  const auto today = two_sided_v2_rows();
+  expect_same_rows(rows, today);
+  EXPECT_DOUBLE_EQ(rows[3].classes[kS].fired_s, 0.2);  // f1: min 0.05 < 0.1 on pair 0
+  EXPECT_TRUE(std::isnan(rows[3].classes[kF].fired_s));
+  TempDir dir;
+  const fs::path v3 = dir.path / "per_video.csv";
+  wmfc::write_per_video_csv(v3, rows);
+  EXPECT_EQ(wmfc::read_csv(v3, "per_video", wmfc::kPerVideoFormatVersion).format_version, 3);
+  expect_same_rows(wmfc::read_per_video_csv(v3), today);
+}
+
+// The tables of a version-1 and of a version-2 file, byte for byte as the wmfc of per_video
+// format version 2 wrote them (tests/eval/data/tables_*.golden).
+TEST(Report, TablesAreTheGoldenFiles) {
+  EXPECT_EQ(all_tables(small_report()), wmfc::read_text(kFixtures / "tables_small.golden"));
+  const auto two_sided = wmfc::tables_from_per_video_csv(
+      kFixtures / "per_video_two_sided_v2.csv", wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}});
+  EXPECT_EQ(all_tables(two_sided), wmfc::read_text(kFixtures / "tables_two_sided_v2.golden"));
+  EXPECT_EQ(all_tables(wmfc::build_report(two_sided_v2_rows(),
+                                          wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}})),
+            wmfc::read_text(kFixtures / "tables_two_sided_v2.golden"));
+}
