@@ -94,9 +94,11 @@ wmfc=("${WMFC_BINARY:-./build/wmfc}" ${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 outputs=(/usr/bin/python3 studies/wmfc_outputs.py)
 
 say() { printf '\n== %s\n' "$*" >&2; }
-# config VARIANT KEY [--path]: the variant's value of KEY (a path: resolved against the file that
-# set it, relative to the repository).
-config() { "${outputs[@]}" config "$@"; }
+# config VARIANT KEY: the variant's value of KEY as its commands run with it, the command line's
+# --set applied (`wmfc config show`: base: merged, defaults filled in, a path resolved against
+# the file that set it and relative to the repository when inside it; a list in YAML flow style,
+# as --set takes it).
+config() { "${wmfc[@]}" config show -c "$1" "${user_sets[@]}" --key "$2"; }
 # synth_once DIR SEED: a paper-scale simulator data set in DIR, made when missing.
 synth_once() {
   [[ -f $1/manifest.yaml ]] ||
@@ -144,15 +146,17 @@ fi
 for i in "${!variants[@]}"; do
   variant=${variants[$i]} name=${names[$i]}
   out=$runs/$name
-  manifest=$(config "$variant" data.manifest --path)
-  tokenizer=$(config "$variant" tokenizer.checkpoint --path)
-  cache=$(config "$variant" cache.dir --path)
+  manifest=$(config "$variant" data.manifest)
+  tokenizer=$(config "$variant" tokenizer.checkpoint)
+  cache=$(config "$variant" cache.dir)
   make_training_data "$manifest"
-  [[ -f $tokenizer ]] ||
+  if [[ ! -f $tokenizer ]]; then
+    resolution=$(config "$variant" data.resolution)
     "${wmfc[@]}" tokenizer train -c experiments/tokenizer.yaml \
-      --set "data.manifest=$data/manifest.yaml" \
-      --set "data.resolution=$(config "$variant" data.resolution)" --set "cache.dir=$cache" \
-      --set "tokenizer.checkpoint=$tokenizer" --set "train.out=$(dirname "$tokenizer")"
+      --set "data.manifest=$data/manifest.yaml" --set "data.resolution=$resolution" \
+      --set "cache.dir=$cache" --set "tokenizer.checkpoint=$tokenizer" \
+      --set "train.out=$(dirname "$tokenizer")"
+  fi
   sets=(-c "$variant" "${user_sets[@]}")
   select_sets=(--set "data.manifest=$select/manifest_test.yaml" --set "cache.dir=${cache}_select")
   confirm_sets=(--set "data.manifest=$confirm/manifest_test.yaml" --set "cache.dir=${cache}_confirm")

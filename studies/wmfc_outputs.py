@@ -5,10 +5,10 @@
     read_manifest(path), write_manifest(path, videos), split_manifest(folder, split)
     read_truth(path)                      the simulator's truth/<id>.csv
     read_latent_file(path), LatentFolder(folder).latents(video_id)   the latent cache
-    load_config(path)                     an experiment config, `base:` chain followed
 
-Formats: docs/calibration.md ("Files"), core/manifest.h, models/latent_cache.h, core/config.h.
-Scores and decisions are never computed here: they are wmfc's, read from its files.
+Formats: docs/calibration.md ("Files"), core/manifest.h, models/latent_cache.h.
+Scores, decisions and configuration values are never computed here: they are wmfc's, read from
+its files (an experiment config's resolved values: `wmfc config show -c FILE [--key KEY]`).
 Errors are DataError naming the file. Needs python3-yaml and python3-numpy (Debian).
 
 As a command, for shell drivers (studies/ablation.sh), see USAGE.
@@ -35,11 +35,7 @@ LATENT_MAGIC = b"WMFCLAT\n"
 CLASSES = ("success", "failure", "ood")
 SPLITS = ("train", "val", "calib", "test")
 MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity")
-MAX_BASE_DEPTH = 16
 USAGE = """usage:
-  wmfc_outputs.py config FILE KEY [--path]     a key of a config (`base:` followed), as YAML
-                                               flow text; --path: a path, resolved against the
-                                               file that set it, relative to the working folder
   wmfc_outputs.py split-manifest FOLDER SPLIT  writes FOLDER/manifest_SPLIT.yaml, the videos of
                                                one split of FOLDER/manifest.yaml"""
 
@@ -291,93 +287,10 @@ class LatentFolder:
         return read_latent_file(found[0])[1].astype(np.float64)
 
 
-# ---- experiment configs ------------------------------------------------------------------------
-
-class Config:
-    """An experiment config as wmfc reads it (core/config.h): `base: other.yaml` followed
-    (relative to the including file), maps merged key by key, the including file winning.
-    Values are YAML text as in the file (scalars as text, lists and maps as such)."""
-
-    def __init__(self, path):
-        self.file = Path(path).absolute()
-        self.origin = {}  # key path → folder of the file that set it (absolute)
-        self.root = self._load(self.file, 0)
-
-    def _load(self, path, depth):
-        if depth > MAX_BASE_DEPTH:
-            raise DataError(f"{path}: `base:` chain is too deep (a cycle?)")
-        if not path.is_file():
-            raise DataError(f"{path}: config file not found")
-        doc = _load_yaml(path, "a config")
-        if doc is None:
-            doc = {}
-        if not isinstance(doc, dict):
-            raise DataError(f"{path}: the document must be a map of keys")
-        base = {}
-        if "base" in doc:
-            if not isinstance(doc["base"], str):
-                raise DataError(f"{path}: base: must be a file name")
-            base = self._load(path.parent / doc.pop("base"), depth + 1)
-        self._record(doc, "", path.parent)
-        return _merge(base, doc)
-
-    def _record(self, node, key_path, folder):
-        if key_path:
-            self.origin[key_path] = folder
-        if isinstance(node, dict):
-            for key, value in node.items():
-                self._record(value, f"{key_path}.{key}" if key_path else key, folder)
-
-    def get(self, key_path, default=None):
-        node = self.root
-        for part in key_path.split("."):
-            if not isinstance(node, dict) or part not in node:
-                return default
-            node = node[part]
-        return node
-
-    def path(self, key_path):
-        """The value of a path key, resolved against the folder of the file that set it."""
-        value = self.get(key_path)
-        if not isinstance(value, str):
-            raise DataError(f"{self.file}: {key_path}: not set to a path")
-        return (self.origin[key_path] / value) if not os.path.isabs(value) else Path(value)
-
-
-def _merge(base, over):
-    if not isinstance(base, dict) or not isinstance(over, dict):
-        return over
-    out = dict(base)
-    for key, value in over.items():
-        out[key] = _merge(out[key], value) if isinstance(out.get(key), dict) else value
-    return out
-
-
-def load_config(path):
-    return Config(path)
-
-
-def flow_text(value):
-    """A config value as YAML flow text, as `--set key=value` takes it."""
-    if isinstance(value, list):
-        return "[" + ", ".join(flow_text(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {flow_text(v)}" for k, v in value.items()) + "}"
-    return value
-
-
 def main(argv):
     args = argv[1:]
     try:
-        rest = [a for a in args[1:] if a != "--path"]
-        if args[:1] == ["config"] and len(rest) == 2:
-            resolve = "--path" in args
-            file, key = rest
-            config = load_config(file)
-            if config.get(key) is None:
-                raise DataError(f"{file}: {key}: not set")
-            print(os.path.relpath(config.path(key)) if resolve else flow_text(config.get(key)))
-        elif len(args) == 3 and args[0] == "split-manifest":
+        if len(args) == 3 and args[0] == "split-manifest":
             print(split_manifest(args[1], args[2]))
         else:
             sys.exit(USAGE)

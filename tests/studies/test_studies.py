@@ -1,11 +1,14 @@
 """The studies (studies/README.md) on files written as wmfc writes them (fixtures.py), with
 Debian's python3 and no torch. Run: /usr/bin/python3 -m unittest discover -s tests/studies -v.
-With WMFC_BINARY (ctest sets it), the pooled manifests are also checked by `wmfc manifest check`."""
+With WMFC_BINARY (ctest sets it), the pooled manifests are also checked by `wmfc manifest check`,
+and the ablation variants and driver, which take configuration values from `wmfc config show`,
+are tested (skipped without it)."""
 import json
 import os
 import re
 import subprocess
 import unittest
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +16,24 @@ import yaml
 
 from fixtures import (ROOT, STUDIES, TempDir, accuracy_csv, no_torch_path, predictor_report,
                       run_study, write_latent_file, write_manifest)
-from wmfc_outputs import load_config
 
 WMFC = os.environ.get("WMFC_BINARY", "")
+NEEDS_WMFC = "needs WMFC_BINARY (ctest sets it): configuration values come from `wmfc config show`"
+
+
+def config_show(config, sets=(), key=None):
+    """`wmfc config show` of an experiment config, run in the repository (paths relative to it):
+    the resolved configuration as YAML text, or one key's value."""
+    command = [WMFC, "config", "show", "-c", str(config)]
+    for name, value in sets:
+        command += ["--set", f"{name}={value}"]
+    if key:
+        command += ["--key", key]
+    process = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    if process.returncode != 0:
+        raise AssertionError(f"{' '.join(command)} failed ({process.returncode}):\n"
+                             f"{process.stderr}")
+    return process.stdout
 
 
 def pooled_videos(manifest):
@@ -289,8 +307,9 @@ class MotionCompensationStudy(TempDir, unittest.TestCase):
 
 # The effective overrides of every ablation variant: the --set strings the variants were
 # bash strings of in the ablation.sh before experiments/ablation/ (commit 4d18ece), final values,
-# paths relative to the repository. Every variant file must set these and no other keys.
-PAPER_DATA = {"data.manifest": "data/paper/manifest.yaml", "data.resolution": ["256", "144"],
+# paths relative to the repository. Every variant file must resolve, as wmfc resolves it, to the
+# configuration of experiments/paper.yaml with these overrides.
+PAPER_DATA = {"data.manifest": "data/paper/manifest.yaml", "data.resolution": "[256, 144]",
               "cache.dir": "runs/paper/256x144/cache",
               "tokenizer.checkpoint": "runs/paper/256x144/tokenizer/tokenizer.pt"}
 FLAT = {"world_model.bottleneck_width": "0", "world_model.width": "48"}
@@ -332,36 +351,33 @@ EXPECTED_VARIANTS = {
     "unet_res_k2_skip10_pool": {**UNET_RES_K2, **pool("pooled", 60), **LR, "data.skip": "10",
                                 "data.trim_frames": "10"},
 }
-PATH_KEYS = {"data.manifest", "cache.dir", "tokenizer.checkpoint"}
-
-
-def leaves(node, prefix=""):
-    if not isinstance(node, dict):
-        return {prefix: node}
-    out = {}
-    for key, value in node.items():
-        out.update(leaves(value, f"{prefix}.{key}" if prefix else key))
-    return out
 
 
 class AblationVariants(unittest.TestCase):
-    def test_every_variant_sets_the_overrides_it_had_as_a_bash_string(self):
-        folder = ROOT / "experiments" / "ablation"
-        files = sorted(p.stem for p in folder.glob("*.yaml") if not p.name.startswith("_"))
+    FOLDER = ROOT / "experiments" / "ablation"
+    maxDiff = None  # a variant's configuration against the one it should have, line by line
+
+    def test_the_variant_files_are_those_pinned_here(self):
+        files = sorted(p.stem for p in self.FOLDER.glob("*.yaml") if not p.name.startswith("_"))
         self.assertEqual(files, sorted(EXPECTED_VARIANTS))
-        for name, expected in EXPECTED_VARIANTS.items():
-            config = load_config(folder / f"{name}.yaml")
-            mine = {}
-            for key, value in leaves(config.root).items():
-                if Path(os.path.normpath(config.origin[key])) != folder:
-                    continue  # set by experiments/paper.yaml or common.yaml
-                mine[key] = (os.path.relpath(config.path(key), ROOT) if key in PATH_KEYS
-                             else value)
-            self.assertEqual(mine, expected, name)
-            # The rest is the main job's configuration: paper.yaml over common.yaml.
-            self.assertEqual(Path(os.path.normpath(config.origin["calibration.quantile_method"])),
-                             ROOT / "experiments")
-            self.assertEqual(config.get("calibration.quantile_method"), "empirical")
+
+    @unittest.skipUnless(WMFC, NEEDS_WMFC)
+    def test_every_variant_sets_the_overrides_it_had_as_a_bash_string(self):
+        # wmfc's resolved configuration of the variant file against that of the main job's
+        # configuration (paper.yaml over common.yaml) with the variant's --set strings: every
+        # key, default and path alike, as the commands of the variant run with it.
+        paper = ROOT / "experiments" / "paper.yaml"
+        names = list(EXPECTED_VARIANTS)
+        with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # 32 runs of wmfc
+            resolved = pool.map(lambda name: config_show(self.FOLDER / f"{name}.yaml"), names)
+            wanted = pool.map(lambda name: config_show(paper, EXPECTED_VARIANTS[name].items()),
+                              names)
+            for name, variant, paper_with_sets in zip(names, resolved, wanted):
+                with self.subTest(variant=name):
+                    self.assertEqual(variant, paper_with_sets)
+                    # The rest is the main job's configuration.
+                    self.assertEqual(yaml.safe_load(variant)["calibration"]["quantile_method"],
+                                     "empirical")
 
     @unittest.skipUnless(WMFC, "needs WMFC_BINARY (ctest sets it)")
     def test_wmfc_takes_every_variant(self):
@@ -380,7 +396,8 @@ class AblationVariants(unittest.TestCase):
 
 
 FAKE_WMFC = '''#!/usr/bin/python3
-# A stand-in for wmfc that logs its arguments and writes what studies/ablation.sh reads next.
+# A stand-in for wmfc that logs its arguments and writes what studies/ablation.sh reads next;
+# `config show` it hands to the real wmfc (FAKE_WMFC_REAL), whose answer the driver reads.
 import json, os, sys
 from pathlib import Path
 sys.path.insert(0, {tests!r})
@@ -388,6 +405,9 @@ from fixtures import accuracy_csv, predictor_report, write_manifest
 args = sys.argv[1:]
 with open(os.environ["FAKE_WMFC_LOG"], "a") as log:
     log.write(json.dumps(args) + "\\n")
+if args[:2] == ["config", "show"]:
+    real = os.environ.get("FAKE_WMFC_REAL") or sys.exit("fake wmfc: no FAKE_WMFC_REAL")
+    os.execv(real, [real, *args])
 sets = dict(args[i + 1].split("=", 1) for i, a in enumerate(args) if a == "--set")
 def write(path, text):
     Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -415,6 +435,9 @@ elif args[0] == "eval":
 
 
 class AblationDriver(TempDir, unittest.TestCase):
+    """studies/ablation.sh against a fake wmfc (FAKE_WMFC) that logs each command; the variants'
+    values come from the real wmfc's `config show` (WMFC_BINARY)."""
+
     def setUp(self):
         super().setUp()
         self.fake = self.tmp / "wmfc"
@@ -435,7 +458,7 @@ class AblationDriver(TempDir, unittest.TestCase):
 
     def drive(self, *args, check=True):
         env = {k: v for k, v in os.environ.items() if not k.startswith("WMFC_")}
-        env.update(WMFC_BINARY=str(self.fake), FAKE_WMFC_LOG=str(self.log),
+        env.update(WMFC_BINARY=str(self.fake), FAKE_WMFC_LOG=str(self.log), FAKE_WMFC_REAL=WMFC,
                    PYTHONPATH=str(no_torch_path(self.tmp)), PYTHONDONTWRITEBYTECODE="1")
         if self.log.exists():
             self.log.unlink()
@@ -454,6 +477,7 @@ class AblationDriver(TempDir, unittest.TestCase):
         """A path as the driver passes it (relative to the repository) made absolute."""
         return Path(os.path.normpath(ROOT / text))
 
+    @unittest.skipUnless(WMFC, NEEDS_WMFC)
     def test_runs_the_variant_files_it_is_given(self):
         # The variant files relative to the caller's folder, as a user would give them.
         process, commands = self.drive("--test", "one_sided", "--set", "train.epochs=2",
@@ -485,10 +509,18 @@ class AblationDriver(TempDir, unittest.TestCase):
                           "v007": ("test", self.tmp / "select/videos/v007.mp4")})
         self.assertEqual(list(pooled_videos(self.tmp / "pooled" / "manifest.yaml")),
                          [f"v00{i}" for i in range(8)] + [f"select_v00{i}" for i in range(6)])
+        # The variants' values, asked of `wmfc config show` with the --set of the command line:
+        # the resolution only where the tokenizer is trained.
+        keys = ["data.manifest", "tokenizer.checkpoint", "cache.dir"]
+        self.assertEqual([c for c in commands if c[0] == "config"],
+                         [["config", "show", "-c", str(variant), "--set", "train.epochs=2",
+                           "--key", key]
+                          for variant, keys in ((self.variants[0], keys + ["data.resolution"]),
+                                                (self.variants[1], keys)) for key in keys])
         # Every command of a variant takes its file with -c, the --set of the command line, then
-        # its own settings.
+        # its own settings. The cache, outside the repository, as wmfc prints it: absolute.
         small = [c[1:] for c in commands if c[1:3] == ["-c", str(self.variants[0])]]
-        select_cache = f"cache.dir={os.path.relpath(self.tmp / 'cache', ROOT)}_select"
+        select_cache = f"cache.dir={self.tmp / 'cache'}_select"
         common = ["-c", str(self.variants[0]), "--set", "train.epochs=2"]
         model = {m: ["--set", f"train.class={m}", "--set", f"train.out={runs}/small/{m}"]
                  for m in ("success", "failure")}
@@ -521,7 +553,7 @@ class AblationDriver(TempDir, unittest.TestCase):
 
         # Again: the trained models, bands and tables are kept; the reports are made again.
         _, again = self.drive("--test", "one_sided", *self.variants)
-        self.assertEqual(sorted({c[0] for c in again}), ["encode", "predictors"])
+        self.assertEqual(sorted({c[0] for c in again}), ["config", "encode", "predictors"])
 
     def test_names_what_it_cannot_run(self):
         process, _ = self.drive(check=False)
@@ -539,6 +571,9 @@ class AblationDriver(TempDir, unittest.TestCase):
         process, _ = self.drive("--runs", check=False)
         self.assertEqual(process.returncode, 2)
         self.assertIn("--runs needs a value", process.stderr)
+
+    @unittest.skipUnless(WMFC, NEEDS_WMFC)
+    def test_names_a_data_set_it_cannot_make(self):
         (self.tmp / "variants" / "elsewhere.yaml").write_text(
             "base: small.yaml\ndata: {manifest: ../nowhere/manifest.yaml}\n")
         process, commands = self.drive(self.tmp / "variants" / "elsewhere.yaml", check=False)
@@ -551,15 +586,18 @@ class Registered(unittest.TestCase):
     def test_every_test_case_runs_under_ctest(self):
         # tests/studies/CMakeLists.txt names each test case: a case it misses would never run
         # in ./scripts/test.sh.
+        # And each case it names exists: a case left there after it was removed would fail.
         import test_wmfc_outputs
         cmake = (Path(__file__).parent / "CMakeLists.txt").read_text()
         listed = set(re.findall(r"\b(test_\w+)\.(\w+)\b", cmake))
+        cases = set()
         for module in (__import__(__name__), test_wmfc_outputs):
             for name in dir(module):
                 case = getattr(module, name)
                 if isinstance(case, type) and issubclass(case, unittest.TestCase) and \
                         case.__module__ == module.__name__:
-                    self.assertIn((module.__name__, name), listed)
+                    cases.add((module.__name__, name))
+        self.assertEqual(sorted(listed), sorted(cases))
 
 
 if __name__ == "__main__":

@@ -1,15 +1,12 @@
 """studies/wmfc_outputs.py, the studies' one reader of wmfc's files, on files written as wmfc
 writes them (fixtures.py)."""
-import subprocess
 import unittest
-from pathlib import Path
 
 import numpy as np
 
-from fixtures import PYTHON, STUDIES, TempDir, write_latent_file, write_manifest
-from wmfc_outputs import (DataError, LatentFolder, load_config, read_csv, read_frame_scores,
-                          read_latent_file, read_manifest, split_manifest, write_manifest
-                          as write_manifest_of)
+from fixtures import TempDir, write_latent_file, write_manifest
+from wmfc_outputs import (DataError, LatentFolder, read_csv, read_frame_scores, read_latent_file,
+                          read_manifest, split_manifest, write_manifest as write_manifest_of)
 
 
 class LatentFiles(TempDir, unittest.TestCase):
@@ -102,42 +99,6 @@ class Manifests(TempDir, unittest.TestCase):
         path.write_text("format_version: 2\nvideos: []\n")
         with self.assertRaisesRegex(DataError, "manifest format version 2 is newer"):
             read_manifest(path)
-
-
-class Configs(TempDir, unittest.TestCase):
-    def test_follows_base_and_resolves_paths_against_the_file_that_set_them(self):
-        (self.tmp / "a" / "b").mkdir(parents=True)
-        (self.tmp / "a" / "common.yaml").write_text(
-            "data: {manifest: ../data/m.yaml, skip: 1}\ncache: {dir: cache}\n"
-            "train: {epochs: 10, clip: {mode: norm, value: 1.0}}\n")
-        (self.tmp / "a" / "b" / "variant.yaml").write_text(
-            "base: ../common.yaml\ndata: {skip: 5}\ncache: {dir: ../../runs/cache}\n"
-            "train: {clip: {value: 2.0}}\n")
-        config = load_config(self.tmp / "a" / "b" / "variant.yaml")
-        self.assertEqual(config.get("data.skip"), "5")                      # the includer wins
-        self.assertEqual(config.get("train.clip"), {"mode": "norm", "value": "2.0"})  # maps merge
-        self.assertEqual(config.get("train.epochs"), "10")
-        self.assertEqual(config.path("data.manifest").resolve(), self.tmp / "data" / "m.yaml")
-        self.assertEqual(config.path("cache.dir").resolve(), self.tmp / "runs" / "cache")
-        self.assertIsNone(config.get("train.lr"))
-
-    def test_refuses_a_cycle(self):
-        (self.tmp / "x.yaml").write_text("base: y.yaml\n")
-        (self.tmp / "y.yaml").write_text("base: x.yaml\n")
-        with self.assertRaisesRegex(DataError, r"`base:` chain is too deep \(a cycle\?\)"):
-            load_config(self.tmp / "x.yaml")
-
-    def test_the_command_prints_a_value_or_a_path(self):
-        (self.tmp / "c.yaml").write_text("data: {resolution: [256, 144], manifest: d/m.yaml}\n")
-        def run(*args):
-            return subprocess.run([PYTHON, str(STUDIES / "wmfc_outputs.py"), *args],
-                                  capture_output=True, text=True, cwd=self.tmp)
-        self.assertEqual(run("config", "c.yaml", "data.resolution").stdout, "[256, 144]\n")
-        self.assertEqual(run("config", "c.yaml", "data.manifest", "--path").stdout,
-                         "d/m.yaml\n")
-        missing = run("config", "c.yaml", "data.skip")
-        self.assertEqual(missing.returncode, 1)
-        self.assertIn("c.yaml: data.skip: not set", missing.stderr)
 
 
 if __name__ == "__main__":
