@@ -32,12 +32,12 @@ MetricBand unreachable_band() {
   return make_band("latent_pred_error", std::move(scores), QuantileMethod::kConformal);
 }
 
-LiveDetector untrained_detector(std::int64_t world_width, std::int64_t world_depth, int width,
-                                int height) {
+DetectorParts untrained_detector(std::int64_t world_width, std::int64_t world_depth, int width,
+                                 int height) {
   torch::manual_seed(0);
   NativeAutoencoderOptions native;
   auto tokenizer = std::make_shared<NativeTokenizer>(NativeAutoencoder(native));
-  LiveDetector d;
+  DetectorParts d;
   d.tokenizer = tokenizer;
   for (auto* scorer : {&d.success, &d.failure}) {
     WorldModel model(WorldModelOptions()
@@ -91,7 +91,7 @@ struct ScratchFolder {
 };
 
 // `wmfc monitor --source video`: every pair line written to /dev/null.
-MonitorSummary monitor_video(const LiveDetector& detector, const std::string& video) {
+MonitorSummary monitor_video(const DetectorParts& detector, const std::string& video) {
   const std::unique_ptr<std::FILE, int (*)(std::FILE*)> sink(std::fopen("/dev/null", "w"),
                                                              &std::fclose);
   if (!sink) throw RuntimeError("cannot open /dev/null");
@@ -103,7 +103,7 @@ MonitorSummary monitor_video(const LiveDetector& detector, const std::string& vi
 }
 
 // /classify of the first two `frames` as PNG from `options.clients` threads over loopback.
-void serve_clients(const LiveDetector& detector, const std::vector<cv::Mat>& frames,
+void serve_clients(const DetectorParts& detector, const std::vector<cv::Mat>& frames,
                    const MonitorBenchOptions& options, MonitorBenchResult& result) {
   ServeOptions serve;
   serve.port = 0;
@@ -152,7 +152,7 @@ void serve_clients(const LiveDetector& detector, const std::vector<cv::Mat>& fra
 MonitorBenchResult bench_monitor(const MonitorBenchOptions& options) {
   const int width = static_cast<int>(options.resolution.width);
   const int height = static_cast<int>(options.resolution.height);
-  const LiveDetector detector =
+  const DetectorParts detector =
       untrained_detector(options.world_width, options.world_depth, width, height);
   const ScratchFolder dir;
   const std::vector<cv::Mat> frames = synthetic_frames(std::max(options.frames, 2), width, height);

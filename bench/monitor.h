@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "bench/measure.h"
-#include "pipeline/live.h"
 #include "models/native_tokenizer.h"
 #include "models/world_model.h"
+#include "pipeline/live.h"
 
 namespace wmfc::bench {
 
@@ -44,10 +44,10 @@ struct MonitorBenchResult {
 // Bands no score reaches: the detectors never fire, so every frame of a video is scored.
 MetricBand unreachable_band();
 
-// A LiveDetector of untrained models (seeded with 0) deciding on latent_pred_error with
+// A DetectorParts of untrained models (seeded with 0) deciding on latent_pred_error with
 // unreachable bands, at the model resolution `width` x `height`.
-LiveDetector untrained_detector(std::int64_t world_width, std::int64_t world_depth, int width,
-                                int height);
+DetectorParts untrained_detector(std::int64_t world_width, std::int64_t world_depth, int width,
+                                 int height);
 
 // `n` BGR frames `width` x `height` of a moving gradient with uniform noise in [0,16) (seeded):
 // every frame differs, as a camera's do.

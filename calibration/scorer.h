@@ -76,7 +76,7 @@ class PairScorer {
 
   // The batch of pairs t0 … t1−1 (0 <= t0 < t1 < T) of latents [T,C,h,w]: each pair's history
   // (this scorer's k) and z_{t+1}; with `frames` [T,3,H,W] uint8 (defined) also x_t and x_{t+1}.
-  // score_video and the live classifier (eval/live.h) both build their batches here.
+  // score_video and the live classifier (eval/inspection_engine.h) both build their batches here.
   PairBatch pair_batch(const torch::Tensor& latents, std::int64_t t0, std::int64_t t1,
                        const torch::Tensor& frames = {}) const;
 

@@ -26,7 +26,7 @@ struct ServeArgs {
 
 void serve(ServeArgs args) {
   install_stop_signals();
-  const LiveDetector detector = load_live_detector(args.detector.bands, args.detector.options);
+  const DetectorParts detector = load_detector_parts(args.detector.bands, args.detector.options);
   args.server.max_body_bytes = static_cast<std::size_t>(args.max_body_mb * (1 << 20));
   LiveServer server(detector, args.server);
   const int port = server.bind();

@@ -18,8 +18,8 @@ WMFC_FUZZ_TARGET(fuzz_http) {
   // The fixture's detector: a native tokenizer and two world models of a few hundred weights,
   // bands with thresholds that make every classification run to its end.
   static test::LiveFixture* fixture = new test::LiveFixture();
-  static const wmfc::LiveDetector detector =
-      wmfc::load_live_detector(fixture->write_bands("bands.json", 1e9, 1e9), {test::kMetric, 0.9});
+  static const wmfc::DetectorParts detector =
+      wmfc::load_detector_parts(fixture->write_bands("bands.json", 1e9, 1e9), {test::kMetric, 0.9});
   static LiveServer* server = [] {
     ServeOptions options;
     options.max_body_bytes = 1 << 20;

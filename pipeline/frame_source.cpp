@@ -39,7 +39,7 @@ RawFrameFormat parse_raw_size(const std::string& text, const std::string& option
 
 namespace {
 
-// Gray and BGRA captures become BGR, the frame type LiveClassifier takes (as in read_video).
+// Gray and BGRA captures become BGR, the frame type InspectionEngine takes (as in read_video).
 cv::Mat to_bgr(const cv::Mat& frame) {
   cv::Mat bgr = frame;
   if (frame.channels() == 1) cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);

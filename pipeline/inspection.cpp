@@ -5,12 +5,12 @@
 #include <chrono>
 
 #include "core/errors.h"
-#include "eval/live.h"
+#include "eval/inspection_engine.h"
 #include "pipeline/live.h"
 
 namespace wmfc {
 
-Detector::Detector(std::shared_ptr<const LiveDetector> live) : live_(std::move(live)) {}
+Detector::Detector(std::shared_ptr<const DetectorParts> live) : live_(std::move(live)) {}
 Detector::Detector(const Detector&) = default;
 Detector& Detector::operator=(const Detector&) = default;
 Detector::Detector(Detector&&) noexcept = default;
@@ -18,11 +18,11 @@ Detector& Detector::operator=(Detector&&) noexcept = default;
 Detector::~Detector() = default;
 
 Detector Detector::load(const std::filesystem::path& bands_file, const DetectorOptions& options) {
-  return Detector(std::make_shared<const LiveDetector>(load_live_detector(bands_file, options)));
+  return Detector(std::make_shared<const DetectorParts>(load_detector_parts(bands_file, options)));
 }
 
 Inspection Detector::inspect(double fps) const {
-  return Inspection(live_, live_->classifier(fps));
+  return Inspection(live_, live_->engine(fps));
 }
 
 int Detector::width() const {
@@ -35,9 +35,9 @@ std::int64_t Detector::skip() const {
   return live_->skip;
 }
 
-Inspection::Inspection(std::shared_ptr<const LiveDetector> live,
-                       std::unique_ptr<LiveClassifier> classifier)
-    : live_(std::move(live)), classifier_(std::move(classifier)) {}
+Inspection::Inspection(std::shared_ptr<const DetectorParts> live,
+                       std::unique_ptr<InspectionEngine> engine)
+    : live_(std::move(live)), engine_(std::move(engine)) {}
 Inspection::Inspection(Inspection&&) noexcept = default;
 Inspection& Inspection::operator=(Inspection&&) noexcept = default;
 Inspection::~Inspection() = default;
@@ -54,7 +54,7 @@ std::optional<PairResult> Inspection::push(const cv::Mat& bgr) {
         "resolution",
         frames_, bgr.cols, bgr.rows, last_frame_.cols, last_frame_.rows));
   }
-  const std::optional<LiveUpdate> update = classifier_->push(bgr);
+  const std::optional<InspectionUpdate> update = engine_->push(bgr);
   last_frame_ = bgr;
   ++frames_;
   if (!update) return std::nullopt;
@@ -90,7 +90,7 @@ std::optional<PairResult> Inspection::push_bgr(const std::uint8_t* bytes, int wi
 }
 
 InspectionResult Inspection::finish() const {
-  const LiveUpdate u = classifier_->finish();
+  const InspectionUpdate u = engine_->finish();
   InspectionResult r;
   r.decision = u.state;
   r.action = u.action ? to_string(*u.action) : "";

@@ -26,8 +26,8 @@
 
 namespace wmfc {
 
-class LiveClassifier;
-struct LiveDetector;
+class InspectionEngine;
+struct DetectorParts;
 
 // The state after one frame pair.
 struct PairResult {
@@ -83,8 +83,8 @@ class Detector {
   ~Detector();
 
  private:
-  explicit Detector(std::shared_ptr<const LiveDetector> live);
-  std::shared_ptr<const LiveDetector> live_;
+  explicit Detector(std::shared_ptr<const DetectorParts> live);
+  std::shared_ptr<const DetectorParts> live_;
 };
 
 class Inspection {
@@ -106,9 +106,9 @@ class Inspection {
 
  private:
   friend class Detector;
-  Inspection(std::shared_ptr<const LiveDetector> live, std::unique_ptr<LiveClassifier> classifier);
-  std::shared_ptr<const LiveDetector> live_;
-  std::unique_ptr<LiveClassifier> classifier_;
+  Inspection(std::shared_ptr<const DetectorParts> live, std::unique_ptr<InspectionEngine> engine);
+  std::shared_ptr<const DetectorParts> live_;
+  std::unique_ptr<InspectionEngine> engine_;
   std::int64_t frames_ = 0;
   cv::Mat last_frame_;
 };

@@ -16,23 +16,23 @@
 namespace wmfc {
 namespace fs = std::filesystem;
 
-std::unique_ptr<LiveClassifier> LiveDetector::classifier(double fps) const {
+std::unique_ptr<InspectionEngine> DetectorParts::engine(double fps) const {
   if (!(fps > 0) || !std::isfinite(fps)) {
     throw UsageError(fmt::format("frame rate: must be > 0, got {}", fps));
   }
-  LiveOptions options;
+  InspectionOptions options;
   options.width = width;
   options.height = height;
   options.timing = PairTiming{fps, skip};
-  return std::make_unique<LiveClassifier>(
+  return std::make_unique<InspectionEngine>(
       tokenizer, PerClass<std::shared_ptr<const PairScorer>>{success, failure}, *function, options);
 }
 
-std::int64_t LiveDetector::source_frames_for(std::int64_t kept) const {
+std::int64_t DetectorParts::source_frames_for(std::int64_t kept) const {
   return kept > 0 ? (kept - 1) * skip + 1 : 0;
 }
 
-LiveDetector load_live_detector(const fs::path& bands_file, const DetectorOptions& options) {
+DetectorParts load_detector_parts(const fs::path& bands_file, const DetectorOptions& options) {
   const std::string& metric = options.metric;
   const double quantile = options.quantile;
   if (!(quantile > 0 && quantile <= 1)) {
@@ -46,7 +46,7 @@ LiveDetector load_live_detector(const fs::path& bands_file, const DetectorOption
   const DetectorModels models = open_detector(bands, {metric}, e);
   log_threshold_notes(bands, {metric}, {quantile});
 
-  LiveDetector d;
+  DetectorParts d;
   d.tokenizer = models.tokenizer;
   d.success = models.success;
   d.failure = models.failure;
@@ -95,7 +95,7 @@ void write_line(std::FILE* out, const nlohmann::json& j) {
 
 }  // namespace
 
-nlohmann::json pair_json(const LiveUpdate& u) {
+nlohmann::json pair_json(const InspectionUpdate& u) {
   const VideoDecision& d = u.decision;
   nlohmann::json j = {{"event", "pair"},     {"pair", u.pair},   {"frame", u.frame},
                       {"time_s", u.seconds}, {"state", u.state}, {"action", action_json(u.action)}};
@@ -109,7 +109,8 @@ nlohmann::json pair_json(const LiveUpdate& u) {
   return j;
 }
 
-nlohmann::json final_json(const LiveUpdate& u, std::int64_t frames, const cv::Mat& last_frame) {
+nlohmann::json final_json(const InspectionUpdate& u, std::int64_t frames,
+                          const cv::Mat& last_frame) {
   const VideoDecision& d = u.decision;
   nlohmann::json j = {{"event", "final"},
                       {"metric", d.metric},
@@ -206,13 +207,13 @@ std::vector<std::pair<const char*, const LatencyStats*>> MonitorStages::named() 
           {"write", &write}};
 }
 
-MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
+MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out) {
   const double fps = options.fps > 0 ? options.fps : source.fps();
   if (!(fps > 0)) {
     throw UsageError(source.name() + ": the source reports no frame rate; give --fps");
   }
-  const std::unique_ptr<LiveClassifier> classifier = detector.classifier(fps);
+  const std::unique_ptr<InspectionEngine> engine = detector.engine(fps);
   const std::int64_t max_frames = detector.source_frames_for(
       options.trim_frames >= 0 ? options.trim_frames : detector.trim_frames);
   MonitorSummary s;
@@ -224,7 +225,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
     s.stages.read.add(milliseconds_between(asked, arrival));
-    // The classifier would resize any frame to the model's size; but a new size mid-stream is
+    // The engine would resize any frame to the model's size; but a new size mid-stream is
     // another camera mode or another source, not the inspection that began.
     if (!last.empty() && frame->size() != last.size()) {
       throw DataError(fmt::format(
@@ -234,7 +235,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     }
     last = *frame;
     if (s.frames++ == 0) first = arrival;
-    const std::optional<LiveUpdate> update = classifier->push(*frame);
+    const std::optional<InspectionUpdate> update = engine->push(*frame);
     if (!update) continue;
     const auto decided = std::chrono::steady_clock::now();
     nlohmann::json line = pair_json(*update);
@@ -243,7 +244,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
     const auto written = std::chrono::steady_clock::now();
     s.latency.add(milliseconds_between(arrival, written));
     s.stages.write.add(milliseconds_between(decided, written));
-    const LiveStageTimes& t = update->stages;
+    const PairStageTimes& t = update->stages;
     s.stages.prepare.add(t.prepare);
     s.stages.encode.add(t.encode);
     s.stages.score_success.add(t.score[VideoClass::kSuccess]);
@@ -259,7 +260,7 @@ MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
         "{}: the stream ended after {} frames; a decision needs two kept frames (data.skip = {})",
         source.name(), s.frames, detector.skip));
   }
-  s.final = final_json(classifier->finish(), s.frames, last);
+  s.final = final_json(engine->finish(), s.frames, last);
   write_line(out, s.final);
   s.seconds = milliseconds_since(first) / 1e3;
   return s;

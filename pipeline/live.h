@@ -16,15 +16,17 @@
 
 #include "calibration/scorer.h"
 #include "eval/decision.h"
-#include "eval/live.h"
+#include "eval/inspection_engine.h"
 #include "pipeline/frame_source.h"
 #include "pipeline/inspection.h"
 #include "reading/reader.h"
 
 namespace wmfc {
 
-// Everything one live classification needs; read-only once built, shared by server threads.
-struct LiveDetector {
+// What a Detector (pipeline/inspection.h) is made of: everything one live classification needs;
+// read-only once built, shared by server threads. `wmfc monitor`, `wmfc serve` and the benches
+// hold these parts directly; a robot's program holds them through Detector.
+struct DetectorParts {
   std::shared_ptr<Tokenizer> tokenizer;
   std::shared_ptr<const PairScorer> success;
   std::shared_ptr<const PairScorer> failure;
@@ -34,9 +36,9 @@ struct LiveDetector {
   std::int64_t skip = 1;         // data.skip
   std::int64_t trim_frames = 0;  // data.trim_frames: kept frames per trajectory, 0 = all
 
-  // A fresh classifier for one inspection whose source runs at `fps` (> 0, UsageError otherwise).
-  // Held by pointer: a LiveClassifier refers to its own DecisionFunction and must not move.
-  std::unique_ptr<LiveClassifier> classifier(double fps) const;
+  // A fresh engine for one inspection whose source runs at `fps` (> 0, UsageError otherwise).
+  // Held by pointer: an InspectionEngine refers to its own DecisionFunction and must not move.
+  std::unique_ptr<InspectionEngine> engine(double fps) const;
   // Source frames to read so that at most `kept` frames are kept (0 = no limit: 0).
   std::int64_t source_frames_for(std::int64_t kept) const;
 };
@@ -45,16 +47,17 @@ struct LiveDetector {
 // experiment the bands record) and the decision function of options.metric at options.quantile.
 // DataError naming the file when the bands lack the metric or were calibrated with other models;
 // UsageError for a quantile outside (0, 1].
-LiveDetector load_live_detector(const std::filesystem::path& bands_file,
-                                const DetectorOptions& options);
+DetectorParts load_detector_parts(const std::filesystem::path& bands_file,
+                                  const DetectorOptions& options);
 
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
 // min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
-nlohmann::json pair_json(const LiveUpdate& update);
+nlohmann::json pair_json(const InspectionUpdate& update);
 // The decision over the whole stream (monitor's last line, serve's /classify response;
 // "event": "final"). `frames`: source frames read. A success carries the gauge reading of
 // `last_frame` ("reading"; the reader finds the dial itself), anything else "reading": null.
-nlohmann::json final_json(const LiveUpdate& update, std::int64_t frames, const cv::Mat& last_frame);
+nlohmann::json final_json(const InspectionUpdate& update, std::int64_t frames,
+                          const cv::Mat& last_frame);
 
 // A gauge reading (docs/reader.md) as JSON: readable, reason, angle_deg, value, confidence,
 // contrast, snr, and the dial used (when one was found).
@@ -89,8 +92,8 @@ struct MonitorOptions {
 
 // The monitor loop's time by stage, ms. `read`: one per source frame (decoding a video file,
 // waiting for a camera); it comes before a frame's arrival, so no latency includes it. The others
-// are per pair (eval/live.h LiveStageTimes), `write` the pair line's JSON and its flushed write;
-// together they are the latency.
+// are per pair (eval/inspection_engine.h PairStageTimes), `write` the pair line's JSON and its
+// flushed write; together they are the latency.
 struct MonitorStages {
   LatencyStats read, prepare, encode, score_success, score_failure, decide, write;
   // Every stage with its name, in the loop's order.
@@ -112,7 +115,7 @@ struct MonitorSummary {
 // were kept, and when a frame's size differs from the first frame's (the lines so far stay
 // written); Interrupted when a stop signal came before the first pair. Frames are taken in the
 // order they arrive at `fps`: source timestamps, repeated or not, are not read.
-MonitorSummary run_monitor(const LiveDetector& detector, FrameSource& source,
+MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out);
 
 }  // namespace wmfc

@@ -209,7 +209,7 @@ EvalResult eval(Experiment e, int workers) {
 MonitorResult monitor(const MonitorRequest& request, std::FILE* out) {
   const std::unique_ptr<FrameSource> source =
       open_frame_source(request.source, request.raw, request.source_options);
-  const LiveDetector detector = load_live_detector(request.bands, request.detector);
+  const DetectorParts detector = load_detector_parts(request.bands, request.detector);
   MonitorResult r;
   r.source = source->name();
   r.summary = run_monitor(detector, *source, request.options, out);

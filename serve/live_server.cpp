@@ -118,7 +118,7 @@ std::string path_label(const std::string& path) {
 }  // namespace
 
 struct LiveServer::Impl {
-  const LiveDetector& detector;
+  const DetectorParts& detector;
   ServeOptions options;
   DeadlineServer server;
   Admission admission;
@@ -126,7 +126,7 @@ struct LiveServer::Impl {
   Counters counters;
   Clock::time_point started = Clock::now();
 
-  Impl(const LiveDetector& d, ServeOptions o)
+  Impl(const DetectorParts& d, ServeOptions o)
       : detector(d),
         options(std::move(o)),
         server(options,
@@ -195,15 +195,15 @@ struct LiveServer::Impl {
   nlohmann::json classify(const httplib::Request& req) const {
     double fps = options.fps;
     const std::vector<cv::Mat> frames = decode_frames(req, fps);
-    const std::unique_ptr<LiveClassifier> classifier = detector.classifier(fps);
+    const std::unique_ptr<InspectionEngine> engine = detector.engine(fps);
     const std::int64_t limit = detector.source_frames_for(detector.trim_frames);
     std::int64_t used = 0;
     for (const cv::Mat& frame : frames) {
       if (limit > 0 && used == limit) break;
-      classifier->push(frame);
+      engine->push(frame);
       ++used;
     }
-    return final_json(classifier->finish(), used, frames[static_cast<std::size_t>(used - 1)]);
+    return final_json(engine->finish(), used, frames[static_cast<std::size_t>(used - 1)]);
   }
 
   void handle_classify(const httplib::Request& req, httplib::Response& res) {
@@ -343,7 +343,7 @@ struct LiveServer::Impl {
   }
 };
 
-LiveServer::LiveServer(const LiveDetector& detector, ServeOptions options)
+LiveServer::LiveServer(const DetectorParts& detector, ServeOptions options)
     : impl_(std::make_unique<Impl>(detector, std::move(options))) {
   const ServeOptions& o = impl_->options;
   if (o.workers < 1) throw UsageError("--workers: must be >= 1, got " + std::to_string(o.workers));

@@ -39,7 +39,7 @@ struct ServeOptions {
 class LiveServer {
  public:
   // `detector` must outlive the server. UsageError for options out of range.
-  LiveServer(const LiveDetector& detector, ServeOptions options);
+  LiveServer(const DetectorParts& detector, ServeOptions options);
   ~LiveServer();
   LiveServer(const LiveServer&) = delete;
   LiveServer& operator=(const LiveServer&) = delete;

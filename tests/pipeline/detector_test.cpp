@@ -49,7 +49,7 @@ TEST(Detector, BandsFileFindsItsModelsAfterTheRunFolderIsCopiedElsewhere) {
   const wmfc::Experiment e = wmfc::experiment_of(read);
   EXPECT_EQ(e.tokenizer.checkpoint, robot.path / "run/tok/tokenizer.pt");
   EXPECT_EQ(e.calibration.success_run, robot.path / "run/success");
-  const wmfc::LiveDetector detector = wmfc::load_live_detector(copied, {kMetric, 0.9});
+  const wmfc::DetectorParts detector = wmfc::load_detector_parts(copied, {kMetric, 0.9});
   EXPECT_EQ(detector.width, 64);
   EXPECT_EQ(detector.height, 32);
 }

@@ -35,10 +35,10 @@ wmfc::MetricBand band(double step, bool two_sided) {
 
 // The update after pairs with success scores {1, 9.5} and failure scores {5, 50}: at q = 0.9
 // η_s = 9, η_f = 90, so the success detector fires on pair 1 and the video is a known failure.
-wmfc::LiveUpdate update(bool two_sided) {
+wmfc::InspectionUpdate update(bool two_sided) {
   const wmfc::DecisionFunction f({band(1.0, two_sided), band(10.0, two_sided)}, 0.9);
   const wmfc::PairTiming timing{10.0, 1};
-  wmfc::LiveUpdate u;
+  wmfc::InspectionUpdate u;
   u.decision = f.decide({{1, 9.5}, {5, 50}}, timing);
   u.pair = 1;
   u.frame = timing.frame_of_pair(1);

@@ -327,7 +327,8 @@ TEST_F(Serve, SigintStopsTheServerCleanly) {
 // LiveServer::answer_raw (the fuzz target's entry point) parses a request held in memory through
 // the same routes and counters as a connection.
 TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
-  const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, {wmfc::test::kMetric, 0.9});
+  const wmfc::DetectorParts detector =
+      wmfc::load_detector_parts(*bands_, {wmfc::test::kMetric, 0.9});
   wmfc::LiveServer server(detector, {});
   const std::string health = server.answer_raw("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(health.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << health;
@@ -351,7 +352,8 @@ TEST_F(Serve, AnswerRawAnswersARequestHeldInMemory) {
 
 // The limits on what one request may be, answered in memory with their exact JSON bodies.
 TEST_F(Serve, RequestLimitsAnswerTheirStatusAndExactError) {
-  const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, {wmfc::test::kMetric, 0.9});
+  const wmfc::DetectorParts detector =
+      wmfc::load_detector_parts(*bands_, {wmfc::test::kMetric, 0.9});
   wmfc::ServeOptions options;
   options.max_frames = 2;
   options.max_body_bytes = 100000;
@@ -384,7 +386,8 @@ TEST_F(Serve, RequestLimitsAnswerTheirStatusAndExactError) {
 }
 
 TEST_F(Serve, OutOfRangeTimeoutsAreUsageErrors) {
-  const wmfc::LiveDetector detector = wmfc::load_live_detector(*bands_, {wmfc::test::kMetric, 0.9});
+  const wmfc::DetectorParts detector =
+      wmfc::load_detector_parts(*bands_, {wmfc::test::kMetric, 0.9});
   wmfc::ServeOptions options;
   options.request_timeout_s = 0;
   try {

@@ -1,8 +1,9 @@
-// Live classification of one inspection, frame by frame (`wmfc monitor`, `wmfc serve`): each
-// arriving frame is resized to the model resolution and encoded; every completed frame pair is
-// scored by both world models (calibration/scorer.h, the scoring `wmfc eval` uses) and fed to a
-// RunningDecision (eval/decision.h, the decision `wmfc eval` uses), so a video monitored live and
-// the same video evaluated offline reach the same decision at the same frame.
+// The engine of one inspection (pipeline/inspection.h `Inspection`, which `wmfc monitor`,
+// `wmfc serve` and a robot's program drive), classifying it frame by frame: each arriving frame is
+// resized to the model resolution and encoded; every completed frame pair is scored by both world
+// models (calibration/scorer.h, the scoring `wmfc eval` uses) and fed to a RunningDecision
+// (eval/decision.h, the decision `wmfc eval` uses), so a video monitored live and the same video
+// evaluated offline reach the same decision at the same frame.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -19,7 +20,7 @@
 
 namespace wmfc {
 
-struct LiveOptions {
+struct InspectionOptions {
   int width = 256;  // model resolution (the bands' data.resolution)
   int height = 144;
   PairTiming timing;  // fps of the source and data.skip: every skip-th frame is kept
@@ -28,14 +29,14 @@ struct LiveOptions {
 // Where one frame pair's time went, milliseconds of wall clock (docs/runtime.md, "Latency by
 // stage"): resizing and converting the frame, the tokenizer's encode, each world model's scoring,
 // and the running decision.
-struct LiveStageTimes {
+struct PairStageTimes {
   double prepare = 0, encode = 0;
   PerClass<double> score;  // class c's world model
   double decide = 0;
 };
 
 // The state after one frame pair.
-struct LiveUpdate {
+struct InspectionUpdate {
   std::int64_t pair = 0;    // pair index t (kept frames t, t+1)
   std::int64_t frame = 0;   // source frame that completed the pair, PairTiming::frame_of_pair
   double seconds = 0.0;     // PairTiming::seconds_of_pair
@@ -45,35 +46,35 @@ struct LiveUpdate {
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
   std::string state;
   std::optional<Action> action;  // set once the state is not pending
-  LiveStageTimes stages;         // of this pair (zero from finish())
+  PairStageTimes stages;         // of this pair (zero from finish())
 };
 
-class LiveClassifier {
+class InspectionEngine {
  public:
   // Each class's scorer must score `function.metric()`; they and the tokenizer are shared,
   // read-only. The first model class's scorer builds each pair's batch (latent_std window).
-  LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
-                 PerClass<std::shared_ptr<const PairScorer>> scorers, DecisionFunction function,
-                 LiveOptions options);
+  InspectionEngine(std::shared_ptr<Tokenizer> tokenizer,
+                   PerClass<std::shared_ptr<const PairScorer>> scorers, DecisionFunction function,
+                   InspectionOptions options);
 
   // One source frame (8-bit BGR, any size; DataError otherwise). Frames that data.skip drops
   // and the very first kept frame return nothing; every other kept frame completes a pair.
-  std::optional<LiveUpdate> push(const cv::Mat& frame);
+  std::optional<InspectionUpdate> push(const cv::Mat& frame);
 
   // The end of the stream: the decision over every pair, with the (0,0) rule applied when
   // neither detector fired. DataError when fewer than two frames were kept.
-  LiveUpdate finish() const;
+  InspectionUpdate finish() const;
 
   const DecisionFunction& function() const { return function_; }
 
  private:
   struct Kept;  // the kept frames and latents the next pair needs
-  LiveUpdate update(const PerClass<double>& scores) const;
+  InspectionUpdate update(const PerClass<double>& scores) const;
 
   std::shared_ptr<Tokenizer> tokenizer_;
   PerClass<std::shared_ptr<const PairScorer>> scorers_;
   DecisionFunction function_;
-  LiveOptions options_;
+  InspectionOptions options_;
   std::unique_ptr<RunningDecision> running_;
   std::shared_ptr<Kept> kept_;
   std::int64_t frames_seen_ = 0;

@@ -1,4 +1,4 @@
-#include "eval/live.h"
+#include "eval/inspection_engine.h"
 
 #include <algorithm>
 #include <chrono>
@@ -13,7 +13,7 @@
 
 namespace wmfc {
 
-struct LiveClassifier::Kept {
+struct InspectionEngine::Kept {
   std::deque<torch::Tensor> latents;  // [C,h,w], the newest last
   torch::Tensor frame;                // the newest kept frame, [1,3,H,W] uint8 RGB
 };
@@ -40,9 +40,9 @@ const char* live_state_name(const std::optional<VideoClass>& decided) {
   return decided ? to_string(*decided) : "pending";
 }
 
-LiveClassifier::LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
-                               PerClass<std::shared_ptr<const PairScorer>> scorers,
-                               DecisionFunction function, LiveOptions options)
+InspectionEngine::InspectionEngine(std::shared_ptr<Tokenizer> tokenizer,
+                                   PerClass<std::shared_ptr<const PairScorer>> scorers,
+                                   DecisionFunction function, InspectionOptions options)
     : tokenizer_(std::move(tokenizer)),
       scorers_(std::move(scorers)),
       function_(std::move(function)),
@@ -52,7 +52,7 @@ LiveClassifier::LiveClassifier(std::shared_ptr<Tokenizer> tokenizer,
   running_ = std::make_unique<RunningDecision>(function_, options_.timing);
 }
 
-std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
+std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   if (frame.empty() || frame.type() != CV_8UC3) {
     throw DataError("frame " + std::to_string(frames_seen_) +
                     ": expected an 8-bit 3-channel image, got " +
@@ -64,7 +64,7 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
 
   torch::NoGradGuard no_grad;
   StageClock clock;
-  LiveStageTimes stages;
+  PairStageTimes stages;
   const cv::Mat resized = frame.cols == options_.width && frame.rows == options_.height
                               ? frame
                               : compress_frame(frame, options_.width, options_.height);
@@ -122,14 +122,14 @@ std::optional<LiveUpdate> LiveClassifier::push(const cv::Mat& frame) {
   running_->push(scores);
   ++pairs_;
   last_scores_ = scores;
-  LiveUpdate u = update(scores);
+  InspectionUpdate u = update(scores);
   stages.decide = clock.lap();
   u.stages = stages;
   return u;
 }
 
-LiveUpdate LiveClassifier::update(const PerClass<double>& scores) const {
-  LiveUpdate u;
+InspectionUpdate InspectionEngine::update(const PerClass<double>& scores) const {
+  InspectionUpdate u;
   u.decision = running_->current();
   u.pair = u.decision.pairs - 1;
   u.frame = options_.timing.frame_of_pair(u.pair);
@@ -142,12 +142,12 @@ LiveUpdate LiveClassifier::update(const PerClass<double>& scores) const {
   return u;
 }
 
-LiveUpdate LiveClassifier::finish() const {
+InspectionUpdate InspectionEngine::finish() const {
   if (pairs_ == 0) {
     throw DataError("live classification needs at least two kept frames, got " +
                     std::to_string(kept_->latents.size()));
   }
-  LiveUpdate u = update(last_scores_);
+  InspectionUpdate u = update(last_scores_);
   u.state = to_string(u.decision.at_end);
   u.action = action_for(u.decision.at_end);
   return u;

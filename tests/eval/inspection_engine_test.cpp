@@ -1,7 +1,7 @@
-// LiveClassifier (eval/live.h) against the offline path `wmfc eval` takes: a video pushed frame by
-// frame reaches the decision PairScorer::score_video + DecisionFunction::decide reach on the same
-// frames, at the same frame pair, with the same scores.
-#include "eval/live.h"
+// InspectionEngine (eval/inspection_engine.h) against the offline path `wmfc eval` takes: a video
+// pushed frame by frame reaches the decision PairScorer::score_video + DecisionFunction::decide
+// reach on the same frames, at the same frame pair, with the same scores.
+#include "eval/inspection_engine.h"
 
 #include <gtest/gtest.h>
 
@@ -22,9 +22,9 @@ namespace {
 
 using wmfc::Action;
 using wmfc::DecisionFunction;
-using wmfc::LiveClassifier;
-using wmfc::LiveOptions;
-using wmfc::LiveUpdate;
+using wmfc::InspectionEngine;
+using wmfc::InspectionOptions;
+using wmfc::InspectionUpdate;
 using wmfc::PairScorer;
 using wmfc::PairTiming;
 using wmfc::VideoClass;
@@ -85,11 +85,11 @@ Offline score_offline(const std::vector<cv::Mat>& frames, std::int64_t skip,
 }
 
 struct Live {
-  std::vector<LiveUpdate> updates;
-  LiveUpdate final;
+  std::vector<InspectionUpdate> updates;
+  InspectionUpdate final;
 };
 
-Live run_live(const std::vector<cv::Mat>& frames, LiveClassifier& classifier) {
+Live run_live(const std::vector<cv::Mat>& frames, InspectionEngine& classifier) {
   Live live;
   for (const cv::Mat& frame : frames) {
     if (auto u = classifier.push(frame)) live.updates.push_back(*u);
@@ -143,11 +143,12 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   const VideoDecision expected = function.decide({offline.success, offline.failure}, timing);
   ASSERT_TRUE(expected.detection.fired());
 
-  LiveClassifier classifier(tokenizer, {s, f}, function, LiveOptions{kWidth, kHeight, timing});
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{kWidth, kHeight, timing});
   const Live live = run_live(frames, classifier);
   ASSERT_EQ(live.updates.size(), offline.success.size());
   for (std::size_t t = 0; t < live.updates.size(); ++t) {
-    const LiveUpdate& u = live.updates[t];
+    const InspectionUpdate& u = live.updates[t];
     EXPECT_EQ(u.pair, static_cast<std::int64_t>(t));
     EXPECT_EQ(u.frame, timing.frame_of_pair(u.pair));
     EXPECT_NEAR(u.scores[VideoClass::kSuccess], offline.success[t], 1e-5 * (1 + offline.success[t]))
@@ -161,7 +162,8 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   expect_same_decision(live.final.decision, expected);
   EXPECT_EQ(live.final.state, wmfc::to_string(expected.at_end));
   // The live decision at k̂ is the class eval reads at detection.
-  const LiveUpdate& at_detection = live.updates[static_cast<std::size_t>(expected.detection.pair)];
+  const InspectionUpdate& at_detection =
+      live.updates[static_cast<std::size_t>(expected.detection.pair)];
   EXPECT_EQ(at_detection.state, wmfc::to_string(expected.at_detection));
 }
 
@@ -194,8 +196,8 @@ TEST_P(LiveActions, EachClassGivesItsAction) {
   const auto f = scorer(tokenizer, 3, {metric});
   const DecisionFunction function({band_at(metric, c.eta_success), band_at(metric, c.eta_failure)},
                                   0.9);
-  LiveClassifier classifier(tokenizer, {s, f}, function,
-                            LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{kWidth, kHeight, PairTiming{10.0, 1}});
   const Live live = run_live(video(4), classifier);
   ASSERT_EQ(live.updates.size(), 3u);
   EXPECT_EQ(live.final.decision.at_end, c.decision);
@@ -205,7 +207,7 @@ TEST_P(LiveActions, EachClassGivesItsAction) {
   EXPECT_EQ(*live.final.action, c.action);
   if (c.undecided) {
     // Neither detector fired: pending on every pair, the (0,0) rule only at the end.
-    for (const LiveUpdate& u : live.updates) {
+    for (const InspectionUpdate& u : live.updates) {
       EXPECT_EQ(u.state, "pending");
       EXPECT_FALSE(u.action.has_value());
     }
@@ -228,14 +230,14 @@ INSTANTIATE_TEST_SUITE_P(
              (info.param.undecided ? "_undecided" : "");
     });
 
-TEST(LiveClassifier, RefusesBadFramesAndTooShortStreams) {
+TEST(InspectionEngine, RefusesBadFramesAndTooShortStreams) {
   const auto tokenizer = tiny_tokenizer();
   const auto s = scorer(tokenizer, 2, {"latent_pred_error"});
   const auto f = scorer(tokenizer, 3, {"latent_pred_error"});
   const DecisionFunction function(
       {band_at("latent_pred_error", 1.0), band_at("latent_pred_error", 1.0)}, 0.9);
-  LiveClassifier classifier(tokenizer, {s, f}, function,
-                            LiveOptions{kWidth, kHeight, PairTiming{10.0, 1}});
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{kWidth, kHeight, PairTiming{10.0, 1}});
   try {
     classifier.push(cv::Mat(32, 64, CV_8UC1));
     FAIL() << "a gray frame was accepted";
