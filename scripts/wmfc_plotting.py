@@ -19,25 +19,22 @@ class DataError(Exception):
 
 
 def read_wmfc_csv(path, kind):
-    """Rows of a wmfc CSV as dicts; checks the leading '# wmfc <kind> format_version N' line."""
+    """Rows of a wmfc CSV as dicts of text; checks its leading '# wmfc <kind> format_version N'
+    line (every CSV file wmfc writes starts with one)."""
     try:
         with open(path, newline="") as f:
             lines = f.read().splitlines()
     except OSError as e:
         raise DataError(f"{path}: cannot open file ({e.strerror})")
-    body = []
-    for line in lines:
-        if not body and line.startswith("#"):
-            parts = line.split()
-            if len(parts) >= 5 and parts[1] == "wmfc" and parts[3] == "format_version":
-                if parts[2] != kind:
-                    raise DataError(f"{path}: is a wmfc {parts[2]} file, expected {kind}")
-                if int(parts[4]) > SUPPORTED_VERSIONS[kind]:
-                    raise DataError(f"{path}: {kind} format version {parts[4]} is newer than "
-                                    f"this script reads ({SUPPORTED_VERSIONS[kind]})")
-            continue
-        body.append(line)
-    return list(csv.DictReader(body))
+    parts = lines[0].split() if lines else []
+    if len(parts) < 5 or parts[0] != "#" or parts[1] != "wmfc" or parts[3] != "format_version":
+        raise DataError(f"{path}: not a wmfc {kind} file (no `# wmfc {kind} format_version` line)")
+    if parts[2] != kind:
+        raise DataError(f"{path}: is a wmfc {parts[2]} file, expected {kind}")
+    if int(parts[4]) > SUPPORTED_VERSIONS[kind]:
+        raise DataError(f"{path}: {kind} format version {parts[4]} is newer than this script "
+                        f"reads ({SUPPORTED_VERSIONS[kind]})")
+    return list(csv.DictReader(line for line in lines[1:] if not line.startswith("#")))
 
 
 def number(text):

@@ -26,8 +26,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-# The newest format version of each file this module reads.
-CSV_VERSIONS = {"per_video": 2, "frame_scores": 1, "accuracy": 2}
+# wmfc's CSV files are read by the product scripts' reader.
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+import wmfc_plotting  # noqa: E402
+from wmfc_plotting import DataError  # noqa: E402
+
+# The newest format version of each file this module reads (the CSV files': wmfc_plotting's).
 MANIFEST_VERSION = 1
 PREDICTORS_VERSION = 1
 LATENT_VERSION = 1
@@ -40,30 +44,12 @@ USAGE = """usage:
                                                one split of FOLDER/manifest.yaml"""
 
 
-class DataError(Exception):
-    pass
-
-
 # ---- eval's CSV files --------------------------------------------------------------------------
 
 def read_csv(path, kind):
-    """Rows of a wmfc CSV file as dicts of text; checks its `# wmfc <kind> format_version N`."""
-    try:
-        with open(path, newline="") as f:
-            lines = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{path}: cannot open file ({e.strerror})")
-    if not lines or not lines[0].startswith("#"):
-        raise DataError(f"{path}: not a wmfc {kind} file (no `# wmfc {kind} format_version` line)")
-    parts = lines[0].split()
-    if len(parts) < 5 or parts[1] != "wmfc" or parts[3] != "format_version":
-        raise DataError(f"{path}: not a wmfc {kind} file")
-    if parts[2] != kind:
-        raise DataError(f"{path}: is a wmfc {parts[2]} file, expected {kind}")
-    if int(parts[4]) > CSV_VERSIONS[kind]:
-        raise DataError(f"{path}: {kind} format version {parts[4]} is newer than this module "
-                        f"reads ({CSV_VERSIONS[kind]})")
-    return list(csv.DictReader(line for line in lines[1:] if not line.startswith("#")))
+    """Rows of a wmfc CSV file as dicts of text; checks its `# wmfc <kind> format_version N`
+    (the product scripts' reader, scripts/wmfc_plotting.py)."""
+    return wmfc_plotting.read_wmfc_csv(path, kind)
 
 
 def number(text):

@@ -58,7 +58,8 @@ TEST_F(Plots, DistributionsOfTheCurrentFormat) {
   const fs::path csv = out / "per_video.csv";
   wmfc::write_per_video_csv(csv, wmfc::read_per_video_csv(kData / "per_video_small.csv"));
   ASSERT_EQ(run("/usr/bin/python3 " + (kSource / "scripts/plot_distributions.py").string() +
-                " --per-video " + csv.string() + " --quantile 0.9 --out-dir " + out.string()),
+                " --per-video " + csv.string() + " --quantile 0.9 --out-dir " + out.string() +
+                kLabels),
             0);
   EXPECT_TRUE(is_png(out / "distributions_mahalanobis.png"));
 }

@@ -63,8 +63,8 @@ class CsvFiles(TempDir, unittest.TestCase):
             read_csv(path, "per_video")
 
     def test_refuses_a_newer_version_and_a_file_without_its_header(self):
-        with self.assertRaisesRegex(DataError, "per_video format version 3 is newer"):
-            read_csv(self.write("# wmfc per_video format_version 3\nid\n"), "per_video")
+        with self.assertRaisesRegex(DataError, "per_video format version 4 is newer"):
+            read_csv(self.write("# wmfc per_video format_version 4\nid\n"), "per_video")
         with self.assertRaisesRegex(DataError, "not a wmfc per_video file"):
             read_csv(self.write("id,class\n"), "per_video")
 
