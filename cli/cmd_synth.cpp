@@ -30,6 +30,8 @@ struct SynthArgs {
   std::string config = "experiments/synth.yaml";
   std::string out;
   std::int64_t seed = -1;
+  std::int64_t video_seed = -1;
+  std::string regime;
   std::string scale;
   std::string contact_sheet;
   std::vector<std::string> set;
@@ -59,6 +61,12 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
   synth::SynthOptions options = synth::synth_options_from(config.root());
   config.root().reject_unknown();
   if (a.seed >= 0) options.seed = static_cast<std::uint64_t>(a.seed);
+  if (a.video_seed >= 0) options.video_seed = a.video_seed;
+  if (!a.regime.empty()) {
+    const auto regime = parse_regime(a.regime);
+    if (!regime) throw UsageError("--regime: unknown regime '" + a.regime + "' (site|new_scenes)");
+    options.regime = *regime;
+  }
   if (!a.scale.empty()) {
     if (!options.scales.count(a.scale)) {
       throw UsageError("--scale: unknown scale '" + a.scale + "' (" +
@@ -67,10 +75,12 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
     options.scale = a.scale;
   }
   const synth::RenderOptions render = options.render_for_scale();
-  spdlog::info("synth: scale {} ({} videos, {}x{} at {} fps, {} s), seed {}, photo share {}",
-               options.scale, options.selected_scale().total(), render.frame.width,
-               render.frame.height, render.fps, render.duration_s, options.seed,
-               options.photos.fraction);
+  spdlog::info(
+      "synth: scale {} ({} videos, {}x{} at {} fps, {} s), regime {}, site seed {}, video seed "
+      "{}, photo share {}",
+      options.scale, options.selected_scale().total(), render.frame.width, render.frame.height,
+      render.fps, render.duration_s, to_string(options.regime), options.seed, options.videos_seed(),
+      options.photos.fraction);
   const synth::DatasetSummary s =
       synth::generate_dataset(options, a.out, threads_in_use(), a.contact_sheet);
   const Manifest m = load_manifest(fs::path(a.out) / "manifest.yaml");
@@ -78,6 +88,14 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
       "wrote %d videos (%d frames) to %s in %.1f s; %d photo-backed, %d photo draws fell back to "
       "procedural scenes\n",
       s.videos, s.frames, a.out.c_str(), s.seconds, s.photo_backed, s.photo_fallbacks);
+  if (s.regime == Regime::kSite) {
+    std::printf("regime site: %s, %d stations (%d photo-backed), video seed %llu\n", s.site.c_str(),
+                s.stations, s.photo_stations,
+                static_cast<unsigned long long>(options.videos_seed()));
+  } else {
+    std::printf("regime new_scenes: every video a new scene, none of %s's %d stations\n",
+                s.site.c_str(), s.stations);
+  }
   std::printf("%s", m.counts_table().c_str());
   std::vector<std::string> order = {"success"};
   for (const auto& list : {options.failure_scenarios, options.ood_scenarios}) {
@@ -164,7 +182,14 @@ void add_synth_command(CLI::App& app, Registry& registry) {
       [] { run_synth(args, *synth); });
   synth->add_option("--config", args.config, "simulator config (section `synth`)");
   synth->add_option("--out", args.out, "output folder (replaced only when complete)");
-  synth->add_option("--seed", args.seed, "global seed (-1 = the config's `seed`)");
+  synth->add_option("--seed", args.seed,
+                    "the site's seed, and the videos' unless --video-seed (-1 = the config's "
+                    "`seed`)");
+  synth->add_option("--video-seed", args.video_seed,
+                    "the videos' seed: the same site, other inspections (-1 = synth.video_seed)");
+  synth->add_option("--regime", args.regime,
+                    "site (videos inspect the site's stations) | new_scenes (a new scene per "
+                    "video, none of the site's: the unseen-site set) (empty = synth.regime)");
   synth->add_option("--scale", args.scale,
                     "data-set size: micro|quick|paper (empty = synth.scale)");
   synth->add_option("--contact-sheet", args.contact_sheet,

@@ -2,6 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <array>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -15,6 +18,7 @@ namespace fs = std::filesystem;
 namespace {
 constexpr const char* kClassNames[] = {"success", "failure", "ood"};
 constexpr const char* kSplitNames[] = {"train", "val", "calib", "test"};
+constexpr const char* kRegimeNames[] = {"", "site", "new_scenes"};
 
 // Valid UTF-8 (RFC 3629: no overlong forms, no surrogates, at most U+10FFFF) without control
 // characters: what an id, path or scenario must be to survive save_manifest and a reload (the
@@ -63,6 +67,17 @@ const char* to_string(VideoClass c) {
 }
 const char* to_string(Split s) {
   return kSplitNames[static_cast<int>(s)];
+}
+
+const char* to_string(Regime r) {
+  return kRegimeNames[static_cast<int>(r)];
+}
+
+std::optional<Regime> parse_regime(const std::string& text) {
+  for (int i = 1; i < 3; ++i) {
+    if (text == kRegimeNames[i]) return static_cast<Regime>(i);
+  }
+  return std::nullopt;
 }
 
 std::optional<VideoClass> parse_video_class(const std::string& text) {
@@ -118,6 +133,110 @@ std::string Manifest::counts_table() const {
   return out.str();
 }
 
+namespace {
+
+// A video's place as tables and messages name it: "station", or "site/station" when the
+// manifest lists more than one site.
+struct PlaceKey {
+  std::string site, station;
+  bool operator<(const PlaceKey& o) const {
+    return site != o.site ? site < o.site : station < o.station;
+  }
+};
+
+}  // namespace
+
+std::string Manifest::stations_table() const {
+  std::vector<PlaceKey> order;
+  std::map<PlaceKey, std::array<int, 4>> counts;
+  std::set<std::string> sites;
+  for (const auto& v : videos) {
+    if (v.station.empty()) continue;
+    const PlaceKey k{v.site, v.station};
+    if (!counts.count(k)) {
+      order.push_back(k);
+      counts[k] = {0, 0, 0, 0};
+    }
+    ++counts[k][static_cast<std::size_t>(v.split)];
+    sites.insert(v.site);
+  }
+  if (order.empty()) return "no video names its station\n";
+  bool recurring = false;
+  for (const auto& [k, c] : counts)
+    recurring = recurring || c[0] + c[1] + c[2] + c[3] > 1;
+  std::ostringstream out;
+  const std::string where =
+      sites.size() == 1 ? "site " + *sites.begin() : std::to_string(sites.size()) + " sites";
+  if (!recurring) {
+    out << where << ": " << order.size() << " stations, one video each\n";
+    return out.str();
+  }
+  out << where << ": " << order.size() << " stations\n";
+  std::size_t width = 7;
+  auto name = [&](const PlaceKey& k) {
+    return sites.size() == 1 ? k.station : k.site + "/" + k.station;
+  };
+  for (const auto& k : order)
+    width = std::max(width, name(k).size());
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-*s %6s %6s %6s %6s %6s\n", static_cast<int>(width),
+                "station", "train", "val", "calib", "test", "total");
+  out << line;
+  for (const auto& k : order) {
+    const auto& c = counts[k];
+    std::snprintf(line, sizeof(line), "%-*s %6d %6d %6d %6d %6d\n", static_cast<int>(width),
+                  name(k).c_str(), c[0], c[1], c[2], c[3], c[0] + c[1] + c[2] + c[3]);
+    out << line;
+  }
+  return out.str();
+}
+
+void check_regime(const Manifest& m) {
+  if (m.regime == Regime::kUndeclared) return;
+  const std::string file = m.file.string();
+  const std::string regime = to_string(m.regime);
+  std::map<PlaceKey, std::array<const ManifestEntry*, 4>> first;  // per station, per split
+  std::string site;
+  for (const auto& v : m.videos) {
+    if (v.station.empty()) {
+      throw DataError(file + ": regime " + regime + ": video " + v.id +
+                      " names no site and station (every video of a declared regime does)");
+    }
+    if (m.regime == Regime::kSite) {
+      if (site.empty()) site = v.site;
+      if (v.site != site) {
+        throw DataError(file + ": regime site: video " + v.id + " is at site " + v.site +
+                        ", the others before it at " + site + " (a site data set is one site)");
+      }
+    }
+    auto& at = first[PlaceKey{v.site, v.station}];
+    auto& slot = at[static_cast<std::size_t>(v.split)];
+    if (!slot) slot = &v;
+  }
+  for (const auto& v : m.videos) {
+    const auto& at = first[PlaceKey{v.site, v.station}];
+    if (m.regime == Regime::kSite && v.split != Split::kTrain && !at[0]) {
+      throw DataError(file + ": regime site: station " + v.station + " (site " + v.site + ") has " +
+                      to_string(v.split) + " videos (" + v.id +
+                      ") but none in train; every station of a site is seen in training");
+    }
+    if (m.regime == Regime::kNewScenes) {
+      for (int s = 0; s < 4; ++s) {
+        const ManifestEntry* other = at[static_cast<std::size_t>(s)];
+        if (!other || static_cast<int>(v.split) == s) continue;
+        // Name the earlier split first.
+        const bool other_first = s < static_cast<int>(v.split);
+        const ManifestEntry& one = other_first ? *other : v;
+        const ManifestEntry& two = other_first ? v : *other;
+        throw DataError(file + ": regime new_scenes: station " + v.station + " (site " + v.site +
+                        ") has videos in " + to_string(one.split) + " (" + one.id + ") and " +
+                        to_string(two.split) + " (" + two.id +
+                        "); a new scene is seen in one split only");
+      }
+    }
+  }
+}
+
 Manifest load_manifest(const fs::path& file, bool probe_videos) {
   if (!fs::exists(file)) throw DataError(file.string() + ": manifest not found");
   if (!fs::is_regular_file(file)) throw DataError(file.string() + ": manifest is not a file");
@@ -137,10 +256,18 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
 
   Manifest manifest;
   manifest.file = fs::absolute(file);
+  if (const YAML::Node r = doc["regime"]) {
+    const auto parsed = r.IsScalar() ? parse_regime(r.Scalar()) : std::nullopt;
+    if (!parsed) {
+      fail(r, "regime: unknown regime '" + (r.IsScalar() ? r.Scalar() : std::string("(not text)")) +
+                  "' (site|new_scenes)");
+    }
+    manifest.regime = *parsed;
+  }
   const fs::path root = manifest.file.parent_path();
   std::set<std::string> ids;
-  static const std::set<std::string> kKnown = {"id",  "path",    "class",    "split",
-                                               "fps", "onset_s", "scenario", "severity"};
+  static const std::set<std::string> kKnown = {
+      "id", "path", "class", "split", "fps", "onset_s", "scenario", "severity", "site", "station"};
   for (std::size_t i = 0; i < videos.size(); ++i) {
     const YAML::Node v = videos[i];
     const std::string where = "videos[" + std::to_string(i) + "]";
@@ -203,6 +330,12 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
       if (e.severity < 0 || e.severity > 1)
         fail(v, where + " (" + e.id + "): severity must be in [0,1]");
     }
+    if (v["site"]) e.site = text(v["site"], "site");
+    if (v["station"]) e.station = text(v["station"], "station");
+    if (e.site.empty() != e.station.empty()) {
+      fail(v, where + " (" + e.id + "): `site` and `station` come together (" +
+                  (e.site.empty() ? "station without site" : "site without station") + ")");
+    }
     if (!fs::exists(e.path))
       fail(v, where + " (" + e.id + "): video not found: " + e.path.string());
     if (probe_videos) {
@@ -216,12 +349,15 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     manifest.videos.push_back(std::move(e));
   }
   if (manifest.videos.empty()) fail(videos, "manifest lists no videos");
+  check_regime(manifest);
   return manifest;
 }
 
 void save_manifest(const Manifest& manifest, const fs::path& file) {
   YAML::Emitter out;
   out << YAML::BeginMap << YAML::Key << "format_version" << YAML::Value << kManifestFormatVersion;
+  if (manifest.regime != Regime::kUndeclared)
+    out << YAML::Key << "regime" << YAML::Value << to_string(manifest.regime);
   out << YAML::Key << "videos" << YAML::Value << YAML::BeginSeq;
   for (const auto& e : manifest.videos) {
     out << YAML::Flow << YAML::BeginMap;
@@ -233,6 +369,10 @@ void save_manifest(const Manifest& manifest, const fs::path& file) {
     out << YAML::Key << "onset_s" << YAML::Value << e.onset_s;
     if (!e.scenario.empty()) out << YAML::Key << "scenario" << YAML::Value << e.scenario;
     if (e.severity >= 0) out << YAML::Key << "severity" << YAML::Value << e.severity;
+    if (!e.station.empty()) {
+      out << YAML::Key << "site" << YAML::Value << e.site;
+      out << YAML::Key << "station" << YAML::Value << e.station;
+    }
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;

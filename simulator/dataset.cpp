@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -16,7 +17,9 @@
 #include <exception>
 #include <fstream>
 #include <mutex>
+#include <numeric>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "core/artifacts.h"
@@ -108,8 +111,46 @@ void add_to(ScenarioReadability* r, const VideoReadability& v, int redraws,
 
 }  // namespace
 
-std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
+namespace {
+
+constexpr std::uint64_t kSiteVideoStream = 0x5173;
+constexpr std::uint64_t kScheduleStream = 0x7a11;
+
+// One split's videos of one class, in manifest order: id, scenario (cycling through the lists,
+// continuing across splits), seed from `seed_base` and the index, severity u^k.
+std::vector<PlannedVideo> class_group(const SynthOptions& options, std::uint64_t seed_base,
+                                      int split, int cls, int count, int* index,
+                                      std::size_t* failures, std::size_t* oods) {
+  std::vector<PlannedVideo> group;
+  for (int i = 0; i < count; ++i) {
+    PlannedVideo v;
+    v.split = static_cast<Split>(split);
+    v.video_class = static_cast<VideoClass>(cls);
+    if (cls == 0) {
+      v.spec.scenario = Scenario::kSuccess;
+    } else if (cls == 1) {
+      v.spec.scenario = options.failure_scenarios[(*failures)++ % options.failure_scenarios.size()];
+    } else {
+      v.spec.scenario = options.ood_scenarios[(*oods)++ % options.ood_scenarios.size()];
+    }
+    v.spec.seed = mix_seed(seed_base, static_cast<std::uint64_t>(*index));
+    Rng draw(mix_seed(v.spec.seed, 0x5e7e));
+    const double u = draw.uniform();
+    v.spec.severity = cls == 0 ? 0.0 : std::pow(u, options.severity_exponent);
+    char id[32];
+    std::snprintf(id, sizeof(id), "v%03d", *index);
+    v.spec.id = id;
+    group.push_back(v);
+    ++*index;
+  }
+  return group;
+}
+
+// Every video a new scene: exactly `photos.fraction` of each class photo-backed (wide_angle
+// never), spread over the splits by error diffusion and chosen by a seeded shuffle.
+std::vector<PlannedVideo> plan_new_scenes(const SynthOptions& options) {
   const ScaleOptions& scale = options.selected_scale();
+  const std::uint64_t seed = options.videos_seed();
   std::vector<PlannedVideo> out;
   int index = 0;
   std::size_t failures = 0, oods = 0;
@@ -119,38 +160,15 @@ std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
     const SplitCounts& c = scale.splits[static_cast<std::size_t>(split)];
     const int counts[3] = {c.success, c.failure, c.ood};
     for (int cls = 0; cls < 3; ++cls) {
-      std::vector<PlannedVideo> group;
-      for (int i = 0; i < counts[cls]; ++i) {
-        PlannedVideo v;
-        v.split = static_cast<Split>(split);
-        v.video_class = static_cast<VideoClass>(cls);
-        if (cls == 0) {
-          v.spec.scenario = Scenario::kSuccess;
-        } else if (cls == 1) {
-          v.spec.scenario =
-              options.failure_scenarios[failures++ % options.failure_scenarios.size()];
-        } else {
-          v.spec.scenario = options.ood_scenarios[oods++ % options.ood_scenarios.size()];
-        }
-        v.spec.seed = mix_seed(options.seed, static_cast<std::uint64_t>(index));
-        Rng draw(mix_seed(v.spec.seed, 0x5e7e));
-        const double u = draw.uniform();
-        v.spec.severity = cls == 0 ? 0.0 : std::pow(u, options.severity_exponent);
-        char id[32];
-        std::snprintf(id, sizeof(id), "v%03d", index);
-        v.spec.id = id;
-        group.push_back(v);
-        ++index;
-      }
-      // Photo-backed videos: exactly the configured share of each class (wide_angle is
-      // never photo-backed, renderer.h), spread over the splits, chosen by a seeded shuffle.
+      std::vector<PlannedVideo> group =
+          class_group(options, seed, split, cls, counts[cls], &index, &failures, &oods);
       photo_quota[cls] += options.photos.fraction * counts[cls];
       const int want = static_cast<int>(std::lround(photo_quota[cls])) - photo_given[cls];
       std::vector<std::size_t> able;
       for (std::size_t i = 0; i < group.size(); ++i) {
         if (group[i].spec.scenario != Scenario::kWideAngle) able.push_back(i);
       }
-      Rng shuffle(mix_seed(options.seed, 0x9090 + static_cast<std::uint64_t>(split * 3 + cls)));
+      Rng shuffle(mix_seed(seed, 0x9090 + static_cast<std::uint64_t>(split * 3 + cls)));
       for (std::size_t i = able.size(); i > 1; --i) {
         std::swap(able[i - 1],
                   able[static_cast<std::size_t>(shuffle.integer(0, static_cast<int>(i) - 1))]);
@@ -162,7 +180,174 @@ std::vector<PlannedVideo> plan_dataset(const SynthOptions& options) {
       out.insert(out.end(), group.begin(), group.end());
     }
   }
+  char site[48];
+  std::snprintf(site, sizeof(site), "new-scenes-%llu", static_cast<unsigned long long>(seed));
+  for (auto& v : out) {
+    v.site = site;
+    v.station = v.spec.id;  // each video is its own place
+  }
   return out;
+}
+
+// The site's inspection schedule. Failure videos first, split by split: each goes to the
+// station with the fewest failures of its split, then of all splits, then videos, ties broken by
+// a seeded order, among the stations that host its scenario (wide_angle only procedural ones),
+// the videos that fewer stations host placed first. Then success and OOD videos, split by split,
+// in proportion to each station's share of the failures (Sainte-Laguë: the station with the
+// lowest (videos of the split and class + 1/2) / share), so that a station's share of every
+// class is about the same and neither a station nor its environment tells the class; the
+// training split first gives every station one video of each trained class.
+std::vector<PlannedVideo> plan_site(const SynthOptions& options, const Site& site) {
+  const ScaleOptions& scale = options.selected_scale();
+  const std::uint64_t seed = options.videos_seed();
+  const std::uint64_t seed_base = mix_seed(seed, kSiteVideoStream);
+  const std::size_t n = site.stations.size();
+  std::vector<std::shared_ptr<const Station>> stations;
+  for (const auto& st : site.stations)
+    stations.push_back(std::make_shared<const Station>(st));
+
+  // The videos in manifest order, one group per split and class.
+  std::array<std::array<std::vector<PlannedVideo>, 3>, 4> groups;
+  int index = 0;
+  std::size_t failures = 0, oods = 0;
+  for (int split = 0; split < 4; ++split) {
+    const SplitCounts& c = scale.splits[static_cast<std::size_t>(split)];
+    const int counts[3] = {c.success, c.failure, c.ood};
+    for (int cls = 0; cls < 3; ++cls) {
+      groups[static_cast<std::size_t>(split)][static_cast<std::size_t>(cls)] =
+          class_group(options, seed_base, split, cls, counts[cls], &index, &failures, &oods);
+    }
+  }
+
+  std::vector<std::array<int, 3>> per_class(n, {0, 0, 0});
+  std::vector<int> total(n, 0);
+  std::vector<std::array<int, 2>> trained(n, {0, 0});  // train success, train failure
+  auto assign = [&](PlannedVideo* v, std::size_t k, int split, int cls) {
+    ++per_class[k][static_cast<std::size_t>(cls)];
+    ++total[k];
+    if (split == 0 && cls < 2) ++trained[k][static_cast<std::size_t>(cls)];
+    v->spec.station = stations[k];
+    v->spec.photo_backed = stations[k]->photo();
+    v->site = site.name;
+    v->station = stations[k]->id;
+  };
+  auto tie_ranks = [&](int split, int cls) {
+    Rng tie(mix_seed(seed, kScheduleStream + static_cast<std::uint64_t>(split * 3 + cls)));
+    std::vector<int> rank(n);
+    for (std::size_t i = 0; i < n; ++i)
+      rank[i] = static_cast<int>(i);
+    for (std::size_t i = n; i > 1; --i)
+      std::swap(rank[i - 1],
+                rank[static_cast<std::size_t>(tie.integer(0, static_cast<int>(i) - 1))]);
+    return rank;
+  };
+  auto hosting = [&](Scenario sc) {
+    return std::count_if(stations.begin(), stations.end(),
+                         [&](const auto& st) { return st->hosts_scenario(sc); });
+  };
+
+  for (int split = 0; split < 4; ++split) {
+    auto& group = groups[static_cast<std::size_t>(split)][1];
+    const std::vector<int> rank = tie_ranks(split, 1);
+    std::vector<std::size_t> order(group.size());
+    for (std::size_t i = 0; i < order.size(); ++i)
+      order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return hosting(group[a].spec.scenario) < hosting(group[b].spec.scenario);
+    });
+    std::vector<int> in_group(n, 0);
+    for (std::size_t i : order) {
+      PlannedVideo& v = group[i];
+      auto key = [&](std::size_t k) {
+        return std::array<int, 4>{in_group[k], per_class[k][1], total[k], rank[k]};
+      };
+      std::size_t best = n;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (!stations[k]->hosts_scenario(v.spec.scenario)) continue;
+        if (best == n || key(k) < key(best)) best = k;
+      }
+      if (best == n) {
+        throw ConfigError(std::string("synth.scenarios: no station of the site can host ") +
+                          to_string(v.spec.scenario) + " (" + v.spec.id + ")");
+      }
+      ++in_group[best];
+      assign(&v, best, split, 1);
+    }
+  }
+
+  // Each station's share of the failures (equal shares when there are none).
+  const int all_failures = std::accumulate(per_class.begin(), per_class.end(), 0,
+                                           [](int a, const auto& c) { return a + c[1]; });
+  std::vector<double> share(n, 1.0 / static_cast<double>(n));
+  if (all_failures > 0) {
+    for (std::size_t k = 0; k < n; ++k)
+      share[k] = static_cast<double>(per_class[k][1]) / all_failures;
+  }
+  for (int split = 0; split < 4; ++split) {
+    for (int cls : {0, 2}) {
+      auto& group = groups[static_cast<std::size_t>(split)][static_cast<std::size_t>(cls)];
+      const std::vector<int> rank = tie_ranks(split, cls);
+      std::vector<int> in_group(n, 0);
+      for (PlannedVideo& v : group) {
+        // (one already given in training, Sainte-Laguë quotient, rank): lower is first.
+        auto better = [&](std::size_t a, std::size_t b) {
+          const bool cover_a = split == 0 && in_group[a] == 0,
+                     cover_b = split == 0 && in_group[b] == 0;
+          if (cover_a != cover_b) return cover_a;
+          const double qa = share[a] > 0 ? (in_group[a] + 0.5) / share[a] : 1e300;
+          const double qb = share[b] > 0 ? (in_group[b] + 0.5) / share[b] : 1e300;
+          if (qa != qb) return qa < qb;
+          return rank[a] < rank[b];
+        };
+        std::size_t best = n;
+        for (std::size_t k = 0; k < n; ++k) {
+          if (!stations[k]->hosts_scenario(v.spec.scenario)) continue;
+          if (best == n || better(k, best)) best = k;
+        }
+        if (best == n) {
+          throw ConfigError(std::string("synth.scenarios: no station of the site can host ") +
+                            to_string(v.spec.scenario) + " (" + v.spec.id + ")");
+        }
+        ++in_group[best];
+        assign(&v, best, split, cls);
+      }
+    }
+  }
+
+  // Every station is seen in training, in both classes that are trained.
+  for (std::size_t k = 0; k < n; ++k) {
+    for (int cls = 0; cls < 2; ++cls) {
+      if (trained[k][static_cast<std::size_t>(cls)] > 0) continue;
+      const SplitCounts& train = scale.splits[0];
+      throw ConfigError("synth.scales." + options.scale + ".stations: station " +
+                        site.stations[k].id + " (" + to_string(site.stations[k].environment) +
+                        ") gets no train " + to_string(static_cast<VideoClass>(cls)) +
+                        " video: " + std::to_string(n) +
+                        " stations need at least as many train success and failure videos (" +
+                        std::to_string(train.success) + " and " + std::to_string(train.failure) +
+                        "), and the photo stations as many failures of the scenarios they host");
+    }
+  }
+  std::vector<PlannedVideo> out;
+  for (auto& split : groups) {
+    for (auto& group : split)
+      out.insert(out.end(), group.begin(), group.end());
+  }
+  return out;
+}
+
+}  // namespace
+
+DatasetPlan plan_dataset(const SynthOptions& options, const PhotoLibrary* photos) {
+  const ScaleOptions& scale = options.selected_scale();
+  const RenderOptions render = options.render_for_scale();
+  DatasetPlan plan;
+  plan.regime = options.regime;
+  plan.site = make_site(options.seed, scale.site_stations(), options.photos.fraction, photos,
+                        render, options.all_scenarios());
+  plan.videos =
+      options.regime == Regime::kSite ? plan_site(options, plan.site) : plan_new_scenes(options);
+  return plan;
 }
 
 cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
@@ -181,7 +366,8 @@ cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
     const int x0 = static_cast<int>(i % per_row) * (row_width + gap);
     const int y0 = static_cast<int>(i / per_row) * (tile_height + label + gap);
     char text[256];
-    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", v.id.c_str(),
+    const std::string who = v.station.empty() ? v.id : v.id + " @" + v.station;
+    std::snprintf(text, sizeof(text), "%s %s s=%.2f onset %.1fs %s", who.c_str(),
                   v.scenario.c_str(), v.severity, v.onset_s, v.scene.c_str());
     cv::putText(sheet, text, cv::Point(x0 + 3, y0 + 13), cv::FONT_HERSHEY_SIMPLEX, 0.42,
                 cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
@@ -198,11 +384,16 @@ cv::Mat contact_sheet(const std::vector<SheetVideo>& videos, int tile_width) {
 DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out_arg, int threads,
                                 const fs::path& sheet_path) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<PlannedVideo> plan = plan_dataset(options);
   const RenderOptions render = options.render_for_scale();
   std::optional<PhotoLibrary> photos;
   if (options.photos.fraction > 0) {
     photos = load_photo_library(options.photos.folder, options.photos.circles);
+  }
+  const DatasetPlan dataset_plan = plan_dataset(options, photos ? &*photos : nullptr);
+  const std::vector<PlannedVideo>& plan = dataset_plan.videos;
+  // An unseen-site set draws its photos from those none of the site's stations shows.
+  if (photos && dataset_plan.regime == Regime::kNewScenes) {
+    photos = without_photos(*photos, dataset_plan.site.photo_files());
   }
 
   fs::path out = fs::absolute(out_arg).lexically_normal();
@@ -224,16 +415,24 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   fs::create_directories(tmp / "truth");
   TempFolder guard(tmp);
 
-  // A few videos per scenario go on the contact sheet.
+  // A few videos per scenario go on the contact sheet; a site's sheet first shows every
+  // station (its first video).
   std::vector<int> sheet_slot(plan.size(), -1);
   std::map<Scenario, int> taken;
   int slots = 0;
   if (!sheet_path.empty()) {
+    if (dataset_plan.regime == Regime::kSite) {
+      std::set<std::string> shown;
+      for (std::size_t i = 0; i < plan.size(); ++i) {
+        if (shown.insert(plan[i].station).second) sheet_slot[i] = slots++;
+      }
+    }
     for (Scenario s :
          {Scenario::kSuccess, Scenario::kOutOfView, Scenario::kOcclusion, Scenario::kWideAngle,
           Scenario::kShadow, Scenario::kGlare, Scenario::kBlur, Scenario::kLowLight}) {
       for (std::size_t i = 0; i < plan.size(); ++i) {
-        if (plan[i].spec.scenario == s && taken[s] < options.contact_sheet_videos) {
+        if (plan[i].spec.scenario == s && taken[s] < options.contact_sheet_videos &&
+            sheet_slot[i] < 0) {
           sheet_slot[i] = slots++;
           ++taken[s];
         }
@@ -243,6 +442,7 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   std::vector<SheetVideo> sheet(static_cast<std::size_t>(slots));
 
   Manifest manifest;
+  manifest.regime = dataset_plan.regime;
   manifest.videos.resize(plan.size());
   std::vector<std::string> scene_rows(plan.size());
   std::vector<int> photo_used(plan.size(), 0);
@@ -281,10 +481,12 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
           e.severity = p.video_class == VideoClass::kSuccess
                            ? -1.0
                            : std::round(p.spec.severity * 1000) / 1000;
+          e.site = p.site;
+          e.station = p.station;
           manifest.videos[i] = e;
           char share[32];
           std::snprintf(share, sizeof(share), "%.2f", video.readability.share());
-          scene_rows[i] = p.spec.id + "," + e.scenario + "," + video.scene + "," +
+          scene_rows[i] = p.spec.id + "," + p.station + "," + e.scenario + "," + video.scene + "," +
                           (video.photo ? "1" : "0") + "," + std::to_string(video.attempts) + "," +
                           std::to_string(video.label_redraws) + "," + share + "\n";
           readabilities[i] = video.readability;
@@ -293,6 +495,7 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
           if (sheet_slot[i] >= 0) {
             SheetVideo& s = sheet[static_cast<std::size_t>(sheet_slot[i])];
             s.id = p.spec.id;
+            if (p.spec.station) s.station = p.station;
             s.scenario = e.scenario;
             s.severity = p.spec.severity;
             s.onset_s = video.onset_s;
@@ -321,7 +524,7 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
   }
 
   save_manifest(manifest, tmp / "manifest.yaml");
-  std::string scenes = "id,scenario,scene,photo,draws,label_redraws,final_read_share\n";
+  std::string scenes = "id,station,scenario,scene,photo,draws,label_redraws,final_read_share\n";
   for (const auto& row : scene_rows)
     scenes += row;
   atomic_write_text(tmp / "scenes.csv", scenes);
@@ -337,6 +540,10 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
         throw RuntimeError(sheet_path.string() + ": cannot write contact sheet");
     });
   }
+  summary.regime = dataset_plan.regime;
+  summary.site = dataset_plan.site.name;
+  summary.stations = static_cast<int>(dataset_plan.site.stations.size());
+  summary.photo_stations = static_cast<int>(dataset_plan.site.photo_files().size());
   summary.videos = static_cast<int>(plan.size());
   for (std::size_t i = 0; i < plan.size(); ++i) {
     summary.photo_backed += photo_used[i] == 1 ? 1 : 0;

@@ -5,8 +5,8 @@
 //   DIR/manifest.yaml            the data-set index (core/manifest.h)
 //   DIR/videos/<id>.mp4
 //   DIR/truth/<id>.csv           per-frame ground truth (FrameTruth), one row per frame
-//   DIR/scenes.csv               per video: scene (photo or procedural), draws needed, label
-//                                redraws, share of the final second read right
+//   DIR/scenes.csv               per video: station, scene (photo or procedural), draws
+//                                needed, label redraws, share of the final second read right
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -19,21 +19,41 @@
 #include "core/manifest.h"
 #include "simulator/options.h"
 #include "simulator/renderer.h"
+#include "simulator/site.h"
 
 namespace wmfc::synth {
 
 struct PlannedVideo {
-  VideoSpec spec;
+  VideoSpec spec;  // spec.station: the station it inspects (regime site)
   Split split = Split::kTrain;
   VideoClass video_class = VideoClass::kSuccess;
+  std::string site, station;  // what the manifest names
+};
+
+struct DatasetPlan {
+  Regime regime = Regime::kSite;
+  // The site of `seed` at the scale's station count: the one the videos inspect (regime site),
+  // or the one whose places they avoid (regime new_scenes: its photos are not drawn).
+  Site site;
+  std::vector<PlannedVideo> videos;  // manifest order
 };
 
 // The videos of the selected scale in manifest order: splits train, val, calib, test; within a
 // split success, failure, ood. Failure and OOD videos cycle through their scenario lists
-// (continuing across splits); severity = u^k; exactly `photos.fraction` of each class is
-// photo-backed (never wide_angle); each video's seed = mix(global seed, index), so a video does
-// not depend on which thread renders it or when.
-std::vector<PlannedVideo> plan_dataset(const SynthOptions& options);
+// (continuing across splits); severity = u^k; each video draws from its own seed, derived from
+// the video seed and its index, so a video does not depend on which thread renders it or when.
+//
+// Regime site: each video inspects a station of the site (make_site with the scale's
+// stations, photos.fraction of them photo-backed). Failure videos go to the stations with the
+// fewest so far among those that host the scenario (Station::hosts; wide_angle only procedural
+// ones), success and OOD videos to the stations in proportion to their share of the failures,
+// so that a station's share of each class is about the same; a seeded order breaks ties, and
+// every station has train videos of both trained classes (ConfigError naming
+// synth.scales.<scale>.stations when the split cannot give them). Regime new_scenes (as before
+// sites existed, seed = mix(video seed, index)): every video a new scene, exactly
+// `photos.fraction` of each class photo-backed (never wide_angle), none of them on a photo of
+// the site. `photos` is the library (needed when photos.fraction > 0).
+DatasetPlan plan_dataset(const SynthOptions& options, const PhotoLibrary* photos);
 
 // Readability of one scenario's videos at the end (readability.h), over the data set.
 struct ScenarioReadability {
@@ -45,6 +65,10 @@ struct ScenarioReadability {
 };
 
 struct DatasetSummary {
+  Regime regime = Regime::kSite;
+  std::string site;  // the site inspected (regime site) or avoided (new_scenes)
+  int stations = 0;  // the site's stations, photo-backed ones among them
+  int photo_stations = 0;
   int videos = 0;
   int photo_backed = 0;
   int photo_fallbacks = 0;  // asked for a photo, no photo fitted the scenario
@@ -92,10 +116,12 @@ int videos_agreeing(const DatasetReadability& r, const ReadabilityOptions& optio
 // One row per video: id,scenario,class,frames,correct,last_correct,agrees (with a header line).
 std::string dataset_readability_csv(const DatasetReadability& r, const ReadabilityOptions& options);
 
-// First, middle and last frame of a few videos per scenario, one row per video with its id,
-// scenario, severity and onset, for looking at a data set at a glance.
+// First, middle and last frame of a few videos per scenario (a site's: first one video of
+// every station), one row per video with its id, station, scenario, severity, onset and scene,
+// for looking at a data set at a glance.
 struct SheetVideo {
   std::string id;
+  std::string station;  // empty: not named on the sheet
   std::string scenario;
   double severity = 0;
   double onset_s = 0;

@@ -1,5 +1,6 @@
 #include "simulator/options.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "core/errors.h"
@@ -51,6 +52,18 @@ std::vector<Scenario> scenarios(const Section& s, const std::string& key,
 
 }  // namespace
 
+int ScaleOptions::site_stations() const {
+  if (stations > 0) return stations;
+  return std::max(1, std::min(splits[0].success, splits[0].failure));
+}
+
+std::vector<Scenario> SynthOptions::all_scenarios() const {
+  std::vector<Scenario> out = {Scenario::kSuccess};
+  out.insert(out.end(), failure_scenarios.begin(), failure_scenarios.end());
+  out.insert(out.end(), ood_scenarios.begin(), ood_scenarios.end());
+  return out;
+}
+
 int ScaleOptions::total() const {
   int n = 0;
   for (const auto& s : splits)
@@ -63,14 +76,17 @@ std::map<std::string, ScaleOptions> default_scales() {
   ScaleOptions paper;
   paper.splits = {SplitCounts{14, 14, 0}, SplitCounts{6, 6, 0}, SplitCounts{45, 37, 0},
                   SplitCounts{45, 37, 53}};
+  paper.stations = 14;
   out["paper"] = paper;
   ScaleOptions quick;
   quick.splits = {SplitCounts{2, 3, 0}, SplitCounts{1, 1, 0}, SplitCounts{19, 19, 0},
                   SplitCounts{5, 4, 5}};
+  quick.stations = 2;
   out["quick"] = quick;
   ScaleOptions micro;
   micro.splits = {SplitCounts{1, 1, 0}, SplitCounts{1, 1, 0}, SplitCounts{1, 1, 0},
                   SplitCounts{1, 1, 1}};
+  micro.stations = 1;
   micro.duration_s = 2.0;
   micro.frame = {320, 180};
   out["micro"] = micro;
@@ -107,6 +123,10 @@ SynthOptions synth_options_from(const Section& root) {
   o.seed = static_cast<std::uint64_t>(seed);
   const Section s = root.child("synth");
   o.scale = s.text("scale", o.scale);
+  o.regime = *parse_regime(s.choice("regime", "site", {"site", "new_scenes"}));
+  o.video_seed = s.integer("video_seed", o.video_seed);
+  if (o.video_seed < -1)
+    s.fail("video_seed", "must be >= 0 (or -1: the seed), got " + std::to_string(o.video_seed));
   RenderOptions& r = o.render;
   r.frame = resolution(s, "resolution", r.frame);
   r.fps = s.in_range("fps", r.fps, 1, 120);
@@ -207,6 +227,15 @@ SynthOptions synth_options_from(const Section& root) {
         one.in_range("duration_s", so.duration_s > 0 ? so.duration_s : r.duration_s, 1, 600);
     so.frame = resolution(one, "resolution", so.frame.width > 0 ? so.frame : r.frame);
     if (so.total() == 0) one.fail("train", "the scale lists no videos");
+    so.stations = count(one, "stations", so.stations);
+    const SplitCounts& train = so.splits[0];
+    if (so.stations > 0 && (so.stations > train.success || so.stations > train.failure)) {
+      one.fail("stations", "must be at most the training split's success and failure videos (" +
+                               std::to_string(train.success) + " and " +
+                               std::to_string(train.failure) +
+                               "): every station is seen in training in both classes; got " +
+                               std::to_string(so.stations));
+    }
     o.scales[name] = so;
   }
   if (!o.scales.count(o.scale)) {

@@ -24,7 +24,11 @@ struct ScaleOptions {
   std::array<SplitCounts, 4> splits;  // indexed by wmfc::Split
   double duration_s = 0;              // 0 = synth.duration_s
   cv::Size frame{0, 0};               // 0 = synth.resolution
+  // The site's stations (regime site); 0 = the most the training split allows, so that every
+  // station has a training video of both trained classes: min(train success, train failure).
+  int stations = 0;
   int total() const;
+  int site_stations() const;  // `stations`, or its default
 };
 
 struct PhotoOptions {
@@ -34,7 +38,11 @@ struct PhotoOptions {
 };
 
 struct SynthOptions {
-  std::uint64_t seed = 20240611;
+  std::uint64_t seed = 20240611;  // the site's (and, unless video_seed is set, the videos')
+  // Regime::kSite: every video inspects one of the site's stations; Regime::kNewScenes: every
+  // video films a new scene (none of the site's places), the unseen-site set.
+  Regime regime = Regime::kSite;
+  std::int64_t video_seed = -1;  // the videos' draws; -1 = `seed`
   std::string scale = "paper";
   std::map<std::string, ScaleOptions> scales;  // paper, quick, micro (+ any the config adds)
   RenderOptions render;
@@ -45,6 +53,11 @@ struct SynthOptions {
   std::string video_extension = ".mp4";
   int contact_sheet_videos = 3;  // per scenario
 
+  std::uint64_t videos_seed() const {
+    return video_seed >= 0 ? static_cast<std::uint64_t>(video_seed) : seed;
+  }
+  // Every scenario the data set draws: success, then the failure and OOD lists.
+  std::vector<Scenario> all_scenarios() const;
   // The render options of the selected scale (frame size and duration overrides applied).
   RenderOptions render_for_scale() const;
   const ScaleOptions& selected_scale() const;  // ConfigError-free: validated on read

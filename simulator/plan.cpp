@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/errors.h"
 #include "simulator/scenario_plans.h"
+#include "simulator/site.h"
 
 namespace wmfc::synth {
 
@@ -70,39 +72,10 @@ cv::Vec3d photo_camera(const PhotoDial& p) {
           -focal};
 }
 
-// A photo that can show the scenario, drawn from the library, with the camera where the photo
-// was taken from. False (with `why`) when no photo suits.
-bool plan_photo_scene(const VideoSpec& spec, const RenderOptions& o, const PhotoLibrary& photos,
-                      Rng& rng, Plan* plan, OperatorRequest* req, std::string* why) {
-  const OnsetRules& rules = o.onset;
-  const bool success_like =
-      spec.scenario == Scenario::kSuccess || class_of(spec.scenario) == VideoClass::kOod;
-  const double aspect = static_cast<double>(o.frame.width) / o.frame.height;
-  std::vector<int> ok;
-  for (std::size_t i = 0; i < photos.photos.size(); ++i) {
-    const double a = photos.photos[i].view_angle_deg;
-    const bool straight_enough = a <= rules.success_max_angle_deg - 2;
-    if (success_like && !straight_enough) continue;
-    // A success must be checked as readable, which needs the photo's reference reading.
-    if (success_like && std::isnan(photos.photos[i].needle_angle_deg)) continue;
-    // Every scenario but out_of_view ends centred on the dial: the photo must have room.
-    const PhotoDial& p = photos.photos[i];
-    if (spec.scenario != Scenario::kOutOfView &&
-        photo_end_size_min(p, o.frame) > 0.97 * kPhotoEndSizeMax) {
-      continue;
-    }
-    // out_of_view needs room to zoom in on a dial that ends at the frame's edge.
-    const double whole =
-        std::max(aspect * p.dial.major() / p.size.width, p.dial.major() / p.size.height);
-    if (spec.scenario == Scenario::kOutOfView && 1.3 * whole > 0.4) continue;
-    ok.push_back(static_cast<int>(i));
-  }
-  if (ok.empty()) {
-    *why = "no photo suits the scenario";
-    return false;
-  }
+// The plan on photo `index` of the library, the camera where the photo was taken from.
+void set_photo_scene(const PhotoLibrary& photos, int index, Plan* plan, OperatorRequest* req) {
   plan->photo = true;
-  plan->photo_index = rng.pick(ok);
+  plan->photo_index = index;
   const PhotoDial& photo = photos.photos[static_cast<std::size_t>(plan->photo_index)];
   plan->dial = photo.dial;
   plan->dial.center = {0, 0};
@@ -113,6 +86,38 @@ bool plan_photo_scene(const VideoSpec& spec, const RenderOptions& o, const Photo
   const bool x_minor = photo.dial.rx < photo.dial.ry;
   const double a = photo.dial.angle + (x_minor ? 0.0 : M_PI / 2);
   req->orbit_axis = {std::cos(a), std::sin(a), 0};
+}
+
+// A photo that can show the scenario, drawn from the library, with the camera where the photo
+// was taken from. False (with `why`) when no photo suits.
+bool plan_photo_scene(const VideoSpec& spec, const RenderOptions& o, const PhotoLibrary& photos,
+                      Rng& rng, Plan* plan, OperatorRequest* req, std::string* why) {
+  std::vector<int> ok;
+  for (std::size_t i = 0; i < photos.photos.size(); ++i) {
+    if (photo_suits(photos.photos[i], spec.scenario, o)) ok.push_back(static_cast<int>(i));
+  }
+  if (ok.empty()) {
+    *why = "no photo suits the scenario";
+    return false;
+  }
+  set_photo_scene(photos, rng.pick(ok), plan, req);
+  return true;
+}
+
+// A station's photo (site.h), which must suit the scenario.
+bool plan_station_photo(const VideoSpec& spec, const RenderOptions& o, const PhotoLibrary& photos,
+                        Plan* plan, OperatorRequest* req, std::string* why) {
+  const Station& st = *spec.station;
+  if (st.photo_index < 0 || st.photo_index >= static_cast<int>(photos.photos.size()) ||
+      photos.photos[static_cast<std::size_t>(st.photo_index)].file != st.photo_file) {
+    throw RuntimeError(spec.id + ": station " + st.id + "'s photo " + st.photo_file +
+                       " is not in the photo library it was made with");
+  }
+  if (!photo_suits(photos.photos[static_cast<std::size_t>(st.photo_index)], spec.scenario, o)) {
+    *why = "station " + st.id + "'s photo does not suit " + to_string(spec.scenario);
+    return false;
+  }
+  set_photo_scene(photos, st.photo_index, plan, req);
   return true;
 }
 
@@ -126,6 +131,19 @@ void plan_procedural_scene(Rng& rng, Plan* plan, OperatorRequest* req) {
   req->offset0 = {0, 0, -rng.uniform(1200, 4000)};
   const double psi = rng.normal(0, 0.35);
   req->orbit_axis = {std::sin(psi), std::cos(psi), 0};
+}
+
+// A station's procedural scene: its wall, mount and gauge as they are, under this inspection's
+// light; this inspection's needle reading; the robot at the station's waypoint, within the few
+// centimetres a legged robot's localisation repeats it (sd 3 % of the stand-off, at most 8 %).
+void plan_station_procedural(Rng& rng, const Station& st, Plan* plan, OperatorRequest* req) {
+  Rng light_rng = rng.fork(3);
+  plan->procedural = relit(st.scene, light_rng);
+  plan->dial.rx = plan->dial.ry = st.dial_radius_mm;
+  plan->reading = rng.uniform(0.05, 0.95);
+  const double jitter = std::max(-0.08, std::min(0.08, rng.normal(0, 0.03)));
+  req->offset0 = {0, 0, -st.standoff_mm * (1 + jitter)};
+  req->orbit_axis = {std::sin(st.path_angle), std::cos(st.path_angle), 0};
 }
 
 // Robot base: where it is at the start and the end (orbit angles). Photos other than wide_angle
@@ -289,6 +307,27 @@ bool fit_view(Rng& rng, const VideoSpec& spec, const RenderOptions& o, const Pho
 
 }  // namespace
 
+bool photo_suits(const PhotoDial& p, Scenario scenario, const RenderOptions& o) {
+  const OnsetRules& rules = o.onset;
+  const bool success_like =
+      scenario == Scenario::kSuccess || class_of(scenario) == VideoClass::kOod;
+  const double aspect = static_cast<double>(o.frame.width) / o.frame.height;
+  const bool straight_enough = p.view_angle_deg <= rules.success_max_angle_deg - 2;
+  if (success_like && !straight_enough) return false;
+  // A success must be checked as readable, which needs the photo's reference reading.
+  if (success_like && std::isnan(p.needle_angle_deg)) return false;
+  // Every scenario but out_of_view ends centred on the dial: the photo must have room.
+  if (scenario != Scenario::kOutOfView &&
+      photo_end_size_min(p, o.frame) > 0.97 * kPhotoEndSizeMax) {
+    return false;
+  }
+  // out_of_view needs room to zoom in on a dial that ends at the frame's edge.
+  const double whole =
+      std::max(aspect * p.dial.major() / p.size.width, p.dial.major() / p.size.height);
+  if (scenario == Scenario::kOutOfView && 1.3 * whole > 0.4) return false;
+  return true;
+}
+
 // The draws come in a fixed order, each step from its own stream where it has one (fork), so
 // that what a seed means stays put when one step changes.
 std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
@@ -301,7 +340,11 @@ std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& o,
   OperatorRequest req;
   req.frame = o.frame;
   req.duration = T;
-  if (use_photo) {
+  if (spec.station && spec.station->photo()) {
+    if (!plan_station_photo(spec, o, *photos, &plan, &req, why)) return std::nullopt;
+  } else if (spec.station) {
+    plan_station_procedural(rng, *spec.station, &plan, &req);
+  } else if (use_photo) {
     if (!plan_photo_scene(spec, o, *photos, rng, &plan, &req, why)) return std::nullopt;
   } else {
     plan_procedural_scene(rng, &plan, &req);

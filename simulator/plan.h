@@ -74,9 +74,17 @@ double focus_sigma_px(const Plan& plan, double t, int height);
 // frame height, a little more than the closest zoom the operator uses.
 double fine_resolution(const RenderOptions& options, double dial_radius);
 
-// Draws a plan for `spec` from `rng`, on a photo of `photos` when `use_photo` (the library is
-// then non-empty), else on a procedural scene. Empty, with `why`, when the draw cannot show the
-// scenario (the caller redraws from another seed); the plan's ground truth is not checked here.
+// Whether photo `p` can show `scenario`: success-type videos (success and OOD) need a dial seen
+// at most success_max_angle_deg - 2 and a needle the reader reads on the clean photo; every
+// scenario but out_of_view needs room for a centred view at the closest zoom; out_of_view
+// needs room to zoom in on a dial cut by the frame's edge.
+bool photo_suits(const PhotoDial& p, Scenario scenario, const RenderOptions& options);
+
+// Draws a plan for `spec` from `rng`: on its station's scene when it has one (site.h; a photo
+// station's photo is an index into `photos`), else on a photo of `photos` when `use_photo` (the
+// library is then non-empty), else on a procedural scene. Empty, with `why`, when the draw cannot
+// show the scenario (the caller redraws from another seed); the plan's ground truth is not checked
+// here.
 std::optional<Plan> make_plan(const VideoSpec& spec, const RenderOptions& options,
                               const PhotoLibrary* photos, Rng& rng, bool use_photo,
                               std::string* why);

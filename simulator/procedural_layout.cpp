@@ -290,6 +290,16 @@ void draw_lighting(Rng& rng, ProceduralLayout* layout) {
 
 }  // namespace
 
+void redraw_light_levels(Rng& rng, ProceduralLayout* layout) {
+  ProceduralLayout& L = *layout;
+  L.brightness = rng.uniform(0.7, 1.15);
+  L.gradient = {rng.normal(0, 0.12), rng.normal(0, 0.12)};
+  for (auto& light : L.lights)
+    light.gain = rng.uniform(0.15, 0.5);
+  const double warm = rng.uniform(-1, 1);
+  L.tint = {1.0 - 0.06 * warm, 1.0, 1.0 + 0.06 * warm};
+}
+
 // The parts are drawn in a fixed order from one stream (the gauge's style from its own): the
 // order is part of what a seed means.
 ProceduralScene random_procedural_scene(Rng& rng, double radius) {

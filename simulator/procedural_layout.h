@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "simulator/gauge.h"
+#include "simulator/random.h"
 
 namespace wmfc::synth {
 
@@ -102,5 +103,10 @@ struct ProceduralLayout {
 
 // The rectangle a pipe covers (its axis, thickened by the radius).
 cv::Rect2d pipe_box(const Pipe& p);
+
+// Another moment's light on the same layout: the overall level, the gradient, the colour
+// temperature and each lamp's gain redrawn from the ranges random_procedural_scene draws them
+// from; the lamps' places and the drop shadows stay.
+void redraw_light_levels(Rng& rng, ProceduralLayout* layout);
 
 }  // namespace wmfc::synth

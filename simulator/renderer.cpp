@@ -10,6 +10,7 @@
 #include "simulator/frames.h"
 #include "simulator/plan.h"
 #include "simulator/scene.h"
+#include "simulator/site.h"
 #include "simulator/truth.h"
 
 namespace wmfc::synth {
@@ -33,10 +34,16 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
   for (int attempt = 0; attempt < kMaxAttempts; ++attempt) {
     // An oblique view of a flat photo would skew the photo's own 3-D content: wide_angle is
     // always procedural.
-    const bool use_photo = spec.photo_backed && spec.scenario != Scenario::kWideAngle &&
-                           photos_available && attempt < kPhotoAttempts;
-    if (spec.photo_backed && spec.scenario != Scenario::kWideAngle && photos_available &&
-        attempt == kPhotoAttempts) {
+    const bool use_photo = spec.station
+                               ? spec.station->photo()
+                               : spec.photo_backed && spec.scenario != Scenario::kWideAngle &&
+                                     photos_available && attempt < kPhotoAttempts;
+    if (spec.station && spec.station->photo() && !photos_available) {
+      throw RuntimeError(spec.id + ": station " + spec.station->id + " is photo-backed (" +
+                         spec.station->photo_file + ") and no photo library was given");
+    }
+    if (!spec.station && spec.photo_backed && spec.scenario != Scenario::kWideAngle &&
+        photos_available && attempt == kPhotoAttempts) {
       spdlog::debug("{}: no photo fits {} after {} draws; using a procedural scene", spec.id,
                     to_string(spec.scenario), kPhotoAttempts);
     }
@@ -68,9 +75,12 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
         scene = photo_scene(p, load_photo(p));
       } else {
         const double fine_ppu = fine_resolution(options, plan->dial.major());
-        scene = paint_procedural_scene(
-            plan->procedural, plan->view_bounds, fine_ppu, plan->coarse_factor,
-            mix_seed(spec.seed, 1000 + static_cast<std::uint64_t>(attempt)));
+        // A station's wall is painted the same in every video (its textures are world-anchored).
+        const std::uint64_t paint_seed =
+            spec.station ? spec.station->paint_seed
+                         : mix_seed(spec.seed, 1000 + static_cast<std::uint64_t>(attempt));
+        scene = paint_procedural_scene(plan->procedural, plan->view_bounds, fine_ppu,
+                                       plan->coarse_factor, paint_seed);
       }
       video.frames = render_frames(*plan, scene, options,
                                    mix_seed(spec.seed, 2000 + static_cast<std::uint64_t>(attempt)));
@@ -89,7 +99,8 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
     }
     return video;
   }
-  throw RuntimeError(spec.id + ": could not draw a " + to_string(spec.scenario) +
+  const std::string where = spec.station ? " at station " + spec.station->id : "";
+  throw RuntimeError(spec.id + ": could not draw a " + to_string(spec.scenario) + where +
                      " video of severity " + std::to_string(spec.severity) + " in " +
                      std::to_string(kMaxAttempts) + " tries (last: " + last_reason + ")");
 }

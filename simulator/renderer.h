@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -43,12 +44,17 @@ struct RenderOptions {
   int frames() const;
 };
 
+struct Station;  // site.h
+
 struct VideoSpec {
   std::string id;
   Scenario scenario = Scenario::kSuccess;
   double severity = 0.0;  // [0,1]; 0 = subtle
   std::uint64_t seed = 0;
-  bool photo_backed = false;  // try a photo-backed scene first
+  bool photo_backed = false;  // try a photo-backed scene first (no station)
+  // The station this video inspects (site.h): its scene stays, every redraw draws only what the
+  // video draws. Null: a new scene from the video's seed (the unseen-site regime).
+  std::shared_ptr<const Station> station;
 };
 
 struct RenderedVideo {
@@ -66,7 +72,8 @@ struct RenderedVideo {
 // Deterministic in (spec, options, photos). A draw whose ground truth does not show the
 // scenario (scenario_holds), or whose frames read otherwise than its class says
 // (label_agrees, when options.readability.enforce), is redrawn from a derived seed; a photo-backed
-// draw that does not fit its photo falls back to a procedural scene after a few tries. `pixels =
+// draw that does not fit its photo falls back to a procedural scene after a few tries (a
+// station's video never leaves its station: every redraw keeps the station's scene). `pixels =
 // false` skips painting and drawing (ground truth only). Throws RuntimeError when no draw works.
 RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
                            const PhotoLibrary* photos, bool pixels = true);

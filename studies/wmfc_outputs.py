@@ -34,7 +34,8 @@ LATENT_VERSION = 1
 LATENT_MAGIC = b"WMFCLAT\n"
 CLASSES = ("success", "failure", "ood")
 SPLITS = ("train", "val", "calib", "test")
-MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity")
+MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity", "site",
+                 "station")
 MAX_BASE_DEPTH = 16
 USAGE = """usage:
   wmfc_outputs.py config FILE KEY [--path]     a key of a config (`base:` followed), as YAML
@@ -134,7 +135,8 @@ def _load_yaml(path, what):
 def read_manifest(path):
     """The videos of a data-set manifest (core/manifest.h), in file order, as dicts with the
     manifest's keys: id, path (relative to the manifest's folder), class, split, fps and onset_s
-    (floats), and scenario and severity where given."""
+    (floats), and scenario, severity, site and station where given. The top-level `regime` is not
+    read: a manifest written from a subset of videos (write_manifest) declares none."""
     doc = _load_yaml(path, "a manifest")
     if not isinstance(doc, dict):
         raise DataError(f"{path}: a manifest must be a map with `videos:`")

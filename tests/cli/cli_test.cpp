@@ -86,6 +86,36 @@ TEST(Cli, MissingManifestIsDataError) {
   EXPECT_EQ(r.output, "wmfc: error: /no/such/manifest.yaml: manifest not found\n");
 }
 
+// `manifest check` prints the videos per station and split, and refuses a manifest whose splits
+// contradict its declared regime, naming the file and the station.
+TEST(Cli, ManifestCheckPrintsStationsAndRefusesAContradictingRegime) {
+  TempDir dir;
+  dir.write("videos/a.mp4", "not probed");
+  auto entry = [](const std::string& id, const std::string& split, const std::string& station) {
+    return "  - {id: " + id + ", path: videos/a.mp4, class: success, split: " + split +
+           ", fps: 10, onset_s: 0, site: s, station: " + station + "}\n";
+  };
+  const auto good = dir.write("good.yaml", "regime: site\nvideos:\n" + entry("a", "train", "st01") +
+                                               entry("b", "test", "st01"));
+  auto r = run_wmfc("manifest check --no-probe " + good.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(good.string() + ": 2 videos, valid, regime site (its splits agree)\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("site s: 1 stations\n"
+                          "station  train    val  calib   test  total\n"
+                          "st01         1      0      0      1      2\n"),
+            std::string::npos)
+      << r.output;
+  const auto bad = dir.write("bad.yaml", "regime: site\nvideos:\n" + entry("a", "train", "st01") +
+                                             entry("b", "test", "st02"));
+  r = run_wmfc("manifest check --no-probe " + bad.string());
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.output, "wmfc: error: " + bad.string() +
+                          ": regime site: station st02 (site s) has test videos (b) but none in "
+                          "train; every station of a site is seen in training\n");
+}
+
 // `wmfc eval` checks its options before it reads the bands, loads a model or scores a video:
 // paper.yaml's detection-time table is at 0.95, which `--quantile 0.9 1.0` does not evaluate.
 // With one level (`--quantile 0.9`) the table is at that level, so the options pass and the

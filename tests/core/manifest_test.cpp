@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/video.h"
 #include "tests/core/test_util.h"
@@ -183,4 +184,121 @@ TEST(Manifest, PathsThatLeaveTheManifestsFolderAreRefused) {
   const auto m = wmfc::load_manifest(f.manifest(
       "  - {id: a, path: videos/../videos/a.mp4, class: ood, split: test, fps: 10, onset_s: 0}\n"));
   EXPECT_EQ(m.videos.at(0).path, f.dir.path / "videos" / "a.mp4");
+}
+
+namespace {
+
+// Four videos at two stations of one site: st01 in train and test, st02 in train and calib.
+std::string site_entries(const std::string& calib_station = "st02") {
+  return "  - {id: a, path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0, "
+         "site: site-7, station: st01}\n"
+         "  - {id: b, path: videos/b.mp4, class: failure, split: train, fps: 10, onset_s: 0, "
+         "site: site-7, station: st02}\n"
+         "  - {id: c, path: videos/a.mp4, class: success, split: calib, fps: 10, onset_s: 0, "
+         "site: site-7, station: " +
+         calib_station +
+         "}\n"
+         "  - {id: d, path: videos/b.mp4, class: ood, split: test, fps: 10, onset_s: 0, "
+         "site: site-7, station: st01}\n";
+}
+
+}  // namespace
+
+// `site`, `station` and the top-level `regime` are optional, survive a save and a reload, and a
+// manifest without them (every one written before sites) loads as before.
+TEST(Manifest, SiteStationAndRegimeRoundTrip) {
+  Fixture f;
+  const auto old = wmfc::load_manifest(f.manifest(kGood));
+  EXPECT_EQ(old.regime, wmfc::Regime::kUndeclared);
+  EXPECT_EQ(old.videos[0].site, "");
+  EXPECT_EQ(old.videos[0].station, "");
+  EXPECT_EQ(old.stations_table(), "no video names its station\n");
+
+  const auto file =
+      f.dir.write("manifest.yaml", "format_version: 1\nregime: site\nvideos:\n" + site_entries());
+  const auto m = wmfc::load_manifest(file);
+  EXPECT_EQ(m.regime, wmfc::Regime::kSite);
+  EXPECT_EQ(m.videos[2].site, "site-7");
+  EXPECT_EQ(m.videos[2].station, "st02");
+  wmfc::save_manifest(m, f.dir.path / "copy.yaml");
+  const auto back = wmfc::load_manifest(f.dir.path / "copy.yaml");
+  EXPECT_EQ(back.regime, wmfc::Regime::kSite);
+  ASSERT_EQ(back.videos.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(back.videos[i].site, m.videos[i].site);
+    EXPECT_EQ(back.videos[i].station, m.videos[i].station);
+  }
+  EXPECT_EQ(m.stations_table(),
+            "site site-7: 2 stations\n"
+            "station  train    val  calib   test  total\n"
+            "st01         1      0      0      1      2\n"
+            "st02         1      0      1      0      2\n");
+  wmfc::save_manifest(old, f.dir.path / "old.yaml");
+  EXPECT_EQ(wmfc::read_text(f.dir.path / "old.yaml").find("regime"), std::string::npos);
+}
+
+TEST(Manifest, SiteAndStationComeTogetherAndTheRegimeIsKnown) {
+  Fixture f;
+  const std::string file = (f.dir.path / "manifest.yaml").string();
+  EXPECT_EQ(error_of([&] {
+              wmfc::load_manifest(
+                  f.manifest("  - {id: a, path: videos/a.mp4, class: success, "
+                             "split: train, fps: 10, onset_s: 0, station: st01}\n"));
+            }),
+            file + ":3: videos[0] (a): `site` and `station` come together (station without site)");
+  EXPECT_EQ(error_of([&] {
+              wmfc::load_manifest(
+                  f.manifest("  - {id: a, path: videos/a.mp4, class: success, "
+                             "split: train, fps: 10, onset_s: 0, site: [x], "
+                             "station: st01}\n"));
+            }),
+            file + ":3: videos[0].site: must be text");
+  EXPECT_EQ(error_of([&] {
+              f.dir.write("manifest.yaml",
+                          "format_version: 1\nregime: unseen\nvideos:\n" + site_entries());
+              wmfc::load_manifest(file);
+            }),
+            file + ":2: regime: unknown regime 'unseen' (site|new_scenes)");
+}
+
+// A declared regime is checked against the splits: the error names the file, the station and a
+// video that contradicts it.
+TEST(Manifest, ARegimeTheSplitsContradictIsRefused) {
+  Fixture f;
+  const std::string file = (f.dir.path / "manifest.yaml").string();
+  auto load = [&](const std::string& regime, const std::string& entries) {
+    f.dir.write("manifest.yaml", "format_version: 1\nregime: " + regime + "\nvideos:\n" + entries);
+    return error_of([&] { wmfc::load_manifest(file); });
+  };
+  EXPECT_EQ(load("site", site_entries()), "(no error)");
+  // The calibration video's station st03 has no train video.
+  EXPECT_EQ(load("site", site_entries("st03")),
+            file +
+                ": regime site: station st03 (site site-7) has calib videos (c) but none in "
+                "train; every station of a site is seen in training");
+  EXPECT_EQ(
+      load("site", site_entries() + "  - {id: e, path: videos/a.mp4, class: success, split: train, "
+                                    "fps: 10, onset_s: 0, site: site-8, station: st01}\n"),
+      file +
+          ": regime site: video e is at site site-8, the others before it at site-7 (a "
+          "site data set is one site)");
+  EXPECT_EQ(load("site", kGood),
+            file +
+                ": regime site: video a names no site and station (every video of a "
+                "declared regime does)");
+  // The same videos are no unseen-site set: st01 is in train and test.
+  EXPECT_EQ(load("new_scenes", site_entries()),
+            file +
+                ": regime new_scenes: station st01 (site site-7) has videos in train (a) and "
+                "test (d); a new scene is seen in one split only");
+  const std::string unseen =
+      "  - {id: a, path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0, "
+      "site: n, station: a}\n"
+      "  - {id: b, path: videos/b.mp4, class: ood, split: test, fps: 10, onset_s: 0, "
+      "site: n, station: b}\n";
+  EXPECT_EQ(load("new_scenes", unseen), "(no error)");
+  EXPECT_EQ(wmfc::load_manifest(file).stations_table(), "site n: 2 stations, one video each\n");
+  // Without a regime nothing is checked.
+  f.manifest(site_entries("st03"));
+  EXPECT_EQ(wmfc::load_manifest(file).videos.size(), 4u);
 }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "core/artifacts.h"
 #include "core/config.h"
@@ -77,13 +78,36 @@ TEST(SynthDataset, MicroScaleIsDeterministicAndComplete) {
   EXPECT_FALSE(leftovers(dir.path));
 }
 
-// Every video of the paper-scale plan (shipped config, photos included) can be drawn and shows
-// its scenario; checked on the ground truth only, so it runs in about a second.
-TEST(SynthDataset, EveryPaperVideoCanBeDrawn) {
+// Every video of the paper-scale site (shipped config, photos included) can be drawn at its
+// station and shows its scenario; checked on the ground truth only, so it runs in seconds.
+TEST(SynthDataset, EveryPaperSiteVideoCanBeDrawnAtItsStation) {
   SynthOptions o = micro_options("synth.scale=paper");
-  const auto plan = plan_dataset(o);
-  ASSERT_EQ(plan.size(), 257u);
   const PhotoLibrary photos = load_photo_library(o.photos.folder, o.photos.circles);
+  const auto plan = plan_dataset(o, &photos).videos;
+  ASSERT_EQ(plan.size(), 257u);
+  const RenderOptions r = o.render_for_scale();
+  int redraws = 0;
+  for (const auto& p : plan) {
+    SCOPED_TRACE(p.spec.id + " " + to_string(p.spec.scenario) + " at " + p.station);
+    const RenderedVideo v = render_video(p.spec, r, &photos, false);
+    EXPECT_TRUE(scenario_holds(v.truth, p.spec.scenario, r.onset, r.frame));
+    EXPECT_EQ(v.photo, p.spec.station->photo());  // never falls back to another scene
+    EXPECT_EQ(v.scene, p.spec.station->scene_name());
+    redraws += v.attempts - 1;
+  }
+  EXPECT_LT(redraws, 3 * 257);
+}
+
+// The unseen-site set at paper scale (every video a new scene, as before sites): every video
+// can be drawn, and the photo-backed share is the configured one.
+TEST(SynthDataset, EveryPaperNewScenesVideoCanBeDrawn) {
+  SynthOptions o = micro_options("synth.scale=paper");
+  o.regime = Regime::kNewScenes;
+  const PhotoLibrary all = load_photo_library(o.photos.folder, o.photos.circles);
+  const DatasetPlan dataset = plan_dataset(o, &all);
+  const PhotoLibrary photos = without_photos(all, dataset.site.photo_files());
+  const auto& plan = dataset.videos;
+  ASSERT_EQ(plan.size(), 257u);
   const RenderOptions r = o.render_for_scale();
   ASSERT_EQ(r.frame, cv::Size(640, 360));
   int photo = 0, asked = 0, redraws = 0;
@@ -92,6 +116,7 @@ TEST(SynthDataset, EveryPaperVideoCanBeDrawn) {
     SCOPED_TRACE(p.spec.id + " " + to_string(p.spec.scenario));
     const RenderedVideo v = render_video(p.spec, r, &photos, false);
     EXPECT_TRUE(scenario_holds(v.truth, p.spec.scenario, r.onset, r.frame));
+    EXPECT_FALSE(p.spec.station);
     EXPECT_GE(v.onset_s, 0.0);
     EXPECT_LE(v.onset_s, r.duration_s);
     photo += v.photo ? 1 : 0;
@@ -110,6 +135,91 @@ TEST(SynthDataset, EveryPaperVideoCanBeDrawn) {
   EXPECT_EQ(asked, 33 + 28 + 16);
   EXPECT_GT(photo, asked / 2);
   EXPECT_LT(redraws, 3 * 257);
+}
+
+// The unseen-site regime draws exactly what `wmfc synth` drew before sites existed: the micro
+// set's ground truth and video files, hashed (core/artifacts.h) from the output of commit
+// 8aed7fb (seed 20240611). Its one station-less site has no photo station, so no photo is
+// withheld from it.
+TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
+  TempDir dir;
+  SynthOptions o = micro_options("synth.regime=new_scenes");
+  const DatasetSummary s = generate_dataset(o, dir.path / "d", 2);
+  EXPECT_EQ(s.regime, Regime::kNewScenes);
+  EXPECT_EQ(s.photo_backed, 1);
+  const std::map<std::string, std::pair<std::string, std::string>> before = {
+      {"v000", {"95a6a561cea8dc89", "958b91b0c7ccae82"}},
+      {"v001", {"1ac11c2928abab75", "21fc6b8e17a406c9"}},
+      {"v002", {"42eb6a5f4dff2687", "6af84deb63836279"}},
+      {"v003", {"f42e7e7a04d26c1a", "55f6ad0aa42b1238"}},
+      {"v004", {"eab179001a8dd9fe", "d14a087befc791a4"}},
+      {"v005", {"3fe3ea2e6e04f272", "83a7d999a78bc1c9"}},
+      {"v006", {"a77d6c403caa7138", "f676f92c371bbc37"}},
+      {"v007", {"d69b8f42026588cd", "f0cb0e25fc38621e"}},
+      {"v008", {"79df48f2428a1abd", "d7fb49f074b49184"}},
+  };
+  const Manifest m = load_manifest(dir.path / "d/manifest.yaml");
+  EXPECT_EQ(m.regime, Regime::kNewScenes);
+  ASSERT_EQ(m.videos.size(), before.size());
+  for (const auto& e : m.videos) {
+    SCOPED_TRACE(e.id);
+    EXPECT_EQ(hash_file(dir.path / "d/truth" / (e.id + ".csv")), before.at(e.id).first);
+    EXPECT_EQ(hash_file(e.path), before.at(e.id).second);
+    EXPECT_EQ(e.site, "new-scenes-20240611");
+    EXPECT_EQ(e.station, e.id);
+  }
+  EXPECT_EQ(read_text(dir.path / "d/scenes.csv"),
+            "id,station,scenario,scene,photo,draws,label_redraws,final_read_share\n"
+            "v000,v000,success,procedural:tiles,0,1,0,1.00\n"
+            "v001,v001,out_of_view,procedural:block wall,0,1,0,0.00\n"
+            "v002,v002,success,IMG_0757.jpg,1,2,0,1.00\n"
+            "v003,v003,occlusion,procedural:tiles,0,21,6,0.17\n"
+            "v004,v004,success,procedural:metal cladding,0,1,0,1.00\n"
+            "v005,v005,wide_angle,procedural:boards,0,1,0,0.00\n"
+            "v006,v006,success,procedural:boards,0,1,0,0.80\n"
+            "v007,v007,out_of_view,procedural:boards,0,1,0,0.00\n"
+            "v008,v008,shadow,procedural:metal cladding,0,1,0,0.00\n");
+}
+
+// The micro site: one station, in every split; the manifest says so and passes its own check.
+TEST(SynthDataset, SiteManifestNamesTheSiteAndStations) {
+  TempDir dir;
+  const DatasetSummary s = generate_dataset(micro_options(), dir.path / "d", 2);
+  EXPECT_EQ(s.regime, Regime::kSite);
+  EXPECT_EQ(s.site, "site-20240611");
+  EXPECT_EQ(s.stations, 1);
+  const Manifest m = load_manifest(dir.path / "d/manifest.yaml");
+  EXPECT_EQ(m.regime, Regime::kSite);
+  for (const auto& e : m.videos) {
+    EXPECT_EQ(e.site, "site-20240611");
+    EXPECT_EQ(e.station, "st01");
+  }
+  EXPECT_EQ(m.stations_table(),
+            "site site-20240611: 1 stations\n"
+            "station  train    val  calib   test  total\n"
+            "st01         2      2      2      3      9\n");
+  // Same site, another video seed: the same station, other videos.
+  SynthOptions again = micro_options();
+  again.video_seed = 3;
+  generate_dataset(again, dir.path / "e", 2);
+  const Manifest m2 = load_manifest(dir.path / "e/manifest.yaml");
+  EXPECT_EQ(m2.videos.front().station, "st01");
+  EXPECT_NE(hash_file(dir.path / "d/videos/v000.mp4"), hash_file(dir.path / "e/videos/v000.mp4"));
+  const std::string scenes = read_text(dir.path / "e/scenes.csv");
+  const std::string first_scene = read_text(dir.path / "d/scenes.csv");
+  // The station's scene (column 4) is the same in both.
+  auto scene_of = [](const std::string& csv) {
+    const std::string row = csv.substr(csv.find('\n') + 1);
+    std::vector<std::string> fields;
+    std::size_t start = 0;
+    for (int k = 0; k < 4; ++k) {
+      const std::size_t comma = row.find(',', start);
+      fields.push_back(row.substr(start, comma - start));
+      start = comma + 1;
+    }
+    return fields[3];
+  };
+  EXPECT_EQ(scene_of(scenes), scene_of(first_scene));
 }
 
 TEST(SynthDataset, BadInputLeavesNothingBehind) {
@@ -176,6 +286,16 @@ TEST(SynthCli, BadConfigValuesExitWithUsageErrorAndWriteNothing) {
   EXPECT_NE(err.find("--scale: unknown scale 'big' (micro|paper|quick)"), std::string::npos) << err;
   EXPECT_EQ(run("synth --config " + config + " --scale micro", &err), 2);
   EXPECT_NE(err.find("synth: --out DIR is required"), std::string::npos) << err;
+  EXPECT_EQ(run("synth --config " + config + " --out " + out + " --regime unseen", &err), 2);
+  EXPECT_NE(err.find("--regime: unknown regime 'unseen' (site|new_scenes)"), std::string::npos)
+      << err;
+  EXPECT_EQ(
+      run("synth --config " + config + " --out " + out + " --set synth.regime=unseen --scale micro",
+          &err),
+      2);
+  EXPECT_NE(err.find("synth.regime: must be one of site|new_scenes, got 'unseen'"),
+            std::string::npos)
+      << err;
   EXPECT_FALSE(fs::exists(out));
   EXPECT_FALSE(leftovers(dir.path));
 }

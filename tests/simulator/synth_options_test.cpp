@@ -56,7 +56,7 @@ TEST(SynthRandom, SameSeedSameStreamAndForksAreIndependent) {
 
 TEST(SynthPlan, PaperScaleHasThePapersSplit) {
   SynthOptions o = options_from("synth: {scale: paper}\n");
-  const auto plan = plan_dataset(o);
+  const auto plan = plan_dataset(o, nullptr).videos;
   ASSERT_EQ(plan.size(), 257u);  // the paper lists these splits and calls them 290; they add to 257
   int counts[4][3] = {};
   std::map<Scenario, int> scenarios;
@@ -99,7 +99,7 @@ TEST(SynthPlan, PaperScaleHasThePapersSplit) {
 }
 
 TEST(SynthPlan, QuickHasEveryClassInEverySplitAndOodOnlyInTest) {
-  const auto plan = plan_dataset(options_from("synth: {scale: quick}\n"));
+  const auto plan = plan_dataset(options_from("synth: {scale: quick}\n"), nullptr).videos;
   EXPECT_EQ(plan.size(), 59u);
   int counts[4][3] = {};
   for (const auto& v : plan)
@@ -116,9 +116,9 @@ TEST(SynthPlan, QuickHasEveryClassInEverySplitAndOodOnlyInTest) {
 }
 
 TEST(SynthPlan, SameSeedSamePlanOtherSeedOtherSeverities) {
-  const auto a = plan_dataset(options_from("seed: 5\nsynth: {scale: quick}\n"));
-  const auto b = plan_dataset(options_from("seed: 5\nsynth: {scale: quick}\n"));
-  const auto c = plan_dataset(options_from("seed: 6\nsynth: {scale: quick}\n"));
+  const auto a = plan_dataset(options_from("seed: 5\nsynth: {scale: quick}\n"), nullptr).videos;
+  const auto b = plan_dataset(options_from("seed: 5\nsynth: {scale: quick}\n"), nullptr).videos;
+  const auto c = plan_dataset(options_from("seed: 6\nsynth: {scale: quick}\n"), nullptr).videos;
   ASSERT_EQ(a.size(), b.size());
   int differ = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {

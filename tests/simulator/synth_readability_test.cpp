@@ -103,6 +103,7 @@ TEST(SynthReadability, TruthCsvRoundTripsAndBadRowsAreNamed) {
   o.scales = default_scales();
   o.failure_scenarios = {Scenario::kOutOfView};
   o.ood_scenarios = {Scenario::kGlare};
+  o.regime = Regime::kNewScenes;  // the videos whose final seconds the numbers below are of
   generate_dataset(o, dir.path / "d", 2);
   const std::vector<FrameTruth> truth = read_truth_csv(dir.path / "d/truth/v000.csv");
   ASSERT_EQ(truth.size(), 20u);
