@@ -167,11 +167,13 @@ std::string Manifest::stations_table() const {
   std::ostringstream out;
   const std::string where =
       sites.size() == 1 ? "site " + *sites.begin() : std::to_string(sites.size()) + " sites";
+  const std::string stations =
+      std::to_string(order.size()) + (order.size() == 1 ? " station" : " stations");
   if (!recurring) {
-    out << where << ": " << order.size() << " stations, one video each\n";
+    out << where << ": " << stations << ", one video each\n";
     return out.str();
   }
-  out << where << ": " << order.size() << " stations\n";
+  out << where << ": " << stations << "\n";
   std::size_t width = 7;
   auto name = [&](const PlaceKey& k) {
     return sites.size() == 1 ? k.station : k.site + "/" + k.station;

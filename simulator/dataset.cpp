@@ -220,10 +220,12 @@ std::vector<PlannedVideo> plan_site(const SynthOptions& options, const Site& sit
   }
 
   std::vector<std::array<int, 3>> per_class(n, {0, 0, 0});
+  std::vector<std::map<Scenario, int>> per_scenario(n);
   std::vector<int> total(n, 0);
   std::vector<std::array<int, 2>> trained(n, {0, 0});  // train success, train failure
   auto assign = [&](PlannedVideo* v, std::size_t k, int split, int cls) {
     ++per_class[k][static_cast<std::size_t>(cls)];
+    ++per_scenario[k][v->spec.scenario];
     ++total[k];
     if (split == 0 && cls < 2) ++trained[k][static_cast<std::size_t>(cls)];
     v->spec.station = stations[k];
@@ -231,15 +233,26 @@ std::vector<PlannedVideo> plan_site(const SynthOptions& options, const Site& sit
     v->site = site.name;
     v->station = stations[k]->id;
   };
-  auto tie_ranks = [&](int split, int cls) {
-    Rng tie(mix_seed(seed, kScheduleStream + static_cast<std::uint64_t>(split * 3 + cls)));
-    std::vector<int> rank(n);
-    for (std::size_t i = 0; i < n; ++i)
-      rank[i] = static_cast<int>(i);
-    for (std::size_t i = n; i > 1; --i)
-      std::swap(rank[i - 1],
-                rank[static_cast<std::size_t>(tie.integer(0, static_cast<int>(i) - 1))]);
-    return rank;
+  // A seeded permutation of 0..size-1.
+  auto shuffled = [](Rng& rng, std::size_t size) {
+    std::vector<std::size_t> p(size);
+    for (std::size_t i = 0; i < size; ++i)
+      p[i] = i;
+    for (std::size_t i = size; i > 1; --i)
+      std::swap(p[i - 1], p[static_cast<std::size_t>(rng.integer(0, static_cast<int>(i) - 1))]);
+    return p;
+  };
+  // The order a group's videos are placed in (shuffled, so that a station does not always get
+  // the same scenarios of the cycle) and the stations' ranks that break ties.
+  struct GroupOrder {
+    std::vector<std::size_t> videos, rank;
+  };
+  auto group_order = [&](int split, int cls, std::size_t videos) {
+    Rng rng(mix_seed(seed, kScheduleStream + static_cast<std::uint64_t>(split * 3 + cls)));
+    GroupOrder o;
+    o.rank = shuffled(rng, n);
+    o.videos = shuffled(rng, videos);
+    return o;
   };
   auto hosting = [&](Scenario sc) {
     return std::count_if(stations.begin(), stations.end(),
@@ -248,18 +261,17 @@ std::vector<PlannedVideo> plan_site(const SynthOptions& options, const Site& sit
 
   for (int split = 0; split < 4; ++split) {
     auto& group = groups[static_cast<std::size_t>(split)][1];
-    const std::vector<int> rank = tie_ranks(split, 1);
-    std::vector<std::size_t> order(group.size());
-    for (std::size_t i = 0; i < order.size(); ++i)
-      order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const GroupOrder order = group_order(split, 1, group.size());
+    std::vector<std::size_t> videos = order.videos;
+    std::stable_sort(videos.begin(), videos.end(), [&](std::size_t a, std::size_t b) {
       return hosting(group[a].spec.scenario) < hosting(group[b].spec.scenario);
     });
     std::vector<int> in_group(n, 0);
-    for (std::size_t i : order) {
+    for (std::size_t i : videos) {
       PlannedVideo& v = group[i];
       auto key = [&](std::size_t k) {
-        return std::array<int, 4>{in_group[k], per_class[k][1], total[k], rank[k]};
+        return std::array<int, 5>{in_group[k], per_scenario[k][v.spec.scenario], per_class[k][1],
+                                  total[k], static_cast<int>(order.rank[k])};
       };
       std::size_t best = n;
       for (std::size_t k = 0; k < n; ++k) {
@@ -286,18 +298,22 @@ std::vector<PlannedVideo> plan_site(const SynthOptions& options, const Site& sit
   for (int split = 0; split < 4; ++split) {
     for (int cls : {0, 2}) {
       auto& group = groups[static_cast<std::size_t>(split)][static_cast<std::size_t>(cls)];
-      const std::vector<int> rank = tie_ranks(split, cls);
+      const GroupOrder order = group_order(split, cls, group.size());
       std::vector<int> in_group(n, 0);
-      for (PlannedVideo& v : group) {
-        // (one already given in training, Sainte-Laguë quotient, rank): lower is first.
+      for (std::size_t i : order.videos) {
+        PlannedVideo& v = group[i];
+        // (training: a station without one yet; the Sainte-Laguë quotient; the station's videos
+        // of this scenario; rank): the lower is taken.
         auto better = [&](std::size_t a, std::size_t b) {
-          const bool cover_a = split == 0 && in_group[a] == 0,
-                     cover_b = split == 0 && in_group[b] == 0;
+          const bool cover_a = split == 0 && in_group[a] == 0;
+          const bool cover_b = split == 0 && in_group[b] == 0;
           if (cover_a != cover_b) return cover_a;
           const double qa = share[a] > 0 ? (in_group[a] + 0.5) / share[a] : 1e300;
           const double qb = share[b] > 0 ? (in_group[b] + 0.5) / share[b] : 1e300;
           if (qa != qb) return qa < qb;
-          return rank[a] < rank[b];
+          const int sa = per_scenario[a][v.spec.scenario], sb = per_scenario[b][v.spec.scenario];
+          if (sa != sb) return sa < sb;
+          return order.rank[a] < order.rank[b];
         };
         std::size_t best = n;
         for (std::size_t k = 0; k < n; ++k) {
@@ -465,9 +481,16 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
         if (i >= plan.size()) break;
         try {
           const PlannedVideo& p = plan[i];
-          RenderedVideo video = render_video(p.spec, render, photos ? &*photos : nullptr);
           const std::string rel = "videos/" + p.spec.id + options.video_extension;
-          write_video(tmp / rel, video.frames, render.fps);
+          // Each draw is stored where the data set keeps it and checked as stored.
+          RenderOptions stored_render = render;
+          stored_render.store = [&](const VideoSpec&, const std::vector<cv::Mat>& frames) {
+            if (options.video_extension.empty()) fs::remove_all(tmp / rel);
+            write_video(tmp / rel, frames, render.fps);
+            return read_video(tmp / rel).frames;
+          };
+          RenderedVideo video = render_video(p.spec, stored_render, photos ? &*photos : nullptr);
+          if (!video.stored) write_video(tmp / rel, video.frames, render.fps);
           atomic_write_text(tmp / "truth" / (p.spec.id + ".csv"), truth_csv(video.truth));
           ManifestEntry e;
           e.id = p.spec.id;

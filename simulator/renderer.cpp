@@ -95,6 +95,18 @@ RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
         spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, video.scene, last_reason);
         continue;
       }
+      if (options.store) {
+        const std::vector<cv::Mat> stored = options.store(spec, video.frames);
+        video.stored = true;
+        const VideoReadability after = measure_readability(stored, video.truth, first, ro);
+        if (ro.enforce && !label_agrees(class_of(spec.scenario), after, ro)) {
+          ++label_redraws;
+          last_reason = "reads " + std::to_string(after.correct) + " of " +
+                        std::to_string(after.frames) + " final frames right once stored";
+          spdlog::debug("{} draw {} ({}): {}", spec.id, attempt, video.scene, last_reason);
+          continue;
+        }
+      }
       video.label_redraws = label_redraws;
     }
     return video;

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,8 @@ struct NuisanceOptions {
   double mild_condition_max = 0.45;
 };
 
+struct VideoSpec;
+
 struct RenderOptions {
   cv::Size frame{640, 360};
   double fps = 10.0;
@@ -41,6 +44,11 @@ struct RenderOptions {
   OnsetRules onset;
   NuisanceOptions nuisance;
   ReadabilityOptions readability;
+  // When set, a draw whose rendered frames read as its class says is stored by this (written
+  // where the data set keeps it, through the video codec), which returns the frames as stored;
+  // a draw whose stored frames read otherwise is redrawn too (readability.enforce), so the
+  // stored video agrees with its label as well (`wmfc synth readability`).
+  std::function<std::vector<cv::Mat>(const VideoSpec&, const std::vector<cv::Mat>&)> store;
   int frames() const;
 };
 
@@ -67,6 +75,7 @@ struct RenderedVideo {
   int attempts = 1;              // draws needed until the video showed its scenario
   int label_redraws = 0;         // of them, draws whose readability disagreed with the class
   VideoReadability readability;  // the gauge reader on the last second (when pixels were drawn)
+  bool stored = false;           // options.store wrote these frames
 };
 
 // Deterministic in (spec, options, photos). A draw whose ground truth does not show the

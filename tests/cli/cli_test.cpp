@@ -102,7 +102,7 @@ TEST(Cli, ManifestCheckPrintsStationsAndRefusesAContradictingRegime) {
   EXPECT_NE(r.output.find(good.string() + ": 2 videos, valid, regime site (its splits agree)\n"),
             std::string::npos)
       << r.output;
-  EXPECT_NE(r.output.find("site s: 1 stations\n"
+  EXPECT_NE(r.output.find("site s: 1 station\n"
                           "station  train    val  calib   test  total\n"
                           "st01         1      0      0      1      2\n"),
             std::string::npos)

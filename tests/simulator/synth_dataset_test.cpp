@@ -195,7 +195,7 @@ TEST(SynthDataset, SiteManifestNamesTheSiteAndStations) {
     EXPECT_EQ(e.station, "st01");
   }
   EXPECT_EQ(m.stations_table(),
-            "site site-20240611: 1 stations\n"
+            "site site-20240611: 1 station\n"
             "station  train    val  calib   test  total\n"
             "st01         2      2      2      3      9\n");
   // Same site, another video seed: the same station, other videos.
