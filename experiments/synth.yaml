@@ -1,9 +1,13 @@
 # The gauge-inspection simulator: `wmfc synth --config experiments/synth.yaml --out DIR`.
 # docs/simulator.md explains every key; values here are the defaults.
-seed: 20240611
+seed: 20240611                  # the site's seed (its stations), and the videos' unless video_seed
 
 synth:
   scale: paper                  # paper (257 videos) | quick (59) | micro (9 short ones)
+  regime: site                  # site: every video inspects one of the site's stations (the paper's
+                                #   data); new_scenes: every video a new scene, none of the site's
+                                #   (the unseen-site set). docs/simulator.md, "Sites"
+  video_seed: -1                # the videos' seed (-1 = seed): another value, the same site inspected again
   resolution: [640, 360]        # [1200, 700] is the paper's camera
   fps: 10
   duration_s: 10
@@ -19,7 +23,8 @@ synth:
   photos:                       # photo-backed scenes; relative paths are from this file
     folder: assets/real-gauges
     circles: assets/real-gauges/dials.csv
-    fraction: 0.3               # share of videos drawn on a real photo (0 = procedural only)
+    fraction: 0.3               # share of the site's stations on a real photo (new_scenes: of
+                                #   each class's videos); 0 = procedural only
 
   onset:                        # when an observer can tell the class (fractions of frame height)
     central_fraction: 0.15      # success: dial centre this close to the frame centre,
@@ -61,18 +66,22 @@ synth:
       min_snr: 6
       min_confidence: 0.3
 
-  scales:
+  scales:                       # stations: the site's (default: min(train success, train failure),
+                                #   so every station is trained in both classes)
     paper:
+      stations: 14              # the most the paper's 14 + 14 training videos allow
       train: {success: 14, failure: 14}
       val:   {success: 6,  failure: 6}
       calib: {success: 45, failure: 37}
       test:  {success: 45, failure: 37, ood: 53}
     quick:
+      stations: 2               # one per environment: 2 training successes allow no more
       train: {success: 2, failure: 3}
       val:   {success: 1, failure: 1}
       calib: {success: 19, failure: 19} # the fewest for a finite conformal threshold at q = 0.95
       test:  {success: 5, failure: 4, ood: 5}
     micro:
+      stations: 1
       duration_s: 2
       resolution: [320, 180]
       train: {success: 1, failure: 1}

@@ -4,8 +4,14 @@
 # so a rerun is quick; --force reruns everything.
 #
 #   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
-#   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144
+#   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144, and the unseen site
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
+#   ./scripts/reproduce.sh --quick --unseen    also the unseen site at quick scale
+#
+# The data is one simulated site whose stations every split inspects (docs/simulator.md, "Sites").
+# With --unseen (the default of --paper) the test videos of the unseen-site set (`wmfc synth
+# --regime new_scenes`: every video a new scene, none of the site's) are classified with the
+# site's bands too, and their accuracy table printed after the site's.
 #
 # It prints one line per stage, then the accuracy table at q = 0.90, the verdict, and where the
 # report, the figures and the logs are. Every stage's whole output (tables, thresholds, the
@@ -17,16 +23,19 @@ cd "$root"
 scale=quick
 fullres=0
 force=0
+unseen=0
 for arg in "$@"; do
   case "$arg" in
     --quick) scale=quick ;;
     --paper) scale=paper ;;
     --fullres) fullres=1 ;;
+    --unseen) unseen=1 ;;
     --force) force=1 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown option $arg (see --help)" >&2; exit 2 ;;
   esac
 done
+[[ $scale == paper ]] && unseen=1
 
 # Each stage's wall time, printed at the end ("where each minute goes").
 stage="" stage_start=$SECONDS stage_times=()
@@ -46,6 +55,7 @@ say "build"
 WMFC_TARGET=wmfc ./scripts/build.sh  # the binary only; test.sh builds the tests
 wmfc=./build/wmfc                                     # also an input of the freshness checks
 data=data/$scale
+unseen_data=data/${scale}_unseen
 runs=runs/$scale
 logs=$runs/logs
 mkdir -p "$logs"
@@ -138,6 +148,23 @@ run_resolution() {
       --quantile 0.9 0.95 1.0
   fi
 
+  if [[ $unseen -eq 1 ]]; then
+    # The unseen site's test videos, with the site's tokenizer and bands (a cache of their own:
+    # the two data sets' videos share ids).
+    local unseen_sets=(--set "data.manifest=$unseen_data/manifest.yaml"
+                       --set "cache.dir=$out/cache_unseen" --set "eval.out=$out/eval_unseen")
+    say "eval on the unseen site ($tag)"
+    if fresh "$out/eval_unseen/per_video.csv" "$out/bands.json" "$unseen_data/manifest.yaml" \
+         experiments/paper.yaml "$wmfc"; then
+      up_to_date "$out/eval_unseen/per_video.csv"
+    else
+      wmfc_step "encode_unseen_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
+        "${sets[@]}" "${unseen_sets[@]}"
+      wmfc_step "eval_unseen_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
+        "${unseen_sets[@]}" --quantile 0.9 0.95 1.0
+    fi
+  fi
+
   say "figures ($tag)"
   {
     /usr/bin/python3 scripts/plot_distributions.py --per-video "$out/eval/per_video.csv" \
@@ -159,7 +186,16 @@ else
   wmfc_step "synth" '^wrote |^the gauge reader|^\|' \
     synth --config experiments/synth.yaml --scale "$scale" --out "$data"
 fi
-wmfc_step "manifest" ': [0-9]+ videos|^(split|train|val|calib|test|all) ' manifest check "$data/manifest.yaml"
+wmfc_step "manifest" ': [0-9]+ videos|^(split|train|val|calib|test|all) |^site ' manifest check "$data/manifest.yaml"
+if [[ $unseen -eq 1 ]]; then
+  say "simulator data ($scale, unseen site) → $unseen_data"
+  if fresh "$unseen_data/manifest.yaml" experiments/synth.yaml; then
+    up_to_date "$unseen_data/manifest.yaml"
+  else
+    wmfc_step "synth_unseen" '^wrote |^regime ' \
+      synth --config experiments/synth.yaml --scale "$scale" --regime new_scenes --out "$unseen_data"
+  fi
+fi
 
 run_resolution 256 144
 if [[ $fullres -eq 1 ]]; then
@@ -181,6 +217,11 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
   cat "$eval_dir/detection_times.md"
   printf '\n'
   sed -n '/^## Verdict/,$p' "$eval_dir/report.md"
+  if [[ $unseen -eq 1 ]]; then
+    printf '\n## The unseen site (%s, %s): the same bands on %s\n\n' "$scale" "$tag" "$unseen_data"
+    awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$runs/$tag/eval_unseen/accuracy.md"
+    printf '\nIts report: %s/report.md\n' "$runs/$tag/eval_unseen"
+  fi
   printf '\nFigures: %s/*.png; the whole output of every stage: %s/\n' "$eval_dir" "$logs"
 done
 
