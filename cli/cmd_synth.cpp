@@ -160,7 +160,7 @@ void run_readability(const ReadabilityArgs& a) {
       "the gauge reader on the stored videos of %s (final %.1f s, tolerance %.0f %% of the "
       "sweep):\n%s",
       a.data.c_str(), ro.window_s, 100 * ro.tolerance,
-      synth::readability_table(r.scenarios, r.by_scenario).c_str());
+      synth::readability_table(r.scenarios, r.by_scenario, false).c_str());
   std::printf("%d of %zu videos read as their class says\n", synth::videos_agreeing(r, ro),
               r.videos.size());
   if (!a.csv.empty()) {

@@ -139,8 +139,8 @@ TEST(SynthDataset, EveryPaperNewScenesVideoCanBeDrawn) {
 
 // The unseen-site regime draws exactly what `wmfc synth` drew before sites existed: the micro
 // set's ground truth and video files, hashed (core/artifacts.h) from the output of commit
-// 8aed7fb (seed 20240611). Its one station-less site has no photo station, so no photo is
-// withheld from it.
+// 8aed7fb (seed 20240611). The micro site (one procedural station) has no photo station, so no
+// photo is withheld from it, and every one of these videos reads as its class once stored.
 TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
   TempDir dir;
   SynthOptions o = micro_options("synth.regime=new_scenes");
