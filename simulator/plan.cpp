@@ -134,8 +134,8 @@ void plan_procedural_scene(Rng& rng, Plan* plan, OperatorRequest* req) {
 }
 
 // A station's procedural scene: its wall, mount and gauge as they are, under this inspection's
-// light; this inspection's needle reading; the robot at the station's waypoint, within the few
-// centimetres a legged robot's localisation repeats it (sd 3 % of the stand-off, at most 8 %).
+// light; this inspection's needle reading; the robot at the station's waypoint, as closely as a
+// legged robot's localisation repeats it (sd 3 % of the stand-off, at most 8 %).
 void plan_station_procedural(Rng& rng, const Station& st, Plan* plan, OperatorRequest* req) {
   Rng light_rng = rng.fork(3);
   plan->procedural = relit(st.scene, light_rng);
