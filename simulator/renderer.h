@@ -6,6 +6,8 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -32,6 +34,8 @@ struct NuisanceOptions {
   double mild_condition_max = 0.45;
 };
 
+struct VideoSpec;
+
 struct RenderOptions {
   cv::Size frame{640, 360};
   double fps = 10.0;
@@ -40,15 +44,25 @@ struct RenderOptions {
   OnsetRules onset;
   NuisanceOptions nuisance;
   ReadabilityOptions readability;
+  // When set, a draw whose rendered frames read as its class says is stored by this (written
+  // where the data set keeps it, through the video codec), which returns the frames as stored;
+  // a draw whose stored frames read otherwise is redrawn too (readability.enforce), so the
+  // stored video agrees with its label as well (`wmfc synth readability`).
+  std::function<std::vector<cv::Mat>(const VideoSpec&, const std::vector<cv::Mat>&)> store;
   int frames() const;
 };
+
+struct Station;  // site.h
 
 struct VideoSpec {
   std::string id;
   Scenario scenario = Scenario::kSuccess;
   double severity = 0.0;  // [0,1]; 0 = subtle
   std::uint64_t seed = 0;
-  bool photo_backed = false;  // try a photo-backed scene first
+  bool photo_backed = false;  // try a photo-backed scene first (no station)
+  // The station this video inspects (site.h): its scene stays, every redraw draws only what the
+  // video draws. Null: a new scene from the video's seed (the unseen-site regime).
+  std::shared_ptr<const Station> station;
 };
 
 struct RenderedVideo {
@@ -61,12 +75,14 @@ struct RenderedVideo {
   int attempts = 1;              // draws needed until the video showed its scenario
   int label_redraws = 0;         // of them, draws whose readability disagreed with the class
   VideoReadability readability;  // the gauge reader on the last second (when pixels were drawn)
+  bool stored = false;           // options.store wrote these frames
 };
 
 // Deterministic in (spec, options, photos). A draw whose ground truth does not show the
 // scenario (scenario_holds), or whose frames read otherwise than its class says
 // (label_agrees, when options.readability.enforce), is redrawn from a derived seed; a photo-backed
-// draw that does not fit its photo falls back to a procedural scene after a few tries. `pixels =
+// draw that does not fit its photo falls back to a procedural scene after a few tries (a
+// station's video never leaves its station: every redraw keeps the station's scene). `pixels =
 // false` skips painting and drawing (ground truth only). Throws RuntimeError when no draw works.
 RenderedVideo render_video(const VideoSpec& spec, const RenderOptions& options,
                            const PhotoLibrary* photos, bool pixels = true);
