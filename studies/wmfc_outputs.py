@@ -4,7 +4,9 @@
     read_predictors(path)                 `wmfc predictors`' JSON report
     read_manifest(path), write_manifest(path, videos), split_manifest(folder, split)
     read_truth(path)                      the simulator's truth/<id>.csv
-    read_latent_file(path), LatentFolder(folder).latents(video_id)   the latent cache
+    read_latent_file(path), LatentFolder(folder).latents(video_id), .header(video_id)
+                                          the latent cache
+    write_json(path, doc)                 a study's JSON result, atomically
 
 Formats: docs/calibration.md ("Files"), core/manifest.h, models/latent_cache.h.
 Scores, decisions and configuration values are never computed here: they are wmfc's, read from
@@ -164,6 +166,9 @@ def _atomic_write(path, text):
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
@@ -182,6 +187,12 @@ def write_manifest(path, videos):
                           sort_keys=False, default_flow_style=None, allow_unicode=True,
                           width=math.inf)
     _atomic_write(path, text)
+
+
+def write_json(path, doc):
+    """Writes a study's result `doc` as indented JSON, atomically (a temporary file in the same
+    folder, renamed when complete)."""
+    _atomic_write(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
 def split_manifest(folder, split):
@@ -250,29 +261,40 @@ def read_latent_file(path):
 
 
 class LatentFolder:
-    """The latent files under a cache folder, by the video id of their headers. `latents(id)`
-    needs exactly one file for the video: a folder with several (the cache of more than one
-    tokenizer or frame key) is an error that says to point at one tokenizer's folder."""
+    """The latent files under a cache folder, by the video id of their headers. `latents(id)` and
+    `header(id)` need exactly one file for the video: a folder with several (the cache of more
+    than one tokenizer or frame key) is an error that says to point at one tokenizer's folder."""
 
     def __init__(self, folder):
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise DataError(f"{folder}: not a latent cache folder")
         self.files = defaultdict(list)
+        self.headers = {}
         for path in sorted(self.folder.rglob("*.latent")):
             with open(path, "rb") as f:
                 start = f.read(12)
                 length = struct.unpack("<I", start[8:12])[0] if len(start) == 12 else 0
                 header, _ = _latent_header(path, start + f.read(length))
             self.files[header.get("video_id", path.stem)].append(path)
+            self.headers[path] = header
 
-    def latents(self, video_id):
-        """float64 [T, C, h, w]."""
+    def _file(self, video_id):
         found = self.files.get(video_id, [])
         if len(found) != 1:
             raise DataError(f"{self.folder}: {len(found)} latent files for video {video_id} "
                             "(expected 1: point at one tokenizer's folder)")
-        return read_latent_file(found[0])[1].astype(np.float64)
+        return found[0]
+
+    def latents(self, video_id):
+        """float64 [T, C, h, w]."""
+        return read_latent_file(self._file(video_id))[1].astype(np.float64)
+
+    def header(self, video_id):
+        """The JSON header of the video's file (models/latent_cache.h): video_id, shape, and the
+        key with the frames it holds, `skip` (latent frame i is video frame i·skip) and
+        `trim_frames` (at most that many kept frames, the first; 0 = all)."""
+        return self.headers[self._file(video_id)]
 
 
 def main(argv):

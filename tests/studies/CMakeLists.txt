@@ -8,11 +8,13 @@ set(studies_cases
   test_wmfc_outputs.LatentFiles
   test_wmfc_outputs.CsvFiles
   test_wmfc_outputs.Manifests
+  test_wmfc_outputs.JsonResults
   test_studies.PoolTrainingVideos
   test_studies.CoverageCeiling
   test_studies.AnalyzeScores
   test_studies.AblationTable
   test_studies.MotionCompensationStudy
+  test_studies.Ceiling
   test_studies.AblationVariants
   test_studies.AblationDriver
   test_studies.Registered)

@@ -44,14 +44,15 @@ def fnv1a(data):
     return f"{h:016x}"
 
 
-def write_latent_file(path, video_id, latents, fp16=False, tokenizer="0123456789abcdef"):
+def write_latent_file(path, video_id, latents, fp16=False, tokenizer="0123456789abcdef", skip=1):
     """models/latent_cache.cpp write_latent_file: magic, uint32 header length, JSON header, raw
-    payload (float32, or float16 when the cache stores fp16)."""
+    payload (float32, or float16 when the cache stores fp16); `skip`: the key's data.skip (latent
+    frame i is video frame i·skip)."""
     payload = np.ascontiguousarray(latents, dtype=np.float16 if fp16 else np.float32).tobytes()
     t, _, h, w = latents.shape
     header = {"format_version": 1, "video_id": video_id,
               "key": {"tokenizer": tokenizer, "video": video_id, "width": 16 * w,
-                      "height": 16 * h, "skip": 1, "trim_frames": t,
+                      "height": 16 * h, "skip": skip, "trim_frames": t,
                       "dtype": "float16" if fp16 else "float32"},
               "shape": list(latents.shape), "payload_bytes": len(payload),
               "payload_hash": fnv1a(payload)}

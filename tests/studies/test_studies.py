@@ -305,6 +305,193 @@ class MotionCompensationStudy(TempDir, unittest.TestCase):
                                places=12)
 
 
+CEILING_CLASSES = ("success", "failure", "ood")
+
+
+def write_ceiling_set(root, latents, split="train", skip=1):
+    """A data set of studies/ceiling.py in `root`: manifest.yaml (fps 10; video ids c<class>k
+    <k>, all in `split`) and the latent cache root/cache/tok, one file per video. latents:
+    {class: [[T, C, h, w], ...]}. Returns its DATA_DIR:CACHE_DIR."""
+    rows = [(f"{c}{k}", c, split) for c in CEILING_CLASSES for k in range(len(latents[c]))]
+    write_manifest(root, rows, fps=10)
+    for c in CEILING_CLASSES:
+        for k, z in enumerate(latents[c]):
+            write_latent_file(root / "cache" / "tok" / f"{c}{k}.latent", f"{c}{k}", z,
+                              skip=skip)
+    return f"{root}:{root / 'cache'}"
+
+
+def separable_latents(rng, count, frames, window):
+    """`count` videos of each class whose last `window` latent frames tell the class (success:
+    noise of sd 0.1 around 0; failure: around 2 in channel 0; OOD: noise of sd 2) and whose
+    earlier frames are noise of sd 20, the same in every class: features of the whole video
+    would mostly see that noise."""
+    def video(c):
+        z = rng.normal(0.0, 20.0, size=(frames, 2, 1, 2))
+        last = rng.normal(0.0, 2.0 if c == "ood" else 0.1, size=(window, 2, 1, 2))
+        last[:, 0] += 2.0 if c == "failure" else 0.0
+        z[frames - window:] = last
+        return z
+    return {c: [video(c) for _ in range(count)] for c in CEILING_CLASSES}
+
+
+def identical_latents(rng, count, frames):
+    """`count` random videos, each one given to every class: no feature can tell the classes."""
+    videos = [rng.normal(size=(frames, 2, 1, 2)) for _ in range(count)]
+    return {c: videos for c in CEILING_CLASSES}
+
+
+def write_ceiling_scores(root, counts, frames, level):
+    """root/frame_scores.csv (eval/result_files.cpp): the latent prediction error of both models
+    for the videos of write_ceiling_set, skip 1, pair t ending at frame t + 1: `level[class]` in
+    the last 2 s (fps 10: frames 10-29 of 30), and the levels the other way round before."""
+    lines = ["# wmfc frame_scores format_version 1",
+             "id,class,metric,model,pair,frame,time_s,score"]
+    for i, c in enumerate(CEILING_CLASSES):
+        for k in range(counts[c]):
+            for model in ("success", "failure"):
+                for t in range(frames - 1):
+                    score = level[c] if t + 1 >= frames - 20 else level[CEILING_CLASSES[2 - i]]
+                    lines.append(f"{c}{k},{c},latent_pred_error,{model},{t},{t + 1},"
+                                 f"{(t + 1) / 10:g},{score + 0.01 * k}")
+    (root / "frame_scores.csv").write_text("\n".join(lines) + "\n")
+    return f"{root}:{root / 'frame_scores.csv'}"
+
+
+class Ceiling(TempDir, unittest.TestCase):
+    def ceiling(self, train, test, *more, check=True):
+        args = [a for spec in train for a in ("--train", spec)]
+        return run_study(self.tmp, "ceiling.py", *args, "--test", test, "--out",
+                         self.tmp / "ceiling.json", "--trees", "50", *more, check=check)
+
+    def result(self):
+        return json.loads((self.tmp / "ceiling.json").read_text())
+
+    def separable(self):
+        """Two training sets (the second with data.skip 2: its 15 latent frames span 30 video
+        frames) and a test split of 4 videos a class; 3 s at 10 fps, the last 2 s telling."""
+        rng = np.random.default_rng(11)
+        train = [write_ceiling_set(self.tmp / "seed1", separable_latents(rng, 6, 30, 20)),
+                 write_ceiling_set(self.tmp / "seed2", separable_latents(rng, 6, 15, 10),
+                                   skip=2)]
+        test = write_ceiling_set(self.tmp / "main", separable_latents(rng, 4, 30, 20), "test")
+        return train, test
+
+    def test_takes_the_last_seconds_of_the_kept_frames(self):
+        import ceiling
+        # 10 fps, skip 2: kept frames 0, 2, …, 18. The last second holds the frames less than 10
+        # video frames before 18 (⌈10/2⌉ = 5 kept frames), the last 0.5 s those less than 5
+        # before it (⌈5/2⌉ = 3), the last 0.1 s the last frame alone; 5 s is the whole video.
+        frames = np.arange(10) * 2
+        self.assertEqual(list(frames[ceiling.in_last_seconds(frames, 18, 10, 1.0)]),
+                         [10, 12, 14, 16, 18])
+        self.assertEqual(list(frames[ceiling.in_last_seconds(frames, 18, 10, 0.5)]),
+                         [14, 16, 18])
+        self.assertEqual(list(frames[ceiling.in_last_seconds(frames, 18, 10, 0.1)]), [18])
+        self.assertEqual(len(frames[ceiling.in_last_seconds(frames, 18, 10, 5.0)]), 10)
+
+    def test_separable_classes_reach_100_on_each(self):
+        train, test = self.separable()
+        text = self.ceiling(train, test).stdout
+        doc = self.result()
+        self.assertEqual((doc["ood_total"], doc["fail_total"], doc["succ_total"], doc["mean"]),
+                         (100.0, 100.0, 100.0, 100.0))
+        # The model chosen is the one with the better cross-validation score.
+        self.assertEqual(doc["cv_score"], max(doc["cv_scores"].values()))
+        self.assertEqual(doc["cv_score"], 100.0)
+        self.assertIn(f"| {doc['model']} | 100.00 | 100.00 | 100.00 | 100.00 |", text)
+
+    def test_identical_features_give_chance(self):
+        # Each test video appears once in every class, so whatever the model says of it is
+        # right for exactly one of the three: the per-class accuracies add up to 100 %.
+        rng = np.random.default_rng(12)
+        train = [write_ceiling_set(self.tmp / "seed1", identical_latents(rng, 8, 30))]
+        test = write_ceiling_set(self.tmp / "main", identical_latents(rng, 5, 30), "test")
+        self.ceiling(train, test)
+        doc = self.result()
+        self.assertAlmostEqual(doc["ood_total"] + doc["fail_total"] + doc["succ_total"], 100.0,
+                               places=9)
+        self.assertAlmostEqual(doc["mean"], 100.0 / 3, places=9)
+        self.assertLess(doc["cv_score"], 60.0)
+
+    def test_frame_scores_add_the_mean_of_the_last_seconds(self):
+        rng = np.random.default_rng(13)
+        counts = {"success": 6, "failure": 6, "ood": 6}
+        level = {"success": 0.1, "failure": 0.5, "ood": 1.0}
+        train = write_ceiling_set(self.tmp / "seed1", identical_latents(rng, 6, 30))
+        test = write_ceiling_set(self.tmp / "main", identical_latents(rng, 6, 30), "test")
+        scores = [write_ceiling_scores(self.tmp / "seed1", counts, 30, level),
+                  write_ceiling_scores(self.tmp / "main", counts, 30, level)]
+        self.ceiling([train], test, "--frame-scores", scores[0], "--frame-scores", scores[1])
+        doc = self.result()
+        self.assertEqual(doc["mean"], 100.0)
+        self.assertEqual(doc["features"]["frame_scores"],
+                         ["latent_pred_error/failure", "latent_pred_error/success"])
+        # Every data set needs its scores.
+        process = self.ceiling([train], test, "--frame-scores", scores[1], check=False)
+        self.assertNotEqual(process.returncode, 0)
+        self.assertIn(f"--frame-scores: none given for {self.tmp / 'seed1'}", process.stderr)
+
+    def test_refuses_the_test_data_as_training_data(self):
+        train, test = self.separable()
+        process = self.ceiling([train[0], test], test, check=False)
+        self.assertEqual(process.returncode, 1)
+        self.assertIn(f"--train {self.tmp / 'main'}: is the --test data set", process.stderr)
+        # Another manifest that names a test video's file is refused too.
+        copy = self.tmp / "copy"
+        copy.mkdir()
+        (copy / "manifest.yaml").write_text(
+            (self.tmp / "seed1" / "manifest.yaml").read_text() +
+            f"  - {{id: t0, path: {self.tmp / 'main' / 'videos' / 'ood0.mp4'}, class: ood, "
+            "split: train, fps: 10, onset_s: 2.5}\n")
+        process = self.ceiling([f"{copy}:{self.tmp / 'seed1' / 'cache'}"], test, check=False)
+        self.assertEqual(process.returncode, 1)
+        self.assertIn(f"--train {copy}: video t0 ({self.tmp / 'main' / 'videos' / 'ood0.mp4'}) "
+                      "is test video ood0", process.stderr)
+        self.assertFalse((self.tmp / "ceiling.json").exists())
+
+    def test_writes_the_result_as_json(self):
+        train, test = self.separable()
+        self.ceiling(train, test, "--last-seconds", "1.5", "--pca-dims", "3")
+        doc = self.result()
+        self.assertEqual(sorted(doc), sorted([
+            "format_version", "kind", "ood_total", "fail_total", "succ_total", "mean", "model",
+            "cv_score", "cv_scores", "folds", "seed", "train_videos", "test_videos",
+            "features", "train_data", "test_data"]))
+        self.assertEqual((doc["kind"], doc["format_version"]), ("wmfc-ceiling", 1))
+        self.assertEqual(doc["cv_score"], doc["cv_scores"][doc["model"]])
+        self.assertEqual(sorted(doc["cv_scores"]), ["logistic_regression", "random_forest"])
+        self.assertEqual(doc["train_videos"], {"success": 12, "failure": 12, "ood": 12})
+        self.assertEqual(doc["test_videos"], {"success": 4, "failure": 4, "ood": 4})
+        self.assertEqual(doc["features"], {"last_seconds": 1.5, "latent_values": 4,
+                                           "pca_dims": 3, "frame_scores": []})
+        self.assertEqual(doc["folds"], 5)
+        self.assertEqual(doc["test_data"], str(self.tmp / "main"))
+        self.assertEqual([p.name for p in self.tmp.iterdir() if p.name.startswith(".")], [])
+
+    def test_names_what_is_missing(self):
+        rng = np.random.default_rng(14)
+        train, test = self.separable()
+        cases = []
+        # No test split, a test split without OOD, a missing cache, a missing manifest.
+        write_ceiling_set(self.tmp / "all_train", separable_latents(rng, 2, 30, 20))
+        cases.append((f"{self.tmp / 'all_train'}:{self.tmp / 'all_train' / 'cache'}",
+                      f"{self.tmp / 'all_train' / 'manifest.yaml'}: no test videos"))
+        latents = separable_latents(rng, 2, 30, 20)
+        latents["ood"] = []
+        cases.append((write_ceiling_set(self.tmp / "no_ood", latents, "test"),
+                      f"{self.tmp / 'no_ood' / 'manifest.yaml'}: no ood videos among its test "
+                      "split"))
+        cases.append((f"{self.tmp / 'main'}:{self.tmp / 'nowhere'}",
+                      f"{self.tmp / 'nowhere'}: not a latent cache folder"))
+        cases.append((f"{self.tmp / 'nowhere'}:{self.tmp / 'main' / 'cache'}",
+                      f"{self.tmp / 'nowhere' / 'manifest.yaml'}: cannot open file"))
+        for spec, message in cases:
+            process = self.ceiling(train, spec, check=False)
+            self.assertEqual(process.returncode, 1, spec)
+            self.assertIn(message, process.stderr)
+
+
 # The effective overrides of every ablation variant: the --set strings the variants were
 # bash strings of in the ablation.sh before experiments/ablation/ (commit 4d18ece), final values,
 # paths relative to the repository. Every variant file must resolve, as wmfc resolves it, to the

@@ -1,12 +1,15 @@
 """studies/wmfc_outputs.py, the studies' one reader of wmfc's files, on files written as wmfc
 writes them (fixtures.py)."""
+import json
+import os
 import unittest
 
 import numpy as np
 
 from fixtures import TempDir, write_latent_file, write_manifest
 from wmfc_outputs import (DataError, LatentFolder, read_csv, read_frame_scores, read_latent_file,
-                          read_manifest, split_manifest, write_manifest as write_manifest_of)
+                          read_manifest, split_manifest, write_json,
+                          write_manifest as write_manifest_of)
 
 
 class LatentFiles(TempDir, unittest.TestCase):
@@ -35,15 +38,20 @@ class LatentFiles(TempDir, unittest.TestCase):
             read_latent_file(self.tmp / "nan.latent")
 
     def test_a_folder_finds_each_video_by_its_header_and_refuses_two_files(self):
-        write_latent_file(self.tmp / "tok1" / "256x144" / "v_0.latent", "v/0", np.ones((2, 1, 1, 1)))
+        write_latent_file(self.tmp / "tok1" / "256x144" / "v_0.latent", "v/0",
+                          np.ones((2, 1, 1, 1)), skip=3)
         folder = LatentFolder(self.tmp / "tok1")
         self.assertEqual(folder.latents("v/0").dtype, np.float64)  # ids a file name mangles
         np.testing.assert_array_equal(folder.latents("v/0"), np.ones((2, 1, 1, 1)))
+        self.assertEqual(folder.header("v/0")["key"]["skip"], 3)
+        self.assertEqual(folder.header("v/0")["shape"], [2, 1, 1, 1])
         write_latent_file(self.tmp / "tok2" / "256x144" / "v_0.latent", "v/0", np.ones((2, 1, 1, 1)))
         with self.assertRaisesRegex(DataError, "2 latent files for video v/0"):
             LatentFolder(self.tmp).latents("v/0")
         with self.assertRaisesRegex(DataError, "0 latent files for video v1"):
             folder.latents("v1")
+        with self.assertRaisesRegex(DataError, "0 latent files for video v1"):
+            folder.header("v1")
 
 
 class CsvFiles(TempDir, unittest.TestCase):
@@ -99,6 +107,22 @@ class Manifests(TempDir, unittest.TestCase):
         path.write_text("format_version: 2\nvideos: []\n")
         with self.assertRaisesRegex(DataError, "manifest format version 2 is newer"):
             read_manifest(path)
+
+
+class JsonResults(TempDir, unittest.TestCase):
+    def test_writes_atomically_with_ordinary_permissions(self):
+        path = self.tmp / "result.json"
+        path.write_text("old")
+        write_json(path, {"kind": "x", "values": [1, 2.5]})
+        self.assertEqual(json.loads(path.read_text()), {"kind": "x", "values": [1, 2.5]})
+        umask = os.umask(0)
+        os.umask(umask)
+        self.assertEqual(path.stat().st_mode & 0o777, 0o666 & ~umask)  # not mkstemp's 0600
+        # A value JSON cannot hold is refused before anything is written.
+        with self.assertRaises(ValueError):
+            write_json(path, {"mean": float("nan")})
+        self.assertEqual([p.name for p in self.tmp.iterdir()], ["result.json"])
+        self.assertEqual(json.loads(path.read_text()), {"kind": "x", "values": [1, 2.5]})
 
 
 if __name__ == "__main__":
