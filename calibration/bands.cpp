@@ -109,8 +109,31 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
     out["minima"] = band.minima;
     if (!band.minima_videos.empty()) out["minima_videos"] = band.minima_videos;
   }
+  out["shape"] = to_string(band.shape());
+  if (band.shape() == BandShape::kFunctional) {
+    out["profile"] = {
+        {"videos", band.profile.videos}, {"mean", band.profile.mean}, {"sd", band.profile.sd}};
+  }
   out["thresholds"] = thresholds;
   return out;
+}
+
+// A functional band's profile: μ and σ of equal length >= 1, finite, σ > 0.
+BandProfile profile_from_json(const Reader& r, const json& node, const std::string& path) {
+  BandProfile profile;
+  profile.videos = r.get<std::int64_t>(node, "videos", path);
+  profile.mean = r.get<std::vector<double>>(node, "mean", path);
+  profile.sd = r.get<std::vector<double>>(node, "sd", path);
+  if (profile.mean.empty() || profile.mean.size() != profile.sd.size()) {
+    r.fail(path, fmt::format("mean and sd must hold the same number (>= 1) of pairs, got {} and {}",
+                             profile.mean.size(), profile.sd.size()));
+  }
+  for (std::size_t t = 0; t < profile.mean.size(); ++t) {
+    if (!std::isfinite(profile.mean[t]) || !std::isfinite(profile.sd[t]) || !(profile.sd[t] > 0))
+      r.fail(path, fmt::format("pair {}: mean {} and sd {} must be finite, sd > 0", t,
+                               profile.mean[t], profile.sd[t]));
+  }
+  return profile;
 }
 
 // Sorted, finite scores of the band's n videos (and their ids, when listed).
@@ -148,6 +171,12 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
   band.scores = r.get<std::vector<double>>(node, "scores", path);
   if (node.contains("videos")) band.videos = r.get<std::vector<std::string>>(node, "videos", path);
   check_band_scores(r, band.scores, band.videos, band.n(), path, "scores");
+  if (version >= 3) {
+    const auto shape = parse_band_shape(r.get<std::string>(node, "shape", path));
+    if (!shape) r.fail(path + ".shape", "must be constant|functional");
+    if (*shape == BandShape::kFunctional)
+      band.profile = profile_from_json(r, r.at(node, "profile", path), path + ".profile");
+  }
   if (r.get<std::int64_t>(node, "n", path) != band.n()) {
     r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
   }
@@ -224,6 +253,83 @@ void remove_stale_stats_files(const fs::path& bands_file, const std::set<std::st
 }
 
 }  // namespace
+
+const char* to_string(BandShape shape) {
+  return shape == BandShape::kConstant ? "constant" : "functional";
+}
+
+std::optional<BandShape> parse_band_shape(const std::string& text) {
+  if (text == "constant") return BandShape::kConstant;
+  if (text == "functional") return BandShape::kFunctional;
+  return std::nullopt;
+}
+
+double BandProfile::standardize(std::int64_t t, double score) const {
+  if (empty()) return score;
+  const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(t), mean.size() - 1);
+  return (score - mean[i]) / sd[i];
+}
+
+double BandProfile::unstandardize(std::int64_t t, double z) const {
+  if (empty()) return z;
+  const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(t), mean.size() - 1);
+  return mean[i] + z * sd[i];
+}
+
+BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
+                             const std::string& what) {
+  if (trajectories.size() < 2) {
+    throw DataError(
+        fmt::format("{}: a functional band needs the scores of at least 2 statistics "
+                    "videos, got {}",
+                    what, trajectories.size()));
+  }
+  std::vector<std::size_t> lengths;
+  for (const auto& trajectory : trajectories) {
+    for (double s : trajectory) {
+      if (!std::isfinite(s))
+        throw DataError(fmt::format("{}: a statistics video has a non-finite score ({})", what, s));
+    }
+    lengths.push_back(trajectory.size());
+  }
+  std::sort(lengths.rbegin(), lengths.rend());
+  const std::size_t pairs = lengths[1];  // the pairs that at least 2 trajectories reach
+  if (pairs == 0) throw DataError(what + ": the statistics videos have no scored pairs");
+  BandProfile profile;
+  profile.videos = static_cast<std::int64_t>(trajectories.size());
+  for (std::size_t t = 0; t < pairs; ++t) {
+    double sum = 0, n = 0;
+    for (const auto& trajectory : trajectories) {
+      if (t >= trajectory.size()) continue;
+      sum += trajectory[t];
+      ++n;
+    }
+    const double mean = sum / n;
+    double squares = 0;
+    for (const auto& trajectory : trajectories) {
+      if (t < trajectory.size()) squares += (trajectory[t] - mean) * (trajectory[t] - mean);
+    }
+    profile.mean.push_back(mean);
+    profile.sd.push_back(std::sqrt(squares / (n - 1)));
+  }
+  std::vector<double> sorted = profile.sd;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double floor = std::max(1e-12, kProfileSdFloor * sorted[sorted.size() / 2]);
+  for (double& sd : profile.sd)
+    sd = std::max(sd, floor);
+  return profile;
+}
+
+std::vector<double> BandProfile::standardized(const std::vector<double>& pair_scores) const {
+  std::vector<double> out(pair_scores.size());
+  for (std::size_t t = 0; t < pair_scores.size(); ++t)
+    out[t] = standardize(static_cast<std::int64_t>(t), pair_scores[t]);
+  return out;
+}
+
+std::vector<double> MetricBand::banded(const std::vector<double>& pair_scores) const {
+  return profile.standardized(pair_scores);
+}
 
 ConformalThreshold MetricBand::threshold(double q) const {
   return threshold(q, method);

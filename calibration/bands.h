@@ -3,9 +3,11 @@
 // band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
 //
-// Format version 2 lists both rules per quantile and records each band's test (one- or
-// two-sided; two-sided bands add the calibration minima and lower thresholds); version 1 (one
-// rule, the band's `method`, one-sided) still reads.
+// Format version 3 adds a band's shape: a functional band (calibration.band: functional) stores
+// its per-pair profile μ_t, σ_t, and its scores are those of the standardised trajectory (below).
+// Version 2 lists both rules per quantile and records each band's test (one- or two-sided;
+// two-sided bands add the calibration minima and lower thresholds); version 1 (one rule, the
+// band's `method`, one-sided) still reads. Versions 1 and 2 hold constant bands.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
@@ -15,6 +17,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,7 +28,44 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 2;
+constexpr int kBandsFormatVersion = 3;
+
+// The shape of a band over the trajectory. kConstant is the paper's: one threshold η for every
+// pair. kFunctional is FAIL-Detect's time-varying band (Xu et al. 2025): per pair t the mean μ_t
+// and standard deviation σ_t of the model's scores on its statistics videos (the training split),
+// and the band is μ_t + h·σ_t, h the threshold of the standardised trajectory z_t = (s_t − μ_t)/σ_t
+// (its maximum over the trajectory against the calibration videos' maxima; two-sided, its
+// minimum too, so the lower bound is μ_t − h_lo·σ_t). The approach phase of an inspection, whose
+// camera motion makes every model's scores high, then no longer sets one threshold for the whole
+// video.
+enum class BandShape { kConstant, kFunctional };
+const char* to_string(BandShape shape);  // "constant" | "functional"
+std::optional<BandShape> parse_band_shape(const std::string& text);
+
+// μ_t and σ_t of a functional band. Pairs past the profile's end take its last value (a video
+// longer than every statistics video).
+struct BandProfile {
+  std::vector<double> mean;  // μ_t
+  std::vector<double> sd;    // σ_t > 0, floored (fit_band_profile)
+  std::int64_t videos = 0;   // statistics trajectories it was fitted on
+
+  bool empty() const { return mean.empty(); }
+  // (s − μ_t)/σ_t; the identity for an empty profile (a constant band).
+  double standardize(std::int64_t t, double score) const;
+  // The standardised trajectory of per-pair scores s_0 … s_{T-1}.
+  std::vector<double> standardized(const std::vector<double>& pair_scores) const;
+  // μ_t + z·σ_t: a standardised value (a threshold h) in the score's own units at pair t.
+  double unstandardize(std::int64_t t, double z) const;
+};
+
+// The profile of per-pair score trajectories (one per statistics video, any lengths >= 1): μ_t
+// and the sample standard deviation σ_t over the trajectories that reach pair t, up to the last
+// pair that at least 2 reach. σ_t is floored at kProfileSdFloor times the median σ over the pairs
+// (and at 1e-12), so a pair on which the training trajectories happen to agree does not divide
+// by almost 0. DataError naming `what` with fewer than 2 trajectories or a non-finite score.
+constexpr double kProfileSdFloor = 0.1;
+BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
+                             const std::string& what);
 
 // One model's calibration band for one metric.
 struct MetricBand {
@@ -38,6 +78,16 @@ struct MetricBand {
   // Two-sided only (empty otherwise): the per-trajectory minima, ascending, and their videos.
   std::vector<double> minima;
   std::vector<std::string> minima_videos;
+  // Functional bands only (empty: constant): the per-pair profile; `scores` and `minima` are then
+  // those of the standardised trajectories.
+  BandProfile profile;
+
+  BandShape shape() const {
+    return profile.empty() ? BandShape::kConstant : BandShape::kFunctional;
+  }
+  // The per-pair scores this band's thresholds apply to: standardised by the profile (functional)
+  // or as they are (constant).
+  std::vector<double> banded(const std::vector<double>& pair_scores) const;
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
   // Upper η at level q (the maxima at tail_level(q, test)) with this band's decision rule (+inf

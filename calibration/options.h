@@ -9,6 +9,9 @@
 //     test: one_sided                 # one_sided: the trajectory maximum against η (the paper) |
 //                                     # two_sided: also the trajectory minimum against a lower
 //                                     # η, each tail at level (1+q)/2
+//     band: constant                  # constant: one η for the whole trajectory (the paper) |
+//                                     # functional: per pair μ_t + h·σ_t, μ_t and σ_t from the
+//                                     # statistics split's scores (calibration/bands.h)
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
 //                                     # PCA (small dims; no pca_residual)
@@ -28,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration/bands.h"
 #include "calibration/conformal.h"
 #include "calibration/statistics.h"
 #include "core/config.h"
@@ -40,6 +44,7 @@ struct CalibrationOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
   QuantileMethod quantile_method = QuantileMethod::kEmpirical;
   ScoreTest test = ScoreTest::kOneSided;
+  BandShape band = BandShape::kConstant;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

@@ -150,7 +150,7 @@ void RunningDecision::push(const PerClass<double>& scores) {
   PerClass<bool> fired;
   PerClass<double> p;
   for (auto [c, cd] : d_.classes) {
-    const double s = scores[c];
+    const double s = function_->band(c).profile.standardize(t, scores[c]);  // functional bands
     cd.score = t == 0 ? s : std::max(cd.score, s);
     cd.min = t == 0 ? s : std::min(cd.min, s);
     // Both running statistics are monotone, so "has left the band by pair t" is a first

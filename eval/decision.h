@@ -7,6 +7,8 @@
 // lower threshold η_lo, and the p-values are two-sided (conformal.h). The detectors combine as
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
+// With a functional band (calibration/bands.h) each score s_t is first standardised by the band's
+// profile, z_t = (s_t − μ_t)/σ_t, and the statistics above are those of z.
 // Detection time k̂ = the first pair at which any detector fires. Everything per class is held
 // in a PerClass, indexed by VideoClass.
 #pragma once

@@ -121,6 +121,8 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   }
   running_->push(scores);
   ++pairs_;
+  for (auto [c, s] : scores)
+    s = function_.band(c).profile.standardize(running_->current().pairs - 1, s);
   last_scores_ = scores;
   InspectionUpdate u = update(scores);
   stages.decide = clock.lap();

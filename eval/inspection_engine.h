@@ -37,11 +37,13 @@ struct PairStageTimes {
 
 // The state after one frame pair.
 struct InspectionUpdate {
-  std::int64_t pair = 0;    // pair index t (kept frames t, t+1)
-  std::int64_t frame = 0;   // source frame that completed the pair, PairTiming::frame_of_pair
-  double seconds = 0.0;     // PairTiming::seconds_of_pair
-  PerClass<double> scores;  // this pair's score under each class's model
-  VideoDecision decision;   // over the pairs so far (running maxima, thresholds, p-values)
+  std::int64_t pair = 0;   // pair index t (kept frames t, t+1)
+  std::int64_t frame = 0;  // source frame that completed the pair, PairTiming::frame_of_pair
+  double seconds = 0.0;    // PairTiming::seconds_of_pair
+  // This pair's score under each class's model, in its band's units (standardised by the band's
+  // profile for a functional band, calibration/bands.h), as the running maxima are.
+  PerClass<double> scores;
+  VideoDecision decision;  // over the pairs so far (running maxima, thresholds, p-values)
   // "pending" until a detector fires; then the class read at k̂, updated as the second detector
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
   std::string state;

@@ -66,6 +66,27 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
   }
 }
 
+// Every pair score of each video, in `videos`' order, on rank 0 (other ranks of a data-parallel
+// job score their share and get an empty list).
+std::vector<PairScores> score_videos(const Experiment& e,
+                                     const std::vector<const ManifestEntry*>& videos,
+                                     LatentCache& cache, const PairScorer& scorer, int workers,
+                                     const std::string& what) {
+  Progress progress(what, static_cast<std::int64_t>(videos.size()), "videos");
+  const std::vector<std::string> packed = for_each_video_sharded(
+      videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+        const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
+                                                  scorer.needs_frame_features());
+        return pack_scores({scorer.score_video(v.latents, v.frames, v.features)});
+      });
+  progress.finish();
+  std::vector<PairScores> scores;
+  if (!is_main_process()) return scores;
+  for (const std::string& video : packed)
+    scores.push_back(unpack_scores(video).at(0));
+  return scores;
+}
+
 }  // namespace
 
 Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& manifest,
@@ -91,42 +112,45 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
         fmt::format("calib split, class {}, {} videos", to_string(model), calib_videos.size());
     fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
 
-    // Per video, per metric, the trajectory maximum and minimum, kept in manifest order (a
-    // data-parallel job scores a share of the videos per rank; rank 0 makes the bands).
-    Progress progress(fmt::format("{} calibration", to_string(model)),
-                      static_cast<std::int64_t>(calib_videos.size()), "videos");
-    const std::vector<std::string> packed = for_each_video_sharded(
-        calib_videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
-          const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
-                                                    scorer.needs_frame_features());
-          PairScores extremes;
-          for (const auto& [metric, pairs] : scorer.score_video(v.latents, v.frames, v.features))
-            extremes[metric] = {trajectory_score(pairs), trajectory_minimum(pairs)};
-          return pack_scores({extremes});
-        });
-    progress.finish();
-    if (!is_main_process()) continue;
-    std::vector<std::map<std::string, double>> per_video(calib_videos.size());
-    std::vector<std::map<std::string, double>> per_video_min(calib_videos.size());
-    for (std::size_t i = 0; i < calib_videos.size(); ++i) {
-      const std::vector<PairScores> scores = unpack_scores(packed[i]);
-      for (const auto& [metric, extremes] : scores.at(0)) {
-        per_video[i][metric] = extremes.at(0);
-        per_video_min[i][metric] = extremes.at(1);
+    // Per video, per metric, the pair scores, kept in manifest order (a data-parallel job scores
+    // a share of the videos per rank; rank 0 makes the bands).
+    const std::vector<PairScores> calib_scores = score_videos(
+        e, calib_videos, cache, scorer, workers, fmt::format("{} calibration", to_string(model)));
+    std::map<std::string, BandProfile> profiles;  // functional bands: μ_t, σ_t per metric
+    if (c.band == BandShape::kFunctional) {
+      const std::vector<PairScores> stats_scores =
+          score_videos(e, stats_videos, cache, scorer, workers,
+                       fmt::format("{} band profile", to_string(model)));
+      if (!is_main_process()) continue;
+      std::map<std::string, std::vector<std::vector<double>>> trajectories;
+      for (const PairScores& video : stats_scores) {
+        for (const auto& [metric, pairs] : video)
+          trajectories[metric].push_back(pairs);
+      }
+      for (const auto& [metric, per_video] : trajectories) {
+        profiles[metric] =
+            fit_band_profile(per_video, fmt::format("{} band of {} ({} split)", to_string(model),
+                                                    metric, to_string(c.stats_split)));
       }
     }
+    if (!is_main_process()) continue;
     std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
     for (std::size_t i = 0; i < calib_videos.size(); ++i) {
-      for (const auto& [metric, score] : per_video[i])
-        maxima[metric].emplace_back(calib_videos[i]->id, score);
-      for (const auto& [metric, score] : per_video_min[i])
-        minima[metric].emplace_back(calib_videos[i]->id, score);
+      for (const auto& [metric, pairs] : calib_scores[i]) {
+        const auto profile = profiles.find(metric);
+        const std::vector<double> banded =
+            profile == profiles.end() ? pairs : profile->second.standardized(pairs);
+        maxima[metric].emplace_back(calib_videos[i]->id, trajectory_score(banded));
+        minima[metric].emplace_back(calib_videos[i]->id, trajectory_minimum(banded));
+      }
     }
     for (auto& [metric, video_maxima] : maxima) {
-      mb.metrics[metric] = c.test == ScoreTest::kTwoSided
-                               ? make_two_sided_band(metric, std::move(video_maxima),
-                                                     std::move(minima[metric]), c.quantile_method)
-                               : make_band(metric, std::move(video_maxima), c.quantile_method);
+      MetricBand& band = mb.metrics[metric];
+      band = c.test == ScoreTest::kTwoSided
+                 ? make_two_sided_band(metric, std::move(video_maxima), std::move(minima[metric]),
+                                       c.quantile_method)
+                 : make_band(metric, std::move(video_maxima), c.quantile_method);
+      if (auto it = profiles.find(metric); it != profiles.end()) band.profile = it->second;
     }
   }
   return bands;

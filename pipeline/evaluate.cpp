@@ -83,8 +83,11 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
     const PairTiming timing{entry.fps, e.data.skip};
     EvaluationRows& out = per_video[i];
     for (const auto& [metric, per_quantile] : functions) {
-      append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess, s.at(metric), timing);
-      append_frame_scores(out.frames, entry, metric, VideoClass::kFailure, f.at(metric), timing);
+      // The scores each band's thresholds apply to (standardised, for a functional band).
+      append_frame_scores(out.frames, entry, metric, VideoClass::kSuccess,
+                          bands.band(VideoClass::kSuccess, metric).banded(s.at(metric)), timing);
+      append_frame_scores(out.frames, entry, metric, VideoClass::kFailure,
+                          bands.band(VideoClass::kFailure, metric).banded(f.at(metric)), timing);
       for (const DecisionFunction& function : per_quantile) {
         out.decisions.push_back(
             per_video_row(entry, function.decide({s.at(metric), f.at(metric)}, timing)));

@@ -7,6 +7,7 @@
 #include <signal.h>
 #include <sys/resource.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "core/artifacts.h"
@@ -163,7 +164,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 3 is newer than this wmfc reads (2)");
+            file.string() + ": bands format version 4 is newer than this wmfc reads (3)");
 }
 
 // A recalibration that fails half-way (here: a file-size limit, as a full disk, stops the second
@@ -416,4 +417,73 @@ TEST(Bands, TwoSidedRoundTrip) {
       }),
       "latent_std: a two-sided band needs one minimum per maximum, got 12 maxima and 1 "
       "minima");
+}
+
+// μ_t and σ_t per pair over the trajectories that reach it (sample sd, n − 1), up to the last
+// pair two of them reach; σ floored at a tenth of the median σ.
+TEST(BandProfile, FitsMeanAndSdPerPair) {
+  const std::vector<std::vector<double>> trajectories = {
+      {1.0, 2.0, 5.0, 9.0, 7.0}, {3.0, 2.0, 7.0, 11.0}, {2.0, 2.0, 6.0}};
+  const wmfc::BandProfile p = wmfc::fit_band_profile(trajectories, "test band");
+  EXPECT_EQ(p.videos, 3);
+  ASSERT_EQ(p.mean.size(), 4u);  // pair 4 is reached by one trajectory only
+  EXPECT_EQ(p.mean, (std::vector<double>{2.0, 2.0, 6.0, 10.0}));
+  // σ: 1, 0 (floored), 1, √2; median of {1, 0, 1, √2} (upper middle) = 1 → floor 0.1.
+  EXPECT_DOUBLE_EQ(p.sd[0], 1.0);
+  EXPECT_DOUBLE_EQ(p.sd[1], wmfc::kProfileSdFloor);
+  EXPECT_DOUBLE_EQ(p.sd[2], 1.0);
+  EXPECT_DOUBLE_EQ(p.sd[3], std::sqrt(2.0));
+  EXPECT_DOUBLE_EQ(p.standardize(2, 8.0), 2.0);
+  EXPECT_DOUBLE_EQ(p.standardize(9, 10.0 + 3 * std::sqrt(2.0)), 3.0);  // past the end: last pair
+  EXPECT_DOUBLE_EQ(p.unstandardize(0, 2.5), 4.5);
+  const std::vector<double> z = p.standardized({2.0, 2.2, 6.0});
+  ASSERT_EQ(z.size(), 3u);
+  EXPECT_EQ(z[0], 0.0);
+  EXPECT_DOUBLE_EQ(z[1], 2.0);
+  EXPECT_EQ(z[2], 0.0);
+  EXPECT_EQ(wmfc::BandProfile{}.standardize(3, 7.5), 7.5);  // constant band: the identity
+
+  EXPECT_EQ(error_of([] {
+              wmfc::fit_band_profile({{1.0, 2.0}}, "success band of x");
+            }),
+            "success band of x: a functional band needs the scores of at least 2 statistics "
+            "videos, got 1");
+  EXPECT_EQ(error_of([] {
+              wmfc::fit_band_profile({{1.0}, {NAN}}, "b");
+            }),
+            "b: a statistics video has a non-finite score (nan)");
+}
+
+TEST(Bands, FunctionalBandRoundTrip) {
+  TempDir dir;
+  Bands b = sample_bands();
+  wmfc::MetricBand& band = b.success.metrics["latent_pred_error"];
+  band.profile = wmfc::fit_band_profile({{1.0, 2.0, 4.0}, {3.0, 2.5, 6.0}}, "test band");
+  EXPECT_EQ(band.shape(), wmfc::BandShape::kFunctional);
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  json doc = json::parse(wmfc::read_text(file));
+  const json& node = doc["models"]["success"]["metrics"]["latent_pred_error"];
+  EXPECT_EQ(node["shape"], "functional");
+  EXPECT_EQ(node["profile"]["videos"], 2);
+  EXPECT_EQ(doc["models"]["success"]["metrics"]["mahalanobis"]["shape"], "constant");
+  EXPECT_FALSE(doc["models"]["success"]["metrics"]["mahalanobis"].contains("profile"));
+  const Bands r = wmfc::read_bands(file);
+  const auto& got = r.band(VideoClass::kSuccess, "latent_pred_error");
+  EXPECT_EQ(got.profile.mean, band.profile.mean);
+  EXPECT_EQ(got.profile.sd, band.profile.sd);
+  EXPECT_EQ(got.banded({2.0, 2.25, 5.0}), band.banded({2.0, 2.25, 5.0}));
+  EXPECT_EQ(r.band(VideoClass::kSuccess, "mahalanobis").shape(), wmfc::BandShape::kConstant);
+
+  doc["models"]["success"]["metrics"]["latent_pred_error"]["profile"]["sd"][1] = 0.0;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.latent_pred_error.profile: pair 1: mean 2.25 and sd 0 "
+                "must be finite, sd > 0");
+  doc["models"]["success"]["metrics"]["latent_pred_error"]["shape"] = "wavy";
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.latent_pred_error.shape: must be constant|functional");
 }

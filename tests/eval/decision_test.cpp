@@ -255,3 +255,26 @@ TEST(DecisionFunction, TwoSidedFiresOnTheRunningMinimum) {
             "decision function: the reconstruction_error bands use different tests (two_sided, "
             "one_sided)");
 }
+
+// A functional band compares the standardised score (s_t − μ_t)/σ_t with η, so a score that
+// fits the profile's high first pairs (the approach) stays inside while the same raw value
+// later, where the profile is low, leaves it.
+TEST(DecisionFunction, FunctionalBandStandardisesEachPair) {
+  wmfc::MetricBand s = band(1.0);  // standardised calibration maxima 1..9: η_s = 9 at q = 0.9
+  wmfc::MetricBand f = band(10.0);
+  s.profile.mean = {50.0, 50.0, 1.0};
+  s.profile.sd = {10.0, 10.0, 1.0};
+  s.profile.videos = 4;
+  const DecisionFunction function({s, f}, 0.9);
+  EXPECT_EQ(function.thresholds(kS).eta.eta, 9.0);
+  // Raw success-model scores 120, 130, 11, 11: z = 7, 8, 10, 10 (the last pair past the profile's
+  // end takes its last μ and σ) → fires at pair 2 on a raw score far below the first ones.
+  const auto d = function.decide({{120.0, 130.0, 11.0, 11.0}, {1.0, 1.0, 1.0, 1.0}}, kTiming);
+  EXPECT_EQ(d.classes[kS].score, 10.0);
+  EXPECT_EQ(d.classes[kS].firing.pair, 2);
+  EXPECT_EQ(d.at_detection, VideoClass::kFailure);
+  // The same scores against the constant band fire at pair 0.
+  const auto constant =
+      decision().decide({{120.0, 130.0, 11.0, 11.0}, {1.0, 1.0, 1.0, 1.0}}, kTiming);
+  EXPECT_EQ(constant.classes[kS].firing.pair, 0);
+}
