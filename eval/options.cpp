@@ -1,6 +1,7 @@
 #include "eval/options.h"
 
 #include "calibration/options.h"
+#include "calibration/scores.h"
 
 namespace wmfc {
 
@@ -15,6 +16,9 @@ EvalOptions eval_options_from(const Section& s) {
     }
   }
   o.tables.readout = *parse_class_readout(s.choice("class_at", "detection", {"detection", "end"}));
+  o.detector = s.text("detector", o.detector);
+  if (!parse_metric(o.detector)) s.fail("detector", "unknown metric '" + o.detector + "'");
+  if (s.has("ceiling")) o.ceiling = s.path("ceiling", "");
   return o;
 }
 

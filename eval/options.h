@@ -6,8 +6,15 @@
 //                                     # evaluated (the paper's), else the lowest level; with one
 //                                     # level evaluated, that level (eval/tables.h)
 //     class_at: detection             # detection: class at k̂ (DESIGN §4) | end: whole trajectory
+//     detector: latent_pred_error     # the metric whose decision verdict.json reports (one of
+//                                     # the evaluated metrics)
+//     ceiling: FILE                   # optional: a studies/ceiling.py result (kind
+//                                     # wmfc-ceiling) whose accuracies verdict.json reports
 #pragma once
 
+#include <filesystem>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "core/config.h"
@@ -18,6 +25,8 @@ namespace wmfc {
 struct EvalOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
   TableOptions tables;  // readout, detection_quantile
+  std::string detector = "latent_pred_error";
+  std::optional<std::filesystem::path> ceiling;
 };
 
 EvalOptions eval_options_from(const Section& section);

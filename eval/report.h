@@ -6,6 +6,8 @@
 //                     each table described once and written by eval/table_model.h's writers
 //   report.md         all tables and the thresholds, as printed to stdout, and the verdict
 //                     (eval/summary.h)
+//   verdict.json      eval.detector's decision beside the baseline and the ceiling
+//                     (eval/summary.h verdict_json; written by stage::eval)
 #pragma once
 
 #include <filesystem>

@@ -6,6 +6,8 @@
 #include <limits>
 
 #include "calibration/scores.h"
+#include "core/artifacts.h"
+#include "core/errors.h"
 #include "eval/text_table.h"
 
 namespace wmfc {
@@ -76,6 +78,77 @@ Verdict verdict_of(const EvalReport& report) {
   v.best = *best;
   if (baseline) v.baseline = *baseline;
   return v;
+}
+
+Ceiling read_ceiling(const std::filesystem::path& file) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(read_text(file));
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_object() || doc.value("kind", std::string()) != "wmfc-ceiling") {
+    throw DataError(file.string() + ": not a ceiling result (kind is not 'wmfc-ceiling'; " +
+                    "studies/ceiling.py writes one)");
+  }
+  Ceiling c;
+  for (auto [key, value] :
+       {std::pair{"ood_total", &c.ood_total}, std::pair{"fail_total", &c.fail_total},
+        std::pair{"succ_total", &c.succ_total}}) {
+    if (!doc.contains(key) || !doc[key].is_number())
+      throw DataError(file.string() + ": " + key + ": missing or not a number");
+    *value = doc[key].get<double>();
+  }
+  return c;
+}
+
+nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
+                                    const std::string& band,
+                                    const std::optional<Ceiling>& ceiling) {
+  const AccuracyTable& table = report.accuracy.front();  // the lowest level
+  const auto row_of = [&](const std::string& metric) -> const AccuracyRow* {
+    for (const AccuracyRow& row : table.rows) {
+      if (row.metric == metric) return &row;
+    }
+    return nullptr;
+  };
+  const auto number = [](double v) {
+    return std::isnan(v) ? nlohmann::ordered_json() : nlohmann::ordered_json(v);
+  };
+  const auto fields = [&](const AccuracyRow& row) {
+    return nlohmann::ordered_json{
+        {"detector", row.metric},
+        {"ood_total", number(row.ood_total.percent())},
+        {"fail_total", number(row.class_total[VideoClass::kFailure].percent())},
+        {"succ_total", number(row.class_total[VideoClass::kSuccess].percent())},
+        {"mean", number(mean_class_accuracy(row))},
+        {"undecided", row.undecided},
+        {"videos", row.videos}};
+  };
+  const AccuracyRow* chosen = row_of(detector);
+  if (!chosen) {
+    throw DataError("verdict: the detector's metric '" + detector +
+                    "' was not evaluated; evaluate it (calibration.metrics) or set eval.detector");
+  }
+  nlohmann::ordered_json out = {{"kind", "wmfc-verdict"}, {"format_version", 1}};
+  const nlohmann::ordered_json decided = fields(*chosen);
+  for (const auto& [key, value] : decided.items())
+    out[key] = value;
+  out["band"] = band;
+  out["test"] = to_string(report.test);
+  out["method"] = to_string(report.method);
+  out["quantile"] = table.quantile;
+  const AccuracyRow* baseline = row_of(kBaseline);
+  out["baseline"] = baseline ? fields(*baseline) : nlohmann::ordered_json();
+  out["ceiling"] = nlohmann::ordered_json();
+  if (ceiling) {
+    out["ceiling"] = {
+        {"ood_total", ceiling->ood_total},
+        {"fail_total", ceiling->fail_total},
+        {"succ_total", ceiling->succ_total},
+        {"mean", (ceiling->ood_total + ceiling->fail_total + ceiling->succ_total) / 3}};
+  }
+  return out;
 }
 
 std::string verdict_markdown(const EvalReport& report, const std::filesystem::path& folder) {

@@ -2,6 +2,8 @@
 // and a short verdict a newcomer can read.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -27,6 +29,27 @@ struct Verdict {
   std::optional<AccuracyRow> baseline;  // frame_stats, when evaluated and not `best`
 };
 Verdict verdict_of(const EvalReport& report);
+
+// Per-class accuracies (%) of the separability ceiling: a supervised three-class classifier given
+// OOD training videos (studies/ceiling.py), a measuring stick for the detector, never one.
+struct Ceiling {
+  double ood_total = 0;
+  double fail_total = 0;
+  double succ_total = 0;
+};
+// Reads a studies/ceiling.py result (kind wmfc-ceiling). DataError naming the file otherwise.
+Ceiling read_ceiling(const std::filesystem::path& file);
+
+// verdict.json: the decision of one detector, `detector` (a metric key the report holds), at the
+// lowest evaluated level, beside the frame-statistics baseline decided the same way and the
+// ceiling, when measured (null otherwise):
+//   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "test", "method",
+//    "quantile", "ood_total", "fail_total", "succ_total", "mean", "undecided", "videos",
+//    "baseline": {"detector": "frame_stats", …the same fields} | null,
+//    "ceiling": {"ood_total", "fail_total", "succ_total", "mean"} | null}
+// Accuracies in %, undecided a count of videos. DataError when the report lacks `detector`.
+nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
+                                    const std::string& band, const std::optional<Ceiling>& ceiling);
 
 // Markdown "## Verdict": the verdict in words, and where the tables (in `folder`) and the figures
 // are. Ends report.md and the output of `wmfc eval`.

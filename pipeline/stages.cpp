@@ -1,6 +1,7 @@
 #include "pipeline/stages.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <deque>
 #include <memory>
+#include <optional>
 
 #include "core/artifacts.h"
 #include "core/config.h"
@@ -17,6 +19,7 @@
 #include "core/errors.h"
 #include "core/manifest.h"
 #include "eval/report.h"
+#include "eval/summary.h"
 #include "pipeline/calibrate.h"
 #include "pipeline/detector.h"
 #include "pipeline/evaluate.h"
@@ -185,6 +188,14 @@ EvalResult eval(Experiment e, int workers) {
   options.tables.detection_quantile = checked_detection_quantile(options);
   const Bands bands = read_bands(e.calibration.bands);
   const std::vector<std::string> metrics = evaluated_metrics(e, bands);
+  if (std::find(metrics.begin(), metrics.end(), options.detector) == metrics.end()) {
+    throw ConfigError(fmt::format(
+        "eval.detector: '{}' is not among the evaluated metrics ({}); set eval.detector to one "
+        "of them or calibrate that metric",
+        options.detector, fmt::join(metrics, ", ")));
+  }
+  const std::optional<Ceiling> ceiling =
+      options.ceiling ? std::optional<Ceiling>(read_ceiling(*options.ceiling)) : std::nullopt;
   log_threshold_notes(bands, metrics, options.quantiles);
   const DetectorModels models = open_detector(bands, metrics, e);
 
@@ -202,6 +213,9 @@ EvalResult eval(Experiment e, int workers) {
   write_frame_scores_csv(r.out / "frame_scores.csv", rows.frames);
   r.report = build_report(rows.decisions, options.tables);
   write_report(r.report, r.out);
+  const std::string band = to_string(bands.band(VideoClass::kSuccess, options.detector).shape());
+  atomic_write_text(r.out / "verdict.json",
+                    verdict_json(r.report, options.detector, band, ceiling).dump(1) + "\n");
   r.seconds = seconds_since(start);
   return r;
 }

@@ -12,8 +12,9 @@
 //   stage::predictors       wmfc predictors          predictors[_latent][_SPLIT].json
 //   stage::calibrate        wmfc calibrate           bands.json
 //   stage::eval             wmfc eval                eval.out: per_video.csv, frame_scores.csv,
-//   tables stage::monitor          wmfc monitor             — (JSON lines to `out`) stage::read
-//   wmfc read                — (one reading per frame to `emit`)
+//                                                    tables, verdict.json
+//   stage::monitor          wmfc monitor             — (JSON lines to `out`)
+//   stage::read             wmfc read                — (one reading per frame to `emit`)
 #pragma once
 
 #include <cstdint>
@@ -111,8 +112,10 @@ struct EvalResult {
 
 // Every test video decided by the detector that calibration.bands holds (open_detector), per
 // metric and level of e.eval.options, `workers` at once; writes config.resolved.yaml,
-// per_video.csv, frame_scores.csv and the tables (eval/report.h) into eval.out. UsageError,
-// before any model loads, when eval.detection_quantile is not among the evaluated levels.
+// per_video.csv, frame_scores.csv, the tables (eval/report.h) and verdict.json (eval.detector's
+// decision, eval/summary.h) into eval.out. UsageError, before any model loads, when
+// eval.detection_quantile is not among the evaluated levels; ConfigError when eval.detector is
+// not an evaluated metric; DataError when eval.ceiling is not a ceiling result.
 EvalResult eval(Experiment e, int workers);
 
 // ---- live ---------------------------------------------------------------------------------------

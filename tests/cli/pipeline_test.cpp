@@ -10,6 +10,8 @@
 #include <sstream>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "core/runtime.h"
 #include "tests/cli/run_wmfc.h"
 #include "tests/core/test_util.h"
@@ -223,6 +225,33 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
     EXPECT_EQ(a.at("videos"), "3");
   }
 
+  // verdict.json: the default detector's (latent_pred_error) accuracies at the lowest level, as
+  // accuracy.csv has them, with the baseline's beside them and no ceiling.
+  {
+    const auto verdict = nlohmann::json::parse(read(dir.path / "eval/verdict.json"));
+    EXPECT_EQ(verdict["detector"], "latent_pred_error");
+    EXPECT_EQ(verdict["quantile"], 0.9);
+    EXPECT_EQ(verdict["band"], "constant");
+    EXPECT_TRUE(verdict["ceiling"].is_null());
+    for (const auto& a : accuracy) {
+      if (a.at("quantile") != "0.9" && a.at("quantile") != "0.90") continue;
+      const auto& v = a.at("metric") == "latent_pred_error" ? verdict
+                      : a.at("metric") == "frame_stats"     ? verdict["baseline"]
+                                                            : nlohmann::json();
+      if (v.is_null()) continue;
+      EXPECT_NEAR(v["succ_total"].get<double>(), number(a.at("succ_total")), 1e-3)
+          << a.at("metric");
+      EXPECT_NEAR(v["fail_total"].get<double>(), number(a.at("fail_total")), 1e-3)
+          << a.at("metric");
+      EXPECT_NEAR(v["ood_total"].get<double>(), number(a.at("ood_total")), 1e-3) << a.at("metric");
+    }
+  }
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --set eval.detector=no_such_metric");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("eval.detector: unknown metric 'no_such_metric'"), std::string::npos)
+      << r.output;
+
   // One video at a time gives the same rows in the same order as two at once (the default on
   // two or more cores); scores (and their running minima) agree to float precision, decisions
   // exactly. Two workers run OpenBLAS at one thread each, one worker at two, which may round the
@@ -246,6 +275,78 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
           EXPECT_EQ(text, other) << file << " row " << i << " " << column;
         }
       }
+    }
+  }
+
+  // Functional bands (calibration.band: functional) need at least 2 statistics videos per class:
+  // micro scale trains on 1, so the error names the band. With the validation videos counted as
+  // training videos (a manifest of the same videos), bands.json holds each band's per-pair
+  // profile μ_t, σ_t; frame_scores.csv holds the raw scores of constant bands on the same
+  // statistics standardised by it, (s_t − μ_t)/σ_t; a trajectory's score is their maximum, and
+  // the decisions follow the rule.
+  const fs::path functional = dir.path / "functional";
+  fs::create_directories(functional);
+  const std::string functional_sets =
+      eval_sets + " --set calibration.band=functional" +
+      " --set calibration.bands=" + (functional / "bands.json").string() +
+      " --set eval.out=" + (functional / "eval").string();
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + functional_sets);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find(" (train split): a functional band needs the scores of at least 2 "
+                          "statistics videos, got 1"),
+            std::string::npos)
+      << r.output;
+  {
+    std::string manifest = read(data / "manifest.yaml");
+    for (std::size_t at = 0; (at = manifest.find("split: val", at)) != std::string::npos;)
+      manifest.replace(at, 10, "split: train");
+    std::ofstream(data / "manifest_val_as_train.yaml") << manifest;  // beside its videos
+  }
+  const std::string functional_data =
+      " --set data.manifest=" + (data / "manifest_val_as_train.yaml").string();
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + functional_sets +
+               functional_data);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + functional_sets +
+               functional_data + " --quantile 0.9 0.95 1.0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string constant_sets = eval_sets + functional_data + " --set calibration.bands=" +
+                                    (functional / "constant.json").string() +
+                                    " --set eval.out=" + (functional / "constant").string();
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + constant_sets);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + constant_sets +
+               " --quantile 0.9 0.95 1.0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto bands = nlohmann::json::parse(read(functional / "bands.json"));
+  const auto raw = read_csv_rows(functional / "constant/frame_scores.csv");
+  const auto standardised = read_csv_rows(functional / "eval/frame_scores.csv");
+  ASSERT_EQ(raw.size(), standardised.size());
+  std::map<std::string, double> maxima;  // by id, metric, model
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const auto& row = standardised[i];
+    ASSERT_EQ(row.at("id"), raw[i].at("id"));
+    ASSERT_EQ(row.at("pair"), raw[i].at("pair"));
+    const auto& band = bands["models"][row.at("model")]["metrics"][row.at("metric")];
+    ASSERT_EQ(band["shape"], "functional") << row.at("metric");
+    const auto& mean = band["profile"]["mean"];
+    const auto& sd = band["profile"]["sd"];
+    ASSERT_GE(mean.size(), 1u);
+    const std::size_t t = std::min<std::size_t>(std::stoul(row.at("pair")), mean.size() - 1);
+    const double expected =
+        (number(raw[i].at("score")) - mean[t].get<double>()) / sd[t].get<double>();
+    EXPECT_NEAR(number(row.at("score")), expected, 1e-6 * std::abs(expected) + 1e-9)
+        << row.at("id") << " " << row.at("metric") << " pair " << t;
+    const std::string key = row.at("id") + " " + row.at("metric") + " " + row.at("model");
+    const double s = number(row.at("score"));
+    maxima[key] = maxima.count(key) ? std::max(maxima[key], s) : s;
+  }
+  for (const auto& v : read_csv_rows(functional / "eval/per_video.csv")) {
+    EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
+    for (const char* model : {"success", "failure"}) {
+      EXPECT_NEAR(number(v.at(std::string("score_") + model)),
+                  maxima.at(v.at("id") + " " + v.at("metric") + " " + model), 1e-9)
+          << v.at("id") << " " << v.at("metric");
     }
   }
 

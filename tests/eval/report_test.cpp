@@ -413,6 +413,53 @@ TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
   EXPECT_EQ(md.rfind("## Verdict"), md.rfind("## ")) << md;  // the last section
 }
 
+// verdict.json: the configured detector's row (not the best one), the baseline beside it, and
+// the ceiling when a ceiling result is given; a detector the report lacks is an error.
+TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
+  wmfc::EvalReport report = small_report();
+  report.accuracy[0].rows[1].metric = "frame_stats";
+  json v = wmfc::verdict_json(report, "latent_pred_error", "functional", std::nullopt);
+  EXPECT_EQ(v["kind"], "wmfc-verdict");
+  EXPECT_EQ(v["detector"], "latent_pred_error");
+  EXPECT_EQ(v["band"], "functional");
+  EXPECT_EQ(v["test"], "one_sided");
+  EXPECT_EQ(v["method"], "conformal");
+  EXPECT_EQ(v["quantile"], 0.9);
+  EXPECT_NEAR(v["ood_total"].get<double>(), 100.0 / 3.0, 1e-9);
+  EXPECT_EQ(v["fail_total"], 100.0);
+  EXPECT_EQ(v["succ_total"], 100.0);
+  EXPECT_NEAR(v["mean"].get<double>(), 700.0 / 9.0, 1e-9);
+  EXPECT_EQ(v["undecided"], 2);
+  EXPECT_EQ(v["videos"], 8);
+  EXPECT_EQ(v["baseline"]["detector"], "frame_stats");
+  EXPECT_EQ(v["baseline"]["ood_total"], 100.0);
+  EXPECT_TRUE(v["ceiling"].is_null());
+  // The baseline as the detector, no baseline beside it.
+  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80});
+  EXPECT_EQ(v["detector"], "frame_stats");
+  EXPECT_EQ(v["ceiling"]["fail_total"], 90.0);
+  EXPECT_NEAR(v["ceiling"]["mean"].get<double>(), 230.0 / 3.0, 1e-12);
+  EXPECT_EQ(error_of([&] { wmfc::verdict_json(report, "mahalanobis", "constant", {}); }),
+            "verdict: the detector's metric 'mahalanobis' was not evaluated; evaluate it "
+            "(calibration.metrics) or set eval.detector");
+
+  TempDir dir;
+  const auto file = dir.path / "ceiling.json";
+  wmfc::atomic_write_text(file, R"({"kind": "wmfc-ceiling", "ood_total": 61.5,
+                                    "fail_total": 90, "succ_total": 88.25})");
+  const wmfc::Ceiling c = wmfc::read_ceiling(file);
+  EXPECT_EQ(c.ood_total, 61.5);
+  EXPECT_EQ(c.succ_total, 88.25);
+  wmfc::atomic_write_text(file, R"({"kind": "wmfc-ceiling", "ood_total": 61.5})");
+  EXPECT_EQ(error_of([&] { wmfc::read_ceiling(file); }),
+            file.string() + ": fail_total: missing or not a number");
+  wmfc::atomic_write_text(file, R"({"kind": "wmfc-accuracy"})");
+  EXPECT_EQ(error_of([&] { wmfc::read_ceiling(file); }),
+            file.string() +
+                ": not a ceiling result (kind is not 'wmfc-ceiling'; "
+                "studies/ceiling.py writes one)");
+}
+
 namespace {
 
 // A two-sided evaluation of three videos: bands of n = 9 with maxima step·(1..9) and minima

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Chooses the detector's band and test without the test split or a left-out OOD condition
+# (studies/README.md, "Choosing the detector"). With the tokenizer and world models of one run
+# of ./scripts/reproduce.sh, for each configuration below: fits the bands on the main data set's
+# calibration split, then classifies the test videos of the selection set, of the main data set
+# and of the confirmation set (the same site, other video seeds: `wmfc synth --video-seed`), into
+# OUT/<configuration>/{select,test,confirm}. Ends with studies/select_detector.py's choice.
+#
+#   studies/detector_choice.sh RUN DATA SELECT CONFIRM OUT
+#
+#   RUN       a run folder of reproduce.sh, e.g. runs/paper/256x144 (tokenizer/, success/, failure/)
+#   DATA      its data set, e.g. data/paper
+#   SELECT    the selection set, CONFIRM the confirmation set (made when missing, video seeds 1, 2)
+#   OUT       where the configurations' bands and evaluations go, e.g. runs/paper/detector_choice
+#
+# Configurations: calibration.band constant | functional × calibration.test one_sided |
+# two_sided, every metric. A bands file or evaluation that exists is kept.
+# Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+if [[ $# -ne 5 || $1 == -h || $1 == --help ]]; then
+  sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'
+  [[ $# -eq 5 ]] && exit 0 || exit 2
+fi
+run=$1 data=$2 select=$3 confirm=$4 out=$5
+wmfc=${WMFC_BINARY:-$root/build/wmfc}
+threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
+config=$root/experiments/paper.yaml
+
+base=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
+      --set "cache.dir=$run/cache" --set "tokenizer.checkpoint=$run/tokenizer/tokenizer.pt"
+      --set "calibration.success_run=$run/success" --set "calibration.failure_run=$run/failure")
+
+seed=1
+for set_dir in "$select" "$confirm"; do
+  if [[ ! -e $set_dir/manifest.yaml ]]; then
+    echo "== $set_dir: the same site, video seed $seed" >&2
+    "$wmfc" "${threads[@]}" --quiet synth --config "$root/experiments/synth.yaml" --scale paper \
+      --video-seed "$seed" --out "$set_dir"
+  fi
+  seed=$((seed + 1))
+done
+
+for band in constant functional; do
+  for test in one_sided two_sided; do
+    name=${band}_${test}
+    dir=$out/$name
+    mkdir -p "$dir"
+    sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
+          --set "calibration.bands=$dir/bands.json")
+    if [[ ! -e $dir/bands.json ]]; then
+      echo "== $name: calibrate" >&2
+      "$wmfc" "${threads[@]}" --quiet calibrate -c "$config" "${sets[@]}" >"$dir/calibrate.md"
+    fi
+    for target in select test confirm; do
+      case $target in
+        test) target_sets=() ;;
+        select) target_sets=(--set "data.manifest=$select/manifest.yaml"
+                             --set "cache.dir=$run/cache_$(basename "$select")") ;;
+        confirm) target_sets=(--set "data.manifest=$confirm/manifest.yaml"
+                              --set "cache.dir=$run/cache_$(basename "$confirm")") ;;
+      esac
+      [[ -e $dir/$target/per_video.csv ]] && continue
+      echo "== $name: eval on $target" >&2
+      "$wmfc" "${threads[@]}" --quiet eval -c "$config" "${sets[@]}" "${target_sets[@]}" \
+        --set "eval.out=$dir/$target" --quantile 0.9 >/dev/null
+    done
+  done
+done
+/usr/bin/python3 "$root/studies/select_detector.py" "$out" --out "$out/choice.json"
