@@ -17,6 +17,7 @@ set(studies_cases
   test_studies.Ceiling
   test_studies.AblationVariants
   test_studies.AblationDriver
+  test_studies.SelectDetector
   test_studies.Registered)
 foreach(case ${studies_cases})
   add_test(NAME studies.${case} COMMAND /usr/bin/python3 -m unittest -v ${case}

@@ -769,6 +769,83 @@ class AblationDriver(TempDir, unittest.TestCase):
         self.assertFalse([c for c in commands if c[0] in ("train", "encode")])
 
 
+
+def write_decisions(folder, decisions, quantile=0.9, readout="end"):
+    """eval's per_video.csv (format 3; the columns select_detector.py reads, the others empty)
+    and accuracy.json's readout. decisions: {metric: [(class, scenario, decision, undecided)]}."""
+    folder.mkdir(parents=True, exist_ok=True)
+    header = ["id", "class", "scenario", "metric", "quantile", "decision_at_detection",
+              "decision_at_end", "undecided"]
+    lines = ["# wmfc per_video format_version 3", ",".join(header)]
+    for metric, rows in decisions.items():
+        for i, (cls, scenario, decision, undecided) in enumerate(rows):
+            other = "success" if decision != "success" else "failure"
+            at_detection, at_end = (other, decision) if readout == "end" else (decision, other)
+            lines.append(",".join([f"v{i:03d}", cls, scenario, metric, f"{quantile:g}",
+                                   at_detection, at_end, "1" if undecided else "0"]))
+    (folder / "per_video.csv").write_text("\n".join(lines) + "\n")
+    (folder / "accuracy.json").write_text(json.dumps({"kind": "wmfc-accuracy",
+                                                      "readout": readout}))
+
+
+def videos(success, failure, ood):
+    """Decisions of 2 success, 2 failure and 2 OOD videos per OOD scenario (glare, blur): each
+    argument maps a scenario (or the class) to how many of its videos are decided right."""
+    rows = []
+    for cls, right in (("success", success), ("failure", failure)):
+        rows += [(cls, cls, cls if i < right else "ood", False) for i in range(2)]
+    for scenario in ("glare", "blur"):
+        rows += [("ood", scenario, "ood" if i < ood[scenario] else "success", i >= ood[scenario])
+                 for i in range(2)]
+    return rows
+
+
+class SelectDetector(TempDir, unittest.TestCase):
+    """Two configurations with two metrics each: `a/x` is best on the whole selection set, `b/y`
+    once glare is left out of it (its blur videos are right, its glare ones wrong)."""
+
+    def write_runs(self):
+        sets = {
+            "a": {"x": videos(2, 2, {"glare": 2, "blur": 1}), "y": videos(1, 1, {"glare": 0, "blur": 0})},
+            "b": {"x": videos(2, 1, {"glare": 0, "blur": 0}), "y": videos(2, 2, {"glare": 0, "blur": 2})},
+        }
+        for config, decisions in sets.items():
+            write_decisions(self.tmp / "runs" / config / "select", decisions)
+            # The test split: a/x gets every glare video wrong, b/y every glare one right.
+            write_decisions(self.tmp / "runs" / config / "test", {
+                "x": videos(2, 2, {"glare": 0 if config == "a" else 1, "blur": 2}),
+                "y": videos(2, 2, {"glare": 2 if config == "b" else 1, "blur": 0}),
+            }, readout="detection")
+
+    def test_chooses_on_the_selection_set_and_leaves_each_condition_out(self):
+        self.write_runs()
+        out = self.tmp / "choice.json"
+        text = run_study(self.tmp, "select_detector.py", self.tmp / "runs", "--out", out).stdout
+        self.assertIn("Chosen on the selection set: **a/x**", text)
+        # a/x on the whole selection set: success 100, failure 100, OOD 3/4 → mean 91.7; one
+        # (0,0) of 8 videos.
+        self.assertIn("| a/x | 75.0 | 100.0 | 100.0 | 91.7 | 12.5 |", text)
+        doc = json.loads(out.read_text())
+        self.assertEqual(doc["kind"], "wmfc-detector-choice")
+        self.assertEqual(doc["chosen"], "a/x")
+        self.assertAlmostEqual(doc["sets"]["test"]["per_class"]["ood"], 50.0)
+        self.assertNotIn("confirm", doc["sets"])
+        # Glare left out: a/x has OOD 1/2 on blur (mean 83.3), b/y 2/2 (mean 100) → b/y, whose
+        # glare videos of the test split are all right; blur left out: a/x (glare 2/2).
+        self.assertEqual(doc["left_out"]["glare"], {"chosen": "b/y", "test": 100.0,
+                                                    "confirm": None})
+        self.assertEqual(doc["left_out"]["blur"]["chosen"], "a/x")
+        self.assertEqual(doc["left_out"]["blur"]["test"], 100.0)
+
+    def test_needs_a_selection_and_a_test_folder(self):
+        self.write_runs()
+        import shutil
+        shutil.rmtree(self.tmp / "runs" / "b" / "test")
+        process = run_study(self.tmp, "select_detector.py", self.tmp / "runs", check=False)
+        self.assertNotEqual(process.returncode, 0)
+        self.assertIn(f"{self.tmp / 'runs' / 'b' / 'test'}: missing (every configuration needs "
+                      "select/ and test/)", process.stderr)
+
 class Registered(unittest.TestCase):
     def test_every_test_case_runs_under_ctest(self):
         # tests/studies/CMakeLists.txt names each test case: a case it misses would never run
