@@ -14,8 +14,11 @@
 #   OUT       where the configurations' bands and evaluations go, e.g. runs/paper/detector_choice
 #
 # Configurations: calibration.band constant | functional × calibration.test one_sided |
-# two_sided, every metric. A bands file or evaluation that exists is kept.
-# Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads).
+# two_sided, each with the metrics of METRICS (default: every metric that scores latents, and
+# the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
+# which takes most of the time). A bands file or evaluation that exists is kept.
+# Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
+# list of metric keys).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ $# -ne 5 || $1 == -h || $1 == --help ]]; then
@@ -27,7 +30,8 @@ wmfc=${WMFC_BINARY:-$root/build/wmfc}
 threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 config=$root/experiments/paper.yaml
 
-base=(--set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
+metrics=${METRICS:-[latent_pred_error, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, frame_stats]}
+base=(--set "calibration.metrics=$metrics" --set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
       --set "cache.dir=$run/cache" --set "tokenizer.checkpoint=$run/tokenizer/tokenizer.pt"
       --set "calibration.success_run=$run/success" --set "calibration.failure_run=$run/failure")
 
