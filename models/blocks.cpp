@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 
+#include "core/artifacts.h"
 #include "core/simd.h"
 
 namespace wmfc {
@@ -109,6 +110,23 @@ ResidualBlockImpl::ResidualBlockImpl(const ResidualBlockOptions& options_) : opt
 
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
   return x + conv2(wmfc::silu(conv1(wmfc::silu(x))));
+}
+
+std::string module_content_hash(const std::string& header, const torch::nn::Module& module) {
+  Hasher hasher;
+  hasher.update(header);
+  auto feed = [&](const std::string& name, const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+    hasher.update(name);
+    for (auto size : c.sizes())
+      hasher.update(&size, sizeof(size));
+    hasher.update(c.data_ptr(), static_cast<std::size_t>(c.numel()) * sizeof(float));
+  };
+  for (const auto& p : module.named_parameters())
+    feed(p.key(), p.value());
+  for (const auto& b : module.named_buffers())
+    feed(b.key(), b.value());
+  return hasher.hex();
 }
 
 }  // namespace wmfc

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <string>
 
 namespace wmfc {
 
@@ -39,5 +40,25 @@ torch::Tensor silu(const torch::Tensor& x);
 
 // A 3x3 "same" convolution from `in` to `out` channels.
 torch::nn::Conv2d conv3x3(std::int64_t in, std::int64_t out);
+
+// A tokenizer's content hash (16 hex digits): FNV-1a of `header` (backend and architecture), then
+// of every parameter and buffer of `module` (name, sizes, float32 CPU bytes).
+std::string module_content_hash(const std::string& header, const torch::nn::Module& module);
+
+// A frozen bfloat16 copy of `source` (a module holder whose Impl is built from `->options`) on
+// `device`, in eval mode: the scoring networks of InferencePrecision::kBFloat16.
+template <typename Holder>
+Holder bfloat16_copy(const Holder& source, torch::Device device) {
+  torch::NoGradGuard no_grad;
+  Holder copy(source->options);
+  const auto from = source->named_parameters();
+  for (auto& p : copy->named_parameters())
+    p.value().copy_(from[p.key()]);
+  copy->to(device, torch::kBFloat16);
+  copy->eval();
+  for (auto& p : copy->parameters())
+    p.set_requires_grad(false);
+  return copy;
+}
 
 }  // namespace wmfc

@@ -65,15 +65,6 @@ torch::Tensor run_stage(const torch::nn::ModuleListImpl& stages, std::size_t s,
   return stage->is_empty() ? x : stage->forward(x);
 }
 
-// fp32, CPU, contiguous copy whose bytes are hashed.
-void hash_tensor(Hasher& hasher, const std::string& name, const torch::Tensor& t) {
-  const torch::Tensor c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
-  hasher.update(name);
-  for (auto size : c.sizes())
-    hasher.update(&size, sizeof(size));
-  hasher.update(c.data_ptr(), static_cast<std::size_t>(c.numel()) * sizeof(float));
-}
-
 std::string read_string(torch::serialize::InputArchive& archive, const std::string& key,
                         const fs::path& file) {
   return read_checkpoint_string(archive, key, file, "wmfc tokenizer checkpoint");
@@ -110,19 +101,6 @@ TokenizerCheckpointInfo read_info(torch::serialize::InputArchive& archive, const
   info.content_hash = read_string(archive, "content_hash", file);
   info.metadata = read_string(archive, "metadata", file);
   return info;
-}
-
-// A frozen bfloat16 copy of `source` (a NativeEncoder or NativeDecoder) on `device`, in eval mode.
-template <typename Holder>
-Holder bfloat16_copy(const Holder& source, torch::Device device) {
-  torch::NoGradGuard no_grad;
-  Holder copy(source->options);
-  const auto from = source->named_parameters();
-  for (auto& p : copy->named_parameters())
-    p.value().copy_(from[p.key()]);
-  copy->to(device, torch::kBFloat16);
-  copy->eval();
-  return copy;
 }
 
 }  // namespace
@@ -284,13 +262,7 @@ AutoencoderOutput NativeAutoencoderImpl::forward(const torch::Tensor& images) {
 }
 
 std::string native_content_hash(const NativeAutoencoder& model) {
-  Hasher hasher;
-  hasher.update("native|").update(model->options.to_json());
-  for (const auto& p : model->named_parameters())
-    hash_tensor(hasher, p.key(), p.value());
-  for (const auto& b : model->named_buffers())
-    hash_tensor(hasher, b.key(), b.value());
-  return hasher.hex();
+  return module_content_hash("native|" + model->options.to_json(), *model);
 }
 
 // ---- checkpoints --------------------------------------------------------------------------------

@@ -284,11 +284,11 @@ TEST(NativeTokenizer, OptionsFromConfigAndCosmosBackend) {
             "t.yaml:3: tokenizer.native.widths: must list 3 widths (stages at H/4, H/8, H/16), got "
             "[16,32]");
 
-  wmfc::TokenizerOptions cosmos;
+  wmfc::TokenizerOptions cosmos;  // the cosmos backend without its weights key
   cosmos.backend = "cosmos";
   EXPECT_THROW(wmfc::load_tokenizer(cosmos), wmfc::ConfigError);
-  EXPECT_EQ(error_of([&] { wmfc::load_tokenizer(cosmos); }),
-            "tokenizer.backend: cosmos (Cosmos-0.1-Tokenizer-CI16x16) is not available in this "
-            "build: the port needs NVIDIA's encoder.jit/decoder.jit weights, which are not "
-            "distributed with wmfc; use backend: native (see docs/models.md)");
+  EXPECT_EQ(error_of([&] {
+              wmfc::load_tokenizer(cosmos);
+            }).rfind("tokenizer.cosmos.weights: missing: tokenizer.backend: cosmos needs", 0),
+            0u);
 }
