@@ -16,6 +16,7 @@ packages=(
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
   python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
+  python3-torch  # test-only: the tests of scripts/convert_cosmos.py (never needed to run wmfc)
 )
 
 # `--fuzz`: also what scripts/fuzz.sh needs: clang and its libFuzzer and sanitizer runtimes.
