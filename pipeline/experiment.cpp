@@ -48,7 +48,7 @@ Experiment experiment_from(Config config, const fs::path& file) {
   e.cache = cache_options_from(root.child("cache"));
   e.tokenizer = tokenizer_options_from(root.child("tokenizer"));
   e.world_model =
-      world_model_options_from(root.child("world_model"), e.tokenizer.native.latent_channels());
+      world_model_options_from(root.child("world_model"), tokenizer_latent_channels(e.tokenizer));
   e.loss = loss_options_from(root.child("loss"));
   e.train = train_options_from(root.child("train"), e.seed, "runs/world_model");
   if (root.has("calibration")) read_calibration(root.child("calibration"), e.calibration);
@@ -71,6 +71,7 @@ void make_paths_absolute(Experiment& e) {
   fix(e.data.manifest, "data.manifest");
   fix(e.cache.dir, "cache.dir");
   fix(e.tokenizer.checkpoint, "tokenizer.checkpoint");
+  fix(e.tokenizer.cosmos_weights, "tokenizer.cosmos.weights");
   if (!e.loss.perceptual().lpips_weights().empty()) {
     fs::path weights = e.loss.perceptual().lpips_weights();
     fix(weights, "loss.perceptual.lpips_weights");

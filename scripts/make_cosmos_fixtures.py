@@ -18,6 +18,9 @@ Writes tests/models/data/:
   cosmos_reduced_golden.safetensors    the reference's outputs for a seeded input [2,3,32,48]:
                                        input, patched, latent, reconstruction in float64 (the
                                        model in float64) and *_f32 (the model in float32)
+  cosmos_ci16x16_flops.txt             the arithmetic of the reference's CI16x16 encode and decode of
+                                       one 256x144 frame as PyTorch's profiler counts it
+                                       (aten::conv2d and aten::bmm), for `wmfc bench models`
   cosmos_tiny_encoder.jit, cosmos_tiny_decoder.jit
                                        TorchScript traced from the reference's encoder_jit() and
                                        decoder_jit(), weights in bfloat16 (as NVIDIA's), for a tiny
@@ -118,6 +121,25 @@ def write_reduced(checkout):
           f"{list(latent.shape)}, |reconstruction| max {reconstruction.abs().max():.3f}")
 
 
+def write_flops(checkout):
+    model = reference_model(checkout, cc.CI16X16)
+    x = torch.rand(1, 3, 144, 256) * 2 - 1
+    counted = {}
+    with torch.no_grad():
+        for what, run in (("encode", lambda: model.encode(x)[0]),
+                          ("decode", lambda: model.decode(torch.zeros(1, 16, 9, 16)))):
+            with torch.profiler.profile(with_flops=True) as prof:
+                run()
+            counted[what] = sum(e.flops for e in prof.key_averages()
+                                if e.key in ("aten::conv2d", "aten::bmm"))
+    with open(os.path.join(OUT, "cosmos_ci16x16_flops.txt"), "w") as f:
+        f.write("# FLOP of one 256x144 frame (aten::conv2d + aten::bmm, PyTorch profiler), "
+                "scripts/make_cosmos_fixtures.py\n")
+        f.write(f"encode {counted['encode']}\ndecode {counted['decode']}\n")
+    print(f"CI16x16 at 256x144: encode {counted['encode'] / 1e9:.2f} GFLOP, "
+          f"decode {counted['decode'] / 1e9:.2f} GFLOP")
+
+
 def write_tiny_jit(checkout):
     model = reference_model(checkout, TINY)
     randomize(model, seed=36)
@@ -140,6 +162,7 @@ def main():
     os.makedirs(OUT, exist_ok=True)
     write_parameters(sys.argv[1])
     write_reduced(sys.argv[1])
+    write_flops(sys.argv[1])
     write_tiny_jit(sys.argv[1])
 
 

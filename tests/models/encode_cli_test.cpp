@@ -1,5 +1,6 @@
 // `wmfc encode` end to end: a two-video manifest, a saved tokenizer, a run that encodes and a
-// second run that only hits the cache; the cosmos backend fails with its clear message.
+// second run that only hits the cache; the cosmos backend encodes with a weights file (the
+// reduced random-weight model of tests/models/data) and fails with its clear message without.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <torch/torch.h>
@@ -36,7 +37,7 @@ struct Fixture {
         wmfc::NativeAutoencoderOptions().latent_channels(4).widths({8, 8, 8}).blocks({0, 1, 0});
     wmfc::save_native_tokenizer(wmfc::NativeAutoencoder(architecture), dir.path / "tok.pt");
   }
-  std::string config(const std::string& backend) const {
+  std::string config(const std::string& backend, const std::string& extra = "") const {
     return dir
         .write("encode.yaml",
                "data: {manifest: manifest.yaml, resolution: [64, 32]}\n"
@@ -44,7 +45,8 @@ struct Fixture {
                "tokenizer:\n  backend: " +
                    backend +
                    "\n  checkpoint: tok.pt\n"
-                   "  native: {latent_channels: 4, widths: [8, 8, 8], blocks: [0, 1, 0]}\n"
+                   "  native: {latent_channels: 4, widths: [8, 8, 8], blocks: [0, 1, 0]}\n" +
+                   extra +
                    "train: {epochs: 3}  # another command's section: not this one's to judge\n")
         .string();
   }
@@ -66,12 +68,24 @@ TEST(EncodeCommand, EncodesOnceThenHits) {
   EXPECT_NE(second.output.find("encoded 0 frames"), std::string::npos) << second.output;
 }
 
-TEST(EncodeCommand, CosmosBackendIsAClearConfigError) {
+TEST(EncodeCommand, CosmosBackendNeedsItsWeightsFile) {
   Fixture f;
   const auto r = run_wmfc("--quiet encode --config " + f.config("cosmos"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("wmfc: error: tokenizer.backend: cosmos (Cosmos-0.1-Tokenizer-CI16x16) "
-                          "is not available in this build"),
+  EXPECT_NE(r.output.find("wmfc: error: tokenizer.cosmos.weights: missing: tokenizer.backend: "
+                          "cosmos needs the weights of Cosmos-0.1-Tokenizer-CI16x16"),
             std::string::npos)
       << r.output;
+  EXPECT_NE(r.output.find("scripts/convert_cosmos.py encoder.jit decoder.jit"), std::string::npos)
+      << r.output;
+}
+
+TEST(EncodeCommand, CosmosBackendEncodesWithAWeightsFile) {
+  Fixture f;
+  const std::string weights =
+      std::string(WMFC_SOURCE_DIR) + "/tests/models/data/cosmos_reduced_weights.safetensors";
+  const auto r = run_wmfc("--quiet encode --config " +
+                          f.config("cosmos", "  cosmos: {weights: " + weights + "}\n"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("encoded 8 frames"), std::string::npos) << r.output;
 }
