@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Installs every Debian package wmfc needs (DESIGN §3) that is not installed yet.
-#   scripts/install_deps.sh          the build, the tests, the scripts and the studies
+#   scripts/install_deps.sh          the build, the tests, the scripts and the studies, with
+#                                    python3-torch (PyTorch 1.13 for /usr/bin/python3): the tests
+#                                    of scripts/convert_cosmos.py and the reference side of
+#                                    scripts/bench_reference.py, never needed to run wmfc
 #   scripts/install_deps.sh --fuzz   also clang-14 and libclang-rt-14-dev (scripts/fuzz.sh)
-#   scripts/install_deps.sh --bench  also python3-torch (PyTorch 1.13 for /usr/bin/python3): the
-#                                    reference side of scripts/bench_reference.py, never needed
-#                                    to build, test or run wmfc
+#   scripts/install_deps.sh --bench  the same as without it (kept for earlier instructions)
 # When all are present it never touches apt, so a second run takes a moment.
 set -euo pipefail
 
@@ -23,8 +24,8 @@ packages=(
 for option in "$@"; do
   case "$option" in
     --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
-    # `--bench`: the PyTorch (Python) side of scripts/bench_reference.py.
-    --bench) packages+=(python3-torch) ;;
+    # `--bench`: python3-torch, which the list above holds since the converter's tests need it.
+    --bench) ;;
     *)
       echo "install_deps: unknown option '$option' (expected --fuzz and/or --bench)" >&2
       exit 2
