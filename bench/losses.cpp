@@ -2,8 +2,8 @@
 
 #include <memory>
 
+#include "bench/models.h"
 #include "core/runtime.h"
-#include "models/native_tokenizer.h"
 
 namespace wmfc::bench {
 
@@ -12,9 +12,9 @@ LossesBenchResult bench_losses(const LossesBenchOptions& options) {
   const std::int64_t height = options.resolution.height;
   const int batch = options.batch;
   torch::manual_seed(0);
-  // Speed does not depend on the weights: an untrained native tokenizer of the configured
+  // Speed does not depend on the weights: an untrained tokenizer of the configured backend and
   // architecture, frozen as a loaded one is, serves the tokenizer perceptual backend.
-  auto tokenizer = std::make_shared<NativeTokenizer>(NativeAutoencoder(options.tokenizer.native));
+  const std::shared_ptr<Tokenizer> tokenizer = untrained_tokenizer(options.tokenizer);
   CompositeLoss loss(options.loss, tokenizer);
   CompositeLoss pixel_only(LossOptions(options.loss).perceptual_weight(0), tokenizer);
 

@@ -6,6 +6,7 @@
 #include <memory>
 #include <utility>
 
+#include "bench/models.h"
 #include "core/runtime.h"
 
 namespace wmfc::bench {
@@ -25,9 +26,9 @@ TrainBenchResult bench_train(const TrainBenchOptions& options) {
   const int batch = options.batch;
   // Speed does not depend on the weights: untrained modules of the configured architectures.
   torch::manual_seed(0);
-  auto tokenizer = std::make_shared<NativeTokenizer>(NativeAutoencoder(options.tokenizer));
-  WorldModel model(
-      WorldModelOptions(options.world_model).latent_channels(options.tokenizer.latent_channels()));
+  const std::shared_ptr<Tokenizer> tokenizer = untrained_tokenizer(options.tokenizer);
+  WorldModel model(WorldModelOptions(options.world_model)
+                       .latent_channels(tokenizer_latent_channels(options.tokenizer)));
   CompositeLoss loss(options.loss, tokenizer);
   CompositeLoss pixel_only(LossOptions(options.loss).perceptual_weight(0), tokenizer);
   torch::optim::AdamW optimizer(
@@ -92,6 +93,7 @@ TrainBenchResult bench_train(const TrainBenchOptions& options) {
   TrainBenchResult result;
   result.threads = threads_in_use();
   result.loss = loss->description();
+  result.tokenizer_description = tokenizer->description();
   for (const auto& name : order) {
     result.parts.push_back({name, upper_median(parts[name])});
     result.step_ms += result.parts.back().median_ms;

@@ -8,7 +8,7 @@
 
 #include "bench/measure.h"
 #include "losses/composite.h"
-#include "models/native_tokenizer.h"
+#include "models/tokenizer_factory.h"
 #include "models/world_model.h"
 
 namespace wmfc::bench {
@@ -16,7 +16,7 @@ namespace wmfc::bench {
 struct TrainBenchOptions {
   WorldModelOptions world_model;  // latent_channels is set to the tokenizer's
   LossOptions loss;
-  NativeAutoencoderOptions tokenizer;
+  TokenizerOptions tokenizer;    // backend and architecture (bench/models.h untrained_tokenizer)
   double lr = 1e-3;  // AdamW, no gradient clipping
   double weight_decay = 1e-4;
   FrameSize resolution;  // divisible by 16
@@ -31,8 +31,9 @@ struct TrainStepPart {
 };
 
 struct TrainBenchResult {
-  int threads = 0;   // intra-op threads in use
-  std::string loss;  // CompositeLoss::description()
+  int threads = 0;                    // intra-op threads in use
+  std::string loss;                   // CompositeLoss::description()
+  std::string tokenizer_description;  // Tokenizer::description()
   // "world model forward", "decode (frozen tokenizer)", "loss forward", "backward",
   // "optimizer step", in training order.
   std::vector<TrainStepPart> parts;

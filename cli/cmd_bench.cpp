@@ -3,6 +3,7 @@
 // Other folders add their own child (`bench losses`, `bench train`) through bench_command().
 #include <cstdio>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -33,7 +34,7 @@ void run_bench_models(const ModelsBenchArgs& args) {
         args.config_path, args.overrides, {"tokenizer", "world_model"}, [&](const Section& root) {
           options.tokenizer = tokenizer_options_from(root.child("tokenizer"));
           options.world_model = world_model_options_from(
-              root.child("world_model"), options.tokenizer.native.latent_channels());
+              root.child("world_model"), tokenizer_latent_channels(options.tokenizer));
         });
   }
   options.resolutions.clear();
@@ -47,16 +48,27 @@ void run_bench_models(const ModelsBenchArgs& args) {
       "wmfc bench models: %d threads, batch %d, best of %d timed runs (median; median "
       "process CPU time)\n",
       r.threads, args.batch, args.repeats);
-  std::printf("tokenizer native %s, %.2f M parameters\n",
-              options.tokenizer.native.to_json().c_str(), r.tokenizer_parameters / 1e6);
+  std::printf(
+      "gemm 2048x2048: %.1f GFLOP/s float32, %.1f bfloat16 (BLAS); as a 1x1 convolution %.1f "
+      "float32, %.1f bfloat16 (oneDNN)\n",
+      r.gemm_gflops, r.gemm_bfloat16_gflops, r.conv_gemm_gflops, r.conv_gemm_bfloat16_gflops);
+  std::printf("%s, %.2f M parameters\n", r.tokenizer_description.c_str(),
+              r.tokenizer_parameters / 1e6);
   for (std::size_t i = 0; i < r.tokenizer.size(); ++i) {
     const bench::TokenizerTiming& t = r.tokenizer[i];
-    for (const auto& [what, timing] :
-         {std::pair{"encode         ", t.encode}, std::pair{"decode         ", t.decode},
-          std::pair{"decode bfloat16", t.decode_bfloat16}}) {
-      std::printf("  %s %9s  %7.1f frames/s  (median %7.1f; %8.1f ms/batch, cpu %8.1f ms)\n", what,
+    for (const auto& [what, timing, gflop, peak] :
+         {std::tuple{"encode         ", t.encode, t.encode_gflop, t.encode_peak_bytes},
+          std::tuple{"decode         ", t.decode, t.decode_gflop, t.decode_peak_bytes},
+          std::tuple{"decode bfloat16", t.decode_bfloat16, t.decode_gflop, std::int64_t{0}}}) {
+      std::printf("  %s %9s  %7.1f frames/s  (median %7.1f; %8.1f ms/batch, cpu %8.1f ms)", what,
                   args.resolutions[i].c_str(), args.batch * 1e3 / timing.best_ms,
                   args.batch * 1e3 / timing.median_ms, timing.best_ms, timing.cpu_ms);
+      if (gflop > 0) {
+        std::printf("  %.1f GFLOP/frame, %.1f GFLOP/s", gflop,
+                    gflop * args.batch * 1e3 / timing.best_ms);
+      }
+      if (peak > 0) std::printf("  peak %.0f MiB", peak / 1048576.0);
+      std::printf("\n");
     }
   }
 

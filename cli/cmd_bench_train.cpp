@@ -18,7 +18,7 @@ void run_bench_train(const FrameBenchArgs& args) {
     const Experiment e = load_experiment(args.config_path, args.overrides);
     options.world_model = e.world_model;
     options.loss = e.loss;
-    options.tokenizer = e.tokenizer.native;
+    options.tokenizer = e.tokenizer;
     options.lr = e.train.trainer.lr();
     options.weight_decay = e.train.trainer.weight_decay();
   }
@@ -30,7 +30,7 @@ void run_bench_train(const FrameBenchArgs& args) {
   std::printf("wmfc bench train: %d threads, batch %d at %lldx%lld, median of %d steps\n",
               r.threads, args.batch, static_cast<long long>(options.resolution.width),
               static_cast<long long>(options.resolution.height), args.repeats);
-  std::printf("loss: %s\n", r.loss.c_str());
+  std::printf("%s\nloss: %s\n", r.tokenizer_description.c_str(), r.loss.c_str());
   std::printf("  %-52s %9s %7s\n", "part", "ms", "share");
   for (const bench::TrainStepPart& part : r.parts) {
     std::printf("  %-52s %9.1f %6.1f%%\n", part.name.c_str(), part.median_ms,

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -62,6 +65,44 @@ TEST(BenchModels, ParameterCountsMatchThePyTorchReference) {
   EXPECT_EQ(bench_models(options).world_model_parameters, 97024);
 }
 
+// The Cosmos tokenizer: its arithmetic against the reference's as PyTorch's profiler counts it
+// (tests/models/data/cosmos_ci16x16_flops.txt, scripts/make_cosmos_fixtures.py), and a run of the
+// reduced random-weight model from its weights file.
+TEST(BenchModels, CosmosArithmeticIsTheReferencesAndItsRunReportsIt) {
+  std::ifstream in(std::string(WMFC_SOURCE_DIR) + "/tests/models/data/cosmos_ci16x16_flops.txt");
+  ASSERT_TRUE(in);
+  std::map<std::string, double> reference;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream fields(line);
+    std::string what;
+    double flop = 0;
+    if (line[0] != '#' && fields >> what >> flop) reference[what] = flop;
+  }
+  const CosmosArithmetic flop = cosmos_arithmetic(CosmosOptions(), 144, 256);
+  EXPECT_EQ(flop.decode, reference.at("decode"));  // 57.2 GFLOP
+  // The reference's patcher runs as grouped convolutions (1,778,688 FLOP); the port's is no
+  // convolution.
+  EXPECT_EQ(reference.at("encode") - flop.encode, 1778688.0);
+
+  ModelsBenchOptions options;
+  options.tokenizer.backend = "cosmos";
+  options.tokenizer.cosmos_weights =
+      std::string(WMFC_SOURCE_DIR) + "/tests/models/data/cosmos_reduced_weights.safetensors";
+  options.resolutions = {{32, 16}};
+  options.batch = 1;
+  options.repeats = 1;
+  const ModelsBenchResult r = bench_models(options);
+  EXPECT_EQ(r.tokenizer_parameters, 993408);
+  EXPECT_NE(r.tokenizer_description.find("cosmos tokenizer"), std::string::npos);
+  EXPECT_GT(r.gemm_gflops, 0.0);
+  EXPECT_GT(r.conv_gemm_bfloat16_gflops, 0.0);
+  ASSERT_EQ(r.tokenizer.size(), 1u);
+  const CosmosOptions reduced = CosmosOptions().channels(32).channels_mult({1, 1, 2});
+  EXPECT_DOUBLE_EQ(r.tokenizer[0].encode_gflop, cosmos_arithmetic(reduced, 16, 32).encode / 1e9);
+  EXPECT_GT(r.tokenizer[0].decode_gflop, r.tokenizer[0].encode_gflop);
+  EXPECT_GT(r.tokenizer[0].encode_peak_bytes, 0);
+}
+
 // The options of a run on `batch` frame pairs of 32x32 with one timed call.
 template <typename Options>
 Options tiny_run(int batch) {
@@ -103,6 +144,18 @@ TEST(BenchTrain, PartsAddUpToTheStep) {
   EXPECT_DOUBLE_EQ(r.pairs_per_second, 1000.0 * 2 / r.step_ms);
   EXPECT_GE(r.perceptual_ms, 0.0);
   EXPECT_EQ(r.perceptual_name.rfind("tokenizer", 0), 0u) << r.perceptual_name;
+  EXPECT_NE(r.tokenizer_description.find("native tokenizer"), std::string::npos);
+
+  // The cosmos backend: its decoder in the step, its encoder features in the perceptual term.
+  TrainBenchOptions cosmos = tiny_run<TrainBenchOptions>(1);
+  cosmos.tokenizer.backend = "cosmos";
+  cosmos.tokenizer.cosmos_weights =
+      std::string(WMFC_SOURCE_DIR) + "/tests/models/data/cosmos_reduced_weights.safetensors";
+  const TrainBenchResult c = bench_train(cosmos);
+  EXPECT_NE(c.tokenizer_description.find("cosmos tokenizer"), std::string::npos)
+      << c.tokenizer_description;
+  EXPECT_EQ(c.perceptual_name.rfind("tokenizer (cosmos", 0), 0u) << c.perceptual_name;
+  EXPECT_GT(c.pairs_per_second, 0.0);
 }
 
 TEST(BenchScore, ScoresEveryPairWithEveryMetric) {

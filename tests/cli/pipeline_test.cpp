@@ -1,5 +1,6 @@
 // End to end at micro scale: synth → tokenizer train → encode → train (with --resume) →
-// calibrate → eval, through the `wmfc` binary exactly as a user runs it.
+// calibrate → eval, through the `wmfc` binary exactly as a user runs it; then encode → train →
+// calibrate → eval with the cosmos backend.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -81,14 +82,19 @@ std::string expected_decision(const std::map<std::string, std::string>& r) {
   return number(r.at("p_failure")) > number(r.at("p_success")) ? "failure" : "success";
 }
 
+// `wmfc synth` of the micro data set into `data`.
+wmfc::test::CommandResult synth_micro(const std::string& experiments, const fs::path& data) {
+  return run_wmfc("--quiet synth --config " + experiments + "/synth.yaml --scale micro --out " +
+                  data.string());
+}
+
 }  // namespace
 
 TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   TempDir dir;
   const std::string experiments = std::string(WMFC_SOURCE_DIR) + "/experiments";
   const fs::path data = dir.path / "data";
-  auto r = run_wmfc("--quiet synth --config " + experiments + "/synth.yaml --scale micro --out " +
-                    data.string());
+  auto r = synth_micro(experiments, data);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   ASSERT_TRUE(fs::exists(data / "manifest.yaml"));
   r = run_wmfc("manifest check " + (data / "manifest.yaml").string());
@@ -370,4 +376,49 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   EXPECT_NE(r.output.find("bands were calibrated with a different failure model"),
             std::string::npos)
       << r.output;
+}
+
+// The same micro pipeline in the latent space of the cosmos backend: the reduced-width
+// Cosmos tokenizer with seeded random weights (tests/models/data, from the reference), no
+// tokenizer training: encode → train both models (the composite loss through its decoder, the
+// perceptual term on its encoder features) → calibrate → eval.
+TEST(Pipeline, MicroScaleWithTheCosmosBackend) {
+  TempDir dir;
+  const std::string experiments = std::string(WMFC_SOURCE_DIR) + "/experiments";
+  const fs::path data = dir.path / "data";
+  auto r = synth_micro(experiments, data);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string sets =
+      " --set data.manifest=" + (data / "manifest.yaml").string() +
+      " --set cache.dir=" + (dir.path / "cache").string() +
+      " --set tokenizer.backend=cosmos --set tokenizer.cosmos.weights=" + WMFC_SOURCE_DIR +
+      "/tests/models/data/cosmos_reduced_weights.safetensors" +
+      " --set data.trim_frames=0 --set data.resolution=[128,64]";
+  r = run_wmfc("--quiet encode -c " + experiments + "/common.yaml" + sets);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 hits"), std::string::npos) << r.output;
+  for (const char* model : {"success", "failure"}) {
+    r = run_wmfc("--quiet train -c " + experiments + "/" + model + ".yaml" + sets +
+                 " --set train.epochs=1 --set train.out=" + (dir.path / model).string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(count_lines(dir.path / model / "metrics.csv"), 2) << model;
+    EXPECT_NE(read(dir.path / model / "config.resolved.yaml").find("backend: cosmos"),
+              std::string::npos);
+  }
+  const std::string eval_sets =
+      sets + " --set calibration.success_run=" + (dir.path / "success").string() +
+      " --set calibration.failure_run=" + (dir.path / "failure").string() +
+      " --set calibration.bands=" + (dir.path / "bands.json").string() +
+      " --set eval.out=" + (dir.path / "eval").string();
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + eval_sets);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("| Latent pred. error | success | 1 |"), std::string::npos) << r.output;
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --quantile 0.9 0.95 1.0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto videos = read_csv_rows(dir.path / "eval/per_video.csv");
+  ASSERT_EQ(videos.size(), 3u * 9u * 3u);
+  for (const auto& v : videos) {
+    EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
+  }
 }
