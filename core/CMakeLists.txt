@@ -2,7 +2,7 @@ wmfc_library(wmfc_core
   SOURCES
     artifacts.cpp classes.cpp config.cpp distributed.cpp interrupt.cpp launcher.cpp logging.cpp manifest.cpp parallel.cpp progress.cpp runtime.cpp tensor.cpp
     text.cpp
-    video.cpp zip_archive.cpp
+    video.cpp zip_archive.cpp image.cpp
   PUBLIC_DEPS
     wmfc_torch ${OpenCV_LIBS} yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json
     Threads::Threads

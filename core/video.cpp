@@ -8,6 +8,7 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/image.h"
 
 namespace wmfc {
 namespace fs = std::filesystem;
@@ -39,6 +40,7 @@ struct FrameSink {
     if (frame.empty())
       throw DataError(path.string() + ": frame " + std::to_string(index) + " is empty");
     if (clip.source_frames == 0) {
+      check_frame_size(frame, path.string() + ": frame " + std::to_string(index));
       first_size = frame.size();
     } else if (frame.size() != first_size) {
       throw DataError(path.string() + ": frame " + std::to_string(index) + " is " +
@@ -100,10 +102,7 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
     const auto files = frame_files(path);
     if (files.empty()) throw DataError(path.string() + ": folder holds no .png/.jpg frames");
     for (std::size_t i = 0; i < files.size(); ++i) {
-      cv::Mat frame = cv::imread(files[i].string(), cv::IMREAD_COLOR);
-      if (frame.empty()) {
-        throw DataError(files[i].string() + ": frame " + std::to_string(i) + " cannot be decoded");
-      }
+      const cv::Mat frame = read_image(files[i], files[i].string() + ": frame " + std::to_string(i));
       if (!sink.push(frame, static_cast<int>(i))) break;
     }
     if (options.fps <= 0) {
@@ -142,8 +141,7 @@ VideoInfo probe_video(const fs::path& path) {
   if (fs::is_directory(path)) {
     const auto files = frame_files(path);
     if (files.empty()) throw DataError(path.string() + ": folder holds no .png/.jpg frames");
-    cv::Mat first = cv::imread(files.front().string(), cv::IMREAD_COLOR);
-    if (first.empty()) throw DataError(files.front().string() + ": frame 0 cannot be decoded");
+    const cv::Mat first = read_image(files.front(), files.front().string() + ": frame 0");
     info.frames = static_cast<int>(files.size());
     info.width = first.cols;
     info.height = first.rows;

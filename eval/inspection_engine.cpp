@@ -8,6 +8,7 @@
 #include "calibration/frame_stats.h"
 #include "calibration/statistics.h"
 #include "core/errors.h"
+#include "core/image.h"
 #include "core/tensor.h"
 #include "core/video.h"
 
@@ -59,6 +60,7 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
                     (frame.empty() ? std::string("an empty image")
                                    : "OpenCV type " + std::to_string(frame.type())));
   }
+  check_frame_size(frame, "frame " + std::to_string(frames_seen_));
   const std::int64_t index = frames_seen_++;
   if (index % options_.timing.skip != 0) return std::nullopt;
 

@@ -3,7 +3,6 @@
 #include <poll.h>
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -17,6 +16,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/image.h"
 #include "core/interrupt.h"
 #include "core/text.h"
 #include "core/video.h"
@@ -115,10 +115,7 @@ class FolderSource final : public FrameSource {
   std::optional<cv::Mat> next() override {
     if (index_ >= files_.size()) return std::nullopt;
     const fs::path& file = files_[index_];
-    cv::Mat frame = cv::imread(file.string(), cv::IMREAD_COLOR);
-    if (frame.empty()) {
-      throw DataError(file.string() + ": frame " + std::to_string(index_) + " cannot be decoded");
-    }
+    cv::Mat frame = read_image(file, file.string() + ": frame " + std::to_string(index_));
     ++index_;
     return frame;
   }

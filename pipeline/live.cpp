@@ -10,6 +10,7 @@
 
 #include "calibration/bands.h"
 #include "core/errors.h"
+#include "core/image.h"
 #include "core/interrupt.h"
 #include "pipeline/detector.h"
 
@@ -225,6 +226,8 @@ MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
     const auto arrival = std::chrono::steady_clock::now();
     if (!frame) break;
     s.stages.read.add(milliseconds_between(asked, arrival));
+    // Too small to hold a dial: named with its source (the engine would refuse it unnamed).
+    check_frame_size(*frame, source.name() + ": frame " + std::to_string(s.frames));
     // The engine would resize any frame to the model's size; but a new size mid-stream is
     // another camera mode or another source, not the inspection that began.
     if (!last.empty() && frame->size() != last.size()) {

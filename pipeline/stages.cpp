@@ -15,6 +15,7 @@
 #include "core/config.h"
 #include "core/distributed.h"
 #include "core/errors.h"
+#include "core/image.h"
 #include "core/manifest.h"
 #include "eval/report.h"
 #include "pipeline/calibrate.h"
@@ -219,12 +220,11 @@ MonitorResult monitor(const MonitorRequest& request, std::FILE* out) {
 void read(const ReadRequest& request,
           const std::function<void(std::int64_t frame, const reading::GaugeReading&)>& emit) {
   const auto read_one = [&](std::int64_t index, const cv::Mat& frame) {
+    check_frame_size(frame, request.source + ": frame " + std::to_string(index));
     emit(index, reading::read_gauge(frame, request.dial, request.reader, request.scale));
   };
   if (is_image_file(request.source)) {
-    const cv::Mat image = cv::imread(request.source, cv::IMREAD_COLOR);
-    if (image.empty()) throw DataError(request.source + ": cannot decode image");
-    read_one(0, image);
+    read_one(0, read_image(request.source));
     return;
   }
   const std::unique_ptr<FrameSource> source = open_frame_source(request.source, request.raw);

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/image.h"
+
 namespace wmfc::reading {
 
 namespace {
@@ -47,6 +49,8 @@ cv::Matx22d Ellipse::circle_to_outline() const {
 }
 
 std::optional<Ellipse> find_dial(const cv::Mat& image) {
+  // Halved below, a smaller image would be empty for OpenCV's resize (a 1x1 frame).
+  if (image.cols < kMinFrameSide || image.rows < kMinFrameSide) return std::nullopt;
   cv::Mat grey;
   if (image.channels() == 3) {
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);

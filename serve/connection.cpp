@@ -71,10 +71,14 @@ class DeadlineStream final : public httplib::Stream {
     read_deadline_ = Clock::now() + seconds(options_.request_timeout_s);
     write_started_ = false;
     timed_out_ = false;
+    closing_ = false;
     written_ = 0;
   }
   // Whether a read or write of this request gave up: silent too long, or past its deadline.
   bool timed_out() const { return timed_out_; }
+  // Whether the answer to this request ends the connection (DeadlineServer::close_after_answer).
+  bool closing() const { return closing_; }
+  void set_closing() { closing_ = true; }
   std::size_t written() const { return written_; }
   // Bytes received and not read yet (a pipelined next request).
   bool has_buffered() const { return buffered_ < buffer_.size(); }
@@ -174,6 +178,7 @@ class DeadlineStream final : public httplib::Stream {
   mutable Clock::time_point write_deadline_;
   mutable bool write_started_ = false;
   mutable bool timed_out_ = false;
+  bool closing_ = false;
   std::size_t written_ = 0;
   std::vector<char> buffer_;
   std::size_t buffered_ = 0;
@@ -181,7 +186,7 @@ class DeadlineStream final : public httplib::Stream {
 
 // The connection the calling worker thread serves (nullptr in answer_raw): the error handler asks
 // it whether a request failed because the client was too slow.
-thread_local const DeadlineStream* current_stream = nullptr;
+thread_local DeadlineStream* current_stream = nullptr;
 
 // True on the accepting thread while it turns a connection away (ConnectionPool::enqueue).
 thread_local bool turning_away = false;
@@ -266,6 +271,26 @@ void write_answer(DeadlineStream& stream, int status, const char* reason,
   }
 }
 
+// After an answer given before the request's body was read: the client may still be sending it.
+// Closing a socket with unread bytes makes TCP send a reset, which can destroy the answer before
+// the client reads it, so the write side is shut first and what arrives is read and dropped for
+// at most a second (a lingering close).
+void drain_and_close(int sock) {
+  ::shutdown(sock, SHUT_WR);
+  const auto end = Clock::now() + std::chrono::seconds(1);
+  char sink[4096];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+    if (left.count() <= 0) break;
+    pollfd p{sock, POLLIN, 0};
+    const int ready = ::poll(&p, 1, static_cast<int>(left.count()));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) break;
+    const ssize_t n = ::recv(sock, sink, sizeof sink, 0);
+    if (n <= 0) break;
+  }
+}
+
 }  // namespace
 
 httplib::TaskQueue* new_connection_pool(int threads, int max_waiting) {
@@ -285,6 +310,10 @@ std::string DeadlineServer::answer(const std::string& request) {
 
 bool DeadlineServer::current_request_timed_out() {
   return current_stream != nullptr && current_stream->timed_out();
+}
+
+void DeadlineServer::close_after_answer() {
+  if (current_stream != nullptr) current_stream->set_closing();
 }
 
 std::string DeadlineServer::timeout_message(const ServeOptions& o) {
@@ -328,6 +357,10 @@ bool DeadlineServer::process_and_close_socket(socket_t sock) {
     if (!ok && stream.timed_out() && stream.written() == 0) {
       write_answer(stream, 408, "Request Timeout", timeout_message(options_));
       on_answer_(408);
+      break;
+    }
+    if (stream.closing()) {
+      drain_and_close(sock);
       break;
     }
     // A client too slow for one request is not waited for a second time.

@@ -37,6 +37,10 @@ class DeadlineServer : public httplib::Server {
   static bool current_request_timed_out();
   // The 408 message: the limits a client must keep to.
   static std::string timeout_message(const ServeOptions& options);
+  // Asks the connection the calling thread serves to close once its answer is written (a request
+  // answered before its body was read: the body is drained for at most a second, then closed).
+  // No effect on other threads.
+  static void close_after_answer();
 
  private:
   // The keep-alive loop of cpp-httplib's own, over a deadline stream. The first request of a

@@ -4,8 +4,6 @@
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -13,10 +11,13 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include "core/errors.h"
+#include "core/image.h"
 #include "serve/connection.h"
 
 namespace wmfc {
@@ -111,6 +112,39 @@ const char* reason(int status) {
   }
 }
 
+// cpp-httplib reads Content-Length with strtoull and then waits for that many bytes: "-1" and a
+// 20-digit length both read as ~1.8e19, so such a request held its connection until
+// --read-timeout and was answered 408. Checked here before any of the body is read: the status
+// (400 for a length that is not a decimal number or two different lengths, 413 for one above the
+// body limit) and, for 400, the message; nothing for a request without a bad length.
+std::optional<std::pair<int, std::string>> content_length_problem(const httplib::Request& req,
+                                                                  std::size_t max_body_bytes) {
+  const auto [first, last] = req.headers.equal_range("Content-Length");
+  std::optional<std::string> length;
+  for (auto it = first; it != last; ++it) {
+    const std::string& value = it->second;
+    const bool digits = !value.empty() && std::all_of(value.begin(), value.end(), [](char c) {
+      return c >= '0' && c <= '9';
+    });
+    if (!digits) {
+      return std::pair{400, "Content-Length: expected a number of bytes, got '" + value + "'"};
+    }
+    if (length && *length != value) {
+      return std::pair{400, "Content-Length: two different lengths, " + *length + " and " + value};
+    }
+    length = value;
+  }
+  if (!length) return std::nullopt;
+  const std::string_view significant =
+      std::string_view(*length).substr(std::min(length->find_first_not_of('0'), length->size()));
+  // 19 digits fit in 64 bits; a longer length is above any body limit.
+  if (significant.size() > 19 || std::stoull(std::string(significant.empty() ? "0" : significant)) >
+                                     max_body_bytes) {
+    return std::pair{413, std::string()};
+  }
+  return std::nullopt;
+}
+
 std::string path_label(const std::string& path) {
   return path == "/classify" || path == "/healthz" || path == "/metrics" ? path : "other";
 }
@@ -158,15 +192,12 @@ struct LiveServer::Impl {
           fmt::format("part {} ('{}'{})", index++, field,
                       part.filename.empty() ? "" : ", file '" + part.filename + "'");
       if (part.content.empty()) throw HttpError{400, what + ": empty"};
-      const cv::Mat bytes(1, static_cast<int>(part.content.size()), CV_8UC1,
-                          const_cast<char*>(part.content.data()));
       cv::Mat frame;
       try {
-        frame = cv::imdecode(bytes, cv::IMREAD_COLOR);
-      } catch (const cv::Exception&) {
-        frame.release();
+        frame = decode_image(part.content, what);  // a torn or tiny frame is never scored
+      } catch (const DataError& e) {
+        throw HttpError{400, e.what()};
       }
-      if (frame.empty()) throw HttpError{400, what + ": not a decodable JPEG or PNG image"};
       if (!frames.empty() && frame.size() != frames.front().size()) {
         throw HttpError{400, fmt::format("{}: {}x{} frame, but the first frame is {}x{}; all "
                                          "frames of an inspection must have one size",
@@ -305,6 +336,19 @@ struct LiveServer::Impl {
     server.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
       res.set_content(metrics_text(), "text/plain; version=0.0.4");
     });
+    server.set_pre_routing_handler(
+        [this](const httplib::Request& req, httplib::Response& res) {
+          const auto problem = content_length_problem(req, options.max_body_bytes);
+          if (!problem) return httplib::Server::HandlerResponse::Unhandled;
+          // The body is not read: the connection cannot carry another request.
+          DeadlineServer::close_after_answer();
+          res.status = problem->first;  // 413: the error handler gives the limit
+          if (!problem->second.empty()) {
+            set_error(res, problem->first,
+                      fmt::format("{} {}: {}", req.method, req.path, problem->second));
+          }
+          return httplib::Server::HandlerResponse::Handled;
+        });
     // Every status >= 400 that a handler did not answer itself (413 body too large, 404, 405,
     // malformed multipart) gets a JSON error too.
     server.set_error_handler(httplib::Server::HandlerWithResponse(

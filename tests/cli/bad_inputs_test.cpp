@@ -5,6 +5,8 @@
 
 #include <fstream>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/video.h"
 #include "tests/cli/spawn.h"
 #include "tests/pipeline/live_fixture.h"
@@ -40,6 +42,20 @@ class BadInputs : public ::testing::Test {
     std::ofstream(v / "stray" / "notes.txt") << "not a frame\n";
     wmfc::write_video(v / "broken", fixture_frames(4), 10.0);
     std::ofstream(v / "broken" / "000002.png") << "not a png\n";
+    // As a new user met it (docs/reliability.md §5): the third JPEG of a frame folder cut at 500
+    // bytes, and frames of 1x1 pixels.
+    fs::create_directories(v / "torn");
+    const auto frames = fixture_frames(4);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      std::vector<uchar> jpeg;
+      cv::imencode(".jpg", frames[i], jpeg);
+      std::ofstream(v / "torn" / ("00000" + std::to_string(i) + ".jpg"), std::ios::binary)
+          .write(reinterpret_cast<const char*>(jpeg.data()), i == 2 ? 500 : jpeg.size());
+    }
+    fs::copy_file(v / "torn" / "000002.jpg", v / "torn.jpg");
+    fs::create_directories(v / "tiny");
+    for (const char* name : {"000000.png", "000001.png"})
+      cv::imwrite((v / "tiny" / name).string(), cv::Mat(1, 1, CV_8UC3, cv::Scalar(90, 90, 90)));
     bands_ = new fs::path(fixture_->write_bands("bands.json", 1e9, 1e9));
   }
   static void TearDownTestSuite() {
@@ -157,7 +173,28 @@ TEST_F(BadInputs, OneFrameVideoInTheCalibrationSplitIsNamed) {
 TEST_F(BadInputs, FrameFolders) {
   EXPECT_EQ(encode(manifest("stray.yaml", {"videos/stray"})).code, 0);
   expect_one_line(encode(manifest("broken.yaml", {"videos/broken"})),
-                  video("broken") + "/000002.png: frame 2 cannot be decoded");
+                  video("broken") + "/000002.png: frame 2: not a JPEG or PNG image");
+}
+
+// A torn JPEG is refused by every reader and never scored: monitor stops at it (exit 3) with the
+// lines of the pairs before it, encode and read name it; a 1x1 frame is named by its size.
+TEST_F(BadInputs, TornAndTinyFramesAreRefusedAndNeverScored) {
+  const std::string torn = video("torn") + "/000002.jpg: frame 2: torn JPEG: the data ends " +
+                           "inside a segment, before its image data (500 bytes; the file was "
+                           "cut off)";
+  const Outcome live = monitor(video("torn"));
+  expect_one_line(live, torn);
+  const auto lines = wmfc::test::json_lines(live.out);
+  ASSERT_EQ(lines.size(), 1u) << live.out;  // pair 0 (frames 0, 1); no final decision
+  EXPECT_EQ(lines[0].at("pair"), 0) << live.out;
+  expect_one_line(encode(manifest("torn.yaml", {"videos/torn"})), torn);
+  expect_one_line(wmfc_run("read " + video("torn.jpg")),
+                  video("torn.jpg") + ": torn JPEG: the data ends inside a segment, before its "
+                                      "image data (500 bytes; the file was cut off)");
+  const Outcome tiny = monitor(video("tiny"));
+  expect_one_line(tiny, video("tiny") + "/000000.png: frame 0 is 1x1: a frame smaller than "
+                                        "16x16 pixels cannot show a gauge's dial");
+  EXPECT_EQ(tiny.out, "");
 }
 
 TEST_F(BadInputs, ManifestPathThatLeavesItsFolder) {

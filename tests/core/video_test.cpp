@@ -161,5 +161,33 @@ TEST(Video, CorruptFrameInFolderNamesFrame) {
   wmfc::VideoReadOptions options;
   options.fps = 10;
   EXPECT_EQ(error_of([&] { wmfc::read_video(dir.path / "frames", options); }),
-            bad.string() + ": frame 1 cannot be decoded");
+            bad.string() + ": frame 1: not a JPEG or PNG image");
+}
+
+// The frame folder of a new user (docs/reliability.md §5): the third JPEG cut at 500 bytes was
+// decoded by OpenCV into a grey remainder; it is now a DataError naming it, as is a frame too
+// small to hold a dial, in a folder or a video file.
+TEST(Video, TornJpegAndTinyFramesAreDataErrors) {
+  TempDir dir;
+  const auto frames = make_frames(4);
+  std::vector<uchar> jpeg;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_TRUE(cv::imencode(".jpg", frames[i], jpeg));
+    const std::string bytes(jpeg.begin(), jpeg.end());
+    dir.write("jpegs/00000" + std::to_string(i) + ".jpg", i == 2 ? bytes.substr(0, 500) : bytes);
+  }
+  wmfc::VideoReadOptions options;
+  options.fps = 10;
+  EXPECT_EQ(error_of([&] { wmfc::read_video(dir.path / "jpegs", options); }),
+            (dir.path / "jpegs/000002.jpg").string() +
+                ": frame 2: torn JPEG: the data ends inside a segment, before its image data (500 "
+                "bytes; the file was cut off)");
+  wmfc::write_video(dir.path / "tiny", make_frames(3, 12, 40), 10.0);
+  EXPECT_EQ(error_of([&] { wmfc::read_video(dir.path / "tiny", options); }),
+            (dir.path / "tiny/000000.png").string() +
+                ": frame 0 is 12x40: a frame smaller than 16x16 pixels cannot show a gauge's dial");
+  wmfc::write_video(dir.path / "tiny.avi", make_frames(3, 48, 8), 10.0);
+  EXPECT_EQ(error_of([&] { wmfc::read_video(dir.path / "tiny.avi"); }),
+            (dir.path / "tiny.avi").string() +
+                ": frame 0 is 48x8: a frame smaller than 16x16 pixels cannot show a gauge's dial");
 }

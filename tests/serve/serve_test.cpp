@@ -156,6 +156,11 @@ class Serve : public ::testing::Test {
       cv::imwrite((frames_ / ("frame" + std::to_string(i) + ".png")).string(), frames[i]);
     cv::imwrite((dir / "small.png").string(), fixture_frames(1, 64, 32).front());
     fixture_->tmp.write("notes.txt", "not an image\n");
+    // The new user's cases (docs/reliability.md §5): a JPEG cut at 500 bytes, 1x1 PNGs.
+    std::vector<uchar> jpeg;
+    cv::imencode(".jpg", frames[1], jpeg);
+    fixture_->tmp.write("torn.jpg", std::string(jpeg.begin(), jpeg.begin() + 500));
+    cv::imwrite((dir / "one.png").string(), cv::Mat(1, 1, CV_8UC3, cv::Scalar(90, 90, 90)));
     // 2 MiB of incompressible noise: above the 1 MiB body limit the servers run with.
     cv::Mat noise(1024, 1024, CV_8UC3);
     cv::RNG(1).fill(noise, cv::RNG::UNIFORM, 0, 255);
@@ -221,7 +226,7 @@ TEST_F(Serve, MalformedRequestsGetJsonErrorsAndTheServerStaysUp) {
                "a decision needs two or more frames, got 1");
   expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
                                               (fixture_->dir / "notes.txt").string()),
-               400, "part 1 ('frame', file 'notes.txt'): not a decodable JPEG or PNG image");
+               400, "part 1 ('frame', file 'notes.txt'): not a JPEG or PNG image");
   expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
                                               (fixture_->dir / "small.png").string()),
                400, "64x32 frame, but the first frame is 96x48");
@@ -234,6 +239,65 @@ TEST_F(Serve, MalformedRequestsGetJsonErrorsAndTheServerStaysUp) {
   expect_error(server_->curl("/classify?fps=-3", frame_args(2)), 400,
                "fps: expected a number > 0, got '-3'");
   expect_error(server_->curl("/nothing"), 404, "no such endpoint");
+}
+
+// A torn frame is refused, never scored; a frame too small to hold a dial is named by its size
+// (both were answered 200 with a decision and 500 "!dsize.empty()" before).
+TEST_F(Serve, TornAndTinyFramesAreAnswered400) {
+  expect_error(server_->curl("/classify", frame_args(1) + " -F frame=@" +
+                                              (fixture_->dir / "torn.jpg").string()),
+               400,
+               "part 1 ('frame', file 'torn.jpg'): torn JPEG: the data ends inside a segment, "
+               "before its image data (500 bytes; the file was cut off)");
+  const std::string one = (fixture_->dir / "one.png").string();
+  expect_error(server_->curl("/classify", " -F frame=@" + one + " -F frame=@" + one), 400,
+               "part 0 ('frame', file 'one.png') is 1x1: a frame smaller than 16x16 pixels "
+               "cannot show a gauge's dial");
+}
+
+// A Content-Length that is not a number of bytes, or one far above the body limit, is answered
+// at once, before the body (cpp-httplib waited for 1.8e19 bytes until --read-timeout: 408).
+TEST_F(Serve, BadContentLengthIsAnsweredAtOnce) {
+  const auto ask = [](const std::string& length) {
+    RawClient client(server_->port);
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_TRUE(client.send("POST /classify HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                            "multipart/form-data; boundary=b\r\nContent-Length: " +
+                            length + "\r\n\r\n"));
+    const std::string raw = client.receive(0.5);  // the read timeout is 5 s
+    const double took =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_LT(took, 1.0);
+    return parse_response(raw);
+  };
+  const Reply huge = ask("12345678901234567890");
+  EXPECT_EQ(huge.status, 413);
+  EXPECT_EQ(json::parse(huge.body),
+            json({{"status", 413},
+                  {"error",
+                   "POST /classify: request body too large (the body limit is 1048576 bytes, "
+                   "--max-body-mb)"}}));
+  EXPECT_EQ(ask("99999999999999999999999").status, 413);
+  EXPECT_EQ(ask("1048577").status, 413);
+  const Reply negative = ask("-1");
+  EXPECT_EQ(negative.status, 400);
+  EXPECT_EQ(json::parse(negative.body),
+            json({{"status", 400},
+                  {"error", "POST /classify: Content-Length: expected a number of bytes, got "
+                            "'-1'"}}));
+  EXPECT_EQ(ask("12x").status, 400);
+  // In memory too (the fuzz target's path), and two different lengths.
+  const wmfc::DetectorParts detector =
+      wmfc::load_detector_parts(*bands_, {wmfc::test::kMetric, 0.9});
+  wmfc::LiveServer server(detector, {});
+  const Reply two = parse_response(server.answer_raw(
+      "POST /classify HTTP/1.1\r\nHost: x\r\nContent-Length: 4\r\nContent-Length: 5\r\n\r\n"
+      "abcde"));
+  EXPECT_EQ(two.status, 400);
+  EXPECT_EQ(json::parse(two.body),
+            json({{"status", 400},
+                  {"error", "POST /classify: Content-Length: two different lengths, 4 and 5"}}));
+  EXPECT_EQ(server_->curl("/healthz").status, 200);
 }
 
 TEST_F(Serve, BurstOfConcurrentRequestsIsServed) {
