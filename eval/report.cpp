@@ -274,6 +274,16 @@ const char* table_stem(ReportTable table) {
 std::string render_table(const EvalReport& report, ReportTable table, TableFormat format) {
   return table_text(table_model(report, table), format);
 }
+std::string report_tables_html(const EvalReport& report) {
+  std::string out;
+  for (ReportTable t : {ReportTable::kAccuracy, ReportTable::kDetectionTimes, ReportTable::kAuroc,
+                        ReportTable::kCoverage}) {
+    out += "<section class=\"table\" id=\"" + std::string(table_stem(t)) + "\">\n" +
+           html_text(table_model(report, t)) + "</section>\n";
+  }
+  return out;
+}
+
 std::string report_markdown(const EvalReport& report) {
   std::int64_t undecided = 0;
   for (const auto& table : report.accuracy) {

@@ -50,12 +50,17 @@ void append_frame_scores(std::vector<FrameScoreRow>& rows, const ManifestEntry& 
                          const std::vector<double>& pair_scores, const PairTiming& timing);
 void write_frame_scores_csv(const std::filesystem::path& file,
                             const std::vector<FrameScoreRow>& rows);
+// DataError naming file, line and column for anything that does not parse.
+std::vector<FrameScoreRow> read_frame_scores_csv(const std::filesystem::path& file);
 
 enum class ReportTable { kAccuracy, kDetectionTimes, kAuroc, kCoverage };
 
 // File stem of a table: "accuracy", "detection_times", "auroc", "coverage".
 const char* table_stem(ReportTable table);
 std::string render_table(const EvalReport& report, ReportTable table, TableFormat format);
+
+// The four tables as HTML sections (<section id="accuracy">…), for report.html.
+std::string report_tables_html(const EvalReport& report);
 
 // Every table in Markdown, with a header line naming the test set and the class readout.
 std::string report_markdown(const EvalReport& report);

@@ -245,4 +245,25 @@ void write_frame_scores_csv(const fs::path& file, const std::vector<FrameScoreRo
   atomic_write_text(file, out);
 }
 
+std::vector<FrameScoreRow> read_frame_scores_csv(const fs::path& file) {
+  const CsvDocument doc = read_csv(file, "frame_scores", kFrameScoresFormatVersion);
+  const std::size_t id = doc.column("id"), video_class = doc.column("class"),
+                    metric = doc.column("metric"), model = doc.column("model"),
+                    pair = doc.column("pair"), frame = doc.column("frame"),
+                    seconds = doc.column("time_s"), score = doc.column("score");
+  const auto class_of = [&](std::size_t row, std::size_t col) {
+    const auto c = parse_video_class(doc.rows[row][col]);
+    if (!c) doc.fail(row, col, "expected success|failure|ood, got '" + doc.rows[row][col] + "'");
+    return *c;
+  };
+  std::vector<FrameScoreRow> rows;
+  rows.reserve(doc.rows.size());
+  for (std::size_t i = 0; i < doc.rows.size(); ++i) {
+    rows.push_back({doc.rows[i][id], class_of(i, video_class), doc.rows[i][metric],
+                    class_of(i, model), doc.integer(i, pair), doc.integer(i, frame),
+                    doc.number(i, seconds), doc.number(i, score)});
+  }
+  return rows;
+}
+
 }  // namespace wmfc

@@ -100,8 +100,10 @@ std::string verdict_markdown(const EvalReport& report, const std::filesystem::pa
                       : std::string("no world-model metric beats it")) +
            ".\n";
   }
-  out += "\nTables: " + (folder / "report.md").string() +
-         " (all of them), and accuracy, detection_times, auroc and coverage as .md, .tex, .csv "
+  out += "\nTables: " + (folder / "report.md").string() + " (all of them), " +
+         (folder / "report.html").string() +
+         " (the same in a browser, with the score distributions and every test video's traces), "
+         "and accuracy, detection_times, auroc and coverage as .md, .tex, .csv "
          "and .json in " +
          folder.string() +
          "; per-video results in per_video.csv, per-pair scores in frame_scores.csv. Figures: "

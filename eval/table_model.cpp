@@ -316,6 +316,69 @@ std::string json_text(const TableModel& t) {
   return doc.dump(1) + "\n";
 }
 
+std::string html_escape(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string html_text(const TableModel& t) {
+  std::string out;
+  for (const TableSection& s : t.sections) {
+    const bool quantile = t.quantiles != TableModel::Quantiles::kNone;
+    out += "<h3>" + html_escape(s.title) + "</h3>\n";
+    if (!s.note.empty()) out += "<p class=\"note\">" + html_escape(s.note) + "</p>\n";
+    if (t.rule) {
+      out += "<p class=\"note\">thresholds: " +
+             html_escape(rule_text(*t.rule, TableFormat::kMarkdown)) + "</p>\n";
+    }
+    out += "<table class=\"wmfc-table\" data-table=\"" + html_escape(t.kind) + "\"" +
+           (quantile ? " data-quantile=\"" + csv_number(s.quantile) + "\"" : "") +
+           ">\n<thead><tr><th>Metric</th>";
+    for (const TableColumn& c : t.columns) {
+      if (shown(c, TableFormat::kMarkdown)) out += "<th>" + html_escape(c.header) + "</th>";
+    }
+    out += "</tr></thead>\n<tbody>\n";
+    for (const TableRow& row : s.rows) {
+      out += "<tr data-metric=\"" + html_escape(row.metric) + "\"><td>" + html_escape(row.label) +
+             "</td>";
+      for (std::size_t i = 0; i < t.columns.size(); ++i) {
+        const TableColumn& c = t.columns[i];
+        if (!shown(c, TableFormat::kMarkdown)) continue;
+        TableCell plain = row.cells[i];
+        plain.best = false;
+        const std::string text = html_escape(cell_text(c.kind, plain, TableFormat::kMarkdown));
+        // data-key: the JSON member the cell shows (none for the band beside a coverage cell).
+        out += "<td" + (c.key.empty() ? std::string() : " data-key=\"" + html_escape(c.key) + "\"") +
+               (row.cells[i].best ? " class=\"best\"><strong>" + text + "</strong>"
+                                  : ">" + text) +
+               "</td>";
+      }
+      out += "</tr>\n";
+    }
+    out += "</tbody>\n</table>\n";
+  }
+  return out;
+}
+
 std::string table_text(const TableModel& t, TableFormat f) {
   switch (f) {
     case TableFormat::kMarkdown:

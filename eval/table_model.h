@@ -92,6 +92,12 @@ std::string markdown_text(const TableModel& table);
 std::string latex_text(const TableModel& table);
 std::string csv_text(const TableModel& table);
 std::string json_text(const TableModel& table);
+// An HTML fragment (report.html): per section an <h3>, its notes and a <table class="wmfc-table"
+// data-table="<kind>" data-quantile="<q>"> whose rows carry data-metric and whose cells
+// data-key (the column's JSON member), the text as Markdown shows it, the best in <strong>.
+std::string html_text(const TableModel& table);
+// & < > " as entities.
+std::string html_escape(const std::string& text);
 std::string table_text(const TableModel& table, TableFormat format);
 
 }  // namespace wmfc

@@ -18,6 +18,7 @@
 #include "core/image.h"
 #include "core/manifest.h"
 #include "eval/report.h"
+#include "eval/report_html.h"
 #include "pipeline/calibrate.h"
 #include "pipeline/detector.h"
 #include "pipeline/evaluate.h"
@@ -203,6 +204,7 @@ EvalResult eval(Experiment e, int workers) {
   write_frame_scores_csv(r.out / "frame_scores.csv", rows.frames);
   r.report = build_report(rows.decisions, options.tables);
   write_report(r.report, r.out);
+  write_report_html(r.report, rows.decisions, rows.frames, r.out);
   r.seconds = seconds_since(start);
   return r;
 }

@@ -15,6 +15,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
+  chromium chromium-driver
   python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
 )
 

@@ -1,6 +1,11 @@
 wmfc_test(test_eval
-  SOURCES decision_test.cpp plots_test.cpp report_test.cpp tables_test.cpp
+  SOURCES decision_test.cpp plots_test.cpp report_html_test.cpp report_test.cpp tables_test.cpp
   DEPS wmfc_eval)
 wmfc_test(test_eval_live
   SOURCES inspection_engine_test.cpp
   DEPS wmfc_eval)
+# report.html in Debian's headless Chromium (a few seconds per page load).
+wmfc_test(test_report_browser
+  SOURCES report_browser_test.cpp
+  DEPS wmfc_eval
+  LABEL integration)
