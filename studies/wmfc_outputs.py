@@ -4,7 +4,9 @@
     read_predictors(path)                 `wmfc predictors`' JSON report
     read_manifest(path), write_manifest(path, videos), split_manifest(folder, split)
     read_truth(path)                      the simulator's truth/<id>.csv
-    read_latent_file(path), LatentFolder(folder).latents(video_id)   the latent cache
+    read_latent_file(path), LatentFolder(folder).latents(video_id), .header(video_id)
+                                          the latent cache
+    write_json(path, doc)                 a study's JSON result, atomically
 
 Formats: docs/calibration.md ("Files"), core/manifest.h, models/latent_cache.h.
 Scores, decisions and configuration values are never computed here: they are wmfc's, read from
@@ -38,7 +40,8 @@ LATENT_VERSION = 1
 LATENT_MAGIC = b"WMFCLAT\n"
 CLASSES = ("success", "failure", "ood")
 SPLITS = ("train", "val", "calib", "test")
-MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity")
+MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity", "site",
+                 "station")
 USAGE = """usage:
   wmfc_outputs.py split-manifest FOLDER SPLIT  writes FOLDER/manifest_SPLIT.yaml, the videos of
                                                one split of FOLDER/manifest.yaml"""
@@ -116,7 +119,8 @@ def _load_yaml(path, what):
 def read_manifest(path):
     """The videos of a data-set manifest (core/manifest.h), in file order, as dicts with the
     manifest's keys: id, path (relative to the manifest's folder), class, split, fps and onset_s
-    (floats), and scenario and severity where given."""
+    (floats), and scenario, severity, site and station where given. The top-level `regime` is not
+    read: a manifest written from a subset of videos (write_manifest) declares none."""
     doc = _load_yaml(path, "a manifest")
     if not isinstance(doc, dict):
         raise DataError(f"{path}: a manifest must be a map with `videos:`")
@@ -162,6 +166,9 @@ def _atomic_write(path, text):
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
@@ -180,6 +187,12 @@ def write_manifest(path, videos):
                           sort_keys=False, default_flow_style=None, allow_unicode=True,
                           width=math.inf)
     _atomic_write(path, text)
+
+
+def write_json(path, doc):
+    """Writes a study's result `doc` as indented JSON, atomically (a temporary file in the same
+    folder, renamed when complete)."""
+    _atomic_write(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
 def split_manifest(folder, split):
@@ -248,29 +261,40 @@ def read_latent_file(path):
 
 
 class LatentFolder:
-    """The latent files under a cache folder, by the video id of their headers. `latents(id)`
-    needs exactly one file for the video: a folder with several (the cache of more than one
-    tokenizer or frame key) is an error that says to point at one tokenizer's folder."""
+    """The latent files under a cache folder, by the video id of their headers. `latents(id)` and
+    `header(id)` need exactly one file for the video: a folder with several (the cache of more
+    than one tokenizer or frame key) is an error that says to point at one tokenizer's folder."""
 
     def __init__(self, folder):
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise DataError(f"{folder}: not a latent cache folder")
         self.files = defaultdict(list)
+        self.headers = {}
         for path in sorted(self.folder.rglob("*.latent")):
             with open(path, "rb") as f:
                 start = f.read(12)
                 length = struct.unpack("<I", start[8:12])[0] if len(start) == 12 else 0
                 header, _ = _latent_header(path, start + f.read(length))
             self.files[header.get("video_id", path.stem)].append(path)
+            self.headers[path] = header
 
-    def latents(self, video_id):
-        """float64 [T, C, h, w]."""
+    def _file(self, video_id):
         found = self.files.get(video_id, [])
         if len(found) != 1:
             raise DataError(f"{self.folder}: {len(found)} latent files for video {video_id} "
                             "(expected 1: point at one tokenizer's folder)")
-        return read_latent_file(found[0])[1].astype(np.float64)
+        return found[0]
+
+    def latents(self, video_id):
+        """float64 [T, C, h, w]."""
+        return read_latent_file(self._file(video_id))[1].astype(np.float64)
+
+    def header(self, video_id):
+        """The JSON header of the video's file (models/latent_cache.h): video_id, shape, and the
+        key with the frames it holds, `skip` (latent frame i is video frame i·skip) and
+        `trim_frames` (at most that many kept frames, the first; 0 = all)."""
+        return self.headers[self._file(video_id)]
 
 
 def main(argv):

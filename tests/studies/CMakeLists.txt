@@ -8,13 +8,16 @@ set(studies_cases
   test_wmfc_outputs.LatentFiles
   test_wmfc_outputs.CsvFiles
   test_wmfc_outputs.Manifests
+  test_wmfc_outputs.JsonResults
   test_studies.PoolTrainingVideos
   test_studies.CoverageCeiling
   test_studies.AnalyzeScores
   test_studies.AblationTable
   test_studies.MotionCompensationStudy
+  test_studies.Ceiling
   test_studies.AblationVariants
   test_studies.AblationDriver
+  test_studies.SelectDetector
   test_studies.Registered)
 foreach(case ${studies_cases})
   add_test(NAME studies.${case} COMMAND /usr/bin/python3 -m unittest -v ${case}
