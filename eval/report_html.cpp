@@ -152,9 +152,10 @@ constexpr const char* kScript = R"js(
 (function () {
   'use strict';
   var errors = 0;
-  window.addEventListener('error', function () {
+  window.addEventListener('error', function (e) {
     errors += 1;
     document.body.setAttribute('data-errors', String(errors));
+    document.body.setAttribute('data-error-message', String(e.message) + ' at line ' + e.lineno);
   });
   var data = JSON.parse(document.getElementById('wmfc-data').textContent);
   var SVG = 'http://www.w3.org/2000/svg';
@@ -325,7 +326,7 @@ constexpr const char* kScript = R"js(
       }
     });
     if (onset !== null) {
-      g.appendChild(svg('line', { x1: xOf(onset), x2: xOf(onset), y1: 0, y2: h, stroke: '#888', 'stroke-dasharray': '2 2', class: 'onset' }));
+      g.appendChild(svg('line', { x1: xOf(onset), x2: xOf(onset), y1: 0, y2: h, stroke: '#888', 'stroke-dasharray': '2 2', class: 'onset-line' }));
     }
     if (r.k_hat_s !== null) {
       g.appendChild(svg('line', { x1: xOf(r.k_hat_s), x2: xOf(r.k_hat_s), y1: 0, y2: h, stroke: '#000', class: 'detection' }));

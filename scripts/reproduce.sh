@@ -223,6 +223,8 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
     printf '\nIts report: %s/report.md\n' "$runs/$tag/eval_unseen"
   fi
   printf '\nFigures: %s/*.png; the whole output of every stage: %s/\n' "$eval_dir" "$logs"
+  printf 'To look at in a browser (every test video against both bands, sortable, mistakes first): %s\n' \
+    "$eval_dir/report.html"
 done
 
 if [[ $fullres -eq 1 ]]; then

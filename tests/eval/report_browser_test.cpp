@@ -82,7 +82,10 @@ TEST_F(ReportBrowser, LoadsWithoutErrorsAndShowsTheNumbersOfAccuracyJson) {
       chromium(dir.path / "report.html", "#metric=latent_pred_error", "--dump-dom", dir.path);
   ASSERT_EQ(b.code, 0) << b.log;
   EXPECT_NE(b.dom.find("data-status=\"rendered\""), std::string::npos) << b.log;
-  EXPECT_EQ(b.dom.find("data-errors"), std::string::npos) << b.log;
+  // The page's error handler records the count and the last message as attributes of <body>
+  // (the script's own text names them too, so the attribute form is what is looked for).
+  EXPECT_EQ(b.dom.find("data-errors=\""), std::string::npos)
+      << b.dom.substr(b.dom.find("<body"), 300);
   EXPECT_EQ(console_lines(b.log), std::vector<std::string>{}) << b.log;
 
   const auto expected = wmfc::testing::accuracy_json_cells(
@@ -125,7 +128,7 @@ TEST_F(ReportBrowser, LoadsWithoutErrorsAndShowsTheNumbersOfAccuracyJson) {
   ASSERT_EQ(finite_thresholds, 1u);  // the failure model's η at q = 0.95 is +∞ (n = 8)
   EXPECT_EQ(count("class=\"threshold\""), finite_thresholds);
   EXPECT_EQ(count("class=\"band\""), finite_thresholds * ids.size());
-  EXPECT_EQ(count("class=\"onset\""), ids.size());
+  EXPECT_EQ(count("class=\"onset-line\""), ids.size());
 }
 
 TEST_F(ReportBrowser, FragmentFiltersTheVideosAndAScreenshotIsMade) {
