@@ -217,6 +217,8 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
   cat "$eval_dir/detection_times.md"
   printf '\n'
   sed -n '/^## Verdict/,$p' "$eval_dir/report.md"
+  printf '\n'
+  /usr/bin/python3 scripts/print_verdict.py "$eval_dir/verdict.json"
   if [[ $unseen -eq 1 ]]; then
     printf '\n## The unseen site (%s, %s): the same bands on %s\n\n' "$scale" "$tag" "$unseen_data"
     awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$runs/$tag/eval_unseen/accuracy.md"
