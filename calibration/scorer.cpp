@@ -98,6 +98,10 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
       case Metric::kLatentPredError:
         out[key] = to_vector(mean_squared_error(predicted, z_next));
         break;
+      case Metric::kLatentPredRatio:
+        out[key] = to_vector(reference_corrected_error(
+            predicted, newest_latent(batch.history.to(device)), z_next));
+        break;
       case Metric::kLatentStd:
         if (static_cast<std::int64_t>(batch.latent_std.size()) != b) {
           throw RuntimeError("scorer: latent_std needs one value per pair");

@@ -50,6 +50,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kL2ToMean, "l2_to_mean", "Latent dist. (L2)"},
     {Metric::kCosineToMean, "cosine_to_mean", "Latent cosine dist."},
     {Metric::kTrainingLoss, "training_loss", "Training Loss"},
+    {Metric::kLatentPredRatio, "latent_pred_ratio", "Latent pred. ratio"},
     {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
 };
 
@@ -129,6 +130,13 @@ torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Te
                   : sum_of_squared_differences(pa + s * n, pb + s * n, n) / static_cast<double>(n);
   });
   return out;
+}
+
+torch::Tensor reference_corrected_error(const torch::Tensor& predicted,
+                                        const torch::Tensor& reference,
+                                        const torch::Tensor& target) {
+  return (mean_squared_error(predicted, target) + kReferenceEpsilon).log() -
+         (mean_squared_error(reference, target) + kReferenceEpsilon).log();
 }
 
 std::vector<double> running_max(const std::vector<double>& pair_scores) {

@@ -5,6 +5,8 @@
 // Which tensor feeds which score (the scoring loop lives with the world model):
 //   reconstruction_error  mean_squared_error(x̂_{t+1}, x_{t+1})            pixels in [-1,1]
 //   latent_pred_error     mean_squared_error(ẑ_{t+1}, z_{t+1})
+//   latent_pred_ratio     reference_corrected_error(ẑ_{t+1}, z_t, z_{t+1}): the same error against
+//                         persistence's (ẑ = z_t), in log units
 //   latent_std            latent_std_scores(z, window)                    statistics.h
 //   mahalanobis           LatentStatistics::mahalanobis(z_{t+1})          statistics.h (T²)
 //   pca_residual          LatentStatistics::pca_residual(z_{t+1})         statistics.h (SPE/Q)
@@ -31,6 +33,7 @@ enum class Metric {
   kL2ToMean,
   kCosineToMean,
   kTrainingLoss,
+  kLatentPredRatio,  // beyond the paper: the latent prediction error corrected by persistence's
   kFrameStats,  // baseline: frame statistics, no world model
 };
 
@@ -47,6 +50,16 @@ int metric_order(const std::string& key);
 
 // Per-sample mean squared error: predicted/target [B,...] of equal shape → [B] float64.
 torch::Tensor mean_squared_error(const torch::Tensor& predicted, const torch::Tensor& target);
+
+// The reference-corrected prediction error (a likelihood ratio in the sense of Ren et al. 2019 and
+// Serrà et al. 2020) of each sample: log(MSE(predicted, target) + ε) − log(MSE(reference, target)
+// + ε), ε = kReferenceEpsilon. A frame with less detail (blur, low light) lowers both errors alike;
+// what is left is how much better (< 0) or worse (> 0) than the reference the model predicts.
+// predicted/reference/target [B,...] of equal shape → [B] float64.
+constexpr double kReferenceEpsilon = 1e-8;
+torch::Tensor reference_corrected_error(const torch::Tensor& predicted,
+                                        const torch::Tensor& reference,
+                                        const torch::Tensor& target);
 
 // Running maximum m_t = max(s_0 … s_t). DataError when a score is NaN.
 std::vector<double> running_max(const std::vector<double>& pair_scores);

@@ -538,6 +538,9 @@ def bench_score(args):
                     "l2_to_mean": c.norm(dim=1),
                     "cosine_to_mean": 1 - F.cosine_similarity(flat, mean[None], dim=1),
                     "training_loss": loss(frame, following, current, predicted, z_next),
+                    "latent_pred_ratio": (
+                        ((predicted - z_next).double().square().reshape(b, -1).mean(1) + 1e-8).log()
+                        - ((z_now - z_next).double().square().reshape(b, -1).mean(1) + 1e-8).log()),
                     "frame_stats": mahalanobis(features[t0 + 1:t1 + 1], frame_stats),
                 }
                 for key, values in scores.items():

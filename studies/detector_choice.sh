@@ -30,7 +30,7 @@ wmfc=${WMFC_BINARY:-$root/build/wmfc}
 threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 config=$root/experiments/paper.yaml
 
-metrics=${METRICS:-[latent_pred_error, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, frame_stats]}
+metrics=${METRICS:-[latent_pred_error, latent_pred_ratio, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, frame_stats]}
 base=(--set "calibration.metrics=$metrics" --set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
       --set "cache.dir=$run/cache" --set "tokenizer.checkpoint=$run/tokenizer/tokenizer.pt"
       --set "calibration.success_run=$run/success" --set "calibration.failure_run=$run/failure")

@@ -18,7 +18,8 @@ using testing::error_of;
 
 const std::vector<std::string> kModelMetrics = {
     "reconstruction_error", "latent_pred_error", "latent_std",     "mahalanobis",
-    "pca_residual",         "l2_to_mean",        "cosine_to_mean", "training_loss"};
+    "pca_residual",         "l2_to_mean",        "cosine_to_mean", "training_loss",
+    "latent_pred_ratio"};
 
 struct Fixture {
   std::shared_ptr<Tokenizer> tokenizer;
@@ -138,6 +139,9 @@ TEST(PairScorer, EveryScoreMatchesItsDefinition) {
     const torch::Tensor zn = z_next[t].flatten().to(torch::kFloat64);
     const torch::Tensor mu = stats.mean();
     EXPECT_NEAR(scores.at("latent_pred_error")[i], latent, 1e-6 * (1 + latent));
+    const double persistence = (z_t[t] - z_next[t]).square().mean().item<double>();
+    EXPECT_NEAR(scores.at("latent_pred_ratio")[i],
+                std::log(latent + 1e-8) - std::log(persistence + 1e-8), 1e-6);
     EXPECT_NEAR(scores.at("reconstruction_error")[i], pixels, 1e-6 * (1 + pixels));
     EXPECT_NEAR(scores.at("l2_to_mean")[i], (zn - mu).norm().item<double>(), 1e-6);
     const double cosine = (zn * mu).sum().item<double>() / (zn.norm() * mu.norm()).item<double>();
@@ -162,11 +166,46 @@ TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {
       WorldModelOptions().latent_channels(4).width(8).depth(1).bottleneck_width(8).residual(true));
   const PairScores scores =
       make_scorer(f, model, 32, {"latent_pred_error"}).score_video(f.latents, {}, {});
+  const PairScores ratio =
+      make_scorer(f, model, 32, {"latent_pred_ratio"}).score_video(f.latents, {}, {});
   for (std::int64_t t = 0; t + 1 < f.latents.size(0); ++t) {
     const double change = (f.latents[t + 1] - f.latents[t]).square().mean().item<double>();
     EXPECT_NEAR(scores.at("latent_pred_error")[static_cast<std::size_t>(t)], change,
                 1e-7 * (1 + change));
+    // It predicts persistence, so it is exactly as good as the reference.
+    EXPECT_EQ(ratio.at("latent_pred_ratio")[static_cast<std::size_t>(t)], 0.0);
   }
+}
+
+// The persistence-corrected error: 0 for a model that predicts persistence, unchanged when the
+// latents are scaled (a frame with less detail scales both errors), and its sign says which of
+// the two predicts better.
+TEST(ReferenceCorrectedError, IsALogRatioThatIgnoresScale) {
+  torch::manual_seed(2);
+  const torch::Tensor target = torch::randn({3, 4, 2, 4});
+  const torch::Tensor reference = target + 0.5 * torch::randn_like(target);
+  const torch::Tensor predicted = target + 0.1 * torch::randn_like(target);
+  const torch::Tensor r = reference_corrected_error(predicted, reference, target);
+  ASSERT_EQ(r.sizes(), (std::vector<std::int64_t>{3}));
+  EXPECT_EQ(r.scalar_type(), torch::kFloat64);
+  for (std::int64_t b = 0; b < 3; ++b) {
+    const auto mse = [&](const torch::Tensor& x) {
+      return (x[b].to(torch::kFloat64) - target[b].to(torch::kFloat64)).square().mean().item<double>();
+    };
+    const double model = mse(predicted), persistence = mse(reference);
+    EXPECT_NEAR(r[b].item<double>(), std::log(model + kReferenceEpsilon) -
+                                         std::log(persistence + kReferenceEpsilon), 1e-9);
+    EXPECT_LT(r[b].item<double>(), 0.0);  // the model is the better predictor
+  }
+  // Both errors 100x smaller (about 1e-4 and 2.5e-3): the same up to what ε adds (1e-4).
+  const torch::Tensor scaled = reference_corrected_error(0.1 * predicted, 0.1 * reference,
+                                                         0.1 * target);
+  EXPECT_TRUE(torch::allclose(scaled, r, 0, 1e-3)) << scaled - r;
+  EXPECT_TRUE(torch::equal(reference_corrected_error(reference, reference, target),
+                           torch::zeros({3}, torch::kFloat64)));
+  EXPECT_EQ(error_of([&] { reference_corrected_error(predicted, reference.slice(0, 0, 2), target); }),
+            "mean_squared_error: expected two tensors [B,...] of equal shape, got [2, 4, 2, 4] and "
+            "[3, 4, 2, 4]");
 }
 
 TEST(PairScorer, BatchSizeDoesNotChangeTheScores) {
