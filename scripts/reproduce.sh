@@ -4,14 +4,17 @@
 # so a rerun is quick; --force reruns everything.
 #
 #   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
-#   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144, and the unseen site
+#   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144, the confirmation
+#                                       set and the unseen site
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
-#   ./scripts/reproduce.sh --quick --unseen    also the unseen site at quick scale
+#   ./scripts/reproduce.sh --quick --unseen --confirm    those two sets at quick scale too
 #
 # The data is one simulated site whose stations every split inspects (docs/simulator.md, "Sites").
-# With --unseen (the default of --paper) the test videos of the unseen-site set (`wmfc synth
-# --regime new_scenes`: every video a new scene, none of the site's) are classified with the
-# site's bands too, and their accuracy table printed after the site's.
+# With --confirm (the default of --paper) the test videos of the confirmation set (the same site
+# inspected again: `wmfc synth --video-seed 2`) are classified with the site's bands, into
+# runs/SCALE/RES/confirm (its verdict.json beside the test split's); with --unseen (the default of
+# --paper) those of the unseen-site set (`wmfc synth --regime new_scenes`: every video a new
+# scene, none of the site's), into eval_unseen. Their accuracy tables follow the site's.
 #
 # It prints one line per stage, then the accuracy table at q = 0.90, the verdict, and where the
 # report, the figures and the logs are. Every stage's whole output (tables, thresholds, the
@@ -24,6 +27,7 @@ scale=quick
 fullres=0
 force=0
 unseen=0
+confirm=0
 for arg in "$@"; do
   case "$arg" in
     --quick) scale=quick ;;
@@ -31,11 +35,12 @@ for arg in "$@"; do
     --fullres) fullres=1 ;;
     --unseen) unseen=1 ;;
     --force) force=1 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    --confirm) confirm=1 ;;
+    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown option $arg (see --help)" >&2; exit 2 ;;
   esac
 done
-[[ $scale == paper ]] && unseen=1
+[[ $scale == paper ]] && unseen=1 && confirm=1
 
 # Each stage's wall time, printed at the end ("where each minute goes").
 stage="" stage_start=$SECONDS stage_times=()
@@ -52,10 +57,11 @@ say() {
 say "packages"
 ./scripts/install_deps.sh
 say "build"
-WMFC_TARGET=wmfc ./scripts/build.sh  # the binary only; test.sh builds the tests
+WMFC_TARGET=wmfc ./scripts/build.sh >&2  # the binary only (test.sh builds the tests); its output is a diagnostic
 wmfc=./build/wmfc                                     # also an input of the freshness checks
 data=data/$scale
 unseen_data=data/${scale}_unseen
+confirm_data=data/${scale}_confirm
 runs=runs/$scale
 logs=$runs/logs
 mkdir -p "$logs"
@@ -97,6 +103,27 @@ fresh() {
   for input in "$@"; do
     [[ "$out" -nt "$input" ]] || return 1
   done
+}
+
+# eval_other LABEL DATA NAME: classifies the test videos of data set DATA with the bands of the
+# run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into $out/eval_NAME (confirm:
+# $out/confirm), encoding them into $out/cache_NAME first.
+eval_other() {
+  local label=$1 other=$2 name=$3
+  local dir=$out/eval_$name
+  [[ $name == confirm ]] && dir=$out/confirm
+  local other_sets=(--set "data.manifest=$other/manifest.yaml"
+                    --set "cache.dir=$out/cache_$name" --set "eval.out=$dir")
+  say "eval on the $label ($tag)"
+  if fresh "$dir/per_video.csv" "$out/bands.json" "$other/manifest.yaml" \
+       experiments/paper.yaml "$wmfc"; then
+    up_to_date "$dir/per_video.csv"
+  else
+    wmfc_step "encode_${name}_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
+      "${sets[@]}" "${other_sets[@]}"
+    wmfc_step "eval_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
+      "${other_sets[@]}" --quantile 0.9 0.95 1.0
+  fi
 }
 
 run_resolution() {
@@ -148,22 +175,10 @@ run_resolution() {
       --quantile 0.9 0.95 1.0
   fi
 
-  if [[ $unseen -eq 1 ]]; then
-    # The unseen site's test videos, with the site's tokenizer and bands (a cache of their own:
-    # the two data sets' videos share ids).
-    local unseen_sets=(--set "data.manifest=$unseen_data/manifest.yaml"
-                       --set "cache.dir=$out/cache_unseen" --set "eval.out=$out/eval_unseen")
-    say "eval on the unseen site ($tag)"
-    if fresh "$out/eval_unseen/per_video.csv" "$out/bands.json" "$unseen_data/manifest.yaml" \
-         experiments/paper.yaml "$wmfc"; then
-      up_to_date "$out/eval_unseen/per_video.csv"
-    else
-      wmfc_step "encode_unseen_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
-        "${sets[@]}" "${unseen_sets[@]}"
-      wmfc_step "eval_unseen_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
-        "${unseen_sets[@]}" --quantile 0.9 0.95 1.0
-    fi
-  fi
+  # Other data sets' test videos, with the site's tokenizer and bands (caches of their own: the
+  # data sets' videos share ids).
+  [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm
+  [[ $unseen -eq 1 ]] && eval_other "unseen site" "$unseen_data" unseen
 
   say "figures ($tag)"
   {
@@ -187,6 +202,15 @@ else
     synth --config experiments/synth.yaml --scale "$scale" --out "$data"
 fi
 wmfc_step "manifest" ': [0-9]+ videos|^(split|train|val|calib|test|all) |^site ' manifest check "$data/manifest.yaml"
+if [[ $confirm -eq 1 ]]; then
+  say "simulator data ($scale, confirmation set: the same site, video seed 2) → $confirm_data"
+  if fresh "$confirm_data/manifest.yaml" experiments/synth.yaml; then
+    up_to_date "$confirm_data/manifest.yaml"
+  else
+    wmfc_step "synth_confirm" '^wrote ' \
+      synth --config experiments/synth.yaml --scale "$scale" --video-seed 2 --out "$confirm_data"
+  fi
+fi
 if [[ $unseen -eq 1 ]]; then
   say "simulator data ($scale, unseen site) → $unseen_data"
   if fresh "$unseen_data/manifest.yaml" experiments/synth.yaml; then
@@ -219,6 +243,13 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
   sed -n '/^## Verdict/,$p' "$eval_dir/report.md"
   printf '\n'
   /usr/bin/python3 scripts/print_verdict.py "$eval_dir/verdict.json"
+  if [[ $confirm -eq 1 ]]; then
+    printf '\n## The confirmation set (%s, %s): the same bands on %s\n\n' "$scale" "$tag" \
+      "$confirm_data"
+    awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$runs/$tag/confirm/accuracy.md"
+    printf '\n'
+    /usr/bin/python3 scripts/print_verdict.py "$runs/$tag/confirm/verdict.json"
+  fi
   if [[ $unseen -eq 1 ]]; then
     printf '\n## The unseen site (%s, %s): the same bands on %s\n\n' "$scale" "$tag" "$unseen_data"
     awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$runs/$tag/eval_unseen/accuracy.md"
