@@ -42,6 +42,37 @@ find_package(Gloo REQUIRED)
 # match the header's.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# ROS 1 bags (core/ros_bag.h) through Debian's rosbag_storage (librosbag-dev, libsensor-msgs-dev),
+# an optional component: without it a bag is refused with "built without ROS bag support".
+# Debian's rosbag headers include pluginlib's, class_loader's and their dependencies' headers
+# from folders of their own (/usr/include/pluginlib/pluginlib/…), and its pkg-config files name a
+# pluginlib.pc that Debian does not ship, so the parts are found one by one.
+option(WMFC_ROSBAG "Read ROS 1 bags when librosbag-dev and libsensor-msgs-dev are installed" ON)
+set(WMFC_HAVE_ROSBAG OFF)
+if(WMFC_ROSBAG)
+  find_path(ROSBAG_INCLUDE_DIR rosbag/bag.h)
+  find_path(SENSOR_MSGS_INCLUDE_DIR sensor_msgs/Image.h)
+  set(rosbag_found ${ROSBAG_INCLUDE_DIR} ${SENSOR_MSGS_INCLUDE_DIR})
+  set(rosbag_includes)
+  foreach(part pluginlib class_loader rcpputils rcutils ament_index_cpp)
+    find_path(ROSBAG_${part}_DIR ${part} PATH_SUFFIXES ${part})
+    list(APPEND rosbag_includes ${ROSBAG_${part}_DIR})
+    list(APPEND rosbag_found ${ROSBAG_${part}_DIR})
+  endforeach()
+  set(rosbag_libraries)
+  foreach(lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge roslz4
+          boost_filesystem)
+    find_library(ROSBAG_${lib}_LIBRARY ${lib})
+    list(APPEND rosbag_libraries ${ROSBAG_${lib}_LIBRARY})
+    list(APPEND rosbag_found ${ROSBAG_${lib}_LIBRARY})
+  endforeach()
+  if(NOT "${rosbag_found}" MATCHES "NOTFOUND")
+    set(WMFC_HAVE_ROSBAG ON)
+    set(WMFC_ROSBAG_INCLUDE_DIRS ${rosbag_includes})
+    set(WMFC_ROSBAG_LIBRARIES ${rosbag_libraries})
+  endif()
+endif()
+message(STATUS "wmfc: ROS bag support ${WMFC_HAVE_ROSBAG}")
 if(WMFC_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -57,9 +57,11 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
   add_detector_options(command, args.detector);
   command
       ->add_option("--source", args.request.source,
-                   "video file, frame folder, /dev/videoN, stream URL, or - for raw frames on "
-                   "stdin")
+                   "video file, frame folder, ROS bag (.bag), /dev/videoN, stream URL, or - for "
+                   "raw frames on stdin")
       ->required();
+  command->add_option("--topic", args.request.source_options.topic,
+                      "a ROS bag's image topic (default: the bag's only one)");
   command
       ->add_option("--fps", args.request.options.fps,
                    "frame rate of the source (0 = what the source reports; needed for stdin "

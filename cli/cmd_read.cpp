@@ -27,6 +27,7 @@ struct ReadArgs {
   int last = 0;
   std::string raw_size;
   std::string raw_format = "bgr24";
+  std::string topic;
   reading::ReaderOptions reader;
 };
 
@@ -74,6 +75,7 @@ void read(const ReadArgs& a) {
   request.last = a.last;
   if (!a.raw_size.empty()) request.raw = parse_raw_size(a.raw_size, "--raw-size");
   request.raw.pixel_format = a.raw_format;
+  request.topic = a.topic;
   request.reader = a.reader;
   stage::read(request, [](std::int64_t frame, const reading::GaugeReading& reading) {
     nlohmann::json line = {{"frame", frame}};
@@ -93,9 +95,11 @@ void add_read_command(CLI::App& app, Registry& registry) {
       [] { read(args); });
   command
       ->add_option("source", args.source,
-                   "photo, video file, frame folder, /dev/videoN, stream URL, or - for raw frames "
-                   "on stdin")
+                   "photo, video file, frame folder, ROS bag (.bag), /dev/videoN, stream URL, or - "
+                   "for raw frames on stdin")
       ->required();
+  command->add_option("--topic", args.topic,
+                      "a ROS bag's image topic (default: the bag's only one)");
   command->add_option("--dial", args.dial,
                       "the dial's outline in pixels: cx,cy,r or cx,cy,rx,ry,angle_deg (default: "
                       "find it in each frame)");

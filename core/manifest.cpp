@@ -268,8 +268,9 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
   }
   const fs::path root = manifest.file.parent_path();
   std::set<std::string> ids;
-  static const std::set<std::string> kKnown = {
-      "id", "path", "class", "split", "fps", "onset_s", "scenario", "severity", "site", "station"};
+  static const std::set<std::string> kKnown = {"id",   "path",    "class",    "split",
+                                               "fps",  "onset_s", "scenario", "severity",
+                                               "site", "station", "topic"};
   for (std::size_t i = 0; i < videos.size(); ++i) {
     const YAML::Node v = videos[i];
     const std::string where = "videos[" + std::to_string(i) + "]";
@@ -334,6 +335,7 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     }
     if (v["site"]) e.site = text(v["site"], "site");
     if (v["station"]) e.station = text(v["station"], "station");
+    if (v["topic"]) e.topic = text(v["topic"], "topic");
     if (e.site.empty() != e.station.empty()) {
       fail(v, where + " (" + e.id + "): `site` and `station` come together (" +
                   (e.site.empty() ? "station without site" : "site without station") + ")");
@@ -375,6 +377,7 @@ void save_manifest(const Manifest& manifest, const fs::path& file) {
       out << YAML::Key << "site" << YAML::Value << e.site;
       out << YAML::Key << "station" << YAML::Value << e.station;
     }
+    if (!e.topic.empty()) out << YAML::Key << "topic" << YAML::Value << e.topic;
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;

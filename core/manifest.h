@@ -47,6 +47,7 @@ struct ManifestEntry {
   double severity = -1.0;  // optional, in [0,1]; -1 when absent
   std::string site;        // optional (with station): the facility, e.g. "site-20240611"
   std::string station;     // optional (with site): the place within it, e.g. "st03"
+  std::string topic;       // optional: a ROS bag's image topic (empty: the bag's only one)
 };
 
 struct Manifest {

@@ -9,6 +9,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/image.h"
+#include "core/ros_bag.h"
 
 namespace wmfc {
 namespace fs = std::filesystem;
@@ -98,11 +99,23 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
   VideoClip clip;
   FrameSink sink{path, options, clip, {}};
 
+  if (is_ros_bag(path)) {
+    const BagFrames bag = read_ros_bag(path, options.topic);
+    for (std::size_t i = 0; i < bag.frames.size(); ++i) {
+      if (!sink.push(bag.frames[i], static_cast<int>(i))) break;
+    }
+    const double fps = options.fps > 0
+                           ? options.fps
+                           : fps_from_stamps(bag.stamps_ns, path.string() + " " + bag.topic);
+    clip.fps = fps / options.skip;
+    return clip;
+  }
   if (fs::is_directory(path)) {
     const auto files = frame_files(path);
     if (files.empty()) throw DataError(path.string() + ": folder holds no .png/.jpg frames");
     for (std::size_t i = 0; i < files.size(); ++i) {
-      const cv::Mat frame = read_image(files[i], files[i].string() + ": frame " + std::to_string(i));
+      const cv::Mat frame =
+          read_image(files[i], files[i].string() + ": frame " + std::to_string(i));
       if (!sink.push(frame, static_cast<int>(i))) break;
     }
     if (options.fps <= 0) {
@@ -138,6 +151,14 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
 VideoInfo probe_video(const fs::path& path) {
   if (!fs::exists(path)) throw DataError(path.string() + ": video not found");
   VideoInfo info;
+  if (is_ros_bag(path)) {
+    const BagFrames bag = read_ros_bag(path);
+    info.frames = static_cast<int>(bag.frames.size());
+    info.fps = bag.stamps_ns.size() >= 2 ? fps_from_stamps(bag.stamps_ns, path.string()) : 0.0;
+    info.width = bag.frames.front().cols;
+    info.height = bag.frames.front().rows;
+    return info;
+  }
   if (fs::is_directory(path)) {
     const auto files = frame_files(path);
     if (files.empty()) throw DataError(path.string() + ": folder holds no .png/.jpg frames");

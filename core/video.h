@@ -1,4 +1,5 @@
-// Video input/output: mp4/avi through OpenCV's FFmpeg back end, and folders of png/jpg frames.
+// Video input/output: mp4/avi through OpenCV's FFmpeg back end, folders of png/jpg frames, and
+// the image topic of a ROS 1 bag (core/ros_bag.h).
 // Frames are 8-bit BGR cv::Mat (OpenCV's convention); `frames_to_tensor` (tensor.h) converts.
 #pragma once
 
@@ -16,6 +17,7 @@ struct VideoReadOptions {
   int skip = 1;        // keep every `skip`-th frame (1 = all)
   int max_frames = 0;  // trim to at most this many kept frames; 0 = all
   double fps = 0.0;    // fps when the container has none (frame folders); 0 = from container
+  std::string topic;   // ROS bags: the image topic; empty = the bag's only one
 };
 
 struct VideoClip {
@@ -24,7 +26,8 @@ struct VideoClip {
   int source_frames = 0;        // frames decoded before skip/trim
 };
 
-// Reads a video file or a folder of .png/.jpg frames (sorted by name).
+// Reads a video file, a folder of .png/.jpg frames (sorted by name) or a ROS bag's image topic
+// (frames in message order; fps from the time stamps unless options.fps is given).
 // Throws DataError naming the file (and frame index) when it is missing, unreadable, truncated,
 // has zero frames or frames of changing size.
 VideoClip read_video(const std::filesystem::path& path, const VideoReadOptions& options = {});

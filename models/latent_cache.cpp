@@ -305,6 +305,7 @@ torch::Tensor LatentCache::latents_locked(const ManifestEntry& entry, CacheStats
 torch::Tensor LatentCache::encode_video(const ManifestEntry& entry, std::vector<cv::Mat>* decoded) {
   VideoReadOptions read = read_;
   if (read.fps <= 0) read.fps = entry.fps;  // frame folders have no container fps
+  read.topic = entry.topic;
   VideoClip clip = read_video(entry.path, read);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> parts;

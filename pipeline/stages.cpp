@@ -243,7 +243,10 @@ void read(const ReadRequest& request,
     read_one(0, read_image(request.source));
     return;
   }
-  const std::unique_ptr<FrameSource> source = open_frame_source(request.source, request.raw);
+  FrameSourceOptions source_options;
+  source_options.topic = request.topic;
+  const std::unique_ptr<FrameSource> source =
+      open_frame_source(request.source, request.raw, source_options);
   std::deque<std::pair<std::int64_t, cv::Mat>> kept;
   std::int64_t index = 0;
   for (auto frame = source->next(); frame; frame = source->next(), ++index) {

@@ -141,6 +141,7 @@ MonitorResult monitor(const MonitorRequest& request, std::FILE* out);
 struct ReadRequest {
   std::string source;  // a photo, or open_frame_source's spec
   RawFrameFormat raw;
+  std::string topic;                     // a ROS bag's image topic; empty = the bag's only one
   std::optional<reading::Ellipse> dial;  // unset: the reader finds it in each frame
   std::optional<reading::GaugeScale> scale;
   reading::ReaderOptions reader;

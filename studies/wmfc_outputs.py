@@ -41,7 +41,7 @@ LATENT_MAGIC = b"WMFCLAT\n"
 CLASSES = ("success", "failure", "ood")
 SPLITS = ("train", "val", "calib", "test")
 MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "severity", "site",
-                 "station")
+                 "station", "topic")
 USAGE = """usage:
   wmfc_outputs.py split-manifest FOLDER SPLIT  writes FOLDER/manifest_SPLIT.yaml, the videos of
                                                one split of FOLDER/manifest.yaml"""

@@ -85,6 +85,7 @@ PairDataset load_pair_dataset(const std::vector<const ManifestEntry*>& entries, 
     if (with_frames) {
       VideoReadOptions read = data.read_options();
       read.fps = entry->fps;
+      read.topic = entry->topic;
       sample.frames = frames_to_bytes(read_video(entry->path, read).frames);
     }
     dataset.add(std::move(sample));

@@ -39,6 +39,7 @@ FrameDataset load_frame_dataset(const std::vector<const ManifestEntry*>& entries
   for (const ManifestEntry* entry : entries) {
     VideoReadOptions read = data.read_options();
     read.fps = entry->fps;
+    read.topic = entry->topic;
     const auto frames = frames_to_bytes(read_video(entry->path, read).frames);
     const auto kept = frames.slice(0, 0, frames.size(0), std::max(1, frame_stride)).contiguous();
     dataset.add(kept);

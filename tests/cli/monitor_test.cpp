@@ -7,8 +7,11 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <memory>
 
 #include "pipeline/frame_source.h"
@@ -136,6 +139,35 @@ TEST_F(Monitor, RawFramesOnStdinGiveTheLinesOfTheVideoFile) {
   ASSERT_EQ(code, 0) << err;
   ASSERT_EQ(from_stdin.size(), 12u);
   EXPECT_EQ(without_latency(from_stdin), without_latency(from_file));
+}
+
+// A ROS 1 bag written by Debian's python3-rosbag (tests/core/write_ros_bag.py) from the decoded
+// frames as PNG files (OpenCV's writer, lossless), 10 fps in its stamps: the lines of the video.
+TEST_F(Monitor, RosBagGivesTheLinesOfTheVideoFile) {
+  const fs::path bands = fixture_->write_bands("bag.json", 1e-3, 1e9);
+  const fs::path frames = fixture_->dir / "bag_frames";
+  fs::create_directories(frames);
+  for (std::size_t i = 0; i < decoded_->size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%04zu.png", i);
+    ASSERT_TRUE(cv::imwrite((frames / name).string(), (*decoded_)[i]));
+  }
+  const fs::path bag = fixture_->dir / "inspection.bag";
+  int code = -1;
+  shell_output("/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
+                   "/tests/core/write_ros_bag.py " + bag.string() + " --from-frames " +
+                   frames.string() + " --topic /ptz/image/compressed",
+               &code);
+  ASSERT_EQ(code, 0);
+  std::string err;
+  const auto from_file = json_lines(
+      monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  const auto from_bag =
+      json_lines(monitor("--bands " + bands.string() + " --source " + bag.string(), &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  ASSERT_EQ(from_bag.size(), 12u) << err;
+  EXPECT_EQ(without_latency(from_bag), without_latency(from_file));
 }
 
 TEST_F(Monitor, UntilDecisionStopsAtTheFirstDecidingPair) {

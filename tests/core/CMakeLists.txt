@@ -3,3 +3,8 @@ wmfc_test(test_core
           tensor_test.cpp zip_archive_test.cpp distributed_test.cpp runtime_test.cpp classes_test.cpp
           image_test.cpp
   DEPS wmfc_core)
+# ROS bags (core/ros_bag.h), on a bag written by Debian's python3-rosbag; the test binary runs
+# wmfc_pipeline's frame source on it too.
+wmfc_test(test_ros_bag
+  SOURCES ros_bag_test.cpp
+  DEPS wmfc_pipeline)

@@ -64,6 +64,24 @@ TEST(Manifest, SaveLoadRoundTrip) {
   }
 }
 
+// `topic`: a ROS bag's image topic (core/ros_bag.h), optional, kept through a save.
+TEST(Manifest, TopicRoundTrip) {
+  Fixture f;
+  const auto m = wmfc::load_manifest(f.manifest(
+      "  - {id: a, path: videos/a.mp4, class: success, split: train, fps: 10, onset_s: 0.5, "
+      "topic: /camera/image_raw}\n"
+      "  - {id: b, path: videos/b.mp4, class: ood, split: test, fps: 10, onset_s: 0.2}\n"));
+  EXPECT_EQ(m.videos[0].topic, "/camera/image_raw");
+  EXPECT_EQ(m.videos[1].topic, "");
+  wmfc::save_manifest(m, f.dir.path / "copy.yaml");
+  const auto back = wmfc::load_manifest(f.dir.path / "copy.yaml");
+  EXPECT_EQ(back.videos[0].topic, "/camera/image_raw");
+  EXPECT_EQ(back.videos[1].topic, "");
+  const std::string text = wmfc::read_text(f.dir.path / "copy.yaml");
+  EXPECT_NE(text.find("topic: /camera/image_raw"), std::string::npos) << text;
+  EXPECT_EQ(text.find("topic"), text.rfind("topic")) << text;  // only the entry that has one
+}
+
 TEST(Manifest, ValidationFailuresNameTheEntry) {
   Fixture f;
   const std::string file = (f.dir.path / "manifest.yaml").string();
