@@ -18,7 +18,8 @@ packages=(
   curl
   librosbag-dev libsensor-msgs-dev  # ROS 1 bags as input (core/ros_bag.h; optional in CMake)
   chromium chromium-driver
-  python3-rosbag python3-sensor-msgs python3-pil  # test-only: the bag writer of tests/core
+  python3-rosbag python3-rospy python3-sensor-msgs python3-std-msgs python3-pil  # test-only:
+  # the bag writer of tests/core (write_ros_bag.py)
   python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
   python3-torch  # test-only: the tests of scripts/convert_cosmos.py (never needed to run wmfc)
 )
