@@ -59,3 +59,25 @@ function(wmfc_test name)
     PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
     DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# wmfc_python_tests(PREFIX MODULE CASES case ... [TIMEOUT s] [ENVIRONMENT VAR=value ...])
+# Python unittest cases run by Debian's /usr/bin/python3 from the calling folder, label unit: one
+# ctest test PREFIX.<case> per case, running `python3 -m unittest -v MODULE.<case>` (MODULE a
+# module or module.Class; "" when each case names its own module).
+function(wmfc_python_tests prefix module)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "CASES;ENVIRONMENT" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  set(environment ${ARG_ENVIRONMENT} PYTHONDONTWRITEBYTECODE=1)
+  foreach(case ${ARG_CASES})
+    set(unittest ${case})
+    if(module)
+      set(unittest ${module}.${case})
+    endif()
+    add_test(NAME ${prefix}.${case} COMMAND /usr/bin/python3 -m unittest -v ${unittest}
+      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(${prefix}.${case} PROPERTIES LABELS unit TIMEOUT ${ARG_TIMEOUT}
+      ENVIRONMENT "${environment}")
+  endforeach()
+endfunction()

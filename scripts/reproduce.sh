@@ -105,13 +105,11 @@ fresh() {
   done
 }
 
-# eval_other LABEL DATA NAME: classifies the test videos of data set DATA with the bands of the
-# run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into $out/eval_NAME (confirm:
-# $out/confirm), encoding them into $out/cache_NAME first.
+# eval_other LABEL DATA NAME FOLDER: classifies the test videos of data set DATA with the bands of
+# the run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into $out/FOLDER,
+# encoding them into $out/cache_NAME first.
 eval_other() {
-  local label=$1 other=$2 name=$3
-  local dir=$out/eval_$name
-  [[ $name == confirm ]] && dir=$out/confirm
+  local label=$1 other=$2 name=$3 dir=$out/$4
   local other_sets=(--set "data.manifest=$other/manifest.yaml"
                     --set "cache.dir=$out/cache_$name" --set "eval.out=$dir")
   say "eval on the $label ($tag)"
@@ -177,8 +175,8 @@ run_resolution() {
 
   # Other data sets' test videos, with the site's tokenizer and bands (caches of their own: the
   # data sets' videos share ids).
-  [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm
-  [[ $unseen -eq 1 ]] && eval_other "unseen site" "$unseen_data" unseen
+  [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm confirm
+  [[ $unseen -eq 1 ]] && eval_other "unseen site" "$unseen_data" unseen eval_unseen
 
   say "figures ($tag)"
   {

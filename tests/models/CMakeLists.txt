@@ -11,12 +11,7 @@ wmfc_test(test_models_cli
   USES_BINARY)
 
 # scripts/convert_cosmos.py (Python, Debian's python3 with python3-torch): one ctest test per case.
-foreach(case test_converts_the_traced_reference test_refuses_a_missing_tensor_and_writes_nothing
+wmfc_python_tests(CosmosConverter test_convert_cosmos.Converter
+  CASES test_converts_the_traced_reference test_refuses_a_missing_tensor_and_writes_nothing
         test_refuses_another_architecture test_refuses_a_file_that_is_not_torchscript
         test_ci16x16_names_are_the_references)
-  add_test(NAME CosmosConverter.${case}
-    COMMAND /usr/bin/python3 -m unittest -v test_convert_cosmos.Converter.${case}
-    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(CosmosConverter.${case} PROPERTIES LABELS unit TIMEOUT 120
-    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
-endforeach()

@@ -19,9 +19,4 @@ set(studies_cases
   test_studies.AblationDriver
   test_studies.SelectDetector
   test_studies.Registered)
-foreach(case ${studies_cases})
-  add_test(NAME studies.${case} COMMAND /usr/bin/python3 -m unittest -v ${case}
-    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(studies.${case} PROPERTIES LABELS unit TIMEOUT 120
-    ENVIRONMENT "WMFC_BINARY=$<TARGET_FILE:wmfc>;PYTHONDONTWRITEBYTECODE=1")
-endforeach()
+wmfc_python_tests(studies "" CASES ${studies_cases} ENVIRONMENT "WMFC_BINARY=$<TARGET_FILE:wmfc>")
