@@ -42,6 +42,9 @@ find_package(Gloo REQUIRED)
 # match the header's.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# The compressions of MCAP chunks (core/mcap.h): libzstd-dev, liblz4-dev.
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 # ROS 1 bags (core/ros_bag.h) through Debian's rosbag_storage (librosbag-dev, libsensor-msgs-dev),
 # an optional component: without it a bag is refused with "built without ROS bag support".
 # Debian's rosbag headers include pluginlib's, class_loader's and their dependencies' headers

@@ -57,11 +57,12 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
   add_detector_options(command, args.detector);
   command
       ->add_option("--source", args.request.source,
-                   "video file, frame folder, ROS bag (.bag), /dev/videoN, stream URL, or - for "
+                   "video file, frame folder, ROS 1 bag (.bag), ROS 2 bag (.mcap), /dev/videoN, "
+                   "stream URL, or - for "
                    "raw frames on stdin")
       ->required();
   command->add_option("--topic", args.request.source_options.topic,
-                      "a ROS bag's image topic (default: the bag's only one)");
+                      "a ROS bag's image topic, .bag or .mcap (default: the bag's only one)");
   command
       ->add_option("--fps", args.request.options.fps,
                    "frame rate of the source (0 = what the source reports; needed for stdin "

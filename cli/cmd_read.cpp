@@ -95,11 +95,12 @@ void add_read_command(CLI::App& app, Registry& registry) {
       [] { read(args); });
   command
       ->add_option("source", args.source,
-                   "photo, video file, frame folder, ROS bag (.bag), /dev/videoN, stream URL, or - "
+                   "photo, video file, frame folder, ROS 1 bag (.bag), ROS 2 bag (.mcap), "
+                   "/dev/videoN, stream URL, or - "
                    "for raw frames on stdin")
       ->required();
   command->add_option("--topic", args.topic,
-                      "a ROS bag's image topic (default: the bag's only one)");
+                      "a ROS bag's image topic, .bag or .mcap (default: the bag's only one)");
   command->add_option("--dial", args.dial,
                       "the dial's outline in pixels: cx,cy,r or cx,cy,rx,ry,angle_deg (default: "
                       "find it in each frame)");

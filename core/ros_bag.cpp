@@ -1,12 +1,9 @@
 #include "core/ros_bag.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <string_view>
 
 #include "core/errors.h"
-#include "core/image.h"
 
 #ifdef WMFC_HAVE_ROSBAG
 #include <rosbag/bag.h>
@@ -18,92 +15,31 @@
 namespace fs = std::filesystem;
 
 namespace wmfc {
-namespace {
-
-constexpr const char* kImageType = "sensor_msgs/Image";
-constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
-
-[[maybe_unused]] std::string frame_name(const fs::path& path, const std::string& topic,
-                                        std::size_t index) {
-  return path.string() + ": " + topic + " message " + std::to_string(index);
-}
-
-#ifdef WMFC_HAVE_ROSBAG
-
-// A raw sensor_msgs/Image as 8-bit BGR.
-cv::Mat raw_frame(const sensor_msgs::Image& m, const std::string& what) {
-  int channels = 0;
-  int code = -1;  // cv::cvtColor code to BGR; -1: already BGR
-  if (m.encoding == "bgr8") {
-    channels = 3;
-  } else if (m.encoding == "rgb8") {
-    channels = 3, code = cv::COLOR_RGB2BGR;
-  } else if (m.encoding == "bgra8") {
-    channels = 4, code = cv::COLOR_BGRA2BGR;
-  } else if (m.encoding == "rgba8") {
-    channels = 4, code = cv::COLOR_RGBA2BGR;
-  } else if (m.encoding == "mono8") {
-    channels = 1, code = cv::COLOR_GRAY2BGR;
-  } else {
-    throw DataError(what + ": image encoding '" + m.encoding +
-                    "' is not read (rgb8, bgr8, rgba8, bgra8, mono8)");
-  }
-  const std::size_t row = static_cast<std::size_t>(m.width) * channels;
-  if (m.width == 0 || m.height == 0 || m.step < row ||
-      m.data.size() < static_cast<std::size_t>(m.step) * m.height) {
-    throw DataError(what + ": a " + std::to_string(m.width) + "x" + std::to_string(m.height) + " " +
-                    m.encoding + " image with step " + std::to_string(m.step) + " needs " +
-                    std::to_string(static_cast<std::size_t>(m.step) * m.height) +
-                    " bytes, the message holds " + std::to_string(m.data.size()));
-  }
-  const cv::Mat view(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC(channels),
-                     const_cast<std::uint8_t*>(m.data.data()), m.step);
-  cv::Mat bgr;
-  if (code < 0) {
-    bgr = view.clone();
-  } else {
-    cv::cvtColor(view, bgr, code);
-  }
-  check_frame_size(bgr, what);
-  return bgr;
-}
-
-std::int64_t stamp_of(const ros::Time& header, const ros::Time& recorded) {
-  return static_cast<std::int64_t>(header.isZero() ? recorded.toNSec() : header.toNSec());
-}
-
-#endif
-
-}  // namespace
 
 bool is_ros_bag(const fs::path& path) {
   return path.extension() == ".bag";
 }
 
-double fps_from_stamps(const std::vector<std::int64_t>& stamps, const std::string& what) {
-  if (stamps.size() < 2) {
-    throw DataError(what + ": " + std::to_string(stamps.size()) +
-                    " frame(s): a frame rate needs two time stamps; give fps in the manifest");
-  }
-  for (std::size_t i = 1; i < stamps.size(); ++i) {
-    if (!(stamps[i] > stamps[i - 1])) {
-      throw DataError(what + ": the time stamps do not increase at frame " + std::to_string(i) +
-                      "; give fps in the manifest");
-    }
-  }
-  return static_cast<double>(stamps.size() - 1) * 1e9 /
-         static_cast<double>(stamps.back() - stamps.front());
+#ifdef WMFC_HAVE_ROSBAG
+
+namespace {
+
+constexpr const char* kImageType = "sensor_msgs/Image";
+constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
+
+std::int64_t stamp_of(const ros::Time& header, const ros::Time& recorded) {
+  return static_cast<std::int64_t>(header.isZero() ? recorded.toNSec() : header.toNSec());
 }
 
-#ifdef WMFC_HAVE_ROSBAG
+}  // namespace
 
 bool ros_bag_support() {
   return true;
 }
 
-BagFrames read_ros_bag(const fs::path& path, const std::string& topic) {
+RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic) {
   if (!fs::exists(path)) throw DataError(path.string() + ": ROS bag not found");
-  BagFrames out;
+  RecordedFrames out;
   try {
     rosbag::Bag bag(path.string(), rosbag::bagmode::Read);
     std::vector<std::string> image_topics;
@@ -116,52 +52,30 @@ BagFrames read_ros_bag(const fs::path& path, const std::string& topic) {
         }
       }
     }
-    std::string list;
-    for (const auto& t : image_topics)
-      list += (list.empty() ? "" : ", ") + t;
-    if (topic.empty()) {
-      if (image_topics.size() != 1) {
-        throw DataError(path.string() + ": " +
-                        (image_topics.empty() ? std::string("the bag has no image topic")
-                                              : "the bag has several image topics (" + list +
-                                                    "); name one (topic in the manifest, "
-                                                    "--topic)"));
-      }
-      out.topic = image_topics.front();
-    } else {
-      out.topic = topic;
-    }
+    out.topic = choose_image_topic(image_topics, topic, path.string());
     rosbag::View view(bag, rosbag::TopicQuery(out.topic));
-    if (view.size() == 0) {
-      throw DataError(path.string() + ": no messages on topic '" + out.topic +
-                      "' (image topics: " + (list.empty() ? std::string("none") : list) + ")");
-    }
+    if (view.size() == 0) throw_no_messages(image_topics, out.topic, path.string());
     for (const rosbag::MessageInstance& m : view) {
-      const std::string what = frame_name(path, out.topic, out.frames.size());
-      cv::Mat frame;
-      std::int64_t stamp = 0;
+      const std::string what = message_name(path.string(), out.topic, out.frames.size());
       if (m.getDataType() == kImageType) {
         const auto image = m.instantiate<sensor_msgs::Image>();
-        frame = raw_frame(*image, what);
-        stamp = stamp_of(image->header.stamp, m.getTime());
+        add_frame(out,
+                  raw_image_to_bgr({image->width, image->height, image->step, image->encoding,
+                                    image->data.data(), image->data.size()},
+                                   what),
+                  stamp_of(image->header.stamp, m.getTime()), what);
       } else if (m.getDataType() == kCompressedType) {
         const auto image = m.instantiate<sensor_msgs::CompressedImage>();
-        frame = decode_image(
-            std::string_view(reinterpret_cast<const char*>(image->data.data()), image->data.size()),
-            what + " (" + image->format + ")");
-        stamp = stamp_of(image->header.stamp, m.getTime());
+        add_frame(out,
+                  compressed_image_to_bgr(
+                      std::string_view(reinterpret_cast<const char*>(image->data.data()),
+                                       image->data.size()),
+                      image->format, what),
+                  stamp_of(image->header.stamp, m.getTime()), what);
       } else {
         throw DataError(what + ": message type " + m.getDataType() + " is not an image (" +
                         kImageType + ", " + kCompressedType + ")");
       }
-      if (!out.frames.empty() && frame.size() != out.frames.front().size()) {
-        throw DataError(what + ": frame size " + std::to_string(frame.cols) + "x" +
-                        std::to_string(frame.rows) + " differs from the first frame's " +
-                        std::to_string(out.frames.front().cols) + "x" +
-                        std::to_string(out.frames.front().rows));
-      }
-      out.frames.push_back(frame);
-      out.stamps_ns.push_back(stamp);
     }
   } catch (const rosbag::BagException& e) {
     throw DataError(path.string() + ": truncated or corrupt ROS bag (" + e.what() + ")");
@@ -177,7 +91,7 @@ bool ros_bag_support() {
   return false;
 }
 
-BagFrames read_ros_bag(const fs::path& path, const std::string&) {
+RecordedFrames read_ros_bag(const fs::path& path, const std::string&) {
   throw DataError(path.string() +
                   ": this wmfc was built without ROS bag support (install librosbag-dev and "
                   "libsensor-msgs-dev, scripts/install_deps.sh, and rebuild)");

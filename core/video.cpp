@@ -9,7 +9,7 @@
 #include "core/artifacts.h"
 #include "core/errors.h"
 #include "core/image.h"
-#include "core/ros_bag.h"
+#include "core/recording.h"
 
 namespace wmfc {
 namespace fs = std::filesystem;
@@ -99,8 +99,8 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
   VideoClip clip;
   FrameSink sink{path, options, clip, {}};
 
-  if (is_ros_bag(path)) {
-    const BagFrames bag = read_ros_bag(path, options.topic);
+  if (is_recording(path)) {
+    const RecordedFrames bag = read_recording(path, options.topic);
     for (std::size_t i = 0; i < bag.frames.size(); ++i) {
       if (!sink.push(bag.frames[i], static_cast<int>(i))) break;
     }
@@ -151,8 +151,8 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
 VideoInfo probe_video(const fs::path& path) {
   if (!fs::exists(path)) throw DataError(path.string() + ": video not found");
   VideoInfo info;
-  if (is_ros_bag(path)) {
-    const BagFrames bag = read_ros_bag(path);
+  if (is_recording(path)) {
+    const RecordedFrames bag = read_recording(path);
     info.frames = static_cast<int>(bag.frames.size());
     info.fps = bag.stamps_ns.size() >= 2 ? fps_from_stamps(bag.stamps_ns, path.string()) : 0.0;
     info.width = bag.frames.front().cols;

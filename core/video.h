@@ -1,5 +1,5 @@
 // Video input/output: mp4/avi through OpenCV's FFmpeg back end, folders of png/jpg frames, and
-// the image topic of a ROS 1 bag (core/ros_bag.h).
+// the image topic of a robot recording: a ROS 1 bag or a ROS 2 bag in MCAP (core/recording.h).
 // Frames are 8-bit BGR cv::Mat (OpenCV's convention); `frames_to_tensor` (tensor.h) converts.
 #pragma once
 
@@ -26,7 +26,7 @@ struct VideoClip {
   int source_frames = 0;        // frames decoded before skip/trim
 };
 
-// Reads a video file, a folder of .png/.jpg frames (sorted by name) or a ROS bag's image topic
+// Reads a video file, a folder of .png/.jpg frames (sorted by name) or a recording's image topic
 // (frames in message order; fps from the time stamps unless options.fps is given).
 // Throws DataError naming the file (and frame index) when it is missing, unreadable, truncated,
 // has zero frames or frames of changing size.

@@ -7,7 +7,7 @@
 #   every target, as unit tests, so that CI keeps the findings fixed without clang.
 set(WMFC_FUZZ_TARGETS
     fuzz_config fuzz_manifest fuzz_bands fuzz_latent_file fuzz_truth_csv fuzz_photo_csv
-    fuzz_raw_frames fuzz_http fuzz_checkpoint)
+    fuzz_raw_frames fuzz_http fuzz_checkpoint fuzz_mcap)
 # Everything a target links (the HTTP target reuses the serve tests' tiny detector, which needs
 # GoogleTest's headers and library).
 find_package(GTest REQUIRED)

@@ -18,7 +18,7 @@
 #include "core/errors.h"
 #include "core/image.h"
 #include "core/interrupt.h"
-#include "core/ros_bag.h"
+#include "core/recording.h"
 #include "core/text.h"
 #include "core/video.h"
 
@@ -129,11 +129,11 @@ class FolderSource final : public FrameSource {
   std::size_t index_ = 0;
 };
 
-// A ROS bag's image topic, read whole when opened (core/ros_bag.h).
-class BagSource final : public FrameSource {
+// A robot recording's image topic, read whole when opened (core/recording.h).
+class RecordingSource final : public FrameSource {
  public:
-  BagSource(std::string spec, const std::string& topic)
-      : name_(std::move(spec)), bag_(read_ros_bag(name_, topic)) {
+  RecordingSource(std::string spec, const std::string& topic)
+      : name_(std::move(spec)), bag_(read_recording(name_, topic)) {
     if (bag_.stamps_ns.size() >= 2)
       fps_ = fps_from_stamps(bag_.stamps_ns, name_ + " " + bag_.topic);
   }
@@ -146,7 +146,7 @@ class BagSource final : public FrameSource {
 
  private:
   std::string name_;
-  BagFrames bag_;
+  RecordedFrames bag_;
   double fps_ = 0;
   std::size_t index_ = 0;
 };
@@ -243,7 +243,7 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const Ra
   }
   if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
   if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);
-  if (is_ros_bag(spec)) return std::make_unique<BagSource>(spec, options.topic);
+  if (is_recording(spec)) return std::make_unique<RecordingSource>(spec, options.topic);
   if (spec.rfind("/dev/", 0) == 0) return std::make_unique<CaptureSource>(spec, cv::CAP_V4L2);
   std::error_code ec;
   if (fs::is_regular_file(spec) && fs::file_size(spec, ec) == 0 && !ec) {

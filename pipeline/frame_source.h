@@ -43,11 +43,11 @@ struct FrameSourceOptions {
   // which next() throws DataError "the stream stalled"; 0 = wait as long as it takes. Files,
   // folders and cameras are read as they come.
   double frame_timeout_s = 0;
-  std::string topic;  // a ROS bag's image topic (--topic); empty = the bag's only one
+  std::string topic;  // a ROS bag's image topic, .bag or .mcap (--topic); empty = its only one
 };
 
-// `spec`: "-" for stdin (`raw` gives the layout), a path to a video file, a frame folder, a ROS
-// bag (.bag: `options.topic`, frames in message order, fps from the time stamps) or a
+// `spec`: "-" for stdin (`raw` gives the layout), a path to a video file, a frame folder, a robot
+// recording (.bag, .mcap: `options.topic`, frames in message order, fps from the stamps) or a
 // /dev/videoN device, or a URL with "://". DataError naming `spec` when it cannot be opened;
 // UsageError when "-" is given without a raw size.
 std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,

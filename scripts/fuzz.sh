@@ -17,7 +17,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${WMFC_FUZZ_BUILD_DIR:-$root/build-fuzz}
 jobs=${WMFC_JOBS:-$(nproc)}
 targets=(fuzz_config fuzz_manifest fuzz_bands fuzz_latent_file fuzz_truth_csv fuzz_photo_csv
-         fuzz_raw_frames fuzz_http fuzz_checkpoint)
+         fuzz_raw_frames fuzz_http fuzz_checkpoint fuzz_mcap)
 
 only_build=0
 selected=all

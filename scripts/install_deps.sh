@@ -6,8 +6,11 @@
 #                                    scripts/bench_reference.py, never needed to run wmfc
 #   scripts/install_deps.sh --fuzz   also clang-14 and libclang-rt-14-dev (scripts/fuzz.sh)
 #   scripts/install_deps.sh --bench  the same as without it (kept for earlier instructions)
-# When all are present it never touches apt, so a second run takes a moment.
+# It also installs the npm packages of the MCAP writer of tests/core (test-only: @mcap/core and
+# its helpers, pinned by tests/core/mcap_writer/package-lock.json) when they are missing.
+# When all are present it never touches apt nor npm, so a second run takes a moment.
 set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
 
 packages=(
   build-essential cmake pkg-config git
@@ -17,6 +20,8 @@ packages=(
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
   librosbag-dev libsensor-msgs-dev  # ROS 1 bags as input (core/ros_bag.h; optional in CMake)
+  libzstd-dev liblz4-dev  # the compressions of MCAP chunks (core/mcap.h)
+  nodejs  # test-only: runs the MCAP writer of tests/core (write_mcap.mjs)
   chromium chromium-driver
   python3-rosbag python3-rospy python3-sensor-msgs python3-std-msgs python3-pil  # test-only:
   # the bag writer of tests/core (write_ros_bag.py)
@@ -42,16 +47,27 @@ for pkg in "${packages[@]}"; do
   status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
   [[ "$status" == "install ok installed" ]] || missing+=("$pkg")
 done
+# npm comes with some builds of nodejs and is a package of its own in Debian's.
+if ! command -v npm >/dev/null && ! printf '%s\n' "${missing[@]}" | grep -qx nodejs; then
+  missing+=(npm)
+fi
 
 if ((${#missing[@]} == 0)); then
   echo "install_deps: all ${#packages[@]} packages present" >&2
-  exit 0
+else
+  echo "install_deps: installing ${missing[*]}" >&2
+  sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  command -v npm >/dev/null || $sudo apt-get install -y -qq --no-install-recommends npm >/dev/null
+  echo "install_deps: done" >&2
 fi
 
-echo "install_deps: installing ${missing[*]}" >&2
-sudo=""
-[[ $(id -u) -eq 0 ]] || sudo="sudo"
-export DEBIAN_FRONTEND=noninteractive
-$sudo apt-get update -qq
-$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
-echo "install_deps: done" >&2
+writer=$root/tests/core/mcap_writer
+if [[ ! -f $writer/node_modules/.package-lock.json ||
+      $writer/package-lock.json -nt $writer/node_modules/.package-lock.json ]]; then
+  echo "install_deps: npm ci in tests/core/mcap_writer" >&2
+  npm ci --prefix "$writer" --no-audit --no-fund --loglevel=error >&2
+fi

@@ -64,6 +64,34 @@ class Monitor : public ::testing::Test {
     return lines;
   }
 
+  // The lines of `recording` (written by `writer`, from the decoded frames of the video as PNG
+  // files: OpenCV's writer, lossless) equal those of the video.
+  static void expect_lines_of_the_video(const fs::path& recording, const std::string& writer) {
+    const fs::path bands =
+        fixture_->write_bands(recording.filename().string() + ".json", 1e-3, 1e9);
+    const fs::path frames = fixture_->dir / (recording.filename().string() + "_frames");
+    fs::create_directories(frames);
+    for (std::size_t i = 0; i < decoded_->size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%04zu.png", i);
+      ASSERT_TRUE(cv::imwrite((frames / name).string(), (*decoded_)[i]));
+    }
+    int code = -1;
+    std::string err;
+    shell_output(writer + " " + recording.string() + " --from-frames " + frames.string() +
+                     " --topic /ptz/image/compressed",
+                 &code);
+    ASSERT_EQ(code, 0) << writer;
+    const auto from_file = json_lines(
+        monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
+    ASSERT_EQ(code, 0) << err;
+    const auto from_recording = json_lines(
+        monitor("--bands " + bands.string() + " --source " + recording.string(), &code, &err));
+    ASSERT_EQ(code, 0) << err;
+    ASSERT_EQ(from_recording.size(), 12u) << err;
+    EXPECT_EQ(without_latency(from_recording), without_latency(from_file));
+  }
+
   static LiveFixture* fixture_;
   static fs::path video_, raw_;
   static std::vector<cv::Mat>* decoded_;
@@ -141,33 +169,20 @@ TEST_F(Monitor, RawFramesOnStdinGiveTheLinesOfTheVideoFile) {
   EXPECT_EQ(without_latency(from_stdin), without_latency(from_file));
 }
 
-// A ROS 1 bag written by Debian's python3-rosbag (tests/core/write_ros_bag.py) from the decoded
-// frames as PNG files (OpenCV's writer, lossless), 10 fps in its stamps: the lines of the video.
+// A ROS 1 bag written by Debian's python3-rosbag (tests/core/write_ros_bag.py), 10 fps in its
+// stamps: the lines of the video.
 TEST_F(Monitor, RosBagGivesTheLinesOfTheVideoFile) {
-  const fs::path bands = fixture_->write_bands("bag.json", 1e-3, 1e9);
-  const fs::path frames = fixture_->dir / "bag_frames";
-  fs::create_directories(frames);
-  for (std::size_t i = 0; i < decoded_->size(); ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "%04zu.png", i);
-    ASSERT_TRUE(cv::imwrite((frames / name).string(), (*decoded_)[i]));
-  }
-  const fs::path bag = fixture_->dir / "inspection.bag";
-  int code = -1;
-  shell_output("/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +
-                   "/tests/core/write_ros_bag.py " + bag.string() + " --from-frames " +
-                   frames.string() + " --topic /ptz/image/compressed",
-               &code);
-  ASSERT_EQ(code, 0);
-  std::string err;
-  const auto from_file = json_lines(
-      monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
-  ASSERT_EQ(code, 0) << err;
-  const auto from_bag =
-      json_lines(monitor("--bands " + bands.string() + " --source " + bag.string(), &code, &err));
-  ASSERT_EQ(code, 0) << err;
-  ASSERT_EQ(from_bag.size(), 12u) << err;
-  EXPECT_EQ(without_latency(from_bag), without_latency(from_file));
+  expect_lines_of_the_video(
+      fixture_->dir / "inspection.bag",
+      "/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) + "/tests/core/write_ros_bag.py");
+}
+
+// A ROS 2 bag in MCAP written by @mcap/core (tests/core/mcap_writer/write_mcap.mjs), zstd
+// chunks, 10 fps in its stamps: the lines of the video.
+TEST_F(Monitor, McapGivesTheLinesOfTheVideoFile) {
+  expect_lines_of_the_video(
+      fixture_->dir / "inspection.mcap",
+      "node " + std::string(WMFC_SOURCE_DIR) + "/tests/core/mcap_writer/write_mcap.mjs");
 }
 
 TEST_F(Monitor, UntilDecisionStopsAtTheFirstDecidingPair) {

@@ -8,3 +8,8 @@ wmfc_test(test_core
 wmfc_test(test_ros_bag
   SOURCES ros_bag_test.cpp
   DEPS wmfc_pipeline)
+# ROS 2 bags in MCAP (core/mcap.h), on files written by @mcap/core under node
+# (tests/core/mcap_writer, its npm packages installed by scripts/install_deps.sh).
+wmfc_test(test_mcap
+  SOURCES mcap_test.cpp
+  DEPS wmfc_pipeline)
