@@ -10,6 +10,7 @@
 
 #include "core/artifacts.h"
 #include "core/errors.h"
+#include "core/recording.h"
 #include "core/video.h"
 
 namespace wmfc {
@@ -323,7 +324,14 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     if (!parsed_split)
       fail(v, where + " (" + e.id + "): unknown split '" + split + "' (train|val|calib|test)");
     e.split = *parsed_split;
-    e.fps = number("fps");
+    if (v["topic"]) e.topic = text(v["topic"], "topic");
+    // A recording's fps may come from its time stamps.
+    if (!v["fps"] && is_recording(e.path) && fs::exists(e.path)) {
+      e.fps = fps_from_stamps(read_recording_stamps(e.path, e.topic).stamps_ns,
+                              e.path.string() + " (" + e.id + ")");
+    } else {
+      e.fps = number("fps");
+    }
     if (!(e.fps > 0)) fail(v, where + " (" + e.id + "): fps must be > 0");
     e.onset_s = number("onset_s");
     if (!(e.onset_s >= 0)) fail(v, where + " (" + e.id + "): onset_s must be >= 0");
@@ -335,7 +343,6 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     }
     if (v["site"]) e.site = text(v["site"], "site");
     if (v["station"]) e.station = text(v["station"], "station");
-    if (v["topic"]) e.topic = text(v["topic"], "topic");
     if (e.site.empty() != e.station.empty()) {
       fail(v, where + " (" + e.id + "): `site` and `station` come together (" +
                   (e.site.empty() ? "station without site" : "site without station") + ")");
@@ -343,7 +350,7 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     if (!fs::exists(e.path))
       fail(v, where + " (" + e.id + "): video not found: " + e.path.string());
     if (probe_videos) {
-      const VideoInfo info = probe_video(e.path);
+      const VideoInfo info = probe_video(e.path, e.topic);
       const double duration = info.frames / e.fps;
       if (e.onset_s > duration) {
         fail(v, where + " (" + e.id + "): onset_s " + std::to_string(e.onset_s) +

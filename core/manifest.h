@@ -47,7 +47,7 @@ struct ManifestEntry {
   double severity = -1.0;  // optional, in [0,1]; -1 when absent
   std::string site;        // optional (with station): the facility, e.g. "site-20240611"
   std::string station;     // optional (with site): the place within it, e.g. "st03"
-  std::string topic;       // optional: a ROS bag's image topic (empty: the bag's only one)
+  std::string topic;       // optional: a recording's image topic (empty: its only one)
 };
 
 struct Manifest {
@@ -68,7 +68,8 @@ struct Manifest {
 
 constexpr int kManifestFormatVersion = 1;
 
-// Loads and validates: unique ids, known class and split, fps > 0, files exist, site and
+// Loads and validates: unique ids, known class and split, fps > 0 (a recording's, .bag or .mcap,
+// may be left out: the fps of its topic's time stamps, read here), files exist, site and
 // station both or neither, the splits as the declared regime has them (check_regime). With
 // `probe_videos`, also opens every video and checks 0 <= onset_s <= duration.
 // Throws DataError naming the manifest, the entry and the problem.

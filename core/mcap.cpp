@@ -328,10 +328,10 @@ class Reader {
   std::vector<Message> messages_;
 };
 
-// A sensor_msgs/msg/Image or CompressedImage message as 8-bit BGR, and its header's stamp (the
-// log time when that is zero).
+// A sensor_msgs/msg/Image or CompressedImage message as 8-bit BGR (an empty Mat with
+// kStampsOnly), and its header's stamp (the log time when that is zero).
 cv::Mat decode_message(const Channel& channel, const Message& m, const std::string& what,
-                       std::int64_t& stamp) {
+                       ImageMessages images, std::int64_t& stamp) {
   if (!is_image(channel)) {
     throw DataError(what + ": message type " +
                     (channel.schema.empty() ? std::string("(no schema)") : channel.schema) +
@@ -348,6 +348,7 @@ cv::Mat decode_message(const Channel& channel, const Message& m, const std::stri
   f.cdr_string();  // frame_id
   stamp = sec == 0 && nanosec == 0 ? static_cast<std::int64_t>(m.log_time)
                                    : std::int64_t{sec} * 1'000'000'000 + nanosec;
+  if (images == ImageMessages::kStampsOnly) return {};
   if (channel.schema == kCompressedSchema) {
     const std::string format = f.cdr_string();
     return compressed_image_to_bgr(f.prefixed(), format, what);
@@ -370,8 +371,8 @@ bool is_mcap(const fs::path& path) {
   return path.extension() == ".mcap";
 }
 
-RecordedFrames parse_mcap(std::string_view bytes, const std::string& file,
-                          const std::string& topic) {
+RecordedFrames parse_mcap(std::string_view bytes, const std::string& file, const std::string& topic,
+                          ImageMessages images) {
   Reader reader(file, topic);
   reader.read(bytes);
   std::vector<std::string> image_topics;
@@ -393,18 +394,18 @@ RecordedFrames parse_mcap(std::string_view bytes, const std::string& file,
   for (const Message& m : messages) {
     const std::string what = message_name(file, out.topic, out.frames.size());
     std::int64_t stamp = 0;
-    cv::Mat frame = decode_message(reader.channels().at(m.channel), m, what, stamp);
+    cv::Mat frame = decode_message(reader.channels().at(m.channel), m, what, images, stamp);
     add_frame(out, std::move(frame), stamp, what);
   }
   return out;
 }
 
-RecordedFrames read_mcap(const fs::path& path, const std::string& topic) {
+RecordedFrames read_mcap(const fs::path& path, const std::string& topic, ImageMessages images) {
   if (!fs::exists(path)) throw DataError(path.string() + ": MCAP file not found");
   std::ifstream in(path, std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(in)), {});
   if (in.bad()) throw DataError(path.string() + ": cannot read the MCAP file");
-  return parse_mcap(bytes, path.string(), topic);
+  return parse_mcap(bytes, path.string(), topic, images);
 }
 
 }  // namespace wmfc

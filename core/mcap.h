@@ -31,10 +31,12 @@ bool is_mcap(const std::filesystem::path& path);
 // lists its image topics), an empty topic name when it has no or several image topics, a message
 // type, message encoding or image encoding it cannot read, a torn compressed frame and frames of
 // changing size.
-RecordedFrames read_mcap(const std::filesystem::path& path, const std::string& topic = "");
+RecordedFrames read_mcap(const std::filesystem::path& path, const std::string& topic = "",
+                         ImageMessages images = ImageMessages::kDecode);
 
 // read_mcap of a file's bytes; `file` names it in errors.
 RecordedFrames parse_mcap(std::string_view bytes, const std::string& file,
-                          const std::string& topic = "");
+                          const std::string& topic = "",
+                          ImageMessages images = ImageMessages::kDecode);
 
 }  // namespace wmfc

@@ -32,6 +32,11 @@ RecordedFrames read_recording(const fs::path& path, const std::string& topic) {
   return is_mcap(path) ? read_mcap(path, topic) : read_ros_bag(path, topic);
 }
 
+RecordedFrames read_recording_stamps(const fs::path& path, const std::string& topic) {
+  return is_mcap(path) ? read_mcap(path, topic, ImageMessages::kStampsOnly)
+                       : read_ros_bag(path, topic, ImageMessages::kStampsOnly);
+}
+
 double fps_from_stamps(const std::vector<std::int64_t>& stamps, const std::string& what) {
   if (stamps.size() < 2) {
     throw DataError(what + ": " + std::to_string(stamps.size()) +
@@ -110,6 +115,8 @@ void throw_no_messages(const std::vector<std::string>& image_topics, const std::
 }
 
 void add_frame(RecordedFrames& out, cv::Mat frame, std::int64_t stamp_ns, const std::string& what) {
+  out.stamps_ns.push_back(stamp_ns);
+  if (frame.empty()) return;
   if (!out.frames.empty() && frame.size() != out.frames.front().size()) {
     throw DataError(what + ": frame size " + std::to_string(frame.cols) + "x" +
                     std::to_string(frame.rows) + " differs from the first frame's " +
@@ -117,7 +124,6 @@ void add_frame(RecordedFrames& out, cv::Mat frame, std::int64_t stamp_ns, const 
                     std::to_string(out.frames.front().rows));
   }
   out.frames.push_back(std::move(frame));
-  out.stamps_ns.push_back(stamp_ns);
 }
 
 std::string message_name(const std::string& file, const std::string& topic, std::size_t index) {

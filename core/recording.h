@@ -33,6 +33,15 @@ bool is_recording(const std::filesystem::path& path);
 // empty topic: the recording's only image topic.
 RecordedFrames read_recording(const std::filesystem::path& path, const std::string& topic = "");
 
+// Only the time stamps of those frames (`frames` stays empty): the topic, the messages' type and
+// (MCAP) message encoding are checked as read_recording checks them; their images are neither
+// decoded nor checked.
+RecordedFrames read_recording_stamps(const std::filesystem::path& path,
+                                     const std::string& topic = "");
+
+// What a reader does with each image message.
+enum class ImageMessages { kDecode, kStampsOnly };
+
 // Frames per second from time stamps in nanoseconds: (n − 1) / (last − first), from the exact
 // integer difference (10 fps stamps give exactly 10). DataError naming `what` when there are
 // fewer than two stamps or they do not increase.
@@ -64,7 +73,7 @@ std::string choose_image_topic(const std::vector<std::string>& image_topics,
                                     const std::string& topic, const std::string& file);
 
 // Appends a frame and its stamp; DataError naming `what` when its size differs from the first
-// frame's.
+// frame's. An empty frame (ImageMessages::kStampsOnly) appends only the stamp.
 void add_frame(RecordedFrames& out, cv::Mat frame, std::int64_t stamp_ns, const std::string& what);
 
 // "<file>: <topic> message <index>", how the readers name a message in errors.

@@ -37,7 +37,8 @@ bool ros_bag_support() {
   return true;
 }
 
-RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic) {
+RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic, ImageMessages images) {
+  const bool decode = images == ImageMessages::kDecode;
   if (!fs::exists(path)) throw DataError(path.string() + ": ROS bag not found");
   RecordedFrames out;
   try {
@@ -60,17 +61,20 @@ RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic) {
       if (m.getDataType() == kImageType) {
         const auto image = m.instantiate<sensor_msgs::Image>();
         add_frame(out,
-                  raw_image_to_bgr({image->width, image->height, image->step, image->encoding,
-                                    image->data.data(), image->data.size()},
-                                   what),
+                  decode
+                      ? raw_image_to_bgr({image->width, image->height, image->step, image->encoding,
+                                          image->data.data(), image->data.size()},
+                                         what)
+                      : cv::Mat(),
                   stamp_of(image->header.stamp, m.getTime()), what);
       } else if (m.getDataType() == kCompressedType) {
         const auto image = m.instantiate<sensor_msgs::CompressedImage>();
         add_frame(out,
-                  compressed_image_to_bgr(
-                      std::string_view(reinterpret_cast<const char*>(image->data.data()),
-                                       image->data.size()),
-                      image->format, what),
+                  decode ? compressed_image_to_bgr(
+                               std::string_view(reinterpret_cast<const char*>(image->data.data()),
+                                                image->data.size()),
+                               image->format, what)
+                         : cv::Mat(),
                   stamp_of(image->header.stamp, m.getTime()), what);
       } else {
         throw DataError(what + ": message type " + m.getDataType() + " is not an image (" +
@@ -91,7 +95,7 @@ bool ros_bag_support() {
   return false;
 }
 
-RecordedFrames read_ros_bag(const fs::path& path, const std::string&) {
+RecordedFrames read_ros_bag(const fs::path& path, const std::string&, ImageMessages) {
   throw DataError(path.string() +
                   ": this wmfc was built without ROS bag support (install librosbag-dev and "
                   "libsensor-msgs-dev, scripts/install_deps.sh, and rebuild)");

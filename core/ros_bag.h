@@ -23,6 +23,7 @@ bool is_ros_bag(const std::filesystem::path& path);
 // (the error lists its image topics), an empty topic name when the bag has no or several image
 // topics, a message type or encoding it cannot read, a torn compressed frame, frames of changing
 // size, and a build without ROS bag support.
-RecordedFrames read_ros_bag(const std::filesystem::path& path, const std::string& topic = "");
+RecordedFrames read_ros_bag(const std::filesystem::path& path, const std::string& topic = "",
+                            ImageMessages images = ImageMessages::kDecode);
 
 }  // namespace wmfc

@@ -148,15 +148,13 @@ VideoClip read_video(const fs::path& path, const VideoReadOptions& options) {
   return clip;
 }
 
-VideoInfo probe_video(const fs::path& path) {
+VideoInfo probe_video(const fs::path& path, const std::string& topic) {
   if (!fs::exists(path)) throw DataError(path.string() + ": video not found");
   VideoInfo info;
   if (is_recording(path)) {
-    const RecordedFrames bag = read_recording(path);
-    info.frames = static_cast<int>(bag.frames.size());
+    const RecordedFrames bag = read_recording_stamps(path, topic);
+    info.frames = static_cast<int>(bag.stamps_ns.size());
     info.fps = bag.stamps_ns.size() >= 2 ? fps_from_stamps(bag.stamps_ns, path.string()) : 0.0;
-    info.width = bag.frames.front().cols;
-    info.height = bag.frames.front().rows;
     return info;
   }
   if (fs::is_directory(path)) {

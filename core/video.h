@@ -36,13 +36,16 @@ VideoClip read_video(const std::filesystem::path& path, const VideoReadOptions& 
 std::vector<std::filesystem::path> frame_files(const std::filesystem::path& folder);
 
 // Basic facts about a video without decoding every frame (frame folders: counts the files).
+// What a video holds, without decoding it. A recording's (core/recording.h) comes from its
+// topic's time stamps (`topic`: empty = its only image topic): frames and fps, width and height
+// 0, its images not decoded.
 struct VideoInfo {
   int frames = 0;
   double fps = 0.0;
   int width = 0;
   int height = 0;
 };
-VideoInfo probe_video(const std::filesystem::path& path);
+VideoInfo probe_video(const std::filesystem::path& path, const std::string& topic = "");
 
 // Writes frames as .mp4 (mp4v), .avi (MJPG) or, when `path` has no extension, a folder of PNGs.
 // Atomic: written to a temporary name in the same folder and renamed when complete.

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <string>
 
+#include "core/manifest.h"
 #include "core/mcap.h"
 #include "core/video.h"
 #include "pipeline/frame_source.h"
@@ -86,6 +87,28 @@ TEST_P(Mcap, RawFramesInLogTimeOrderWithTheirHeaderStamps) {
 
 TEST_P(Mcap, ReadVideoAndTheLiveSourceReadTheTopic) {
   expect_read_video_and_live_source(file, "/camera/image/compressed", "/camera/image_raw");
+}
+
+// A manifest entry on a recording may leave fps out: its topic's stamps give it (10 fps), and
+// probing checks the onset against the duration they give (5 frames at 10 fps: 0.5 s).
+TEST_P(Mcap, AManifestEntryTakesItsFpsFromTheStamps) {
+  const fs::path manifest = dir.path / "manifest.yaml";
+  const auto write = [&](const std::string& onset) {
+    std::ofstream(manifest) << "format_version: 1\nvideos:\n"
+                               "  - {id: a, path: inspection.mcap, topic: /camera/image_raw, "
+                               "class: success, split: train, onset_s: "
+                            << onset << "}\n";
+  };
+  write("0.3");
+  const wmfc::Manifest m = wmfc::load_manifest(manifest, true);
+  EXPECT_EQ(m.videos[0].fps, 10.0);
+  write("0.9");
+  EXPECT_EQ(error_of([&] { wmfc::load_manifest(manifest, true); }),
+            manifest.string() + ":3: videos[0] (a): onset_s 0.900000 is after the end of the " +
+                "video (0.500000 s)");
+  const wmfc::VideoInfo info = wmfc::probe_video(file, "/camera/image/compressed");
+  EXPECT_EQ(info.frames, kFrames);
+  EXPECT_EQ(info.fps, 10.0);
 }
 
 TEST_P(Mcap, BadTopicsEncodingsAndFilesAreClearErrors) {

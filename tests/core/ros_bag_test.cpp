@@ -63,6 +63,10 @@ TEST_F(RosBag, RawFramesInMessageOrderWithTheirHeaderStamps) {
 
 TEST_F(RosBag, ReadVideoAndTheLiveSourceReadTheTopic) {
   expect_read_video_and_live_source(bag, "/camera/image/compressed", "/camera/image_raw");
+  // Probing (a manifest entry without fps) reads the stamps alone.
+  const wmfc::VideoInfo info = wmfc::probe_video(bag, "/camera/image/jpeg");
+  EXPECT_EQ(info.frames, kFrames);
+  EXPECT_EQ(info.fps, 10.0);
 }
 
 TEST_F(RosBag, BadTopicsEncodingsAndFilesAreClearErrors) {
