@@ -33,20 +33,25 @@ std::string safe_name(const std::string& id) {
   return out.empty() || out[0] == '.' ? "_" + out : out;
 }
 
+// The topic only where there is one, so that the entries of every other video keep the header
+// they had before topics were keys.
 nlohmann::json key_json(const LatentKey& k) {
-  return {{"tokenizer", k.tokenizer_hash},
-          {"video", k.video_hash},
-          {"width", k.width},
-          {"height", k.height},
-          {"skip", k.skip},
-          {"trim_frames", k.trim_frames},
-          {"dtype", k.fp16 ? "float16" : "float32"}};
+  nlohmann::json j = {{"tokenizer", k.tokenizer_hash},
+                      {"video", k.video_hash},
+                      {"width", k.width},
+                      {"height", k.height},
+                      {"skip", k.skip},
+                      {"trim_frames", k.trim_frames},
+                      {"dtype", k.fp16 ? "float16" : "float32"}};
+  if (!k.topic.empty()) j["topic"] = k.topic;
+  return j;
 }
 
 LatentKey key_from_json(const nlohmann::json& j) {
   LatentKey k;
   k.tokenizer_hash = j.at("tokenizer").get<std::string>();
   k.video_hash = j.at("video").get<std::string>();
+  if (j.contains("topic")) k.topic = j.at("topic").get<std::string>();
   k.width = j.at("width").get<int>();
   k.height = j.at("height").get<int>();
   k.skip = j.at("skip").get<int>();
@@ -86,8 +91,9 @@ std::pair<std::uintmax_t, fs::file_time_type> fingerprint(const fs::path& path) 
 }  // namespace
 
 bool LatentKey::operator==(const LatentKey& o) const {
-  return tokenizer_hash == o.tokenizer_hash && video_hash == o.video_hash && width == o.width &&
-         height == o.height && skip == o.skip && trim_frames == o.trim_frames && fp16 == o.fp16;
+  return tokenizer_hash == o.tokenizer_hash && video_hash == o.video_hash && topic == o.topic &&
+         width == o.width && height == o.height && skip == o.skip && trim_frames == o.trim_frames &&
+         fp16 == o.fp16;
 }
 
 const char* to_string(CacheStatus status) {
@@ -225,6 +231,7 @@ LatentKey LatentCache::key_for(const ManifestEntry& entry) {
   LatentKey key;
   key.tokenizer_hash = tokenizer_->content_hash();
   key.video_hash = known.hash;
+  key.topic = entry.topic;
   key.width = read_.width;
   key.height = read_.height;
   key.skip = read_.skip;

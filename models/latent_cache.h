@@ -1,7 +1,7 @@
 // On-disk cache of tokenizer latents, one file per video (docs/models.md, "Latent cache").
 //
-// An entry is keyed by (tokenizer content hash, video content hash, resolution, skip, trim,
-// storage dtype). The key decides the folder,
+// An entry is keyed by (tokenizer content hash, video content hash, image topic of a recording,
+// resolution, skip, trim, storage dtype). The key decides the folder,
 //   <dir>/<tokenizer hash>/<W>x<H>-skip<S>-trim<N>-<f32|f16>/<video id>.latent
 // and is repeated in the file's header together with the shape, the payload size and a payload
 // hash. On every read the header is checked against the key the caller expects: an entry whose
@@ -31,6 +31,7 @@ constexpr int kLatentCacheFormatVersion = 1;
 struct LatentKey {
   std::string tokenizer_hash;
   std::string video_hash;  // hash_file of the video (file or frame folder)
+  std::string topic;       // the image topic read from a recording (.bag, .mcap); else empty
   int width = 0;
   int height = 0;
   int skip = 1;

@@ -122,6 +122,28 @@ TEST(LatentCache, ChangedVideoIsStaleAndRebuilt) {
   EXPECT_EQ(cache.status(f.entry), CacheStatus::kHit);
 }
 
+// A recording's image topic is a key: an entry whose manifest names another topic of the same
+// bag is stale, never the other topic's latents; the topic survives the file's header.
+TEST(LatentCache, TheTopicOfARecordingIsAKey) {
+  Fixture f;
+  LatentCache cache(f.options, tokenizer(1), read_at(64, 32));
+  wmfc::LatentKey key = cache.key_for(f.entry);
+  EXPECT_EQ(key.topic, "");
+  key.topic = "/camera/a";
+  const fs::path file = cache.file_for(f.entry, key);
+  fs::create_directories(file.parent_path());
+  wmfc::write_latent_file(file, {key, f.entry.id, torch::zeros({5, 4, 2, 4})});
+  CacheStatus status = CacheStatus::kMissing;
+  EXPECT_EQ(wmfc::read_latent_file(file, &status).key.topic, "/camera/a");
+  EXPECT_EQ(status, CacheStatus::kHit);
+  f.entry.topic = "/camera/a";
+  EXPECT_EQ(cache.status(f.entry), CacheStatus::kHit);
+  f.entry.topic = "/camera/b";
+  EXPECT_EQ(cache.status(f.entry), CacheStatus::kStale);
+  f.entry.topic.clear();
+  EXPECT_EQ(cache.status(f.entry), CacheStatus::kStale);
+}
+
 TEST(LatentCache, ResolutionSkipAndTrimAreKeys) {
   Fixture f;
   auto tok = tokenizer(1);
