@@ -75,13 +75,7 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
       ->check(CLI::Range(0.0, 86400.0));
   command->add_option("--raw-format", args.request.raw.pixel_format,
                       "stdin frames: bgr24 | rgb24 | gray8");
-  command->add_flag("--until-decision", args.request.options.until_decision,
-                    "stop at the first frame pair that decides (a detector fired)");
-  command
-      ->add_option("--trim", args.request.options.trim_frames,
-                   "classify at most this many kept frames (0 = all; -1 = data.trim_frames of "
-                   "the calibrated experiment, as `wmfc eval` reads videos)")
-      ->check(CLI::Range(std::int64_t{-1}, std::int64_t{1} << 40));
+  add_inspection_end_options(command, args.request.options);
 }
 
 }  // namespace wmfc::cli

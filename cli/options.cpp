@@ -52,4 +52,14 @@ void add_detector_options(CLI::App* command, DetectorArgs& args) {
       ->check(CLI::Range(0.0, 1.0));
 }
 
+void add_inspection_end_options(CLI::App* command, MonitorOptions& options) {
+  command->add_flag("--until-decision", options.until_decision,
+                    "stop at the first frame pair that decides (a detector fired)");
+  command
+      ->add_option("--trim", options.trim_frames,
+                   "classify at most this many kept frames (0 = all; -1 = data.trim_frames of "
+                   "the calibrated experiment, as `wmfc eval` reads videos)")
+      ->check(CLI::Range(std::int64_t{-1}, std::int64_t{1} << 40));
+}
+
 }  // namespace wmfc::cli

@@ -12,6 +12,7 @@
 
 #include "pipeline/experiment.h"
 #include "pipeline/inspection.h"
+#include "pipeline/live.h"
 
 namespace wmfc::cli {
 
@@ -44,5 +45,8 @@ struct DetectorArgs {
   DetectorOptions options;
 };
 void add_detector_options(CLI::App* command, DetectorArgs& args);
+
+// --until-decision and --trim: when `monitor` and `ros` end an inspection before its stream does.
+void add_inspection_end_options(CLI::App* command, MonitorOptions& options);
 
 }  // namespace wmfc::cli

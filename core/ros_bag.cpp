@@ -11,8 +11,8 @@
 #ifdef WMFC_HAVE_ROSBAG
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <sensor_msgs/CompressedImage.h>
-#include <sensor_msgs/Image.h>
+
+#include "core/ros_image.h"
 #endif
 
 namespace fs = std::filesystem;
@@ -28,10 +28,11 @@ constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
   return path.string() + ": " + topic + " message " + std::to_string(index);
 }
 
+}  // namespace
+
 #ifdef WMFC_HAVE_ROSBAG
 
-// A raw sensor_msgs/Image as 8-bit BGR.
-cv::Mat raw_frame(const sensor_msgs::Image& m, const std::string& what) {
+cv::Mat image_message_frame(const sensor_msgs::Image& m, const std::string& what) {
   int channels = 0;
   int code = -1;  // cv::cvtColor code to BGR; -1: already BGR
   if (m.encoding == "bgr8") {
@@ -67,6 +68,17 @@ cv::Mat raw_frame(const sensor_msgs::Image& m, const std::string& what) {
   check_frame_size(bgr, what);
   return bgr;
 }
+
+cv::Mat compressed_message_frame(const sensor_msgs::CompressedImage& m, const std::string& what) {
+  return decode_image(std::string_view(reinterpret_cast<const char*>(m.data.data()), m.data.size()),
+                      what + " (" + m.format + ")");
+}
+
+#endif
+
+namespace {
+
+#ifdef WMFC_HAVE_ROSBAG
 
 std::int64_t stamp_of(const ros::Time& header, const ros::Time& recorded) {
   return static_cast<std::int64_t>(header.isZero() ? recorded.toNSec() : header.toNSec());
@@ -142,13 +154,11 @@ BagFrames read_ros_bag(const fs::path& path, const std::string& topic) {
       std::int64_t stamp = 0;
       if (m.getDataType() == kImageType) {
         const auto image = m.instantiate<sensor_msgs::Image>();
-        frame = raw_frame(*image, what);
+        frame = image_message_frame(*image, what);
         stamp = stamp_of(image->header.stamp, m.getTime());
       } else if (m.getDataType() == kCompressedType) {
         const auto image = m.instantiate<sensor_msgs::CompressedImage>();
-        frame = decode_image(
-            std::string_view(reinterpret_cast<const char*>(image->data.data()), image->data.size()),
-            what + " (" + image->format + ")");
+        frame = compressed_message_frame(*image, what);
         stamp = stamp_of(image->header.stamp, m.getTime());
       } else {
         throw DataError(what + ": message type " + m.getDataType() + " is not an image (" +

@@ -88,13 +88,13 @@ void add_lower_tail(nlohmann::json& j, const VideoDecision& d) {
   }
 }
 
-void write_line(std::FILE* out, const nlohmann::json& j) {
+}  // namespace
+
+void write_json_line(std::FILE* out, const nlohmann::json& j) {
   const std::string line = j.dump() + "\n";
   std::fwrite(line.data(), 1, line.size(), out);
   std::fflush(out);
 }
-
-}  // namespace
 
 nlohmann::json pair_json(const InspectionUpdate& u) {
   const VideoDecision& d = u.decision;
@@ -209,7 +209,7 @@ std::vector<std::pair<const char*, const LatencyStats*>> MonitorStages::named() 
 }
 
 MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
-                           const MonitorOptions& options, std::FILE* out) {
+                           const MonitorOptions& options, const MonitorSink& sink) {
   const double fps = options.fps > 0 ? options.fps : source.fps();
   if (!(fps > 0)) {
     throw UsageError(source.name() + ": the source reports no frame rate; give --fps");
@@ -243,7 +243,7 @@ MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
     const auto decided = std::chrono::steady_clock::now();
     nlohmann::json line = pair_json(*update);
     line["latency_ms"] = milliseconds_since(arrival);
-    write_line(out, line);
+    sink(line);
     const auto written = std::chrono::steady_clock::now();
     s.latency.add(milliseconds_between(arrival, written));
     s.stages.write.add(milliseconds_between(decided, written));
@@ -264,9 +264,15 @@ MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
         source.name(), s.frames, detector.skip));
   }
   s.final = final_json(engine->finish(), s.frames, last);
-  write_line(out, s.final);
+  sink(s.final);
   s.seconds = milliseconds_since(first) / 1e3;
   return s;
+}
+
+MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
+                           const MonitorOptions& options, std::FILE* out) {
+  return run_monitor(detector, source, options,
+                     [out](const nlohmann::json& line) { write_json_line(out, line); });
 }
 
 }  // namespace wmfc

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -110,12 +111,22 @@ struct MonitorSummary {
   nlohmann::json final;      // the final line
 };
 
-// Reads `source` to its end (or the first decision, or a stop signal), writing one pair line per
-// frame pair and then the final line to `out`, each flushed. DataError when fewer than two frames
-// were kept, and when a frame's size differs from the first frame's (the lines so far stay
-// written); Interrupted when a stop signal came before the first pair. Frames are taken in the
-// order they arrive at `fps`: source timestamps, repeated or not, are not read.
+// Where the monitor loop's lines go, each as it is made: a pair line ("event": "pair", with
+// latency_ms) per frame pair, then the final line.
+using MonitorSink = std::function<void(const nlohmann::json& line)>;
+
+// Reads `source` to its end (or the first decision, or a stop signal), giving one pair line per
+// frame pair and then the final line to `sink`. DataError when fewer than two frames were kept,
+// and when a frame's size differs from the first frame's (the lines so far stay given);
+// Interrupted when a stop signal came before the first pair. Frames are taken in the order they
+// arrive at `fps`: source timestamps, repeated or not, are not read. A pair's latency ends when
+// `sink` returns.
+MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
+                           const MonitorOptions& options, const MonitorSink& sink);
+// The same with each line written to `out` and flushed (monitor's stdout).
 MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out);
+// Writes `line` and a newline to `out` and flushes it.
+void write_json_line(std::FILE* out, const nlohmann::json& line);
 
 }  // namespace wmfc

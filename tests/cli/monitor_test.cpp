@@ -26,6 +26,8 @@ using wmfc::test::LiveFixture;
 using wmfc::test::read_file;
 using wmfc::test::shell_output;
 using wmfc::test::wait_until;
+using wmfc::test::without_latency;
+using wmfc::test::write_png_frames;
 
 namespace {
 
@@ -56,12 +58,6 @@ class Monitor : public ::testing::Test {
         std::string(WMFC_BINARY) + " monitor " + arguments + " 2>" + err_file.string(), code);
     if (err) *err = read_file(err_file);
     return out;
-  }
-
-  static std::vector<json> without_latency(std::vector<json> lines) {
-    for (json& j : lines)
-      j.erase("latency_ms");
-    return lines;
   }
 
   static LiveFixture* fixture_;
@@ -146,12 +142,7 @@ TEST_F(Monitor, RawFramesOnStdinGiveTheLinesOfTheVideoFile) {
 TEST_F(Monitor, RosBagGivesTheLinesOfTheVideoFile) {
   const fs::path bands = fixture_->write_bands("bag.json", 1e-3, 1e9);
   const fs::path frames = fixture_->dir / "bag_frames";
-  fs::create_directories(frames);
-  for (std::size_t i = 0; i < decoded_->size(); ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "%04zu.png", i);
-    ASSERT_TRUE(cv::imwrite((frames / name).string(), (*decoded_)[i]));
-  }
+  write_png_frames(*decoded_, frames);
   const fs::path bag = fixture_->dir / "inspection.bag";
   int code = -1;
   shell_output("/usr/bin/python3 " + std::string(WMFC_SOURCE_DIR) +

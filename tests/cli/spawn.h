@@ -13,6 +13,7 @@
 #include <functional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace wmfc::test {
@@ -22,12 +23,11 @@ struct Child {
   std::filesystem::path out, err;  // where its stdout and stderr go
 };
 
+// Runs `argv_text` (a program's path, then its arguments) with the test's environment.
 // `stdin_fd` < 0: /dev/null. The child's copy of stdin_fd is its stdin; the caller keeps its own.
-inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
-                        const std::filesystem::path& out, const std::filesystem::path& err) {
+inline Child spawn(std::vector<std::string> argv_text, int stdin_fd,
+                   const std::filesystem::path& out, const std::filesystem::path& err) {
   Child child{-1, out, err};
-  std::vector<std::string> argv_text{WMFC_BINARY};
-  argv_text.insert(argv_text.end(), arguments.begin(), arguments.end());
   std::vector<char*> argv;
   for (auto& a : argv_text)
     argv.push_back(a.data());
@@ -44,6 +44,13 @@ inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
     ::_exit(127);
   }
   return child;
+}
+
+inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
+                        const std::filesystem::path& out, const std::filesystem::path& err) {
+  std::vector<std::string> argv_text{WMFC_BINARY};
+  argv_text.insert(argv_text.end(), arguments.begin(), arguments.end());
+  return spawn(std::move(argv_text), stdin_fd, out, err);
 }
 
 // Polls `done` every 20 ms for up to `seconds`.

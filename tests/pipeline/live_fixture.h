@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -23,11 +24,11 @@
 #include "calibration/bands.h"
 #include "core/tensor.h"
 #include "core/video.h"
-#include "pipeline/detector.h"
-#include "pipeline/experiment.h"
 #include "eval/decision.h"
 #include "models/checkpoint.h"
 #include "models/native_tokenizer.h"
+#include "pipeline/detector.h"
+#include "pipeline/experiment.h"
 #include "tests/core/test_util.h"
 #include "tests/eval/live_frames.h"
 #include "training/trainer.h"
@@ -183,6 +184,24 @@ inline std::vector<nlohmann::json> json_lines(const std::string& text) {
     out.push_back(nlohmann::json::parse(line));
   }
   return out;
+}
+
+// `lines` without the field that measures wall-clock time (latency_ms): what two runs on the
+// same frames must agree on.
+inline std::vector<nlohmann::json> without_latency(std::vector<nlohmann::json> lines) {
+  for (nlohmann::json& j : lines)
+    j.erase("latency_ms");
+  return lines;
+}
+
+// `frames` as lossless PNG files 0000.png, 0001.png, … in `folder` (created).
+inline void write_png_frames(const std::vector<cv::Mat>& frames, const fs::path& folder) {
+  fs::create_directories(folder);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%04zu.png", i);
+    ASSERT_TRUE(cv::imwrite((folder / name).string(), frames[i])) << folder / name;
+  }
 }
 
 inline std::string read_file(const fs::path& file) {
