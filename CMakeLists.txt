@@ -73,6 +73,23 @@ if(WMFC_ROSBAG)
   endif()
 endif()
 message(STATUS "wmfc: ROS bag support ${WMFC_HAVE_ROSBAG}")
+# The ROS 1 node (`wmfc ros`, pipeline/ros_node.h) through Debian's roscpp (libroscpp-dev,
+# libstd-msgs-dev, libtopic-tools-dev), optional on top of the bag support, whose image decoding
+# it shares: without it `wmfc ros` fails with "built without ROS support".
+option(WMFC_ROS "Build the ROS 1 node (wmfc ros) when roscpp, std_msgs and topic_tools are installed"
+  ON)
+set(WMFC_HAVE_ROS OFF)
+if(WMFC_ROS AND WMFC_HAVE_ROSBAG)
+  pkg_check_modules(ROSCPP QUIET IMPORTED_TARGET roscpp)
+  find_path(STD_MSGS_INCLUDE_DIR std_msgs/String.h)
+  find_path(TOPIC_TOOLS_INCLUDE_DIR topic_tools/shape_shifter.h)
+  find_library(ROS_topic_tools_LIBRARY topic_tools)
+  if(ROSCPP_FOUND AND STD_MSGS_INCLUDE_DIR AND TOPIC_TOOLS_INCLUDE_DIR AND ROS_topic_tools_LIBRARY)
+    set(WMFC_HAVE_ROS ON)
+    set(WMFC_ROS_LIBRARIES PkgConfig::ROSCPP ${ROS_topic_tools_LIBRARY})
+  endif()
+endif()
+message(STATUS "wmfc: ROS node ${WMFC_HAVE_ROS}")
 if(WMFC_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

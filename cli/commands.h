@@ -61,6 +61,7 @@ void add_encode_command(CLI::App& app, Registry& registry);
 void add_calibrate_command(CLI::App& app, Registry& registry);
 void add_eval_command(CLI::App& app, Registry& registry);
 void add_monitor_command(CLI::App& app, Registry& registry);
+void add_ros_command(CLI::App& app, Registry& registry);
 void add_serve_command(CLI::App& app, Registry& registry);
 void add_launch_command(CLI::App& app, Registry& registry);
 void add_bench_command(CLI::App& app, Registry& registry);

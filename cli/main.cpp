@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   cli::add_calibrate_command(app, registry);
   cli::add_eval_command(app, registry);
   cli::add_monitor_command(app, registry);
+  cli::add_ros_command(app, registry);
   cli::add_serve_command(app, registry);
   cli::add_launch_command(app, registry);
   cli::add_bench_command(app, registry);

@@ -150,20 +150,8 @@ BagFrames read_ros_bag(const fs::path& path, const std::string& topic) {
     }
     for (const rosbag::MessageInstance& m : view) {
       const std::string what = frame_name(path, out.topic, out.frames.size());
-      cv::Mat frame;
-      std::int64_t stamp = 0;
-      if (m.getDataType() == kImageType) {
-        const auto image = m.instantiate<sensor_msgs::Image>();
-        frame = image_message_frame(*image, what);
-        stamp = stamp_of(image->header.stamp, m.getTime());
-      } else if (m.getDataType() == kCompressedType) {
-        const auto image = m.instantiate<sensor_msgs::CompressedImage>();
-        frame = compressed_message_frame(*image, what);
-        stamp = stamp_of(image->header.stamp, m.getTime());
-      } else {
-        throw DataError(what + ": message type " + m.getDataType() + " is not an image (" +
-                        kImageType + ", " + kCompressedType + ")");
-      }
+      const auto [frame, header_stamp] = read_image_message(m, what);
+      const std::int64_t stamp = stamp_of(header_stamp, m.getTime());
       if (!out.frames.empty() && frame.size() != out.frames.front().size()) {
         throw DataError(what + ": frame size " + std::to_string(frame.cols) + "x" +
                         std::to_string(frame.rows) + " differs from the first frame's " +

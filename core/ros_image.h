@@ -1,6 +1,6 @@
 // sensor_msgs image messages as frames, shared by the bag reader (core/ros_bag.h) and the ROS
 // node (pipeline/ros_node.h). Included only by sources built with Debian's ROS headers
-// (WMFC_HAVE_ROSBAG); the bodies are in ros_bag.cpp.
+// (WMFC_HAVE_ROSBAG); the bodies of the functions are in ros_bag.cpp.
 #pragma once
 
 #include <sensor_msgs/CompressedImage.h>
@@ -8,6 +8,8 @@
 #include <opencv2/core.hpp>
 
 #include <string>
+
+#include "core/errors.h"
 
 namespace wmfc {
 
@@ -20,5 +22,31 @@ cv::Mat image_message_frame(const sensor_msgs::Image& message, const std::string
 // (core/image.h decode_image), with a DataError naming `what` and the message's format.
 cv::Mat compressed_message_frame(const sensor_msgs::CompressedImage& message,
                                  const std::string& what);
+
+// A frame and its header's stamp.
+struct ImageMessage {
+  cv::Mat frame;  // 8-bit BGR
+  ros::Time stamp;
+};
+
+// A message of either image type through anything that has getDataType() and instantiate<M>() (a
+// bag's rosbag::MessageInstance, a subscriber's topic_tools::ShapeShifter); DataError naming
+// `what` for another type.
+template <typename AnyMessage>
+ImageMessage read_image_message(const AnyMessage& message, const std::string& what) {
+  const std::string& type = message.getDataType();
+  const std::string image_type = ros::message_traits::datatype<sensor_msgs::Image>();
+  const std::string compressed_type = ros::message_traits::datatype<sensor_msgs::CompressedImage>();
+  if (type == image_type) {
+    const auto image = message.template instantiate<sensor_msgs::Image>();
+    return {image_message_frame(*image, what), image->header.stamp};
+  }
+  if (type == compressed_type) {
+    const auto image = message.template instantiate<sensor_msgs::CompressedImage>();
+    return {compressed_message_frame(*image, what), image->header.stamp};
+  }
+  throw DataError(what + ": message type " + type + " is not an image (" + image_type + ", " +
+                  compressed_type + ")");
+}
 
 }  // namespace wmfc

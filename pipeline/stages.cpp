@@ -233,6 +233,12 @@ MonitorResult monitor(const MonitorRequest& request, std::FILE* out) {
   return r;
 }
 
+MonitorSummary ros_node(const RosNodeRequest& request, std::FILE* out) {
+  check_ros_node_support();
+  const DetectorParts detector = load_detector_parts(request.bands, request.detector);
+  return run_ros_node(detector, request.node, out);
+}
+
 void read(const ReadRequest& request,
           const std::function<void(std::int64_t frame, const reading::GaugeReading&)>& emit) {
   const auto read_one = [&](std::int64_t index, const cv::Mat& frame) {

@@ -14,6 +14,7 @@
 //   stage::eval             wmfc eval                eval.out: per_video.csv, frame_scores.csv,
 //                                                    tables, verdict.json
 //   stage::monitor          wmfc monitor             — (JSON lines to `out`)
+//   stage::ros_node         wmfc ros                 — (JSON lines to `out` and ROS topics)
 //   stage::read             wmfc read                — (one reading per frame to `emit`)
 #pragma once
 
@@ -33,6 +34,7 @@
 #include "pipeline/experiment.h"
 #include "pipeline/frame_source.h"
 #include "pipeline/live.h"
+#include "pipeline/ros_node.h"
 #include "pipeline/train.h"
 #include "reading/reader.h"
 #include "training/predictors.h"
@@ -137,6 +139,17 @@ struct MonitorResult {
 // The source opened, the detector of the bands loaded, and the monitor loop run to its end
 // (run_monitor): a JSON line per frame pair, then the final line, to `out`.
 MonitorResult monitor(const MonitorRequest& request, std::FILE* out);
+
+struct RosNodeRequest {
+  std::filesystem::path bands;
+  DetectorOptions detector;  // metric and level
+  RosNodeOptions node;       // topics, fps, when the inspection ends
+};
+
+// The detector of the bands loaded and the ROS node run until the inspection ends
+// (run_ros_node): the lines to `out` and to the node's topics. In a build without ROS support,
+// UsageError before any model is loaded.
+MonitorSummary ros_node(const RosNodeRequest& request, std::FILE* out);
 
 struct ReadRequest {
   std::string source;  // a photo, or open_frame_source's spec

@@ -17,9 +17,12 @@ packages=(
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev zlib1g-dev
   curl
   librosbag-dev libsensor-msgs-dev  # ROS 1 bags as input (core/ros_bag.h; optional in CMake)
+  libroscpp-dev libstd-msgs-dev libtopic-tools-dev  # the ROS 1 node, `wmfc ros`
+  # (pipeline/ros_node.h; optional in CMake)
   chromium chromium-driver
   python3-rosbag python3-rospy python3-sensor-msgs python3-std-msgs python3-pil  # test-only:
-  # the bag writer of tests/core (write_ros_bag.py)
+  # the bag writer of tests/core (write_ros_bag.py) and the camera of tests/cli (ros_camera.py)
+  ros-core  # test-only: the roscore that tests/cli/ros_node_test.cpp starts
   python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
   python3-torch  # test-only: the tests of scripts/convert_cosmos.py (never needed to run wmfc)
 )
