@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "tests/cli/spawn.h"
@@ -145,6 +146,11 @@ class RosNode : public ::testing::Test {
         -1, fixture_->dir / (name + ".camera.out"), fixture_->dir / (name + ".camera.err"));
   }
   static std::vector<json> lines_of(const fs::path& file) { return json_lines(read_file(file)); }
+  // Whole lines in `file` so far (a line being written is not one yet).
+  static std::size_t line_count(const fs::path& file) {
+    const std::string text = read_file(file);
+    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+  }
 
   static LiveFixture* fixture_;
   static fs::path frames_, bands_;
@@ -173,8 +179,9 @@ TEST_F(RosNode, PublishesTheLinesOfMonitorOnTheSameVideo) {
   // A decision that came within the video, not the (0,0) rule at its end.
   EXPECT_EQ(received.back().at("event"), "final");
   EXPECT_FALSE(received.back().at("detection").is_null()) << received.back();
-  // stdout holds the lines as published, latency_ms included.
+  // stdout holds the lines as published, latency_ms included, and nothing else.
   EXPECT_EQ(lines_of(wmfc.out), received);
+  EXPECT_EQ(line_count(wmfc.out), 12u) << read_file(wmfc.out);
   EXPECT_NE(read_file(wmfc.err).find("latency frame arrival -> decision published: p50"),
             std::string::npos);
 }
@@ -183,7 +190,7 @@ TEST_F(RosNode, SigintEndsTheInspectionWithTheLatchedFinalLine) {
   const Child wmfc = node("sigint", {});
   const Child cam = camera("sigint");
   // Every frame classified: the node waits for the next one until it is told to stop.
-  ASSERT_TRUE(wait_until([&] { return lines_of(wmfc.out).size() == 11; }, 60))
+  ASSERT_TRUE(wait_until([&] { return line_count(wmfc.out) == 11; }, 60))
       << read_file(wmfc.err) << read_file(cam.err);
   ::kill(wmfc.pid, SIGINT);
   const int code = wait_exit(wmfc, 30);
