@@ -132,18 +132,26 @@ class RosNode : public ::testing::Test {
   }
 
   // `wmfc ros` with `arguments` after the bands, its stdout and stderr in dir/NAME.out, .err.
-  static Child node(const std::string& name, const std::vector<std::string>& arguments) {
-    std::vector<std::string> a{
-        "ros", "--bands", bands_.string(), "--image-topic", "/camera/image_raw", "--fps", "10"};
+  static Child node(const std::string& name, const std::vector<std::string>& arguments,
+                    const std::string& topic = "/camera/image_raw") {
+    std::vector<std::string> a{"ros",   "--bands", bands_.string(), "--image-topic", topic,
+                               "--fps", "10"};
     a.insert(a.end(), arguments.begin(), arguments.end());
     return spawn_wmfc(a, -1, fixture_->dir / (name + ".out"), fixture_->dir / (name + ".err"));
   }
-  // The camera and listener playing `frames`; what it received goes to dir/NAME.received.
-  static Child camera(const std::string& name, const fs::path& frames = frames_) {
-    return spawn(
-        {"/usr/bin/python3", std::string(WMFC_SOURCE_DIR) + "/tests/cli/ros_camera.py", "--frames",
-         frames.string(), "--out", (fixture_->dir / (name + ".received")).string()},
-        -1, fixture_->dir / (name + ".camera.out"), fixture_->dir / (name + ".camera.err"));
+  // The camera and listener playing `frames` (`camera_options`: ros_camera.py's); what it
+  // received goes to dir/NAME.received.
+  static Child camera(const std::string& name, const fs::path& frames = frames_,
+                      const std::vector<std::string>& camera_options = {}) {
+    std::vector<std::string> a{"/usr/bin/python3",
+                               std::string(WMFC_SOURCE_DIR) + "/tests/cli/ros_camera.py",
+                               "--frames",
+                               frames.string(),
+                               "--out",
+                               (fixture_->dir / (name + ".received")).string()};
+    a.insert(a.end(), camera_options.begin(), camera_options.end());
+    return spawn(a, -1, fixture_->dir / (name + ".camera.out"),
+                 fixture_->dir / (name + ".camera.err"));
   }
   static std::vector<json> lines_of(const fs::path& file) { return json_lines(read_file(file)); }
   // Whole lines in `file` so far (a line being written is not one yet).
@@ -184,6 +192,17 @@ TEST_F(RosNode, PublishesTheLinesOfMonitorOnTheSameVideo) {
   EXPECT_EQ(line_count(wmfc.out), 12u) << read_file(wmfc.out);
   EXPECT_NE(read_file(wmfc.err).find("latency frame arrival -> decision published: p50"),
             std::string::npos);
+}
+
+TEST_F(RosNode, CompressedFramesGiveTheSameLines) {
+  // The PNG files' bytes as sensor_msgs/CompressedImage: lossless, the same pixels.
+  const Child wmfc = node("png", {"--trim", "12"}, "/camera/image/compressed");
+  const Child cam =
+      camera("png", frames_, {"--compressed", "--image-topic", "/camera/image/compressed"});
+  const int camera_code = wait_exit(cam, 60);
+  ASSERT_EQ(wait_exit(wmfc, 30), 0) << read_file(wmfc.err);
+  ASSERT_EQ(camera_code, 0) << read_file(cam.err);
+  EXPECT_EQ(without_latency(lines_of(fixture_->dir / "png.received")), without_latency(*monitor_));
 }
 
 TEST_F(RosNode, SigintEndsTheInspectionWithTheLatchedFinalLine) {
