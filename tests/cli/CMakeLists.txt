@@ -21,8 +21,8 @@ wmfc_test(test_live
   DEPS wmfc_pipeline
   USES_BINARY
   TIMEOUT 120)
-# `wmfc ros` against a real roscore (Debian's ros-core) that each test starts: a few seconds a
-# test, most of it the master starting.
+# `wmfc ros` against a real roscore (Debian's ros-core) that each test starts: 5 to 15 s a test,
+# most of it the master starting.
 if(WMFC_HAVE_ROS)
   find_program(ROSCORE_PROGRAM roscore)
   wmfc_test(test_ros_node

@@ -10,12 +10,14 @@ what the node publishes.
 Waits until the node is subscribed to the image topic and the listener to both of the node's
 topics (so that no frame and no line is lost), then publishes the folder's .png files in name
 order as rgb8 sensor_msgs/Image (--compressed: as sensor_msgs/CompressedImage holding the PNG
-file's bytes), header stamps 50 s + i / 10 (10 fps), and waits for the latched final line.
+file's bytes), header stamps 50 s + i / 10 (10 fps), and waits for the latched final line and the
+pair lines it counts.
 FILE gets every line received on the decision topic, in order, then the final line. Exit 1 when
 the node or the final line did not come within the timeout.
 """
 import argparse
 import glob
+import json
 import os
 import sys
 import threading
@@ -93,6 +95,9 @@ def main():
     for i, path in enumerate(paths):
         camera.publish(message(path, i))
     wait_for(lambda: final, a.timeout, "no final line")
+    # The two topics are two connections: the final line may overtake the last pair lines.
+    pairs = json.loads(final[0])["pairs"]
+    wait_for(lambda: len(lines) >= pairs, a.timeout, f"not all {pairs} pair lines")
     with lock, open(a.out, "w") as out:
         for line in lines + final[:1]:
             out.write(line + "\n")

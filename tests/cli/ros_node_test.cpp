@@ -2,7 +2,8 @@
 // fed by a rospy camera that plays the frames of a video (tests/cli/ros_camera.py), its
 // published lines compared with `wmfc monitor` on the same video. The time axis of both is
 // the pair index at --fps (time_s); latency_ms, a wall-clock measurement, is the one field left
-// out. 5 to 10 s a test, most of it the master starting.
+// out. 5 to 15 s a test on 2 busy cores, most of it the master starting and the final line
+// lingering.
 #include <gtest/gtest.h>
 
 #include <netinet/in.h>
@@ -136,6 +137,8 @@ class RosNode : public ::testing::Test {
                     const std::string& topic = "/camera/image_raw") {
     std::vector<std::string> a{"ros",   "--bands", bands_.string(), "--image-topic", topic,
                                "--fps", "10"};
+    // Time for the final line to reach the camera on a loaded machine (the default is 1 s).
+    a.insert(a.end(), {"--linger", "3"});
     a.insert(a.end(), arguments.begin(), arguments.end());
     return spawn_wmfc(a, -1, fixture_->dir / (name + ".out"), fixture_->dir / (name + ".err"));
   }
