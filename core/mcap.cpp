@@ -392,7 +392,7 @@ RecordedFrames parse_mcap(std::string_view bytes, const std::string& file, const
   std::stable_sort(messages.begin(), messages.end(),
                    [](const Message& a, const Message& b) { return a.log_time < b.log_time; });
   for (const Message& m : messages) {
-    const std::string what = message_name(file, out.topic, out.frames.size());
+    const std::string what = message_name(file, out.topic, out.stamps_ns.size());
     std::int64_t stamp = 0;
     cv::Mat frame = decode_message(reader.channels().at(m.channel), m, what, images, stamp);
     add_frame(out, std::move(frame), stamp, what);

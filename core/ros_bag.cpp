@@ -8,8 +8,8 @@
 #ifdef WMFC_HAVE_ROSBAG
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <sensor_msgs/CompressedImage.h>
-#include <sensor_msgs/Image.h>
+
+#include "core/ros_image.h"
 #endif
 
 namespace fs = std::filesystem;
@@ -38,7 +38,6 @@ bool ros_bag_support() {
 }
 
 RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic, ImageMessages images) {
-  const bool decode = images == ImageMessages::kDecode;
   if (!fs::exists(path)) throw DataError(path.string() + ": ROS bag not found");
   RecordedFrames out;
   try {
@@ -57,29 +56,9 @@ RecordedFrames read_ros_bag(const fs::path& path, const std::string& topic, Imag
     rosbag::View view(bag, rosbag::TopicQuery(out.topic));
     if (view.size() == 0) throw_no_messages(image_topics, out.topic, path.string());
     for (const rosbag::MessageInstance& m : view) {
-      const std::string what = message_name(path.string(), out.topic, out.frames.size());
-      if (m.getDataType() == kImageType) {
-        const auto image = m.instantiate<sensor_msgs::Image>();
-        add_frame(out,
-                  decode
-                      ? raw_image_to_bgr({image->width, image->height, image->step, image->encoding,
-                                          image->data.data(), image->data.size()},
-                                         what)
-                      : cv::Mat(),
-                  stamp_of(image->header.stamp, m.getTime()), what);
-      } else if (m.getDataType() == kCompressedType) {
-        const auto image = m.instantiate<sensor_msgs::CompressedImage>();
-        add_frame(out,
-                  decode ? compressed_image_to_bgr(
-                               std::string_view(reinterpret_cast<const char*>(image->data.data()),
-                                                image->data.size()),
-                               image->format, what)
-                         : cv::Mat(),
-                  stamp_of(image->header.stamp, m.getTime()), what);
-      } else {
-        throw DataError(what + ": message type " + m.getDataType() + " is not an image (" +
-                        kImageType + ", " + kCompressedType + ")");
-      }
+      const std::string what = message_name(path.string(), out.topic, out.stamps_ns.size());
+      const auto [frame, header_stamp] = read_image_message(m, what, images);
+      add_frame(out, frame, stamp_of(header_stamp, m.getTime()), what);
     }
   } catch (const rosbag::BagException& e) {
     throw DataError(path.string() + ": truncated or corrupt ROS bag (" + e.what() + ")");

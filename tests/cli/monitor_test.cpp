@@ -26,6 +26,8 @@ using wmfc::test::LiveFixture;
 using wmfc::test::read_file;
 using wmfc::test::shell_output;
 using wmfc::test::wait_until;
+using wmfc::test::without_latency;
+using wmfc::test::write_png_frames;
 
 namespace {
 
@@ -58,24 +60,13 @@ class Monitor : public ::testing::Test {
     return out;
   }
 
-  static std::vector<json> without_latency(std::vector<json> lines) {
-    for (json& j : lines)
-      j.erase("latency_ms");
-    return lines;
-  }
-
   // The lines of `recording` (written by `writer`, from the decoded frames of the video as PNG
   // files: OpenCV's writer, lossless) equal those of the video.
   static void expect_lines_of_the_video(const fs::path& recording, const std::string& writer) {
     const fs::path bands =
         fixture_->write_bands(recording.filename().string() + ".json", 1e-3, 1e9);
     const fs::path frames = fixture_->dir / (recording.filename().string() + "_frames");
-    fs::create_directories(frames);
-    for (std::size_t i = 0; i < decoded_->size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof name, "%04zu.png", i);
-      ASSERT_TRUE(cv::imwrite((frames / name).string(), (*decoded_)[i]));
-    }
+    write_png_frames(*decoded_, frames);
     int code = -1;
     std::string err;
     shell_output(writer + " " + recording.string() + " --from-frames " + frames.string() +
