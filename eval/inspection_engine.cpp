@@ -62,7 +62,7 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   }
   check_frame_size(frame, "frame " + std::to_string(frames_seen_));
   const std::int64_t index = frames_seen_++;
-  if (index % options_.timing.skip != 0) return std::nullopt;
+  if ((index - skip_origin_) % options_.timing.skip != 0) return std::nullopt;
 
   torch::NoGradGuard no_grad;
   StageClock clock;
@@ -130,6 +130,11 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   stages.decide = clock.lap();
   u.stages = stages;
   return u;
+}
+
+void InspectionEngine::restart_pairs() {
+  kept_ = std::make_shared<Kept>();
+  skip_origin_ = frames_seen_;
 }
 
 InspectionUpdate InspectionEngine::update(const PerClass<double>& scores) const {

@@ -63,6 +63,11 @@ class InspectionEngine {
   // and the very first kept frame return nothing; every other kept frame completes a pair.
   std::optional<InspectionUpdate> push(const cv::Mat& frame);
 
+  // A gap in the source (a stream that dropped out and was reconnected): the kept frames and
+  // latents are dropped, so the next frame is kept and begins a new pair as the first frame did
+  // and no pair spans the gap. The running decision (maxima, firings) and the pair count go on.
+  void restart_pairs();
+
   // The end of the stream: the decision over every pair, with the (0,0) rule applied when
   // neither detector fired. DataError when fewer than two frames were kept.
   InspectionUpdate finish() const;
@@ -80,6 +85,7 @@ class InspectionEngine {
   std::unique_ptr<RunningDecision> running_;
   std::shared_ptr<Kept> kept_;
   std::int64_t frames_seen_ = 0;
+  std::int64_t skip_origin_ = 0;  // frames_seen_ at the last restart: data.skip counts from it
   std::int64_t pairs_ = 0;
   PerClass<double> last_scores_;
 };

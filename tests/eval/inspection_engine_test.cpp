@@ -230,6 +230,46 @@ INSTANTIATE_TEST_SUITE_P(
              (info.param.undecided ? "_undecided" : "");
     });
 
+// A gap (a stream reconnected): the pairs after restart_pairs() are those of a fresh stream, with
+// skip counted from the first frame after the gap and the latent history of its frames only; the
+// pair indices and the running maxima go on.
+TEST(InspectionEngine, RestartPairsScoresTheFramesAfterTheGapAsAFreshStream) {
+  const auto tokenizer = tiny_tokenizer();
+  const auto s = scorer(tokenizer, 2, {"latent_pred_error"}, /*history=*/2);
+  const auto f = scorer(tokenizer, 3, {"latent_pred_error"}, /*history=*/2);
+  const DecisionFunction function(
+      {band_at("latent_pred_error", 1e9), band_at("latent_pred_error", 1e9)}, 0.9);
+  const std::vector<cv::Mat> frames = video(13);
+  const std::vector<cv::Mat> after(frames.begin() + 6, frames.end());
+  const Offline offline = score_offline(after, 2, tokenizer, *s, *f, "latent_pred_error");
+  ASSERT_EQ(offline.success.size(), 3u);  // kept: after[0], [2], [4], [6]
+
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{kWidth, kHeight, PairTiming{10.0, 2}});
+  std::vector<InspectionUpdate> before;
+  for (int i = 0; i < 5; ++i)  // kept 0, 2, 4: two pairs; frame 5 would be dropped by skip
+    if (auto u = classifier.push(frames[static_cast<std::size_t>(i)])) before.push_back(*u);
+  ASSERT_EQ(before.size(), 2u);
+  classifier.restart_pairs();
+  std::vector<InspectionUpdate> resumed;
+  for (const cv::Mat& frame : after)
+    if (auto u = classifier.push(frame)) resumed.push_back(*u);
+  ASSERT_EQ(resumed.size(), 3u);
+  double max_success =
+      std::max(before[0].scores[VideoClass::kSuccess], before[1].scores[VideoClass::kSuccess]);
+  for (std::size_t t = 0; t < resumed.size(); ++t) {
+    const InspectionUpdate& u = resumed[t];
+    EXPECT_EQ(u.pair, static_cast<std::int64_t>(t + 2));
+    EXPECT_NEAR(u.scores[VideoClass::kSuccess], offline.success[t],
+                1e-5 * (1 + offline.success[t]));
+    EXPECT_NEAR(u.scores[VideoClass::kFailure], offline.failure[t],
+                1e-5 * (1 + offline.failure[t]));
+    max_success = std::max(max_success, u.scores[VideoClass::kSuccess]);
+    EXPECT_DOUBLE_EQ(u.decision.classes[VideoClass::kSuccess].score, max_success);
+  }
+  EXPECT_EQ(classifier.finish().decision.pairs, 5);
+}
+
 TEST(InspectionEngine, RefusesBadFramesAndTooShortStreams) {
   const auto tokenizer = tiny_tokenizer();
   const auto s = scorer(tokenizer, 2, {"latent_pred_error"});
