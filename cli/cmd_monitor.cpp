@@ -31,15 +31,18 @@ void monitor(MonitorArgs& args) {
   request.detector = args.detector.options;
   const stage::MonitorResult r = stage::monitor(request, stdout);
   const MonitorSummary& s = r.summary;
+  const std::string gaps =
+      s.gaps > 0 ? fmt::format(", {} gap{} (the stream reconnected)", s.gaps, s.gaps > 1 ? "s" : "")
+                 : "";
   std::fprintf(
       stderr,
-      "wmfc monitor: %s: %s (%s) after %lld frames, %lld pairs in %.2f s (%.1f pairs/s)%s\n"
+      "wmfc monitor: %s: %s (%s) after %lld frames, %lld pairs in %.2f s (%.1f pairs/s)%s%s\n"
       "wmfc monitor: latency frame arrival -> decision line: %s\n"
       "wmfc monitor: peak resident memory %.0f MiB\n",
       r.source.c_str(), s.final.at("decision").get<std::string>().c_str(),
       s.final.at("action").get<std::string>().c_str(), static_cast<long long>(s.frames),
       static_cast<long long>(s.pairs), s.seconds,
-      s.seconds > 0 ? static_cast<double>(s.pairs) / s.seconds : 0.0,
+      s.seconds > 0 ? static_cast<double>(s.pairs) / s.seconds : 0.0, gaps.c_str(),
       s.interrupted ? ", interrupted" : "", s.latency.summary().c_str(),
       static_cast<double>(peak_resident_bytes()) / (1 << 20));
 }
@@ -70,8 +73,9 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
   command->add_option("--raw-size", args.raw_size, "stdin frames: WIDTHxHEIGHT");
   command
       ->add_option("--frame-timeout", args.request.source_options.frame_timeout_s,
-                   "seconds without data on stdin or from a stream URL after which monitor stops "
-                   "(exit 3, the stream stalled); 0 = wait as long as it takes")
+                   "seconds without data on stdin or without a frame from a stream URL (reconnects "
+                   "included) after which monitor stops (exit 3, the stream stalled); 0 = wait "
+                   "as long as it takes")
       ->check(CLI::Range(0.0, 86400.0));
   command->add_option("--raw-format", args.request.raw.pixel_format,
                       "stdin frames: bgr24 | rgb24 | gray8");

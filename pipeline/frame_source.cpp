@@ -7,12 +7,16 @@
 #include <opencv2/videoio.hpp>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <limits>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "core/errors.h"
@@ -52,39 +56,55 @@ std::string seconds_text(double s) {
   return fmt::format("{} s", s);
 }
 
+double seconds_between(std::chrono::steady_clock::time_point start,
+                       std::chrono::steady_clock::time_point end) {
+  return std::chrono::duration<double>(end - start).count();
+}
+
+// Opens `name` with FFmpeg's open and read timeouts when `open_timeout_s` > 0.
+bool open_capture(cv::VideoCapture& capture, const std::string& name, int api,
+                  double open_timeout_s, double read_timeout_s) {
+  if (open_timeout_s > 0) {
+    const auto ms = [](double s) { return std::max(1, static_cast<int>(std::llround(s * 1000))); };
+    capture.open(name, api,
+                 {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms(open_timeout_s),
+                  cv::CAP_PROP_READ_TIMEOUT_MSEC, ms(read_timeout_s)});
+  } else {
+    capture.open(name, api);
+  }
+  return capture.isOpened();
+}
+
+cv::VideoCapture open_or_throw(const std::string& name, int api, double timeout_s) {
+  cv::VideoCapture capture;
+  if (!open_capture(capture, name, api, timeout_s, timeout_s)) {
+    throw DataError(name + ": cannot open as a video, camera or stream (OpenCV back ends: " +
+                    "FFmpeg for files and URLs, V4L2 for /dev/video*)");
+  }
+  return capture;
+}
+
+// What a capture reports: frames per second (0 when none or absurd) and frame count (0: none).
+double capture_fps(const cv::VideoCapture& capture) {
+  const double fps = capture.get(cv::CAP_PROP_FPS);
+  return fps > 0 && fps <= 1000 ? fps : 0;  // cameras and streams often report none
+}
+std::int64_t capture_frame_count(const cv::VideoCapture& capture) {
+  return std::max<std::int64_t>(0,
+                                static_cast<std::int64_t>(capture.get(cv::CAP_PROP_FRAME_COUNT)));
+}
+
+// A video file (`api` CAP_FFMPEG, whose frame count is checked at its end) or a camera.
 class CaptureSource final : public FrameSource {
  public:
-  // `api` CAP_FFMPEG: a video file, whose frame count is checked at its end. `timeout_s` > 0:
-  // FFmpeg's open and read timeouts (streams), and a read that fails after that long is a stall
-  // rather than the end of the stream.
-  CaptureSource(std::string spec, int api, double timeout_s = 0)
-      : name_(std::move(spec)), timeout_s_(timeout_s) {
-    if (timeout_s_ > 0) {
-      const int ms = static_cast<int>(std::llround(timeout_s_ * 1000));
-      capture_.open(name_, api,
-                    {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, ms});
-    } else {
-      capture_.open(name_, api);
-    }
-    if (!capture_.isOpened()) {
-      throw DataError(name_ + ": cannot open as a video, camera or stream (OpenCV back ends: " +
-                      "FFmpeg for files and URLs, V4L2 for /dev/video*)");
-    }
-    fps_ = capture_.get(cv::CAP_PROP_FPS);
-    if (!(fps_ > 0) || fps_ > 1000) fps_ = 0;  // cameras and streams often report none
-    if (api == cv::CAP_FFMPEG)
-      expected_ = static_cast<std::int64_t>(capture_.get(cv::CAP_PROP_FRAME_COUNT));
+  CaptureSource(std::string spec, int api)
+      : name_(std::move(spec)), capture_(open_or_throw(name_, api, 0)) {
+    fps_ = capture_fps(capture_);
+    if (api == cv::CAP_FFMPEG) expected_ = capture_frame_count(capture_);
   }
   std::optional<cv::Mat> next() override {
     cv::Mat frame;
-    const auto start = std::chrono::steady_clock::now();
     if (!capture_.read(frame) || frame.empty()) {
-      const double waited =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      if (timeout_s_ > 0 && waited >= 0.9 * timeout_s_ && !stop_signal_received()) {
-        throw DataError(name_ + ": the stream stalled: no frame for " + seconds_text(timeout_s_) +
-                        " after " + std::to_string(index_) + " frames (--frame-timeout)");
-      }
       // A video file whose container promises more frames than decode (one of slack, as
       // read_video allows) is truncated: its end is not the inspection's end.
       if (expected_ > 0 && index_ < expected_ - 1 && !stop_signal_received()) {
@@ -101,11 +121,95 @@ class CaptureSource final : public FrameSource {
 
  private:
   std::string name_;
-  double timeout_s_;
   cv::VideoCapture capture_;
   double fps_ = 0;
   std::int64_t index_ = 0;
   std::int64_t expected_ = 0;  // frames a video file's container promises; 0: unknown
+};
+
+// A stream URL (the first OpenCV back end that opens it, FFmpeg's for rtsp://, which then reopens
+// it): a read that fails is a dropout, reopened with reconnect_delay_s between tries until
+// `timeout_s` (0: forever) have passed since the last frame, unless the stream reported a frame
+// count and that many came (one of slack, as for files): then it is the stream's end.
+class StreamSource final : public FrameSource {
+ public:
+  StreamSource(std::string spec, double timeout_s)
+      : name_(std::move(spec)),
+        timeout_s_(timeout_s),
+        capture_(open_or_throw(name_, cv::CAP_ANY, timeout_s_)),
+        last_frame_(std::chrono::steady_clock::now()) {
+    fps_ = capture_fps(capture_);
+    expected_ = capture_frame_count(capture_);
+    api_ = static_cast<int>(capture_.get(cv::CAP_PROP_BACKEND));
+  }
+  std::optional<cv::Mat> next() override {
+    int reconnects = 0;
+    for (;;) {
+      cv::Mat frame;
+      if (capture_.read(frame) && !frame.empty()) {
+        const auto now = std::chrono::steady_clock::now();
+        if (reconnects > 0) {
+          gap_ = StreamGap{seconds_between(last_frame_, now),
+                           seconds_between(last_frame_, reopened_), reconnects};
+        }
+        last_frame_ = now;
+        ++index_;
+        return to_bgr(frame);
+      }
+      if (stop_signal_received()) return std::nullopt;
+      if (expected_ > 0 && index_ >= expected_ - 1) return std::nullopt;
+      if (!reopen(reconnects)) return std::nullopt;
+    }
+  }
+  double fps() const override { return fps_; }
+  const std::string& name() const override { return name_; }
+  std::optional<StreamGap> take_gap() override { return std::exchange(gap_, std::nullopt); }
+
+ private:
+  // Tries reopening after the backoff delay until one open succeeds (true), a stop signal
+  // comes (false), or the frame timeout since the last frame has passed (DataError).
+  // `reconnects`: opens tried since the last frame, this one's counted in.
+  bool reopen(int& reconnects) {
+    for (;;) {
+      const double delay = reconnect_delay_s(reconnects + 1);
+      const auto start = std::chrono::steady_clock::now();
+      while (seconds_between(start, std::chrono::steady_clock::now()) < delay && time_left() > 0) {
+        if (stop_signal_received()) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      const double left = time_left();
+      if (!(left > 0)) {
+        throw DataError(fmt::format(
+            "{}: the stream stalled: no frame for {} after {} frames (--frame-timeout){}", name_,
+            seconds_text(timeout_s_), index_,
+            reconnects > 0 ? fmt::format(", {} reconnects tried", reconnects) : ""));
+      }
+      ++reconnects;
+      spdlog::warn("{}: no frame after {} frames; reconnecting (try {})", name_, index_,
+                   reconnects);
+      reopened_ = std::chrono::steady_clock::now();
+      if (open_capture(capture_, name_, api_, timeout_s_ > 0 ? left : 0, timeout_s_)) {
+        return true;
+      }
+      if (stop_signal_received()) return false;
+    }
+  }
+  // Seconds until the frame timeout since the last frame; +inf without a timeout.
+  double time_left() const {
+    if (!(timeout_s_ > 0)) return std::numeric_limits<double>::infinity();
+    return timeout_s_ - seconds_between(last_frame_, std::chrono::steady_clock::now());
+  }
+
+  std::string name_;
+  double timeout_s_;
+  cv::VideoCapture capture_;
+  int api_ = cv::CAP_ANY;  // the back end that opened it, which reopens it
+  std::chrono::steady_clock::time_point last_frame_;  // or the open, before the first frame
+  std::chrono::steady_clock::time_point reopened_;    // the start of the last open tried
+  double fps_ = 0;
+  std::int64_t index_ = 0;     // frames read, over every connection
+  std::int64_t expected_ = 0;  // frames the stream's first connection promised; 0: none
+  std::optional<StreamGap> gap_;
 };
 
 class FolderSource final : public FrameSource {
@@ -231,6 +335,11 @@ class RawStdinSource final : public FrameSource {
 
 }  // namespace
 
+double reconnect_delay_s(int attempt) {
+  if (attempt <= 1) return 0;
+  return std::min(2.0, 0.1 * std::pow(2.0, std::min(attempt - 2, 30)));
+}
+
 std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
                                                const FrameSourceOptions& options) {
   if (!(options.frame_timeout_s >= 0) || options.frame_timeout_s > 86400) {
@@ -239,7 +348,7 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const Ra
   }
   if (spec == "-") return std::make_unique<RawStdinSource>(raw, options.frame_timeout_s);
   if (spec.find("://") != std::string::npos) {
-    return std::make_unique<CaptureSource>(spec, cv::CAP_ANY, options.frame_timeout_s);
+    return std::make_unique<StreamSource>(spec, options.frame_timeout_s);
   }
   if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
   if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);

@@ -110,6 +110,19 @@ nlohmann::json pair_json(const InspectionUpdate& u) {
   return j;
 }
 
+nlohmann::json gap_json(const StreamGap& gap, std::int64_t frames, double fps) {
+  const auto ms = [](double s) { return std::round(s * 1000) / 1000; };
+  // Frames at `fps` that the stream sent while no connection stood: one every 1/fps s after the
+  // last one that came (those of the reopening are read, late, not lost).
+  const double down_s = ms(gap.down_s);
+  return {{"event", "gap"},
+          {"frames", frames},
+          {"seconds", ms(gap.seconds)},
+          {"down_s", down_s},
+          {"frames_lost", static_cast<std::int64_t>(std::floor(down_s * fps))},
+          {"reconnects", gap.reconnects}};
+}
+
 nlohmann::json final_json(const InspectionUpdate& u, std::int64_t frames,
                           const cv::Mat& last_frame) {
   const VideoDecision& d = u.decision;
@@ -235,6 +248,11 @@ MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
           "{}: frame {} is {}x{}, but the stream began with {}x{} frames; one inspection has one "
           "resolution",
           source.name(), s.frames, frame->cols, frame->rows, last.cols, last.rows));
+    }
+    if (const std::optional<StreamGap> gap = source.take_gap()) {
+      write_line(out, gap_json(*gap, s.frames, fps));
+      engine->restart_pairs();
+      ++s.gaps;
     }
     last = *frame;
     if (s.frames++ == 0) first = arrival;

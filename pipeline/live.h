@@ -53,6 +53,9 @@ DetectorParts load_detector_parts(const std::filesystem::path& bands_file,
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
 // min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
 nlohmann::json pair_json(const InspectionUpdate& update);
+// A stream's dropout (monitor's "event": "gap" line): `frames` source frames came before it; the
+// frames lost are estimated from gap.down_s at `fps` (the stream does not number its frames).
+nlohmann::json gap_json(const StreamGap& gap, std::int64_t frames, double fps);
 // The decision over the whole stream (monitor's last line, serve's /classify response;
 // "event": "final"). `frames`: source frames read. A success carries the gauge reading of
 // `last_frame` ("reading"; the reader finds the dial itself), anything else "reading": null.
@@ -103,6 +106,7 @@ struct MonitorStages {
 struct MonitorSummary {
   std::int64_t frames = 0;   // source frames read
   std::int64_t pairs = 0;    // pair lines printed
+  std::int64_t gaps = 0;     // gap lines printed (a stream that dropped out and came back)
   double seconds = 0;        // wall time from the first frame to the final line
   bool interrupted = false;  // a stop signal ended the stream
   LatencyStats latency;      // per pair: frame arrival → its line written and flushed
@@ -111,10 +115,11 @@ struct MonitorSummary {
 };
 
 // Reads `source` to its end (or the first decision, or a stop signal), writing one pair line per
-// frame pair and then the final line to `out`, each flushed. DataError when fewer than two frames
-// were kept, and when a frame's size differs from the first frame's (the lines so far stay
-// written); Interrupted when a stop signal came before the first pair. Frames are taken in the
-// order they arrive at `fps`: source timestamps, repeated or not, are not read.
+// frame pair and then the final line to `out`, each flushed; a gap line where the source
+// reconnected, after which pairs begin afresh (InspectionEngine::restart_pairs). DataError when
+// fewer than two frames were kept, and when a frame's size differs from the first frame's (the
+// lines so far stay written); Interrupted when a stop signal came before the first pair. Frames are
+// taken in the order they arrive at `fps`: source timestamps, repeated or not, are not read.
 MonitorSummary run_monitor(const DetectorParts& detector, FrameSource& source,
                            const MonitorOptions& options, std::FILE* out);
 

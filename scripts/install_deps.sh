@@ -20,6 +20,9 @@ packages=(
   chromium chromium-driver
   python3-rosbag python3-rospy python3-sensor-msgs python3-std-msgs python3-pil  # test-only:
   # the bag writer of tests/core (write_ros_bag.py)
+  python3-gi gir1.2-gstreamer-1.0 gir1.2-gst-plugins-base-1.0 gir1.2-gst-rtsp-server-1.0
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-bad  # test-only: the
+  # RTSP server of tests/cli (rtsp_server.py: avimux, avidemux, jpegparse, rtpjpegpay)
   python3-matplotlib python3-numpy python3-scipy python3-skimage python3-sklearn python3-yaml
   python3-torch  # test-only: the tests of scripts/convert_cosmos.py (never needed to run wmfc)
 )

@@ -1,5 +1,6 @@
-// Starts the built `wmfc` binary as a child process with its own stdin, stdout and stderr, for
-// tests that talk to it while it runs (monitor fed through a pipe, serve over HTTP) or signal it.
+// Starts the built `wmfc` binary (or another program, such as a test-side server) as a child
+// process with its own stdin, stdout and stderr, for tests that talk to it while it runs (monitor
+// fed through a pipe, serve over HTTP, monitor reading a stream) or signal it.
 #pragma once
 
 #include <fcntl.h>
@@ -13,6 +14,7 @@
 #include <functional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace wmfc::test {
@@ -22,12 +24,11 @@ struct Child {
   std::filesystem::path out, err;  // where its stdout and stderr go
 };
 
-// `stdin_fd` < 0: /dev/null. The child's copy of stdin_fd is its stdin; the caller keeps its own.
-inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
-                        const std::filesystem::path& out, const std::filesystem::path& err) {
+// Starts `argv` (argv[0] a path to an executable). `stdin_fd` < 0: /dev/null. The child's copy of
+// stdin_fd is its stdin; the caller keeps its own.
+inline Child spawn(std::vector<std::string> argv_text, int stdin_fd,
+                   const std::filesystem::path& out, const std::filesystem::path& err) {
   Child child{-1, out, err};
-  std::vector<std::string> argv_text{WMFC_BINARY};
-  argv_text.insert(argv_text.end(), arguments.begin(), arguments.end());
   std::vector<char*> argv;
   for (auto& a : argv_text)
     argv.push_back(a.data());
@@ -44,6 +45,14 @@ inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
     ::_exit(127);
   }
   return child;
+}
+
+// The built `wmfc` binary with `arguments`, as spawn.
+inline Child spawn_wmfc(const std::vector<std::string>& arguments, int stdin_fd,
+                        const std::filesystem::path& out, const std::filesystem::path& err) {
+  std::vector<std::string> argv{WMFC_BINARY};
+  argv.insert(argv.end(), arguments.begin(), arguments.end());
+  return spawn(std::move(argv), stdin_fd, out, err);
 }
 
 // Polls `done` every 20 ms for up to `seconds`.

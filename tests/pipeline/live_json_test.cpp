@@ -1,5 +1,6 @@
-// The monitor's JSON lines (pipeline/live.h pair_json, final_json; docs/runtime.md): every
-// per-class key is "<field>_<class>", with the values of the decision they come from.
+// The monitor's JSON lines (pipeline/live.h pair_json, final_json, gap_json; docs/runtime.md):
+// every per-class key is "<field>_<class>", with the values of the decision they come from; and
+// the reconnect schedule of a stream URL that dropped out (pipeline/frame_source.h).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -105,4 +106,26 @@ TEST(LiveJson, FinalLineKeysAndValues) {
   EXPECT_TRUE(j.at("firing_failure").is_null());
   EXPECT_EQ(j.at("detection"), j.at("firing_success"));
   EXPECT_TRUE(j.at("reading").is_null());  // not a success
+}
+
+// 1.2346 s without a connection at 20 fps: the stream sent 24 frames meanwhile (one every 50 ms
+// after the last that came); the times are rounded to milliseconds.
+TEST(LiveJson, GapLineKeysAndValues) {
+  const nlohmann::json j = wmfc::gap_json(wmfc::StreamGap{2.0004, 1.2346, 4}, 22, 20.0);
+  EXPECT_EQ(keys_of(j), (std::set<std::string>{"event", "frames", "seconds", "down_s",
+                                               "frames_lost", "reconnects"}));
+  EXPECT_EQ(j.at("event"), "gap");
+  EXPECT_EQ(j.at("frames"), 22);
+  EXPECT_DOUBLE_EQ(j.at("seconds").get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j.at("down_s").get<double>(), 1.235);
+  EXPECT_EQ(j.at("frames_lost"), 24);
+  EXPECT_EQ(j.at("reconnects"), 4);
+  EXPECT_EQ(wmfc::gap_json(wmfc::StreamGap{0.01, 0.01, 1}, 3, 20.0).at("frames_lost"), 0);
+}
+
+TEST(ReconnectDelay, NoneFirstThenDoublingFromATenthToTwoSeconds) {
+  const std::vector<double> expected{0, 0.1, 0.2, 0.4, 0.8, 1.6, 2, 2};
+  for (std::size_t k = 0; k < expected.size(); ++k)
+    EXPECT_DOUBLE_EQ(wmfc::reconnect_delay_s(static_cast<int>(k) + 1), expected[k]) << k + 1;
+  EXPECT_DOUBLE_EQ(wmfc::reconnect_delay_s(1000), 2.0);
 }
