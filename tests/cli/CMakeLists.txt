@@ -27,7 +27,8 @@ add_test(NAME crash_test_4_kills COMMAND ${PROJECT_SOURCE_DIR}/scripts/crash_tes
 set_tests_properties(crash_test_4_kills PROPERTIES LABELS integration TIMEOUT 900
   ENVIRONMENT WMFC_BINARY=$<TARGET_FILE:wmfc>)
 # `wmfc monitor` on a real RTSP server (GStreamer's, tests/cli/rtsp_server.py): the file's lines,
-# a restart mid-stream, a server that never returns; about 15 s, streams paced in real time.
+# a restart mid-stream, a server that never returns, one that stalls; about 20 s, the streams
+# paced in real time.
 wmfc_test(test_rtsp
   SOURCES rtsp_test.cpp
   DEPS wmfc_pipeline

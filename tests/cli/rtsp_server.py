@@ -2,7 +2,8 @@
 (Debian's gir1.2-gst-rtsp-server-1.0, run by /usr/bin/python3 through python3-gi).
 
   rtsp_server.py mux FRAMES_DIR OUT.avi --fps F
-      the .jpg files of FRAMES_DIR (sorted by name) into an MJPEG AVI, their bytes unchanged
+      FRAMES_DIR/0000.jpg, 0001.jpg, … (until one is missing) into an MJPEG AVI, their bytes
+      unchanged
   rtsp_server.py serve VIDEO.avi [--port P]
       serves the MJPEG AVI at rtsp://127.0.0.1:P/inspection, RTP over TCP only, paced at its
       frame rate; every client gets its own pipeline from the first frame. Port 0 picks a free

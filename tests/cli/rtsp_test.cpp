@@ -3,8 +3,8 @@
 // MJPEG video of the tiny detector's frames (tests/pipeline/live_fixture.h) at 20 fps on a free
 // loopback port. The JPEGs travel unchanged as RTP/JPEG, so monitor decodes the same JPEG data from
 // the stream as from the file and the lines are equal, score for score. Then the server is killed
-// mid-stream and restarted (one gap line, fresh pairs whose scores are the file's), or killed for
-// good (exit 3 within --frame-timeout).
+// mid-stream and restarted (one gap line, fresh pairs whose scores are the file's), killed for
+// good or stopped (exit 3 within --frame-timeout).
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <optional>
 #include <regex>
 #include <thread>
@@ -66,6 +67,7 @@ class RtspServer {
     wmfc::test::wait_exit(child_, 10);
     child_.pid = -1;
   }
+  void signal(int number) const { ::kill(child_.pid, number); }
   std::string url() const { return "rtsp://127.0.0.1:" + std::to_string(port_) + "/inspection"; }
   int port() const { return port_; }
 
@@ -132,6 +134,34 @@ class Rtsp : public ::testing::Test {
     return json_lines(read_file(fixture_->dir / "monitor.out"));
   }
   static std::string monitor_errors() { return read_file(fixture_->dir / "monitor.err"); }
+
+  // Monitor on `url` with --frame-timeout 2; after 5 pair lines, `stop` the server: monitor must
+  // exit 3 within the timeout (+2.5 s for a loaded machine; 0.2 s at most measured), its pair
+  // lines written and no final line. Those lines.
+  static std::vector<json> stop_mid_stream(const std::string& url,
+                                           const std::function<void()>& stop) {
+    const wmfc::test::Child monitor = spawn_monitor(url, "2");
+    EXPECT_TRUE(wait_until([] { return monitor_output().size() >= 5; }, 30)) << monitor_errors();
+    stop();
+    const auto stopped = std::chrono::steady_clock::now();
+    const int code = wmfc::test::wait_exit(monitor, 30);
+    const double took = seconds_since(stopped);
+    std::printf("stopped to exit: %.2f s\n", took);
+    EXPECT_EQ(code, 3) << monitor_errors();
+    EXPECT_LT(took, 2.0 + 2.5);
+    const std::vector<json> lines = monitor_output();
+    EXPECT_FALSE(lines.empty());
+    for (const json& line : lines)
+      EXPECT_EQ(line.at("event"), "pair");
+    return lines;
+  }
+
+  // The tail of monitor's stderr matches `pattern`: "wmfc: error: <url>: <pattern>\n".
+  static void expect_error(const std::string& url, const std::string& pattern) {
+    const std::regex expected("wmfc: error: " + std::regex_replace(url, std::regex("[.]"), "[.]") +
+                              ": " + pattern + "\n$");
+    EXPECT_TRUE(std::regex_search(monitor_errors(), expected)) << monitor_errors();
+  }
 
   static void expect_scores_of_file_pair(const json& line, std::size_t file_pair) {
     ASSERT_LT(file_pair + 1, from_file_->size());
@@ -214,27 +244,25 @@ TEST_F(Rtsp, RestartedServerGivesOneGapLineAndFreshPairs) {
 }
 
 // Killed for good: monitor retries until --frame-timeout has passed since the last frame, then
-// stops with the stall (exit 3); the lines so far stay, with no final line.
+// stops with the stall (exit 3).
 TEST_F(Rtsp, ServerThatNeverReturnsStopsWithinTheFrameTimeout) {
   std::optional<RtspServer> server(std::in_place, video_, 0, fixture_->dir);
   const std::string url = server->url();
-  const wmfc::test::Child monitor = spawn_monitor(url, "2");
-  ASSERT_TRUE(wait_until([] { return monitor_output().size() >= 5; }, 30)) << monitor_errors();
-  server.reset();
-  const auto killed = std::chrono::steady_clock::now();
-  const int code = wmfc::test::wait_exit(monitor, 30);
-  const double took = seconds_since(killed);
-  EXPECT_EQ(code, 3) << monitor_errors();
-  EXPECT_LT(took, 2.0 + 1.5);
-  std::printf("killed to exit: %.2f s\n", took);
-  const std::vector<json> lines = monitor_output();
-  ASSERT_FALSE(lines.empty());
-  EXPECT_EQ(lines.back().at("event"), "pair");
-  const std::regex expected("wmfc: error: " + std::regex_replace(url, std::regex("[.]"), "[.]") +
-                            ": the stream stalled: no frame for 2 s after " +
-                            std::to_string(lines.size() + 1) +
-                            " frames \\(--frame-timeout\\), [1-9][0-9]* reconnects tried\n$");
-  EXPECT_TRUE(std::regex_search(monitor_errors(), expected)) << monitor_errors();
+  const std::vector<json> lines = stop_mid_stream(url, [&] { server.reset(); });
+  expect_error(url, "the stream stalled: no frame for 2 s after " +
+                        std::to_string(lines.size() + 1) +
+                        " frames \\(--frame-timeout\\), [1-9][0-9]* reconnects tried");
+}
+
+// Stopped (SIGSTOP), the connection open and silent: FFmpeg's read timeout ends the wait at
+// --frame-timeout, with no reconnect tried (the timeout has passed).
+TEST_F(Rtsp, StalledServerStopsMonitorAtTheFrameTimeout) {
+  RtspServer server(video_, 0, fixture_->dir);
+  const std::vector<json> lines = stop_mid_stream(server.url(), [&] { server.signal(SIGSTOP); });
+  server.signal(SIGCONT);
+  expect_error(server.url(), "the stream stalled: no frame for 2 s after " +
+                                 std::to_string(lines.size() + 1) +
+                                 " frames \\(--frame-timeout\\)");
 }
 
 }  // namespace
