@@ -53,6 +53,7 @@ void add_monitor_command(CLI::App& app, Registry& registry) {
   static MonitorArgs args;
   // A live source that sends nothing for 30 s has stopped (the library's default waits forever).
   args.request.source_options.frame_timeout_s = 30;
+  args.request.source_options.reconnect = true;  // a robot's camera stream that drops out
   CLI::App* command = registry.add(
       app, "monitor",
       "classify an inspection live, frame by frame (JSON line per frame pair on stdout)",

@@ -128,14 +128,16 @@ class CaptureSource final : public FrameSource {
 };
 
 // A stream URL (the first OpenCV back end that opens it, FFmpeg's for rtsp://, which then reopens
-// it): a read that fails is a dropout, reopened with reconnect_delay_s between tries until
-// `timeout_s` (0: forever) have passed since the last frame, unless the stream reported a frame
-// count and that many came (one of slack, as for files): then it is the stream's end.
+// it). `reconnect`: a read that fails is a dropout, reopened with reconnect_delay_s between tries
+// until `timeout_s` (0: forever) have passed since the last frame, unless the stream reported a
+// frame count and that many came (one of slack, as for files): then it is the stream's end.
+// Without: a read that fails is the end, or the stall once `timeout_s` (> 0) have passed.
 class StreamSource final : public FrameSource {
  public:
-  StreamSource(std::string spec, double timeout_s)
+  StreamSource(std::string spec, double timeout_s, bool reconnect)
       : name_(std::move(spec)),
         timeout_s_(timeout_s),
+        reconnect_(reconnect),
         capture_(open_or_throw(name_, cv::CAP_ANY, timeout_s_)),
         last_frame_(std::chrono::steady_clock::now()) {
     fps_ = capture_fps(capture_);
@@ -157,6 +159,10 @@ class StreamSource final : public FrameSource {
         return to_bgr(frame);
       }
       if (stop_signal_received()) return std::nullopt;
+      if (!reconnect_) {
+        if (time_left() > 0) return std::nullopt;
+        throw stalled(0);
+      }
       if (expected_ > 0 && index_ >= expected_ - 1) return std::nullopt;
       if (!reopen(reconnects)) return std::nullopt;
     }
@@ -178,12 +184,7 @@ class StreamSource final : public FrameSource {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
       const double left = time_left();
-      if (!(left > 0)) {
-        throw DataError(fmt::format(
-            "{}: the stream stalled: no frame for {} after {} frames (--frame-timeout){}", name_,
-            seconds_text(timeout_s_), index_,
-            reconnects > 0 ? fmt::format(", {} reconnects tried", reconnects) : ""));
-      }
+      if (!(left > 0)) throw stalled(reconnects);
       ++reconnects;
       spdlog::warn("{}: no frame after {} frames; reconnecting (try {})", name_, index_,
                    reconnects);
@@ -194,6 +195,12 @@ class StreamSource final : public FrameSource {
       if (stop_signal_received()) return false;
     }
   }
+  DataError stalled(int reconnects) const {
+    return DataError(
+        fmt::format("{}: the stream stalled: no frame for {} after {} frames (--frame-timeout){}",
+                    name_, seconds_text(timeout_s_), index_,
+                    reconnects > 0 ? fmt::format(", {} reconnects tried", reconnects) : ""));
+  }
   // Seconds until the frame timeout since the last frame; +inf without a timeout.
   double time_left() const {
     if (!(timeout_s_ > 0)) return std::numeric_limits<double>::infinity();
@@ -202,6 +209,7 @@ class StreamSource final : public FrameSource {
 
   std::string name_;
   double timeout_s_;
+  bool reconnect_;
   cv::VideoCapture capture_;
   int api_ = cv::CAP_ANY;  // the back end that opened it, which reopens it
   std::chrono::steady_clock::time_point last_frame_;  // or the open, before the first frame
@@ -348,7 +356,7 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const Ra
   }
   if (spec == "-") return std::make_unique<RawStdinSource>(raw, options.frame_timeout_s);
   if (spec.find("://") != std::string::npos) {
-    return std::make_unique<StreamSource>(spec, options.frame_timeout_s);
+    return std::make_unique<StreamSource>(spec, options.frame_timeout_s, options.reconnect);
   }
   if (!fs::exists(spec)) throw DataError(spec + ": no such video, frame folder or device");
   if (fs::is_directory(spec)) return std::make_unique<FolderSource>(spec);

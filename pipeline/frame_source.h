@@ -61,14 +61,17 @@ struct FrameSourceOptions {
   // and cameras are read as they come.
   double frame_timeout_s = 0;
   std::string topic;  // a ROS bag's image topic (--topic); empty = the bag's only one
+  // A stream URL that drops out is reopened (`wmfc monitor`); false: a read that fails before the
+  // frame timeout is the stream's end (`wmfc read`).
+  bool reconnect = false;
 };
 
 // `spec`: "-" for stdin (`raw` gives the layout), a path to a video file, a frame folder, a ROS
 // bag (.bag: `options.topic`, frames in message order, fps from the time stamps) or a
 // /dev/videoN device, or a URL with "://". DataError naming `spec` when it cannot be opened;
-// UsageError when "-" is given without a raw size. A URL that fails to give a frame is reopened
-// (reconnect_delay_s), unless it reported a frame count and that many frames came (its end); the
-// first frame after a reopen comes with a take_gap().
+// UsageError when "-" is given without a raw size. With options.reconnect, a URL that fails to
+// give a frame is reopened (reconnect_delay_s), unless it reported a frame count and that many
+// frames came (its end); the first frame after a reopen comes with a take_gap().
 std::unique_ptr<FrameSource> open_frame_source(const std::string& spec, const RawFrameFormat& raw,
                                                const FrameSourceOptions& options = {});
 
