@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -325,10 +326,13 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
       fail(v, where + " (" + e.id + "): unknown split '" + split + "' (train|val|calib|test)");
     e.split = *parsed_split;
     if (v["topic"]) e.topic = text(v["topic"], "topic");
-    // A recording's fps may come from its time stamps.
+    // A recording's fps may come from its time stamps; their count is then its frame count, so
+    // probing below does not read it a second time.
+    std::optional<int> recorded_frames;
     if (!v["fps"] && is_recording(e.path) && fs::exists(e.path)) {
-      e.fps = fps_from_stamps(read_recording_stamps(e.path, e.topic).stamps_ns,
-                              e.path.string() + " (" + e.id + ")");
+      const auto stamps = read_recording_stamps(e.path, e.topic).stamps_ns;
+      e.fps = fps_from_stamps(stamps, e.path.string() + " (" + e.id + ")");
+      recorded_frames = static_cast<int>(stamps.size());
     } else {
       e.fps = number("fps");
     }
@@ -350,8 +354,8 @@ Manifest load_manifest(const fs::path& file, bool probe_videos) {
     if (!fs::exists(e.path))
       fail(v, where + " (" + e.id + "): video not found: " + e.path.string());
     if (probe_videos) {
-      const VideoInfo info = probe_video(e.path, e.topic);
-      const double duration = info.frames / e.fps;
+      const int frames = recorded_frames ? *recorded_frames : probe_video(e.path, e.topic).frames;
+      const double duration = frames / e.fps;
       if (e.onset_s > duration) {
         fail(v, where + " (" + e.id + "): onset_s " + std::to_string(e.onset_s) +
                     " is after the end of the video (" + std::to_string(duration) + " s)");

@@ -1,7 +1,6 @@
 #include "core/ros_bag.h"
 
 #include <algorithm>
-#include <string_view>
 
 #include "core/errors.h"
 
