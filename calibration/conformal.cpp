@@ -134,4 +134,38 @@ double conformal_p_value(const std::vector<double>& sorted_scores, double s) {
   return (1.0 + at_least) / (static_cast<double>(sorted_scores.size()) + 1.0);
 }
 
+const char* to_string(PValueCombination rule) {
+  return rule == PValueCombination::kBonferroni ? "bonferroni" : "cauchy";
+}
+
+std::optional<PValueCombination> parse_p_value_combination(const std::string& text) {
+  if (text == "bonferroni") return PValueCombination::kBonferroni;
+  if (text == "cauchy") return PValueCombination::kCauchy;
+  return std::nullopt;
+}
+
+double combine_p_values(PValueCombination rule, const std::vector<double>& p_values) {
+  if (p_values.empty()) throw DataError("combining p-values: none given");
+  for (const double p : p_values) {
+    if (!(p > 0.0 && p <= 1.0)) {
+      throw DataError(fmt::format("combining p-values: each must be in (0, 1], got {}", p));
+    }
+  }
+  if (p_values.size() == 1) return p_values.front();
+  const auto m = static_cast<double>(p_values.size());
+  if (rule == PValueCombination::kBonferroni) {
+    return std::min(1.0, m * *std::min_element(p_values.begin(), p_values.end()));
+  }
+  // tan((1/2 − p)π) as cot(pπ) below 1/2 and −cot((1 − p)π) above, exact for p near 0 or 1; p = 1
+  // gives −inf, and the combination is then 1.
+  const double pi = std::acos(-1.0);
+  double t = 0.0;
+  for (const double p : p_values)
+    t += p < 0.5 ? 1.0 / std::tan(p * pi) : -1.0 / std::tan((1.0 - p) * pi);
+  t /= m;
+  // 1/2 − arctan(T)/π = arctan(1/T)/π for T > 0, without the cancellation of small p.
+  const double p = t > 0.0 ? std::atan(1.0 / t) / pi : 0.5 - std::atan(t) / pi;
+  return std::clamp(p, std::numeric_limits<double>::min(), 1.0);
+}
+
 }  // namespace wmfc

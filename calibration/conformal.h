@@ -69,6 +69,21 @@ double conformal_lower_p_value(const std::vector<double>& sorted_scores, double 
 // Two-sided p-value from the nearer tail, doubled and capped: min(1, 2 min(p_upper, p_lower)).
 double two_sided_p_value(double p_upper, double p_lower);
 
+// How several conformal p-values of one trajectory (one per score, computed on the same
+// calibration videos, so dependent) become one, valid under any dependence:
+//   kBonferroni: p = min(1, m · min_j p_j);
+//   kCauchy (Liu & Xie 2020, "Cauchy combination test"): T = (1/m) Σ_j tan((1/2 − p_j) π),
+//     p = 1/2 − arctan(T)/π; exact for independent p-values, asymptotically valid under dependence,
+//     and less conservative than Bonferroni when several scores agree. A p-value of 1 (a
+//     trajectory as typical as every calibration one) makes T = −inf and the combination 1:
+//     under this rule one such score outweighs the others, under Bonferroni it does not.
+// Both are non-increasing in each p_j, so a running combination of running p-values is too.
+enum class PValueCombination { kBonferroni, kCauchy };
+const char* to_string(PValueCombination rule);  // "bonferroni" | "cauchy"
+std::optional<PValueCombination> parse_p_value_combination(const std::string& text);
+// `p_values`: non-empty, each in (0, 1] (DataError otherwise). One p-value is returned as it is.
+double combine_p_values(PValueCombination rule, const std::vector<double>& p_values);
+
 // Throws DataError (naming `what`) unless `scores` is non-empty, finite and ascending.
 void check_sorted_scores(const std::vector<double>& scores, std::string_view what);
 

@@ -41,6 +41,32 @@ VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>
   return best.value_or(VideoClass::kOod);
 }
 
+void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timing) {
+  PerClass<bool> fired;
+  PerClass<double> p;
+  for (auto [c, cd] : d.classes) {
+    // The running statistics are monotone, so "has left the band by pair t" is a first
+    // passage. One-sided, η_lo = −inf never fires.
+    if (!cd.firing.fired() && leaves_band(cd.score, cd.min, cd.eta.eta, cd.eta_low.eta)) {
+      cd.firing.pair = t;
+      cd.firing.frame = timing.frame_of_pair(t);
+      cd.firing.seconds = timing.seconds_of_pair(t);
+    }
+    fired[c] = cd.firing.fired();
+    p[c] = cd.p;
+  }
+  d.at_end = combine_detectors(fired, p, &d.undecided);
+  if (d.detection.fired()) return;
+  for (const auto& [c, cd] : d.classes) {
+    if (!cd.firing.fired()) continue;
+    // k̂ is this pair: read the class from the detectors that fire here (a detector "fires at
+    // k̂" iff it has fired by then).
+    d.detection = cd.firing;
+    break;
+  }
+  d.at_detection = d.at_end;
+}
+
 Action action_for(VideoClass decision) {
   switch (decision) {
     case VideoClass::kSuccess:
@@ -147,34 +173,13 @@ void RunningDecision::push(const PerClass<double>& scores) {
         fmt::format("{}: frame pair {} has a NaN score ({})", d_.metric, d_.pairs, all));
   }
   const std::int64_t t = d_.pairs++;
-  PerClass<bool> fired;
-  PerClass<double> p;
   for (auto [c, cd] : d_.classes) {
     const double s = function_->band(c).profile.standardize(t, scores[c]);  // functional bands
     cd.score = t == 0 ? s : std::max(cd.score, s);
     cd.min = t == 0 ? s : std::min(cd.min, s);
-    // Both running statistics are monotone, so "has left the band by pair t" is a first
-    // passage. One-sided, η_lo = −inf never fires.
-    if (!cd.firing.fired() && leaves_band(cd.score, cd.min, cd.eta.eta, cd.eta_low.eta)) {
-      cd.firing.pair = t;
-      cd.firing.frame = timing_.frame_of_pair(t);
-      cd.firing.seconds = timing_.seconds_of_pair(t);
-    }
     cd.p = function_->band(c).p_value(cd.score, cd.min);
-    fired[c] = cd.firing.fired();
-    p[c] = cd.p;
   }
-
-  d_.at_end = combine_detectors(fired, p, &d_.undecided);
-  if (d_.detection.fired()) return;
-  for (const auto& [c, cd] : d_.classes) {
-    if (!cd.firing.fired()) continue;
-    // k̂ is this pair: read the class from the detectors that fire here (the running maxima
-    // are non-decreasing, so a detector "fires at k̂" iff it has fired by then).
-    d_.detection = cd.firing;
-    break;
-  }
-  d_.at_detection = d_.at_end;
+  advance_detectors(d_, t, timing_);
 }
 
 }  // namespace wmfc

@@ -109,6 +109,12 @@ struct VideoDecision {
   }
 };
 
+// One step of a running decision, after pair t's running statistics (score, min) and p-value
+// are set in d.classes: records each detector's first firing (leaves_band with its η), the class
+// from the whole trajectory and, at the first firing, k̂ and the class read there. The one
+// statement of that rule for RunningDecision and RunningCombination (eval/combination.h).
+void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timing);
+
 // The full decision function of one metric at one quantile. Thresholds are computed once here
 // (with the +inf warning, if any, logged once). RuntimeError when the bands are of different
 // metrics, rules or tests.

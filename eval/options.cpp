@@ -1,7 +1,10 @@
 #include "eval/options.h"
 
+#include <algorithm>
+
 #include "calibration/options.h"
 #include "calibration/scores.h"
+#include "core/errors.h"
 
 namespace wmfc {
 
@@ -16,8 +19,26 @@ EvalOptions eval_options_from(const Section& s) {
     }
   }
   o.tables.readout = *parse_class_readout(s.choice("class_at", "detection", {"detection", "end"}));
+  for (const std::string& text : s.texts("combinations", {})) {
+    try {
+      o.combinations.push_back(parse_combination(text));
+    } catch (const ConfigError& e) {
+      s.fail("combinations", e.what());
+    }
+  }
   o.detector = s.text("detector", o.detector);
-  if (!parse_metric(o.detector)) s.fail("detector", "unknown metric '" + o.detector + "'");
+  if (is_combination_key(o.detector)) {
+    try {
+      o.detector = parse_combination(o.detector).key();
+    } catch (const ConfigError& e) {
+      s.fail("detector", e.what());
+    }
+    const bool listed = std::any_of(o.combinations.begin(), o.combinations.end(),
+                                    [&](const Combination& c) { return c.key() == o.detector; });
+    if (!listed) s.fail("detector", "'" + o.detector + "' is not among eval.combinations");
+  } else if (!parse_metric(o.detector)) {
+    s.fail("detector", "unknown metric '" + o.detector + "'");
+  }
   if (s.has("ceiling")) o.ceiling = s.path("ceiling", "");
   return o;
 }

@@ -6,8 +6,12 @@
 //                                     # evaluated (the paper's), else the lowest level; with one
 //                                     # level evaluated, that level (eval/tables.h)
 //     class_at: detection             # detection: class at k̂ (DESIGN §4) | end: whole trajectory
-//     detector: latent_pred_error     # the metric whose decision verdict.json reports (one of
-//                                     # the evaluated metrics)
+//     combinations: []                # detectors of several scores, each "rule(metric+…)"
+//                                     # (eval/combination.h), e.g. "bonferroni(frame_stats+
+//                                     # latent_pred_error)": a row of every table beside the
+//                                     # metrics; their metrics must be evaluated
+//     detector: latent_pred_error     # the metric or combination whose decision verdict.json
+//                                     # reports (one of those evaluated)
 //     ceiling: FILE                   # optional: a studies/ceiling.py result (kind
 //                                     # wmfc-ceiling) whose accuracies verdict.json reports
 #pragma once
@@ -18,6 +22,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "eval/combination.h"
 #include "eval/tables.h"
 
 namespace wmfc {
@@ -25,7 +30,8 @@ namespace wmfc {
 struct EvalOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
   TableOptions tables;  // readout, detection_quantile
-  std::string detector = "latent_pred_error";
+  std::vector<Combination> combinations;
+  std::string detector = "latent_pred_error";  // a metric key or a combination's key()
   std::optional<std::filesystem::path> ceiling;
 };
 

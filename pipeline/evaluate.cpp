@@ -10,6 +10,7 @@
 #include "core/distributed.h"
 #include "core/errors.h"
 #include "core/progress.h"
+#include "eval/combination.h"
 #include "pipeline/shard.h"
 
 namespace wmfc {
@@ -44,6 +45,21 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
                                 q);
     }
     functions.emplace_back(metric, std::move(per_quantile));
+  }
+  const auto functions_of = [&](const std::string& metric) -> const std::vector<DecisionFunction>& {
+    for (const auto& [m, per_quantile] : functions) {
+      if (m == metric) return per_quantile;
+    }
+    throw ConfigError("eval.combinations: '" + metric + "' is not among the evaluated metrics");
+  };
+  std::vector<CombinedDecisionFunction> combined;  // each combination at each quantile
+  for (const Combination& combination : options.combinations) {
+    for (std::size_t q = 0; q < options.quantiles.size(); ++q) {
+      std::vector<DecisionFunction> parts;
+      for (const std::string& metric : combination.metrics)
+        parts.push_back(functions_of(metric)[q]);
+      combined.emplace_back(combination, std::move(parts));
+    }
   }
 
   const bool frames = models.success->needs_frames();
@@ -92,6 +108,13 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
         out.decisions.push_back(
             per_video_row(entry, function.decide({s.at(metric), f.at(metric)}, timing)));
       }
+    }
+    for (const CombinedDecisionFunction& function : combined) {
+      std::vector<PerClass<std::vector<double>>> parts;
+      for (const std::string& metric : function.combination().metrics) {
+        parts.push_back({s.at(metric), f.at(metric)});
+      }
+      out.decisions.push_back(per_video_row(entry, function.decide(parts, timing)));
     }
   }
   EvaluationRows rows;

@@ -19,6 +19,7 @@
 #include "core/errors.h"
 #include "core/image.h"
 #include "core/manifest.h"
+#include "eval/combination.h"
 #include "eval/report.h"
 #include "eval/report_html.h"
 #include "eval/summary.h"
@@ -190,7 +191,20 @@ EvalResult eval(Experiment e, int workers) {
   options.tables.detection_quantile = checked_detection_quantile(options);
   const Bands bands = read_bands(e.calibration.bands);
   const std::vector<std::string> metrics = evaluated_metrics(e, bands);
-  if (std::find(metrics.begin(), metrics.end(), options.detector) == metrics.end()) {
+  const auto evaluated = [&](const std::string& metric) {
+    return std::find(metrics.begin(), metrics.end(), metric) != metrics.end();
+  };
+  for (const Combination& combination : options.combinations) {
+    for (const std::string& metric : combination.metrics) {
+      if (evaluated(metric)) continue;
+      throw ConfigError(fmt::format(
+          "eval.combinations: '{}' combines '{}', which is not among the evaluated metrics ({}); "
+          "calibrate that metric or leave it out",
+          combination.key(), metric, fmt::join(metrics, ", ")));
+    }
+  }
+  // A combination named by eval.detector is among eval.combinations (eval_options_from).
+  if (!is_combination_key(options.detector) && !evaluated(options.detector)) {
     throw ConfigError(fmt::format(
         "eval.detector: '{}' is not among the evaluated metrics ({}); set eval.detector to one "
         "of them or calibrate that metric",
@@ -216,7 +230,11 @@ EvalResult eval(Experiment e, int workers) {
   r.report = build_report(rows.decisions, options.tables);
   write_report(r.report, r.out);
   write_report_html(r.report, rows.decisions, rows.frames, r.out);
-  const std::string band = to_string(bands.band(VideoClass::kSuccess, options.detector).shape());
+  // A combination's metrics were calibrated together, so their bands have one shape.
+  const std::string band_metric = is_combination_key(options.detector)
+                                      ? parse_combination(options.detector).metrics.front()
+                                      : options.detector;
+  const std::string band = to_string(bands.band(VideoClass::kSuccess, band_metric).shape());
   atomic_write_text(r.out / "verdict.json",
                     verdict_json(r.report, options.detector, band, ceiling).dump(1) + "\n");
   r.seconds = seconds_since(start);

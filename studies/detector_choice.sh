@@ -16,9 +16,12 @@
 # Configurations: calibration.band constant | functional × calibration.test one_sided |
 # two_sided, each with the metrics of METRICS (default: every metric that scores latents, and
 # the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
-# which takes most of the time). A bands file or evaluation that exists is kept.
+# which takes most of the time), and the combinations of COMBINATIONS (eval.combinations; default:
+# the frame statistics with each other metric, under Bonferroni and under the Cauchy rule: the
+# frame statistics see what the world models miss, and the other way round). A bands file or
+# evaluation that exists is kept.
 # Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
-# list of metric keys).
+# list of metric keys), COMBINATIONS (a YAML list of combination keys, [] for none).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ $# -ne 5 || $1 == -h || $1 == --help ]]; then
@@ -31,6 +34,14 @@ threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 config=$root/experiments/paper.yaml
 
 metrics=${METRICS:-[latent_pred_error, latent_pred_ratio, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, frame_stats]}
+if [[ -z ${COMBINATIONS:-} ]]; then
+  combos=()
+  for metric in $(tr -d '[],' <<<"$metrics"); do
+    [[ $metric == frame_stats ]] && continue
+    for rule in bonferroni cauchy; do combos+=("\"$rule(frame_stats+$metric)\""); done
+  done
+  COMBINATIONS="[$(IFS=,; echo "${combos[*]}")]"
+fi
 base=(--set "calibration.metrics=$metrics" --set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
       --set "cache.dir=$run/cache" --set "tokenizer.checkpoint=$run/tokenizer/tokenizer.pt"
       --set "calibration.success_run=$run/success" --set "calibration.failure_run=$run/failure")
@@ -67,7 +78,8 @@ for band in constant functional; do
       [[ -e $dir/$target/per_video.csv ]] && continue
       echo "== $name: eval on $target" >&2
       "$wmfc" "${threads[@]}" --quiet eval -c "$config" "${sets[@]}" "${target_sets[@]}" \
-        --set "eval.out=$dir/$target" --quantile 0.9 >/dev/null
+        --set "eval.combinations=$COMBINATIONS" --set "eval.out=$dir/$target" --quantile 0.9 \
+        >/dev/null
     done
   done
 done

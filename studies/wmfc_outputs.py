@@ -44,7 +44,9 @@ MANIFEST_KEYS = ("id", "path", "class", "split", "fps", "onset_s", "scenario", "
                  "station", "topic")
 USAGE = """usage:
   wmfc_outputs.py split-manifest FOLDER SPLIT  writes FOLDER/manifest_SPLIT.yaml, the videos of
-                                               one split of FOLDER/manifest.yaml"""
+                                               one split of FOLDER/manifest.yaml
+  wmfc_outputs.py as-test-manifest FOLDER      writes FOLDER/manifest_as_test.yaml, every video
+                                               of FOLDER/manifest.yaml in the test split"""
 
 
 # ---- eval's CSV files --------------------------------------------------------------------------
@@ -207,6 +209,19 @@ def split_manifest(folder, split):
     return out
 
 
+def as_test_manifest(folder):
+    """Writes FOLDER/manifest_as_test.yaml, every video of FOLDER/manifest.yaml in the test split,
+    so that `wmfc eval` scores them all (a study's features of another data set's videos);
+    returns its path."""
+    folder = Path(folder)
+    videos = [dict(v, split="test") for v in read_manifest(folder / "manifest.yaml")]
+    if not videos:
+        raise DataError(f"{folder / 'manifest.yaml'}: no videos")
+    out = folder / "manifest_as_test.yaml"
+    write_manifest(out, videos)
+    return out
+
+
 # ---- the simulator's ground truth ---------------------------------------------------------------
 
 def read_truth(path):
@@ -302,6 +317,8 @@ def main(argv):
     try:
         if len(args) == 3 and args[0] == "split-manifest":
             print(split_manifest(args[1], args[2]))
+        elif len(args) == 2 and args[0] == "as-test-manifest":
+            print(as_test_manifest(args[1]))
         else:
             sys.exit(USAGE)
     except DataError as e:

@@ -12,6 +12,7 @@
 #include "core/errors.h"
 #include "tests/calibration/test_helpers.h"
 
+using wmfc::combine_p_values;
 using wmfc::conformal_p_value;
 using wmfc::conformal_threshold;
 using wmfc::QuantileMethod;
@@ -232,4 +233,48 @@ TEST(TwoSidedPValue, AgreesWithTheBand) {
         wmfc::two_sided_p_value(conformal_p_value(s, x), wmfc::conformal_lower_p_value(s, x));
     EXPECT_EQ(fires, p <= 4.0 / 46.0 + 1e-12) << x;
   }
+}
+
+// Golden values of the combination rules; the Cauchy ones from mpmath at 40 digits.
+TEST(PValueCombination, BonferroniIsMTimesTheSmallestCappedAtOne) {
+  using wmfc::PValueCombination;
+  EXPECT_DOUBLE_EQ(combine_p_values(PValueCombination::kBonferroni, {0.02, 0.5, 0.9}), 0.06);
+  EXPECT_DOUBLE_EQ(combine_p_values(PValueCombination::kBonferroni, {0.6, 0.9}), 1.0);
+  EXPECT_DOUBLE_EQ(combine_p_values(PValueCombination::kBonferroni, {0.37}), 0.37);
+}
+
+TEST(PValueCombination, CauchyGoldenValues) {
+  using wmfc::PValueCombination;
+  const auto cauchy = [](std::vector<double> p) {
+    return combine_p_values(PValueCombination::kCauchy, p);
+  };
+  // Equal p-values combine to themselves; p and 1 − p to 1/2.
+  for (const double p : {0.001, 0.3, 0.9})
+    EXPECT_NEAR(cauchy({p, p, p}), p, 1e-12 * p) << p;
+  EXPECT_NEAR(cauchy({0.2, 0.8}), 0.5, 1e-12);
+  EXPECT_NEAR(cauchy({0.01, 0.5}), 0.019980299664053647, 1e-15);
+  EXPECT_NEAR(cauchy({0.2, 0.3, 0.9}), 0.6, 1e-12);
+  // Small p without cancellation: 2e-12 to 9 digits.
+  EXPECT_NEAR(cauchy({1e-12, 0.5}), 2e-12, 2e-22);
+  EXPECT_NEAR(cauchy({1.0 - 1e-12, 0.5}), 1.0 - 2e-12, 1e-16);
+  // A p-value of 1 outweighs the others.
+  EXPECT_EQ(cauchy({1e-6, 1.0}), 1.0);
+  EXPECT_DOUBLE_EQ(cauchy({0.25}), 0.25);
+}
+
+TEST(PValueCombination, NamesAndBadInput) {
+  using wmfc::PValueCombination;
+  EXPECT_STREQ(wmfc::to_string(PValueCombination::kBonferroni), "bonferroni");
+  EXPECT_STREQ(wmfc::to_string(PValueCombination::kCauchy), "cauchy");
+  EXPECT_EQ(wmfc::parse_p_value_combination("cauchy"), PValueCombination::kCauchy);
+  EXPECT_EQ(wmfc::parse_p_value_combination("fisher"), std::nullopt);
+  EXPECT_EQ(error_of([] { combine_p_values(PValueCombination::kCauchy, {}); }),
+            "combining p-values: none given");
+  EXPECT_EQ(error_of([] {
+              combine_p_values(PValueCombination::kBonferroni, {0.5, 0.0});
+            }),
+            "combining p-values: each must be in (0, 1], got 0");
+  EXPECT_EQ(error_of([] { combine_p_values(PValueCombination::kCauchy, {1.5}); }),
+            "combining p-values: each must be in (0, 1], got 1.5");
+  EXPECT_THROW(combine_p_values(PValueCombination::kCauchy, {NAN}), wmfc::DataError);
 }

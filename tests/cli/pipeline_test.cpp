@@ -258,6 +258,38 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   EXPECT_NE(r.output.find("eval.detector: unknown metric 'no_such_metric'"), std::string::npos)
       << r.output;
 
+  // Combinations of scores (eval.combinations) are rows beside the metrics. With one score a
+  // combination decides as that metric does under the bands' rule; verdict.json reports a
+  // combination named by eval.detector.
+  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+               " --quantile 0.9 0.95 --set eval.out=" + (dir.path / "eval-combined").string() +
+               " --set 'eval.combinations=[\"bonferroni(latent_pred_error)\", "
+               "\"cauchy(frame_stats + latent_pred_error)\"]'" +
+               " --set 'eval.detector=cauchy(frame_stats + latent_pred_error)'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  {
+    std::map<std::string, std::map<std::string, std::string>> by_key;  // metric/quantile/id
+    for (const auto& v : read_csv_rows(dir.path / "eval-combined/per_video.csv")) {
+      by_key[v.at("metric") + "/" + v.at("quantile") + "/" + v.at("id")] = v;
+    }
+    int combined = 0;
+    for (const auto& [key, v] : by_key) {
+      if (v.at("metric") != "bonferroni(latent_pred_error)") continue;
+      ++combined;
+      const auto& paper = by_key.at("latent_pred_error/" + v.at("quantile") + "/" + v.at("id"));
+      for (const char* column : {"decision_at_end", "decision_at_detection", "k_hat_frame",
+                                 "undecided", "method", "p_success", "p_failure"}) {
+        EXPECT_EQ(v.at(column), paper.at(column)) << key << " " << column;
+      }
+    }
+    EXPECT_EQ(combined, 3 * 2);
+    const auto verdict = nlohmann::json::parse(read(dir.path / "eval-combined/verdict.json"));
+    EXPECT_EQ(verdict["detector"], "cauchy(frame_stats+latent_pred_error)");
+    EXPECT_NE(
+        read(dir.path / "eval-combined/accuracy.md").find("cauchy(frame_stats+latent_pred_error)"),
+        std::string::npos);
+  }
+
   // One video at a time gives the same rows in the same order as two at once (the default on
   // two or more cores); scores (and their running minima) agree to float precision, decisions
   // exactly. Two workers run OpenBLAS at one thread each, one worker at two, which may round the

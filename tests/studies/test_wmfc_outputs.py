@@ -8,7 +8,7 @@ import numpy as np
 
 from fixtures import TempDir, write_latent_file, write_manifest
 from wmfc_outputs import (DataError, LatentFolder, read_csv, read_frame_scores, read_latent_file,
-                          read_manifest, split_manifest, write_json,
+                          read_manifest, split_manifest, as_test_manifest, write_json,
                           write_manifest as write_manifest_of)
 
 
@@ -93,6 +93,12 @@ class Manifests(TempDir, unittest.TestCase):
         out = split_manifest(self.tmp, "test")
         self.assertEqual(out, self.tmp / "manifest_test.yaml")
         self.assertEqual([v["id"] for v in read_manifest(out)], ["v1"])
+        every = as_test_manifest(self.tmp)
+        self.assertEqual(every, self.tmp / "manifest_as_test.yaml")
+        original = read_manifest(self.tmp / "manifest.yaml")
+        self.assertEqual([v["id"] for v in read_manifest(every)], [v["id"] for v in original])
+        self.assertEqual({v["split"] for v in read_manifest(every)}, {"test"})
+        self.assertGreater(len({v["split"] for v in original}), 1)
 
     def test_names_what_is_wrong(self):
         path = self.tmp / "m.yaml"

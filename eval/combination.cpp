@@ -1,0 +1,183 @@
+#include "eval/combination.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "calibration/scores.h"
+#include "core/errors.h"
+
+namespace wmfc {
+namespace {
+
+std::string trimmed(const std::string& text) {
+  const auto first = text.find_first_not_of(" \t");
+  if (first == std::string::npos) return {};
+  const auto last = text.find_last_not_of(" \t");
+  return text.substr(first, last - first + 1);
+}
+
+// −ln α′ for the level α = (n − k + 1)/(n + 1) of the rank k of `rule` at q (header), with
+// α′ = α (1 + 1e-9): p ≤ α read without rounding noise (a p-value of 4/46 against a level
+// computed as (46 − 42)/46). +inf when k > n (the conformal rule with too few videos): never fires.
+ConformalThreshold combination_eta(std::int64_t n, double q, QuantileMethod rule) {
+  ConformalThreshold out;
+  out.quantile = q;
+  out.rank = threshold_rank(n, q, rule);
+  const double alpha = static_cast<double>(n - out.rank + 1) / static_cast<double>(n + 1);
+  out.eta = alpha > 0.0 ? -std::log(alpha * (1.0 + 1e-9)) : std::numeric_limits<double>::infinity();
+  return out;
+}
+
+}  // namespace
+
+std::string Combination::key() const {
+  std::string out = std::string(to_string(rule)) + "(";
+  for (std::size_t i = 0; i < metrics.size(); ++i)
+    out += (i ? "+" : "") + metrics[i];
+  return out + ")";
+}
+
+bool is_combination_key(const std::string& text) {
+  return text.find('(') != std::string::npos;
+}
+
+Combination parse_combination(const std::string& text) {
+  const auto fail = [&](const std::string& why) {
+    throw ConfigError("combination '" + text + "': " + why);
+  };
+  const std::string t = trimmed(text);
+  const auto open = t.find('(');
+  if (open == std::string::npos || t.back() != ')' || t.find('(', open + 1) != std::string::npos) {
+    fail("expected rule(metric+metric+…), e.g. bonferroni(frame_stats+latent_pred_error)");
+  }
+  Combination c;
+  const std::string rule = trimmed(t.substr(0, open));
+  const auto parsed = parse_p_value_combination(rule);
+  if (!parsed) fail("unknown rule '" + rule + "' (expected bonferroni or cauchy)");
+  c.rule = *parsed;
+  const std::string inside = t.substr(open + 1, t.size() - open - 2);
+  std::size_t start = 0;
+  while (true) {
+    const auto plus = inside.find('+', start);
+    const std::string metric = trimmed(inside.substr(start, plus - start));
+    if (metric.empty()) fail("a metric is missing");
+    if (!parse_metric(metric)) fail("unknown metric '" + metric + "'");
+    if (std::find(c.metrics.begin(), c.metrics.end(), metric) != c.metrics.end()) {
+      fail("'" + metric + "' appears twice");
+    }
+    c.metrics.push_back(metric);
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  return c;
+}
+
+CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
+                                                   std::vector<DecisionFunction> functions)
+    : combination_(std::move(combination)),
+      key_(combination_.key()),
+      functions_(std::move(functions)) {
+  if (functions_.size() != combination_.metrics.size()) {
+    throw RuntimeError(fmt::format("{}: {} decision functions for {} metrics", key_,
+                                   functions_.size(), combination_.metrics.size()));
+  }
+  for (std::size_t i = 0; i < functions_.size(); ++i) {
+    if (functions_[i].metric() != combination_.metrics[i]) {
+      throw RuntimeError(fmt::format("{}: decision function {} is for '{}', expected '{}'", key_, i,
+                                     functions_[i].metric(), combination_.metrics[i]));
+    }
+    const DecisionFunction& first = functions_.front();
+    const DecisionFunction& f = functions_[i];
+    if (f.quantile() != first.quantile() || f.method() != first.method() ||
+        f.test() != first.test()) {
+      throw RuntimeError(fmt::format(
+          "{}: '{}' is decided at q = {} ({}, {}), '{}' at q = {} ({}, {}); a combination needs "
+          "one level, rule and test",
+          key_, first.metric(), first.quantile(), to_string(first.method()),
+          to_string(first.test()), f.metric(), f.quantile(), to_string(f.method()),
+          to_string(f.test())));
+    }
+  }
+}
+
+VideoDecision CombinedDecisionFunction::decide(
+    const std::vector<PerClass<std::vector<double>>>& pair_scores, const PairTiming& timing) const {
+  if (pair_scores.size() != functions_.size()) {
+    throw DataError(fmt::format("{}: scores of {} metrics, expected {}", key_, pair_scores.size(),
+                                functions_.size()));
+  }
+  const std::size_t pairs = pair_scores.front()[kModelClasses.front()].size();
+  for (std::size_t i = 0; i < pair_scores.size(); ++i) {
+    for (const auto& [c, scores] : pair_scores[i]) {
+      if (scores.size() != pairs || pairs == 0) {
+        throw DataError(fmt::format(
+            "{}: {} scored {} frame pairs under the {} model, {} under the {} model; expected "
+            "the same, non-zero number",
+            key_, functions_[i].metric(), scores.size(), to_string(c), pairs,
+            to_string(kModelClasses.front())));
+      }
+    }
+  }
+  RunningCombination running(*this, timing);
+  std::vector<PerClass<double>> scores(pair_scores.size());
+  for (std::size_t t = 0; t < pairs; ++t) {
+    for (std::size_t i = 0; i < pair_scores.size(); ++i) {
+      for (auto [c, s] : scores[i])
+        s = pair_scores[i][c][t];
+    }
+    running.push(scores);
+  }
+  return running.current();
+}
+
+RunningCombination::RunningCombination(const CombinedDecisionFunction& function,
+                                       const PairTiming& timing)
+    : function_(&function), timing_(timing) {
+  for (const DecisionFunction& f : function.functions())
+    metrics_.emplace_back(f, timing);
+  const double never = std::numeric_limits<double>::quiet_NaN();
+  const DecisionFunction& first = function.functions().front();
+  d_.metric = function.key();
+  d_.quantile = function.quantile();
+  d_.method = first.method();
+  d_.test = first.test();
+  for (auto [c, cd] : d_.classes) {
+    cd.n = first.band(c).n();
+    for (const DecisionFunction& f : function.functions())
+      cd.n = std::min(cd.n, f.band(c).n());
+    cd.eta = combination_eta(cd.n, d_.quantile, d_.method);
+    cd.eta_conformal = combination_eta(cd.n, d_.quantile, QuantileMethod::kConformal);
+    ConformalThreshold none;  // the combination has no lower threshold: p_c covers both tails
+    none.quantile = d_.quantile;
+    none.eta = -std::numeric_limits<double>::infinity();
+    cd.eta_low = cd.eta_conformal_low = none;
+    cd.min = never;
+    cd.firing.seconds = never;
+  }
+  d_.detection.seconds = never;
+}
+
+void RunningCombination::push(const std::vector<PerClass<double>>& scores) {
+  if (scores.size() != metrics_.size()) {
+    throw DataError(fmt::format("{}: a frame pair with scores of {} metrics, expected {}",
+                                d_.metric, scores.size(), metrics_.size()));
+  }
+  for (std::size_t i = 0; i < metrics_.size(); ++i)
+    metrics_[i].push(scores[i]);
+  const std::int64_t t = d_.pairs++;
+  const PValueCombination rule = function_->combination().rule;
+  std::vector<double> each(metrics_.size());
+  for (auto [c, cd] : d_.classes) {
+    for (std::size_t i = 0; i < metrics_.size(); ++i)
+      each[i] = metrics_[i].current().classes[c].p;
+    cd.p = combine_p_values(rule, each);
+    cd.score = -std::log(cd.p);
+  }
+  advance_detectors(d_, t, timing_);
+}
+
+}  // namespace wmfc

@@ -1,0 +1,88 @@
+// A detector of several scores: one decision for any number of them. Per model class c and
+// frame pair t, each score's conformal p-value under c's band (the running maximum, and minimum
+// when two-sided, as DecisionFunction computes it) is combined by a rule valid under dependence
+// (PValueCombination, calibration/conformal.h) into p_c(t). Class c's detector fires at the first
+// pair where p_c ≤ α_c, and the prediction set is Γ = {c : p_c > α_c}: Γ empty → OOD, one class →
+// that class, several → undecided, read as the class of the largest p_c (combine_detectors,
+// eval/decision.h). The running p-values never rise, so the firing is a first passage.
+//
+// α_c is the level the bands' rule gives one score: with n_c calibration trajectories and the
+// threshold's rank k_c (threshold_rank, conformal.h), α_c = (n_c − k_c + 1)/(n_c + 1), so that a
+// single score's p-value is ≤ α_c exactly when its maximum is above η_c = s_(k_c). With one score
+// the combination is therefore the paper's detector under the same rule; under the conformal rule
+// α_c = ⌊(n_c + 1)(1 − q)⌋/(n_c + 1) ≤ 1 − q, the usual conformal prediction set.
+//
+// A combination is named by its key, which the config (eval.combinations, eval.detector) and the
+// tables use: "bonferroni(frame_stats+latent_pred_error)". Its rows of per_video.csv hold, per
+// class, score = −ln p_c (the evidence against c at the end of the trajectory), eta = −ln α′_c
+// with α′_c = α_c (1 + 1e-9) (the rows' rule score > eta is then p_c ≤ α_c, free of rounding
+// noise at equality; +inf when α_c = 0), the same for the conformal rule's eta, min = NaN and
+// p = p_c. One-sided and two-sided bands alike: each score's p-value is its band's.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "calibration/conformal.h"
+#include "eval/decision.h"
+
+namespace wmfc {
+
+struct Combination {
+  PValueCombination rule = PValueCombination::kBonferroni;
+  std::vector<std::string> metrics;  // score keys (scores.h), distinct, at least one
+
+  std::string key() const;  // "bonferroni(frame_stats+latent_pred_error)"
+};
+
+// Whether `text` is a combination's key rather than a metric's (it has a parenthesis).
+bool is_combination_key(const std::string& text);
+// "rule(metric+metric+…)", spaces allowed → Combination. ConfigError naming `text` and what is
+// wrong: not of that shape, an unknown rule, an unknown or repeated metric.
+Combination parse_combination(const std::string& text);
+
+// The combined decision of one combination at one quantile.
+class CombinedDecisionFunction {
+ public:
+  // `functions`: one per metric of `combination`, in its order, all at the same quantile and
+  // under the same rule and test (RuntimeError otherwise).
+  CombinedDecisionFunction(Combination combination, std::vector<DecisionFunction> functions);
+
+  // pair_scores[i]: the per-pair scores of metric i from each class's model (as
+  // DecisionFunction::decide takes them; every metric the same number of pairs, DataError
+  // otherwise).
+  VideoDecision decide(const std::vector<PerClass<std::vector<double>>>& pair_scores,
+                       const PairTiming& timing) const;
+
+  const Combination& combination() const { return combination_; }
+  const std::string& key() const { return key_; }
+  const std::vector<DecisionFunction>& functions() const { return functions_; }
+  double quantile() const { return functions_.front().quantile(); }
+
+ private:
+  Combination combination_;
+  std::string key_;
+  std::vector<DecisionFunction> functions_;
+};
+
+// The same decision one pair at a time; after pushing a video's pairs current() equals
+// CombinedDecisionFunction::decide on them (decide is implemented this way).
+class RunningCombination {
+ public:
+  // `function` must outlive this object.
+  RunningCombination(const CombinedDecisionFunction& function, const PairTiming& timing);
+
+  // The next pair's score of each metric (in the combination's order) from each class's model;
+  // DataError when the count is wrong or a score is NaN.
+  void push(const std::vector<PerClass<double>>& scores);
+  const VideoDecision& current() const { return d_; }
+  bool decided() const { return d_.detection.fired(); }
+
+ private:
+  const CombinedDecisionFunction* function_;
+  PairTiming timing_;
+  std::vector<RunningDecision> metrics_;
+  VideoDecision d_;
+};
+
+}  // namespace wmfc

@@ -1,0 +1,215 @@
+#include "eval/combination.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/config.h"
+#include "core/errors.h"
+#include "eval/options.h"
+#include "eval/tables.h"
+#include "tests/calibration/test_helpers.h"
+#include "tests/eval/model_classes.h"
+
+using wmfc::Combination;
+using wmfc::CombinedDecisionFunction;
+using wmfc::DecisionFunction;
+using wmfc::MetricBand;
+using wmfc::PairTiming;
+using wmfc::PerClass;
+using wmfc::PValueCombination;
+using wmfc::QuantileMethod;
+using wmfc::VideoClass;
+using wmfc::testing::error_of;
+using wmfc::testing::kF;
+using wmfc::testing::kS;
+
+namespace {
+
+const PairTiming kPairsAt10Fps{10.0, 1};
+
+// A band of n calibration maxima drawn from N(mean, 1), seeded.
+MetricBand random_band(const std::string& metric, int n, double mean, QuantileMethod method,
+                       unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(mean, 1.0);
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 0; i < n; ++i)
+    scores.emplace_back("c" + std::to_string(i), normal(rng));
+  return wmfc::make_band(metric, scores, method);
+}
+
+// Calibration maxima 1..9 (n = 9): p-value of a maximum s is (1 + #{i >= s})/10.
+MetricBand step_band(const std::string& metric, double step = 1.0) {
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 1; i <= 9; ++i)
+    scores.emplace_back("v" + std::to_string(i), step * i);
+  return wmfc::make_band(metric, scores, QuantileMethod::kConformal);
+}
+
+CombinedDecisionFunction combined(PValueCombination rule, std::vector<MetricBand> s,
+                                  std::vector<MetricBand> f, double q) {
+  Combination c{rule, {}};
+  std::vector<DecisionFunction> functions;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    c.metrics.push_back(s[i].metric);
+    functions.emplace_back(PerClass<MetricBand>{s[i], f[i]}, q);
+  }
+  return CombinedDecisionFunction(c, std::move(functions));
+}
+
+wmfc::EvalOptions eval_options(const std::string& yaml) {
+  return wmfc::eval_options_from(wmfc::Config::parse(yaml, "t.yaml").root().child("eval"));
+}
+
+}  // namespace
+
+TEST(Combination, KeysAndParsing) {
+  const Combination c = wmfc::parse_combination("  cauchy( frame_stats + latent_pred_error ) ");
+  EXPECT_EQ(c.rule, PValueCombination::kCauchy);
+  EXPECT_EQ(c.metrics, (std::vector<std::string>{"frame_stats", "latent_pred_error"}));
+  EXPECT_EQ(c.key(), "cauchy(frame_stats+latent_pred_error)");
+  EXPECT_EQ(wmfc::parse_combination(c.key()).key(), c.key());
+  EXPECT_TRUE(wmfc::is_combination_key(c.key()));
+  EXPECT_FALSE(wmfc::is_combination_key("frame_stats"));
+}
+
+TEST(Combination, ParsingErrorsNameTheText) {
+  const auto error = [](const std::string& text) {
+    return error_of([&] { wmfc::parse_combination(text); });
+  };
+  EXPECT_EQ(error("frame_stats"),
+            "combination 'frame_stats': expected rule(metric+metric+…), e.g. "
+            "bonferroni(frame_stats+latent_pred_error)");
+  EXPECT_EQ(error("fisher(frame_stats)"),
+            "combination 'fisher(frame_stats)': unknown rule 'fisher' (expected bonferroni or "
+            "cauchy)");
+  EXPECT_EQ(error("bonferroni(frame_stats + glare)"),
+            "combination 'bonferroni(frame_stats + glare)': unknown metric 'glare'");
+  EXPECT_EQ(error("bonferroni(frame_stats+frame_stats)"),
+            "combination 'bonferroni(frame_stats+frame_stats)': 'frame_stats' appears twice");
+  EXPECT_EQ(error("bonferroni(frame_stats+)"),
+            "combination 'bonferroni(frame_stats+)': a metric is missing");
+  EXPECT_THROW(wmfc::parse_combination("cauchy()"), wmfc::ConfigError);
+}
+
+// With one score the combination is the paper's detector under the bands' own rule: the same
+// firings, k̂, classes and (0,0) cases on random trajectories, for both rules, two sizes and
+// three levels (q = 1 included: the empirical rule takes the maximum, the conformal one never
+// fires).
+TEST(Combination, OneScoreIsThePapersDetectorUnderTheBandsRule) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  int fired = 0;
+  for (const QuantileMethod method : {QuantileMethod::kEmpirical, QuantileMethod::kConformal}) {
+    for (const int n : {9, 45}) {
+      for (const double q : {0.8, 0.9, 1.0}) {
+        const MetricBand s = random_band("latent_pred_error", n, 2.0, method, 1);
+        const MetricBand f = random_band("latent_pred_error", n + 3, 2.5, method, 2);
+        const DecisionFunction paper({s, f}, q);
+        const CombinedDecisionFunction one = combined(PValueCombination::kCauchy, {s}, {f}, q);
+        for (int video = 0; video < 60; ++video) {
+          // Trajectory maxima about 3 + N(0, 1), calibration maxima about 2 and 2.5.
+          const double offset = 1.0 + noise(rng);
+          PerClass<std::vector<double>> scores;
+          for (auto [c, v] : scores) {
+            for (int t = 0; t < 30; ++t)
+              v.push_back(noise(rng) + offset);
+          }
+          const auto a = paper.decide(scores, kPairsAt10Fps);
+          const auto b = one.decide({scores}, kPairsAt10Fps);
+          for (const VideoClass c : {kS, kF}) {
+            EXPECT_EQ(a.classes[c].firing.pair, b.classes[c].firing.pair) << n << " " << q;
+            EXPECT_DOUBLE_EQ(a.classes[c].p, b.classes[c].p);
+            fired += a.classes[c].firing.fired();
+          }
+          EXPECT_EQ(a.detection.pair, b.detection.pair);
+          EXPECT_EQ(a.at_end, b.at_end);
+          EXPECT_EQ(a.at_detection, b.at_detection);
+          EXPECT_EQ(a.undecided, b.undecided);
+          EXPECT_EQ(b.method, method);
+          EXPECT_EQ(b.metric, "cauchy(latent_pred_error)");
+        }
+      }
+    }
+  }
+  EXPECT_GT(fired, 200);  // the comparison saw detectors fire, and not only on every video
+  EXPECT_LT(fired, 2 * 2 * 2 * 3 * 60 * 2);
+}
+
+// Two scores under Bonferroni, by hand. Both bands 1..9 (success) and 10..90 (failure), n = 9,
+// conformal rule at q = 0.8: k = ⌈10 · 0.8⌉ = 8, α = (9 − 8 + 1)/10 = 0.2. Success p-values:
+// metric A's maximum 8.5 gives 2/10, B's 3.5 gives 7/10 → p_s = min(1, 2 · 0.2) = 0.4, inside;
+// at the next pair A reaches 9.5 (p = 0.1) → p_s = 0.2 ≤ α: the success detector fires there.
+TEST(Combination, BonferroniByHand) {
+  const auto d = combined(
+      PValueCombination::kBonferroni, {step_band("latent_pred_error"), step_band("frame_stats")},
+      {step_band("latent_pred_error", 10.0), step_band("frame_stats", 10.0)}, 0.8);
+  const auto v = d.decide({PerClass<std::vector<double>>{{8.5, 9.5, 1.0}, {5, 5, 5}},
+                           PerClass<std::vector<double>>{{3.5, 3.5, 3.5}, {5, 5, 5}}},
+                          kPairsAt10Fps);
+  EXPECT_EQ(v.metric, "bonferroni(latent_pred_error+frame_stats)");
+  EXPECT_EQ(v.classes[kS].firing.pair, 1);
+  EXPECT_DOUBLE_EQ(v.classes[kS].firing.seconds, 0.2);
+  EXPECT_DOUBLE_EQ(v.classes[kS].p, 0.2);
+  EXPECT_DOUBLE_EQ(v.classes[kS].score, -std::log(0.2));
+  EXPECT_FALSE(v.classes[kF].firing.fired());  // both failure maxima 5 < 10: p_f = 1
+  EXPECT_DOUBLE_EQ(v.classes[kF].p, 1.0);
+  EXPECT_EQ(v.at_end, VideoClass::kFailure);
+  EXPECT_FALSE(v.undecided);
+  EXPECT_EQ(v.detection.pair, 1);
+  // Its per_video.csv row says the same through the rows' rule (score > eta).
+  wmfc::ManifestEntry entry;
+  entry.id = "v1";
+  entry.fps = 10.0;
+  const wmfc::PerVideoRow row = wmfc::per_video_row(entry, v);
+  EXPECT_TRUE(row.fired(kS));
+  EXPECT_FALSE(row.fired(kF));
+  EXPECT_NEAR(row.classes[kS].eta, -std::log(0.2), 1e-8);
+  EXPECT_TRUE(std::isnan(row.classes[kS].min));
+}
+
+TEST(Combination, RejectsMismatchedInput) {
+  const auto d = combined(
+      PValueCombination::kBonferroni, {step_band("latent_pred_error"), step_band("frame_stats")},
+      {step_band("latent_pred_error", 10.0), step_band("frame_stats", 10.0)}, 0.8);
+  EXPECT_EQ(error_of([&] {
+              d.decide({PerClass<std::vector<double>>{{1.0}, {1.0}}}, kPairsAt10Fps);
+            }),
+            "bonferroni(latent_pred_error+frame_stats): scores of 1 metrics, expected 2");
+  EXPECT_EQ(error_of([&] {
+              d.decide({PerClass<std::vector<double>>{{1.0, 2.0}, {1.0, 2.0}},
+                        PerClass<std::vector<double>>{{1.0}, {1.0}}},
+                       kPairsAt10Fps);
+            }),
+            "bonferroni(latent_pred_error+frame_stats): frame_stats scored 1 frame pairs under "
+            "the success model, 2 under the success model; expected the same, non-zero number");
+  // Decision functions at two levels cannot be combined.
+  std::vector<DecisionFunction> functions;
+  functions.emplace_back(
+      PerClass<MetricBand>{step_band("latent_pred_error"), step_band("latent_pred_error", 10.0)},
+      0.8);
+  functions.emplace_back(
+      PerClass<MetricBand>{step_band("frame_stats"), step_band("frame_stats", 10.0)}, 0.9);
+  EXPECT_THROW(CombinedDecisionFunction(
+                   wmfc::parse_combination("cauchy(latent_pred_error + frame_stats)"), functions),
+               wmfc::RuntimeError);
+}
+
+TEST(Combination, EvalOptions) {
+  const auto o = eval_options(
+      "eval:\n  combinations: ['bonferroni(frame_stats + latent_pred_error)', "
+      "'cauchy(frame_stats+l2_to_mean)']\n  detector: 'cauchy(frame_stats + l2_to_mean)'\n");
+  ASSERT_EQ(o.combinations.size(), 2u);
+  EXPECT_EQ(o.combinations[0].key(), "bonferroni(frame_stats+latent_pred_error)");
+  EXPECT_EQ(o.detector, "cauchy(frame_stats+l2_to_mean)");  // the key, spaces dropped
+  EXPECT_TRUE(eval_options("seed: 1\n").combinations.empty());
+  EXPECT_EQ(error_of([] { eval_options("eval:\n  combinations: ['max(frame_stats)']\n"); }),
+            "t.yaml:2: eval.combinations: combination 'max(frame_stats)': unknown rule 'max' "
+            "(expected bonferroni or cauchy)");
+  EXPECT_EQ(
+      error_of([] { eval_options("eval:\n  detector: 'cauchy(frame_stats + l2_to_mean)'\n"); }),
+      "t.yaml:2: eval.detector: 'cauchy(frame_stats+l2_to_mean)' is not among "
+      "eval.combinations");
+}
