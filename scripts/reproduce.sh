@@ -16,6 +16,12 @@
 # --paper) those of the unseen-site set (`wmfc synth --regime new_scenes`: every video a new
 # scene, none of the site's), into eval_unseen. Their accuracy tables follow the site's.
 #
+# With --confirm the verdicts also carry the ceiling (studies/ceiling.py, a measuring stick, never
+# a detector): how well a classifier trained with all three classes' labels, OOD included,
+# separates the classes from the latents and the per-pair scores of each video's last 2 s. The
+# test split's is trained on every video of the confirmation set, the confirmation set's on every
+# video of the main data set, into runs/SCALE/RES/ceiling.
+#
 # It prints one line per stage, then the accuracy table at q = 0.90, the verdict, and where the
 # report, the figures and the logs are. Every stage's whole output (tables, thresholds, the
 # debug log) goes to runs/SCALE/logs/STAGE.log; a stage that fails prints the end of its log.
@@ -105,16 +111,18 @@ fresh() {
   done
 }
 
-# eval_other LABEL DATA NAME FOLDER: classifies the test videos of data set DATA with the bands of
-# the run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into $out/FOLDER,
-# encoding them into $out/cache_NAME first.
+# eval_other LABEL DATA NAME FOLDER [CEILING]: classifies the test videos of data set DATA with
+# the bands of the run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into
+# $out/FOLDER, encoding them into $out/cache_NAME first; its verdict carries the ceiling file
+# CEILING when one is given.
 eval_other() {
-  local label=$1 other=$2 name=$3 dir=$out/$4
+  local label=$1 other=$2 name=$3 dir=$out/$4 ceiling_file=${5:-}
   local other_sets=(--set "data.manifest=$other/manifest.yaml"
-                    --set "cache.dir=$out/cache_$name" --set "eval.out=$dir")
+                    --set "cache.dir=$out/cache_$name" --set "eval.out=$dir"
+                    ${ceiling_file:+--set "eval.ceiling=$ceiling_file"})
   say "eval on the $label ($tag)"
   if fresh "$dir/per_video.csv" "$out/bands.json" "$other/manifest.yaml" \
-       experiments/paper.yaml "$wmfc"; then
+       experiments/paper.yaml "$wmfc" ${ceiling_file:+"$ceiling_file"}; then
     up_to_date "$dir/per_video.csv"
   else
     wmfc_step "encode_${name}_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
@@ -122,6 +130,58 @@ eval_other() {
     wmfc_step "eval_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
       "${other_sets[@]}" --quantile 0.9 0.95 1.0
   fi
+}
+
+# ceiling: the ceiling of the test split and of the confirmation set (the header), for the
+# run_resolution that calls it. The per-pair scores of every video of both data sets come from
+# `wmfc eval` with the site's bands on a manifest that puts them all in the test split
+# (studies/wmfc_outputs.py as-test-manifest), the latents from the two latent caches.
+ceiling() {
+  local dir=$out/ceiling
+  say "ceiling ($tag)"
+  if fresh "$dir/test.json" "$out/bands.json" "$confirm_data/manifest.yaml" experiments/paper.yaml \
+       studies/ceiling.py "$wmfc" && [[ "$dir/confirm.json" -nt "$dir/test.json" ]]; then
+    up_to_date "$dir/test.json"
+    return
+  fi
+  mkdir -p "$dir"
+  local name set_data cache manifest hash
+  declare -A folder
+  for name in main confirm; do
+    if [[ $name == main ]]; then set_data=$data cache=$out/cache; else set_data=$confirm_data cache=$out/cache_confirm; fi
+    manifest=$(/usr/bin/python3 studies/wmfc_outputs.py as-test-manifest "$set_data")
+    wmfc_step "ceiling_encode_${name}_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
+      "${sets[@]}" --set "data.manifest=$manifest" --set "cache.dir=$cache"
+    # The cache's folder for this tokenizer, as the encode log names it.
+    hash=$(sed -n 's/.*latent cache .* (tokenizer [a-z]* \([0-9a-f]*\)).*/\1/p' \
+      "$logs/ceiling_encode_${name}_$tag.log" | tail -n 1)
+    [[ -n $hash && -d $cache/$hash ]] || {
+      echo "reproduce.sh: cannot find the latent cache folder in $logs/ceiling_encode_${name}_$tag.log" >&2
+      exit 1
+    }
+    folder[$name]="$set_data:$cache/$hash"
+    wmfc_step "ceiling_scores_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml \
+      "${eval_sets[@]}" --set "data.manifest=$manifest" --set "cache.dir=$cache" \
+      --set "eval.out=$dir/scores_$name" --quantile 0.9
+  done
+  local from to
+  for to in main confirm; do
+    [[ $to == main ]] && from=confirm || from=main
+    /usr/bin/python3 studies/ceiling.py --train "${folder[$from]}" --test "${folder[$to]}" \
+      --frame-scores "${folder[$from]%%:*}:$dir/scores_$from/frame_scores.csv" \
+      --frame-scores "${folder[$to]%%:*}:$dir/scores_$to/frame_scores.csv" \
+      --out "$dir/$([[ $to == main ]] && echo test || echo confirm).json" \
+      >"$logs/ceiling_${to}_$tag.log" 2>&1 || {
+      echo "reproduce.sh: studies/ceiling.py failed; the end of $logs/ceiling_${to}_$tag.log:" >&2
+      tail -n 20 "$logs/ceiling_${to}_$tag.log" >&2
+      exit 1
+    }
+    # The last table row is the chosen model's test accuracy.
+    awk -F' *[|] *' -v set="$([[ $to == main ]] && echo "the test split" || echo "the confirmation set")" \
+      '/^[|] (logistic|random)/ { o = $3; f = $4; s = $5; m = $6 }
+       END { printf "   ceiling of %s: OOD %s / Fail %s / Succ %s %% (mean %s)\n", set, o, f, s, m }' \
+      "$logs/ceiling_${to}_$tag.log" >&2
+  done
 }
 
 run_resolution() {
@@ -165,17 +225,25 @@ run_resolution() {
     wmfc_step "calibrate_$tag" '^wrote ' calibrate -c experiments/paper.yaml "${eval_sets[@]}"
   fi
 
+  local test_ceiling=""
+  if [[ $confirm -eq 1 ]]; then
+    ceiling
+    test_ceiling=$out/ceiling/test.json
+  fi
+
   say "eval ($tag)"
-  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc"; then
+  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc" \
+       ${test_ceiling:+"$test_ceiling"}; then
     up_to_date "$out/eval/per_video.csv"
   else
     wmfc_step "eval_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
-      --quantile 0.9 0.95 1.0
+      ${test_ceiling:+--set "eval.ceiling=$test_ceiling"} --quantile 0.9 0.95 1.0
   fi
 
   # Other data sets' test videos, with the site's tokenizer and bands (caches of their own: the
   # data sets' videos share ids).
-  [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm confirm
+  [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm confirm \
+    "$out/ceiling/confirm.json"
   [[ $unseen -eq 1 ]] && eval_other "unseen site" "$unseen_data" unseen eval_unseen
 
   say "figures ($tag)"
