@@ -81,6 +81,7 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
     : combination_(std::move(combination)),
       key_(combination_.key()),
       functions_(std::move(functions)) {
+  if (combination_.metrics.empty()) throw RuntimeError("a combination of no metrics");
   if (functions_.size() != combination_.metrics.size()) {
     throw RuntimeError(fmt::format("{}: {} decision functions for {} metrics", key_,
                                    functions_.size(), combination_.metrics.size()));
@@ -115,10 +116,10 @@ VideoDecision CombinedDecisionFunction::decide(
     for (const auto& [c, scores] : pair_scores[i]) {
       if (scores.size() != pairs || pairs == 0) {
         throw DataError(fmt::format(
-            "{}: {} scored {} frame pairs under the {} model, {} under the {} model; expected "
-            "the same, non-zero number",
-            key_, functions_[i].metric(), scores.size(), to_string(c), pairs,
-            to_string(kModelClasses.front())));
+            "{}: {} scored {} frame pairs under the {} model, {} {} under the {} model; "
+            "expected the same, non-zero number",
+            key_, functions_[i].metric(), scores.size(), to_string(c), functions_.front().metric(),
+            pairs, to_string(kModelClasses.front())));
       }
     }
   }

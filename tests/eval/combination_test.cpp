@@ -184,7 +184,8 @@ TEST(Combination, RejectsMismatchedInput) {
                        kPairsAt10Fps);
             }),
             "bonferroni(latent_pred_error+frame_stats): frame_stats scored 1 frame pairs under "
-            "the success model, 2 under the success model; expected the same, non-zero number");
+            "the success model, latent_pred_error 2 under the success model; expected the same, "
+            "non-zero number");
   // Decision functions at two levels cannot be combined.
   std::vector<DecisionFunction> functions;
   functions.emplace_back(
