@@ -40,6 +40,7 @@ EvalOptions eval_options_from(const Section& s) {
     s.fail("detector", "unknown metric '" + o.detector + "'");
   }
   if (s.has("ceiling")) o.ceiling = s.path("ceiling", "");
+  if (s.has("score_cache")) o.score_cache = s.path("score_cache", "");
   return o;
 }
 

@@ -14,6 +14,9 @@
 //                                     # reports (one of those evaluated)
 //     ceiling: FILE                   # optional: a studies/ceiling.py result (kind
 //                                     # wmfc-ceiling) whose accuracies verdict.json reports
+//     score_cache: DIR                # optional: keep each test video's per-pair scores there
+//                                     # and reuse them while the bands, metrics and video are
+//                                     # the same (pipeline/score_cache.h)
 #pragma once
 
 #include <filesystem>
@@ -33,6 +36,7 @@ struct EvalOptions {
   std::vector<Combination> combinations;
   std::string detector = "latent_pred_error";  // a metric key or a combination's key()
   std::optional<std::filesystem::path> ceiling;
+  std::optional<std::filesystem::path> score_cache;
 };
 
 EvalOptions eval_options_from(const Section& section);

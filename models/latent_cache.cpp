@@ -21,18 +21,6 @@ namespace {
 constexpr char kMagic[8] = {'W', 'M', 'F', 'C', 'L', 'A', 'T', '\n'};
 constexpr std::uint32_t kMaxHeaderBytes = 1 << 20;
 
-// File names keep letters, digits, '.', '-' and '_'; anything else becomes '_' (the header's
-// video id and hash tell colliding ids apart).
-std::string safe_name(const std::string& id) {
-  std::string out = id;
-  for (char& c : out) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '.' || c == '-' || c == '_';
-    if (!ok) c = '_';
-  }
-  return out.empty() || out[0] == '.' ? "_" + out : out;
-}
-
 // The topic only where there is one, so that the entries of every other video keep the header
 // they had before topics were keys.
 nlohmann::json key_json(const LatentKey& k) {
@@ -89,6 +77,20 @@ std::pair<std::uintmax_t, fs::file_time_type> fingerprint(const fs::path& path) 
 }
 
 }  // namespace
+
+std::string key_text(const LatentKey& key) {
+  return key_json(key).dump();
+}
+
+std::string cache_file_stem(const std::string& id) {
+  std::string out = id;
+  for (char& c : out) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '.' || c == '-' || c == '_';
+    if (!ok) c = '_';
+  }
+  return out.empty() || out[0] == '.' ? "_" + out : out;
+}
 
 bool LatentKey::operator==(const LatentKey& o) const {
   return tokenizer_hash == o.tokenizer_hash && video_hash == o.video_hash && topic == o.topic &&
@@ -244,7 +246,7 @@ fs::path LatentCache::file_for(const ManifestEntry& entry, const LatentKey& key)
   const std::string variant = std::to_string(key.width) + "x" + std::to_string(key.height) +
                               "-skip" + std::to_string(key.skip) + "-trim" +
                               std::to_string(key.trim_frames) + (key.fp16 ? "-f16" : "-f32");
-  return options_.dir / key.tokenizer_hash / variant / (safe_name(entry.id) + ".latent");
+  return options_.dir / key.tokenizer_hash / variant / (cache_file_stem(entry.id) + ".latent");
 }
 
 CacheStatus LatentCache::status(const ManifestEntry& entry) {

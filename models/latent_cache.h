@@ -42,6 +42,12 @@ struct LatentKey {
   bool operator!=(const LatentKey& other) const { return !(*this == other); }
 };
 
+// The key as canonical JSON text, as the file headers record it (the score cache keys on it too).
+std::string key_text(const LatentKey& key);
+// A video id as a file name: letters, digits, '.', '-' and '_' stay, anything else becomes '_'
+// (the file headers' video id and hash tell colliding ids apart).
+std::string cache_file_stem(const std::string& video_id);
+
 enum class CacheStatus { kHit, kMissing, kStale, kCorrupt };
 const char* to_string(CacheStatus status);
 

@@ -3,7 +3,7 @@
 # loops, the live detector, its frame sources and the API a robot links (inspection.h).
 wmfc_library(wmfc_pipeline
   SOURCES calibrate.cpp detector.cpp evaluate.cpp experiment.cpp frame_source.cpp inspection.cpp
-          live.cpp ros_node.cpp shard.cpp stages.cpp train.cpp
+          live.cpp ros_node.cpp score_cache.cpp shard.cpp stages.cpp train.cpp
   PUBLIC_DEPS wmfc_core wmfc_reading wmfc_models wmfc_losses wmfc_training wmfc_calibration
               wmfc_eval)
 # The ROS node (CMakeLists.txt, WMFC_ROS): only ros_node.cpp sees the ROS headers.

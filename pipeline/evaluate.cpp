@@ -5,12 +5,14 @@
 #include <atomic>
 #include <chrono>
 #include <iterator>
+#include <optional>
 
 #include "calibration/scores.h"
 #include "core/distributed.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "eval/combination.h"
+#include "pipeline/score_cache.h"
 #include "pipeline/shard.h"
 
 namespace wmfc {
@@ -64,13 +66,25 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
 
   const bool frames = models.success->needs_frames();
   const bool features = models.success->needs_frame_features();
+  std::optional<ScoreCache> score_cache;
+  std::vector<LatentKey> keys;  // of every test video, for the score cache
+  if (options.score_cache) {
+    score_cache.emplace(
+        *options.score_cache,
+        scoring_identity(bands, metrics, e.calibration.options.tokenizer_precision));
+    for (const ManifestEntry* entry : test)
+      keys.push_back(cache.key_for(*entry));  // before the workers: key_for is not thread-safe
+  }
   std::atomic<double> read_seconds{0.0};
   std::atomic<double> score_seconds{0.0};
   Progress progress("eval", static_cast<std::int64_t>(test.size()), "videos");
   // Both models' scores of every video, packed (a data-parallel job scores a share of the videos
   // per rank and rank 0 gets them all).
   const std::vector<std::string> packed = for_each_video_sharded(
-      test, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
+      test, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
+        if (score_cache) {
+          if (std::optional<std::string> kept = score_cache->read(entry, keys[i])) return *kept;
+        }
         const auto t0 = std::chrono::steady_clock::now();
         const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
         const auto t1 = std::chrono::steady_clock::now();
@@ -79,6 +93,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
                          models.failure->score_video(v.latents, v.frames, v.features)});
         add_seconds(read_seconds, t1 - t0);
         add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
+        if (score_cache) score_cache->write(entry, keys[i], scores);
         return scores;
       });
   progress.finish();
@@ -86,6 +101,10 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
       "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
       "workers)",
       read_seconds.load(), score_seconds.load());
+  if (score_cache) {
+    spdlog::info("eval: {} of {} videos' scores from the score cache {}", score_cache->hits(),
+                 videos_of_rank(test.size()).size(), score_cache->folder().string());
+  }
   if (!is_main_process()) return {};
 
   // Each video's rows are collected apart and joined in manifest order, so the files do

@@ -20,7 +20,9 @@
 # a detector): how well a classifier trained with all three classes' labels, OOD included,
 # separates the classes from the latents and the per-pair scores of each video's last 2 s. The
 # test split's is trained on every video of the confirmation set, the confirmation set's on every
-# video of the main data set, into runs/SCALE/RES/ceiling.
+# video of the main data set, into runs/SCALE/RES/ceiling. The scores of its videos stay in a
+# score cache beside each latent cache (cache/scores, cache_confirm/scores: eval.score_cache), so
+# that the two evals after it decide their test videos without scoring them again.
 #
 # It prints one line per stage, then the accuracy table at q = 0.90, the verdict, and where the
 # report, the figures and the logs are. Every stage's whole output (tables, thresholds, the
@@ -113,20 +115,20 @@ fresh() {
 
 # eval_other LABEL DATA NAME FOLDER [CEILING]: classifies the test videos of data set DATA with
 # the bands of the run_resolution that calls it (its $out, $sets, $eval_sets, $tag), into
-# $out/FOLDER, encoding them into $out/cache_NAME first; its verdict carries the ceiling file
-# CEILING when one is given.
+# $out/FOLDER, encoding them into $out/cache_NAME (eval encodes the test videos it lacks); its
+# verdict carries the ceiling file CEILING when one is given, and then the scores come from the
+# score cache the ceiling filled.
 eval_other() {
   local label=$1 other=$2 name=$3 dir=$out/$4 ceiling_file=${5:-}
   local other_sets=(--set "data.manifest=$other/manifest.yaml"
                     --set "cache.dir=$out/cache_$name" --set "eval.out=$dir"
-                    ${ceiling_file:+--set "eval.ceiling=$ceiling_file"})
+                    ${ceiling_file:+--set "eval.ceiling=$ceiling_file"
+                                    --set "eval.score_cache=$out/cache_$name/scores"})
   say "eval on the $label ($tag)"
   if fresh "$dir/per_video.csv" "$out/bands.json" "$other/manifest.yaml" \
        experiments/paper.yaml "$wmfc" ${ceiling_file:+"$ceiling_file"}; then
     up_to_date "$dir/per_video.csv"
   else
-    wmfc_step "encode_${name}_$tag" '^encoded [1-9]' encode -c experiments/common.yaml \
-      "${sets[@]}" "${other_sets[@]}"
     wmfc_step "eval_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
       "${other_sets[@]}" --quantile 0.9 0.95 1.0
   fi
@@ -135,7 +137,8 @@ eval_other() {
 # ceiling: the ceiling of the test split and of the confirmation set (the header), for the
 # run_resolution that calls it. The per-pair scores of every video of both data sets come from
 # `wmfc eval` with the site's bands on a manifest that puts them all in the test split
-# (studies/wmfc_outputs.py as-test-manifest), the latents from the two latent caches.
+# (studies/wmfc_outputs.py as-test-manifest), the latents from the two latent caches. Those
+# scores go to each latent cache's score cache, emptied first: a new wmfc may score differently.
 ceiling() {
   local dir=$out/ceiling
   say "ceiling ($tag)"
@@ -145,6 +148,7 @@ ceiling() {
     return
   fi
   mkdir -p "$dir"
+  rm -rf "$out/cache/scores" "$out/cache_confirm/scores"
   local name set_data cache manifest hash
   declare -A folder
   for name in main confirm; do
@@ -162,7 +166,7 @@ ceiling() {
     folder[$name]="$set_data:$cache/$hash"
     wmfc_step "ceiling_scores_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml \
       "${eval_sets[@]}" --set "data.manifest=$manifest" --set "cache.dir=$cache" \
-      --set "eval.out=$dir/scores_$name" --quantile 0.9
+      --set "eval.score_cache=$cache/scores" --set "eval.out=$dir/scores_$name" --quantile 0.9
   done
   local from to
   for to in main confirm; do
@@ -237,7 +241,8 @@ run_resolution() {
     up_to_date "$out/eval/per_video.csv"
   else
     wmfc_step "eval_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
-      ${test_ceiling:+--set "eval.ceiling=$test_ceiling"} --quantile 0.9 0.95 1.0
+      ${test_ceiling:+--set "eval.ceiling=$test_ceiling" --set "eval.score_cache=$out/cache/scores"} \
+      --quantile 0.9 0.95 1.0
   fi
 
   # Other data sets' test videos, with the site's tokenizer and bands (caches of their own: the

@@ -290,6 +290,43 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
         std::string::npos);
   }
 
+  // The score cache (eval.score_cache): the first eval stores each test video's scores, the
+  // second decides from them without scoring, and both write what an eval without it writes.
+  // A damaged entry is scored again.
+  {
+    const fs::path score_cache = dir.path / "score-cache";
+    const std::string cached =
+        " --quantile 0.9 0.95 1.0 --set eval.score_cache=" + score_cache.string() +
+        " --set eval.out=";
+    r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets + cached +
+                 (dir.path / "eval-cached").string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    std::vector<fs::path> entries;
+    for (const auto& file : fs::recursive_directory_iterator(score_cache)) {
+      if (file.path().extension() == ".scores") entries.push_back(file.path());
+    }
+    ASSERT_EQ(entries.size(), 3u);
+    r = run_wmfc("eval -c " + experiments + "/paper.yaml" + eval_sets + cached +
+                 (dir.path / "eval-from-cache").string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("eval: 3 of 3 videos' scores from the score cache"), std::string::npos)
+        << r.output;
+    std::ofstream(entries.front(), std::ios::binary | std::ios::trunc) << "WMFCSCR\n";
+    r = run_wmfc("eval -c " + experiments + "/paper.yaml" + eval_sets + cached +
+                 (dir.path / "eval-rescored").string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("eval: 2 of 3 videos' scores from the score cache"), std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find(entries.front().string() + " is corrupt"), std::string::npos)
+        << r.output;
+    for (const char* folder : {"eval-cached", "eval-from-cache", "eval-rescored"}) {
+      for (const char* file : {"per_video.csv", "frame_scores.csv", "verdict.json"}) {
+        EXPECT_EQ(read(dir.path / folder / file), read(dir.path / "eval" / file))
+            << folder << "/" << file;
+      }
+    }
+  }
+
   // One video at a time gives the same rows in the same order as two at once (the default on
   // two or more cores); scores (and their running minima) agree to float precision, decisions
   // exactly. Two workers run OpenBLAS at one thread each, one worker at two, which may round the

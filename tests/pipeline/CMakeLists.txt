@@ -1,5 +1,6 @@
 wmfc_test(test_detector
-  SOURCES detector_test.cpp inspection_test.cpp live_json_test.cpp shard_test.cpp
+  SOURCES detector_test.cpp inspection_test.cpp live_json_test.cpp score_cache_test.cpp
+          shard_test.cpp
   DEPS wmfc_pipeline)
 # The installed package and the example clients (examples/robot_client): installs into a
 # temporary prefix and builds the example against it, about a minute.
