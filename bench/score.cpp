@@ -1,6 +1,8 @@
 #include "bench/score.h"
 
+#include <algorithm>
 #include <memory>
+#include <vector>
 
 #include "calibration/frame_stats.h"
 #include "calibration/scorer.h"
@@ -38,8 +40,12 @@ ScoreBenchResult bench_score(const ScoreBenchOptions& options) {
   const std::int64_t n = options.statistics_samples;
   LatentStatsOptions latent_stats;
   latent_stats.pca_dims = options.pca_dims;
-  scorer.set_latent_statistics(
-      LatentStatistics::fit(torch::randn({n, latents[0].numel()}, torch::kFloat64), latent_stats));
+  // knn_distance: a bank of every sample, as of 14 training videos (the paper scale's).
+  if (scorer.needs_neighbours()) latent_stats.neighbours = std::min<std::int64_t>(10, n);
+  std::vector<std::int64_t> video_rows(14, n / 14);
+  video_rows.back() += n % 14;
+  scorer.set_latent_statistics(LatentStatistics::fit(
+      torch::randn({n, latents[0].numel()}, torch::kFloat64), latent_stats, video_rows));
   LatentStatsOptions frame_stats;
   frame_stats.pca_dims = 0;
   scorer.set_frame_statistics(

@@ -276,14 +276,18 @@ double BandProfile::unstandardize(std::int64_t t, double z) const {
   return mean[i] + z * sd[i];
 }
 
-BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
-                             const std::string& what) {
-  if (trajectories.size() < 2) {
+void check_profile_videos(std::size_t videos, const std::string& what) {
+  if (videos < 2) {
     throw DataError(
         fmt::format("{}: a functional band needs the scores of at least 2 statistics "
                     "videos, got {}",
-                    what, trajectories.size()));
+                    what, videos));
   }
+}
+
+BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
+                             const std::string& what) {
+  check_profile_videos(trajectories.size(), what);
   std::vector<std::size_t> lengths;
   for (const auto& trajectory : trajectories) {
     for (double s : trajectory) {

@@ -64,6 +64,8 @@ struct BandProfile {
 // (and at 1e-12), so a pair on which the training trajectories happen to agree does not divide
 // by almost 0. DataError naming `what` with fewer than 2 trajectories or a non-finite score.
 constexpr double kProfileSdFloor = 0.1;
+// The DataError of fit_band_profile for fewer than 2 trajectories, before any is scored.
+void check_profile_videos(std::size_t videos, const std::string& what);
 BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
                              const std::string& what);
 

@@ -54,6 +54,7 @@ CalibrationOptions calibration_options_from(const Section& s) {
                         : solver == "randomized" ? PcaSolver::kRandomized
                                                  : PcaSolver::kAuto;
   o.latent_std_window = s.int_in_range("latent_std_window", 8, 2, 100000);
+  o.knn_neighbours = s.int_in_range("knn_neighbours", 10, 1, 1000000);
 
   std::vector<std::string> all;
   for (Metric m : all_metrics())

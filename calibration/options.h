@@ -17,7 +17,9 @@
 //                                     # PCA (small dims; no pca_residual)
 //     pca_solver: auto                # auto | exact | randomized
 //     latent_std_window: 8            # frames in the causal latent_std window
-//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all nine (scores.h),
+//     knn_neighbours: 10              # k of knn_distance: the distance to the k-th nearest
+//                                     # latent of the statistics split (its bank)
+//     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eleven (scores.h),
 //                                     # without pca_residual when pca_dims is full; pca_residual
 //                                     # needs pca_dims below the latent dimension
 //     tokenizer_precision: auto       # auto | float32 | bfloat16: the frozen tokenizer's
@@ -48,6 +50,7 @@ struct CalibrationOptions {
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;
+  std::int64_t knn_neighbours = 10;
   std::vector<std::string> metrics;  // metric keys, table order
   InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved
 };

@@ -42,6 +42,11 @@ PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, C
 }
 
 void PairScorer::set_latent_statistics(LatentStatistics statistics) {
+  if (needs_neighbours() && statistics.neighbours() == 0) {
+    throw ConfigError(
+        "knn_distance needs latent statistics with a kNN bank, but these have none: calibrate "
+        "again with knn_distance in calibration.metrics");
+  }
   if (uses(parsed_, Metric::kPcaResidual) && statistics.full()) {
     throw ConfigError("pca_residual needs a PCA subspace, but the latent statistics span all " +
                       std::to_string(statistics.dim()) + " dims; set calibration.pca_dims below " +
@@ -65,7 +70,12 @@ bool PairScorer::needs_frame_features() const {
 
 bool PairScorer::needs_latent_statistics() const {
   return uses(parsed_, Metric::kMahalanobis) || uses(parsed_, Metric::kPcaResidual) ||
-         uses(parsed_, Metric::kL2ToMean) || uses(parsed_, Metric::kCosineToMean);
+         uses(parsed_, Metric::kL2ToMean) || uses(parsed_, Metric::kCosineToMean) ||
+         needs_neighbours();
+}
+
+bool PairScorer::needs_neighbours() const {
+  return uses(parsed_, Metric::kKnnDistance);
 }
 
 PairScores PairScorer::score_pairs(const PairBatch& batch) const {
@@ -99,8 +109,8 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         out[key] = to_vector(mean_squared_error(predicted, z_next));
         break;
       case Metric::kLatentPredRatio:
-        out[key] = to_vector(reference_corrected_error(
-            predicted, newest_latent(batch.history.to(device)), z_next));
+        out[key] = to_vector(
+            reference_corrected_error(predicted, newest_latent(batch.history.to(device)), z_next));
         break;
       case Metric::kLatentStd:
         if (static_cast<std::int64_t>(batch.latent_std.size()) != b) {
@@ -119,6 +129,9 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         break;
       case Metric::kCosineToMean:
         out[key] = to_vector(stats().cosine_to_mean(flat(z_next)));
+        break;
+      case Metric::kKnnDistance:
+        out[key] = to_vector(stats().knn_distance(flat(z_next), batch.bank_video));
         break;
       case Metric::kTrainingLoss: {
         LossInputs inputs;
@@ -167,7 +180,7 @@ PairBatch PairScorer::pair_batch(const torch::Tensor& latents, std::int64_t t0, 
 }
 
 PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Tensor& frames,
-                                   const torch::Tensor& features) const {
+                                   const torch::Tensor& features, std::int64_t bank_video) const {
   if (!latents.defined() || latents.dim() != 4 || latents.size(0) < 2) {
     throw DataError("scoring needs latents [T,C,h,w] with T >= 2 frames, got " +
                     (latents.defined() ? c10::str(latents.sizes()) : std::string("none")));
@@ -188,6 +201,7 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
     PairBatch batch = pair_batch(latents, t0, t1, needs_frames() ? frames : torch::Tensor());
     if (needs_frame_features()) batch.next_frame_features = features.slice(0, t0 + 1, t1 + 1);
     if (std_needed) batch.latent_std.assign(stds.begin() + t0, stds.begin() + t1);
+    batch.bank_video = bank_video;
     for (auto& [key, values] : score_pairs(batch)) {
       auto& all = out[key];
       all.insert(all.end(), values.begin(), values.end());

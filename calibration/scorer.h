@@ -32,6 +32,9 @@ struct PairBatch {
   torch::Tensor next_frame;           // x_{t+1}, [B,3,H,W] in [-1,1]
   torch::Tensor next_frame_features;  // frame statistics of x_{t+1}, [B,7] float64
   std::vector<double> latent_std;     // latent_std of each pair (depends on the window only)
+  // knn_distance: the video of the latent statistics' bank these pairs come from, whose rows
+  // do not count as neighbours (LatentStatistics::knn_distance); -1 for any other video.
+  std::int64_t bank_video = -1;
 };
 
 // Per metric key, one score per frame pair.
@@ -47,15 +50,17 @@ class PairScorer {
              std::int64_t batch_size = 32,
              InferencePrecision precision = InferencePrecision::kFloat32);
 
-  // Statistics the distance scores need (mahalanobis, pca_residual, l2_to_mean, cosine_to_mean:
-  // latent; frame_stats: frame). RuntimeError at scoring time when a needed one is missing;
-  // ConfigError when pca_residual is scored and the latent statistics have no PCA subspace.
+  // Statistics the distance scores need (mahalanobis, pca_residual, l2_to_mean, cosine_to_mean,
+  // knn_distance: latent; frame_stats: frame). RuntimeError at scoring time when a needed one is
+  // missing; ConfigError when pca_residual is scored and the latent statistics have no PCA
+  // subspace, or knn_distance and they have no bank.
   void set_latent_statistics(LatentStatistics statistics);
   void set_frame_statistics(LatentStatistics statistics);
 
   bool needs_frames() const;          // reconstruction_error, training_loss
   bool needs_frame_features() const;  // frame_stats
   bool needs_latent_statistics() const;
+  bool needs_neighbours() const;  // knn_distance: the latent statistics keep their bank
   const std::vector<std::string>& metrics() const { return metrics_; }
   std::int64_t history() const { return model_->options.history(); }
   std::int64_t latent_std_window() const { return latent_std_window_; }
@@ -66,9 +71,9 @@ class PairScorer {
   // Scores of one video's T−1 pairs. latents [T,C,h,w] float32 (T >= 2); frames [T,3,H,W]
   // uint8 RGB when needs_frames(); features [T,7] when needs_frame_features(). With history
   // k > 1 the first pairs see z_0 repeated in place of the latents before the video started,
-  // as in training (history_window, models/world_model.h).
+  // as in training (history_window, models/world_model.h). `bank_video`: PairBatch::bank_video.
   PairScores score_video(const torch::Tensor& latents, const torch::Tensor& frames,
-                         const torch::Tensor& features) const;
+                         const torch::Tensor& features, std::int64_t bank_video = -1) const;
 
   // The history input of pair t from latents [T,...]: z_{t-k+1} … z_t, clamped at z_0
   // (history_window with this scorer's k).

@@ -51,6 +51,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kCosineToMean, "cosine_to_mean", "Latent cosine dist."},
     {Metric::kTrainingLoss, "training_loss", "Training Loss"},
     {Metric::kLatentPredRatio, "latent_pred_ratio", "Latent pred. ratio"},
+    {Metric::kKnnDistance, "knn_distance", "kNN distance"},
     {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
 };
 

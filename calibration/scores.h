@@ -12,6 +12,7 @@
 //   pca_residual          LatentStatistics::pca_residual(z_{t+1})         statistics.h (SPE/Q)
 //   l2_to_mean            LatentStatistics::l2_to_mean(z_{t+1})
 //   cosine_to_mean        LatentStatistics::cosine_to_mean(z_{t+1})
+//   knn_distance          LatentStatistics::knn_distance(z_{t+1})         statistics.h (k-th NN)
 //   training_loss         the composite loss of the pair (losses/)
 //   frame_stats           frame_stats_scores(frames, stats)               frame_stats.h (no model)
 #pragma once
@@ -34,11 +35,12 @@ enum class Metric {
   kCosineToMean,
   kTrainingLoss,
   kLatentPredRatio,  // beyond the paper: the latent prediction error corrected by persistence's
-  kFrameStats,  // baseline: frame statistics, no world model
+  kKnnDistance,      // beyond the paper: distance to the k-th nearest training latent
+  kFrameStats,       // baseline: frame statistics, no world model
 };
 
-// All metrics in table order (the paper's seven with the PCA residual beside Mahalanobis, then
-// the baseline).
+// All metrics in table order (the paper's seven with the PCA residual beside Mahalanobis, the
+// latent prediction ratio and the kNN distance, then the baseline).
 const std::vector<Metric>& all_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables

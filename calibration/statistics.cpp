@@ -6,10 +6,11 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "core/artifacts.h"
 #include "core/errors.h"
@@ -20,7 +21,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr char kStatsMagic[8] = {'W', 'M', 'F', 'C', 'S', 'T', 'A', 'T'};
-constexpr std::uint32_t kStatsFormatVersion = 1;
+constexpr std::uint32_t kStatsFormatVersion = 2;  // 2: the kNN bank
 constexpr std::uint32_t kByteOrderMark = 0x01020304;
 constexpr int kPowerIterations = 4;
 constexpr std::int64_t kOversampling = 10;
@@ -175,7 +176,8 @@ LedoitWolfFit ledoit_wolf(const torch::Tensor& samples) {
 }
 
 LatentStatistics LatentStatistics::fit(const torch::Tensor& samples,
-                                       const LatentStatsOptions& options) {
+                                       const LatentStatsOptions& options,
+                                       const std::vector<std::int64_t>& video_rows) {
   const torch::Tensor x = check_samples(samples, "latent statistics");
   const std::int64_t n = x.size(0), d = x.size(1);
   LatentStatistics stats;
@@ -212,7 +214,44 @@ LatentStatistics LatentStatistics::fit(const torch::Tensor& samples,
   stats.covariance_ = lw.covariance;
   stats.shrinkage_ = lw.shrinkage;
   stats.factorize();
+  if (options.neighbours > 0)
+    stats.keep_bank(projected - lw.location, options.neighbours, video_rows);
   return stats;
+}
+
+void LatentStatistics::keep_bank(const torch::Tensor& projections, std::int64_t neighbours,
+                                 const std::vector<std::int64_t>& video_rows) {
+  const std::int64_t n = projections.size(0);
+  std::vector<std::int64_t> rows = video_rows.empty() ? std::vector<std::int64_t>{n} : video_rows;
+  std::int64_t total = 0;
+  std::vector<std::int64_t> video_of_row;
+  video_of_row.reserve(static_cast<std::size_t>(n));
+  for (std::size_t v = 0; v < rows.size(); ++v) {
+    if (rows[v] < 0) throw RuntimeError("latent statistics: a video of negative row count");
+    total += rows[v];
+    video_of_row.insert(video_of_row.end(), static_cast<std::size_t>(rows[v]),
+                        static_cast<std::int64_t>(v));
+  }
+  if (total != n) {
+    throw RuntimeError(fmt::format(
+        "latent statistics: the videos' rows add up to {}, not the {} samples", total, n));
+  }
+  if (neighbours > n) {
+    throw DataError(fmt::format(
+        "kNN distance: {} neighbours asked, but the statistics split gives {} latents; set "
+        "calibration.knn_neighbours to at most {}",
+        neighbours, n, n));
+  }
+  neighbours_ = neighbours;
+  // Rounded to float32 as the file stores it, so eval scores with the bank calibration used.
+  bank_ = projections.to(torch::kFloat32).to(torch::kFloat64).contiguous();
+  bank_video_ = torch::tensor(video_of_row, torch::TensorOptions().dtype(torch::kInt64));
+}
+
+std::int64_t LatentStatistics::bank_videos() const {
+  return bank_video_.defined() && bank_video_.numel() > 0
+             ? bank_video_.max().item<std::int64_t>() + 1
+             : 0;
 }
 
 void LatentStatistics::factorize() {
@@ -277,6 +316,33 @@ torch::Tensor LatentStatistics::cosine_to_mean(const torch::Tensor& z) const {
   return 1.0 - dot / torch::clamp_min(norms, 1e-8);
 }
 
+torch::Tensor LatentStatistics::knn_distance(const torch::Tensor& z, std::int64_t leave_out) const {
+  if (!bank_.defined()) {
+    throw RuntimeError("latent statistics: the kNN distance needs statistics fitted with a bank");
+  }
+  const torch::Tensor y = project(z);  // [B,k]
+  // ‖y − b‖² = ‖y‖² − 2 y·b + ‖b‖², in float64: for the distances between distinct frames the
+  // cancellation costs far less than the float32 rounding of the bank.
+  torch::Tensor d2 = (y.square().sum(1, /*keepdim=*/true) - 2.0 * y.matmul(bank_.t()) +
+                      bank_.square().sum(1).unsqueeze(0))
+                         .clamp_min(0.0);
+  if (leave_out >= 0) {
+    const torch::Tensor own = bank_video_ == leave_out;
+    const std::int64_t left = bank_.size(0) - own.sum().item<std::int64_t>();
+    if (left < neighbours_) {
+      throw DataError(fmt::format(
+          "kNN distance: video {} of the statistics split, scored with its own latents left out "
+          "of the bank, leaves {} latents of other videos, fewer than the {} neighbours asked; "
+          "set calibration.knn_neighbours to at most {} or give the statistics split more videos",
+          leave_out, left, neighbours_, left));
+    }
+    d2 = d2.masked_fill(own.unsqueeze(0), std::numeric_limits<double>::infinity());
+  }
+  const torch::Tensor nearest =
+      std::get<0>(torch::topk(d2, neighbours_, /*dim=*/1, /*largest=*/false, /*sorted=*/true));
+  return nearest.select(1, neighbours_ - 1).sqrt();
+}
+
 void LatentStatistics::save(const fs::path& file) const {
   if (!mean_.defined()) throw RuntimeError("latent statistics: nothing to save");
   atomic_write_with(file, [&](const fs::path& tmp) {
@@ -294,6 +360,12 @@ void LatentStatistics::save(const fs::path& file) const {
     if (!full()) write_tensor<float>(out, basis_);
     write_tensor<double>(out, location_);
     write_tensor<double>(out, covariance_);
+    write_pod(out, neighbours_);
+    write_pod(out, static_cast<std::int64_t>(bank_.defined() ? bank_.size(0) : 0));
+    if (bank_.defined()) {
+      write_tensor<float>(out, bank_);
+      write_tensor<std::int64_t>(out, bank_video_);
+    }
     out.flush();
     if (!out) throw RuntimeError(file.string() + ": cannot write: " + std::strerror(errno));
   });
@@ -307,7 +379,8 @@ LatentStatistics LatentStatistics::load(const fs::path& file) {
   if (std::memcmp(magic, kStatsMagic, sizeof(kStatsMagic)) != 0) {
     throw DataError(file.string() + ": not a wmfc statistics file");
   }
-  check_format_version(file, "statistics", static_cast<int>(in.pod<std::uint32_t>()),
+  const auto version = in.pod<std::uint32_t>();
+  check_format_version(file, "statistics", static_cast<int>(version),
                        static_cast<int>(kStatsFormatVersion));
   if (in.pod<std::uint32_t>() != kByteOrderMark) {
     throw DataError(file.string() + ": statistics written on a machine of other byte order");
@@ -327,6 +400,22 @@ LatentStatistics LatentStatistics::load(const fs::path& file) {
   if (!full) stats.basis_ = in.tensor<float>({d, k});
   stats.location_ = in.tensor<double>({k});
   stats.covariance_ = in.tensor<double>({k, k});
+  if (version >= 2) {  // version 1 files have no bank
+    stats.neighbours_ = in.pod<std::int64_t>();
+    const auto rows = in.pod<std::int64_t>();
+    if (rows < 0 || rows > (std::int64_t{1} << 28) || stats.neighbours_ < 0 ||
+        stats.neighbours_ > rows || (rows > 0) != (stats.neighbours_ > 0)) {
+      throw DataError(fmt::format("{}: invalid kNN bank: {} neighbours of {} rows", file.string(),
+                                  stats.neighbours_, rows));
+    }
+    if (rows > 0) {
+      stats.bank_ = in.tensor<float>({rows, k});
+      stats.bank_video_ = in.tensor<std::int64_t>({rows}).to(torch::kInt64);
+      if (stats.bank_video_.min().item<std::int64_t>() < 0) {
+        throw DataError(file.string() + ": invalid kNN bank: a negative video index");
+      }
+    }
+  }
   in.expect_end();
   stats.factorize();
   return stats;

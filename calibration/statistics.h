@@ -1,5 +1,6 @@
 // Latent statistics for the distance scores (DESIGN §4): mean μ, a PCA basis of k dims and a
-// Ledoit–Wolf shrinkage covariance in that subspace, fitted on a model's training split.
+// Ledoit–Wolf shrinkage covariance in that subspace, fitted on a model's training split; with
+// keep_neighbours, also every fitted sample's projection, the bank of the kNN distance.
 //
 // Linear algebra runs in LibTorch float64 (LAPACK/OpenBLAS), so latents arrive as the tensors the
 // tokenizer produces. Ledoit–Wolf reproduces sklearn.covariance.LedoitWolf(assume_centered=False):
@@ -31,6 +32,9 @@ struct LatentStatsOptions {
   std::int64_t pca_dims = 64;  // k; 0 = full space (no PCA); clamped to min(D, N-1) with a warning
   PcaSolver solver = PcaSolver::kAuto;
   std::uint64_t seed = 0;  // randomized solver only
+  // The kNN distance's bank: keep the projections of the fitted samples, and the number of
+  // neighbours, the k of "the k-th nearest" (0 = no bank).
+  std::int64_t neighbours = 0;
 };
 
 // Ledoit–Wolf shrinkage of samples [N,P] (rows = samples, centred internally): the shrunk
@@ -48,8 +52,11 @@ class LatentStatistics {
 
   // samples [N,D] (any float dtype; a sample = one flattened latent z_t), N >= 2.
   // The basis is rounded to float32 right after fitting, so the statistics written to disk
-  // (float32 basis, see save) are exactly the ones calibration scored with.
-  static LatentStatistics fit(const torch::Tensor& samples, const LatentStatsOptions& options);
+  // (float32 basis, see save) are exactly the ones calibration scored with. `video_rows`: how many
+  // consecutive rows of `samples` each video gave (the bank's video of each row; empty: one
+  // video); with options.neighbours it must add up to N, and N >= neighbours (DataError).
+  static LatentStatistics fit(const torch::Tensor& samples, const LatentStatsOptions& options,
+                              const std::vector<std::int64_t>& video_rows = {});
 
   // z [B,D] (or [D]) → [B] float64 scores.
   torch::Tensor mahalanobis(const torch::Tensor& z) const;  // squared, in the subspace (T²)
@@ -58,11 +65,19 @@ class LatentStatistics {
   torch::Tensor pca_residual(const torch::Tensor& z) const;
   torch::Tensor l2_to_mean(const torch::Tensor& z) const;  // ‖z − μ‖₂ in the full space
   torch::Tensor cosine_to_mean(const torch::Tensor& z) const;  // 1 − cos(z, μ), eps 1e-8
+  // The kNN distance (Sun et al. 2022, class-conditional as the statistics are): the Euclidean
+  // distance, in the PCA subspace, from z's projection to the k-th nearest projection of the
+  // bank (k = neighbours()). `leave_out`: a video of the bank (its index in the fit's
+  // video_rows) whose rows do not count, for scoring the bank's own videos; -1: none.
+  // RuntimeError when the statistics have no bank; DataError when the rows left are fewer than k.
+  torch::Tensor knn_distance(const torch::Tensor& z, std::int64_t leave_out = -1) const;
 
   std::int64_t dim() const { return mean_.defined() ? mean_.size(0) : 0; }
   std::int64_t subspace_dims() const { return location_.defined() ? location_.size(0) : 0; }
   bool full() const { return !basis_.defined(); }
   std::int64_t n_samples() const { return n_samples_; }
+  std::int64_t neighbours() const { return neighbours_; }  // 0 = no bank
+  std::int64_t bank_videos() const;                        // videos in the bank
   double shrinkage() const { return shrinkage_; }
   // Share of the centred data's variance the PCA basis keeps (1 in full mode).
   double explained_variance() const { return explained_variance_; }
@@ -71,13 +86,17 @@ class LatentStatistics {
   const torch::Tensor& location() const { return location_; }      // [k] mean of the projections
   const torch::Tensor& covariance() const { return covariance_; }  // [k,k] Ledoit–Wolf Σ̂
 
-  // Binary file (format in docs/calibration.md): mean f64, basis f32, location/covariance f64.
+  // Binary file (format in docs/calibration.md): mean f64, basis f32, location/covariance f64,
+  // then the bank (version 2): neighbours, rows, projections f32, each row's video int64.
   void save(const std::filesystem::path& file) const;  // atomic
   // DataError naming the file when it is truncated, not a statistics file or from a newer wmfc.
   static LatentStatistics load(const std::filesystem::path& file);
 
  private:
   void factorize();  // Cholesky of covariance_; DataError when it is not positive definite
+  // Keeps the bank: projections [N,k] (centred), the k of the kNN distance, each video's rows.
+  void keep_bank(const torch::Tensor& projections, std::int64_t neighbours,
+                 const std::vector<std::int64_t>& video_rows);
   torch::Tensor project(const torch::Tensor& z) const;  // [B,D] → centred [B,k]
   torch::Tensor as_rows(const torch::Tensor& z) const;  // [B,D] float64, checks D
 
@@ -85,7 +104,10 @@ class LatentStatistics {
   torch::Tensor basis_;
   torch::Tensor location_;
   torch::Tensor covariance_;
-  torch::Tensor cholesky_;  // lower factor of covariance_
+  torch::Tensor cholesky_;    // lower factor of covariance_
+  torch::Tensor bank_;        // [N,k] float64 (float32-rounded) projections, or undefined
+  torch::Tensor bank_video_;  // [N] int64: the video of each bank row
+  std::int64_t neighbours_ = 0;
   std::int64_t n_samples_ = 0;
   double shrinkage_ = 0.0;
   double explained_variance_ = 1.0;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <map>
 
 #include "calibration/frame_stats.h"
@@ -26,8 +27,9 @@ std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split
   return entries;
 }
 
-// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, and the
-// same for their frame statistics (full space: 7 dims).
+// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos (with
+// knn_distance, their projections too: the bank, video by video in `videos`' order), and the same
+// for their frame statistics (full space: 7 dims).
 void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
                     LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
                     int workers) {
@@ -35,23 +37,31 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
   const bool frames = scorer.needs_frame_features();
   if (!latent && !frames) return;
   std::vector<torch::Tensor> latents(videos.size());
+  std::vector<std::int64_t> rows(videos.size());
   std::vector<torch::Tensor> features(videos.size());
   Progress progress(fmt::format("{} statistics", to_string(model)),
                     static_cast<std::int64_t>(videos.size()), "videos");
   for_each_video(videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
-    if (latent) latents[i] = cache.latents(entry).flatten(1);
+    if (latent) {
+      latents[i] = cache.latents(entry).flatten(1);
+      rows[i] = latents[i].size(0);
+    }
     if (frames)
       features[i] = frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
   });
   progress.finish();
   if (latent) {
-    const LatentStatistics stats =
-        LatentStatistics::fit(torch::cat(latents), e.calibration.options.statistics);
+    LatentStatsOptions options = e.calibration.options.statistics;
+    if (scorer.needs_neighbours()) options.neighbours = e.calibration.options.knn_neighbours;
+    const LatentStatistics stats = LatentStatistics::fit(torch::cat(latents), options, rows);
     spdlog::info(
         "{} latent statistics: {} samples of {} dims, PCA {} dims keeping {:.1f}% of the "
-        "variance, Ledoit-Wolf shrinkage rho = {:.4f}",
+        "variance, Ledoit-Wolf shrinkage rho = {:.4f}{}",
         to_string(model), stats.n_samples(), stats.dim(), stats.subspace_dims(),
-        100.0 * stats.explained_variance(), stats.shrinkage());
+        100.0 * stats.explained_variance(), stats.shrinkage(),
+        stats.neighbours() > 0 ? fmt::format(", kNN bank of {} videos (k = {})",
+                                             stats.bank_videos(), stats.neighbours())
+                               : std::string());
     scorer.set_latent_statistics(stats);
     bands.statistics["latent"] = stats;
   }
@@ -67,17 +77,24 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
 }
 
 // Every pair score of each video, in `videos`' order, on rank 0 (other ranks of a data-parallel
-// job score their share and get an empty list).
+// job score their share and get an empty list). `bank`: the statistics videos, whose own rows
+// the kNN distance of a video among them leaves out.
 std::vector<PairScores> score_videos(const Experiment& e,
                                      const std::vector<const ManifestEntry*>& videos,
                                      LatentCache& cache, const PairScorer& scorer, int workers,
-                                     const std::string& what) {
+                                     const std::string& what,
+                                     const std::vector<const ManifestEntry*>& bank) {
+  const auto bank_video = [&](const ManifestEntry& entry) -> std::int64_t {
+    const auto it = std::find(bank.begin(), bank.end(), &entry);
+    return it == bank.end() ? -1 : static_cast<std::int64_t>(it - bank.begin());
+  };
   Progress progress(what, static_cast<std::int64_t>(videos.size()), "videos");
   const std::vector<std::string> packed = for_each_video_sharded(
       videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
         const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
                                                   scorer.needs_frame_features());
-        return pack_scores({scorer.score_video(v.latents, v.frames, v.features)});
+        return pack_scores(
+            {scorer.score_video(v.latents, v.frames, v.features, bank_video(entry))});
       });
   progress.finish();
   std::vector<PairScores> scores;
@@ -110,17 +127,22 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
     mb.stats_split = to_string(c.stats_split);
     mb.calibration =
         fmt::format("calib split, class {}, {} videos", to_string(model), calib_videos.size());
+    if (c.band == BandShape::kFunctional) {  // before any scoring
+      check_profile_videos(stats_videos.size(), fmt::format("{} band ({} split)", to_string(model),
+                                                            to_string(c.stats_split)));
+    }
     fit_statistics(e, stats_videos, cache, scorer, mb, model, workers);
 
     // Per video, per metric, the pair scores, kept in manifest order (a data-parallel job scores
     // a share of the videos per rank; rank 0 makes the bands).
-    const std::vector<PairScores> calib_scores = score_videos(
-        e, calib_videos, cache, scorer, workers, fmt::format("{} calibration", to_string(model)));
+    const std::vector<PairScores> calib_scores =
+        score_videos(e, calib_videos, cache, scorer, workers,
+                     fmt::format("{} calibration", to_string(model)), stats_videos);
     std::map<std::string, BandProfile> profiles;  // functional bands: μ_t, σ_t per metric
     if (c.band == BandShape::kFunctional) {
       const std::vector<PairScores> stats_scores =
           score_videos(e, stats_videos, cache, scorer, workers,
-                       fmt::format("{} band profile", to_string(model)));
+                       fmt::format("{} band profile", to_string(model)), stats_videos);
       if (!is_main_process()) continue;
       std::map<std::string, std::vector<std::vector<double>>> trajectories;
       for (const PairScores& video : stats_scores) {

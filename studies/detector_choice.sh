@@ -33,7 +33,7 @@ wmfc=${WMFC_BINARY:-$root/build/wmfc}
 threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
 config=$root/experiments/paper.yaml
 
-metrics=${METRICS:-[latent_pred_error, latent_pred_ratio, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, frame_stats]}
+metrics=${METRICS:-[latent_pred_error, latent_pred_ratio, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, knn_distance, frame_stats]}
 if [[ -z ${COMBINATIONS:-} ]]; then
   combos=()
   for metric in $(tr -d '[],' <<<"$metrics"); do

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Golden values for tests/calibration and tests/eval from independent oracles.
 
-Ledoit-Wolf (shrinkage, covariance, squared Mahalanobis), PCA + Ledoit-Wolf, and AUROC come from
-scikit-learn; latent_std, l2/cosine to the mean and the PCA residual (SPE) from NumPy. Run with the system Python, which has
+Ledoit-Wolf (shrinkage, covariance, squared Mahalanobis), PCA + Ledoit-Wolf, the kNN distance
+(PCA + NearestNeighbors) and AUROC come from scikit-learn; latent_std, l2/cosine to the mean and the PCA residual (SPE) from NumPy. Run with the system Python, which has
 scikit-learn (python3-sklearn):
 
     /usr/bin/python3 tests/calibration/make_golden.py   # rewrites tests/calibration/golden.json
@@ -15,6 +15,7 @@ import sklearn
 from sklearn.covariance import LedoitWolf
 from sklearn.decomposition import PCA
 from sklearn.metrics import roc_auc_score
+from sklearn.neighbors import NearestNeighbors
 
 
 def ledoit_wolf_case(name, x, queries):
@@ -53,6 +54,38 @@ def pca_case(name, x, queries, k):
         "explained_variance": float(pca.explained_variance_ratio_.sum()),
         "mahalanobis": lw.mahalanobis(pca.transform(queries)).tolist(),
         "pca_residual": (residual ** 2).sum(axis=1).tolist(),
+    }
+
+
+def knn_case(name, x, queries, k, neighbours, video_rows):
+    """The distance to the k-th nearest sample in the PCA subspace (k = `neighbours`), and for
+    each video of `video_rows` (consecutive rows of x) its own rows' distances with that video
+    left out of the bank. pca_dims 0: the full space, centred."""
+    if k:
+        pca = PCA(n_components=k, svd_solver="full").fit(x)
+        project = pca.transform
+    else:
+        mean = x.mean(axis=0)
+        project = lambda z: z - mean  # noqa: E731
+    bank = project(x)
+    knn = NearestNeighbors(n_neighbors=neighbours).fit(bank)
+    leave_out = []
+    first = 0
+    for rows in video_rows:
+        own = np.arange(first, first + rows)
+        others = np.setdiff1d(np.arange(len(x)), own)
+        nn = NearestNeighbors(n_neighbors=neighbours).fit(bank[others])
+        leave_out.append(nn.kneighbors(bank[own])[0][:, -1].tolist())
+        first += rows
+    return {
+        "name": name,
+        "samples": x.tolist(),
+        "queries": queries.tolist(),
+        "pca_dims": k,
+        "neighbours": neighbours,
+        "video_rows": video_rows,
+        "knn_distance": knn.kneighbors(project(queries))[0][:, -1].tolist(),
+        "leave_out": leave_out,
     }
 
 
@@ -114,6 +147,14 @@ def main():
         })
 
     z = rng.normal(size=(7, 2, 2, 3))
+    knn = [
+        knn_case("lowrank_60x10_k3", np.array(pca["samples"]), np.array(pca["queries"]), 3, 4,
+                 [20, 25, 15]),
+        knn_case("lowrank_15x40_k4", np.array(pca_wide["samples"]),
+                 np.array(pca_wide["queries"]), 4, 2, [5, 5, 5]),
+        knn_case("correlated_40x5_full", np.array(cases[0]["samples"]),
+                 np.array(cases[0]["queries"]), 0, 3, [10, 30]),
+    ]
     golden = {
         "generator": "tests/calibration/make_golden.py",
         "sklearn_version": sklearn.__version__,
@@ -123,6 +164,7 @@ def main():
         "pca_ledoit_wolf_wide": pca_wide,
         "auroc": auroc,
         "latent_std": latent_std_case(z, 3),
+        "knn_distance": knn,
     }
     out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "golden.json")
     with open(out + ".tmp", "w") as f:

@@ -79,7 +79,8 @@ TEST(CalibrationOptions, ExactErrors) {
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [latent_pred_error, psnr]\n"); }),
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
             "reconstruction_error|latent_pred_error|latent_std|mahalanobis|pca_residual|"
-            "l2_to_mean|cosine_to_mean|training_loss|latent_pred_ratio|frame_stats");
+            "l2_to_mean|cosine_to_mean|training_loss|latent_pred_ratio|knn_distance|"
+            "frame_stats");
   EXPECT_EQ(error_of([] {
               parse("calibration:\n  pca_dims: full\n  metrics: [mahalanobis, pca_residual]\n");
             }),

@@ -19,7 +19,7 @@ using testing::error_of;
 const std::vector<std::string> kModelMetrics = {
     "reconstruction_error", "latent_pred_error", "latent_std",     "mahalanobis",
     "pca_residual",         "l2_to_mean",        "cosine_to_mean", "training_loss",
-    "latent_pred_ratio"};
+    "latent_pred_ratio",    "knn_distance"};
 
 struct Fixture {
   std::shared_ptr<Tokenizer> tokenizer;
@@ -54,14 +54,22 @@ WorldModel trained_looking_model(std::int64_t history = 1) {
   return model;
 }
 
+// The latent statistics of the fixture's latents, as two videos of the kNN bank (frames 0–2 and
+// 3–6), k = 2.
+LatentStatistics fixture_statistics(const Fixture& f) {
+  LatentStatsOptions stats;
+  stats.pca_dims = 4;
+  stats.neighbours = 2;
+  const std::int64_t first = 3;
+  return LatentStatistics::fit(f.latents.flatten(1), stats, {first, f.latents.size(0) - first});
+}
+
 PairScorer make_scorer(const Fixture& f, WorldModel model, std::int64_t batch = 32,
                        std::vector<std::string> metrics = kModelMetrics,
                        InferencePrecision precision = InferencePrecision::kFloat32) {
   PairScorer scorer(model, f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer), metrics,
                     /*latent_std_window=*/3, batch, precision);
-  LatentStatsOptions stats;
-  stats.pca_dims = 4;
-  scorer.set_latent_statistics(LatentStatistics::fit(f.latents.flatten(1), stats));
+  scorer.set_latent_statistics(fixture_statistics(f));
   return scorer;
 }
 
@@ -124,9 +132,7 @@ TEST(PairScorer, EveryScoreMatchesItsDefinition) {
   const torch::Tensor predicted = model->forward(z_t).next_latent;
   const torch::Tensor decoded = f.tokenizer->decode(predicted);
   const torch::Tensor x_next = bytes_to_unit(f.frames.slice(0, 1));
-  LatentStatsOptions stats_options;
-  stats_options.pca_dims = 4;
-  const LatentStatistics stats = LatentStatistics::fit(f.latents.flatten(1), stats_options);
+  const LatentStatistics stats = fixture_statistics(f);
   CompositeLoss loss(LossOptions(), f.tokenizer);
   LossInputs inputs{decoded, x_next, bytes_to_unit(f.frames.slice(0, 0, pairs)), predicted, z_next};
   const torch::Tensor training = loss->forward(inputs, Reduction::kNone).total;
@@ -154,8 +160,36 @@ TEST(PairScorer, EveryScoreMatchesItsDefinition) {
     const double spe = (c - v.matmul(v.t().matmul(c))).square().sum().item<double>();
     EXPECT_NEAR(scores.at("pca_residual")[i], spe, 1e-9 * (1 + spe));
     EXPECT_NEAR(scores.at("training_loss")[i], training[t].item<double>(), 1e-5);
+    EXPECT_DOUBLE_EQ(scores.at("knn_distance")[i],
+                     stats.knn_distance(zn.unsqueeze(0)).item<double>());
     EXPECT_DOUBLE_EQ(scores.at("latent_std")[i], stds[i]);
   }
+}
+
+// A video of the bank scored with its own rows left out (calibrate does so for the statistics
+// split's videos): the kNN distance of each pair is the bank's with that video left out, and the
+// other scores do not change.
+TEST(PairScorer, TheKnnDistanceLeavesTheScoredBankVideoOut) {
+  const Fixture f = make_fixture();
+  PairScorer scorer = make_scorer(f, trained_looking_model());
+  const PairScores in_bank = scorer.score_video(f.latents, f.frames, {});
+  const PairScores left_out = scorer.score_video(f.latents, f.frames, {}, /*bank_video=*/1);
+  const torch::Tensor expected =
+      fixture_statistics(f).knn_distance(f.latents.slice(0, 1).flatten(1), 1);
+  for (std::int64_t t = 0; t + 1 < f.latents.size(0); ++t) {
+    const auto i = static_cast<std::size_t>(t);
+    EXPECT_DOUBLE_EQ(left_out.at("knn_distance")[i], expected[t].item<double>());
+    EXPECT_GE(left_out.at("knn_distance")[i], in_bank.at("knn_distance")[i]);
+    EXPECT_EQ(left_out.at("mahalanobis")[i], in_bank.at("mahalanobis")[i]);
+  }
+  // Latent statistics without a bank cannot score it.
+  LatentStatsOptions no_bank;
+  no_bank.pca_dims = 4;
+  EXPECT_EQ(error_of([&] {
+              scorer.set_latent_statistics(LatentStatistics::fit(f.latents.flatten(1), no_bank));
+            }),
+            "knn_distance needs latent statistics with a kNN bank, but these have none: calibrate "
+            "again with knn_distance in calibration.metrics");
 }
 
 TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {
@@ -190,22 +224,27 @@ TEST(ReferenceCorrectedError, IsALogRatioThatIgnoresScale) {
   EXPECT_EQ(r.scalar_type(), torch::kFloat64);
   for (std::int64_t b = 0; b < 3; ++b) {
     const auto mse = [&](const torch::Tensor& x) {
-      return (x[b].to(torch::kFloat64) - target[b].to(torch::kFloat64)).square().mean().item<double>();
+      return (x[b].to(torch::kFloat64) - target[b].to(torch::kFloat64))
+          .square()
+          .mean()
+          .item<double>();
     };
     const double model = mse(predicted), persistence = mse(reference);
-    EXPECT_NEAR(r[b].item<double>(), std::log(model + kReferenceEpsilon) -
-                                         std::log(persistence + kReferenceEpsilon), 1e-9);
+    EXPECT_NEAR(r[b].item<double>(),
+                std::log(model + kReferenceEpsilon) - std::log(persistence + kReferenceEpsilon),
+                1e-9);
     EXPECT_LT(r[b].item<double>(), 0.0);  // the model is the better predictor
   }
   // Both errors 100x smaller (about 1e-4 and 2.5e-3): the same up to what ε adds (1e-4).
-  const torch::Tensor scaled = reference_corrected_error(0.1 * predicted, 0.1 * reference,
-                                                         0.1 * target);
+  const torch::Tensor scaled =
+      reference_corrected_error(0.1 * predicted, 0.1 * reference, 0.1 * target);
   EXPECT_TRUE(torch::allclose(scaled, r, 0, 1e-3)) << scaled - r;
   EXPECT_TRUE(torch::equal(reference_corrected_error(reference, reference, target),
                            torch::zeros({3}, torch::kFloat64)));
-  EXPECT_EQ(error_of([&] { reference_corrected_error(predicted, reference.slice(0, 0, 2), target); }),
-            "mean_squared_error: expected two tensors [B,...] of equal shape, got [2, 4, 2, 4] and "
-            "[3, 4, 2, 4]");
+  EXPECT_EQ(
+      error_of([&] { reference_corrected_error(predicted, reference.slice(0, 0, 2), target); }),
+      "mean_squared_error: expected two tensors [B,...] of equal shape, got [2, 4, 2, 4] and "
+      "[3, 4, 2, 4]");
 }
 
 TEST(PairScorer, BatchSizeDoesNotChangeTheScores) {

@@ -243,14 +243,119 @@ TEST(LatentStatistics, LoadRefusesDamagedOrNewerFiles) {
             file.string() + ": statistics file is truncated");
 
   std::string newer = bytes;
-  newer[8] = 2;  // the u32 format version after the 8-byte magic
+  newer[8] = 3;  // the u32 format version after the 8-byte magic
   wmfc::atomic_write_text(file, newer);
   EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
-            file.string() + ": statistics format version 2 is newer than this wmfc reads (1)");
+            file.string() + ": statistics format version 3 is newer than this wmfc reads (2)");
+
+  std::string bad_bank = bytes;
+  bad_bank[bad_bank.size() - 16] = 5;  // 5 neighbours of a bank of 0 rows
+  wmfc::atomic_write_text(file, bad_bank);
+  EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
+            file.string() + ": invalid kNN bank: 5 neighbours of 0 rows");
 
   wmfc::atomic_write_text(file, "not statistics at all");
   EXPECT_EQ(error_of([&] { LatentStatistics::load(file); }),
             file.string() + ": not a wmfc statistics file");
+}
+
+// Version 1 files (before the kNN bank) still load, without a bank.
+TEST(LatentStatistics, LoadsVersionOneFilesWithoutABank) {
+  torch::manual_seed(9);
+  const auto stats = LatentStatistics::fit(torch::randn({20, 6}), LatentStatsOptions{3});
+  const fs::path file = temp_file("version1.stats");
+  stats.save(file);
+  std::string bytes = wmfc::read_text(file);
+  bytes.resize(bytes.size() - 16);  // version 2 appends the neighbours and the bank's rows
+  bytes[8] = 1;
+  wmfc::atomic_write_text(file, bytes);
+  const auto loaded = LatentStatistics::load(file);
+  EXPECT_EQ(loaded.neighbours(), 0);
+  const torch::Tensor q = torch::randn({3, 6});
+  EXPECT_TRUE(torch::equal(loaded.mahalanobis(q), stats.mahalanobis(q)));
+  EXPECT_EQ(error_of([&] { loaded.knn_distance(q); }),
+            "latent statistics: the kNN distance needs statistics fitted with a bank");
+}
+
+// The kNN distance = sklearn PCA, then NearestNeighbors' distance to the k-th neighbour, in the
+// subspace (and in the full space, centred); a video of the bank left out = NearestNeighbors
+// fitted on the other videos' rows (tests/calibration/make_golden.py). The float32 bank costs
+// ~1e-7 relative.
+TEST(LatentStatistics, KnnDistanceMatchesScikitLearn) {
+  for (const json& c : golden().at("knn_distance")) {
+    SCOPED_TRACE(c.at("name").get<std::string>());
+    const torch::Tensor x = matrix(c.at("samples"));
+    const std::vector<std::int64_t> rows = c.at("video_rows");
+    LatentStatsOptions options{c.at("pca_dims").get<std::int64_t>(), PcaSolver::kExact};
+    options.neighbours = c.at("neighbours");
+    const auto stats = LatentStatistics::fit(x, options, rows);
+    EXPECT_EQ(stats.neighbours(), options.neighbours);
+    EXPECT_EQ(stats.bank_videos(), static_cast<std::int64_t>(rows.size()));
+    expect_close(values(stats.knn_distance(matrix(c.at("queries")))), c.at("knn_distance"), 1e-5,
+                 "knn distance");
+    std::int64_t first = 0;
+    for (std::size_t v = 0; v < rows.size(); ++v) {
+      const torch::Tensor own = x.slice(0, first, first + rows[v]);
+      expect_close(values(stats.knn_distance(own, static_cast<std::int64_t>(v))),
+                   c.at("leave_out").at(v), 1e-5, "left out video " + std::to_string(v));
+      first += rows[v];
+    }
+  }
+}
+
+// A bank sample is at distance 0 from itself, so with k = 1 the bank's own rows score 0 unless
+// their video is left out; the bank survives a save and load bit for bit.
+TEST(LatentStatistics, KnnBankRoundTripAndSelfDistance) {
+  torch::manual_seed(3);
+  const torch::Tensor x = torch::randn({30, 8});
+  LatentStatsOptions options{4};
+  options.neighbours = 1;
+  const auto stats = LatentStatistics::fit(x, options, {10, 10, 10});
+  const torch::Tensor own = x.slice(0, 10, 20);
+  EXPECT_TRUE(
+      torch::allclose(stats.knn_distance(own), torch::zeros({10}, torch::kFloat64), 0, 1e-5));
+  EXPECT_TRUE((stats.knn_distance(own, 1) > 1e-3).all().item<bool>());
+  // Another video left out: the rows' own samples are still there.
+  EXPECT_TRUE(
+      torch::allclose(stats.knn_distance(own, 0), torch::zeros({10}, torch::kFloat64), 0, 1e-5));
+  // Leaving candidates out can only move the nearest one away.
+  const torch::Tensor far = torch::randn({6, 8});
+  for (std::int64_t v = 0; v < 3; ++v)
+    EXPECT_TRUE((stats.knn_distance(far, v) >= stats.knn_distance(far)).all().item<bool>()) << v;
+  const fs::path file = temp_file("bank.stats");
+  stats.save(file);
+  const auto loaded = LatentStatistics::load(file);
+  EXPECT_EQ(loaded.neighbours(), 1);
+  EXPECT_EQ(loaded.bank_videos(), 3);
+  const torch::Tensor q = torch::randn({5, 8});
+  EXPECT_TRUE(torch::equal(loaded.knn_distance(q), stats.knn_distance(q)));
+  EXPECT_TRUE(torch::equal(loaded.knn_distance(own, 1), stats.knn_distance(own, 1)));
+}
+
+TEST(LatentStatistics, KnnBankRefusesTooFewNeighbours) {
+  LatentStatsOptions options{0};
+  options.neighbours = 41;
+  EXPECT_EQ(error_of([&] {
+              LatentStatistics::fit(torch::randn({40, 3}), options, {10, 30});
+            }),
+            "kNN distance: 41 neighbours asked, but the statistics split gives 40 latents; set "
+            "calibration.knn_neighbours to at most 40");
+  options.neighbours = 2;
+  EXPECT_EQ(error_of([&] {
+              LatentStatistics::fit(torch::randn({40, 3}), options, {10, 20});
+            }),
+            "latent statistics: the videos' rows add up to 30, not the 40 samples");
+  // Video 1's 30 latents left out leave 10, fewer than 12 neighbours.
+  options.neighbours = 12;
+  const auto stats = LatentStatistics::fit(torch::randn({40, 3}), options, {10, 30});
+  EXPECT_EQ(stats.knn_distance(torch::randn({2, 3}), 0).size(0), 2);
+  EXPECT_EQ(error_of([&] {
+              stats.knn_distance(torch::randn({2, 3}), 1);
+            }),
+            "kNN distance: video 1 of the statistics split, scored with its own latents left out "
+            "of the bank, leaves 10 latents of other videos, fewer than the 12 neighbours asked; "
+            "set calibration.knn_neighbours to at most 10 or give the statistics split more "
+            "videos");
 }
 
 // latent_std: population std over the causal window, averaged over dims (NumPy oracle).

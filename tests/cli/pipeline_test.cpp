@@ -206,9 +206,9 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   EXPECT_NE(r.output.find(read(dir.path / "eval/accuracy.md")), std::string::npos) << r.output;
 
   // Every decision follows the rule, and the accuracy table is what per_video.csv implies:
-  // micro scale has one test video per class, 9 metrics, 3 quantiles.
+  // micro scale has one test video per class, 11 metrics, 3 quantiles.
   const auto videos = read_csv_rows(dir.path / "eval/per_video.csv");
-  ASSERT_EQ(videos.size(), 3u * 10u * 3u);
+  ASSERT_EQ(videos.size(), 3u * 11u * 3u);
   std::map<std::pair<std::string, std::string>, std::map<std::string, int>> hits;
   for (const auto& v : videos) {
     EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
@@ -220,7 +220,7 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
         v.at("class") == "ood" && number(v.at("score_success")) > number(v.at("eta_success"));
   }
   const auto accuracy = read_csv_rows(dir.path / "eval/accuracy.csv");
-  ASSERT_EQ(accuracy.size(), 10u * 3u);
+  ASSERT_EQ(accuracy.size(), 11u * 3u);
   for (const auto& a : accuracy) {
     const auto& h = hits.at({a.at("quantile"), a.at("metric")});
     EXPECT_EQ(std::stoi(a.at("succ_total_hits")), h.at("succ")) << a.at("metric");
@@ -486,7 +486,7 @@ TEST(Pipeline, MicroScaleWithTheCosmosBackend) {
                " --quantile 0.9 0.95 1.0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto videos = read_csv_rows(dir.path / "eval/per_video.csv");
-  ASSERT_EQ(videos.size(), 3u * 10u * 3u);
+  ASSERT_EQ(videos.size(), 3u * 11u * 3u);
   for (const auto& v : videos) {
     EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
   }
