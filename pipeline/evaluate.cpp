@@ -52,7 +52,8 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
     for (const auto& [m, per_quantile] : functions) {
       if (m == metric) return per_quantile;
     }
-    throw ConfigError("eval.combinations: '" + metric + "' is not among the evaluated metrics");
+    // stage::eval refuses such a combination before any scoring, naming the option.
+    throw RuntimeError("evaluate: the combined metric '" + metric + "' is not evaluated");
   };
   std::vector<CombinedDecisionFunction> combined;  // each combination at each quantile
   for (const Combination& combination : options.combinations) {

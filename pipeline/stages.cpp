@@ -231,9 +231,10 @@ EvalResult eval(Experiment e, int workers) {
   write_report(r.report, r.out);
   write_report_html(r.report, rows.decisions, rows.frames, r.out);
   // A combination's metrics were calibrated together, so their bands have one shape.
-  const std::string band_metric = is_combination_key(options.detector)
-                                      ? parse_combination(options.detector).metrics.front()
-                                      : options.detector;
+  std::string band_metric = options.detector;
+  for (const Combination& combination : options.combinations) {
+    if (combination.key() == options.detector) band_metric = combination.metrics.front();
+  }
   const std::string band = to_string(bands.band(VideoClass::kSuccess, band_metric).shape());
   atomic_write_text(r.out / "verdict.json",
                     verdict_json(r.report, options.detector, band, ceiling).dump(1) + "\n");
