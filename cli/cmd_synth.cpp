@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,7 @@ struct SynthArgs {
   std::string regime;
   std::string scale;
   std::string contact_sheet;
+  std::vector<std::string> splits;
   std::vector<std::string> set;
 };
 
@@ -73,6 +75,18 @@ void run_synth(const SynthArgs& a, const CLI::App& app) {
                        synth::scale_names(options.scales) + ")");
     }
     options.scale = a.scale;
+  }
+  for (const std::string& name : a.splits) {
+    const std::optional<Split> split = parse_split(name);
+    if (!split) throw UsageError("--splits: unknown split '" + name + "' (train|val|calib|test)");
+    options.splits.push_back(*split);
+  }
+  if (!options.splits.empty() && options.regime == Regime::kSite &&
+      std::find(options.splits.begin(), options.splits.end(), Split::kTrain) ==
+          options.splits.end()) {
+    throw UsageError(
+        "--splits: a site's data set needs its train split (every station of the other splits "
+        "is trained on); the unseen-site set (--regime new_scenes) may hold the test split alone");
   }
   const synth::RenderOptions render = options.render_for_scale();
   spdlog::info(
@@ -192,6 +206,11 @@ void add_synth_command(CLI::App& app, Registry& registry) {
                     "video, none of the site's: the unseen-site set) (empty = synth.regime)");
   synth->add_option("--scale", args.scale,
                     "data-set size: micro|quick|paper (empty = synth.scale)");
+  synth
+      ->add_option("--splits", args.splits,
+                   "render only these splits' videos (train,val,calib,test; default all), each "
+                   "the same as in the whole data set")
+      ->delimiter(',');
   synth->add_option("--contact-sheet", args.contact_sheet,
                     "also write a PNG of first/middle/last frames of a few videos per scenario");
   synth->add_option("--set", args.set, "override a config key, e.g. synth.photos.fraction=0")

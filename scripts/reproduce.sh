@@ -288,7 +288,8 @@ if [[ $unseen -eq 1 ]]; then
     up_to_date "$unseen_data/manifest.yaml"
   else
     wmfc_step "synth_unseen" '^wrote |^regime ' \
-      synth --config experiments/synth.yaml --scale "$scale" --regime new_scenes --out "$unseen_data"
+      synth --config experiments/synth.yaml --scale "$scale" --regime new_scenes --splits test \
+      --out "$unseen_data"
   fi
 fi
 

@@ -406,7 +406,15 @@ DatasetSummary generate_dataset(const SynthOptions& options, const fs::path& out
     photos = load_photo_library(options.photos.folder, options.photos.circles);
   }
   const DatasetPlan dataset_plan = plan_dataset(options, photos ? &*photos : nullptr);
-  const std::vector<PlannedVideo>& plan = dataset_plan.videos;
+  std::vector<PlannedVideo> plan = dataset_plan.videos;
+  if (!options.splits.empty()) {
+    plan.erase(std::remove_if(plan.begin(), plan.end(),
+                              [&](const PlannedVideo& v) {
+                                return std::find(options.splits.begin(), options.splits.end(),
+                                                 v.split) == options.splits.end();
+                              }),
+               plan.end());
+  }
   // An unseen-site set draws its photos from those none of the site's stations shows.
   if (photos && dataset_plan.regime == Regime::kNewScenes) {
     photos = without_photos(*photos, dataset_plan.site.photo_files());

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "core/manifest.h"
 #include "simulator/renderer.h"
 #include "simulator/scenario.h"
 
@@ -52,6 +53,9 @@ struct SynthOptions {
   PhotoOptions photos;
   std::string video_extension = ".mp4";
   int contact_sheet_videos = 3;  // per scenario
+  // Only these splits' videos are rendered (empty: all): each is the same video as in the whole
+  // data set, since every video's draws follow from the seeds and its place in the plan.
+  std::vector<Split> splits;
 
   std::uint64_t videos_seed() const {
     return video_seed >= 0 ? static_cast<std::uint64_t>(video_seed) : seed;

@@ -141,13 +141,9 @@ TEST(SynthDataset, EveryPaperNewScenesVideoCanBeDrawn) {
 // set's ground truth and video files, hashed (core/artifacts.h) from the output of commit
 // 8aed7fb (seed 20240611). The micro site (one procedural station) has no photo station, so no
 // photo is withheld from it, and every one of these videos reads as its class once stored.
-TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
-  TempDir dir;
-  SynthOptions o = micro_options("synth.regime=new_scenes");
-  const DatasetSummary s = generate_dataset(o, dir.path / "d", 2);
-  EXPECT_EQ(s.regime, Regime::kNewScenes);
-  EXPECT_EQ(s.photo_backed, 1);
-  const std::map<std::string, std::pair<std::string, std::string>> before = {
+// The micro new-scenes set's hashes (truth CSV, video) per video, as synth drew them before sites.
+const std::map<std::string, std::pair<std::string, std::string>>& micro_new_scenes_hashes() {
+  static const std::map<std::string, std::pair<std::string, std::string>> hashes = {
       {"v000", {"95a6a561cea8dc89", "958b91b0c7ccae82"}},
       {"v001", {"1ac11c2928abab75", "21fc6b8e17a406c9"}},
       {"v002", {"42eb6a5f4dff2687", "6af84deb63836279"}},
@@ -158,6 +154,16 @@ TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
       {"v007", {"d69b8f42026588cd", "f0cb0e25fc38621e"}},
       {"v008", {"79df48f2428a1abd", "d7fb49f074b49184"}},
   };
+  return hashes;
+}
+
+TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
+  TempDir dir;
+  SynthOptions o = micro_options("synth.regime=new_scenes");
+  const DatasetSummary s = generate_dataset(o, dir.path / "d", 2);
+  EXPECT_EQ(s.regime, Regime::kNewScenes);
+  EXPECT_EQ(s.photo_backed, 1);
+  const auto& before = micro_new_scenes_hashes();
   const Manifest m = load_manifest(dir.path / "d/manifest.yaml");
   EXPECT_EQ(m.regime, Regime::kNewScenes);
   ASSERT_EQ(m.videos.size(), before.size());
@@ -179,6 +185,24 @@ TEST(SynthDataset, NewScenesRegimeDrawsWhatSynthDrewBeforeSites) {
             "v006,v006,success,procedural:boards,0,1,0,0.80\n"
             "v007,v007,out_of_view,procedural:boards,0,1,0,0.00\n"
             "v008,v008,shadow,procedural:metal cladding,0,1,0,0.00\n");
+}
+
+// Only the test split (synth --splits test): the same test videos as in the whole set, no others.
+TEST(SynthDataset, OneSplitDrawsTheSameVideosAsTheWholeSet) {
+  TempDir dir;
+  SynthOptions o = micro_options("synth.regime=new_scenes");
+  o.splits = {Split::kTest};
+  const DatasetSummary s = generate_dataset(o, dir.path / "t", 2);
+  const Manifest m = load_manifest(dir.path / "t/manifest.yaml");
+  EXPECT_EQ(s.videos, 3);
+  ASSERT_EQ(m.videos.size(), 3u);
+  EXPECT_EQ(m.select(Split::kTest).size(), 3u);
+  for (const auto& e : m.videos) {
+    SCOPED_TRACE(e.id);
+    EXPECT_EQ(hash_file(dir.path / "t/truth" / (e.id + ".csv")),
+              micro_new_scenes_hashes().at(e.id).first);
+    EXPECT_EQ(hash_file(e.path), micro_new_scenes_hashes().at(e.id).second);
+  }
 }
 
 // The micro site: one station, in every split; the manifest says so and passes its own check.
@@ -294,6 +318,18 @@ TEST(SynthCli, BadConfigValuesExitWithUsageErrorAndWriteNothing) {
           &err),
       2);
   EXPECT_NE(err.find("synth.regime: must be one of site|new_scenes, got 'unseen'"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(
+      run("synth --config " + config + " --out " + out + " --scale micro --splits test,dev", &err),
+      2);
+  EXPECT_NE(err.find("--splits: unknown split 'dev' (train|val|calib|test)"), std::string::npos)
+      << err;
+  EXPECT_EQ(
+      run("synth --config " + config + " --out " + out + " --scale micro --splits test", &err), 2);
+  EXPECT_NE(err.find("--splits: a site's data set needs its train split (every station of the "
+                     "other splits is trained on); the unseen-site set (--regime new_scenes) may "
+                     "hold the test split alone"),
             std::string::npos)
       << err;
   EXPECT_FALSE(fs::exists(out));
