@@ -24,7 +24,7 @@ ScoreBenchResult bench_score(const ScoreBenchOptions& options) {
   result.threads = threads_in_use();
   result.metrics = options.metrics;
   if (result.metrics.empty()) {
-    for (Metric metric : all_metrics())
+    for (Metric metric : default_metrics())
       result.metrics.emplace_back(metric_key(metric));
   }
   PairScorer scorer(model, tokenizer, CompositeLoss(options.loss, tokenizer), result.metrics,

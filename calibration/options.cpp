@@ -23,7 +23,7 @@ std::vector<double> checked_quantiles(std::vector<double> quantiles,
   return quantiles;
 }
 
-CalibrationOptions calibration_options_from(const Section& s) {
+CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
   CalibrationOptions o;
   o.quantiles = checked_quantiles(s.numbers("quantiles", o.quantiles),
                                   [&](const std::string& m) { s.fail("quantiles", m); });
@@ -61,7 +61,9 @@ CalibrationOptions calibration_options_from(const Section& s) {
     all.push_back(metric_key(m));
   // Without PCA there is no residual: the default list then leaves pca_residual out, and a list
   // that names it is refused below.
-  std::vector<std::string> defaults = all;
+  std::vector<std::string> defaults;
+  for (Metric m : class_head ? all_metrics() : default_metrics())
+    defaults.push_back(metric_key(m));
   if (o.statistics.pca_dims == 0) {
     defaults.erase(std::find(defaults.begin(), defaults.end(), metric_key(Metric::kPcaResidual)));
   }
@@ -74,6 +76,12 @@ CalibrationOptions calibration_options_from(const Section& s) {
         list += (list.empty() ? "" : "|") + k;
       s.fail("metrics", "unknown metric '" + key + "', expected one of " + list);
     }
+  }
+  if (!class_head &&
+      std::find(o.metrics.begin(), o.metrics.end(), "class_head") != o.metrics.end()) {
+    s.fail("metrics",
+           "class_head needs world models with a class head; set world_model.class_head: true "
+           "(and train them with train.head_weight > 0) or drop class_head");
   }
   const std::string precision =
       s.choice("tokenizer_precision", "auto", {"auto", "float32", "bfloat16"});

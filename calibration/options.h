@@ -56,7 +56,9 @@ struct CalibrationOptions {
 };
 
 // Range and choice errors carry the Section's "file:line: calibration.key: ..." prefix.
-CalibrationOptions calibration_options_from(const Section& section);
+// `class_head`: the world models have a class head (world_model.class_head): the default metric
+// list then includes its score; without one a list that names class_head is refused.
+CalibrationOptions calibration_options_from(const Section& section, bool class_head = false);
 
 // Checks a list of quantile levels: each in (0, 1], no duplicates; sorted ascending on return.
 // `fail(message)` reports the problem (a Section::fail bound to the key, or a UsageError thrower).

@@ -37,6 +37,11 @@ PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, C
     if (!metric) throw RuntimeError("scorer: unknown metric '" + key + "'");
     parsed_.push_back(*metric);
   }
+  if (uses(parsed_, Metric::kClassHead) && !model_->options.class_head()) {
+    throw ConfigError(
+        "class_head needs a world model with a class head (world_model.class_head: true), got " +
+        to_string(model_->options));
+  }
   model_->eval();
   if (loss_) loss_->eval();
 }
@@ -85,7 +90,8 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
   const std::int64_t b = z_next.size(0);
   PairScores out;
 
-  const torch::Tensor predicted = model_->forward(batch.history.to(device)).next_latent;
+  const WorldModelOutput forward = model_->forward(batch.history.to(device));
+  const torch::Tensor& predicted = forward.next_latent;
   torch::Tensor frame;
   torch::Tensor next_frame;
   if (needs_frames()) {
@@ -132,6 +138,9 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         break;
       case Metric::kKnnDistance:
         out[key] = to_vector(stats().knn_distance(flat(z_next), batch.bank_video));
+        break;
+      case Metric::kClassHead:
+        out[key] = to_vector(class_head_score(forward.class_logit));
         break;
       case Metric::kTrainingLoss: {
         LossInputs inputs;

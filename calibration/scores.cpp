@@ -52,6 +52,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kTrainingLoss, "training_loss", "Training Loss"},
     {Metric::kLatentPredRatio, "latent_pred_ratio", "Latent pred. ratio"},
     {Metric::kKnnDistance, "knn_distance", "kNN distance"},
+    {Metric::kClassHead, "class_head", "Class head"},
     {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
 };
 
@@ -76,6 +77,25 @@ const std::vector<Metric>& all_metrics() {
     return out;
   }();
   return metrics;
+}
+
+const std::vector<Metric>& default_metrics() {
+  static const std::vector<Metric> metrics = [] {
+    std::vector<Metric> out;
+    for (Metric m : all_metrics()) {
+      if (m != Metric::kClassHead) out.push_back(m);
+    }
+    return out;
+  }();
+  return metrics;
+}
+
+torch::Tensor class_head_score(const torch::Tensor& logit) {
+  if (!logit.defined() || logit.dim() != 1) {
+    throw DataError("class_head_score: expected logits [B], got " +
+                    (logit.defined() ? c10::str(logit.sizes()) : std::string("none")));
+  }
+  return torch::nn::functional::softplus(-logit.to(torch::kFloat64));
 }
 
 const char* metric_key(Metric metric) {

@@ -13,6 +13,8 @@
 //   l2_to_mean            LatentStatistics::l2_to_mean(z_{t+1})
 //   cosine_to_mean        LatentStatistics::cosine_to_mean(z_{t+1})
 //   knn_distance          LatentStatistics::knn_distance(z_{t+1})         statistics.h (k-th NN)
+//   class_head            class_head_score(logit of W(z_t)): −log P(own class | z_t), with a
+//                         world model that has a class head (models/world_model.h)
 //   training_loss         the composite loss of the pair (losses/)
 //   frame_stats           frame_stats_scores(frames, stats)               frame_stats.h (no model)
 #pragma once
@@ -36,12 +38,15 @@ enum class Metric {
   kTrainingLoss,
   kLatentPredRatio,  // beyond the paper: the latent prediction error corrected by persistence's
   kKnnDistance,      // beyond the paper: distance to the k-th nearest training latent
+  kClassHead,        // beyond the paper: the world model's class head, −log P(own class)
   kFrameStats,       // baseline: frame statistics, no world model
 };
 
 // All metrics in table order (the paper's seven with the PCA residual beside Mahalanobis, the
-// latent prediction ratio and the kNN distance, then the baseline).
+// latent prediction ratio, the kNN distance and the class head, then the baseline).
 const std::vector<Metric>& all_metrics();
+// Those every world model can score: all_metrics() without class_head.
+const std::vector<Metric>& default_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables
 std::optional<Metric> parse_metric(const std::string& key);
@@ -62,6 +67,10 @@ constexpr double kReferenceEpsilon = 1e-8;
 torch::Tensor reference_corrected_error(const torch::Tensor& predicted,
                                         const torch::Tensor& reference,
                                         const torch::Tensor& target);
+
+// The class head's score of each pair: −log σ(logit) = softplus(−logit), computed without
+// overflow for any logit. logit [B] → [B] float64.
+torch::Tensor class_head_score(const torch::Tensor& logit);
 
 // Running maximum m_t = max(s_0 … s_t). DataError when a score is NaN.
 std::vector<double> running_max(const std::vector<double>& pair_scores);

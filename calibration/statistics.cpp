@@ -246,6 +246,7 @@ void LatentStatistics::keep_bank(const torch::Tensor& projections, std::int64_t 
   // Rounded to float32 as the file stores it, so eval scores with the bank calibration used.
   bank_ = projections.to(torch::kFloat32).to(torch::kFloat64).contiguous();
   bank_video_ = torch::tensor(video_of_row, torch::TensorOptions().dtype(torch::kInt64));
+  bank_norms_ = bank_.square().sum(1).unsqueeze(0);
 }
 
 std::int64_t LatentStatistics::bank_videos() const {
@@ -323,8 +324,7 @@ torch::Tensor LatentStatistics::knn_distance(const torch::Tensor& z, std::int64_
   const torch::Tensor y = project(z);  // [B,k]
   // ‖y − b‖² = ‖y‖² − 2 y·b + ‖b‖², in float64: for the distances between distinct frames the
   // cancellation costs far less than the float32 rounding of the bank.
-  torch::Tensor d2 = (y.square().sum(1, /*keepdim=*/true) - 2.0 * y.matmul(bank_.t()) +
-                      bank_.square().sum(1).unsqueeze(0))
+  torch::Tensor d2 = (y.square().sum(1, /*keepdim=*/true) - 2.0 * y.matmul(bank_.t()) + bank_norms_)
                          .clamp_min(0.0);
   if (leave_out >= 0) {
     const torch::Tensor own = bank_video_ == leave_out;
@@ -411,6 +411,7 @@ LatentStatistics LatentStatistics::load(const fs::path& file) {
     if (rows > 0) {
       stats.bank_ = in.tensor<float>({rows, k});
       stats.bank_video_ = in.tensor<std::int64_t>({rows}).to(torch::kInt64);
+      stats.bank_norms_ = stats.bank_.square().sum(1).unsqueeze(0);
       if (stats.bank_video_.min().item<std::int64_t>() < 0) {
         throw DataError(file.string() + ": invalid kNN bank: a negative video index");
       }

@@ -107,6 +107,7 @@ class LatentStatistics {
   torch::Tensor cholesky_;    // lower factor of covariance_
   torch::Tensor bank_;        // [N,k] float64 (float32-rounded) projections, or undefined
   torch::Tensor bank_video_;  // [N] int64: the video of each bank row
+  torch::Tensor bank_norms_;  // [1,N] float64: ‖b‖² of each bank row
   std::int64_t neighbours_ = 0;
   std::int64_t n_samples_ = 0;
   double shrinkage_ = 0.0;

@@ -33,7 +33,8 @@ WorldModelOptions world_model_options_from(const Section& s, std::int64_t latent
       .bottleneck_width(s.int_in_range("bottleneck_width", o.bottleneck_width(), 0, 4096))
       .bottleneck_depth(s.int_in_range("bottleneck_depth", o.bottleneck_depth(), 0, 64))
       .history(s.int_in_range("history", o.history(), 1, 64))
-      .residual(s.boolean("residual", o.residual()));
+      .residual(s.boolean("residual", o.residual()))
+      .class_head(s.boolean("class_head", o.class_head()));
 }
 
 std::string to_string(const WorldModelOptions& o) {
@@ -44,6 +45,7 @@ std::string to_string(const WorldModelOptions& o) {
     s << ",bottleneck_width=" << o.bottleneck_width()
       << ",bottleneck_depth=" << o.bottleneck_depth();
   }
+  if (o.class_head()) s << ",class_head=1";
   s << "}";
   return s.str();
 }
@@ -101,6 +103,7 @@ WorldModelImpl::WorldModelImpl(const WorldModelOptions& options_) : options(opti
     conv_out->weight.zero_();
     conv_out->bias.zero_();
   }
+  if (options.class_head()) head = register_module("head", torch::nn::Linear(w, 1));
 }
 
 WorldModelOutput WorldModelImpl::forward(const torch::Tensor& history) {
@@ -131,7 +134,9 @@ WorldModelOutput WorldModelImpl::forward(const torch::Tensor& history) {
     x = run(decoder, x + up(y));
   }
   WorldModelOutput out;
-  const torch::Tensor f = conv_out(torch::silu(x)).contiguous();
+  const torch::Tensor features = torch::silu(x);
+  const torch::Tensor f = conv_out(features).contiguous();
+  if (head) out.class_logit = head(features.mean({2, 3})).squeeze(1);
   out.next_latent = options.residual() ? current + f : f;
   out.delta = options.residual() ? f : f - current;
   return out;

@@ -15,6 +15,11 @@
 // the same parameter names), so run folders trained before the bottleneck still load with
 // `bottleneck_width: 0, residual: true, width: 48`. In the residual form the last convolution
 // starts at zero: the untrained model predicts persistence, ẑ_{t+1} = z_t.
+//
+// class_head (beyond the paper): a linear head on the spatial mean of the last features (after
+// SiLU, the input of the last convolution) gives the logit of "this pair is of the model's own
+// class"; the model is trained on both classes through it (train.head_weight), and the
+// `class_head` score is −log σ(logit) (calibration/scores.h).
 #pragma once
 
 #include <torch/torch.h>
@@ -35,15 +40,18 @@ struct WorldModelOptions {
   TORCH_ARG(std::int64_t, bottleneck_depth) = 2;  // residual blocks at half resolution
   TORCH_ARG(std::int64_t, history) = 1;           // k latents in, oldest first
   TORCH_ARG(bool, residual) = false;              // predict z_t + W(·) instead of W(·)
+  TORCH_ARG(bool, class_head) = false;            // the own-class logit beside ẑ_{t+1}
 };
 
 // Reads the `world_model` section: width, depth, bottleneck_width, bottleneck_depth, history,
-// residual. latent_channels is not a config key: it comes from the tokenizer (pass it in).
+// residual, class_head. latent_channels is not a config key: it comes from the tokenizer (pass it
+// in).
 WorldModelOptions world_model_options_from(const Section& section, std::int64_t latent_channels);
 
 // The architecture in one line, e.g. "world_model{latent_channels=16,width=64,depth=2,history=1,
 // residual=0,bottleneck_width=128,bottleneck_depth=2}". Without a bottleneck the line of
-// checkpoint format 1 (no bottleneck keys), so older checkpoints keep their signature.
+// checkpoint format 1 (no bottleneck keys), so older checkpoints keep their signature;
+// ",class_head=1" only with the head.
 std::string to_string(const WorldModelOptions& options);
 
 // The input of pair t (z_t → z_{t+1}) from one video's latents [T,C,h,w], 0 <= t < T: z_t
@@ -60,6 +68,7 @@ torch::Tensor newest_latent(const torch::Tensor& history);
 struct WorldModelOutput {
   torch::Tensor next_latent;  // ẑ_{t+1}, [B,C,h,w]
   torch::Tensor delta;        // ẑ_{t+1} − z_t, [B,C,h,w]
+  torch::Tensor class_logit;  // with class_head: logit of the model's own class, [B]
 };
 
 class WorldModelImpl : public torch::nn::Module {
@@ -79,6 +88,7 @@ class WorldModelImpl : public torch::nn::Module {
   torch::nn::Conv2d up{nullptr};           // bottleneck_width → width, 1x1 after upsampling
   torch::nn::Sequential decoder{nullptr};  // depth blocks at the latent grid (after the bottleneck)
   torch::nn::Conv2d conv_out{nullptr};
+  torch::nn::Linear head{nullptr};  // width → 1, with class_head only
 };
 TORCH_MODULE(WorldModel);
 

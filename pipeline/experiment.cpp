@@ -25,8 +25,8 @@ std::string yaml_quoted(const std::string& text) {
   return out + "\"";
 }
 
-void read_calibration(const Section& s, CalibrationRun& run) {
-  run.options = calibration_options_from(s);
+void read_calibration(const Section& s, bool class_head, CalibrationRun& run) {
+  run.options = calibration_options_from(s, class_head);
   run.success_run = s.path("success_run", "../runs/paper/success");
   run.failure_run = s.path("failure_run", "../runs/paper/failure");
   run.bands = s.path("bands", "../runs/paper/bands.json");
@@ -51,7 +51,8 @@ Experiment experiment_from(Config config, const fs::path& file) {
       world_model_options_from(root.child("world_model"), tokenizer_latent_channels(e.tokenizer));
   e.loss = loss_options_from(root.child("loss"));
   e.train = train_options_from(root.child("train"), e.seed, "runs/world_model");
-  if (root.has("calibration")) read_calibration(root.child("calibration"), e.calibration);
+  if (root.has("calibration"))
+    read_calibration(root.child("calibration"), e.world_model.class_head(), e.calibration);
   e.calibration.options.statistics.seed = e.seed;
   if (root.has("eval")) {
     const Section s = root.child("eval");

@@ -104,9 +104,10 @@ FitResult train_world_model(const Experiment& e, ResumeMode resume, bool overwri
   main_process_first([&] {
     train_pairs = load_pair_dataset(split.train, cache, e.data, e.world_model.history(), frames);
     val_pairs = load_pair_dataset(split.val, cache, e.data, e.world_model.history(), frames);
-    if (run.contrast_weight > 0) {
+    if (run.contrast_weight > 0 || run.head_weight > 0) {
       // The other class's train and val videos (the split its own model trains on), from the
-      // pair at which an observer can tell their class.
+      // pair at which an observer can tell their class: the contrast term's outliers and the
+      // class head's negatives.
       const VideoClass other =
           run.video_class == VideoClass::kSuccess ? VideoClass::kFailure : VideoClass::kSuccess;
       const VideoSplit other_split = split_videos(manifest, other, run.val_split, e.seed);
@@ -126,7 +127,8 @@ FitResult train_world_model(const Experiment& e, ResumeMode resume, bool overwri
                           .objective(run.objective)
                           .latent_warmup_epochs(run.latent_warmup_epochs)
                           .contrast_weight(run.contrast_weight)
-                          .contrast_factor(run.contrast_factor));
+                          .contrast_factor(run.contrast_factor)
+                          .head_weight(run.head_weight));
   if (contrast_train) task.set_contrast_pairs(std::move(*contrast_train), std::move(*contrast_val));
   task.to(resolve_device(run.device));
   return fit_in_run_folder(task, e, world_model_architecture(e.world_model, *tokenizer), resume,

@@ -21,7 +21,11 @@
 # frame statistics see what the world models miss, and the other way round). A bands file or
 # evaluation that exists is kept.
 # Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
-# list of metric keys), COMBINATIONS (a YAML list of combination keys, [] for none).
+# list of metric keys), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
+# experiment config RUN's world models were trained with, default experiments/paper.yaml; e.g.
+# experiments/ablation/flat_res_k1_head.yaml for models with a class head), SETS (more --set
+# overrides for every calibrate and eval, KEY=VALUE words separated by spaces, e.g.
+# SETS="calibration.stats_split=calib").
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ $# -ne 5 || $1 == -h || $1 == --help ]]; then
@@ -31,7 +35,7 @@ fi
 run=$1 data=$2 select=$3 confirm=$4 out=$5
 wmfc=${WMFC_BINARY:-$root/build/wmfc}
 threads=(${WMFC_THREADS:+--threads "$WMFC_THREADS"})
-config=$root/experiments/paper.yaml
+config=${CONFIG:-$root/experiments/paper.yaml}
 
 metrics=${METRICS:-[latent_pred_error, latent_pred_ratio, latent_std, mahalanobis, pca_residual, l2_to_mean, cosine_to_mean, knn_distance, frame_stats]}
 if [[ -z ${COMBINATIONS:-} ]]; then
@@ -45,6 +49,8 @@ fi
 base=(--set "calibration.metrics=$metrics" --set "data.manifest=$data/manifest.yaml" --set "data.resolution=[256, 144]"
       --set "cache.dir=$run/cache" --set "tokenizer.checkpoint=$run/tokenizer/tokenizer.pt"
       --set "calibration.success_run=$run/success" --set "calibration.failure_run=$run/failure")
+read -ra extra_sets <<<"${SETS:-}"
+for kv in ${extra_sets[@]+"${extra_sets[@]}"}; do base+=(--set "$kv"); done
 
 seed=1
 for set_dir in "$select" "$confirm"; do

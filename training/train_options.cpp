@@ -43,6 +43,7 @@ TrainRunOptions train_options_from(const Section& s, std::uint64_t seed,
                   "the contrast term needs train.objective: latent (it compares latent "
                   "errors), got composite");
   }
+  o.head_weight = s.non_negative("head_weight", 0.0);
   o.val_split = s.in_range("val_split", 0.3, 0.01, 0.99);
   const Section workers = s.child("workers");
   t.train_workers(workers.int_in_range("train", 3, 1, 64));

@@ -55,6 +55,9 @@ struct TrainRunOptions {
   // weight 0 (the default, the paper) trains on the model's own class alone.
   double contrast_weight = 0.0;
   double contrast_factor = 2.0;
+  // World models with world_model.class_head: the weight of the head's cross-entropy
+  // (WorldModelTaskOptions::head_weight); 0 (the default) trains no head.
+  double head_weight = 0.0;
   // The first epoch early stopping counts (after a warm-up).
   std::int64_t monitored_from() const {
     return objective == WorldModelObjective::kComposite ? latent_warmup_epochs : 0;

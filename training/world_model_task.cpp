@@ -39,6 +39,13 @@ WorldModelTask::WorldModelTask(WorldModel model, std::shared_ptr<Tokenizer> toke
   if (contrast() && options_.objective() != WorldModelObjective::kLatent) {
     throw ConfigError("train.contrast: the contrast term needs train.objective: latent");
   }
+  if (class_head() != model_->options.class_head()) {
+    throw ConfigError(class_head()
+                          ? "train.head_weight: the class head's term needs a world model with "
+                            "world_model.class_head: true"
+                          : "world_model.class_head: the head would stay untrained; set "
+                            "train.head_weight > 0");
+  }
 }
 
 std::int64_t WorldModelTask::size(Phase phase) const {
@@ -53,12 +60,13 @@ void WorldModelTask::set_epoch(std::int64_t epoch) {
 void WorldModelTask::set_contrast_pairs(PairDataset train, PairDataset val) {
   for (const auto& [pairs, split] :
        {std::pair<const PairDataset*, const char*>{&train, "train"}, {&val, "val"}}) {
-    if (contrast() && pairs->size() == 0) {
-      throw DataError(std::string("train.contrast: no ") + split +
-                      " pairs of the other class to contrast " + name_ + " with");
+    const std::string key = contrast() ? "train.contrast" : "train.head_weight";
+    if (other_class() && pairs->size() == 0) {
+      throw DataError(key + ": no " + split + " pairs of the other class to contrast " + name_ +
+                      " with");
     }
     if (pairs->history() != train_.history()) {
-      throw DataError("train.contrast: the other class's pairs have a history of " +
+      throw DataError(key + ": the other class's pairs have a history of " +
                       std::to_string(pairs->history()) + " latents, the model's " +
                       std::to_string(train_.history()));
     }
@@ -71,6 +79,14 @@ bool WorldModelTask::contrast() const {
   return options_.contrast_weight() > 0;
 }
 
+bool WorldModelTask::class_head() const {
+  return options_.head_weight() > 0;
+}
+
+bool WorldModelTask::other_class() const {
+  return contrast() || class_head();
+}
+
 bool WorldModelTask::latent_only(Phase phase) const {
   return options_.objective() == WorldModelObjective::kLatent ||
          (phase == Phase::kTrain && warming_up_);
@@ -79,10 +95,10 @@ bool WorldModelTask::latent_only(Phase phase) const {
 Batch WorldModelTask::load(Phase phase, const std::vector<std::int64_t>& indices) const {
   // A latent-only step decodes nothing, so its batches need no frames.
   Batch batch = pairs(phase).collate(indices, !latent_only(phase));
-  if (contrast()) {
+  if (other_class()) {
     const PairDataset& pool = phase == Phase::kTrain ? contrast_train_ : contrast_val_;
     if (pool.size() == 0) {
-      throw DataError("train.contrast: no pairs of the other class (set_contrast_pairs)");
+      throw DataError("world model task: no pairs of the other class (set_contrast_pairs)");
     }
     // The other class's pairs of a batch follow from the epoch (validation: always the same)
     // and the batch's first own pair (each starts one batch of the epoch) alone, so a resumed
@@ -108,29 +124,40 @@ StepLoss WorldModelTask::loss(const Batch& batch, Phase phase) {
       t = t.to(device_);
   }
   StepLoss step;
+  const WorldModelOutput own = model_->forward(on_device.at("z_t"));
+  WorldModelOutput other;
+  if (other_class()) other = model_->forward(on_device.at("contrast_z_t"));
   if (latent_only(phase)) {
-    const torch::Tensor predicted = model_->forward(on_device.at("z_t")).next_latent;
-    step.total = loss_->latent->forward(predicted, on_device.at("z_next")).mean();
+    step.total = loss_->latent->forward(own.next_latent, on_device.at("z_next")).mean();
     step.terms["latent"] = step.total.detach();
     if (contrast()) {
       const torch::Tensor& z_t = on_device.at("contrast_z_t");
       const torch::Tensor& z_next = on_device.at("contrast_z_next");
-      const torch::Tensor model_error =
-          loss_->latent->forward(model_->forward(z_t).next_latent, z_next);
+      const torch::Tensor model_error = loss_->latent->forward(other.next_latent, z_next);
       const torch::Tensor persistence_error = loss_->latent->forward(newest_latent(z_t), z_next);
       const torch::Tensor hinge =
           torch::relu(options_.contrast_factor() * persistence_error - model_error).mean();
       step.total = step.total + options_.contrast_weight() * hinge;
       step.terms["contrast"] = hinge.detach();
     }
-    return step;
+  } else {
+    const LossTerms terms =
+        predicted_latent_loss(own.next_latent, *tokenizer_, loss_, on_device, Reduction::kMean);
+    step.total = terms.total;
+    const auto& names = LossTerms::names();
+    const auto values = terms.values();
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (names[i] != "total") step.terms[names[i]] = values[i].detach();
+    }
   }
-  const LossTerms terms = world_model_loss(model_, *tokenizer_, loss_, on_device, Reduction::kMean);
-  step.total = terms.total;
-  const auto& names = LossTerms::names();
-  const auto values = terms.values();
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    if (names[i] != "total") step.terms[names[i]] = values[i].detach();
+  if (class_head()) {
+    namespace F = torch::nn::functional;
+    const torch::Tensor head = 0.5 * (F::binary_cross_entropy_with_logits(
+                                          own.class_logit, torch::ones_like(own.class_logit)) +
+                                      F::binary_cross_entropy_with_logits(
+                                          other.class_logit, torch::zeros_like(other.class_logit)));
+    step.total = step.total + options_.head_weight() * head;
+    step.terms["class_head"] = head.detach();
   }
   return step;
 }
@@ -148,12 +175,18 @@ std::string WorldModelTask::describe() const {
         << contrast_train_.size() << " pairs of the other class after their onset ("
         << contrast_val_.videos() << " / " << contrast_val_.size() << " in validation)";
     }
-    return s.str();
+  } else {
+    if (options_.latent_warmup_epochs() > 0) {
+      s << "latent-only warm-up for " << options_.latent_warmup_epochs() << " epochs, then ";
+    }
+    s << "loss " << loss_->description();
   }
-  if (options_.latent_warmup_epochs() > 0) {
-    s << "latent-only warm-up for " << options_.latent_warmup_epochs() << " epochs, then ";
+  if (class_head()) {
+    s << ", + " << options_.head_weight()
+      << " * class-head cross-entropy, own pairs against as many of the other class's "
+      << contrast_train_.videos() << " videos / " << contrast_train_.size()
+      << " pairs after their onset";
   }
-  s << "loss " << loss_->description();
   return s.str();
 }
 

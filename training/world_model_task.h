@@ -40,6 +40,13 @@ struct WorldModelTaskOptions {
   // drawn alike every epoch), so early stopping keeps the epoch that does both best.
   TORCH_ARG(double, contrast_weight) = 0.0;
   TORCH_ARG(double, contrast_factor) = 2.0;
+  // The class head (world_model.class_head), either objective: with head_weight > 0 each batch of
+  // the model's own pairs comes with as many pairs of the other class (set_contrast_pairs, as for
+  // the contrast term), and the loss adds
+  //   head_weight · (BCE(logit(own pairs), 1) + BCE(logit(other pairs), 0)) / 2
+  // (binary cross-entropy with logits, batch means). The prediction terms stay on the own pairs.
+  // Validation adds the same term on both classes' val pairs.
+  TORCH_ARG(double, head_weight) = 0.0;
 };
 
 class WorldModelTask : public TrainingTask {
@@ -56,8 +63,8 @@ class WorldModelTask : public TrainingTask {
   std::string describe() const override;
   void to(torch::Device device) override;
 
-  // The other class's train and val pairs for the contrast term; DataError when either is empty
-  // while the term is on.
+  // The other class's train and val pairs for the contrast term and the class head; DataError
+  // when either is empty while one of them is on.
   void set_contrast_pairs(PairDataset train, PairDataset val);
 
   WorldModel& model() { return model_; }
@@ -68,6 +75,10 @@ class WorldModelTask : public TrainingTask {
   bool latent_only(Phase phase) const;
   // Whether the loss adds the contrast term, in training and validation (contrast_weight > 0).
   bool contrast() const;
+  // Whether the loss adds the class head's cross-entropy (head_weight > 0).
+  bool class_head() const;
+  // Whether batches carry the other class's pairs: contrast() or class_head().
+  bool other_class() const;
 
  private:
   WorldModel model_;

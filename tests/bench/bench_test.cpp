@@ -165,9 +165,9 @@ TEST(BenchScore, ScoresEveryPairWithEveryMetric) {
   options.statistics_samples = 20;
   const ScoreBenchResult r = bench_score(options);
   EXPECT_EQ(r.pairs, 4);
-  ASSERT_EQ(r.metrics.size(), all_metrics().size());
+  ASSERT_EQ(r.metrics.size(), default_metrics().size());
   for (std::size_t i = 0; i < r.metrics.size(); ++i)
-    EXPECT_EQ(r.metrics[i], metric_key(all_metrics()[i]));
+    EXPECT_EQ(r.metrics[i], metric_key(default_metrics()[i]));
   EXPECT_GT(r.video.best_ms, 0.0);
   EXPECT_DOUBLE_EQ(r.pairs_per_second, 1000.0 * 4 / r.video.best_ms);
   EXPECT_LE(r.median_pairs_per_second, r.pairs_per_second);

@@ -192,6 +192,42 @@ TEST(PairScorer, TheKnnDistanceLeavesTheScoredBankVideoOut) {
             "again with knn_distance in calibration.metrics");
 }
 
+TEST(PairScorer, TheClassHeadScoreIsTheNegativeLogOfTheOwnClassProbability) {
+  const Fixture f = make_fixture();
+  torch::manual_seed(6);
+  WorldModel model(WorldModelOptions()
+                       .latent_channels(4)
+                       .width(8)
+                       .depth(1)
+                       .bottleneck_width(0)
+                       .residual(true)
+                       .class_head(true));
+  {
+    torch::NoGradGuard no_grad;
+    model->head->weight.normal_(0.0, 3.0);  // logits of either sign, some large
+  }
+  const PairScores scores =
+      make_scorer(f, model, 4, {"class_head", "latent_pred_error"}).score_video(f.latents, {}, {});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor p =
+      torch::sigmoid(model(f.latents.slice(0, 0, -1)).class_logit.to(torch::kFloat64));
+  ASSERT_EQ(scores.at("class_head").size(), 6u);
+  for (std::int64_t t = 0; t < 6; ++t) {
+    EXPECT_NEAR(scores.at("class_head")[static_cast<std::size_t>(t)],
+                -std::log(p[t].item<double>()), 1e-6);
+  }
+  // −log σ(x) without overflow at either end.
+  const torch::Tensor extreme = class_head_score(torch::tensor({-1000.0, 0.0, 1000.0}));
+  EXPECT_DOUBLE_EQ(extreme[0].item<double>(), 1000.0);
+  EXPECT_DOUBLE_EQ(extreme[1].item<double>(), std::log(2.0));
+  EXPECT_LT(extreme[2].item<double>(), 1e-300);
+  // A world model without a head cannot score it.
+  EXPECT_EQ(error_of([&] { make_scorer(f, trained_looking_model(), 4, {"class_head"}); }),
+            "class_head needs a world model with a class head (world_model.class_head: true), got "
+            "world_model{latent_channels=4,width=8,depth=1,history=1,residual=1,"
+            "bottleneck_width=8,bottleneck_depth=2}");
+}
+
 TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {
   // The residual model's last layer starts at zero, so ẑ_{t+1} = z_t exactly.
   const Fixture f = make_fixture();

@@ -201,3 +201,32 @@ TEST(WorldModel, OptionsFromConfig) {
       error_of([&] { wmfc::world_model_options_from(negative.root().child("world_model"), 16); }),
       "w.yaml:2: world_model.bottleneck_width: must be in [0, 4096], got -8");
 }
+
+TEST(WorldModel, ClassHeadGivesOneLogitPerPairFromTheMeanOfTheLastFeatures) {
+  torch::manual_seed(0);
+  const WorldModelOptions plain = WorldModelOptions().width(8).depth(1).bottleneck_width(0);
+  WorldModel without(plain);
+  const torch::Tensor z = torch::randn({3, 16, 9, 16});
+  EXPECT_FALSE(without(z).class_logit.defined());
+  EXPECT_FALSE(without->head);
+
+  const WorldModelOptions with = WorldModelOptions(plain).class_head(true);
+  EXPECT_EQ(wmfc::to_string(with),
+            "world_model{latent_channels=16,width=8,depth=1,history=1,residual=0,class_head=1}");
+  torch::manual_seed(1);
+  WorldModel model(with);
+  const auto out = model(z);
+  ASSERT_EQ(out.class_logit.sizes(), (std::vector<std::int64_t>{3}));
+  // The head's input, recomputed from the modules: the spatial mean of SiLU(last features).
+  torch::NoGradGuard no_grad;
+  const torch::Tensor features = torch::silu(model->blocks->forward(model->conv_in(z)));
+  const torch::Tensor expected = model->head(features.mean({2, 3})).squeeze(1);
+  EXPECT_TRUE(torch::allclose(out.class_logit, expected, 1e-5, 1e-6));
+  // The prediction is that of the same net without the head.
+  torch::manual_seed(1);
+  WorldModel twin(plain);
+  EXPECT_TRUE(torch::allclose(out.next_latent, twin(z).next_latent, 1e-5, 1e-6));
+  // A config turns it on.
+  auto config = wmfc::Config::parse("world_model:\n  class_head: true\n", "w.yaml");
+  EXPECT_TRUE(wmfc::world_model_options_from(config.root().child("world_model"), 16).class_head());
+}

@@ -50,7 +50,7 @@ struct Fixture {
     train.add(drifting_video("b", 5, 0.2, *tokenizer));
     val.add(drifting_video("c", 4, 0.1, *tokenizer));
   }
-  wmfc::WorldModel model(bool residual = false) const {
+  wmfc::WorldModel model(bool residual = false, bool class_head = false) const {
     torch::manual_seed(2);
     return wmfc::WorldModel(wmfc::WorldModelOptions()
                                 .latent_channels(4)
@@ -58,7 +58,8 @@ struct Fixture {
                                 .depth(1)
                                 .bottleneck_width(8)
                                 .history(2)
-                                .residual(residual));
+                                .residual(residual)
+                                .class_head(class_head));
   }
   wmfc::CompositeLoss loss() const { return wmfc::CompositeLoss(wmfc::LossOptions(), tokenizer); }
 };
@@ -183,7 +184,100 @@ TEST(WorldModelTask, ContrastNeedsTheLatentObjectiveAndPairsOfTheOtherClass) {
   EXPECT_EQ(error_of([&] { task.set_contrast_pairs(f.train, single); }),
             "train.contrast: the other class's pairs have a history of 1 latents, the model's 2");
   EXPECT_EQ(error_of([&] { task.load(Phase::kTrain, first(2)); }),
-            "train.contrast: no pairs of the other class (set_contrast_pairs)");
+            "world model task: no pairs of the other class (set_contrast_pairs)");
+}
+
+TEST(WorldModelTask, ClassHeadAddsTheCrossEntropyOfOwnAgainstOtherPairs) {
+  Fixture f;
+  wmfc::PairDataset others{2};
+  others.add(drifting_video("o", 7, 0.3, *f.tokenizer));
+  wmfc::PairDataset val_others{2};
+  val_others.add(drifting_video("w", 4, 0.3, *f.tokenizer));
+  for (const auto objective :
+       {wmfc::WorldModelObjective::kComposite, wmfc::WorldModelObjective::kLatent}) {
+    wmfc::WorldModel model = f.model(/*residual=*/false, /*class_head=*/true);
+    wmfc::CompositeLoss loss = f.loss();
+    wmfc::WorldModelTask task(model, f.tokenizer, loss, f.train, f.val, "success",
+                              wmfc::WorldModelTaskOptions().objective(objective).head_weight(0.25));
+    task.set_contrast_pairs(others, val_others);
+    const wmfc::Batch batch = task.load(Phase::kTrain, {1, 3, 0});
+    const wmfc::StepLoss step = task.loss(batch, Phase::kTrain);
+    // Independently: −log σ(own logit) and −log(1 − σ(other logit)), each a batch mean.
+    const torch::Tensor own = model(batch.at("z_t")).class_logit;
+    const torch::Tensor other = model(batch.at("contrast_z_t")).class_logit;
+    const double expected = 0.5 * (-torch::log(torch::sigmoid(own)).mean().item<double>() -
+                                   torch::log(1 - torch::sigmoid(other)).mean().item<double>());
+    ASSERT_EQ(step.terms.count("class_head"), 1u);
+    EXPECT_NEAR(step.terms.at("class_head").item<double>(), expected, 1e-6);
+    // The prediction terms are those of the model's own pairs alone.
+    const double prediction =
+        objective == wmfc::WorldModelObjective::kLatent
+            ? torch::mse_loss(model(batch.at("z_t")).next_latent, batch.at("z_next")).item<double>()
+            : wmfc::world_model_loss(model, *f.tokenizer, loss, batch, wmfc::Reduction::kMean)
+                  .total.item<double>();
+    EXPECT_NEAR(step.total.item<double>(), prediction + 0.25 * expected, 1e-5);
+    EXPECT_EQ(task.loss(task.load(Phase::kVal, first(2)), Phase::kVal).terms.count("class_head"),
+              1u);
+  }
+}
+
+TEST(WorldModelTask, ClassHeadTrainingSeparatesTheClasses) {
+  // Own pairs near +0.5, the other class's near −0.5: a few hundred steps of the task's own loss
+  // make the head tell them apart on pairs it has not seen.
+  Fixture f;
+  const auto video = [&](const std::string& id, double level) {
+    wmfc::VideoSample v = drifting_video(id, 6, 0.05, *f.tokenizer);
+    v.latents = (v.latents * 0.2 + level).clamp(-0.9, 0.9);
+    v.frames =
+        ((f.tokenizer->decode(v.latents) + 1.0) * 127.5).round().clamp(0, 255).to(torch::kUInt8);
+    return v;
+  };
+  wmfc::PairDataset own{2}, own_val{2}, other{2}, other_val{2};
+  for (int i = 0; i < 3; ++i) {
+    own.add(video("s" + std::to_string(i), 0.5));
+    other.add(video("f" + std::to_string(i), -0.5));
+  }
+  own_val.add(video("sv", 0.5));
+  other_val.add(video("fv", -0.5));
+  wmfc::WorldModel model = f.model(/*residual=*/true, /*class_head=*/true);
+  wmfc::WorldModelTask task(
+      model, f.tokenizer, f.loss(), own, own_val, "success",
+      wmfc::WorldModelTaskOptions().objective(wmfc::WorldModelObjective::kLatent).head_weight(1.0));
+  task.set_contrast_pairs(other, other_val);
+  torch::optim::Adam optimiser(model->parameters(), torch::optim::AdamOptions(1e-2));
+  for (int step = 0; step < 200; ++step) {
+    task.set_epoch(step);
+    const wmfc::StepLoss loss =
+        task.loss(task.load(Phase::kTrain, first(own.size())), Phase::kTrain);
+    optimiser.zero_grad();
+    loss.total.backward();
+    optimiser.step();
+  }
+  torch::NoGradGuard no_grad;
+  const wmfc::Batch val = task.load(Phase::kVal, first(own_val.size()));
+  EXPECT_GT(torch::sigmoid(model(val.at("z_t")).class_logit).min().item<double>(), 0.9);
+  EXPECT_LT(torch::sigmoid(model(val.at("contrast_z_t")).class_logit).max().item<double>(), 0.1);
+}
+
+TEST(WorldModelTask, ClassHeadNeedsAHeadAndPairsOfTheOtherClass) {
+  Fixture f;
+  EXPECT_EQ(error_of([&] {
+              wmfc::WorldModelTask(f.model(), f.tokenizer, f.loss(), f.train, f.val, "success",
+                                   wmfc::WorldModelTaskOptions().head_weight(1.0));
+            }),
+            "train.head_weight: the class head's term needs a world model with "
+            "world_model.class_head: true");
+  EXPECT_EQ(error_of([&] {
+              wmfc::WorldModelTask(f.model(false, true), f.tokenizer, f.loss(), f.train, f.val,
+                                   "success");
+            }),
+            "world_model.class_head: the head would stay untrained; set train.head_weight > 0");
+  wmfc::WorldModelTask task(f.model(false, true), f.tokenizer, f.loss(), f.train, f.val, "failure",
+                            wmfc::WorldModelTaskOptions().head_weight(1.0));
+  EXPECT_EQ(error_of([&] { task.set_contrast_pairs(wmfc::PairDataset(2), f.val); }),
+            "train.head_weight: no train pairs of the other class to contrast failure with");
+  EXPECT_EQ(error_of([&] { task.load(Phase::kTrain, first(2)); }),
+            "world model task: no pairs of the other class (set_contrast_pairs)");
 }
 
 TEST(Predictors, FloorPersistenceAndModelOnKnownPairs) {
