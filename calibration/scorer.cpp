@@ -66,7 +66,8 @@ void PairScorer::set_frame_statistics(LatentStatistics statistics) {
 }
 
 bool PairScorer::needs_frames() const {
-  return uses(parsed_, Metric::kReconstructionError) || uses(parsed_, Metric::kTrainingLoss);
+  return uses(parsed_, Metric::kReconstructionError) || uses(parsed_, Metric::kTrainingLoss) ||
+         needs_readings();
 }
 
 bool PairScorer::needs_frame_features() const {
@@ -77,6 +78,10 @@ bool PairScorer::needs_latent_statistics() const {
   return uses(parsed_, Metric::kMahalanobis) || uses(parsed_, Metric::kPcaResidual) ||
          uses(parsed_, Metric::kL2ToMean) || uses(parsed_, Metric::kCosineToMean) ||
          needs_neighbours();
+}
+
+bool PairScorer::needs_readings() const {
+  return uses(parsed_, Metric::kReader);
 }
 
 bool PairScorer::needs_neighbours() const {
@@ -96,8 +101,11 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
   torch::Tensor next_frame;
   if (needs_frames()) {
     if (!batch.next_frame.defined()) throw RuntimeError("scorer: the frames were not loaded");
-    frame = tokenizer_->decode_values(predicted, precision_);
     next_frame = batch.next_frame.to(device);
+    // x̂_{t+1} only for the scores that compare it (the reader reads x_{t+1} alone).
+    if (uses(parsed_, Metric::kReconstructionError) || uses(parsed_, Metric::kTrainingLoss)) {
+      frame = tokenizer_->decode_values(predicted, precision_);
+    }
   }
   const auto flat = [&](const torch::Tensor& z) { return z.reshape({b, -1}); };
   const auto stats = [&]() -> const LatentStatistics& {
@@ -141,6 +149,12 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         break;
       case Metric::kClassHead:
         out[key] = to_vector(class_head_score(forward.class_logit));
+        break;
+      case Metric::kReader:
+        if (static_cast<std::int64_t>(batch.reader.size()) != b) {
+          throw RuntimeError("scorer: reader needs one value per pair");
+        }
+        out[key] = batch.reader;
         break;
       case Metric::kTrainingLoss: {
         LossInputs inputs;
@@ -204,12 +218,17 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
   const std::vector<double> stds =
       std_needed ? latent_std_scores(latents, latent_std_window_) : std::vector<double>{};
 
+  const std::vector<double> readings =
+      needs_readings() ? windowed_reader_scores(reader_scores(frames), latent_std_window_)
+                       : std::vector<double>{};
+
   PairScores out;
   for (std::int64_t t0 = 0; t0 < pairs; t0 += batch_size_) {
     const std::int64_t t1 = std::min(pairs, t0 + batch_size_);
     PairBatch batch = pair_batch(latents, t0, t1, needs_frames() ? frames : torch::Tensor());
     if (needs_frame_features()) batch.next_frame_features = features.slice(0, t0 + 1, t1 + 1);
     if (std_needed) batch.latent_std.assign(stds.begin() + t0, stds.begin() + t1);
+    if (needs_readings()) batch.reader.assign(readings.begin() + t0, readings.begin() + t1);
     batch.bank_video = bank_video;
     for (auto& [key, values] : score_pairs(batch)) {
       auto& all = out[key];

@@ -32,6 +32,7 @@ struct PairBatch {
   torch::Tensor next_frame;           // x_{t+1}, [B,3,H,W] in [-1,1]
   torch::Tensor next_frame_features;  // frame statistics of x_{t+1}, [B,7] float64
   std::vector<double> latent_std;     // latent_std of each pair (depends on the window only)
+  std::vector<double> reader;         // the reader score of each pair (the same window)
   // knn_distance: the video of the latent statistics' bank these pairs come from, whose rows
   // do not count as neighbours (LatentStatistics::knn_distance); -1 for any other video.
   std::int64_t bank_video = -1;
@@ -57,10 +58,11 @@ class PairScorer {
   void set_latent_statistics(LatentStatistics statistics);
   void set_frame_statistics(LatentStatistics statistics);
 
-  bool needs_frames() const;          // reconstruction_error, training_loss
+  bool needs_frames() const;          // reconstruction_error, training_loss, reader
   bool needs_frame_features() const;  // frame_stats
   bool needs_latent_statistics() const;
   bool needs_neighbours() const;  // knn_distance: the latent statistics keep their bank
+  bool needs_readings() const;    // reader: PairBatch::reader (the frames are loaded for it)
   const std::vector<std::string>& metrics() const { return metrics_; }
   std::int64_t history() const { return model_->options.history(); }
   std::int64_t latent_std_window() const { return latent_std_window_; }

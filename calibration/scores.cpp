@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "core/errors.h"
+#include "reading/reader.h"
 
 namespace wmfc {
 
@@ -53,6 +54,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kLatentPredRatio, "latent_pred_ratio", "Latent pred. ratio"},
     {Metric::kKnnDistance, "knn_distance", "kNN distance"},
     {Metric::kClassHead, "class_head", "Class head"},
+    {Metric::kReader, "reader", "Gauge reader"},
     {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
 };
 
@@ -83,7 +85,7 @@ const std::vector<Metric>& default_metrics() {
   static const std::vector<Metric> metrics = [] {
     std::vector<Metric> out;
     for (Metric m : all_metrics()) {
-      if (m != Metric::kClassHead) out.push_back(m);
+      if (m != Metric::kClassHead && m != Metric::kReader) out.push_back(m);
     }
     return out;
   }();
@@ -96,6 +98,49 @@ torch::Tensor class_head_score(const torch::Tensor& logit) {
                     (logit.defined() ? c10::str(logit.sizes()) : std::string("none")));
   }
   return torch::nn::functional::softplus(-logit.to(torch::kFloat64));
+}
+
+std::vector<double> reader_scores(const torch::Tensor& frames) {
+  if (!frames.defined() || frames.dim() != 4 || frames.size(1) != 3 ||
+      frames.scalar_type() != torch::kUInt8) {
+    throw DataError("reader_scores: expected uint8 frames [B,3,H,W], got " +
+                    (frames.defined() ? c10::str(frames.sizes()) + " " +
+                                            std::string(c10::toString(frames.scalar_type()))
+                                      : std::string("none")));
+  }
+  // The 8-bit BGR frames OpenCV reads them as.
+  const torch::Tensor bgr = frames.to(torch::kCPU).flip(1).permute({0, 2, 3, 1}).contiguous();
+  const std::int64_t b = bgr.size(0), h = bgr.size(1), w = bgr.size(2);
+  std::vector<double> out(static_cast<std::size_t>(b));
+  at::parallel_for(0, b, 1, [&](std::int64_t begin, std::int64_t end) {
+    for (std::int64_t i = begin; i < end; ++i) {
+      const cv::Mat frame(static_cast<int>(h), static_cast<int>(w), CV_8UC3,
+                          bgr[i].data_ptr<std::uint8_t>());
+      const reading::GaugeReading r = reading::read_gauge(frame, std::nullopt);
+      out[static_cast<std::size_t>(i)] = 1.0 - (r.readable ? r.confidence : 0.0);
+    }
+  });
+  return out;
+}
+
+std::vector<double> windowed_reader_scores(const std::vector<double>& per_frame,
+                                           std::int64_t window) {
+  if (per_frame.size() < 2 || window < 1) {
+    throw DataError("windowed_reader_scores: need >= 2 frames and a window >= 1, got " +
+                    std::to_string(per_frame.size()) + " frames, window " + std::to_string(window));
+  }
+  std::vector<double> out;
+  for (std::size_t t = 0; t + 1 < per_frame.size(); ++t) {
+    const std::size_t last = t + 1;
+    const std::size_t first = last + 1 >= static_cast<std::size_t>(window)
+                                  ? last + 1 - static_cast<std::size_t>(window)
+                                  : 0;
+    double sum = 0.0;
+    for (std::size_t i = first; i <= last; ++i)
+      sum += per_frame[i];
+    out.push_back(sum / static_cast<double>(last - first + 1));
+  }
+  return out;
 }
 
 const char* metric_key(Metric metric) {

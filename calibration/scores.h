@@ -16,6 +16,9 @@
 //   class_head            class_head_score(logit of W(z_t)): −log P(own class | z_t), with a
 //                         world model that has a class head (models/world_model.h)
 //   training_loss         the composite loss of the pair (losses/)
+//   reader                the mean of reader_scores over the latent_std window of frames
+//                         ending at x_{t+1}: 1 − the gauge reader's confidence, 1 when it cannot
+//                         read a frame (reading/reader.h; no model)
 //   frame_stats           frame_stats_scores(frames, stats)               frame_stats.h (no model)
 #pragma once
 
@@ -39,13 +42,15 @@ enum class Metric {
   kLatentPredRatio,  // beyond the paper: the latent prediction error corrected by persistence's
   kKnnDistance,      // beyond the paper: distance to the k-th nearest training latent
   kClassHead,        // beyond the paper: the world model's class head, −log P(own class)
+  kReader,           // beyond the paper: the gauge reader's own confidence (no model)
   kFrameStats,       // baseline: frame statistics, no world model
 };
 
 // All metrics in table order (the paper's seven with the PCA residual beside Mahalanobis, the
-// latent prediction ratio, the kNN distance and the class head, then the baseline).
+// latent prediction ratio, the kNN distance, the class head and the reader, then the baseline).
 const std::vector<Metric>& all_metrics();
-// Those every world model can score: all_metrics() without class_head.
+// The default list: all_metrics() without class_head (only a world model with a class head
+// scores it) and reader (it reads every frame, about 8 ms a frame at 256x144 on one core).
 const std::vector<Metric>& default_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables
@@ -71,6 +76,15 @@ torch::Tensor reference_corrected_error(const torch::Tensor& predicted,
 // The class head's score of each pair: −log σ(logit) = softplus(−logit), computed without
 // overflow for any logit. logit [B] → [B] float64.
 torch::Tensor class_head_score(const torch::Tensor& logit);
+
+// The reader's score of each frame: 1 − confidence when the gauge reader reads it (the dial
+// found in the frame, reading/reader.h with its default options), 1 when it refuses.
+// frames [B,3,H,W] uint8 RGB (as videos are loaded) → one value per frame.
+std::vector<double> reader_scores(const torch::Tensor& frames);
+// The `reader` score of pair t from the per-frame values r of one video: the mean of
+// r_{max(0, t+2−w)} … r_{t+1}, the frames of latent_std's window (w >= 1). One value per pair.
+std::vector<double> windowed_reader_scores(const std::vector<double>& per_frame,
+                                           std::int64_t window);
 
 // Running maximum m_t = max(s_0 … s_t). DataError when a score is NaN.
 std::vector<double> running_max(const std::vector<double>& pair_scores);

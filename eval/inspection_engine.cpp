@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
+#include <numeric>
 #include <utility>
 
 #include "calibration/frame_stats.h"
@@ -17,6 +18,7 @@ namespace wmfc {
 struct InspectionEngine::Kept {
   std::deque<torch::Tensor> latents;  // [C,h,w], the newest last
   torch::Tensor frame;                // the newest kept frame, [1,3,H,W] uint8 RGB
+  std::deque<double> readings;        // the reader's per-frame score of the newest kept frames
 };
 
 namespace {
@@ -80,11 +82,12 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   kept.latents.push_back(latent);
   kept.frame = bytes;
   const PairScorer& first = *scorers_[kModelClasses.front()];
-  bool needs_frames = false, needs_frame_features = false;
+  bool needs_frames = false, needs_frame_features = false, needs_readings = false;
   std::int64_t history = 0;
   for (const auto& [c, scorer] : scorers_) {
     needs_frames = needs_frames || scorer->needs_frames();
     needs_frame_features = needs_frame_features || scorer->needs_frame_features();
+    needs_readings = needs_readings || scorer->needs_readings();
     history = std::max(history, scorer->history());
   }
   // Enough latents for every model's history and the latent_std window.
@@ -92,6 +95,12 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
       static_cast<std::size_t>(std::max(history, first.latent_std_window()) + 1);
   while (kept.latents.size() > keep)
     kept.latents.pop_front();
+  if (needs_readings) {
+    // The frames of latent_std's window, as windowed_reader_scores averages them offline.
+    kept.readings.push_back(reader_scores(bytes).front());
+    while (static_cast<std::int64_t>(kept.readings.size()) > first.latent_std_window())
+      kept.readings.pop_front();
+  }
   if (!previous_frame.defined()) return std::nullopt;
 
   // The pair (previous kept frame, this frame), exactly as score_video builds it.
@@ -107,6 +116,10 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   const std::int64_t w = first.latent_std_window();
   const std::int64_t n = std::min<std::int64_t>(w, window.size(0));
   batch.latent_std = {latent_std_scores(window.slice(0, window.size(0) - n), w).back()};
+  if (needs_readings) {
+    batch.reader = {std::accumulate(kept.readings.begin(), kept.readings.end(), 0.0) /
+                    static_cast<double>(kept.readings.size())};
+  }
 
   stages.prepare += clock.lap();  // the pair's batch is preparation too
 

@@ -29,16 +29,18 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.statistics.pca_dims, 64);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
   EXPECT_EQ(o.latent_std_window, 8);
-  // Every metric but the class head's, which only a world model with a class head scores.
-  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 1);
+  // Every metric but the class head's, which only a world model with a class head scores, and
+  // the reader's, which reads every frame.
+  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 2);
   EXPECT_EQ(std::count(o.metrics.begin(), o.metrics.end(), "class_head"), 0);
+  EXPECT_EQ(std::count(o.metrics.begin(), o.metrics.end(), "reader"), 0);
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
   EXPECT_EQ(o.metrics[3], "mahalanobis");
   EXPECT_EQ(o.metrics[4], "pca_residual");  // SPE beside T²
   EXPECT_EQ(o.metrics.back(), "frame_stats");
   // Without PCA there is no residual: the default list leaves it out.
   const auto full = parse("calibration:\n  pca_dims: full\n");
-  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 2);
+  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 3);
   EXPECT_EQ(std::count(full.metrics.begin(), full.metrics.end(), "pca_residual"), 0);
   // auto: bfloat16 exactly where the CPU computes it natively.
   EXPECT_EQ(o.tokenizer_precision, wmfc::native_bfloat16_flag().empty()
@@ -82,7 +84,7 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
             "reconstruction_error|latent_pred_error|latent_std|mahalanobis|pca_residual|"
             "l2_to_mean|cosine_to_mean|training_loss|latent_pred_ratio|knn_distance|"
-            "class_head|frame_stats");
+            "class_head|reader|frame_stats");
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [class_head, frame_stats]\n"); }),
             "t.yaml:2: calibration.metrics: class_head needs world models with a class head; set "
             "world_model.class_head: true (and train them with train.head_weight > 0) or drop "
@@ -103,7 +105,7 @@ TEST(CalibrationOptions, ExactErrors) {
 TEST(CalibrationOptions, WorldModelsWithAClassHeadScoreItByDefault) {
   const auto section = Config::parse("seed: 1\n", "t.yaml");
   const auto o = wmfc::calibration_options_from(section.root().child("calibration"), true);
-  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size());
+  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 1);  // all but the reader
   // Table order: after the kNN distance, before the baseline.
   EXPECT_EQ(o.metrics[o.metrics.size() - 2], "class_head");
   const auto listed =

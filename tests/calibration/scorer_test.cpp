@@ -9,7 +9,9 @@
 #include "calibration/scores.h"
 #include "core/tensor.h"
 #include "models/native_tokenizer.h"
+#include "reading/reader.h"
 #include "tests/calibration/test_helpers.h"
+#include "tests/eval/live_frames.h"
 
 namespace wmfc {
 namespace {
@@ -226,6 +228,51 @@ TEST(PairScorer, TheClassHeadScoreIsTheNegativeLogOfTheOwnClassProbability) {
             "class_head needs a world model with a class head (world_model.class_head: true), got "
             "world_model{latent_channels=4,width=8,depth=1,history=1,residual=1,"
             "bottleneck_width=8,bottleneck_depth=2}");
+}
+
+TEST(PairScorer, TheReaderScoreIsOneMinusTheReadersConfidenceOverTheWindow) {
+  const std::vector<double> needles = {-1.0, 20.0, -1.0, 200.0};
+  std::vector<torch::Tensor> rgb;
+  for (double needle : needles) {
+    const cv::Mat bgr = test::gauge_frame(needle);
+    rgb.push_back(
+        torch::from_blob(bgr.data, {96, 128, 3}, torch::kUInt8).flip(2).permute({2, 0, 1}).clone());
+  }
+  const torch::Tensor frames = torch::stack(rgb);  // [T,3,96,128] uint8 RGB, as videos load
+  const torch::Tensor latents = torch::randn({4, 4, 2, 4});
+  const Fixture f = make_fixture();
+  PairScorer scorer(trained_looking_model(), f.tokenizer, CompositeLoss(LossOptions(), f.tokenizer),
+                    {"reader"}, 3);
+  EXPECT_TRUE(scorer.needs_frames());
+  EXPECT_TRUE(scorer.needs_readings());
+  // The oracle: the reader on each drawn BGR frame itself.
+  std::vector<double> r;
+  int read = 0;
+  for (double needle : needles) {
+    const reading::GaugeReading reading =
+        reading::read_gauge(test::gauge_frame(needle), std::nullopt);
+    r.push_back(1.0 - (reading.readable ? reading.confidence : 0.0));
+    read += reading.readable ? 1 : 0;
+  }
+  EXPECT_EQ(read, 2);    // both gauges, not the walls
+  EXPECT_EQ(r[0], 1.0);  // a wall: nothing to read
+  EXPECT_LT(r[1], 0.7);  // a drawn gauge reads with confidence
+  EXPECT_EQ(reader_scores(frames), r);
+  // Pair t: the mean over frames max(0, t+2−w) … t+1, w = 3 (the latent_std window).
+  const PairScores scores = scorer.score_video(latents, frames, {});
+  ASSERT_EQ(scores.at("reader").size(), 3u);
+  EXPECT_DOUBLE_EQ(scores.at("reader")[0], (r[0] + r[1]) / 2);
+  EXPECT_DOUBLE_EQ(scores.at("reader")[1], (r[0] + r[1] + r[2]) / 3);
+  EXPECT_DOUBLE_EQ(scores.at("reader")[2], (r[1] + r[2] + r[3]) / 3);
+  EXPECT_EQ(error_of([] {
+              reader_scores(torch::zeros({2, 1, 8, 8}, torch::kUInt8));
+            }),
+            "reader_scores: expected uint8 frames [B,3,H,W], got [2, 1, 8, 8] Byte");
+  PairBatch bare;
+  bare.history = latents.slice(0, 0, 1);
+  bare.next_latent = latents.slice(0, 1, 2);
+  bare.next_frame = bytes_to_unit(frames.slice(0, 1, 2));
+  EXPECT_EQ(error_of([&] { scorer.score_pairs(bare); }), "scorer: reader needs one value per pair");
 }
 
 TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -177,6 +178,32 @@ INSTANTIATE_TEST_SUITE_P(Metrics, LiveMatchesOffline,
                            return info.param.metric + "_skip" + std::to_string(info.param.skip) +
                                   "_history" + std::to_string(info.param.history);
                          });
+
+TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
+  // Gauges and walls in turn: the reader reads some frames and not others.
+  std::vector<cv::Mat> frames;
+  for (int t = 0; t < 7; ++t)
+    frames.push_back(wmfc::test::gauge_frame(t % 3 == 2 ? -1.0 : 40.0 * t));
+  const auto tokenizer = tiny_tokenizer();
+  const auto s = scorer(tokenizer, 2, {"reader"});
+  const auto f = scorer(tokenizer, 3, {"reader"});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor bytes = wmfc::frames_to_bytes(frames);
+  const torch::Tensor latents = tokenizer->encode(wmfc::bytes_to_unit(bytes));
+  const std::vector<double> offline = s->score_video(latents, bytes, {}).at("reader");
+  ASSERT_EQ(offline.size(), 6u);
+  EXPECT_GT(*std::max_element(offline.begin(), offline.end()),
+            *std::min_element(offline.begin(), offline.end()));
+  const DecisionFunction function({band_at("reader", 0.5), band_at("reader", 0.5)}, 0.9);
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{128, 96, PairTiming{10.0, 1}});
+  const Live live = run_live(frames, classifier);
+  ASSERT_EQ(live.updates.size(), offline.size());
+  for (std::size_t t = 0; t < offline.size(); ++t) {
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], offline[t]) << t;
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], offline[t]) << t;
+  }
+}
 
 // Thresholds far below or above every score force each (D_s, D_f) outcome.
 struct ActionCase {
