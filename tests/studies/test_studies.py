@@ -517,6 +517,8 @@ LR, CONTRAST = {"train.lr": "0.0003"}, {"train.contrast.weight": "1"}
 UNET_RES_K2 = {**PAPER_DATA, **UNET, **RESIDUAL, **history(2), **LATENT}
 EXPECTED_VARIANTS = {
     "flat_res_k1": {**PAPER_DATA, **FLAT, **RESIDUAL, **history(1)},
+    "flat_res_k1_head": {**PAPER_DATA, **FLAT, **RESIDUAL, **history(1),
+                         "world_model.class_head": "true", "train.head_weight": "1.0"},
     "flat_res_k2": {**PAPER_DATA, **FLAT, **RESIDUAL, **history(2), **LATENT},
     "unet_dir_k1": {**PAPER_DATA, **UNET, **DIRECT, **history(1), **LATENT},
     "unet_dir_k2": {**PAPER_DATA, **UNET, **DIRECT, **history(2), **LATENT},
@@ -555,7 +557,7 @@ class AblationVariants(unittest.TestCase):
         # key, default and path alike, as the commands of the variant run with it.
         paper = ROOT / "experiments" / "paper.yaml"
         names = list(EXPECTED_VARIANTS)
-        with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # 32 runs of wmfc
+        with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # 34 runs of wmfc
             resolved = pool.map(lambda name: config_show(self.FOLDER / f"{name}.yaml"), names)
             wanted = pool.map(lambda name: config_show(paper, EXPECTED_VARIANTS[name].items()),
                               names)
