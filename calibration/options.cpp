@@ -62,11 +62,9 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
   // Without PCA there is no residual: the default list then leaves pca_residual out, and a list
   // that names it is refused below.
   std::vector<std::string> defaults;
-  for (Metric m : all_metrics()) {
-    const bool listed =
-        std::find(default_metrics().begin(), default_metrics().end(), m) != default_metrics().end();
-    if (listed || (class_head && m == Metric::kClassHead)) defaults.push_back(metric_key(m));
-  }
+  for (Metric m : default_metrics())
+    defaults.push_back(metric_key(m));
+  if (class_head) defaults.push_back(metric_key(Metric::kClassHead));  // sorted below
   if (o.statistics.pca_dims == 0) {
     defaults.erase(std::find(defaults.begin(), defaults.end(), metric_key(Metric::kPcaResidual)));
   }

@@ -20,6 +20,15 @@ bool uses(const std::vector<Metric>& metrics, Metric metric) {
   return std::find(metrics.begin(), metrics.end(), metric) != metrics.end();
 }
 
+// A score the batch carries already, computed over a window of the video (latent_std, reader).
+const std::vector<double>& carried(const std::vector<double>& values, std::int64_t pairs,
+                                   const std::string& key) {
+  if (static_cast<std::int64_t>(values.size()) != pairs) {
+    throw RuntimeError("scorer: " + key + " needs one value per pair");
+  }
+  return values;
+}
+
 }  // namespace
 
 PairScorer::PairScorer(WorldModel model, std::shared_ptr<Tokenizer> tokenizer, CompositeLoss loss,
@@ -127,10 +136,7 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
             reference_corrected_error(predicted, newest_latent(batch.history.to(device)), z_next));
         break;
       case Metric::kLatentStd:
-        if (static_cast<std::int64_t>(batch.latent_std.size()) != b) {
-          throw RuntimeError("scorer: latent_std needs one value per pair");
-        }
-        out[key] = batch.latent_std;
+        out[key] = carried(batch.latent_std, b, key);
         break;
       case Metric::kMahalanobis:
         out[key] = to_vector(stats().mahalanobis(flat(z_next)));
@@ -151,10 +157,7 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
         out[key] = to_vector(class_head_score(forward.class_logit));
         break;
       case Metric::kReader:
-        if (static_cast<std::int64_t>(batch.reader.size()) != b) {
-          throw RuntimeError("scorer: reader needs one value per pair");
-        }
-        out[key] = batch.reader;
+        out[key] = carried(batch.reader, b, key);
         break;
       case Metric::kTrainingLoss: {
         LossInputs inputs;

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
-#include <numeric>
 #include <utility>
 
 #include "calibration/frame_stats.h"
+#include "calibration/scores.h"
 #include "calibration/statistics.h"
 #include "core/errors.h"
 #include "core/image.h"
@@ -117,8 +117,9 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   const std::int64_t n = std::min<std::int64_t>(w, window.size(0));
   batch.latent_std = {latent_std_scores(window.slice(0, window.size(0) - n), w).back()};
   if (needs_readings) {
-    batch.reader = {std::accumulate(kept.readings.begin(), kept.readings.end(), 0.0) /
-                    static_cast<double>(kept.readings.size())};
+    batch.reader = {windowed_reader_scores({kept.readings.begin(), kept.readings.end()},
+                                           first.latent_std_window())
+                        .back()};
   }
 
   stages.prepare += clock.lap();  // the pair's batch is preparation too

@@ -18,12 +18,6 @@ LossTerms predicted_latent_loss(const torch::Tensor& predicted, Tokenizer& token
   return loss->forward(inputs, reduction);
 }
 
-LossTerms world_model_loss(WorldModel& model, Tokenizer& tokenizer, CompositeLoss& loss,
-                           const Batch& batch, Reduction reduction) {
-  return predicted_latent_loss(model->forward(batch.at("z_t")).next_latent, tokenizer, loss, batch,
-                               reduction);
-}
-
 WorldModelTask::WorldModelTask(WorldModel model, std::shared_ptr<Tokenizer> tokenizer,
                                CompositeLoss loss, PairDataset train, PairDataset val,
                                std::string name, WorldModelTaskOptions options)

@@ -19,11 +19,6 @@ namespace wmfc {
 LossTerms predicted_latent_loss(const torch::Tensor& predicted, Tokenizer& tokenizer,
                                 CompositeLoss& loss, const Batch& batch, Reduction reduction);
 
-// Runs the world model and the frozen decoder on a batch of pairs, returning every loss term;
-// shared by training and by the `training_loss` anomaly score.
-LossTerms world_model_loss(WorldModel& model, Tokenizer& tokenizer, CompositeLoss& loss,
-                           const Batch& batch, Reduction reduction);
-
 struct WorldModelTaskOptions {
   TORCH_ARG(WorldModelObjective, objective) = WorldModelObjective::kComposite;
   // With the composite objective: training epochs (the first ones) on the latent term alone. No

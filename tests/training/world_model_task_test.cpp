@@ -94,7 +94,8 @@ TEST(WorldModelTask, WarmUpEpochsTrainOnTheLatentTermAloneAndValidateOnTheWholeL
   const wmfc::StepLoss composite = task.loss(val, Phase::kVal);
   EXPECT_EQ(composite.terms.count("rec"), 1u);
   EXPECT_NEAR(composite.total.item<double>(),
-              wmfc::world_model_loss(model, *f.tokenizer, loss, val, wmfc::Reduction::kMean)
+              wmfc::predicted_latent_loss(model(val.at("z_t")).next_latent, *f.tokenizer, loss, val,
+                                          wmfc::Reduction::kMean)
                   .total.item<double>(),
               1e-6);
 
@@ -213,7 +214,8 @@ TEST(WorldModelTask, ClassHeadAddsTheCrossEntropyOfOwnAgainstOtherPairs) {
     const double prediction =
         objective == wmfc::WorldModelObjective::kLatent
             ? torch::mse_loss(model(batch.at("z_t")).next_latent, batch.at("z_next")).item<double>()
-            : wmfc::world_model_loss(model, *f.tokenizer, loss, batch, wmfc::Reduction::kMean)
+            : wmfc::predicted_latent_loss(model(batch.at("z_t")).next_latent, *f.tokenizer, loss,
+                                          batch, wmfc::Reduction::kMean)
                   .total.item<double>();
     EXPECT_NEAR(step.total.item<double>(), prediction + 0.25 * expected, 1e-5);
     EXPECT_EQ(task.loss(task.load(Phase::kVal, first(2)), Phase::kVal).terms.count("class_head"),
