@@ -50,7 +50,7 @@ enum class Metric {
 // latent prediction ratio, the kNN distance, the class head and the reader, then the baseline).
 const std::vector<Metric>& all_metrics();
 // The default list: all_metrics() without class_head (only a world model with a class head
-// scores it) and reader (it reads every frame, about 8 ms a frame at 256x144 on one core).
+// scores it) and reader (it reads every frame, about 2 ms a frame at 256x144 on one core).
 const std::vector<Metric>& default_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables

@@ -228,19 +228,30 @@ double ring_radius(int j) {
 
 AngularProfile angular_profile(const DialSampler& sampler, const cv::Point2d& hub) {
   AngularProfile p;
-  std::vector<double> ring(kAngles), window(2 * kFaceHalfWindow + 1), column(kRings);
+  std::vector<double> ring(kAngles), window, column(kRings);
+  window.reserve(2 * kFaceHalfWindow + 1);
   for (int j = 0; j < kRings; ++j) {
     for (int i = 0; i < kAngles; ++i)
       ring[static_cast<std::size_t>(i)] = sampler.at(hub, ring_radius(j), i);
     auto& dj = p.diff[static_cast<std::size_t>(j)];
     dj.resize(kAngles);
+    // The face is the median of the ring over ±kFaceHalfWindow samples. The window slides one
+    // sample a step, kept sorted: the sample that leaves is erased, the one that enters is
+    // inserted in order, and the median is the middle element (the value std::nth_element gives,
+    // without selecting again from scratch at each of the 720 angles).
+    window.clear();
+    for (int k = -kFaceHalfWindow; k <= kFaceHalfWindow; ++k)
+      window.push_back(ring[static_cast<std::size_t>(wrap_index(k))]);
+    std::sort(window.begin(), window.end());
     for (int i = 0; i < kAngles; ++i) {
-      for (int k = -kFaceHalfWindow; k <= kFaceHalfWindow; ++k)
-        window[static_cast<std::size_t>(k + kFaceHalfWindow)] =
-            ring[static_cast<std::size_t>(wrap_index(i + k))];
-      const auto mid = window.begin() + kFaceHalfWindow;
-      std::nth_element(window.begin(), mid, window.end());
-      dj[static_cast<std::size_t>(i)] = ring[static_cast<std::size_t>(i)] - *mid;
+      if (i > 0) {
+        const double leaving = ring[static_cast<std::size_t>(wrap_index(i - 1 - kFaceHalfWindow))];
+        window.erase(std::lower_bound(window.begin(), window.end(), leaving));
+        const double entering = ring[static_cast<std::size_t>(wrap_index(i + kFaceHalfWindow))];
+        window.insert(std::upper_bound(window.begin(), window.end(), entering), entering);
+      }
+      dj[static_cast<std::size_t>(i)] =
+          ring[static_cast<std::size_t>(i)] - window[static_cast<std::size_t>(kFaceHalfWindow)];
     }
   }
   p.dark.resize(kAngles);
