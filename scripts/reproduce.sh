@@ -10,6 +10,11 @@
 #   ./scripts/reproduce.sh --quick --unseen --confirm    those two sets at quick scale too
 #
 # The data is one simulated site whose stations every split inspects (docs/simulator.md, "Sites").
+# The bands and tables are those of the default detector (experiments/detector.yaml: every score
+# under a functional, two-sided band, the verdict's detector the Bonferroni combination of the
+# gauge reader's confidence and the latent prediction error); the paper's configuration
+# (experiments/paper.yaml: the latent prediction error, a constant band, the one-sided test) is
+# calibrated and evaluated beside it, into runs/SCALE/RES/paper, and printed after its verdict.
 # With --confirm (the default of --paper) the test videos of the confirmation set (the same site
 # inspected again: `wmfc synth --video-seed 2`) are classified with the site's bands, into
 # runs/SCALE/RES/confirm (its verdict.json beside the test split's); with --unseen (the default of
@@ -44,7 +49,7 @@ for arg in "$@"; do
     --unseen) unseen=1 ;;
     --force) force=1 ;;
     --confirm) confirm=1 ;;
-    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,34p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown option $arg (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -67,6 +72,8 @@ say "packages"
 say "build"
 WMFC_TARGET=wmfc ./scripts/build.sh >&2  # the binary only (test.sh builds the tests); its output is a diagnostic
 wmfc=./build/wmfc                                     # also an input of the freshness checks
+# The default detector's configuration and the files it inherits (freshness inputs).
+detector_yaml=(experiments/detector.yaml experiments/paper.yaml experiments/common.yaml)
 data=data/$scale
 unseen_data=data/${scale}_unseen
 confirm_data=data/${scale}_confirm
@@ -126,10 +133,10 @@ eval_other() {
                                     --set "eval.score_cache=$out/cache_$name/scores"})
   say "eval on the $label ($tag)"
   if fresh "$dir/per_video.csv" "$out/bands.json" "$other/manifest.yaml" \
-       experiments/paper.yaml "$wmfc" ${ceiling_file:+"$ceiling_file"}; then
+       "${detector_yaml[@]}" "$wmfc" ${ceiling_file:+"$ceiling_file"}; then
     up_to_date "$dir/per_video.csv"
   else
-    wmfc_step "eval_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
+    wmfc_step "eval_${name}_$tag" '^wrote ' eval -c experiments/detector.yaml "${eval_sets[@]}" \
       "${other_sets[@]}" --quantile 0.9 0.95 1.0
   fi
 }
@@ -142,7 +149,7 @@ eval_other() {
 ceiling() {
   local dir=$out/ceiling
   say "ceiling ($tag)"
-  if fresh "$dir/test.json" "$out/bands.json" "$confirm_data/manifest.yaml" experiments/paper.yaml \
+  if fresh "$dir/test.json" "$out/bands.json" "$confirm_data/manifest.yaml" "${detector_yaml[@]}" \
        studies/ceiling.py "$wmfc" && [[ "$dir/confirm.json" -nt "$dir/test.json" ]]; then
     up_to_date "$dir/test.json"
     return
@@ -164,7 +171,7 @@ ceiling() {
       exit 1
     }
     folder[$name]="$set_data:$cache/$hash"
-    wmfc_step "ceiling_scores_${name}_$tag" '^wrote ' eval -c experiments/paper.yaml \
+    wmfc_step "ceiling_scores_${name}_$tag" '^wrote ' eval -c experiments/detector.yaml \
       "${eval_sets[@]}" --set "data.manifest=$manifest" --set "cache.dir=$cache" \
       --set "eval.score_cache=$cache/scores" --set "eval.out=$dir/scores_$name" --quantile 0.9
   done
@@ -185,6 +192,39 @@ ceiling() {
       '/^[|] (logistic|random)/ { o = $3; f = $4; s = $5; m = $6 }
        END { printf "   ceiling of %s: OOD %s / Fail %s / Succ %s %% (mean %s)\n", set, o, f, s, m }' \
       "$logs/ceiling_${to}_$tag.log" >&2
+  done
+}
+
+# paper_configuration: the paper's configuration (experiments/paper.yaml: the latent prediction
+# error alone, a constant band, the one-sided test), calibrated with the world models of the
+# run_resolution that calls it and evaluated beside the default detector: its bands in
+# $out/paper/bands.json, the test split's evaluation in $out/paper/eval and, with --confirm, the
+# confirmation set's in $out/paper/confirm. Only the world models score, from the latent caches.
+paper_configuration() {
+  local dir=$out/paper
+  local paper_sets=("${sets[@]}" --set "calibration.success_run=$out/success"
+                    --set "calibration.failure_run=$out/failure"
+                    --set "calibration.metrics=[latent_pred_error]"
+                    --set "calibration.bands=$dir/bands.json")
+  local paper_yaml=(experiments/paper.yaml experiments/common.yaml)
+  say "the paper's configuration ($tag)"
+  if fresh "$dir/bands.json" "$out/success/best.pt" "$out/failure/best.pt" "${paper_yaml[@]}" \
+       "$wmfc"; then
+    up_to_date "$dir/bands.json"
+  else
+    wmfc_step "calibrate_paper_$tag" '^wrote ' calibrate -c experiments/paper.yaml "${paper_sets[@]}"
+  fi
+  local target target_sets
+  for target in eval $([[ $confirm -eq 1 ]] && echo confirm); do
+    target_sets=(--set "eval.out=$dir/$target")
+    [[ $target == confirm ]] && target_sets+=(--set "data.manifest=$confirm_data/manifest.yaml"
+                                              --set "cache.dir=$out/cache_confirm")
+    if fresh "$dir/$target/per_video.csv" "$dir/bands.json" "${paper_yaml[@]}" "$wmfc"; then
+      up_to_date "$dir/$target/per_video.csv"
+    else
+      wmfc_step "eval_paper_${target}_$tag" '^wrote ' eval -c experiments/paper.yaml \
+        "${paper_sets[@]}" "${target_sets[@]}" --quantile 0.9 0.95 1.0
+    fi
   done
 }
 
@@ -223,10 +263,10 @@ run_resolution() {
   # Calibrate and eval also follow the binary: a new wmfc may score differently, and eval refuses
   # bands from another scoring config. They take minutes, training takes longer, so only they do.
   if fresh "$out/bands.json" "$out/success/best.pt" "$out/failure/best.pt" \
-       experiments/paper.yaml "$wmfc"; then
+       "${detector_yaml[@]}" "$wmfc"; then
     up_to_date "$out/bands.json"
   else
-    wmfc_step "calibrate_$tag" '^wrote ' calibrate -c experiments/paper.yaml "${eval_sets[@]}"
+    wmfc_step "calibrate_$tag" '^wrote ' calibrate -c experiments/detector.yaml "${eval_sets[@]}"
   fi
 
   local test_ceiling=""
@@ -236,11 +276,11 @@ run_resolution() {
   fi
 
   say "eval ($tag)"
-  if fresh "$out/eval/per_video.csv" "$out/bands.json" experiments/paper.yaml "$wmfc" \
+  if fresh "$out/eval/per_video.csv" "$out/bands.json" "${detector_yaml[@]}" "$wmfc" \
        ${test_ceiling:+"$test_ceiling"}; then
     up_to_date "$out/eval/per_video.csv"
   else
-    wmfc_step "eval_$tag" '^wrote ' eval -c experiments/paper.yaml "${eval_sets[@]}" \
+    wmfc_step "eval_$tag" '^wrote ' eval -c experiments/detector.yaml "${eval_sets[@]}" \
       ${test_ceiling:+--set "eval.ceiling=$test_ceiling" --set "eval.score_cache=$out/cache/scores"} \
       --quantile 0.9 0.95 1.0
   fi
@@ -250,6 +290,7 @@ run_resolution() {
   [[ $confirm -eq 1 ]] && eval_other "confirmation set" "$confirm_data" confirm confirm \
     "$out/ceiling/confirm.json"
   [[ $unseen -eq 1 ]] && eval_other "unseen site" "$unseen_data" unseen eval_unseen
+  paper_configuration
 
   say "figures ($tag)"
   {
@@ -315,12 +356,16 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
   sed -n '/^## Verdict/,$p' "$eval_dir/report.md"
   printf '\n'
   /usr/bin/python3 scripts/print_verdict.py "$eval_dir/verdict.json"
+  printf '\nThe paper'"'"'s configuration (experiments/paper.yaml), on the same videos:\n'
+  /usr/bin/python3 scripts/print_verdict.py "$runs/$tag/paper/eval/verdict.json"
   if [[ $confirm -eq 1 ]]; then
     printf '\n## The confirmation set (%s, %s): the same bands on %s\n\n' "$scale" "$tag" \
       "$confirm_data"
     awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$runs/$tag/confirm/accuracy.md"
     printf '\n'
     /usr/bin/python3 scripts/print_verdict.py "$runs/$tag/confirm/verdict.json"
+    printf '\nThe paper'"'"'s configuration, on the same videos:\n'
+    /usr/bin/python3 scripts/print_verdict.py "$runs/$tag/paper/confirm/verdict.json"
   fi
   if [[ $unseen -eq 1 ]]; then
     printf '\n## The unseen site (%s, %s): the same bands on %s\n\n' "$scale" "$tag" "$unseen_data"

@@ -1,0 +1,29 @@
+# The default detector (docs/calibration.md, "The default detector"): the candidate that
+# studies/detector_choice.sh chose on a selection set of the site (video seed 1), never on the
+# test split, from the band shapes, tests, scores and combinations it was given (notebook: "The
+# default detector"). The main job (`./scripts/reproduce.sh`) calibrates and evaluates with it;
+# the paper's configuration (experiments/paper.yaml: the latent prediction error alone, a
+# constant band, the one-sided test) is reported beside it.
+#   wmfc calibrate --config experiments/detector.yaml
+#   wmfc eval --config experiments/detector.yaml --quantile 0.9 0.95 1.0
+base: paper.yaml
+
+calibration:
+  bands: ../runs/paper/bands.json
+  band: functional   # per pair μ_t + h·σ_t of the class's training videos
+  test: two_sided    # a score below the band leaves it too
+  # Every score of the paper and beyond, so that each has its row under the same band; the
+  # gauge reader's confidence reads every frame (docs/reader.md).
+  metrics: [reconstruction_error, latent_pred_error, latent_std, mahalanobis, pca_residual,
+            l2_to_mean, cosine_to_mean, training_loss, latent_pred_ratio, knn_distance, reader,
+            frame_stats]
+
+eval:
+  out: ../runs/paper/eval
+  # Per class, the Bonferroni combination of the scores' conformal p-values (docs/calibration.md,
+  # "Combining scores"). The detector's: the reader sees whether the gauge can be read; the latent
+  # prediction error, in both tails, whether the class's world model predicts the video as it
+  # predicts the class's training videos (blur and poor light lower it). The second, with the
+  # frame statistics in place of the prediction error, came second in the choice by 0.2 points.
+  combinations: ["bonferroni(reader+latent_pred_error)", "bonferroni(frame_stats+reader)"]
+  detector: bonferroni(reader+latent_pred_error)
