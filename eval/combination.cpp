@@ -20,14 +20,19 @@ std::string trimmed(const std::string& text) {
   return text.substr(first, last - first + 1);
 }
 
-// −ln α′ for the level α = (n − k + 1)/(n + 1) of the rank k of `rule` at q (header), with
-// α′ = α (1 + 1e-9): p ≤ α read without rounding noise (a p-value of 4/46 against a level
-// computed as (46 − 42)/46). +inf when k > n (the conformal rule with too few videos): never fires.
+// The level α = (n − k + 1)/(n + 1) of the rank k of `rule` at q (header).
+double combination_alpha(std::int64_t n, double q, QuantileMethod rule) {
+  return static_cast<double>(n - threshold_rank(n, q, rule) + 1) / static_cast<double>(n + 1);
+}
+
+// −ln α′ for that level, with α′ = α (1 + 1e-9): p ≤ α read without rounding noise (a p-value of
+// 4/46 against a level computed as (46 − 42)/46). +inf when k > n (the conformal rule with too few
+// videos): never fires.
 ConformalThreshold combination_eta(std::int64_t n, double q, QuantileMethod rule) {
   ConformalThreshold out;
   out.quantile = q;
   out.rank = threshold_rank(n, q, rule);
-  const double alpha = static_cast<double>(n - out.rank + 1) / static_cast<double>(n + 1);
+  const double alpha = combination_alpha(n, q, rule);
   out.eta = alpha > 0.0 ? -std::log(alpha * (1.0 + 1e-9)) : std::numeric_limits<double>::infinity();
   return out;
 }
@@ -103,6 +108,30 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
           to_string(f.test())));
     }
   }
+}
+
+std::vector<std::string> CombinedDecisionFunction::silent_detector_notes() const {
+  std::vector<std::string> notes;
+  const DecisionFunction& first = functions_.front();
+  const bool two_sided = first.test() == ScoreTest::kTwoSided;
+  for (VideoClass c : kModelClasses) {
+    std::int64_t n = first.band(c).n();
+    std::vector<double> smallest;
+    for (const DecisionFunction& f : functions_) {
+      n = std::min(n, f.band(c).n());
+      const double p = (two_sided ? 2.0 : 1.0) / static_cast<double>(f.band(c).n() + 1);
+      smallest.push_back(std::min(1.0, p));
+    }
+    const double p = combine_p_values(combination_.rule, smallest);
+    const double alpha = combination_alpha(n, quantile(), first.method());
+    if (p <= alpha * (1.0 + 1e-9)) continue;
+    notes.push_back(fmt::format(
+        "{} at q = {:g}: its {} detector can never fire ({} calibration videos, {}: the "
+        "smallest p-value a video can get is {:.3g}, above the level {:.3g}), and the (0,0) rule "
+        "reads every video it would reject",
+        key_, quantile(), to_string(c), n, two_sided ? "two-sided" : "one-sided", p, alpha));
+  }
+  return notes;
 }
 
 VideoDecision CombinedDecisionFunction::decide(

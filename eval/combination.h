@@ -54,6 +54,13 @@ class CombinedDecisionFunction {
   VideoDecision decide(const std::vector<PerClass<std::vector<double>>>& pair_scores,
                        const PairTiming& timing) const;
 
+  // Why a class's detector can never fire, one line per such class (empty when both can): the
+  // smallest p-value any video can get, every metric's smallest (1/(n+1) one-sided, 2/(n+1)
+  // two-sided) combined by the rule, is above the class's level α_c. At q = 0.9 the Bonferroni
+  // combination of two two-sided scores needs n >= 30 calibration videos to fire at all, and then
+  // only on a video beyond every calibration trajectory on one tail of one score.
+  std::vector<std::string> silent_detector_notes() const;
+
   const Combination& combination() const { return combination_; }
   const std::string& key() const { return key_; }
   const std::vector<DecisionFunction>& functions() const { return functions_; }

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <iterator>
@@ -57,12 +58,26 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
   };
   std::vector<CombinedDecisionFunction> combined;  // each combination at each quantile
   for (const Combination& combination : options.combinations) {
+    // A detector that cannot fire at q cannot at a higher level either (its α only shrinks):
+    // the notes of the lowest such level say it once.
+    std::optional<double> silent_from;
+    std::vector<std::string> notes;
     for (std::size_t q = 0; q < options.quantiles.size(); ++q) {
       std::vector<DecisionFunction> parts;
       for (const std::string& metric : combination.metrics)
         parts.push_back(functions_of(metric)[q]);
       combined.emplace_back(combination, std::move(parts));
+      std::vector<std::string> here = combined.back().silent_detector_notes();
+      if (!here.empty() && (!silent_from || options.quantiles[q] < *silent_from)) {
+        silent_from = options.quantiles[q];
+        notes = std::move(here);
+      }
     }
+    const bool higher =
+        silent_from && std::any_of(options.quantiles.begin(), options.quantiles.end(),
+                                   [&](double q) { return q > *silent_from; });
+    for (const std::string& note : notes)
+      spdlog::warn("{}{}", note, higher ? "; so at every higher level evaluated" : "");
   }
 
   const bool frames = models.success->needs_frames();

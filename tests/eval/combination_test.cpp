@@ -214,3 +214,45 @@ TEST(Combination, EvalOptions) {
       "t.yaml:2: eval.detector: 'cauchy(frame_stats+l2_to_mean)' is not among "
       "eval.combinations");
 }
+
+// The Bonferroni combination of two two-sided scores at q = 0.9, empirical rule: its smallest
+// p-value is 2 · 2/(n+1) and its level α = (n − ⌈0.9n⌉ + 1)/(n + 1). With n = 29 (α = 3/30) no
+// video can make it fire, however far beyond every calibration trajectory: the notes say so for
+// each class. With n = 30 (α = 4/31 = the smallest p-value) such a video fires it, and there is
+// no note. The Cauchy rule's smallest p-value is the metrics' own (2/(n+1)), so it can fire.
+TEST(Combination, SilentDetectorNotes) {
+  const auto band = [](const std::string& metric, int n) {
+    std::vector<std::pair<std::string, double>> maxima, minima;
+    for (int i = 1; i <= n; ++i) {
+      maxima.emplace_back("c" + std::to_string(i), i);
+      minima.emplace_back("c" + std::to_string(i), -i);
+    }
+    return wmfc::make_two_sided_band(metric, maxima, minima, QuantileMethod::kEmpirical);
+  };
+  // Far above every calibration maximum, on both scores and under both models.
+  const std::vector<PerClass<std::vector<double>>> beyond(
+      2, PerClass<std::vector<double>>{{1000.0, 1000.0}, {1000.0, 1000.0}});
+  for (const int n : {29, 30}) {
+    const auto d =
+        combined(PValueCombination::kBonferroni, {band("reader", n), band("latent_pred_error", n)},
+                 {band("reader", n), band("latent_pred_error", n)}, 0.9);
+    const auto v = d.decide(beyond, kPairsAt10Fps);
+    EXPECT_DOUBLE_EQ(v.classes[kS].p, 4.0 / (n + 1));
+    const bool fires = n == 30;
+    EXPECT_EQ(v.classes[kS].firing.fired(), fires) << n;
+    EXPECT_EQ(v.classes[kF].firing.fired(), fires) << n;
+    EXPECT_EQ(d.silent_detector_notes().size(), fires ? 0u : 2u) << n;
+  }
+  const auto d =
+      combined(PValueCombination::kBonferroni, {band("reader", 29), band("latent_pred_error", 29)},
+               {band("reader", 29), band("latent_pred_error", 29)}, 0.9);
+  EXPECT_EQ(d.silent_detector_notes().front(),
+            "bonferroni(reader+latent_pred_error) at q = 0.9: its success detector can never "
+            "fire (29 calibration videos, two-sided: the smallest p-value a video can get is "
+            "0.133, above the level 0.1), and the (0,0) rule reads every video it would reject");
+  const auto cauchy =
+      combined(PValueCombination::kCauchy, {band("reader", 29), band("latent_pred_error", 29)},
+               {band("reader", 29), band("latent_pred_error", 29)}, 0.9);
+  EXPECT_TRUE(cauchy.silent_detector_notes().empty());
+  EXPECT_TRUE(cauchy.decide(beyond, kPairsAt10Fps).classes[kS].firing.fired());
+}
