@@ -206,7 +206,8 @@ PairBatch PairScorer::pair_batch(const torch::Tensor& latents, std::int64_t t0, 
 }
 
 PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Tensor& frames,
-                                   const torch::Tensor& features, std::int64_t bank_video) const {
+                                   const torch::Tensor& features, std::int64_t bank_video,
+                                   const std::vector<double>& frame_readings) const {
   if (!latents.defined() || latents.dim() != 4 || latents.size(0) < 2) {
     throw DataError("scoring needs latents [T,C,h,w] with T >= 2 frames, got " +
                     (latents.defined() ? c10::str(latents.sizes()) : std::string("none")));
@@ -221,9 +222,16 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
   const std::vector<double> stds =
       std_needed ? latent_std_scores(latents, latent_std_window_) : std::vector<double>{};
 
+  if (needs_readings() && !frame_readings.empty() &&
+      static_cast<std::int64_t>(frame_readings.size()) != latents.size(0)) {
+    throw DataError("scoring: " + std::to_string(latents.size(0)) + " latents but " +
+                    std::to_string(frame_readings.size()) + " frame readings");
+  }
   const std::vector<double> readings =
-      needs_readings() ? windowed_reader_scores(reader_scores(frames), latent_std_window_)
-                       : std::vector<double>{};
+      needs_readings()
+          ? windowed_reader_scores(frame_readings.empty() ? reader_scores(frames) : frame_readings,
+                                   latent_std_window_)
+          : std::vector<double>{};
 
   PairScores out;
   for (std::int64_t t0 = 0; t0 < pairs; t0 += batch_size_) {

@@ -74,8 +74,11 @@ class PairScorer {
   // uint8 RGB when needs_frames(); features [T,7] when needs_frame_features(). With history
   // k > 1 the first pairs see z_0 repeated in place of the latents before the video started,
   // as in training (history_window, models/world_model.h). `bank_video`: PairBatch::bank_video.
+  // `frame_readings`: the reader's score of each frame (reader_scores of `frames`) when the
+  // caller has them already, as eval does for both models at once; empty: read here.
   PairScores score_video(const torch::Tensor& latents, const torch::Tensor& frames,
-                         const torch::Tensor& features, std::int64_t bank_video = -1) const;
+                         const torch::Tensor& features, std::int64_t bank_video = -1,
+                         const std::vector<double>& frame_readings = {}) const;
 
   // The history input of pair t from latents [T,...]: z_{t-k+1} … z_t, clamped at z_0
   // (history_window with this scorer's k).

@@ -82,6 +82,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
 
   const bool frames = models.success->needs_frames();
   const bool features = models.success->needs_frame_features();
+  const bool readings = models.success->needs_readings();  // both models' scorers share them
   std::optional<ScoreCache> score_cache;
   std::vector<LatentKey> keys;  // of every test video, for the score cache
   if (options.score_cache) {
@@ -104,9 +105,11 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
         const auto t0 = std::chrono::steady_clock::now();
         const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
         const auto t1 = std::chrono::steady_clock::now();
+        // The reader reads each frame once for both models (the reader score is the same).
+        const std::vector<double> read = readings ? reader_scores(v.frames) : std::vector<double>{};
         std::string scores =
-            pack_scores({models.success->score_video(v.latents, v.frames, v.features),
-                         models.failure->score_video(v.latents, v.frames, v.features)});
+            pack_scores({models.success->score_video(v.latents, v.frames, v.features, -1, read),
+                         models.failure->score_video(v.latents, v.frames, v.features, -1, read)});
         add_seconds(read_seconds, t1 - t0);
         add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
         if (score_cache) score_cache->write(entry, keys[i], scores);

@@ -264,6 +264,17 @@ TEST(PairScorer, TheReaderScoreIsOneMinusTheReadersConfidenceOverTheWindow) {
   EXPECT_DOUBLE_EQ(scores.at("reader")[0], (r[0] + r[1]) / 2);
   EXPECT_DOUBLE_EQ(scores.at("reader")[1], (r[0] + r[1] + r[2]) / 3);
   EXPECT_DOUBLE_EQ(scores.at("reader")[2], (r[1] + r[2] + r[3]) / 3);
+  // Readings the caller has already (eval reads each video once for both models) are used as
+  // they are: readings of other frames give other scores, and a count that is not the frames'
+  // is refused.
+  EXPECT_EQ(scorer.score_video(latents, frames, {}, -1, r).at("reader"), scores.at("reader"));
+  const std::vector<double> blank(4, 1.0);
+  EXPECT_EQ(scorer.score_video(latents, frames, {}, -1, blank).at("reader"),
+            (std::vector<double>{1.0, 1.0, 1.0}));
+  EXPECT_EQ(error_of([&] {
+              scorer.score_video(latents, frames, {}, -1, {0.5, 0.5});
+            }),
+            "scoring: 4 latents but 2 frame readings");
   EXPECT_EQ(error_of([] {
               reader_scores(torch::zeros({2, 1, 8, 8}, torch::kUInt8));
             }),
