@@ -3,7 +3,7 @@
 seed: 20240611                  # the site's seed (its stations), and the videos' unless video_seed
 
 synth:
-  scale: paper                  # paper (257 videos) | quick (59) | micro (9 short ones)
+  scale: paper                  # paper (257 videos) | quick (81) | micro (9 short ones)
   regime: site                  # site: every video inspects one of the site's stations (the paper's
                                 #   data); new_scenes: every video a new scene, none of the site's
                                 #   (the unseen-site set). docs/simulator.md, "Sites"
@@ -78,7 +78,7 @@ synth:
       stations: 2               # one per environment: 2 training successes allow no more
       train: {success: 2, failure: 3}
       val:   {success: 1, failure: 1}
-      calib: {success: 19, failure: 19} # the fewest for a finite conformal threshold at q = 0.95
+      calib: {success: 30, failure: 30} # the fewest with which the default detector can fire at q = 0.9
       test:  {success: 5, failure: 4, ood: 5}
     micro:
       stations: 1

@@ -3,7 +3,7 @@
 # calibration → evaluation tables. Stages whose outputs are newer than their inputs are skipped,
 # so a rerun is quick; --force reruns everything.
 #
-#   ./scripts/reproduce.sh --quick      59 videos: every class in every split, calibration sets of 19
+#   ./scripts/reproduce.sh --quick      81 videos: every class in every split, calibration sets of 30
 #   ./scripts/reproduce.sh --paper      the paper's split (257 videos) at 256x144, the confirmation
 #                                       set and the unseen site
 #   ./scripts/reproduce.sh --paper --fullres   also the paper's main 512x288 run
