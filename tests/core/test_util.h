@@ -1,26 +1,29 @@
 // Small helpers shared by every test folder: a temporary folder and the message of an error.
 #pragma once
 
-#include <unistd.h>
+#include <stdlib.h>
 
-#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <stdexcept>
 #include <string>
 
 #include "core/errors.h"
 
 namespace wmfc::test {
 
-// A fresh folder under the system temp dir, removed at the end of the test.
+// A fresh folder under the system temp dir, removed at the end of the test. mkdtemp makes a
+// new folder every time: a name made of the process id and a counter could be one that an
+// earlier process with the same id left behind (a killed test), whose files the test would find.
 struct TempDir {
   std::filesystem::path path;
   explicit TempDir(const std::string& prefix = "wmfc-test") {
-    static std::atomic<int> counter{0};
-    path = std::filesystem::temp_directory_path() /
-           (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    std::filesystem::create_directories(path);
+    std::string pattern = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
+    if (::mkdtemp(pattern.data()) == nullptr) {
+      throw std::runtime_error("TempDir: cannot make a folder from " + pattern);
+    }
+    path = pattern;
   }
   ~TempDir() { std::filesystem::remove_all(path); }
   TempDir(const TempDir&) = delete;
