@@ -214,12 +214,16 @@ paper_configuration() {
   else
     wmfc_step "calibrate_paper_$tag" '^wrote ' calibrate -c experiments/paper.yaml "${paper_sets[@]}"
   fi
-  local target target_sets
+  local target target_sets manifest
   for target in eval $([[ $confirm -eq 1 ]] && echo confirm); do
     target_sets=(--set "eval.out=$dir/$target")
-    [[ $target == confirm ]] && target_sets+=(--set "data.manifest=$confirm_data/manifest.yaml"
-                                              --set "cache.dir=$out/cache_confirm")
-    if fresh "$dir/$target/per_video.csv" "$dir/bands.json" "${paper_yaml[@]}" "$wmfc"; then
+    manifest=$data/manifest.yaml
+    if [[ $target == confirm ]]; then
+      manifest=$confirm_data/manifest.yaml
+      target_sets+=(--set "data.manifest=$manifest" --set "cache.dir=$out/cache_confirm")
+    fi
+    if fresh "$dir/$target/per_video.csv" "$dir/bands.json" "$manifest" "${paper_yaml[@]}" \
+         "$wmfc"; then
       up_to_date "$dir/$target/per_video.csv"
     else
       wmfc_step "eval_paper_${target}_$tag" '^wrote ' eval -c experiments/paper.yaml \
