@@ -48,8 +48,8 @@ DetectorParts untrained_detector(std::int64_t world_width, std::int64_t world_de
                                                  CompositeLoss(LossOptions(), tokenizer),
                                                  std::vector<std::string>{"latent_pred_error"}, 8);
   }
-  d.function = std::make_shared<const DecisionFunction>(
-      PerClass<MetricBand>{unreachable_band(), unreachable_band()}, 0.9);
+  d.decider = std::make_shared<const Decider>(
+      DecisionFunction(PerClass<MetricBand>{unreachable_band(), unreachable_band()}, 0.9));
   d.width = width;
   d.height = height;
   return d;

@@ -45,7 +45,10 @@ void add_detector_options(CLI::App* command, DetectorArgs& args) {
   command->add_option("--bands", args.bands, "bands.json written by `wmfc calibrate`")
       ->required()
       ->check(CLI::ExistingFile);
-  command->add_option("--metric", args.options.metric, "score whose bands decide");
+  command->add_option("--detector,--metric", args.options.detector,
+                      "the score whose bands decide, or a combination of scores such as "
+                      "\"bonferroni(reader+latent_pred_error)\" (default: the detector the "
+                      "bands' experiment names, its eval.detector)");
   command
       ->add_option("--quantile", args.options.quantile,
                    "level q = 1 - alpha of the thresholds (rule and test: the bands')")

@@ -39,7 +39,7 @@ void add_run_folder_options(CLI::App* command, RunFolderFlags& flags);
 // The --workers option of calibrate and eval.
 void add_workers_option(CLI::App* command, int& workers);
 
-// --bands, --metric, --quantile: which detector `monitor` and `serve` load.
+// --bands, --detector, --quantile: which detector `monitor` and `serve` load.
 struct DetectorArgs {
   std::string bands;
   DetectorOptions options;

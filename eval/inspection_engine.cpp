@@ -43,16 +43,49 @@ const char* live_state_name(const std::optional<VideoClass>& decided) {
   return decided ? to_string(*decided) : "pending";
 }
 
+Decider::Decider(DecisionFunction function)
+    : single_(std::make_shared<const DecisionFunction>(std::move(function))),
+      metrics_{single_->metric()} {}
+
+Decider::Decider(CombinedDecisionFunction combination)
+    : combined_(std::make_shared<const CombinedDecisionFunction>(std::move(combination))),
+      metrics_(combined_->combination().metrics) {}
+
+const std::string& Decider::key() const {
+  return combined_ ? combined_->key() : single_->metric();
+}
+
+double Decider::quantile() const {
+  return combined_ ? combined_->quantile() : single_->quantile();
+}
+
+const DecisionFunction& Decider::function(std::size_t i) const {
+  return combined_ ? combined_->functions().at(i) : *single_;
+}
+
 InspectionEngine::InspectionEngine(std::shared_ptr<Tokenizer> tokenizer,
                                    PerClass<std::shared_ptr<const PairScorer>> scorers,
-                                   DecisionFunction function, InspectionOptions options)
+                                   Decider decider, InspectionOptions options)
     : tokenizer_(std::move(tokenizer)),
       scorers_(std::move(scorers)),
-      function_(std::move(function)),
+      decider_(std::move(decider)),
       options_(options),
       kept_(std::make_shared<Kept>()) {
   check_tokenizer_size(options_.height, options_.width, "live classifier");
-  running_ = std::make_unique<RunningDecision>(function_, options_.timing);
+  if (decider_.combined()) {
+    running_combined_ =
+        std::make_unique<RunningCombination>(decider_.combination(), options_.timing);
+  } else {
+    running_ = std::make_unique<RunningDecision>(decider_.function(0), options_.timing);
+  }
+}
+
+const VideoDecision& InspectionEngine::current() const {
+  return running_ ? running_->current() : running_combined_->current();
+}
+
+bool InspectionEngine::decided() const {
+  return running_ ? running_->decided() : running_combined_->decided();
 }
 
 std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
@@ -124,23 +157,39 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
 
   stages.prepare += clock.lap();  // the pair's batch is preparation too
 
-  const std::string& metric = function_.metric();
-  PerClass<double> scores;
+  const std::vector<std::string>& metrics = decider_.metrics();
+  std::vector<PerClass<double>> scores(metrics.size());
   std::int64_t batch_history = first.history();
   for (const auto& [c, scorer] : scorers_) {
     if (scorer->history() != batch_history) {  // the history of this model's own length
       batch.history = scorer->pair_batch(window, last - 1, last).history;
       batch_history = scorer->history();
     }
-    scores[c] = scorer->score_pairs(batch).at(metric).at(0);
+    const PairScores pair = scorer->score_pairs(batch);
+    for (std::size_t i = 0; i < metrics.size(); ++i)
+      scores[i][c] = pair.at(metrics[i]).at(0);
     stages.score[c] = clock.lap();
   }
-  running_->push(scores);
+  if (running_) {
+    running_->push(scores.front());
+  } else {
+    running_combined_->push(scores);
+  }
   ++pairs_;
-  for (auto [c, s] : scores)
-    s = function_.band(c).profile.standardize(running_->current().pairs - 1, s);
-  last_scores_ = scores;
-  InspectionUpdate u = update(scores);
+  const std::int64_t t = current().pairs - 1;
+  last_metric_scores_.clear();
+  for (std::size_t i = 0; i < metrics.size(); ++i) {
+    for (auto [c, s] : scores[i])
+      s = decider_.function(i).band(c).profile.standardize(t, s);
+    last_metric_scores_.emplace_back(metrics[i], scores[i]);
+  }
+  if (running_) {
+    last_scores_ = scores.front();
+  } else {
+    for (auto [c, s] : last_scores_)
+      s = current().classes[c].score;
+  }
+  InspectionUpdate u = update();
   stages.decide = clock.lap();
   u.stages = stages;
   return u;
@@ -151,15 +200,16 @@ void InspectionEngine::restart_pairs() {
   skip_origin_ = frames_seen_;
 }
 
-InspectionUpdate InspectionEngine::update(const PerClass<double>& scores) const {
+InspectionUpdate InspectionEngine::update() const {
   InspectionUpdate u;
-  u.decision = running_->current();
+  u.decision = current();
   u.pair = u.decision.pairs - 1;
   u.frame = options_.timing.frame_of_pair(u.pair);
   u.seconds = options_.timing.seconds_of_pair(u.pair);
-  u.scores = scores;
+  u.scores = last_scores_;
+  u.metric_scores = last_metric_scores_;
   std::optional<VideoClass> decided;
-  if (running_->decided()) decided = u.decision.at_end;
+  if (this->decided()) decided = u.decision.at_end;
   u.state = live_state_name(decided);
   if (decided) u.action = action_for(*decided);
   return u;
@@ -170,7 +220,7 @@ InspectionUpdate InspectionEngine::finish() const {
     throw DataError("live classification needs at least two kept frames, got " +
                     std::to_string(kept_->latents.size()));
   }
-  InspectionUpdate u = update(last_scores_);
+  InspectionUpdate u = update();
   u.state = to_string(u.decision.at_end);
   u.action = action_for(u.decision.at_end);
   return u;

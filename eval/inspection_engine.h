@@ -2,8 +2,9 @@
 // `wmfc serve` and a robot's program drive), classifying it frame by frame: each arriving frame is
 // resized to the model resolution and encoded; every completed frame pair is scored by both world
 // models (calibration/scorer.h, the scoring `wmfc eval` uses) and fed to a RunningDecision
-// (eval/decision.h, the decision `wmfc eval` uses), so a video monitored live and the same video
-// evaluated offline reach the same decision at the same frame.
+// (eval/decision.h) or, for a detector of several scores, a RunningCombination
+// (eval/combination.h), the decisions `wmfc eval` uses, so a video monitored live and the same
+// video evaluated offline reach the same decision at the same frame.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -12,13 +13,41 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "calibration/scorer.h"
 #include "core/classes.h"
+#include "eval/combination.h"
 #include "eval/decision.h"
 #include "models/tokenizer.h"
 
 namespace wmfc {
+
+// What decides an inspection: one metric's decision function (the paper's detector) or a
+// combination of several scores. Immutable; engines share it.
+class Decider {
+ public:
+  // Implicit: a metric's decision function is a detector as it is.
+  Decider(DecisionFunction function);  // NOLINT(google-explicit-constructor)
+  explicit Decider(CombinedDecisionFunction combination);
+
+  // The metric's key or the combination's ("bonferroni(reader+latent_pred_error)").
+  const std::string& key() const;
+  // The metrics each pair is scored by, in the combination's order (one for a single metric).
+  const std::vector<std::string>& metrics() const { return metrics_; }
+  double quantile() const;
+  bool combined() const { return combined_ != nullptr; }
+  // Metric i's decision function (its bands and thresholds).
+  const DecisionFunction& function(std::size_t i) const;
+  // The combination; precondition: combined().
+  const CombinedDecisionFunction& combination() const { return *combined_; }
+
+ private:
+  std::shared_ptr<const DecisionFunction> single_;
+  std::shared_ptr<const CombinedDecisionFunction> combined_;
+  std::vector<std::string> metrics_;
+};
 
 struct InspectionOptions {
   int width = 256;  // model resolution (the bands' data.resolution)
@@ -41,8 +70,11 @@ struct InspectionUpdate {
   std::int64_t frame = 0;  // source frame that completed the pair, PairTiming::frame_of_pair
   double seconds = 0.0;    // PairTiming::seconds_of_pair
   // This pair's score under each class's model, in its band's units (standardised by the band's
-  // profile for a functional band, calibration/bands.h), as the running maxima are.
+  // profile for a functional band, calibration/bands.h), as the running maxima are. A
+  // combination's is its evidence so far against the class, −ln p_c (as its decision's score).
   PerClass<double> scores;
+  // Each metric's score of this pair, in its band's units, in Decider::metrics() order.
+  std::vector<std::pair<std::string, PerClass<double>>> metric_scores;
   VideoDecision decision;  // over the pairs so far (running maxima, thresholds, p-values)
   // "pending" until a detector fires; then the class read at k̂, updated as the second detector
   // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
@@ -53,10 +85,10 @@ struct InspectionUpdate {
 
 class InspectionEngine {
  public:
-  // Each class's scorer must score `function.metric()`; they and the tokenizer are shared,
+  // Each class's scorer must score every metric of `decider`; they and the tokenizer are shared,
   // read-only. The first model class's scorer builds each pair's batch (latent_std window).
   InspectionEngine(std::shared_ptr<Tokenizer> tokenizer,
-                   PerClass<std::shared_ptr<const PairScorer>> scorers, DecisionFunction function,
+                   PerClass<std::shared_ptr<const PairScorer>> scorers, Decider decider,
                    InspectionOptions options);
 
   // One source frame (8-bit BGR, any size; DataError otherwise). Frames that data.skip drops
@@ -72,22 +104,26 @@ class InspectionEngine {
   // neither detector fired. DataError when fewer than two frames were kept.
   InspectionUpdate finish() const;
 
-  const DecisionFunction& function() const { return function_; }
+  const Decider& decider() const { return decider_; }
 
  private:
   struct Kept;  // the kept frames and latents the next pair needs
-  InspectionUpdate update(const PerClass<double>& scores) const;
+  const VideoDecision& current() const;
+  bool decided() const;
+  InspectionUpdate update() const;
 
   std::shared_ptr<Tokenizer> tokenizer_;
   PerClass<std::shared_ptr<const PairScorer>> scorers_;
-  DecisionFunction function_;
+  Decider decider_;
   InspectionOptions options_;
-  std::unique_ptr<RunningDecision> running_;
+  std::unique_ptr<RunningDecision> running_;              // one metric
+  std::unique_ptr<RunningCombination> running_combined_;  // or a combination
   std::shared_ptr<Kept> kept_;
   std::int64_t frames_seen_ = 0;
   std::int64_t skip_origin_ = 0;  // frames_seen_ at the last restart: data.skip counts from it
   std::int64_t pairs_ = 0;
   PerClass<double> last_scores_;
+  std::vector<std::pair<std::string, PerClass<double>>> last_metric_scores_;
 };
 
 // State names: "pending" | "success" | "failure" | "ood".

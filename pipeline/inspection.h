@@ -34,7 +34,8 @@ struct PairResult {
   std::int64_t pair = 0;                            // pair index t (kept frames t and t+1)
   std::int64_t frame = 0;                           // source frame that completed the pair
   double seconds = 0.0;                             // its time in the stream, frame / fps
-  double score_success = 0.0, score_failure = 0.0;  // this pair's scores of both world models
+  // This pair's scores of both world models; a combination's evidence so far, −ln p_c.
+  double score_success = 0.0, score_failure = 0.0;
   // "pending" until a detector fires, then "success" | "failure" | "ood".
   std::string state;
   // Once the state is not pending: "proceed" | "revisit_later" | "zoom_and_retry".
@@ -54,8 +55,11 @@ struct InspectionResult {
 };
 
 struct DetectorOptions {
-  std::string metric = "latent_pred_error";  // score whose bands decide (one the bands hold)
-  double quantile = 0.9;                     // level q = 1 − α of the thresholds
+  // What decides: a metric the bands hold ("latent_pred_error") or a combination of such metrics
+  // ("bonferroni(reader+latent_pred_error)", eval/combination.h). Empty: the detector the bands'
+  // experiment names (its eval.detector), the one `wmfc eval` writes verdict.json for.
+  std::string detector;
+  double quantile = 0.9;  // level q = 1 − α of the thresholds
 };
 
 class Inspection;
@@ -65,7 +69,8 @@ class Detector {
   // Loads `bands_file` (written by `wmfc calibrate`), the tokenizer and both world models it
   // records (paths relative to the bands file's folder, so a run folder can be copied to the
   // robot), and checks that they are the models the bands were calibrated with. DataError naming
-  // the file otherwise; UsageError for a metric or quantile the bands do not hold.
+  // the file otherwise, and when the bands lack a metric of the detector; ConfigError for a
+  // malformed combination; UsageError for a quantile outside (0, 1].
   static Detector load(const std::filesystem::path& bands_file,
                        const DetectorOptions& options = {});
 

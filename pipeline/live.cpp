@@ -26,7 +26,7 @@ std::unique_ptr<InspectionEngine> DetectorParts::engine(double fps) const {
   options.height = height;
   options.timing = PairTiming{fps, skip};
   return std::make_unique<InspectionEngine>(
-      tokenizer, PerClass<std::shared_ptr<const PairScorer>>{success, failure}, *function, options);
+      tokenizer, PerClass<std::shared_ptr<const PairScorer>>{success, failure}, *decider, options);
 }
 
 std::int64_t DetectorParts::source_frames_for(std::int64_t kept) const {
@@ -34,33 +34,49 @@ std::int64_t DetectorParts::source_frames_for(std::int64_t kept) const {
 }
 
 DetectorParts load_detector_parts(const fs::path& bands_file, const DetectorOptions& options) {
-  const std::string& metric = options.metric;
   const double quantile = options.quantile;
   if (!(quantile > 0 && quantile <= 1)) {
     throw UsageError(fmt::format("quantile: must be in (0, 1], got {}", quantile));
   }
   const Bands bands = read_bands(bands_file);
-  // The bands of the metric first: a wrong --metric fails before any model is loaded.
-  MetricBand success_band = bands.band(VideoClass::kSuccess, metric);
-  MetricBand failure_band = bands.band(VideoClass::kFailure, metric);
   const Experiment e = experiment_of(bands);
-  const DetectorModels models = open_detector(bands, {metric}, e);
-  log_threshold_notes(bands, {metric}, {quantile});
+  const std::string key = options.detector.empty() ? e.eval.options.detector : options.detector;
+  const bool combined = is_combination_key(key);
+  const std::vector<std::string> metrics =
+      combined ? parse_combination(key).metrics : std::vector<std::string>{key};
+  // The bands of every metric first: a wrong --detector fails before any model is loaded.
+  std::vector<DecisionFunction> functions;
+  for (const std::string& metric : metrics) {
+    functions.emplace_back(PerClass<MetricBand>{bands.band(VideoClass::kSuccess, metric),
+                                                bands.band(VideoClass::kFailure, metric)},
+                           quantile);
+  }
+  const DetectorModels models = open_detector(bands, metrics, e);
+  log_threshold_notes(bands, metrics, {quantile});
 
   DetectorParts d;
   d.tokenizer = models.tokenizer;
   d.success = models.success;
   d.failure = models.failure;
-  d.function = std::make_shared<const DecisionFunction>(
-      PerClass<MetricBand>{std::move(success_band), std::move(failure_band)}, quantile);
+  if (combined) {
+    const CombinedDecisionFunction combination(parse_combination(key), std::move(functions));
+    for (const std::string& note : combination.silent_detector_notes())
+      spdlog::warn("{}: {}", bands_file.string(), note);
+    d.decider = std::make_shared<const Decider>(combination);
+  } else {
+    d.decider = std::make_shared<const Decider>(std::move(functions.front()));
+  }
   d.width = e.data.width;
   d.height = e.data.height;
   d.skip = e.data.skip;
   d.trim_frames = e.data.trim_frames;
-  spdlog::info("{}: {} at q = {} (eta_success {:.6g}, eta_failure {:.6g}), {}x{}, skip {}",
-               bands_file.string(), metric, quantile,
-               d.function->thresholds(VideoClass::kSuccess).eta.eta,
-               d.function->thresholds(VideoClass::kFailure).eta.eta, d.width, d.height, d.skip);
+  for (std::size_t i = 0; i < metrics.size(); ++i) {
+    const DecisionFunction& f = d.decider->function(i);
+    spdlog::info("{}: {}{} at q = {}, {} (eta_success {:.6g}, eta_failure {:.6g}), {}x{}, skip {}",
+                 bands_file.string(), combined ? key + ": " : "", metrics[i], quantile,
+                 to_string(f.test()), f.thresholds(VideoClass::kSuccess).eta.eta,
+                 f.thresholds(VideoClass::kFailure).eta.eta, d.width, d.height, d.skip);
+  }
   return d;
 }
 
@@ -79,9 +95,10 @@ nlohmann::json firing_json(const Firing& f) {
   return {{"pair", f.pair}, {"frame", f.frame}, {"time_s", f.seconds}};
 }
 
-// A two-sided test's lower tail: the running minima and the lower thresholds.
+// A two-sided test's lower tail: the running minima and the lower thresholds. A combination has
+// none: its p-value covers both tails.
 void add_lower_tail(nlohmann::json& j, const VideoDecision& d) {
-  if (d.test == ScoreTest::kOneSided) return;
+  if (d.test == ScoreTest::kOneSided || is_combination_key(d.metric)) return;
   for (const auto& [c, cd] : d.classes) {
     j[class_key("min", c)] = cd.min;
     j[class_key("eta_low", c)] = threshold_json(cd.eta_low);
@@ -107,6 +124,14 @@ nlohmann::json pair_json(const InspectionUpdate& u) {
     j[class_key("fired", c)] = cd.firing.fired();
   }
   add_lower_tail(j, d);
+  if (is_combination_key(d.metric)) {
+    nlohmann::json scores = nlohmann::json::object();
+    for (const auto& [metric, s] : u.metric_scores) {
+      for (const auto& [c, v] : s)
+        scores[metric][to_string(c)] = v;
+    }
+    j["scores"] = scores;
+  }
   return j;
 }
 

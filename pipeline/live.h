@@ -31,28 +31,31 @@ struct DetectorParts {
   std::shared_ptr<Tokenizer> tokenizer;
   std::shared_ptr<const PairScorer> success;
   std::shared_ptr<const PairScorer> failure;
-  std::shared_ptr<const DecisionFunction> function;
+  std::shared_ptr<const Decider> decider;  // one metric's decision function or a combination
   int width = 256;  // model resolution (data.resolution of the recorded experiment)
   int height = 144;
   std::int64_t skip = 1;         // data.skip
   std::int64_t trim_frames = 0;  // data.trim_frames: kept frames per trajectory, 0 = all
 
   // A fresh engine for one inspection whose source runs at `fps` (> 0, UsageError otherwise).
-  // Held by pointer: an InspectionEngine refers to its own DecisionFunction and must not move.
+  // Held by pointer: an InspectionEngine refers to its own running decision and must not move.
   std::unique_ptr<InspectionEngine> engine(double fps) const;
   // Source frames to read so that at most `kept` frames are kept (0 = no limit: 0).
   std::int64_t source_frames_for(std::int64_t kept) const;
 };
 
 // The live detector of a bands file: the detector it was calibrated for (open_detector, with the
-// experiment the bands record) and the decision function of options.metric at options.quantile.
-// DataError naming the file when the bands lack the metric or were calibrated with other models;
-// UsageError for a quantile outside (0, 1].
+// experiment the bands record) and the decision of options.detector (a metric or a combination;
+// empty: the experiment's eval.detector) at options.quantile. DataError naming the file when the
+// bands lack a metric or were calibrated with other models; ConfigError for a malformed
+// combination; UsageError for a quantile outside (0, 1].
 DetectorParts load_detector_parts(const std::filesystem::path& bands_file,
                                   const DetectorOptions& options);
 
 // One JSON object per frame pair (monitor's stdout lines; "event": "pair"). A two-sided test adds
-// min_success, min_failure, eta_low_success and eta_low_failure here and in final_json.
+// min_success, min_failure, eta_low_success and eta_low_failure here and in final_json. A
+// combination's score_c, max_c and eta_c are −ln p_c and −ln α_c (eval/combination.h), with
+// "scores": {metric: {"success": s, "failure": s}} of this pair in each band's units.
 nlohmann::json pair_json(const InspectionUpdate& update);
 // A stream's dropout (monitor's "event": "gap" line): `frames` source frames came before it; the
 // frames lost are estimated from gap.down_s at `fps` (the stream does not number its frames).

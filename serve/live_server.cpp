@@ -327,8 +327,8 @@ struct LiveServer::Impl {
     server.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
       set_json(res, 200,
                {{"status", "ok"},
-                {"metric", detector.function->metric()},
-                {"quantile", detector.function->quantile()},
+                {"metric", detector.decider->key()},
+                {"quantile", detector.decider->quantile()},
                 {"resolution", {detector.width, detector.height}},
                 {"skip", detector.skip},
                 {"uptime_s", std::chrono::duration<double>(Clock::now() - started).count()}});

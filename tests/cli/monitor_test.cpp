@@ -269,6 +269,62 @@ TEST_F(Monitor, ReportsBadSourcesAndOptions) {
   EXPECT_NE(err.find("no success band for metric 'latent_std'"), std::string::npos) << err;
 }
 
+// Bands whose experiment names a combination as its detector are decided by it: each pair line
+// holds the combination's evidence and every metric's own score; --detector picks another.
+TEST_F(Monitor, DecidesTheDetectorTheBandsNameACombinationOfScores) {
+  const std::string key = "bonferroni(latent_pred_error+latent_std)";
+  // Thresholds above every score: nothing fires and the (0,0) rule decides.
+  const fs::path bands = fixture_->write_combination_bands("combination.json", key, 1e9, 1e9);
+  int code = -1;
+  std::string err;
+  const auto lines = json_lines(
+      monitor("--bands " + bands.string() + " --source " + video_.string(), &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  ASSERT_EQ(lines.size(), 12u);  // 11 pairs and the final line
+  const auto [success, failure] = fixture_->offline_scores(*decoded_);
+  ASSERT_EQ(success.size(), 11u);
+  for (std::size_t t = 0; t < 11; ++t) {
+    const json& pair = lines[t];
+    const double s = pair.at("scores").at("latent_pred_error").at("success");
+    const double f = pair.at("scores").at("latent_pred_error").at("failure");
+    EXPECT_NEAR(s, success[t], 1e-5 * (1 + success[t])) << t;
+    EXPECT_NEAR(f, failure[t], 1e-5 * (1 + failure[t])) << t;
+    // latent_std does not depend on the model.
+    EXPECT_EQ(pair.at("scores").at("latent_std").at("success"),
+              pair.at("scores").at("latent_std").at("failure"));
+    // Every score below the nine calibration maxima: p = 1 for both metrics, evidence 0.
+    EXPECT_EQ(pair.at("score_success"), 0.0) << t;
+    EXPECT_FALSE(pair.contains("min_success"));
+  }
+  const json& final = lines.back();
+  EXPECT_EQ(final.at("metric"), key);
+  EXPECT_EQ(final.at("undecided"), true);
+  EXPECT_EQ(final.at("p_success"), 1.0);
+  // Nine calibration videos: Bonferroni's smallest p-value, 2/10, is above the level 1/10.
+  EXPECT_NE(err.find(key + " at q = 0.9: its success detector can never fire"), std::string::npos)
+      << err;
+
+  const auto single = json_lines(monitor(
+      "--bands " + bands.string() + " --detector latent_pred_error --source " + video_.string(),
+      &code, &err));
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_EQ(single.back().at("metric"), "latent_pred_error");
+  EXPECT_FALSE(single.front().contains("scores"));
+  EXPECT_NEAR(single.front().at("score_success").get<double>(), success[0],
+              1e-5 * (1 + success[0]));
+
+  monitor("--bands " + bands.string() + " --detector 'bonferroni(latent_pred_error+reader)' " +
+              "--source " + video_.string(),
+          &code, &err);
+  EXPECT_EQ(code, 3);
+  EXPECT_NE(err.find("no success band for metric 'reader'"), std::string::npos) << err;
+  monitor("--bands " + bands.string() + " --detector 'fisher(latent_pred_error+latent_std)' " +
+              "--source " + video_.string(),
+          &code, &err);
+  EXPECT_NE(code, 0);
+  EXPECT_NE(err.find("fisher(latent_pred_error+latent_std)"), std::string::npos) << err;
+}
+
 TEST_F(Monitor, SigintEndsTheStreamWithTheFinalLine) {
   const fs::path bands = fixture_->write_bands("sigint.json", 1e9, 1e9);
   int pipe_fds[2];

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -203,6 +204,80 @@ TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
     EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], offline[t]) << t;
     EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], offline[t]) << t;
   }
+}
+
+// `n` calibration maxima evenly spread over [lo, hi]: a p-value that varies over that range.
+wmfc::MetricBand band_over(const std::string& metric, double lo, double hi, int n = 39) {
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 0; i < n; ++i)
+    scores.emplace_back("c" + std::to_string(i), lo + (hi - lo) * i / (n - 1));
+  return wmfc::make_band(metric, scores, wmfc::QuantileMethod::kConformal);
+}
+
+// A detector of two scores decides live as CombinedDecisionFunction::decide does offline: the
+// same per-metric scores, p-values, firing pair and class.
+TEST(LiveMatchesOfflineCombination, SameMetricScoresPValuesAndDetectionPair) {
+  const auto tokenizer = tiny_tokenizer();
+  const std::vector<std::string> metrics = {"latent_pred_error", "latent_std"};
+  const auto s = scorer(tokenizer, 2, metrics);
+  const auto f = scorer(tokenizer, 3, metrics);
+  const std::vector<cv::Mat> frames = video(13);
+  std::vector<Offline> offline;
+  for (const std::string& metric : metrics)
+    offline.push_back(score_offline(frames, 1, tokenizer, *s, *f, metric));
+  // The success model's error climbs past every calibration maximum part-way through the video
+  // (39 maxima spread from between its two smallest to between its third and second largest
+  // values, live and offline scores agreeing to ~1e-7 only; Bonferroni's smallest p is 2/40 ≤
+  // α = 4/40); the failure band and latent_std's sit above every score.
+  std::vector<double> sorted = offline[0].success;
+  std::sort(sorted.begin(), sorted.end());
+  const std::size_t n = sorted.size();
+  ASSERT_GE(n, 4u);
+  ASSERT_LT(sorted.back(), 1e6);
+  std::vector<DecisionFunction> functions;
+  functions.emplace_back(
+      wmfc::PerClass<wmfc::MetricBand>{
+          band_over(metrics[0], (sorted[0] + sorted[1]) / 2, (sorted[n - 3] + sorted[n - 2]) / 2),
+          band_over(metrics[0], 1e6, 2e6)},
+      0.9);
+  functions.emplace_back(wmfc::PerClass<wmfc::MetricBand>{band_over(metrics[1], 1e6, 2e6),
+                                                          band_over(metrics[1], 1e6, 2e6)},
+                         0.9);
+  const wmfc::CombinedDecisionFunction combination(
+      wmfc::parse_combination("bonferroni(latent_pred_error+latent_std)"), functions);
+  const PairTiming timing{10.0, 1};
+  std::vector<wmfc::PerClass<std::vector<double>>> pair_scores;
+  for (const Offline& o : offline)
+    pair_scores.push_back({o.success, o.failure});
+  const VideoDecision expected = combination.decide(pair_scores, timing);
+  ASSERT_TRUE(expected.classes[VideoClass::kSuccess].firing.fired());
+  ASSERT_FALSE(expected.classes[VideoClass::kFailure].firing.fired());
+  ASSERT_GT(expected.detection.pair, 0);  // part-way: pending first, then decided
+
+  InspectionEngine classifier(tokenizer, {s, f}, wmfc::Decider(combination),
+                              InspectionOptions{kWidth, kHeight, timing});
+  EXPECT_EQ(classifier.decider().key(), "bonferroni(latent_pred_error+latent_std)");
+  const Live live = run_live(frames, classifier);
+  ASSERT_EQ(live.updates.size(), offline[0].success.size());
+  for (std::size_t t = 0; t < live.updates.size(); ++t) {
+    const InspectionUpdate& u = live.updates[t];
+    ASSERT_EQ(u.metric_scores.size(), 2u);
+    for (std::size_t i = 0; i < metrics.size(); ++i) {
+      EXPECT_EQ(u.metric_scores[i].first, metrics[i]);
+      for (const VideoClass c : wmfc::kModelClasses) {
+        const double want =
+            c == VideoClass::kSuccess ? offline[i].success[t] : offline[i].failure[t];
+        EXPECT_NEAR(u.metric_scores[i].second[c], want, 1e-5 * (1 + want)) << t;
+      }
+    }
+    // The pair's score of a combination is its evidence so far, −ln p_c.
+    for (const VideoClass c : wmfc::kModelClasses)
+      EXPECT_DOUBLE_EQ(u.scores[c], -std::log(u.decision.classes[c].p)) << t;
+    EXPECT_EQ(u.state == "pending", u.pair < expected.detection.pair) << t;
+  }
+  expect_same_decision(live.final.decision, expected);
+  EXPECT_EQ(live.final.decision.metric, "bonferroni(latent_pred_error+latent_std)");
+  EXPECT_EQ(live.final.state, "failure");  // the success detector alone fired
 }
 
 // Thresholds far below or above every score force each (D_s, D_f) outcome.

@@ -114,10 +114,27 @@ struct LiveFixture {
 
   // bands.json whose thresholds at q = 0.9 are η_s and η_f (nine equal calibration scores).
   fs::path write_bands(const std::string& name, double eta_success, double eta_failure) const {
+    return write_bands_of(name, {kMetric}, experiment.config.resolved_yaml(), eta_success,
+                          eta_failure);
+  }
+
+  // The same with bands of latent_pred_error and latent_std, recording an experiment whose
+  // eval.detector is `combination` of them: the detector monitor decides by default.
+  fs::path write_combination_bands(const std::string& name, const std::string& combination,
+                                   double eta_success, double eta_failure) const {
+    const wmfc::Experiment e = wmfc::load_experiment(
+        config, {"eval.combinations=[" + combination + "]", "eval.detector=" + combination});
+    return write_bands_of(name, {kMetric, "latent_std"}, e.config.resolved_yaml(), eta_success,
+                          eta_failure);
+  }
+
+  fs::path write_bands_of(const std::string& name, const std::vector<std::string>& metrics,
+                          const std::string& recorded_experiment, double eta_success,
+                          double eta_failure) const {
     Bands bands;
     bands.quantiles = {0.9};
     bands.provenance = models.provenance;
-    bands.experiment = experiment.config.resolved_yaml();
+    bands.experiment = recorded_experiment;
     for (auto [mb, eta] :
          {std::pair{&bands.success, eta_success}, std::pair{&bands.failure, eta_failure}}) {
       std::vector<std::pair<std::string, double>> scores;
@@ -125,7 +142,8 @@ struct LiveFixture {
         scores.emplace_back("calib" + std::to_string(i), eta);
       mb->calibration = "live fixture";
       mb->stats_split = "train";
-      mb->metrics[kMetric] = make_band(kMetric, scores, QuantileMethod::kConformal);
+      for (const std::string& metric : metrics)
+        mb->metrics[metric] = make_band(metric, scores, QuantileMethod::kConformal);
     }
     const fs::path file = dir / name;
     wmfc::write_bands(bands, file);
