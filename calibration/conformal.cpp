@@ -135,12 +135,21 @@ double conformal_p_value(const std::vector<double>& sorted_scores, double s) {
 }
 
 const char* to_string(PValueCombination rule) {
-  return rule == PValueCombination::kBonferroni ? "bonferroni" : "cauchy";
+  switch (rule) {
+    case PValueCombination::kBonferroni:
+      return "bonferroni";
+    case PValueCombination::kCauchy:
+      return "cauchy";
+    case PValueCombination::kMinP:
+      return "minp";
+  }
+  return "?";
 }
 
 std::optional<PValueCombination> parse_p_value_combination(const std::string& text) {
   if (text == "bonferroni") return PValueCombination::kBonferroni;
   if (text == "cauchy") return PValueCombination::kCauchy;
+  if (text == "minp") return PValueCombination::kMinP;
   return std::nullopt;
 }
 
@@ -152,6 +161,7 @@ double combine_p_values(PValueCombination rule, const std::vector<double>& p_val
     }
   }
   if (p_values.size() == 1) return p_values.front();
+  if (rule == PValueCombination::kMinP) return *std::min_element(p_values.begin(), p_values.end());
   const auto m = static_cast<double>(p_values.size());
   if (rule == PValueCombination::kBonferroni) {
     return std::min(1.0, m * *std::min_element(p_values.begin(), p_values.end()));

@@ -78,8 +78,13 @@ double two_sided_p_value(double p_upper, double p_lower);
 //     trajectory as typical as every calibration one) makes T = −inf and the combination 1:
 //     under this rule one such score outweighs the others, under Bonferroni it does not.
 // Both are non-increasing in each p_j, so a running combination of running p-values is too.
-enum class PValueCombination { kBonferroni, kCauchy };
-const char* to_string(PValueCombination rule);  // "bonferroni" | "cauchy"
+//   kMinP (Westfall & Young 1993, the min-P test): the smallest p_j is the statistic, and its own
+//     conformal p-value against the calibration videos' smallest p-values is the combination
+//     (eval/combination.h computes it): exact under exchangeability, with the resolution
+//     1/(n+1) of one score rather than Bonferroni's m/(n+1). combine_p_values gives the
+//     statistic, min_j p_j, which is not a p-value on its own.
+enum class PValueCombination { kBonferroni, kCauchy, kMinP };
+const char* to_string(PValueCombination rule);  // "bonferroni" | "cauchy" | "minp"
 std::optional<PValueCombination> parse_p_value_combination(const std::string& text);
 // `p_values`: non-empty, each in (0, 1] (DataError otherwise). One p-value is returned as it is.
 double combine_p_values(PValueCombination rule, const std::vector<double>& p_values);

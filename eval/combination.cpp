@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <utility>
 
 #include "calibration/scores.h"
@@ -37,6 +38,21 @@ ConformalThreshold combination_eta(std::int64_t n, double q, QuantileMethod rule
   return out;
 }
 
+// Per trajectory j of `values` followed by `video` (n + 1 in all), the count of the n + 1 at least
+// as large (`upper`) or at most as large as it: its conformal p-value times n + 1.
+std::vector<std::int64_t> rank_counts(const std::vector<double>& values, double video, bool upper) {
+  std::vector<double> sorted = values;
+  sorted.push_back(video);
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<std::int64_t> counts(sorted.size());
+  for (std::size_t j = 0; j < counts.size(); ++j) {
+    const double v = j < values.size() ? values[j] : video;
+    counts[j] = upper ? sorted.end() - std::lower_bound(sorted.begin(), sorted.end(), v)
+                      : std::upper_bound(sorted.begin(), sorted.end(), v) - sorted.begin();
+  }
+  return counts;
+}
+
 }  // namespace
 
 std::string Combination::key() const {
@@ -62,7 +78,7 @@ Combination parse_combination(const std::string& text) {
   Combination c;
   const std::string rule = trimmed(t.substr(0, open));
   const auto parsed = parse_p_value_combination(rule);
-  if (!parsed) fail("unknown rule '" + rule + "' (expected bonferroni or cauchy)");
+  if (!parsed) fail("unknown rule '" + rule + "' (expected bonferroni, cauchy or minp)");
   c.rule = *parsed;
   const std::string inside = t.substr(open + 1, t.size() - open - 2);
   std::size_t start = 0;
@@ -108,6 +124,60 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
           to_string(f.test())));
     }
   }
+  if (combination_.rule != PValueCombination::kMinP) return;
+  for (VideoClass c : kModelClasses) {
+    const MetricBand& first = functions_.front().band(c);
+    JointCalibration& joint = joint_[c];
+    for (const DecisionFunction& f : functions_) {
+      const MetricBand& band = f.band(c);
+      std::map<std::string, std::pair<double, double>> of_video;  // id → (maximum, minimum)
+      for (std::size_t j = 0; j < band.videos.size(); ++j)
+        of_video[band.videos[j]].first = band.scores[j];
+      for (std::size_t j = 0; j < band.minima_videos.size(); ++j)
+        of_video[band.minima_videos[j]].second = band.minima[j];
+      std::vector<double> maxima, minima;
+      for (const std::string& id : first.videos) {
+        const auto it = of_video.find(id);
+        if (it == of_video.end() || of_video.size() != first.videos.size()) {
+          throw RuntimeError(fmt::format(
+              "{}: the {} bands of '{}' and '{}' were calibrated on other videos; the min-P rule "
+              "ranks each calibration video's scores together, so they need the same ones",
+              key_, to_string(c), first.metric, band.metric));
+        }
+        maxima.push_back(it->second.first);
+        minima.push_back(it->second.second);
+      }
+      joint.maxima.push_back(std::move(maxima));
+      joint.minima.push_back(std::move(minima));
+    }
+  }
+}
+
+double CombinedDecisionFunction::min_p_value(VideoClass c, const std::vector<double>& maxima,
+                                             const std::vector<double>& minima) const {
+  const JointCalibration& calibration = joint_[c];
+  const bool two_sided = functions_.front().test() == ScoreTest::kTwoSided;
+  const std::size_t n = calibration.maxima.front().size();  // trajectory n is the video's
+  const std::size_t metrics = calibration.maxima.size();
+  // Per trajectory, each metric's p-value · (n + 1) (two-sided: the nearer tail's, undoubled:
+  // the same order), ascending: T and the tie-breaking p-values after it.
+  std::vector<std::vector<std::int64_t>> keys(n + 1, std::vector<std::int64_t>(metrics));
+  for (std::size_t i = 0; i < metrics; ++i) {
+    std::vector<std::int64_t> p = rank_counts(calibration.maxima[i], maxima[i], true);
+    if (two_sided) {
+      const std::vector<std::int64_t> lower = rank_counts(calibration.minima[i], minima[i], false);
+      for (std::size_t j = 0; j <= n; ++j)
+        p[j] = std::min(p[j], lower[j]);
+    }
+    for (std::size_t j = 0; j <= n; ++j)
+      keys[j][i] = p[j];
+  }
+  for (std::vector<std::int64_t>& key : keys)
+    std::sort(key.begin(), key.end());
+  const std::vector<std::int64_t>& video = keys[n];
+  const auto at_most = std::count_if(
+      keys.begin(), keys.end(), [&](const std::vector<std::int64_t>& k) { return k <= video; });
+  return static_cast<double>(at_most) / static_cast<double>(n + 1);
 }
 
 std::vector<std::string> CombinedDecisionFunction::silent_detector_notes() const {
@@ -122,7 +192,9 @@ std::vector<std::string> CombinedDecisionFunction::silent_detector_notes() const
       const double p = (two_sided ? 2.0 : 1.0) / static_cast<double>(f.band(c).n() + 1);
       smallest.push_back(std::min(1.0, p));
     }
-    const double p = combine_p_values(combination_.rule, smallest);
+    const double p = combination_.rule == PValueCombination::kMinP
+                         ? 1.0 / static_cast<double>(n + 1)
+                         : combine_p_values(combination_.rule, smallest);
     const double alpha = combination_alpha(n, quantile(), first.method());
     if (p <= alpha * (1.0 + 1e-9)) continue;
     notes.push_back(fmt::format(
@@ -201,11 +273,20 @@ void RunningCombination::push(const std::vector<PerClass<double>>& scores) {
   const std::int64_t t = d_.pairs++;
   const PValueCombination rule = function_->combination().rule;
   std::vector<double> each(metrics_.size());
+  std::vector<double> minima(metrics_.size());
   for (auto [c, cd] : d_.classes) {
-    for (std::size_t i = 0; i < metrics_.size(); ++i)
-      each[i] = metrics_[i].current().classes[c].p;
-    cd.p = combine_p_values(rule, each);
-    cd.score = -std::log(cd.p);
+    if (rule == PValueCombination::kMinP) {
+      for (std::size_t i = 0; i < metrics_.size(); ++i) {
+        each[i] = metrics_[i].current().classes[c].score;
+        minima[i] = metrics_[i].current().classes[c].min;
+      }
+      cd.p = function_->min_p_value(c, each, minima);
+    } else {
+      for (std::size_t i = 0; i < metrics_.size(); ++i)
+        each[i] = metrics_[i].current().classes[c].p;
+      cd.p = combine_p_values(rule, each);
+    }
+    cd.score = 0.0 - std::log(cd.p);  // +0, not -0, at p = 1
   }
   advance_detectors(d_, t, timing_);
 }

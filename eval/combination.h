@@ -12,6 +12,18 @@
 // the combination is therefore the paper's detector under the same rule; under the conformal rule
 // α_c = ⌊(n_c + 1)(1 − q)⌋/(n_c + 1) ≤ 1 − q, the usual conformal prediction set.
 //
+// The min-P rule ("minp(reader+latent_pred_error)") calibrates the combination itself. Among the
+// n_c + 1 trajectories, class c's calibration videos and the one being decided, each score's
+// p-value of each trajectory is its rank among all n_c + 1 (of the maximum; two-sided, of the
+// nearer tail), T is a trajectory's smallest p-value over the scores, ties broken by the next
+// smallest and so on, and p_c = #{T_j ≤ T_video}/(n_c + 1): a conformal p-value of T, valid when
+// the n_c + 1 trajectories are exchangeable (exact but for ties of every p-value), as small as
+// 1/(n_c + 1) whatever the number of scores, where Bonferroni's can fall no lower than
+// m/(n_c + 1) (2m/(n_c + 1) two-sided). Every score of a min-P combination needs bands of the
+// same calibration videos (RuntimeError naming the scores otherwise). As the video's running
+// maxima rise (and minima fall) its p-values fall and the others' rise, so p_c never rises
+// either. With one one-sided score, p_c is that score's p-value.
+//
 // A combination is named by its key, which the config (eval.combinations, eval.detector) and the
 // tables use: "bonferroni(frame_stats+latent_pred_error)". Its rows of per_video.csv hold, per
 // class, score = −ln p_c (the evidence against c at the end of the trajectory), eta = −ln α′_c
@@ -56,10 +68,16 @@ class CombinedDecisionFunction {
 
   // Why a class's detector can never fire, one line per such class (empty when both can): the
   // smallest p-value any video can get, every metric's smallest (1/(n+1) one-sided, 2/(n+1)
-  // two-sided) combined by the rule, is above the class's level α_c. At q = 0.9 the Bonferroni
-  // combination of two two-sided scores needs n >= 30 calibration videos to fire at all, and then
-  // only on a video beyond every calibration trajectory on one tail of one score.
+  // two-sided) combined by the rule (min-P: 1/(n+1)), is above the class's level α_c. At q = 0.9
+  // the Bonferroni combination of two two-sided scores needs n >= 30 calibration videos to fire
+  // at all, and then only on a video beyond every calibration trajectory on one tail of one score.
   std::vector<std::string> silent_detector_notes() const;
+
+  // The min-P rule's p_c of a video whose running maxima and minima (in each band's units, one
+  // per metric in the combination's order) are `maxima` and `minima` (header). Precondition:
+  // the rule is kMinP.
+  double min_p_value(VideoClass c, const std::vector<double>& maxima,
+                     const std::vector<double>& minima) const;
 
   const Combination& combination() const { return combination_; }
   const std::string& key() const { return key_; }
@@ -67,9 +85,16 @@ class CombinedDecisionFunction {
   double quantile() const { return functions_.front().quantile(); }
 
  private:
+  // The min-P rule's calibration trajectories of one class: per metric, each calibration video's
+  // maximum and minimum, the videos in one order for every metric.
+  struct JointCalibration {
+    std::vector<std::vector<double>> maxima, minima;  // [metric][video]
+  };
+
   Combination combination_;
   std::string key_;
   std::vector<DecisionFunction> functions_;
+  PerClass<JointCalibration> joint_;  // kMinP only
 };
 
 // The same decision one pair at a time; after pushing a video's pairs current() equals

@@ -20,10 +20,13 @@ calibration:
 
 eval:
   out: ../runs/paper/eval
-  # Per class, the Bonferroni combination of the scores' conformal p-values (docs/calibration.md,
-  # "Combining scores"). The detector's: the reader sees whether the gauge can be read; the latent
-  # prediction error, in both tails, whether the class's world model predicts the video as it
-  # predicts the class's training videos (blur and poor light lower it). The second, with the
-  # frame statistics in place of the prediction error, came second in the choice by 0.2 points.
-  combinations: ["bonferroni(reader+latent_pred_error)", "bonferroni(frame_stats+reader)"]
-  detector: bonferroni(reader+latent_pred_error)
+  # Per class, the min-P combination of the scores' conformal p-values, calibrated on the
+  # class's calibration videos itself (docs/calibration.md, "Combining scores"). The detector's:
+  # the reader sees whether the gauge can be read; the latent prediction error, in both tails,
+  # whether the class's world model predicts the video as it predicts the class's training videos
+  # (blur and poor light lower it). The second, with the frame statistics in place of the
+  # prediction error, came second in the choice; the third, the same scores under Bonferroni,
+  # was the default before min-P.
+  combinations: ["minp(reader+latent_pred_error)", "minp(frame_stats+reader)",
+                 "bonferroni(reader+latent_pred_error)"]
+  detector: minp(reader+latent_pred_error)

@@ -11,7 +11,7 @@
 #
 # The data is one simulated site whose stations every split inspects (docs/simulator.md, "Sites").
 # The bands and tables are those of the default detector (experiments/detector.yaml: every score
-# under a functional, two-sided band, the verdict's detector the Bonferroni combination of the
+# under a functional, two-sided band, the verdict's detector the min-P combination of the
 # gauge reader's confidence and the latent prediction error); the paper's configuration
 # (experiments/paper.yaml: the latent prediction error, a constant band, the one-sided test) is
 # calibrated and evaluated beside it, into runs/SCALE/RES/paper, and printed after its verdict.

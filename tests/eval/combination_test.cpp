@@ -83,8 +83,8 @@ TEST(Combination, ParsingErrorsNameTheText) {
             "combination 'frame_stats': expected rule(metric+metric+…), e.g. "
             "bonferroni(frame_stats+latent_pred_error)");
   EXPECT_EQ(error("fisher(frame_stats)"),
-            "combination 'fisher(frame_stats)': unknown rule 'fisher' (expected bonferroni or "
-            "cauchy)");
+            "combination 'fisher(frame_stats)': unknown rule 'fisher' (expected bonferroni, cauchy "
+            "or minp)");
   EXPECT_EQ(error("bonferroni(frame_stats + glare)"),
             "combination 'bonferroni(frame_stats + glare)': unknown metric 'glare'");
   EXPECT_EQ(error("bonferroni(frame_stats+frame_stats)"),
@@ -97,7 +97,8 @@ TEST(Combination, ParsingErrorsNameTheText) {
 // With one score the combination is the paper's detector under the bands' own rule: the same
 // firings, k̂, classes and (0,0) cases on random trajectories, for both rules, two sizes and
 // three levels (q = 1 included: the empirical rule takes the maximum, the conformal one never
-// fires).
+// fires); under the Cauchy rule and under min-P, whose p-value of one one-sided score is that
+// score's own.
 TEST(Combination, OneScoreIsThePapersDetectorUnderTheBandsRule) {
   std::mt19937 rng(11);
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -108,34 +109,147 @@ TEST(Combination, OneScoreIsThePapersDetectorUnderTheBandsRule) {
         const MetricBand s = random_band("latent_pred_error", n, 2.0, method, 1);
         const MetricBand f = random_band("latent_pred_error", n + 3, 2.5, method, 2);
         const DecisionFunction paper({s, f}, q);
-        const CombinedDecisionFunction one = combined(PValueCombination::kCauchy, {s}, {f}, q);
-        for (int video = 0; video < 60; ++video) {
-          // Trajectory maxima about 3 + N(0, 1), calibration maxima about 2 and 2.5.
-          const double offset = 1.0 + noise(rng);
-          PerClass<std::vector<double>> scores;
-          for (auto [c, v] : scores) {
-            for (int t = 0; t < 30; ++t)
-              v.push_back(noise(rng) + offset);
+        for (const PValueCombination rule :
+             {PValueCombination::kCauchy, PValueCombination::kMinP}) {
+          const CombinedDecisionFunction one = combined(rule, {s}, {f}, q);
+          for (int video = 0; video < 60; ++video) {
+            // Trajectory maxima about 3 + N(0, 1), calibration maxima about 2 and 2.5.
+            const double offset = 1.0 + noise(rng);
+            PerClass<std::vector<double>> scores;
+            for (auto [c, v] : scores) {
+              for (int t = 0; t < 30; ++t)
+                v.push_back(noise(rng) + offset);
+            }
+            const auto a = paper.decide(scores, kPairsAt10Fps);
+            const auto b = one.decide({scores}, kPairsAt10Fps);
+            for (const VideoClass c : {kS, kF}) {
+              EXPECT_EQ(a.classes[c].firing.pair, b.classes[c].firing.pair) << n << " " << q;
+              EXPECT_DOUBLE_EQ(a.classes[c].p, b.classes[c].p);
+              fired += a.classes[c].firing.fired();
+            }
+            EXPECT_EQ(a.detection.pair, b.detection.pair);
+            EXPECT_EQ(a.at_end, b.at_end);
+            EXPECT_EQ(a.at_detection, b.at_detection);
+            EXPECT_EQ(a.undecided, b.undecided);
+            EXPECT_EQ(b.method, method);
+            EXPECT_EQ(b.metric, std::string(wmfc::to_string(rule)) + "(latent_pred_error)");
           }
-          const auto a = paper.decide(scores, kPairsAt10Fps);
-          const auto b = one.decide({scores}, kPairsAt10Fps);
-          for (const VideoClass c : {kS, kF}) {
-            EXPECT_EQ(a.classes[c].firing.pair, b.classes[c].firing.pair) << n << " " << q;
-            EXPECT_DOUBLE_EQ(a.classes[c].p, b.classes[c].p);
-            fired += a.classes[c].firing.fired();
-          }
-          EXPECT_EQ(a.detection.pair, b.detection.pair);
-          EXPECT_EQ(a.at_end, b.at_end);
-          EXPECT_EQ(a.at_detection, b.at_detection);
-          EXPECT_EQ(a.undecided, b.undecided);
-          EXPECT_EQ(b.method, method);
-          EXPECT_EQ(b.metric, "cauchy(latent_pred_error)");
         }
       }
     }
   }
-  EXPECT_GT(fired, 200);  // the comparison saw detectors fire, and not only on every video
-  EXPECT_LT(fired, 2 * 2 * 2 * 3 * 60 * 2);
+  EXPECT_GT(fired, 400);  // the comparison saw detectors fire, and not only on every video
+  EXPECT_LT(fired, 2 * 2 * 2 * 3 * 60 * 2 * 2);
+}
+
+namespace {
+
+// A one-sided band of the videos v1..v9 with maxima value(i).
+template <typename Value>
+MetricBand band_of_nine(const std::string& metric, Value value) {
+  std::vector<std::pair<std::string, double>> scores;
+  for (int i = 1; i <= 9; ++i)
+    scores.emplace_back("v" + std::to_string(i), value(i));
+  return wmfc::make_band(metric, scores, QuantileMethod::kConformal);
+}
+
+}  // namespace
+
+// Min-P by hand. Nine calibration videos v_i with latent_pred_error maxima i and frame_stats
+// maxima 10 − i (the scores disagree), conformal rule at q = 0.9: k = 9, α = 1/10. A video whose
+// maxima reach 9.5 on both is beyond every calibration video on both: among the ten
+// trajectories its p-values are 1/10 and 1/10, so T = 1/10, while v_i's are (11 − i)/10 and
+// (i + 1)/10, T ≥ 2/10. Only it has T ≤ 1/10: p_s = 1/10 ≤ α, and the success detector fires.
+// Bonferroni gives 2 · 1/10 = 0.2 > α: it cannot fire with nine videos; min-P can.
+TEST(Combination, MinPByHand) {
+  const auto up = [](int i) { return static_cast<double>(i); };
+  const auto down = [](int i) { return 10.0 - i; };
+  const auto far = [](int) { return 1000.0; };
+  const std::vector<MetricBand> s = {band_of_nine("latent_pred_error", up),
+                                     band_of_nine("frame_stats", down)};
+  const std::vector<MetricBand> f = {band_of_nine("latent_pred_error", far),
+                                     band_of_nine("frame_stats", far)};
+  const auto minp = combined(PValueCombination::kMinP, s, f, 0.9);
+  const auto bonferroni = combined(PValueCombination::kBonferroni, s, f, 0.9);
+  // Pair 0 at 5 and 5: T = 6/10 for the video, and every calibration T is at most 6/10 → p = 1.
+  const std::vector<PerClass<std::vector<double>>> scores = {
+      PerClass<std::vector<double>>{{5.0, 9.5}, {5.0, 9.5}},
+      PerClass<std::vector<double>>{{5.0, 9.5}, {5.0, 9.5}}};
+  EXPECT_DOUBLE_EQ(minp.decide({PerClass<std::vector<double>>{{5.0}, {5.0}},
+                                PerClass<std::vector<double>>{{5.0}, {5.0}}},
+                               kPairsAt10Fps)
+                       .classes[kS]
+                       .p,
+                   1.0);
+  const auto v = minp.decide(scores, kPairsAt10Fps);
+  EXPECT_EQ(v.metric, "minp(latent_pred_error+frame_stats)");
+  EXPECT_DOUBLE_EQ(v.classes[kS].p, 0.1);
+  EXPECT_EQ(v.classes[kS].firing.pair, 1);
+  EXPECT_DOUBLE_EQ(v.classes[kF].p, 1.0);  // far below the failure bands
+  EXPECT_FALSE(v.classes[kF].firing.fired());
+  EXPECT_EQ(v.at_end, VideoClass::kFailure);
+  EXPECT_TRUE(minp.silent_detector_notes().empty());
+  const auto b = bonferroni.decide(scores, kPairsAt10Fps);
+  EXPECT_DOUBLE_EQ(b.classes[kS].p, 0.2);
+  EXPECT_FALSE(b.classes[kS].firing.fired());
+  EXPECT_EQ(bonferroni.silent_detector_notes().size(), 2u);
+}
+
+// Min-P is exact: a video exchangeable with the calibration videos (two correlated two-sided
+// scores, one pair each, n = 19) gets p ≤ 2/20 with probability 2/20 = 0.1; Bonferroni's
+// p-value, valid but conservative, does so less often. 4,000 seeded draws: the frequency's
+// standard error is 0.005.
+TEST(Combination, MinPIsExactWhereBonferroniIsConservative) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const int trials = 4000, n = 19;
+  int minp_rejects = 0, bonferroni_rejects = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    std::vector<std::pair<double, double>> draws;  // (latent_pred_error, reader), correlated
+    for (int i = 0; i <= n; ++i) {
+      const double common = normal(rng);
+      draws.emplace_back(common + 0.5 * normal(rng), common + 0.5 * normal(rng));
+    }
+    std::vector<MetricBand> bands;
+    for (const bool first : {true, false}) {
+      std::vector<std::pair<std::string, double>> values;
+      for (int i = 0; i < n; ++i)
+        values.emplace_back("c" + std::to_string(i), first ? draws[i].first : draws[i].second);
+      bands.push_back(wmfc::make_two_sided_band(first ? "latent_pred_error" : "reader", values,
+                                                values, QuantileMethod::kConformal));
+    }
+    const std::vector<PerClass<std::vector<double>>> video = {
+        PerClass<std::vector<double>>{{draws[n].first}, {draws[n].first}},
+        PerClass<std::vector<double>>{{draws[n].second}, {draws[n].second}}};
+    minp_rejects += combined(PValueCombination::kMinP, bands, bands, 0.9)
+                        .decide(video, kPairsAt10Fps)
+                        .classes[kS]
+                        .p <= 0.1 + 1e-12;
+    bonferroni_rejects += combined(PValueCombination::kBonferroni, bands, bands, 0.9)
+                              .decide(video, kPairsAt10Fps)
+                              .classes[kS]
+                              .p <= 0.1 + 1e-12;
+  }
+  const double minp_rate = static_cast<double>(minp_rejects) / trials;
+  const double bonferroni_rate = static_cast<double>(bonferroni_rejects) / trials;
+  EXPECT_NEAR(minp_rate, 0.1, 0.02);
+  EXPECT_LT(bonferroni_rate, minp_rate - 0.02);
+}
+
+TEST(Combination, MinPNeedsTheSameCalibrationVideos) {
+  const MetricBand a = band_of_nine("latent_pred_error", [](int i) { return 1.0 * i; });
+  std::vector<std::pair<std::string, double>> other;
+  for (int i = 1; i <= 9; ++i)
+    other.emplace_back("w" + std::to_string(i), i);
+  const MetricBand b = wmfc::make_band("frame_stats", other, QuantileMethod::kConformal);
+  EXPECT_EQ(error_of([&] {
+              combined(PValueCombination::kMinP, {a, b}, {a, b}, 0.9);
+            }),
+            "minp(latent_pred_error+frame_stats): the success bands of 'latent_pred_error' and "
+            "'frame_stats' were calibrated on other videos; the min-P rule ranks each calibration "
+            "video's scores together, so they need the same ones");
+  // Bonferroni needs no such thing.
+  EXPECT_NO_THROW(combined(PValueCombination::kBonferroni, {a, b}, {a, b}, 0.9));
 }
 
 // Two scores under Bonferroni, by hand. Both bands 1..9 (success) and 10..90 (failure), n = 9,
@@ -208,7 +322,7 @@ TEST(Combination, EvalOptions) {
   EXPECT_TRUE(eval_options("seed: 1\n").combinations.empty());
   EXPECT_EQ(error_of([] { eval_options("eval:\n  combinations: ['max(frame_stats)']\n"); }),
             "t.yaml:2: eval.combinations: combination 'max(frame_stats)': unknown rule 'max' "
-            "(expected bonferroni or cauchy)");
+            "(expected bonferroni, cauchy or minp)");
   EXPECT_EQ(
       error_of([] { eval_options("eval:\n  detector: 'cauchy(frame_stats + l2_to_mean)'\n"); }),
       "t.yaml:2: eval.detector: 'cauchy(frame_stats+l2_to_mean)' is not among "
