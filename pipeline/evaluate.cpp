@@ -76,8 +76,11 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
     const bool higher =
         silent_from && std::any_of(options.quantiles.begin(), options.quantiles.end(),
                                    [&](double q) { return q > *silent_from; });
+    // A warning for the verdict's detector; the other combinations are rows of the tables only.
+    const auto level =
+        combination.key() == options.detector ? spdlog::level::warn : spdlog::level::info;
     for (const std::string& note : notes)
-      spdlog::warn("{}{}", note, higher ? "; so at every higher level evaluated" : "");
+      spdlog::log(level, "{}{}", note, higher ? "; so at every higher level evaluated" : "");
   }
 
   const bool frames = models.success->needs_frames();

@@ -264,9 +264,29 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
                " --quantile 0.9 0.95 --set eval.out=" + (dir.path / "eval-combined").string() +
                " --set 'eval.combinations=[\"bonferroni(latent_pred_error)\", "
-               "\"cauchy(frame_stats + latent_pred_error)\"]'" +
+               "\"cauchy(frame_stats + latent_pred_error)\", "
+               "\"bonferroni(frame_stats + latent_pred_error)\"]'" +
                " --set 'eval.detector=cauchy(frame_stats + latent_pred_error)'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // With fewer than ten calibration videos per class, Bonferroni of two scores cannot fire at
+  // q = 0.9 (2/(n+1) above the level 1/(n+1)): a note, a warning only for the verdict's
+  // detector, so --quiet shows none here and one per class when it is the detector.
+  const std::string silent = "bonferroni(frame_stats+latent_pred_error) at q = 0.9: its ";
+  EXPECT_EQ(r.output.find(silent), std::string::npos) << r.output;
+  {
+    const auto warned =
+        run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + eval_sets +
+                 " --quantile 0.9 --set eval.out=" + (dir.path / "eval-silent").string() +
+                 " --set 'eval.combinations=[\"bonferroni(frame_stats + latent_pred_error)\"]'" +
+                 " --set 'eval.detector=bonferroni(frame_stats + latent_pred_error)'");
+    ASSERT_EQ(warned.exit_code, 0) << warned.output;
+    EXPECT_NE(warned.output.find("warning " + silent + "success detector can never fire"),
+              std::string::npos)
+        << warned.output;
+    EXPECT_NE(warned.output.find("warning " + silent + "failure detector can never fire"),
+              std::string::npos)
+        << warned.output;
+  }
   {
     std::map<std::string, std::map<std::string, std::string>> by_key;  // metric/quantile/id
     for (const auto& v : read_csv_rows(dir.path / "eval-combined/per_video.csv")) {
