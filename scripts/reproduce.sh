@@ -353,6 +353,11 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
     "OOD videos on which the success (Succ) or failure (Fail) model's detector fired; (0,0):" \
     "videos inside both bands, decided by the larger p-value. Detection time: when a detector" \
     "fired, relative to the moment a human observer can tell (negative = earlier)." ""
+  if [[ $scale == quick ]]; then
+    printf '%s\n' "The quick scale checks the install and the pipeline end to end: with 4 or 5 test" \
+      "videos per class its accuracies are no evidence either way (one video is 20 to 25" \
+      "points). --paper runs the paper's split; its figures are in docs/results.md." ""
+  fi
   # The q = 0.90 table of accuracy.md: from its heading to the next table's.
   awk '/^### Accuracy/ { on = /q = 0\.90$/ } on' "$eval_dir/accuracy.md"
   cat "$eval_dir/detection_times.md"
