@@ -135,17 +135,20 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
         of_video[band.videos[j]].first = band.scores[j];
       for (std::size_t j = 0; j < band.minima_videos.size(); ++j)
         of_video[band.minima_videos[j]].second = band.minima[j];
+      const bool same_videos =
+          of_video.size() == first.videos.size() &&
+          std::all_of(first.videos.begin(), first.videos.end(),
+                      [&](const std::string& id) { return of_video.count(id) == 1; });
+      if (!same_videos) {
+        throw RuntimeError(fmt::format(
+            "{}: the {} bands of '{}' and '{}' were calibrated on other videos; the min-P rule "
+            "ranks each calibration video's scores together, so they need the same ones",
+            key_, to_string(c), first.metric, band.metric));
+      }
       std::vector<double> maxima, minima;
       for (const std::string& id : first.videos) {
-        const auto it = of_video.find(id);
-        if (it == of_video.end() || of_video.size() != first.videos.size()) {
-          throw RuntimeError(fmt::format(
-              "{}: the {} bands of '{}' and '{}' were calibrated on other videos; the min-P rule "
-              "ranks each calibration video's scores together, so they need the same ones",
-              key_, to_string(c), first.metric, band.metric));
-        }
-        maxima.push_back(it->second.first);
-        minima.push_back(it->second.second);
+        maxima.push_back(of_video.at(id).first);
+        minima.push_back(of_video.at(id).second);
       }
       joint.maxima.push_back(std::move(maxima));
       joint.minima.push_back(std::move(minima));

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <numeric>
+#include <optional>
 
 #include "calibration/bands.h"
 #include "core/errors.h"
@@ -41,31 +42,32 @@ DetectorParts load_detector_parts(const fs::path& bands_file, const DetectorOpti
   const Bands bands = read_bands(bands_file);
   const Experiment e = experiment_of(bands);
   const std::string key = options.detector.empty() ? e.eval.options.detector : options.detector;
-  const bool combined = is_combination_key(key);
+  const std::optional<Combination> combination =
+      is_combination_key(key) ? std::optional<Combination>(parse_combination(key)) : std::nullopt;
   const std::vector<std::string> metrics =
-      combined ? parse_combination(key).metrics : std::vector<std::string>{key};
-  // The bands of every metric first: a wrong --detector fails before any model is loaded.
+      combination ? combination->metrics : std::vector<std::string>{key};
+  // The decision before any model is loaded: a wrong --detector or bands without one of its
+  // metrics fail at once.
   std::vector<DecisionFunction> functions;
   for (const std::string& metric : metrics) {
     functions.emplace_back(PerClass<MetricBand>{bands.band(VideoClass::kSuccess, metric),
                                                 bands.band(VideoClass::kFailure, metric)},
                            quantile);
   }
-  const DetectorModels models = open_detector(bands, metrics, e);
-  log_threshold_notes(bands, metrics, {quantile});
-
   DetectorParts d;
-  d.tokenizer = models.tokenizer;
-  d.success = models.success;
-  d.failure = models.failure;
-  if (combined) {
-    const CombinedDecisionFunction combination(parse_combination(key), std::move(functions));
-    for (const std::string& note : combination.silent_detector_notes())
+  if (combination) {
+    d.decider = std::make_shared<const Decider>(
+        CombinedDecisionFunction(*combination, std::move(functions)));
+    for (const std::string& note : d.decider->combination().silent_detector_notes())
       spdlog::warn("{}: {}", bands_file.string(), note);
-    d.decider = std::make_shared<const Decider>(combination);
   } else {
     d.decider = std::make_shared<const Decider>(std::move(functions.front()));
   }
+  const DetectorModels models = open_detector(bands, metrics, e);
+  log_threshold_notes(bands, metrics, {quantile});
+  d.tokenizer = models.tokenizer;
+  d.success = models.success;
+  d.failure = models.failure;
   d.width = e.data.width;
   d.height = e.data.height;
   d.skip = e.data.skip;
@@ -73,7 +75,7 @@ DetectorParts load_detector_parts(const fs::path& bands_file, const DetectorOpti
   for (std::size_t i = 0; i < metrics.size(); ++i) {
     const DecisionFunction& f = d.decider->function(i);
     spdlog::info("{}: {}{} at q = {}, {} (eta_success {:.6g}, eta_failure {:.6g}), {}x{}, skip {}",
-                 bands_file.string(), combined ? key + ": " : "", metrics[i], quantile,
+                 bands_file.string(), combination ? key + ": " : "", metrics[i], quantile,
                  to_string(f.test()), f.thresholds(VideoClass::kSuccess).eta.eta,
                  f.thresholds(VideoClass::kFailure).eta.eta, d.width, d.height, d.skip);
   }
