@@ -38,21 +38,6 @@ ConformalThreshold combination_eta(std::int64_t n, double q, QuantileMethod rule
   return out;
 }
 
-// Per trajectory j of `values` followed by `video` (n + 1 in all), the count of the n + 1 at least
-// as large (`upper`) or at most as large as it: its conformal p-value times n + 1.
-std::vector<std::int64_t> rank_counts(const std::vector<double>& values, double video, bool upper) {
-  std::vector<double> sorted = values;
-  sorted.push_back(video);
-  std::sort(sorted.begin(), sorted.end());
-  std::vector<std::int64_t> counts(sorted.size());
-  for (std::size_t j = 0; j < counts.size(); ++j) {
-    const double v = j < values.size() ? values[j] : video;
-    counts[j] = upper ? sorted.end() - std::lower_bound(sorted.begin(), sorted.end(), v)
-                      : std::upper_bound(sorted.begin(), sorted.end(), v) - sorted.begin();
-  }
-  return counts;
-}
-
 }  // namespace
 
 std::string Combination::key() const {
@@ -146,12 +131,20 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
             key_, to_string(c), first.metric, band.metric));
       }
       std::vector<double> maxima, minima;
+      std::vector<std::int64_t> at_least, at_most;
       for (const std::string& id : first.videos) {
-        maxima.push_back(of_video.at(id).first);
-        minima.push_back(of_video.at(id).second);
+        const auto [maximum, minimum] = of_video.at(id);
+        maxima.push_back(maximum);
+        minima.push_back(minimum);
+        at_least.push_back(band.scores.end() -
+                           std::lower_bound(band.scores.begin(), band.scores.end(), maximum));
+        at_most.push_back(std::upper_bound(band.minima.begin(), band.minima.end(), minimum) -
+                          band.minima.begin());
       }
       joint.maxima.push_back(std::move(maxima));
       joint.minima.push_back(std::move(minima));
+      joint.at_least.push_back(std::move(at_least));
+      joint.at_most.push_back(std::move(at_most));
     }
   }
 }
@@ -162,25 +155,34 @@ double CombinedDecisionFunction::min_p_value(VideoClass c, const std::vector<dou
   const bool two_sided = functions_.front().test() == ScoreTest::kTwoSided;
   const std::size_t n = calibration.maxima.front().size();  // trajectory n is the video's
   const std::size_t metrics = calibration.maxima.size();
-  // Per trajectory, each metric's p-value · (n + 1) (two-sided: the nearer tail's, undoubled:
-  // the same order), ascending: T and the tie-breaking p-values after it.
+  const double all = static_cast<double>(n + 1);
+  // Per trajectory, each metric's p-value · (n + 1) among the n + 1 (two-sided: the nearer
+  // tail's, undoubled: the same order), ascending: T and the tie-breaking p-values after it. A
+  // calibration video's count is its count among the calibration videos, plus one when the
+  // video is as extreme; the video's is its conformal p-value's.
   std::vector<std::vector<std::int64_t>> keys(n + 1, std::vector<std::int64_t>(metrics));
   for (std::size_t i = 0; i < metrics; ++i) {
-    std::vector<std::int64_t> p = rank_counts(calibration.maxima[i], maxima[i], true);
+    const MetricBand& band = functions_[i].band(c);
+    std::int64_t video = std::llround(conformal_p_value(band.scores, maxima[i]) * all);
     if (two_sided) {
-      const std::vector<std::int64_t> lower = rank_counts(calibration.minima[i], minima[i], false);
-      for (std::size_t j = 0; j <= n; ++j)
-        p[j] = std::min(p[j], lower[j]);
+      video = std::min<std::int64_t>(
+          video, std::llround(conformal_lower_p_value(band.minima, minima[i]) * all));
     }
-    for (std::size_t j = 0; j <= n; ++j)
-      keys[j][i] = p[j];
+    keys[n][i] = video;
+    for (std::size_t j = 0; j < n; ++j) {
+      std::int64_t p = calibration.at_least[i][j] + (maxima[i] >= calibration.maxima[i][j]);
+      if (two_sided) {
+        p = std::min(p, calibration.at_most[i][j] + (minima[i] <= calibration.minima[i][j]));
+      }
+      keys[j][i] = p;
+    }
   }
   for (std::vector<std::int64_t>& key : keys)
     std::sort(key.begin(), key.end());
   const std::vector<std::int64_t>& video = keys[n];
   const auto at_most = std::count_if(
       keys.begin(), keys.end(), [&](const std::vector<std::int64_t>& k) { return k <= video; });
-  return static_cast<double>(at_most) / static_cast<double>(n + 1);
+  return static_cast<double>(at_most) / all;
 }
 
 std::vector<std::string> CombinedDecisionFunction::silent_detector_notes() const {

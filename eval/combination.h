@@ -86,9 +86,11 @@ class CombinedDecisionFunction {
 
  private:
   // The min-P rule's calibration trajectories of one class: per metric, each calibration video's
-  // maximum and minimum, the videos in one order for every metric.
+  // maximum and minimum, the videos in one order for every metric, and how many calibration
+  // maxima are at least its maximum (minima at most its minimum), its own included.
   struct JointCalibration {
-    std::vector<std::vector<double>> maxima, minima;  // [metric][video]
+    std::vector<std::vector<double>> maxima, minima;           // [metric][video]
+    std::vector<std::vector<std::int64_t>> at_least, at_most;  // [metric][video]
   };
 
   Combination combination_;
