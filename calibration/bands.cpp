@@ -110,6 +110,7 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
     if (!band.minima_videos.empty()) out["minima_videos"] = band.minima_videos;
   }
   out["shape"] = to_string(band.shape());
+  out["window"] = band.window;
   if (band.shape() == BandShape::kFunctional) {
     out["profile"] = {
         {"videos", band.profile.videos}, {"mean", band.profile.mean}, {"sd", band.profile.sd}};
@@ -176,6 +177,13 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
     if (!shape) r.fail(path + ".shape", "must be constant|functional");
     if (*shape == BandShape::kFunctional)
       band.profile = profile_from_json(r, r.at(node, "profile", path), path + ".profile");
+  }
+  if (version >= 4) {
+    band.window = r.get<std::int64_t>(node, "window", path);
+    if (band.window < 1) {
+      r.fail(path + ".window",
+             "must be a number of pairs >= 1, got " + std::to_string(band.window));
+    }
   }
   if (r.get<std::int64_t>(node, "n", path) != band.n()) {
     r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
@@ -332,7 +340,22 @@ std::vector<double> BandProfile::standardized(const std::vector<double>& pair_sc
 }
 
 std::vector<double> MetricBand::banded(const std::vector<double>& pair_scores) const {
-  return profile.standardized(pair_scores);
+  std::vector<double> out = profile.standardized(pair_scores);
+  if (window == 1) return out;
+  const std::vector<double> z = out;
+  const auto w = static_cast<std::size_t>(window);
+  for (std::size_t t = 0; t < z.size(); ++t)
+    out[t] = mean_in_order(z.begin() + static_cast<std::ptrdiff_t>(t + 1 - std::min(w, t + 1)),
+                           z.begin() + static_cast<std::ptrdiff_t>(t + 1));
+  return out;
+}
+
+double BandedScores::push(double score) {
+  const double z = band_->profile.standardize(t_++, score);
+  if (band_->window == 1) return z;
+  recent_.push_back(z);
+  if (static_cast<std::int64_t>(recent_.size()) > band_->window) recent_.pop_front();
+  return mean_in_order(recent_.begin(), recent_.end());
 }
 
 ConformalThreshold MetricBand::threshold(double q) const {

@@ -3,9 +3,10 @@
 // band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
 //
-// Format version 3 adds a band's shape: a functional band (calibration.band: functional) stores
-// its per-pair profile μ_t, σ_t, and its scores are those of the standardised trajectory (below).
-// Version 2 lists both rules per quantile and records each band's test (one- or two-sided;
+// Format version 4 adds a band's window (calibration.band_window: the trailing mean below; 1 in
+// older files). Version 3 adds a band's shape: a functional band (calibration.band: functional)
+// stores its per-pair profile μ_t, σ_t, and its scores are those of the standardised trajectory
+// (below). Version 2 lists both rules per quantile and records each band's test (one- or two-sided;
 // two-sided bands add the calibration minima and lower thresholds); version 1 (one rule, the
 // band's `method`, one-sided) still reads. Versions 1 and 2 hold constant bands.
 //
@@ -15,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -28,7 +30,7 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 3;
+constexpr int kBandsFormatVersion = 4;
 
 // The shape of a band over the trajectory. kConstant is the paper's: one threshold η for every
 // pair. kFunctional is FAIL-Detect's time-varying band (Xu et al. 2025): per pair t the mean μ_t
@@ -69,6 +71,18 @@ void check_profile_videos(std::size_t videos, const std::string& what);
 BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
                              const std::string& what);
 
+// The mean of the values in [first, last), summed in order: the one statement of a band's
+// trailing mean, so that a trajectory banded at once (MetricBand::banded) and one banded pair by
+// pair (BandedScores) give the same doubles.
+template <typename It>
+double mean_in_order(It first, It last) {
+  double sum = 0.0;
+  std::int64_t n = 0;
+  for (; first != last; ++first, ++n)
+    sum += *first;
+  return sum / static_cast<double>(n);
+}
+
 // One model's calibration band for one metric.
 struct MetricBand {
   std::string metric;  // score key, e.g. "latent_pred_error"
@@ -83,12 +97,17 @@ struct MetricBand {
   // Functional bands only (empty: constant): the per-pair profile; `scores` and `minima` are then
   // those of the standardised trajectories.
   BandProfile profile;
+  // Pairs of the trailing mean (calibration.band_window, >= 1): the value the thresholds apply to
+  // at pair t is the mean of the last min(window, t+1) (standardised) scores, so a short
+  // spike, such as one unreadable frame, does not leave the band, while a state that lasts
+  // does. 1 = the pair's own score (the paper).
+  std::int64_t window = 1;
 
   BandShape shape() const {
     return profile.empty() ? BandShape::kConstant : BandShape::kFunctional;
   }
-  // The per-pair scores this band's thresholds apply to: standardised by the profile (functional)
-  // or as they are (constant).
+  // The per-pair values this band's thresholds apply to: each score standardised by the profile
+  // (functional) or as it is (constant), then the trailing mean over `window` pairs.
   std::vector<double> banded(const std::vector<double>& pair_scores) const;
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
@@ -105,6 +124,21 @@ struct MetricBand {
   // one-sided, conformal_p_value of the maximum (`min_score` unused); two-sided,
   // two_sided_p_value of the maximum's upper and the minimum's lower p-value.
   double p_value(double max_score, double min_score) const;
+};
+
+// MetricBand::banded one pair at a time (live decisions): push(s_t) returns the banded value of
+// pair t, the same double as banded(s_0 … s_t)[t]. Holds the last `window` standardised scores.
+class BandedScores {
+ public:
+  BandedScores() = default;  // push() needs a band: assign one first
+  // `band` must outlive this object.
+  explicit BandedScores(const MetricBand& band) : band_(&band) {}
+  double push(double score);
+
+ private:
+  const MetricBand* band_ = nullptr;
+  std::int64_t t_ = 0;
+  std::deque<double> recent_;
 };
 
 // Sorts (video id, trajectory score) pairs by score (then id) into a one-sided band.

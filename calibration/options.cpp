@@ -31,6 +31,7 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
       *parse_quantile_method(s.choice("quantile_method", "empirical", {"empirical", "conformal"}));
   o.test = *parse_score_test(s.choice("test", "one_sided", {"one_sided", "two_sided"}));
   o.band = *parse_band_shape(s.choice("band", "constant", {"constant", "functional"}));
+  o.band_window = s.int_in_range("band_window", 1, 1, 100000);
   o.stats_split = *parse_split(s.choice("stats_split", "train", {"train", "calib"}));
 
   const std::string dims = s.text("pca_dims", "64");

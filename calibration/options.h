@@ -12,6 +12,9 @@
 //     band: constant                  # constant: one η for the whole trajectory (the paper) |
 //                                     # functional: per pair μ_t + h·σ_t, μ_t and σ_t from the
 //                                     # statistics split's scores (calibration/bands.h)
+//     band_window: 1                  # pairs of the trailing mean the band compares: at pair t
+//                                     # the mean of the last min(w, t+1) (standardised) scores;
+//                                     # 1 = the pair's own score (the paper)
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
 //                                     # PCA (small dims; no pca_residual)
@@ -47,6 +50,7 @@ struct CalibrationOptions {
   QuantileMethod quantile_method = QuantileMethod::kEmpirical;
   ScoreTest test = ScoreTest::kOneSided;
   BandShape band = BandShape::kConstant;
+  std::int64_t band_window = 1;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

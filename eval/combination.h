@@ -111,6 +111,8 @@ class RunningCombination {
   void push(const std::vector<PerClass<double>>& scores);
   const VideoDecision& current() const { return d_; }
   bool decided() const { return d_.detection.fired(); }
+  // The running decision of the combination's i-th metric alone.
+  const RunningDecision& metric(std::size_t i) const { return metrics_.at(i); }
 
  private:
   const CombinedDecisionFunction* function_;

@@ -155,6 +155,8 @@ RunningDecision::RunningDecision(const DecisionFunction& function, const PairTim
   d_.quantile = function.quantile();
   d_.method = function.method();
   d_.test = function.test();
+  for (auto [c, b] : banded_)
+    b = BandedScores(function.band(c));
   for (auto [c, cd] : d_.classes) {
     static_cast<ClassThresholds&>(cd) = function.thresholds(c);
     cd.n = function.band(c).n();
@@ -174,7 +176,7 @@ void RunningDecision::push(const PerClass<double>& scores) {
   }
   const std::int64_t t = d_.pairs++;
   for (auto [c, cd] : d_.classes) {
-    const double s = function_->band(c).profile.standardize(t, scores[c]);  // functional bands
+    const double s = last_[c] = banded_[c].push(scores[c]);
     cd.score = t == 0 ? s : std::max(cd.score, s);
     cd.min = t == 0 ? s : std::min(cd.min, s);
     cd.p = function_->band(c).p_value(cd.score, cd.min);

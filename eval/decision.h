@@ -8,7 +8,8 @@
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
 // With a functional band (calibration/bands.h) each score s_t is first standardised by the band's
-// profile, z_t = (s_t − μ_t)/σ_t, and the statistics above are those of z.
+// profile, z_t = (s_t − μ_t)/σ_t, and with a band window w > 1 averaged over the last w pairs
+// (MetricBand::banded); the statistics above are those of the banded values.
 // Detection time k̂ = the first pair at which any detector fires. Everything per class is held
 // in a PerClass, indexed by VideoClass.
 #pragma once
@@ -154,11 +155,16 @@ class RunningDecision {
   const VideoDecision& current() const { return d_; }
   // Whether a detector has fired, i.e. k̂ is known.
   bool decided() const { return d_.detection.fired(); }
+  // The last pair's values in each class's band units (MetricBand::banded), which the running
+  // maximum and minimum take; 0 before the first push.
+  const PerClass<double>& banded() const { return last_; }
 
  private:
   const DecisionFunction* function_;
   PairTiming timing_;
   VideoDecision d_;
+  PerClass<BandedScores> banded_;
+  PerClass<double> last_;
 };
 
 }  // namespace wmfc

@@ -176,15 +176,13 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
     running_combined_->push(scores);
   }
   ++pairs_;
-  const std::int64_t t = current().pairs - 1;
   last_metric_scores_.clear();
   for (std::size_t i = 0; i < metrics.size(); ++i) {
-    for (auto [c, s] : scores[i])
-      s = decider_.function(i).band(c).profile.standardize(t, s);
-    last_metric_scores_.emplace_back(metrics[i], scores[i]);
+    last_metric_scores_.emplace_back(
+        metrics[i], running_ ? running_->banded() : running_combined_->metric(i).banded());
   }
   if (running_) {
-    last_scores_ = scores.front();
+    last_scores_ = running_->banded();
   } else {
     for (auto [c, s] : last_scores_)
       s = current().classes[c].score;

@@ -70,7 +70,8 @@ struct InspectionUpdate {
   std::int64_t frame = 0;  // source frame that completed the pair, PairTiming::frame_of_pair
   double seconds = 0.0;    // PairTiming::seconds_of_pair
   // This pair's score under each class's model, in its band's units (standardised by the band's
-  // profile for a functional band, calibration/bands.h), as the running maxima are. A
+  // profile for a functional band, averaged over the band window, calibration/bands.h), as the
+  // running maxima are. A
   // combination's is its evidence so far against the class, −ln p_c (as its decision's score).
   PerClass<double> scores;
   // Each metric's score of this pair, in its band's units, in Decider::metrics() order.

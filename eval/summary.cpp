@@ -103,8 +103,8 @@ Ceiling read_ceiling(const std::filesystem::path& file) {
 }
 
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
-                                    const std::string& band,
-                                    const std::optional<Ceiling>& ceiling) {
+                                    const std::string& band, const std::optional<Ceiling>& ceiling,
+                                    std::int64_t band_window) {
   const AccuracyTable& table = report.accuracy.front();  // the lowest level
   const auto row_of = [&](const std::string& metric) -> const AccuracyRow* {
     for (const AccuracyRow& row : table.rows) {
@@ -135,6 +135,7 @@ nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string&
   for (const auto& [key, value] : decided.items())
     out[key] = value;
   out["band"] = band;
+  out["band_window"] = band_window;
   out["test"] = to_string(report.test);
   out["method"] = to_string(report.method);
   out["quantile"] = table.quantile;

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -43,13 +44,15 @@ Ceiling read_ceiling(const std::filesystem::path& file);
 // verdict.json: the decision of one detector, `detector` (a metric key the report holds), at the
 // lowest evaluated level, beside the frame-statistics baseline decided the same way and the
 // ceiling, when measured (null otherwise):
-//   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "test", "method",
-//    "quantile", "ood_total", "fail_total", "succ_total", "mean", "undecided", "videos",
+//   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "band_window", "test",
+//    "method", "quantile", "ood_total", "fail_total", "succ_total", "mean", "undecided", "videos",
 //    "baseline": {"detector": "frame_stats", …the same fields} | null,
 //    "ceiling": {"ood_total", "fail_total", "succ_total", "mean"} | null}
-// Accuracies in %, undecided a count of videos. DataError when the report lacks `detector`.
+// Accuracies in %, undecided a count of videos; `band` and `band_window` describe the detector's
+// bands (calibration/bands.h). DataError when the report lacks `detector`.
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
-                                    const std::string& band, const std::optional<Ceiling>& ceiling);
+                                    const std::string& band, const std::optional<Ceiling>& ceiling,
+                                    std::int64_t band_window = 1);
 
 // Markdown "## Verdict": the verdict in words, and where the tables (in `folder`) and the figures
 // are. Ends report.md and the output of `wmfc eval`.

@@ -159,9 +159,10 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
     std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
     for (std::size_t i = 0; i < calib_videos.size(); ++i) {
       for (const auto& [metric, pairs] : calib_scores[i]) {
-        const auto profile = profiles.find(metric);
-        const std::vector<double> banded =
-            profile == profiles.end() ? pairs : profile->second.standardized(pairs);
+        MetricBand shape;  // the band's transform of its scores: profile and window
+        if (auto it = profiles.find(metric); it != profiles.end()) shape.profile = it->second;
+        shape.window = c.band_window;
+        const std::vector<double> banded = shape.banded(pairs);
         maxima[metric].emplace_back(calib_videos[i]->id, trajectory_score(banded));
         minima[metric].emplace_back(calib_videos[i]->id, trajectory_minimum(banded));
       }
@@ -173,6 +174,7 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
                                        c.quantile_method)
                  : make_band(metric, std::move(video_maxima), c.quantile_method);
       if (auto it = profiles.find(metric); it != profiles.end()) band.profile = it->second;
+      band.window = c.band_window;
     }
   }
   return bands;

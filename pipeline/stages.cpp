@@ -235,9 +235,10 @@ EvalResult eval(Experiment e, int workers) {
   for (const Combination& combination : options.combinations) {
     if (combination.key() == options.detector) band_metric = combination.metrics.front();
   }
-  const std::string band = to_string(bands.band(VideoClass::kSuccess, band_metric).shape());
-  atomic_write_text(r.out / "verdict.json",
-                    verdict_json(r.report, options.detector, band, ceiling).dump(1) + "\n");
+  const MetricBand& band = bands.band(VideoClass::kSuccess, band_metric);
+  const nlohmann::ordered_json verdict =
+      verdict_json(r.report, options.detector, to_string(band.shape()), ceiling, band.window);
+  atomic_write_text(r.out / "verdict.json", verdict.dump(1) + "\n");
   r.seconds = seconds_since(start);
   return r;
 }

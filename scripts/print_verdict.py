@@ -29,7 +29,9 @@ def main(argv):
         if v.get("kind") != "wmfc-verdict":
             raise ValueError("not a wmfc verdict file")
         test = v["test"].replace("_", "-")
-        line = (f"The detector (eval.detector: {v['detector']}, {v['band']} band, {test} test) "
+        window = v.get("band_window", 1)  # absent in verdicts written before band windows
+        band = f"{v['band']} band" + (f" over {window}-pair means" if window > 1 else "")
+        line = (f"The detector (eval.detector: {v['detector']}, {band}, {test} test) "
                 f"at q = {v['quantile']:.2f}: {accuracies(v)}; {v['undecided']} of "
                 f"{v['videos']} videos inside both bands (undecided).")
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:

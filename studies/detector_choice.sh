@@ -14,14 +14,14 @@
 #   OUT       where the configurations' bands and evaluations go, e.g. runs/paper/detector_choice
 #
 # Configurations: calibration.band constant | functional × calibration.test one_sided |
-# two_sided, each with the metrics of METRICS (default: every metric that scores latents, and
+# two_sided × calibration.band_window of WINDOWS (folder suffix _w<pairs> where above 1), each with the metrics of METRICS (default: every metric that scores latents, and
 # the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
 # which takes most of the time), and the combinations of COMBINATIONS (eval.combinations; default:
 # the frame statistics with each other metric, under Bonferroni and under the Cauchy rule: the
 # frame statistics see what the world models miss, and the other way round). A bands file or
 # evaluation that exists is kept.
 # Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
-# list of metric keys), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
+# list of metric keys), WINDOWS (band windows in pairs, separated by spaces; default 1), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
 # experiment config RUN's world models were trained with, default experiments/paper.yaml; e.g.
 # experiments/ablation/flat_res_k1_head.yaml for models with a class head), SETS (more --set
 # overrides for every calibrate and eval, KEY=VALUE words separated by spaces, e.g.
@@ -62,30 +62,33 @@ for set_dir in "$select" "$confirm"; do
   seed=$((seed + 1))
 done
 
-for band in constant functional; do
-  for test in one_sided two_sided; do
-    name=${band}_${test}
-    dir=$out/$name
-    mkdir -p "$dir"
-    sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
-          --set "calibration.bands=$dir/bands.json")
-    if [[ ! -e $dir/bands.json ]]; then
-      echo "== $name: calibrate" >&2
-      "$wmfc" "${threads[@]}" --quiet calibrate -c "$config" "${sets[@]}" >"$dir/calibrate.md"
-    fi
-    for target in select test confirm; do
-      case $target in
-        test) target_sets=() ;;
-        select) target_sets=(--set "data.manifest=$select/manifest.yaml"
-                             --set "cache.dir=$run/cache_$(basename "$select")") ;;
-        confirm) target_sets=(--set "data.manifest=$confirm/manifest.yaml"
-                              --set "cache.dir=$run/cache_$(basename "$confirm")") ;;
-      esac
-      [[ -e $dir/$target/per_video.csv ]] && continue
-      echo "== $name: eval on $target" >&2
-      "$wmfc" "${threads[@]}" --quiet eval -c "$config" "${sets[@]}" "${target_sets[@]}" \
-        --set "eval.combinations=$COMBINATIONS" --set "eval.out=$dir/$target" --quantile 0.9 \
-        >/dev/null
+for window in ${WINDOWS:-1}; do
+  for band in constant functional; do
+    for test in one_sided two_sided; do
+      name=${band}_${test}
+      [[ $window == 1 ]] || name+=_w$window
+      dir=$out/$name
+      mkdir -p "$dir"
+      sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
+            --set "calibration.band_window=$window" --set "calibration.bands=$dir/bands.json")
+      if [[ ! -e $dir/bands.json ]]; then
+        echo "== $name: calibrate" >&2
+        "$wmfc" "${threads[@]}" --quiet calibrate -c "$config" "${sets[@]}" >"$dir/calibrate.md"
+      fi
+      for target in select test confirm; do
+        case $target in
+          test) target_sets=() ;;
+          select) target_sets=(--set "data.manifest=$select/manifest.yaml"
+                               --set "cache.dir=$run/cache_$(basename "$select")") ;;
+          confirm) target_sets=(--set "data.manifest=$confirm/manifest.yaml"
+                                --set "cache.dir=$run/cache_$(basename "$confirm")") ;;
+        esac
+        [[ -e $dir/$target/per_video.csv ]] && continue
+        echo "== $name: eval on $target" >&2
+        "$wmfc" "${threads[@]}" --quiet eval -c "$config" "${sets[@]}" "${target_sets[@]}" \
+          --set "eval.combinations=$COMBINATIONS" --set "eval.out=$dir/$target" --quantile 0.9 \
+          >/dev/null
+      done
     done
   done
 done

@@ -164,7 +164,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 4 is newer than this wmfc reads (3)");
+            file.string() + ": bands format version 5 is newer than this wmfc reads (4)");
 }
 
 // A recalibration that fails half-way (here: a file-size limit, as a full disk, stops the second
@@ -486,4 +486,50 @@ TEST(Bands, FunctionalBandRoundTrip) {
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
             file.string() +
                 ": models.success.metrics.latent_pred_error.shape: must be constant|functional");
+}
+
+// A band's window: the trailing mean over the last w (standardised) scores, the same doubles at
+// once and pair by pair; stored per band, 1 in a version-3 file, refused below 1.
+TEST(Bands, BandWindowIsATrailingMeanThatRoundTrips) {
+  wmfc::MetricBand constant;
+  constant.window = 2;
+  EXPECT_EQ(constant.banded({4.0, 0.0, 6.0, 2.0}), (std::vector<double>{4.0, 2.0, 3.0, 4.0}));
+  wmfc::MetricBand functional;
+  functional.profile = wmfc::fit_band_profile({{1.0, 2.0, 4.0}, {3.0, 2.5, 6.0}}, "test band");
+  functional.window = 7;
+  torch::manual_seed(3);
+  const torch::Tensor random = torch::randn({200}, torch::kFloat64);
+  const std::vector<double> raw(random.data_ptr<double>(), random.data_ptr<double>() + 200);
+  const std::vector<double> z = functional.profile.standardized(raw);
+  std::vector<double> streamed;
+  wmfc::BandedScores stream(functional);
+  for (double s : raw)
+    streamed.push_back(stream.push(s));
+  EXPECT_EQ(streamed, functional.banded(raw));  // bit for bit
+  EXPECT_DOUBLE_EQ(streamed[2], (z[0] + z[1] + z[2]) / 3);
+  EXPECT_DOUBLE_EQ(streamed[150],
+                   (z[144] + z[145] + z[146] + z[147] + z[148] + z[149] + z[150]) / 7);
+
+  TempDir dir;
+  Bands b = sample_bands();
+  b.success.metrics["latent_pred_error"].window = 5;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").window, 5);
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "mahalanobis").window, 1);
+  json doc = json::parse(wmfc::read_text(file));
+  json& node = doc["models"]["success"]["metrics"]["latent_pred_error"];
+  node["window"] = 0;
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.latent_pred_error.window: must be a number of pairs >= "
+                "1, got 0");
+  node.erase("window");
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() + ": models.success.metrics.latent_pred_error.window: missing");
+  doc["format_version"] = 3;  // before band windows: every band compares the pair's own score
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").window, 1);
 }

@@ -29,6 +29,7 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.statistics.pca_dims, 64);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
   EXPECT_EQ(o.latent_std_window, 8);
+  EXPECT_EQ(o.band_window, 1);  // the pair's own score, as the paper
   // Every metric but the class head's, which only a world model with a class head scores, and
   // the reader's, which reads every frame.
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 2);
@@ -51,7 +52,7 @@ TEST(CalibrationOptions, Defaults) {
 TEST(CalibrationOptions, ReadsEveryKey) {
   const auto o = parse(
       "calibration:\n  quantiles: [1.0, 0.9]\n  quantile_method: conformal\n  stats_split: calib\n"
-      "  pca_dims: full\n  pca_solver: randomized\n  latent_std_window: 4\n"
+      "  pca_dims: full\n  pca_solver: randomized\n  latent_std_window: 4\n  band_window: 20\n"
       "  metrics: [mahalanobis, latent_pred_error]\n");
   EXPECT_EQ(o.quantiles, (std::vector<double>{0.9, 1.0}));  // sorted
   EXPECT_EQ(o.quantile_method, wmfc::QuantileMethod::kConformal);
@@ -59,6 +60,7 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.statistics.pca_dims, 0);
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kRandomized);
   EXPECT_EQ(o.latent_std_window, 4);
+  EXPECT_EQ(o.band_window, 20);
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
   EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
@@ -100,6 +102,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");
   EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
+  EXPECT_EQ(error_of([] { parse("calibration:\n  band_window: 0\n"); }),
+            "t.yaml:2: calibration.band_window: must be in [1, 100000], got 0");
 }
 
 TEST(CalibrationOptions, WorldModelsWithAClassHeadScoreItByDefault) {

@@ -278,3 +278,32 @@ TEST(DecisionFunction, FunctionalBandStandardisesEachPair) {
       decision().decide({{120.0, 130.0, 11.0, 11.0}, {1.0, 1.0, 1.0, 1.0}}, kTiming);
   EXPECT_EQ(constant.classes[kS].firing.pair, 0);
 }
+
+// With a band window w the thresholds apply to the trailing mean of the last w pairs: one pair
+// far above η leaves a band of window 1 but not one of window 3, while a level above η that lasts
+// w pairs leaves both; RunningDecision::banded gives that mean pair by pair.
+TEST(DecisionFunction, BandWindowAveragesTheLastPairs) {
+  wmfc::MetricBand s = band(1.0);  // η_s = 9 at q = 0.9
+  const wmfc::MetricBand f = band(10.0);
+  const std::vector<double> spike = {1.0, 1.0, 1.0, 20.0, 1.0, 1.0};
+  const std::vector<double> lasting = {1.0, 1.0, 12.0, 12.0, 12.0, 1.0};
+  const std::vector<double> calm(6, 1.0);
+  EXPECT_EQ(DecisionFunction({s, f}, 0.9).decide({spike, calm}, kTiming).classes[kS].firing.pair,
+            3);
+  s.window = 3;
+  const DecisionFunction windowed({s, f}, 0.9);
+  const auto d = windowed.decide({spike, calm}, kTiming);
+  EXPECT_FALSE(d.classes[kS].firing.fired());
+  EXPECT_EQ(d.classes[kS].score, 22.0 / 3);  // (1 + 1 + 20)/3 at pairs 3..5
+  EXPECT_EQ(windowed.decide({lasting, calm}, kTiming).classes[kS].firing.pair, 4);  // 36/3 > 9
+
+  wmfc::RunningDecision running(windowed, kTiming);
+  std::vector<double> seen;
+  for (double v : lasting) {
+    running.push({v, 1.0});
+    seen.push_back(running.banded()[kS]);
+  }
+  EXPECT_EQ(seen, s.banded(lasting));
+  EXPECT_EQ(seen, (std::vector<double>{1.0, 1.0, 14.0 / 3, 25.0 / 3, 12.0, 25.0 / 3}));
+  EXPECT_EQ(running.current().classes[kS].score, 12.0);
+}

@@ -119,6 +119,7 @@ struct Case {
   std::string metric;
   std::int64_t skip;
   std::int64_t history;
+  std::int64_t window = 1;  // the bands' window (MetricBand::window)
 };
 
 class LiveMatchesOffline : public ::testing::TestWithParam<Case> {};
@@ -129,20 +130,24 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   const auto s = scorer(tokenizer, 2, {c.metric}, c.history);
   const auto f = scorer(tokenizer, 3, {c.metric}, c.history);
   const std::vector<cv::Mat> frames = video(13);
-  const Offline offline = score_offline(frames, c.skip, tokenizer, *s, *f, c.metric);
-  ASSERT_GE(offline.success.size(), 4u);
+  const Offline raw = score_offline(frames, c.skip, tokenizer, *s, *f, c.metric);
+  ASSERT_GE(raw.success.size(), 4u);
+  wmfc::MetricBand windowed;  // the values the bands compare: the scores' trailing means
+  windowed.window = c.window;
+  const Offline offline{windowed.banded(raw.success), windowed.banded(raw.failure)};
 
-  // Thresholds inside the score range, so that each detector fires part-way (or not at all).
+  // Thresholds inside the banded range, so that each detector fires part-way (or not at all).
   std::vector<double> sorted_s = offline.success, sorted_f = offline.failure;
   std::sort(sorted_s.begin(), sorted_s.end());
   std::sort(sorted_f.begin(), sorted_f.end());
   // Midway between two scores: live and offline scores agree to ~1e-7, not bit for bit.
   const std::size_t m = sorted_s.size() / 2, n = sorted_f.size();
-  const DecisionFunction function({band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2),
-                                   band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2)},
-                                  0.9);
+  wmfc::MetricBand band_s = band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2);
+  wmfc::MetricBand band_f = band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2);
+  band_s.window = band_f.window = c.window;
+  const DecisionFunction function({band_s, band_f}, 0.9);
   const PairTiming timing{10.0, c.skip};
-  const VideoDecision expected = function.decide({offline.success, offline.failure}, timing);
+  const VideoDecision expected = function.decide({raw.success, raw.failure}, timing);
   ASSERT_TRUE(expected.detection.fired());
 
   InspectionEngine classifier(tokenizer, {s, f}, function,
@@ -174,10 +179,12 @@ INSTANTIATE_TEST_SUITE_P(Metrics, LiveMatchesOffline,
                                            Case{"latent_pred_error", 2, 1},
                                            Case{"reconstruction_error", 1, 1},
                                            Case{"latent_std", 1, 1},
-                                           Case{"latent_pred_error", 1, 2}),
+                                           Case{"latent_pred_error", 1, 2},
+                                           Case{"latent_pred_error", 1, 1, 3}),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            return info.param.metric + "_skip" + std::to_string(info.param.skip) +
-                                  "_history" + std::to_string(info.param.history);
+                                  "_history" + std::to_string(info.param.history) + "_window" +
+                                  std::to_string(info.param.window);
                          });
 
 TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {

@@ -424,6 +424,7 @@ TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
   EXPECT_EQ(v["kind"], "wmfc-verdict");
   EXPECT_EQ(v["detector"], "latent_pred_error");
   EXPECT_EQ(v["band"], "functional");
+  EXPECT_EQ(v["band_window"], 1);
   EXPECT_EQ(v["test"], "one_sided");
   EXPECT_EQ(v["method"], "conformal");
   EXPECT_EQ(v["quantile"], 0.9);
@@ -437,8 +438,9 @@ TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
   EXPECT_EQ(v["baseline"]["ood_total"], 100.0);
   EXPECT_TRUE(v["ceiling"].is_null());
   // The baseline as the detector, no baseline beside it.
-  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80});
+  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80}, 30);
   EXPECT_EQ(v["detector"], "frame_stats");
+  EXPECT_EQ(v["band_window"], 30);
   EXPECT_EQ(v["ceiling"]["fail_total"], 90.0);
   EXPECT_NEAR(v["ceiling"]["mean"].get<double>(), 230.0 / 3.0, 1e-12);
   EXPECT_EQ(error_of([&] { wmfc::verdict_json(report, "mahalanobis", "constant", {}); }),

@@ -43,6 +43,10 @@ class PrintVerdict(unittest.TestCase):
                 "Frame-statistics baseline, calibrated and decided the same way: "
                 "OOD 62.3 / Fail 54.1 / Succ - %.",
                 f"(from {path})"])
+            windowed = run(self.write(folder, dict(VERDICT, band_window=30)))
+            self.assertTrue(windowed.stdout.startswith(
+                "The detector (eval.detector: latent_pred_error, functional band over 30-pair "
+                "means, one-sided test) at q = 0.90:"), windowed.stdout)
             with_ceiling = dict(VERDICT, ceiling={"ood_total": 58.5, "fail_total": 70.3,
                                                   "succ_total": 82.2, "mean": 70.33})
             r = run(self.write(folder, with_ceiling))
