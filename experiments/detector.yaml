@@ -12,6 +12,7 @@ calibration:
   bands: ../runs/paper/bands.json
   band: functional   # per pair μ_t + h·σ_t of the class's training videos
   test: two_sided    # a score below the band leaves it too
+  band_window: 30    # the band compares the mean of the last 30 pairs (3 s at 10 fps)
   # Every score of the paper and beyond, so that each has its row under the same band; the
   # gauge reader's confidence reads every frame (docs/reader.md).
   metrics: [reconstruction_error, latent_pred_error, latent_std, mahalanobis, pca_residual,
@@ -22,11 +23,11 @@ eval:
   out: ../runs/paper/eval
   # Per class, the min-P combination of the scores' conformal p-values, calibrated on the
   # class's calibration videos itself (docs/calibration.md, "Combining scores"). The detector's:
-  # the reader sees whether the gauge can be read; the latent prediction error, in both tails,
-  # whether the class's world model predicts the video as it predicts the class's training videos
-  # (blur and poor light lower it). The second, with the frame statistics in place of the
-  # prediction error, came second in the choice; the third, the same scores under Bonferroni,
-  # was the default before min-P.
-  combinations: ["minp(reader+latent_pred_error)", "minp(frame_stats+reader)",
-                 "bonferroni(reader+latent_pred_error)"]
-  detector: minp(reader+latent_pred_error)
+  # the frame statistics see a change of the image itself (light, contrast, sharpness); the
+  # reader, whether the gauge can be read; the latent prediction error, in both tails, whether
+  # the class's world model predicts the video as it predicts the class's training videos (blur
+  # and poor light lower it). The second, without the prediction error, came second in the
+  # choice; the third was the default before the band window.
+  combinations: ["minp(frame_stats+reader+latent_pred_error)", "minp(frame_stats+reader)",
+                 "minp(reader+latent_pred_error)"]
+  detector: minp(frame_stats+reader+latent_pred_error)
