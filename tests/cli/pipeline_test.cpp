@@ -399,20 +399,20 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   }
   const std::string functional_data =
       " --set data.manifest=" + (data / "manifest_val_as_train.yaml").string();
-  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + functional_sets +
-               functional_data);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + functional_sets +
-               functional_data + " --quantile 0.9 0.95 1.0");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Bands calibrated with `with`, then the test split evaluated with them.
+  const auto calibrate_and_eval = [&](const std::string& with) {
+    wmfc::test::CommandResult c =
+        run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + with);
+    ASSERT_EQ(c.exit_code, 0) << c.output;
+    c = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + with +
+                 " --quantile 0.9 0.95 1.0");
+    ASSERT_EQ(c.exit_code, 0) << c.output;
+  };
+  calibrate_and_eval(functional_sets + functional_data);
   const std::string constant_sets = eval_sets + functional_data + " --set calibration.bands=" +
                                     (functional / "constant.json").string() +
                                     " --set eval.out=" + (functional / "constant").string();
-  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + constant_sets);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = run_wmfc("--quiet eval -c " + experiments + "/paper.yaml" + constant_sets +
-               " --quantile 0.9 0.95 1.0");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  calibrate_and_eval(constant_sets);
   const auto bands = nlohmann::json::parse(read(functional / "bands.json"));
   const auto raw = read_csv_rows(functional / "constant/frame_scores.csv");
   const auto standardised = read_csv_rows(functional / "eval/frame_scores.csv");
@@ -443,6 +443,30 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
                   maxima.at(v.at("id") + " " + v.at("metric") + " " + model), 1e-9)
           << v.at("id") << " " << v.at("metric");
     }
+  }
+
+  // A band window (calibration.band_window): calibrate and eval compare the trailing mean of the
+  // last 3 scores, recorded per band, and frame_scores.csv holds those means of the raw scores.
+  const std::string windowed_sets =
+      eval_sets + functional_data +
+      " --set calibration.bands=" + (functional / "windowed.json").string() +
+      " --set eval.out=" + (functional / "windowed").string() + " --set calibration.band_window=3";
+  calibrate_and_eval(windowed_sets);
+  const auto windowed_bands = nlohmann::json::parse(read(functional / "windowed.json"));
+  EXPECT_EQ(windowed_bands["models"]["success"]["metrics"]["latent_pred_error"]["window"], 3);
+  const auto means = read_csv_rows(functional / "windowed/frame_scores.csv");
+  ASSERT_EQ(means.size(), raw.size());
+  std::map<std::string, std::vector<double>> recent;  // by id, metric, model: raw scores so far
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    std::vector<double>& so_far =
+        recent[raw[i].at("id") + " " + raw[i].at("metric") + " " + raw[i].at("model")];
+    so_far.push_back(number(raw[i].at("score")));
+    const std::size_t n = std::min<std::size_t>(3, so_far.size());
+    double sum = 0;
+    for (std::size_t k = so_far.size() - n; k < so_far.size(); ++k)
+      sum += so_far[k];
+    EXPECT_NEAR(number(means[i].at("score")), sum / n, 1e-6 * std::abs(sum / n) + 1e-9)
+        << raw[i].at("id") << " " << raw[i].at("metric") << " pair " << raw[i].at("pair");
   }
 
   // The decoder's arithmetic is part of the scoring config: bands calibrated in one precision
