@@ -340,13 +340,12 @@ std::vector<double> BandProfile::standardized(const std::vector<double>& pair_sc
 }
 
 std::vector<double> MetricBand::banded(const std::vector<double>& pair_scores) const {
-  std::vector<double> out = profile.standardized(pair_scores);
-  if (window == 1) return out;
-  const std::vector<double> z = out;
-  const auto w = static_cast<std::size_t>(window);
-  for (std::size_t t = 0; t < z.size(); ++t)
-    out[t] = mean_in_order(z.begin() + static_cast<std::ptrdiff_t>(t + 1 - std::min(w, t + 1)),
-                           z.begin() + static_cast<std::ptrdiff_t>(t + 1));
+  // Pair by pair, so that a whole trajectory and a live one are banded by the same statements.
+  BandedScores pairs(*this);
+  std::vector<double> out;
+  out.reserve(pair_scores.size());
+  for (double score : pair_scores)
+    out.push_back(pairs.push(score));
   return out;
 }
 
@@ -355,7 +354,10 @@ double BandedScores::push(double score) {
   if (band_->window == 1) return z;
   recent_.push_back(z);
   if (static_cast<std::int64_t>(recent_.size()) > band_->window) recent_.pop_front();
-  return mean_in_order(recent_.begin(), recent_.end());
+  double sum = 0.0;  // in order: the mean of the last min(window, t+1) standardised scores
+  for (double v : recent_)
+    sum += v;
+  return sum / static_cast<double>(recent_.size());
 }
 
 ConformalThreshold MetricBand::threshold(double q) const {

@@ -71,18 +71,6 @@ void check_profile_videos(std::size_t videos, const std::string& what);
 BandProfile fit_band_profile(const std::vector<std::vector<double>>& trajectories,
                              const std::string& what);
 
-// The mean of the values in [first, last), summed in order: the one statement of a band's
-// trailing mean, so that a trajectory banded at once (MetricBand::banded) and one banded pair by
-// pair (BandedScores) give the same doubles.
-template <typename It>
-double mean_in_order(It first, It last) {
-  double sum = 0.0;
-  std::int64_t n = 0;
-  for (; first != last; ++first, ++n)
-    sum += *first;
-  return sum / static_cast<double>(n);
-}
-
 // One model's calibration band for one metric.
 struct MetricBand {
   std::string metric;  // score key, e.g. "latent_pred_error"
@@ -127,7 +115,8 @@ struct MetricBand {
 };
 
 // MetricBand::banded one pair at a time (live decisions): push(s_t) returns the banded value of
-// pair t, the same double as banded(s_0 … s_t)[t]. Holds the last `window` standardised scores.
+// pair t, the same double as banded(s_0 … s_t)[t] (banded pushes a trajectory through this
+// class). Holds the last `window` standardised scores.
 class BandedScores {
  public:
   BandedScores() = default;  // push() needs a band: assign one first

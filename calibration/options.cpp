@@ -55,6 +55,9 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
                         : solver == "randomized" ? PcaSolver::kRandomized
                                                  : PcaSolver::kAuto;
   o.latent_std_window = s.int_in_range("latent_std_window", 8, 2, 100000);
+  o.reader_resolution = s.choice("reader_resolution", "model", {"model", "source"}) == "source"
+                            ? ReaderResolution::kSource
+                            : ReaderResolution::kModel;
   o.knn_neighbours = s.int_in_range("knn_neighbours", 10, 1, 1000000);
 
   std::vector<std::string> all;

@@ -20,6 +20,9 @@
 //                                     # PCA (small dims; no pca_residual)
 //     pca_solver: auto                # auto | exact | randomized
 //     latent_std_window: 8            # frames in the causal latent_std window
+//     reader_resolution: model        # frames the reader score reads: model = at
+//                                     # data.resolution, as the world models see them | source =
+//                                     # as the video or camera gives them, before that resize
 //     knn_neighbours: 10              # k of knn_distance: the distance to the k-th nearest
 //                                     # latent of the statistics split (its bank)
 //     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eleven (scores.h),
@@ -38,6 +41,7 @@
 
 #include "calibration/bands.h"
 #include "calibration/conformal.h"
+#include "calibration/scores.h"
 #include "calibration/statistics.h"
 #include "core/config.h"
 #include "core/manifest.h"
@@ -54,6 +58,7 @@ struct CalibrationOptions {
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;
+  ReaderResolution reader_resolution = ReaderResolution::kModel;
   std::int64_t knn_neighbours = 10;
   std::vector<std::string> metrics;  // metric keys, table order
   InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved

@@ -76,7 +76,7 @@ void PairScorer::set_frame_statistics(LatentStatistics statistics) {
 
 bool PairScorer::needs_frames() const {
   return uses(parsed_, Metric::kReconstructionError) || uses(parsed_, Metric::kTrainingLoss) ||
-         needs_readings();
+         (needs_readings() && reader_resolution_ == ReaderResolution::kModel);
 }
 
 bool PairScorer::needs_frame_features() const {
@@ -90,7 +90,7 @@ bool PairScorer::needs_latent_statistics() const {
 }
 
 bool PairScorer::needs_readings() const {
-  return uses(parsed_, Metric::kReader);
+  return uses(parsed_, Metric::kReader) || uses(parsed_, Metric::kReaderDirected);
 }
 
 bool PairScorer::needs_neighbours() const {
@@ -159,6 +159,16 @@ PairScores PairScorer::score_pairs(const PairBatch& batch) const {
       case Metric::kReader:
         out[key] = carried(batch.reader, b, key);
         break;
+      case Metric::kReaderDirected: {
+        if (!model_class_) throw RuntimeError("scorer: reader_directed needs the model's class");
+        std::vector<double> r = carried(batch.reader, b, key);
+        if (*model_class_ == VideoClass::kFailure) {
+          for (double& v : r)
+            v = 1.0 - v;  // the mean confidence: a readable gauge is evidence against failure
+        }
+        out[key] = std::move(r);
+        break;
+      }
       case Metric::kTrainingLoss: {
         LossInputs inputs;
         inputs.predicted_frame = frame;
@@ -226,6 +236,12 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
       static_cast<std::int64_t>(frame_readings.size()) != latents.size(0)) {
     throw DataError("scoring: " + std::to_string(latents.size(0)) + " latents but " +
                     std::to_string(frame_readings.size()) + " frame readings");
+  }
+  if (needs_readings() && frame_readings.empty() &&
+      reader_resolution_ == ReaderResolution::kSource) {
+    throw RuntimeError(
+        "scoring: the reader reads the source frames (calibration.reader_resolution: source), "
+        "and only the frames at data.resolution were given: pass the source frames' readings");
   }
   const std::vector<double> readings =
       needs_readings()

@@ -18,6 +18,7 @@
 
 #include "calibration/scores.h"
 #include "calibration/statistics.h"
+#include "core/manifest.h"
 #include "losses/composite.h"
 #include "models/tokenizer.h"
 #include "models/world_model.h"
@@ -57,12 +58,20 @@ class PairScorer {
   // subspace, or knn_distance and they have no bank.
   void set_latent_statistics(LatentStatistics statistics);
   void set_frame_statistics(LatentStatistics statistics);
+  // The frames the reader score reads (calibration.reader_resolution; default kModel). With
+  // kSource score_video needs the source frames' readings (`frame_readings`): the scorer only
+  // sees the frames at data.resolution.
+  void set_reader_resolution(ReaderResolution resolution) { reader_resolution_ = resolution; }
+  ReaderResolution reader_resolution() const { return reader_resolution_; }
+  // The class this scorer's world model was trained on: reader_directed turns the reading
+  // against it. RuntimeError at scoring time when reader_directed is scored and it is unset.
+  void set_model_class(VideoClass model_class) { model_class_ = model_class; }
 
-  bool needs_frames() const;          // reconstruction_error, training_loss, reader
+  bool needs_frames() const;  // reconstruction_error, training_loss, reader at data.resolution
   bool needs_frame_features() const;  // frame_stats
   bool needs_latent_statistics() const;
   bool needs_neighbours() const;  // knn_distance: the latent statistics keep their bank
-  bool needs_readings() const;    // reader: PairBatch::reader (the frames are loaded for it)
+  bool needs_readings() const;    // reader: PairBatch::reader
   const std::vector<std::string>& metrics() const { return metrics_; }
   std::int64_t history() const { return model_->options.history(); }
   std::int64_t latent_std_window() const { return latent_std_window_; }
@@ -74,8 +83,8 @@ class PairScorer {
   // uint8 RGB when needs_frames(); features [T,7] when needs_frame_features(). With history
   // k > 1 the first pairs see z_0 repeated in place of the latents before the video started,
   // as in training (history_window, models/world_model.h). `bank_video`: PairBatch::bank_video.
-  // `frame_readings`: the reader's score of each frame (reader_scores of `frames`) when the
-  // caller has them already, as eval does for both models at once; empty: read here.
+  // `frame_readings`: the reader's score of each frame when the caller has them already, as
+  // eval does for both models at once; empty: read here from `frames` (kModel only).
   PairScores score_video(const torch::Tensor& latents, const torch::Tensor& frames,
                          const torch::Tensor& features, std::int64_t bank_video = -1,
                          const std::vector<double>& frame_readings = {}) const;
@@ -99,6 +108,8 @@ class PairScorer {
   std::vector<std::string> metrics_;
   std::vector<Metric> parsed_;  // metrics_, parsed once (parallel to it)
   std::int64_t latent_std_window_;
+  ReaderResolution reader_resolution_ = ReaderResolution::kModel;
+  std::optional<VideoClass> model_class_;
   std::int64_t batch_size_;
   InferencePrecision precision_;
   std::optional<LatentStatistics> latent_stats_;

@@ -55,6 +55,7 @@ constexpr MetricName kMetricNames[] = {
     {Metric::kKnnDistance, "knn_distance", "kNN distance"},
     {Metric::kClassHead, "class_head", "Class head"},
     {Metric::kReader, "reader", "Gauge reader"},
+    {Metric::kReaderDirected, "reader_directed", "Gauge reader, directed"},
     {Metric::kFrameStats, "frame_stats", "Frame stats (baseline)"},
 };
 
@@ -67,6 +68,12 @@ void check_not_nan(const std::vector<double>& scores) {
     if (std::isnan(scores[i]))
       throw DataError("score of frame pair " + std::to_string(i) + " is NaN");
   }
+}
+
+// 1 − the reader's confidence on one 8-bit BGR frame, 1 when it refuses.
+double reader_score(const cv::Mat& bgr) {
+  const reading::GaugeReading r = reading::read_gauge(bgr, std::nullopt);
+  return 1.0 - (r.readable ? r.confidence : 0.0);
 }
 
 }  // namespace
@@ -85,7 +92,8 @@ const std::vector<Metric>& default_metrics() {
   static const std::vector<Metric> metrics = [] {
     std::vector<Metric> out;
     for (Metric m : all_metrics()) {
-      if (m != Metric::kClassHead && m != Metric::kReader) out.push_back(m);
+      if (m != Metric::kClassHead && m != Metric::kReader && m != Metric::kReaderDirected)
+        out.push_back(m);
     }
     return out;
   }();
@@ -114,12 +122,29 @@ std::vector<double> reader_scores(const torch::Tensor& frames) {
   std::vector<double> out(static_cast<std::size_t>(b));
   at::parallel_for(0, b, 1, [&](std::int64_t begin, std::int64_t end) {
     for (std::int64_t i = begin; i < end; ++i) {
-      const cv::Mat frame(static_cast<int>(h), static_cast<int>(w), CV_8UC3,
-                          bgr[i].data_ptr<std::uint8_t>());
-      const reading::GaugeReading r = reading::read_gauge(frame, std::nullopt);
-      out[static_cast<std::size_t>(i)] = 1.0 - (r.readable ? r.confidence : 0.0);
+      out[static_cast<std::size_t>(i)] = reader_score(cv::Mat(
+          static_cast<int>(h), static_cast<int>(w), CV_8UC3, bgr[i].data_ptr<std::uint8_t>()));
     }
   });
+  return out;
+}
+
+std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames) {
+  for (std::size_t i = 0; i < bgr_frames.size(); ++i) {
+    if (bgr_frames[i].type() != CV_8UC3) {
+      throw DataError("reader_scores: frame " + std::to_string(i) +
+                      " is not 8-bit BGR (OpenCV type " + std::to_string(bgr_frames[i].type()) +
+                      ")");
+    }
+  }
+  std::vector<double> out(bgr_frames.size());
+  at::parallel_for(0, static_cast<std::int64_t>(bgr_frames.size()), 1,
+                   [&](std::int64_t begin, std::int64_t end) {
+                     for (std::int64_t i = begin; i < end; ++i) {
+                       const auto k = static_cast<std::size_t>(i);
+                       out[k] = reader_score(bgr_frames[k]);
+                     }
+                   });
   return out;
 }
 

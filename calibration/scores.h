@@ -19,11 +19,15 @@
 //   reader                the mean of reader_scores over the latent_std window of frames
 //                         ending at x_{t+1}: 1 − the gauge reader's confidence, 1 when it cannot
 //                         read a frame (reading/reader.h; no model)
+//   reader_directed       reader for the success model, 1 − reader for the failure model: the
+//                         reading as evidence against the model's class (unreadable against
+//                         success, readable against failure)
 //   frame_stats           frame_stats_scores(frames, stats)               frame_stats.h (no model)
 #pragma once
 
 #include <torch/types.h>
 
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,6 +47,7 @@ enum class Metric {
   kKnnDistance,      // beyond the paper: distance to the k-th nearest training latent
   kClassHead,        // beyond the paper: the world model's class head, −log P(own class)
   kReader,           // beyond the paper: the gauge reader's own confidence (no model)
+  kReaderDirected,   // beyond the paper: the same, turned against the model's class
   kFrameStats,       // baseline: frame statistics, no world model
 };
 
@@ -81,6 +86,14 @@ torch::Tensor class_head_score(const torch::Tensor& logit);
 // found in the frame, reading/reader.h with its default options), 1 when it refuses.
 // frames [B,3,H,W] uint8 RGB (as videos are loaded) → one value per frame.
 std::vector<double> reader_scores(const torch::Tensor& frames);
+// The same of frames as read_video decodes them (8-bit BGR, any size): the source frames,
+// before data.resolution's resize, when the reader reads the camera's own resolution.
+std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames);
+
+// Which frames the reader score reads (`calibration.reader_resolution`): the frames the world
+// models see, at data.resolution (kModel), or the frames as the video or camera gives them
+// (kSource), before that resize.
+enum class ReaderResolution { kModel, kSource };
 // The `reader` score of pair t from the per-frame values r of one video: the mean of
 // r_{max(0, t+2−w)} … r_{t+1}, the frames of latent_std's window (w >= 1). One value per pair.
 std::vector<double> windowed_reader_scores(const std::vector<double>& per_frame,

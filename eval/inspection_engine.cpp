@@ -129,8 +129,11 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   while (kept.latents.size() > keep)
     kept.latents.pop_front();
   if (needs_readings) {
-    // The frames of latent_std's window, as windowed_reader_scores averages them offline.
-    kept.readings.push_back(reader_scores(bytes).front());
+    // The frames of latent_std's window, as windowed_reader_scores averages them offline; at the
+    // camera's resolution or the models' (calibration.reader_resolution).
+    kept.readings.push_back(first.reader_resolution() == ReaderResolution::kSource
+                                ? reader_scores(std::vector<cv::Mat>{frame}).front()
+                                : reader_scores(bytes).front());
     while (static_cast<std::int64_t>(kept.readings.size()) > first.latent_std_window())
       kept.readings.pop_front();
   }

@@ -91,10 +91,12 @@ std::vector<PairScores> score_videos(const Experiment& e,
   Progress progress(what, static_cast<std::int64_t>(videos.size()), "videos");
   const std::vector<std::string> packed = for_each_video_sharded(
       videos, workers, progress, [&](std::size_t /*i*/, const ManifestEntry& entry) {
-        const ScoringVideo v = load_scoring_video(entry, cache, e.data, scorer.needs_frames(),
-                                                  scorer.needs_frame_features());
+        const ScoringVideo v = load_scoring_video(
+            entry, cache, e.data, scorer.needs_frames(), scorer.needs_frame_features(),
+            scorer.needs_readings() ? std::optional<ReaderResolution>(scorer.reader_resolution())
+                                    : std::nullopt);
         return pack_scores(
-            {scorer.score_video(v.latents, v.frames, v.features, bank_video(entry))});
+            {scorer.score_video(v.latents, v.frames, v.features, bank_video(entry), v.readings)});
       });
   progress.finish();
   std::vector<PairScores> scores;

@@ -67,9 +67,12 @@ std::shared_ptr<PairScorer> load_scorer(const Experiment& e, const std::shared_p
   const InferencePrecision precision = e.calibration.options.tokenizer_precision;
   LossOptions loss = e.loss;
   loss.perceptual().precision(precision);  // the perceptual term of training_loss
-  return std::make_shared<PairScorer>(model, tok, CompositeLoss(loss, tok), metrics,
-                                      e.calibration.options.latent_std_window, e.cache.batch_size,
-                                      precision);
+  auto scorer = std::make_shared<PairScorer>(model, tok, CompositeLoss(loss, tok), metrics,
+                                             e.calibration.options.latent_std_window,
+                                             e.cache.batch_size, precision);
+  scorer->set_reader_resolution(e.calibration.options.reader_resolution);
+  scorer->set_model_class(model_class);
+  return scorer;
 }
 
 }  // namespace
@@ -136,11 +139,14 @@ Experiment experiment_of(const Bands& bands) {
 }
 
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
-                                const DataOptions& data, bool frames, bool features) {
+                                const DataOptions& data, bool frames, bool features,
+                                std::optional<ReaderResolution> readings) {
   ScoringVideo v;
+  const bool model_readings = readings == ReaderResolution::kModel;
+  const bool pixels = frames || features || model_readings;  // at data.resolution
   // A cold cache decodes the video to encode it: those frames are the pixels, decoded once.
   std::vector<cv::Mat> decoded;
-  v.latents = cache.latents(entry, frames || features ? &decoded : nullptr);
+  v.latents = cache.latents(entry, pixels ? &decoded : nullptr);
   // The scorer would refuse it too, without naming the video.
   if (v.latents.size(0) < 2) {
     throw DataError(fmt::format(
@@ -148,14 +154,25 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
         entry.path.string(), entry.id, v.latents.size(0), v.latents.size(0) == 1 ? "" : "s",
         data.skip));
   }
-  if (frames || features) {
-    if (decoded.empty()) decoded = read_video(entry.path, data.read_options()).frames;
-    if (static_cast<std::int64_t>(decoded.size()) != v.latents.size(0)) {
-      throw DataError(entry.path.string() + ": " + std::to_string(decoded.size()) + " frames but " +
+  const auto check_count = [&](const std::vector<cv::Mat>& read) {
+    if (static_cast<std::int64_t>(read.size()) != v.latents.size(0)) {
+      throw DataError(entry.path.string() + ": " + std::to_string(read.size()) + " frames but " +
                       std::to_string(v.latents.size(0)) + " cached latents (stale latent cache?)");
     }
+  };
+  if (pixels) {
+    if (decoded.empty()) decoded = read_video(entry.path, data.read_options()).frames;
+    check_count(decoded);
     if (frames) v.frames = frames_to_bytes(decoded);
     if (features) v.features = frame_stats_features(decoded);
+    if (model_readings) v.readings = reader_scores(decoded);
+  }
+  if (readings == ReaderResolution::kSource) {
+    VideoReadOptions source = data.read_options();
+    source.width = source.height = 0;  // the frames as decoded, before data.resolution's resize
+    const std::vector<cv::Mat> full = read_video(entry.path, source).frames;
+    check_count(full);
+    v.readings = reader_scores(full);
   }
   return v;
 }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -64,13 +65,17 @@ Experiment experiment_of(const Bands& bands);
 
 // One video, ready for PairScorer::score_video.
 struct ScoringVideo {
-  torch::Tensor latents;   // [T,C,h,w] float32
-  torch::Tensor frames;    // [T,3,H,W] uint8, or undefined
-  torch::Tensor features;  // [T,7] float64 frame statistics, or undefined
+  torch::Tensor latents;         // [T,C,h,w] float32
+  torch::Tensor frames;          // [T,3,H,W] uint8, or undefined
+  torch::Tensor features;        // [T,7] float64 frame statistics, or undefined
+  std::vector<double> readings;  // the reader's score of each kept frame, or empty
 };
+// `readings`: read every kept frame with the gauge reader, at data.resolution (kModel) or at the
+// video's own resolution (kSource: the video is decoded once more, without the resize).
 // DataError naming the video when it has fewer than two kept frames (no pair to score).
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
-                                const DataOptions& data, bool frames, bool features);
+                                const DataOptions& data, bool frames, bool features,
+                                std::optional<ReaderResolution> readings = std::nullopt);
 
 // Runs task(index, video) for every video, `workers` at once (0 = one per --threads thread, never
 // more than there are videos), each on an equal share of the threads; advances `progress` after

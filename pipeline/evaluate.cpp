@@ -85,7 +85,11 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
 
   const bool frames = models.success->needs_frames();
   const bool features = models.success->needs_frame_features();
-  const bool readings = models.success->needs_readings();  // both models' scorers share them
+  // Both models' scorers share the readings (calibration.reader_resolution is one option).
+  const std::optional<ReaderResolution> readings =
+      models.success->needs_readings()
+          ? std::optional<ReaderResolution>(models.success->reader_resolution())
+          : std::nullopt;
   std::optional<ScoreCache> score_cache;
   std::vector<LatentKey> keys;  // of every test video, for the score cache
   if (options.score_cache) {
@@ -106,13 +110,12 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
           if (std::optional<std::string> kept = score_cache->read(entry, keys[i])) return *kept;
         }
         const auto t0 = std::chrono::steady_clock::now();
-        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features);
-        const auto t1 = std::chrono::steady_clock::now();
         // The reader reads each frame once for both models (the reader score is the same).
-        const std::vector<double> read = readings ? reader_scores(v.frames) : std::vector<double>{};
-        std::string scores =
-            pack_scores({models.success->score_video(v.latents, v.frames, v.features, -1, read),
-                         models.failure->score_video(v.latents, v.frames, v.features, -1, read)});
+        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features, readings);
+        const auto t1 = std::chrono::steady_clock::now();
+        std::string scores = pack_scores(
+            {models.success->score_video(v.latents, v.frames, v.features, -1, v.readings),
+             models.failure->score_video(v.latents, v.frames, v.features, -1, v.readings)});
         add_seconds(read_seconds, t1 - t0);
         add_seconds(score_seconds, std::chrono::steady_clock::now() - t1);
         if (score_cache) score_cache->write(entry, keys[i], scores);
@@ -120,7 +123,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
       });
   progress.finish();
   spdlog::info(
-      "eval: reading videos and latents {:.1f} s, scoring {:.1f} s (summed over "
+      "eval: reading videos, latents and gauge readings {:.1f} s, scoring {:.1f} s (summed over "
       "workers)",
       read_seconds.load(), score_seconds.load());
   if (score_cache) {

@@ -13,8 +13,10 @@
 #   SELECT    the selection set, CONFIRM the confirmation set (made when missing, video seeds 1, 2)
 #   OUT       where the configurations' bands and evaluations go, e.g. runs/paper/detector_choice
 #
-# Configurations: calibration.band constant | functional × calibration.test one_sided |
-# two_sided × calibration.band_window of WINDOWS (folder suffix _w<pairs> where above 1), each with the metrics of METRICS (default: every metric that scores latents, and
+# Configurations: calibration.band of BANDS (default: constant functional) × calibration.test of
+# TESTS (default: one_sided two_sided) × calibration.band_window of WINDOWS (folder suffix
+# _w<pairs> where above 1) × calibration.reader_resolution of READER_RESOLUTIONS (default: model;
+# folder suffix _source for source), each with the metrics of METRICS (default: every metric that scores latents, and
 # the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
 # which takes most of the time), and the combinations of COMBINATIONS (eval.combinations; default:
 # the frame statistics with each other metric, under Bonferroni and under the Cauchy rule: the
@@ -62,15 +64,18 @@ for set_dir in "$select" "$confirm"; do
   seed=$((seed + 1))
 done
 
-for window in ${WINDOWS:-1}; do
-  for band in constant functional; do
-    for test in one_sided two_sided; do
+for reader in ${READER_RESOLUTIONS:-model}; do
+ for window in ${WINDOWS:-1}; do
+  for band in ${BANDS:-constant functional}; do
+    for test in ${TESTS:-one_sided two_sided}; do
       name=${band}_${test}
       [[ $window == 1 ]] || name+=_w$window
+      [[ $reader == model ]] || name+=_$reader
       dir=$out/$name
       mkdir -p "$dir"
       sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
-            --set "calibration.band_window=$window" --set "calibration.bands=$dir/bands.json")
+            --set "calibration.band_window=$window" --set "calibration.reader_resolution=$reader"
+            --set "calibration.bands=$dir/bands.json")
       if [[ ! -e $dir/bands.json ]]; then
         echo "== $name: calibrate" >&2
         "$wmfc" "${threads[@]}" --quiet calibrate -c "$config" "${sets[@]}" >"$dir/calibrate.md"
@@ -91,5 +96,6 @@ for window in ${WINDOWS:-1}; do
       done
     done
   done
+ done
 done
 /usr/bin/python3 "$root/studies/select_detector.py" "$out" --out "$out/choice.json"

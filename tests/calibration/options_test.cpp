@@ -30,18 +30,20 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
   EXPECT_EQ(o.latent_std_window, 8);
   EXPECT_EQ(o.band_window, 1);  // the pair's own score, as the paper
+  EXPECT_EQ(o.reader_resolution, wmfc::ReaderResolution::kModel);
   // Every metric but the class head's, which only a world model with a class head scores, and
-  // the reader's, which reads every frame.
-  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 2);
+  // the reader's two, which read every frame.
+  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 3);
   EXPECT_EQ(std::count(o.metrics.begin(), o.metrics.end(), "class_head"), 0);
   EXPECT_EQ(std::count(o.metrics.begin(), o.metrics.end(), "reader"), 0);
+  EXPECT_EQ(std::count(o.metrics.begin(), o.metrics.end(), "reader_directed"), 0);
   EXPECT_EQ(o.metrics.front(), "reconstruction_error");
   EXPECT_EQ(o.metrics[3], "mahalanobis");
   EXPECT_EQ(o.metrics[4], "pca_residual");  // SPE beside T²
   EXPECT_EQ(o.metrics.back(), "frame_stats");
   // Without PCA there is no residual: the default list leaves it out.
   const auto full = parse("calibration:\n  pca_dims: full\n");
-  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 3);
+  EXPECT_EQ(full.metrics.size(), wmfc::all_metrics().size() - 4);
   EXPECT_EQ(std::count(full.metrics.begin(), full.metrics.end(), "pca_residual"), 0);
   // auto: bfloat16 exactly where the CPU computes it natively.
   EXPECT_EQ(o.tokenizer_precision, wmfc::native_bfloat16_flag().empty()
@@ -64,6 +66,8 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
   EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(parse("calibration:\n  reader_resolution: source\n").reader_resolution,
+            wmfc::ReaderResolution::kSource);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
             wmfc::InferencePrecision::kFloat32);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
@@ -86,7 +90,7 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.metrics: unknown metric 'psnr', expected one of "
             "reconstruction_error|latent_pred_error|latent_std|mahalanobis|pca_residual|"
             "l2_to_mean|cosine_to_mean|training_loss|latent_pred_ratio|knn_distance|"
-            "class_head|reader|frame_stats");
+            "class_head|reader|reader_directed|frame_stats");
   EXPECT_EQ(error_of([] { parse("calibration:\n  metrics: [class_head, frame_stats]\n"); }),
             "t.yaml:2: calibration.metrics: class_head needs world models with a class head; set "
             "world_model.class_head: true (and train them with train.head_weight > 0) or drop "
@@ -102,6 +106,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.tokenizer_precision: must be one of auto|float32|bfloat16, got "
             "'half'");
   EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
+  EXPECT_EQ(error_of([] { parse("calibration:\n  reader_resolution: full\n"); }),
+            "t.yaml:2: calibration.reader_resolution: must be one of model|source, got 'full'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  band_window: 0\n"); }),
             "t.yaml:2: calibration.band_window: must be in [1, 100000], got 0");
 }
@@ -109,7 +115,7 @@ TEST(CalibrationOptions, ExactErrors) {
 TEST(CalibrationOptions, WorldModelsWithAClassHeadScoreItByDefault) {
   const auto section = Config::parse("seed: 1\n", "t.yaml");
   const auto o = wmfc::calibration_options_from(section.root().child("calibration"), true);
-  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 1);  // all but the reader
+  ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 2);  // all but the reader's two
   // Table order: after the kNN distance, before the baseline.
   EXPECT_EQ(o.metrics[o.metrics.size() - 2], "class_head");
   const auto listed =

@@ -284,6 +284,22 @@ TEST(PairScorer, TheReaderScoreIsOneMinusTheReadersConfidenceOverTheWindow) {
   bare.next_latent = latents.slice(0, 1, 2);
   bare.next_frame = bytes_to_unit(frames.slice(0, 1, 2));
   EXPECT_EQ(error_of([&] { scorer.score_pairs(bare); }), "scorer: reader needs one value per pair");
+
+  // reader_directed: the same for the success model; the mean confidence, 1 − reader, for the
+  // failure model, whose band a readable gauge leaves.
+  PairScorer directed(trained_looking_model(), f.tokenizer,
+                      CompositeLoss(LossOptions(), f.tokenizer), {"reader", "reader_directed"}, 3);
+  EXPECT_TRUE(directed.needs_readings());
+  EXPECT_EQ(error_of([&] { directed.score_video(latents, frames, {}); }),
+            "scorer: reader_directed needs the model's class");
+  directed.set_model_class(VideoClass::kSuccess);
+  EXPECT_EQ(directed.score_video(latents, frames, {}).at("reader_directed"), scores.at("reader"));
+  directed.set_model_class(VideoClass::kFailure);
+  const PairScores against_failure = directed.score_video(latents, frames, {});
+  EXPECT_EQ(against_failure.at("reader"), scores.at("reader"));
+  ASSERT_EQ(against_failure.at("reader_directed").size(), 3u);
+  EXPECT_DOUBLE_EQ(against_failure.at("reader_directed")[0], 1.0 - (r[0] + r[1]) / 2);
+  EXPECT_DOUBLE_EQ(against_failure.at("reader_directed")[2], 1.0 - (r[1] + r[2] + r[3]) / 3);
 }
 
 TEST(PairScorer, UntrainedResidualModelScoresTheChangeBetweenFrames) {

@@ -213,6 +213,51 @@ TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
   }
 }
 
+// calibration.reader_resolution: source: the live engine reads the camera's frame as it comes, not
+// the models' resized copy, as eval reads the video decoded without the resize.
+TEST(LiveMatchesOfflineReader, AtSourceResolutionTheReaderReadsTheCamerasFrames) {
+  std::vector<cv::Mat> frames;  // 128x96, the models' input 64x48
+  for (int t = 0; t < 7; ++t)
+    frames.push_back(wmfc::test::gauge_frame(t % 3 == 2 ? -1.0 : 40.0 * t));
+  std::vector<cv::Mat> resized;
+  for (const cv::Mat& frame : frames)
+    resized.push_back(wmfc::compress_frame(frame, 64, 48));
+  const auto tokenizer = tiny_tokenizer();
+  const auto s = scorer(tokenizer, 2, {"reader"});
+  const auto f = scorer(tokenizer, 3, {"reader"});
+  for (const auto& model : {s, f})
+    model->set_reader_resolution(wmfc::ReaderResolution::kSource);
+  EXPECT_FALSE(s->needs_frames());  // the resized frames are not read
+  torch::NoGradGuard no_grad;
+  const torch::Tensor latents =
+      tokenizer->encode(wmfc::bytes_to_unit(wmfc::frames_to_bytes(resized)));
+  const std::vector<double> source =
+      s->score_video(latents, {}, {}, -1, wmfc::reader_scores(frames)).at("reader");
+  const std::vector<double> model =
+      wmfc::windowed_reader_scores(wmfc::reader_scores(resized), s->latent_std_window());
+  ASSERT_EQ(source.size(), 6u);
+  EXPECT_NE(source, model);  // the two resolutions read differently here
+  const DecisionFunction function({band_at("reader", 0.5), band_at("reader", 0.5)}, 0.9);
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{64, 48, PairTiming{10.0, 1}});
+  const Live live = run_live(frames, classifier);
+  ASSERT_EQ(live.updates.size(), source.size());
+  for (std::size_t t = 0; t < source.size(); ++t) {
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], source[t]) << t;
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], source[t]) << t;
+  }
+  // Without the source frames' readings the scorer cannot read them itself.
+  try {
+    s->score_video(latents, {}, {});
+    ADD_FAILURE() << "scored without the source frames' readings";
+  } catch (const wmfc::RuntimeError& e) {
+    EXPECT_STREQ(e.what(),
+                 "scoring: the reader reads the source frames (calibration.reader_resolution: "
+                 "source), and only the frames at data.resolution were given: pass the source "
+                 "frames' readings");
+  }
+}
+
 // `n` calibration maxima evenly spread over [lo, hi]: a p-value that varies over that range.
 wmfc::MetricBand band_over(const std::string& metric, double lo, double hi, int n = 39) {
   std::vector<std::pair<std::string, double>> scores;

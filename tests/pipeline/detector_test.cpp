@@ -4,8 +4,11 @@
 #include <filesystem>
 
 #include "calibration/bands.h"
+#include "calibration/scores.h"
+#include "core/video.h"
 #include "pipeline/detector.h"
 #include "pipeline/live.h"
+#include "tests/eval/live_frames.h"
 #include "tests/pipeline/live_fixture.h"
 
 namespace fs = std::filesystem;
@@ -72,9 +75,10 @@ TEST(Detector, ScoringConfigHashFollowsTheScoringOptionsNotPathsOrLevels) {
   const std::string base = hash({});
   EXPECT_EQ(base, wmfc::scoring_config_hash(f.experiment));
   // What scores are computed from: each changes the hash, so older bands are refused.
-  for (const char* option : {"calibration.latent_std_window=3", "loss.mse_weight=2", "data.skip=2",
-                             "world_model.history=2", "calibration.test=two_sided",
-                             "calibration.tokenizer_precision=float32"}) {
+  for (const char* option :
+       {"calibration.latent_std_window=3", "loss.mse_weight=2", "data.skip=2",
+        "world_model.history=2", "calibration.test=two_sided",
+        "calibration.tokenizer_precision=float32", "calibration.reader_resolution=source"}) {
     EXPECT_NE(hash({option}), base) << option;
   }
   // Where files lie, how training ran, and the levels written into the bands: the same scores.
@@ -86,13 +90,23 @@ TEST(Detector, ScoringConfigHashFollowsTheScoringOptionsNotPathsOrLevels) {
   }
 }
 
-TEST(Detector, ColdCacheHandsTheFramesItDecodedWhichAreTheFramesAWarmCacheReads) {
-  LiveFixture f;
+namespace {
+
+// A manifest entry for `frames`, written as f.dir/v.avi at 10 fps.
+wmfc::ManifestEntry video_of(const LiveFixture& f, const std::vector<cv::Mat>& frames) {
   wmfc::ManifestEntry video;
   video.id = "v";
   video.path = f.dir / "v.avi";
   video.fps = 10;
-  wmfc::write_video(video.path, wmfc::test::fixture_frames(6), 10.0);
+  wmfc::write_video(video.path, frames, 10.0);
+  return video;
+}
+
+}  // namespace
+
+TEST(Detector, ColdCacheHandsTheFramesItDecodedWhichAreTheFramesAWarmCacheReads) {
+  LiveFixture f;
+  const wmfc::ManifestEntry video = video_of(f, wmfc::test::fixture_frames(6));
   const auto tokenizer = wmfc::load_tokenizer(f.experiment.tokenizer);
   wmfc::LatentCache cache(f.experiment.cache, tokenizer, f.experiment.data.read_options());
   ASSERT_EQ(cache.status(video), wmfc::CacheStatus::kMissing);
@@ -105,4 +119,31 @@ TEST(Detector, ColdCacheHandsTheFramesItDecodedWhichAreTheFramesAWarmCacheReads)
   EXPECT_TRUE(torch::equal(cold.frames, warm.frames));
   EXPECT_TRUE(torch::equal(cold.features, warm.features));
   EXPECT_TRUE(torch::equal(cold.latents, warm.latents));
+}
+
+TEST(Detector, TheReaderReadsTheFramesAtTheModelsResolutionOrTheVideosOwn) {
+  LiveFixture f;
+  std::vector<cv::Mat> gauges;  // 128x96; the data resolution is 64x32
+  for (int t = 0; t < 6; ++t)
+    gauges.push_back(wmfc::test::gauge_frame(t == 3 ? -1.0 : 50.0 * t));
+  const wmfc::ManifestEntry video = video_of(f, gauges);
+  const auto tokenizer = wmfc::load_tokenizer(f.experiment.tokenizer);
+  wmfc::LatentCache cache(f.experiment.cache, tokenizer, f.experiment.data.read_options());
+  const wmfc::ScoringVideo none =
+      wmfc::load_scoring_video(video, cache, f.experiment.data, false, false);
+  EXPECT_TRUE(none.readings.empty());
+  const wmfc::ScoringVideo model = wmfc::load_scoring_video(video, cache, f.experiment.data, true,
+                                                            false, wmfc::ReaderResolution::kModel);
+  const wmfc::ScoringVideo source = wmfc::load_scoring_video(
+      video, cache, f.experiment.data, false, false, wmfc::ReaderResolution::kSource);
+  EXPECT_EQ(model.frames.sizes(), (std::vector<std::int64_t>{6, 3, 32, 64}));  // read from these
+  EXPECT_EQ(model.readings, wmfc::reader_scores(model.frames));
+  EXPECT_FALSE(source.frames.defined());
+  const std::vector<cv::Mat> decoded = wmfc::read_video(video.path).frames;
+  ASSERT_EQ(decoded.front().size(), cv::Size(128, 96));
+  EXPECT_EQ(source.readings, wmfc::reader_scores(decoded));
+  EXPECT_NE(source.readings, model.readings);
+  // Every frame of a wall is unreadable at either resolution.
+  EXPECT_EQ(source.readings[3], 1.0);
+  EXPECT_EQ(model.readings[3], 1.0);
 }
