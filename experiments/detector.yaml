@@ -12,7 +12,8 @@ calibration:
   bands: ../runs/paper/bands.json
   band: functional   # per pair μ_t + h·σ_t of the class's training videos
   test: two_sided    # a score below the band leaves it too
-  band_window: 30    # the band compares the mean of the last 30 pairs (3 s at 10 fps)
+  band_window: 60    # the band compares the mean of the last 60 pairs (6 s at 10 fps)
+  reader_resolution: source  # the reader reads the camera's frames, not the models' 256x144
   # Every score of the paper and beyond, so that each has its row under the same band; the
   # gauge reader's confidence reads every frame (docs/reader.md).
   metrics: [reconstruction_error, latent_pred_error, latent_std, mahalanobis, pca_residual,
@@ -24,10 +25,9 @@ eval:
   # Per class, the min-P combination of the scores' conformal p-values, calibrated on the
   # class's calibration videos itself (docs/calibration.md, "Combining scores"). The detector's:
   # the frame statistics see a change of the image itself (light, contrast, sharpness); the
-  # reader, whether the gauge can be read; the latent prediction error, in both tails, whether
-  # the class's world model predicts the video as it predicts the class's training videos (blur
-  # and poor light lower it). The second, without the prediction error, came second in the
-  # choice; the third was the default before the band window.
-  combinations: ["minp(frame_stats+reader+latent_pred_error)", "minp(frame_stats+reader)",
+  # reader, whether the gauge can be read. The second row, with the latent prediction error
+  # (blur and poor light lower it), was the default before the reader read the camera's frames;
+  # the third, the default before the band window.
+  combinations: ["minp(frame_stats+reader)", "minp(frame_stats+reader+latent_pred_error)",
                  "minp(reader+latent_pred_error)"]
-  detector: minp(frame_stats+reader+latent_pred_error)
+  detector: minp(frame_stats+reader)
