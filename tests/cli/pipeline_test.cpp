@@ -469,6 +469,59 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
         << raw[i].at("id") << " " << raw[i].at("metric") << " pair " << raw[i].at("pair");
   }
 
+  // The reader at the videos' own resolution (calibration.reader_resolution: source): calibrate
+  // and eval read the 320x180 frames, not the models' 128x64, and the reader score of pair t is
+  // the mean of 1 − confidence over frames t+2−8 … t+1 of what `wmfc read` reads on the video
+  // (the oracle: the reader's own command, its confidences printed to 3 decimals). At 128x64
+  // the micro dial is below the reader's 16 px: nothing reads there.
+  const auto reader_run = [&](const std::string& resolution) {
+    calibrate_and_eval(eval_sets + functional_data + " --set calibration.bands=" +
+                       (functional / ("reader_" + resolution + ".json")).string() +
+                       " --set eval.out=" + (functional / ("reader_" + resolution)).string() +
+                       " --set calibration.metrics=[reader] --set eval.detector=reader" +
+                       " --set calibration.reader_resolution=" + resolution);
+    std::map<std::string, std::vector<double>> scores;  // the success model's, by video id
+    for (const auto& row :
+         read_csv_rows(functional / ("reader_" + resolution) / "frame_scores.csv"))
+      if (row.at("model") == "success") scores[row.at("id")].push_back(number(row.at("score")));
+    return scores;
+  };
+  const auto at_source = reader_run("source");
+  const auto at_model = reader_run("model");
+  ASSERT_EQ(at_source.size(), at_model.size());
+  std::size_t read_at_source = 0;
+  for (const auto& [id, pairs] : at_source) {
+    for (double score : at_model.at(id))
+      EXPECT_EQ(score, 1.0) << id;
+    std::string path;  // the manifest's `path: videos/<file>,` of the video
+    std::istringstream manifest(read(data / "manifest.yaml"));
+    for (std::string line; std::getline(manifest, line);) {
+      if (line.find("{id: " + id + ",") == std::string::npos) continue;
+      const std::size_t from = line.find("path: ") + 6;
+      path = line.substr(from, line.find(',', from) - from);
+    }
+    ASSERT_FALSE(path.empty()) << id;
+    const auto readings = run_wmfc("--quiet read " + (data / path).string());
+    ASSERT_EQ(readings.exit_code, 0) << readings.output;
+    std::vector<double> unread;  // 1 − confidence of each frame, 1 when refused
+    std::istringstream lines(readings.output);
+    for (std::string line; std::getline(lines, line);) {
+      if (line.empty() || line.front() != '{') continue;
+      const auto j = nlohmann::json::parse(line);
+      unread.push_back(j["readable"].get<bool>() ? 1.0 - j["confidence"].get<double>() : 1.0);
+    }
+    ASSERT_EQ(unread.size(), pairs.size() + 1) << id;
+    for (std::size_t t = 0; t < pairs.size(); ++t) {
+      const std::size_t first = t + 2 >= 8 ? t + 2 - 8 : 0;
+      double sum = 0;
+      for (std::size_t k = first; k <= t + 1; ++k)
+        sum += unread[k];
+      EXPECT_NEAR(pairs[t], sum / static_cast<double>(t + 2 - first), 1e-3) << id << " pair " << t;
+      read_at_source += pairs[t] < 1.0 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(read_at_source, 0u);  // the two resolutions read differently
+
   // The decoder's arithmetic is part of the scoring config: bands calibrated in one precision
   // (auto) are refused by an eval in the other.
   const std::string other_precision = wmfc::native_bfloat16_flag().empty() ? "bfloat16" : "float32";
