@@ -55,7 +55,8 @@ enum class Metric {
 // latent prediction ratio, the kNN distance, the class head and the reader, then the baseline).
 const std::vector<Metric>& all_metrics();
 // The default list: all_metrics() without class_head (only a world model with a class head
-// scores it) and reader (it reads every frame, about 2 ms a frame at 256x144 on one core).
+// scores it), reader and reader_directed (they read every frame, about 2 ms a frame at 256x144
+// on one core, 2.6 times that at 640x360).
 const std::vector<Metric>& default_metrics();
 const char* metric_key(Metric metric);    // "latent_pred_error"
 const char* metric_label(Metric metric);  // "Latent pred. error", as in the paper's tables
@@ -86,8 +87,9 @@ torch::Tensor class_head_score(const torch::Tensor& logit);
 // found in the frame, reading/reader.h with its default options), 1 when it refuses.
 // frames [B,3,H,W] uint8 RGB (as videos are loaded) → one value per frame.
 std::vector<double> reader_scores(const torch::Tensor& frames);
-// The same of frames as read_video decodes them (8-bit BGR, any size): the source frames,
-// before data.resolution's resize, when the reader reads the camera's own resolution.
+// The same, of frames as read_video decodes them (8-bit BGR, any size): at data.resolution, or
+// the source frames before its resize (calibration.reader_resolution: source). DataError
+// naming the frame when one is not 8-bit BGR.
 std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames);
 
 // Which frames the reader score reads (`calibration.reader_resolution`): the frames the world

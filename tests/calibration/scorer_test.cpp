@@ -279,6 +279,14 @@ TEST(PairScorer, TheReaderScoreIsOneMinusTheReadersConfidenceOverTheWindow) {
               reader_scores(torch::zeros({2, 1, 8, 8}, torch::kUInt8));
             }),
             "reader_scores: expected uint8 frames [B,3,H,W], got [2, 1, 8, 8] Byte");
+  // The same reader on the BGR frames themselves (the source frames eval decodes).
+  std::vector<cv::Mat> bgr;
+  for (double needle : needles)
+    bgr.push_back(test::gauge_frame(needle));
+  EXPECT_EQ(reader_scores(bgr), r);
+  bgr.push_back(cv::Mat(96, 128, CV_8UC1, cv::Scalar(0)));
+  EXPECT_EQ(error_of([&] { reader_scores(bgr); }),
+            "reader_scores: frame 4 is not 8-bit BGR (OpenCV type 0)");
   PairBatch bare;
   bare.history = latents.slice(0, 0, 1);
   bare.next_latent = latents.slice(0, 1, 2);
