@@ -70,12 +70,6 @@ void check_not_nan(const std::vector<double>& scores) {
   }
 }
 
-// 1 − the reader's confidence on one 8-bit BGR frame, 1 when it refuses.
-double reader_score(const cv::Mat& bgr) {
-  const reading::GaugeReading r = reading::read_gauge(bgr, std::nullopt);
-  return 1.0 - (r.readable ? r.confidence : 0.0);
-}
-
 }  // namespace
 
 const std::vector<Metric>& all_metrics() {
@@ -116,17 +110,14 @@ std::vector<double> reader_scores(const torch::Tensor& frames) {
                                             std::string(c10::toString(frames.scalar_type()))
                                       : std::string("none")));
   }
-  // The 8-bit BGR frames OpenCV reads them as.
+  // The 8-bit BGR frames OpenCV reads them as (headers over the tensor's bytes).
   const torch::Tensor bgr = frames.to(torch::kCPU).flip(1).permute({0, 2, 3, 1}).contiguous();
-  const std::int64_t b = bgr.size(0), h = bgr.size(1), w = bgr.size(2);
-  std::vector<double> out(static_cast<std::size_t>(b));
-  at::parallel_for(0, b, 1, [&](std::int64_t begin, std::int64_t end) {
-    for (std::int64_t i = begin; i < end; ++i) {
-      out[static_cast<std::size_t>(i)] = reader_score(cv::Mat(
-          static_cast<int>(h), static_cast<int>(w), CV_8UC3, bgr[i].data_ptr<std::uint8_t>()));
-    }
-  });
-  return out;
+  std::vector<cv::Mat> views;
+  for (std::int64_t i = 0; i < bgr.size(0); ++i) {
+    views.emplace_back(static_cast<int>(bgr.size(1)), static_cast<int>(bgr.size(2)), CV_8UC3,
+                       bgr[i].data_ptr<std::uint8_t>());
+  }
+  return reader_scores(views);
 }
 
 std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames) {
@@ -142,7 +133,9 @@ std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames) {
                    [&](std::int64_t begin, std::int64_t end) {
                      for (std::int64_t i = begin; i < end; ++i) {
                        const auto k = static_cast<std::size_t>(i);
-                       out[k] = reader_score(bgr_frames[k]);
+                       const reading::GaugeReading r =
+                           reading::read_gauge(bgr_frames[k], std::nullopt);
+                       out[k] = 1.0 - (r.readable ? r.confidence : 0.0);
                      }
                    });
   return out;
