@@ -187,11 +187,34 @@ INSTANTIATE_TEST_SUITE_P(Metrics, LiveMatchesOffline,
                                   std::to_string(info.param.window);
                          });
 
-TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
-  // Gauges and walls in turn: the reader reads some frames and not others.
+// Gauges and walls in turn, 128x96: the reader reads some frames and not others.
+std::vector<cv::Mat> gauges_and_walls() {
   std::vector<cv::Mat> frames;
   for (int t = 0; t < 7; ++t)
     frames.push_back(wmfc::test::gauge_frame(t % 3 == 2 ? -1.0 : 40.0 * t));
+  return frames;
+}
+
+// The reader scores both models' scorers give live, with the models' input width x height,
+// equal `offline` pair by pair.
+void expect_live_reader_scores(const std::shared_ptr<wmfc::Tokenizer>& tokenizer,
+                               const std::shared_ptr<PairScorer>& s,
+                               const std::shared_ptr<PairScorer>& f,
+                               const std::vector<cv::Mat>& frames, int width, int height,
+                               const std::vector<double>& offline) {
+  const DecisionFunction function({band_at("reader", 0.5), band_at("reader", 0.5)}, 0.9);
+  InspectionEngine classifier(tokenizer, {s, f}, function,
+                              InspectionOptions{width, height, PairTiming{10.0, 1}});
+  const Live live = run_live(frames, classifier);
+  ASSERT_EQ(live.updates.size(), offline.size());
+  for (std::size_t t = 0; t < offline.size(); ++t) {
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], offline[t]) << t;
+    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], offline[t]) << t;
+  }
+}
+
+TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
+  const std::vector<cv::Mat> frames = gauges_and_walls();
   const auto tokenizer = tiny_tokenizer();
   const auto s = scorer(tokenizer, 2, {"reader"});
   const auto f = scorer(tokenizer, 3, {"reader"});
@@ -202,23 +225,13 @@ TEST(LiveMatchesOfflineReader, TheReaderScoresOverTheSameWindowOfFrames) {
   ASSERT_EQ(offline.size(), 6u);
   EXPECT_GT(*std::max_element(offline.begin(), offline.end()),
             *std::min_element(offline.begin(), offline.end()));
-  const DecisionFunction function({band_at("reader", 0.5), band_at("reader", 0.5)}, 0.9);
-  InspectionEngine classifier(tokenizer, {s, f}, function,
-                              InspectionOptions{128, 96, PairTiming{10.0, 1}});
-  const Live live = run_live(frames, classifier);
-  ASSERT_EQ(live.updates.size(), offline.size());
-  for (std::size_t t = 0; t < offline.size(); ++t) {
-    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], offline[t]) << t;
-    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], offline[t]) << t;
-  }
+  expect_live_reader_scores(tokenizer, s, f, frames, 128, 96, offline);
 }
 
 // calibration.reader_resolution: source: the live engine reads the camera's frame as it comes, not
 // the models' resized copy, as eval reads the video decoded without the resize.
 TEST(LiveMatchesOfflineReader, AtSourceResolutionTheReaderReadsTheCamerasFrames) {
-  std::vector<cv::Mat> frames;  // 128x96, the models' input 64x48
-  for (int t = 0; t < 7; ++t)
-    frames.push_back(wmfc::test::gauge_frame(t % 3 == 2 ? -1.0 : 40.0 * t));
+  const std::vector<cv::Mat> frames = gauges_and_walls();  // the models' input 64x48
   std::vector<cv::Mat> resized;
   for (const cv::Mat& frame : frames)
     resized.push_back(wmfc::compress_frame(frame, 64, 48));
@@ -237,15 +250,7 @@ TEST(LiveMatchesOfflineReader, AtSourceResolutionTheReaderReadsTheCamerasFrames)
       wmfc::windowed_reader_scores(wmfc::reader_scores(resized), s->latent_std_window());
   ASSERT_EQ(source.size(), 6u);
   EXPECT_NE(source, model);  // the two resolutions read differently here
-  const DecisionFunction function({band_at("reader", 0.5), band_at("reader", 0.5)}, 0.9);
-  InspectionEngine classifier(tokenizer, {s, f}, function,
-                              InspectionOptions{64, 48, PairTiming{10.0, 1}});
-  const Live live = run_live(frames, classifier);
-  ASSERT_EQ(live.updates.size(), source.size());
-  for (std::size_t t = 0; t < source.size(); ++t) {
-    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kSuccess], source[t]) << t;
-    EXPECT_DOUBLE_EQ(live.updates[t].scores[VideoClass::kFailure], source[t]) << t;
-  }
+  expect_live_reader_scores(tokenizer, s, f, frames, 64, 48, source);
   // Without the source frames' readings the scorer cannot read them itself.
   try {
     s->score_video(latents, {}, {});
