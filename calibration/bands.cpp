@@ -10,6 +10,7 @@
 #include <limits>
 #include <set>
 
+#include "calibration/scores.h"
 #include "core/artifacts.h"
 #include "core/errors.h"
 
@@ -111,6 +112,7 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
   }
   out["shape"] = to_string(band.shape());
   out["window"] = band.window;
+  out["statistic"] = to_string(band.statistic);
   if (band.shape() == BandShape::kFunctional) {
     out["profile"] = {
         {"videos", band.profile.videos}, {"mean", band.profile.mean}, {"sd", band.profile.sd}};
@@ -184,6 +186,11 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
       r.fail(path + ".window",
              "must be a number of pairs >= 1, got " + std::to_string(band.window));
     }
+  }
+  if (version >= 5) {
+    const auto statistic = parse_band_statistic(r.get<std::string>(node, "statistic", path));
+    if (!statistic) r.fail(path + ".statistic", "must be extremes|last");
+    band.statistic = *statistic;
   }
   if (r.get<std::int64_t>(node, "n", path) != band.n()) {
     r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
@@ -264,6 +271,16 @@ void remove_stale_stats_files(const fs::path& bands_file, const std::set<std::st
 
 const char* to_string(BandShape shape) {
   return shape == BandShape::kConstant ? "constant" : "functional";
+}
+
+const char* to_string(BandStatistic statistic) {
+  return statistic == BandStatistic::kExtremes ? "extremes" : "last";
+}
+
+std::optional<BandStatistic> parse_band_statistic(const std::string& text) {
+  if (text == "extremes") return BandStatistic::kExtremes;
+  if (text == "last") return BandStatistic::kLast;
+  return std::nullopt;
 }
 
 std::optional<BandShape> parse_band_shape(const std::string& text) {
@@ -347,6 +364,12 @@ std::vector<double> MetricBand::banded(const std::vector<double>& pair_scores) c
   for (double score : pair_scores)
     out.push_back(pairs.push(score));
   return out;
+}
+
+std::pair<double, double> MetricBand::trajectory(const std::vector<double>& banded_scores) const {
+  const double max = trajectory_score(banded_scores);  // DataError when empty or NaN
+  if (statistic == BandStatistic::kExtremes) return {max, trajectory_minimum(banded_scores)};
+  return {banded_scores.back(), banded_scores.back()};
 }
 
 double BandedScores::push(double score) {

@@ -3,12 +3,14 @@
 // band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
 //
-// Format version 4 adds a band's window (calibration.band_window: the trailing mean below; 1 in
-// older files). Version 3 adds a band's shape: a functional band (calibration.band: functional)
-// stores its per-pair profile μ_t, σ_t, and its scores are those of the standardised trajectory
-// (below). Version 2 lists both rules per quantile and records each band's test (one- or two-sided;
-// two-sided bands add the calibration minima and lower thresholds); version 1 (one rule, the
-// band's `method`, one-sided) still reads. Versions 1 and 2 hold constant bands.
+// Format version 5 adds a band's statistic (calibration.band_statistic: the extremes of a
+// trajectory or its last value; extremes in older files). Version 4 adds a band's window
+// (calibration.band_window: the trailing mean below; 1 in older files). Version 3 adds a band's
+// shape: a functional band (calibration.band: functional) stores its per-pair profile μ_t, σ_t, and
+// its scores are those of the standardised trajectory (below). Version 2 lists both rules per
+// quantile and records each band's test (one- or two-sided; two-sided bands add the calibration
+// minima and lower thresholds); version 1 (one rule, the band's `method`, one-sided) still reads.
+// Versions 1 and 2 hold constant bands.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;
@@ -30,7 +32,7 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 4;
+constexpr int kBandsFormatVersion = 5;
 
 // The shape of a band over the trajectory. kConstant is the paper's: one threshold η for every
 // pair. kFunctional is FAIL-Detect's time-varying band (Xu et al. 2025): per pair t the mean μ_t
@@ -43,6 +45,19 @@ constexpr int kBandsFormatVersion = 4;
 enum class BandShape { kConstant, kFunctional };
 const char* to_string(BandShape shape);  // "constant" | "functional"
 std::optional<BandShape> parse_band_shape(const std::string& text);
+
+// What a band holds of a trajectory. kExtremes is the paper's: the maximum of its banded values
+// (two-sided: and their minimum); the detector compares the running maximum (minimum), so it
+// fires at a first passage and stays fired. kLast is the state the trajectory ends in: its last
+// banded value (with a band window w, the mean of its last w pairs), the maximum and the minimum
+// being that one value; the detector compares the value of the current pair, so it fires while
+// the state is outside the band, and the class at the end is read from the last value alone. A
+// class that is defined by how an inspection ends (docs/simulator.md) is tested on that end, and
+// a failure whose gauge could still be read before its onset is no longer one "read at some
+// time", as its extremes make it.
+enum class BandStatistic { kExtremes, kLast };
+const char* to_string(BandStatistic statistic);  // "extremes" | "last"
+std::optional<BandStatistic> parse_band_statistic(const std::string& text);
 
 // μ_t and σ_t of a functional band. Pairs past the profile's end take its last value (a video
 // longer than every statistics video).
@@ -90,6 +105,9 @@ struct MetricBand {
   // spike, such as one unreadable frame, does not leave the band, while a state that lasts
   // does. 1 = the pair's own score (the paper).
   std::int64_t window = 1;
+  // calibration.band_statistic: `scores` and `minima` are the calibration trajectories'
+  // extremes or their last values, and a trajectory is tested the same way (trajectory()).
+  BandStatistic statistic = BandStatistic::kExtremes;
 
   BandShape shape() const {
     return profile.empty() ? BandShape::kConstant : BandShape::kFunctional;
@@ -97,6 +115,9 @@ struct MetricBand {
   // The per-pair values this band's thresholds apply to: each score standardised by the profile
   // (functional) or as it is (constant), then the trailing mean over `window` pairs.
   std::vector<double> banded(const std::vector<double>& pair_scores) const;
+  // The (maximum, minimum) a trajectory of banded values is tested on under `statistic`: its
+  // extremes, or its last value twice. DataError when it is empty or holds a NaN.
+  std::pair<double, double> trajectory(const std::vector<double>& banded_scores) const;
 
   std::int64_t n() const { return static_cast<std::int64_t>(scores.size()); }
   // Upper η at level q (the maxima at tail_level(q, test)) with this band's decision rule (+inf

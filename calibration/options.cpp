@@ -32,6 +32,8 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
   o.test = *parse_score_test(s.choice("test", "one_sided", {"one_sided", "two_sided"}));
   o.band = *parse_band_shape(s.choice("band", "constant", {"constant", "functional"}));
   o.band_window = s.int_in_range("band_window", 1, 1, 100000);
+  o.band_statistic =
+      *parse_band_statistic(s.choice("band_statistic", "extremes", {"extremes", "last"}));
   o.stats_split = *parse_split(s.choice("stats_split", "train", {"train", "calib"}));
 
   const std::string dims = s.text("pca_dims", "64");

@@ -15,6 +15,10 @@
 //     band_window: 1                  # pairs of the trailing mean the band compares: at pair t
 //                                     # the mean of the last min(w, t+1) (standardised) scores;
 //                                     # 1 = the pair's own score (the paper)
+//     band_statistic: extremes        # what a band tests of a trajectory: extremes = the
+//                                     # maximum (two-sided: and minimum) of its banded values,
+//                                     # the running one live (the paper) | last = its last
+//                                     # value, the state it ends in; the current one live
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
 //                                     # PCA (small dims; no pca_residual)
@@ -55,6 +59,7 @@ struct CalibrationOptions {
   ScoreTest test = ScoreTest::kOneSided;
   BandShape band = BandShape::kConstant;
   std::int64_t band_window = 1;
+  BandStatistic band_statistic = BandStatistic::kExtremes;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

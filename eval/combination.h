@@ -4,7 +4,9 @@
 // (PValueCombination, calibration/conformal.h) into p_c(t). Class c's detector fires at the first
 // pair where p_c ≤ α_c, and the prediction set is Γ = {c : p_c > α_c}: Γ empty → OOD, one class →
 // that class, several → undecided, read as the class of the largest p_c (combine_detectors,
-// eval/decision.h). The running p-values never rise, so the firing is a first passage.
+// eval/decision.h). Under the extremes band statistic the running p-values never rise, so the
+// firing is a first passage; under `last` (calibration.band_statistic) they are those of the
+// current pair's values, and Γ at the end is that of the last pair.
 //
 // α_c is the level the bands' rule gives one score: with n_c calibration trajectories and the
 // threshold's rank k_c (threshold_rank, conformal.h), α_c = (n_c − k_c + 1)/(n_c + 1), so that a

@@ -44,27 +44,44 @@ VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>
 void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timing) {
   PerClass<bool> fired;
   PerClass<double> p;
+  const double never = std::numeric_limits<double>::quiet_NaN();
   for (auto [c, cd] : d.classes) {
-    // The running statistics are monotone, so "has left the band by pair t" is a first
-    // passage. One-sided, η_lo = −inf never fires.
-    if (!cd.firing.fired() && leaves_band(cd.score, cd.min, cd.eta.eta, cd.eta_low.eta)) {
+    // Whether the trajectory so far is outside c's band, and since when: cd.firing is the first
+    // pair of the run outside that reaches pair t. Under the extremes statistic the running
+    // maximum and minimum are monotone, so a run never ends and the firing is the first
+    // passage; under `last` the value can come back inside, which ends the run. One-sided,
+    // η_lo = −inf never fires.
+    const bool outside = leaves_band(cd.score, cd.min, cd.eta.eta, cd.eta_low.eta);
+    if (!outside) {
+      cd.firing = Firing{};
+      cd.firing.seconds = never;
+    } else if (!cd.firing.fired()) {
       cd.firing.pair = t;
       cd.firing.frame = timing.frame_of_pair(t);
       cd.firing.seconds = timing.seconds_of_pair(t);
     }
-    fired[c] = cd.firing.fired();
+    fired[c] = outside;
     p[c] = cd.p;
   }
   d.at_end = combine_detectors(fired, p, &d.undecided);
-  if (d.detection.fired()) return;
+  // k̂: the earliest firing of the runs that reach pair t. Before it the reading is provisional;
+  // at it the class is read from the detectors that fired on that pair, and it stands while k̂
+  // does (always, under the extremes statistic).
+  Firing first;
+  first.seconds = never;
   for (const auto& [c, cd] : d.classes) {
-    if (!cd.firing.fired()) continue;
-    // k̂ is this pair: read the class from the detectors that fire here (a detector "fires at
-    // k̂" iff it has fired by then).
-    d.detection = cd.firing;
-    break;
+    if (cd.firing.fired() && (!first.fired() || cd.firing.pair < first.pair)) first = cd.firing;
   }
-  d.at_detection = d.at_end;
+  if (first.fired() && first.pair == d.detection.pair) return;
+  d.detection = first;
+  if (!first.fired()) {
+    d.at_detection = d.at_end;
+    return;
+  }
+  PerClass<bool> at_detection;
+  for (const auto& [c, cd] : d.classes)
+    at_detection[c] = cd.firing.pair == first.pair;
+  d.at_detection = combine_detectors(at_detection, p);
 }
 
 Action action_for(VideoClass decision) {
@@ -108,6 +125,11 @@ DecisionFunction::DecisionFunction(PerClass<MetricBand> bands, double quantile)
     if (band.test != first.test) {
       throw RuntimeError("decision function: the " + first.metric + " bands use different tests (" +
                          to_string(first.test) + ", " + to_string(band.test) + ")");
+    }
+    if (band.statistic != first.statistic) {
+      throw RuntimeError("decision function: the " + first.metric +
+                         " bands test different statistics (" + to_string(first.statistic) + ", " +
+                         to_string(band.statistic) + ")");
     }
   }
   for (auto [c, t] : thresholds_) {
@@ -177,8 +199,10 @@ void RunningDecision::push(const PerClass<double>& scores) {
   const std::int64_t t = d_.pairs++;
   for (auto [c, cd] : d_.classes) {
     const double s = last_[c] = banded_[c].push(scores[c]);
-    cd.score = t == 0 ? s : std::max(cd.score, s);
-    cd.min = t == 0 ? s : std::min(cd.min, s);
+    // The trajectory's statistic so far (MetricBand::trajectory of the pairs pushed).
+    const bool restart = t == 0 || function_->band(c).statistic == BandStatistic::kLast;
+    cd.score = restart ? s : std::max(cd.score, s);
+    cd.min = restart ? s : std::min(cd.min, s);
     cd.p = function_->band(c).p_value(cd.score, cd.min);
   }
   advance_detectors(d_, t, timing_);

@@ -9,7 +9,10 @@
 //   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
 // With a functional band (calibration/bands.h) each score s_t is first standardised by the band's
 // profile, z_t = (s_t − μ_t)/σ_t, and with a band window w > 1 averaged over the last w pairs
-// (MetricBand::banded); the statistics above are those of the banded values.
+// (MetricBand::banded); the statistics above are those of the banded values. Under the band
+// statistic `last` (calibration.band_statistic) ℓ_c and the minimum are the current pair's banded
+// value instead of the running extremes: a detector is outside its band while that value is, and
+// the class at the end is read from the last pair's.
 // Detection time k̂ = the first pair at which any detector fires. Everything per class is held
 // in a PerClass, indexed by VideoClass.
 #pragma once
@@ -65,9 +68,12 @@ enum class Action { kProceed, kRevisitLater, kZoomAndRetry };
 Action action_for(VideoClass decision);
 const char* to_string(Action action);  // "proceed" | "revisit_later" | "zoom_and_retry"
 
-// One detector's first firing on the running maximum.
+// One detector's firing: the first pair of its run outside the band that reaches the last pair
+// decided. Under the extremes statistic the first pair with running max > η (or running min <
+// η_lo), the first passage; under `last` the first pair from which the current value stays
+// outside, so a video that ends inside the band has none.
 struct Firing {
-  std::int64_t pair = -1;   // first pair with running max > η (or running min < η_lo); -1 = never
+  std::int64_t pair = -1;   // that pair; -1 = never (or not outside now)
   std::int64_t frame = -1;  // PairTiming::frame_of_pair, -1 = never
   double seconds = 0.0;     // PairTiming::seconds_of_pair; NaN = never
   bool fired() const { return pair >= 0; }
@@ -111,8 +117,9 @@ struct VideoDecision {
 };
 
 // One step of a running decision, after pair t's running statistics (score, min) and p-value
-// are set in d.classes: records each detector's first firing (leaves_band with its η), the class
-// from the whole trajectory and, at the first firing, k̂ and the class read there. The one
+// are set in d.classes: records each detector's firing (leaves_band with its η: the start of its
+// run outside the band), the class from the whole trajectory and k̂, the earliest firing, with
+// the class read there. The one
 // statement of that rule for RunningDecision and RunningCombination (eval/combination.h).
 void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timing);
 

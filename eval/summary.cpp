@@ -104,7 +104,7 @@ Ceiling read_ceiling(const std::filesystem::path& file) {
 
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
                                     const std::string& band, const std::optional<Ceiling>& ceiling,
-                                    std::int64_t band_window) {
+                                    std::int64_t band_window, const std::string& band_statistic) {
   const AccuracyTable& table = report.accuracy.front();  // the lowest level
   const auto row_of = [&](const std::string& metric) -> const AccuracyRow* {
     for (const AccuracyRow& row : table.rows) {
@@ -136,6 +136,7 @@ nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string&
     out[key] = value;
   out["band"] = band;
   out["band_window"] = band_window;
+  out["band_statistic"] = band_statistic;
   out["test"] = to_string(report.test);
   out["method"] = to_string(report.method);
   out["quantile"] = table.quantile;
@@ -170,8 +171,8 @@ std::string verdict_markdown(const EvalReport& report, const std::filesystem::pa
     out += "\nThe frame-statistics baseline (no world model) reaches " +
            accuracies_text(*v.baseline) + ": " +
            (std::isnan(gap) ? std::string("no comparison")
-            : gap > 0 ? fmt::format("the best world-model metric is {:.2f} points above it", gap)
-                      : std::string("no world-model metric beats it")) +
+            : gap > 0       ? fmt::format("the best metric is {:.2f} points above it", gap)
+                            : std::string("no other metric beats it")) +
            ".\n";
   }
   out += "\nTables: " + (folder / "report.md").string() + " (all of them), " +

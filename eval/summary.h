@@ -44,15 +44,18 @@ Ceiling read_ceiling(const std::filesystem::path& file);
 // verdict.json: the decision of one detector, `detector` (a metric key the report holds), at the
 // lowest evaluated level, beside the frame-statistics baseline decided the same way and the
 // ceiling, when measured (null otherwise):
-//   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "band_window", "test",
+//   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "band_window",
+//    "band_statistic", "test",
 //    "method", "quantile", "ood_total", "fail_total", "succ_total", "mean", "undecided", "videos",
 //    "baseline": {"detector": "frame_stats", …the same fields} | null,
 //    "ceiling": {"ood_total", "fail_total", "succ_total", "mean"} | null}
-// Accuracies in %, undecided a count of videos; `band` and `band_window` describe the detector's
-// bands (calibration/bands.h). DataError when the report lacks `detector`.
+// Accuracies in %, undecided a count of videos; `band`, `band_window` and `band_statistic`
+// describe the detector's bands (calibration/bands.h). DataError when the report lacks
+// `detector`.
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
                                     const std::string& band, const std::optional<Ceiling>& ceiling,
-                                    std::int64_t band_window = 1);
+                                    std::int64_t band_window = 1,
+                                    const std::string& band_statistic = "extremes");
 
 // Markdown "## Verdict": the verdict in words, and where the tables (in `folder`) and the figures
 // are. Ends report.md and the output of `wmfc eval`.

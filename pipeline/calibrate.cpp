@@ -161,12 +161,13 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
     std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
     for (std::size_t i = 0; i < calib_videos.size(); ++i) {
       for (const auto& [metric, pairs] : calib_scores[i]) {
-        MetricBand shape;  // the band's transform of its scores: profile and window
+        MetricBand shape;  // the band's transform of its scores: profile, window, statistic
         if (auto it = profiles.find(metric); it != profiles.end()) shape.profile = it->second;
         shape.window = c.band_window;
-        const std::vector<double> banded = shape.banded(pairs);
-        maxima[metric].emplace_back(calib_videos[i]->id, trajectory_score(banded));
-        minima[metric].emplace_back(calib_videos[i]->id, trajectory_minimum(banded));
+        shape.statistic = c.band_statistic;
+        const auto [max, min] = shape.trajectory(shape.banded(pairs));
+        maxima[metric].emplace_back(calib_videos[i]->id, max);
+        minima[metric].emplace_back(calib_videos[i]->id, min);
       }
     }
     for (auto& [metric, video_maxima] : maxima) {
@@ -177,6 +178,7 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
                  : make_band(metric, std::move(video_maxima), c.quantile_method);
       if (auto it = profiles.find(metric); it != profiles.end()) band.profile = it->second;
       band.window = c.band_window;
+      band.statistic = c.band_statistic;
     }
   }
   return bands;

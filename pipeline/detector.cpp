@@ -160,19 +160,26 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                       std::to_string(v.latents.size(0)) + " cached latents (stale latent cache?)");
     }
   };
-  if (pixels) {
-    if (decoded.empty()) decoded = read_video(entry.path, data.read_options()).frames;
-    check_count(decoded);
-    if (frames) v.frames = frames_to_bytes(decoded);
-    if (features) v.features = frame_stats_features(decoded);
-    if (model_readings) v.readings = reader_scores(decoded);
-  }
   if (readings == ReaderResolution::kSource) {
     VideoReadOptions source = data.read_options();
     source.width = source.height = 0;  // the frames as decoded, before data.resolution's resize
     const std::vector<cv::Mat> full = read_video(entry.path, source).frames;
     check_count(full);
     v.readings = reader_scores(full);
+    // The frames at data.resolution are these, resized as read_video resizes them: one decode.
+    if (pixels && decoded.empty()) {
+      decoded.reserve(full.size());
+      for (const cv::Mat& frame : full) {
+        decoded.push_back(compress_frame(frame, data.width, data.height));
+      }
+    }
+  }
+  if (pixels) {
+    if (decoded.empty()) decoded = read_video(entry.path, data.read_options()).frames;
+    check_count(decoded);
+    if (frames) v.frames = frames_to_bytes(decoded);
+    if (features) v.features = frame_stats_features(decoded);
+    if (model_readings) v.readings = reader_scores(decoded);
   }
   return v;
 }

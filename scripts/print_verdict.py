@@ -31,6 +31,9 @@ def main(argv):
         test = v["test"].replace("_", "-")
         window = v.get("band_window", 1)  # absent in verdicts written before band windows
         band = f"{v['band']} band" + (f" over {window}-pair means" if window > 1 else "")
+        # Absent in verdicts written before band statistics: the extremes.
+        if v.get("band_statistic", "extremes") == "last":
+            band += ", the last value"
         line = (f"The detector (eval.detector: {v['detector']}, {band}, {test} test) "
                 f"at q = {v['quantile']:.2f}: {accuracies(v)}; {v['undecided']} of "
                 f"{v['videos']} videos inside both bands (undecided).")

@@ -16,14 +16,16 @@
 # Configurations: calibration.band of BANDS (default: constant functional) × calibration.test of
 # TESTS (default: one_sided two_sided) × calibration.band_window of WINDOWS (folder suffix
 # _w<pairs> where above 1) × calibration.reader_resolution of READER_RESOLUTIONS (default: model;
-# folder suffix _source for source), each with the metrics of METRICS (default: every metric that scores latents, and
+# folder suffix _source for source) × calibration.band_statistic of STATISTICS (default:
+# extremes; folder suffix _last for last), each with the metrics of METRICS (default: every metric that scores latents, and
 # the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
 # which takes most of the time), and the combinations of COMBINATIONS (eval.combinations; default:
 # the frame statistics with each other metric, under Bonferroni and under the Cauchy rule: the
 # frame statistics see what the world models miss, and the other way round). A bands file or
 # evaluation that exists is kept.
 # Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
-# list of metric keys), WINDOWS (band windows in pairs, separated by spaces; default 1), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
+# list of metric keys), WINDOWS (band windows in pairs, separated by spaces; default 1),
+# READER_RESOLUTIONS and STATISTICS (words separated by spaces, as above), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
 # experiment config RUN's world models were trained with, default experiments/paper.yaml; e.g.
 # experiments/ablation/flat_res_k1_head.yaml for models with a class head), SETS (more --set
 # overrides for every calibrate and eval, KEY=VALUE words separated by spaces, e.g.
@@ -64,6 +66,7 @@ for set_dir in "$select" "$confirm"; do
   seed=$((seed + 1))
 done
 
+for statistic in ${STATISTICS:-extremes}; do
 for reader in ${READER_RESOLUTIONS:-model}; do
  for window in ${WINDOWS:-1}; do
   for band in ${BANDS:-constant functional}; do
@@ -71,10 +74,12 @@ for reader in ${READER_RESOLUTIONS:-model}; do
       name=${band}_${test}
       [[ $window == 1 ]] || name+=_w$window
       [[ $reader == model ]] || name+=_$reader
+      [[ $statistic == extremes ]] || name+=_$statistic
       dir=$out/$name
       mkdir -p "$dir"
       sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
             --set "calibration.band_window=$window" --set "calibration.reader_resolution=$reader"
+            --set "calibration.band_statistic=$statistic"
             --set "calibration.bands=$dir/bands.json")
       if [[ ! -e $dir/bands.json ]]; then
         echo "== $name: calibrate" >&2
@@ -97,5 +102,6 @@ for reader in ${READER_RESOLUTIONS:-model}; do
     done
   done
  done
+done
 done
 /usr/bin/python3 "$root/studies/select_detector.py" "$out" --out "$out/choice.json"

@@ -164,7 +164,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 5 is newer than this wmfc reads (4)");
+            file.string() + ": bands format version 6 is newer than this wmfc reads (5)");
 }
 
 // A recalibration that fails half-way (here: a file-size limit, as a full disk, stops the second
@@ -532,4 +532,34 @@ TEST(Bands, BandWindowIsATrailingMeanThatRoundTrips) {
   doc["format_version"] = 3;  // before band windows: every band compares the pair's own score
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").window, 1);
+}
+
+// A band's statistic (calibration.band_statistic) is stored per band; a version-4 file holds the
+// extremes; anything else is refused, naming the key.
+TEST(Bands, BandStatisticRoundTrips) {
+  TempDir dir;
+  Bands b = sample_bands();
+  b.success.metrics["latent_pred_error"].statistic = wmfc::BandStatistic::kLast;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").statistic,
+            wmfc::BandStatistic::kLast);
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "mahalanobis").statistic,
+            wmfc::BandStatistic::kExtremes);
+  json doc = json::parse(wmfc::read_text(file));
+  json& node = doc["models"]["success"]["metrics"]["latent_pred_error"];
+  EXPECT_EQ(node["statistic"], "last");
+  node["statistic"] = "mean";
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.latent_pred_error.statistic: must be extremes|last");
+  node.erase("statistic");
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() + ": models.success.metrics.latent_pred_error.statistic: missing");
+  doc["format_version"] = 4;  // before band statistics: the extremes
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").statistic,
+            wmfc::BandStatistic::kExtremes);
 }

@@ -30,6 +30,7 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.statistics.solver, wmfc::PcaSolver::kAuto);
   EXPECT_EQ(o.latent_std_window, 8);
   EXPECT_EQ(o.band_window, 1);  // the pair's own score, as the paper
+  EXPECT_EQ(o.band_statistic, wmfc::BandStatistic::kExtremes);  // the trajectory maximum
   EXPECT_EQ(o.reader_resolution, wmfc::ReaderResolution::kModel);
   // Every metric but the class head's, which only a world model with a class head scores, and
   // the reader's two, which read every frame.
@@ -66,6 +67,8 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(o.metrics, (std::vector<std::string>{"latent_pred_error", "mahalanobis"}));
   EXPECT_EQ(parse("calibration:\n  pca_dims: 16\n").statistics.pca_dims, 16);
   EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
+  EXPECT_EQ(parse("calibration:\n  band_statistic: last\n").band_statistic,
+            wmfc::BandStatistic::kLast);
   EXPECT_EQ(parse("calibration:\n  reader_resolution: source\n").reader_resolution,
             wmfc::ReaderResolution::kSource);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
@@ -108,6 +111,8 @@ TEST(CalibrationOptions, ExactErrors) {
   EXPECT_THROW(parse("calibration:\n  latent_std_window: 1\n"), wmfc::ConfigError);
   EXPECT_EQ(error_of([] { parse("calibration:\n  reader_resolution: full\n"); }),
             "t.yaml:2: calibration.reader_resolution: must be one of model|source, got 'full'");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  band_statistic: mean\n"); }),
+            "t.yaml:2: calibration.band_statistic: must be one of extremes|last, got 'mean'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  band_window: 0\n"); }),
             "t.yaml:2: calibration.band_window: must be in [1, 100000], got 0");
 }

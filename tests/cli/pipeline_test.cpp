@@ -469,6 +469,35 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
         << raw[i].at("id") << " " << raw[i].at("metric") << " pair " << raw[i].at("pair");
   }
 
+  // The band statistic `last` (calibration.band_statistic): with the same window, a video's
+  // score and minimum are its last 3-pair mean, recorded per band, and the class at the end is
+  // read from them against the thresholds of the calibration videos' last means.
+  calibrate_and_eval(eval_sets + functional_data +
+                     " --set calibration.bands=" + (functional / "last.json").string() +
+                     " --set eval.out=" + (functional / "last").string() +
+                     " --set calibration.band_window=3 --set calibration.band_statistic=last");
+  const auto last_bands = nlohmann::json::parse(read(functional / "last.json"));
+  EXPECT_EQ(last_bands["models"]["failure"]["metrics"]["latent_pred_error"]["statistic"], "last");
+  std::map<std::string, double> last_mean;  // by id, metric, model: the last pair's mean
+  for (const auto& row : means)
+    last_mean[row.at("id") + " " + row.at("metric") + " " + row.at("model")] =
+        number(row.at("score"));
+  std::size_t checked = 0;
+  for (const auto& v : read_csv_rows(functional / "last/per_video.csv")) {
+    // A combination's rows hold −ln p_c, and frame_scores.csv has none of its own.
+    if (v.at("metric").find('(') != std::string::npos || v.at("quantile") != "0.9") continue;
+    EXPECT_EQ(v.at("decision_at_end"), expected_decision(v)) << v.at("id") << " " << v.at("metric");
+    for (const char* model : {"success", "failure"}) {
+      const double expected = last_mean.at(v.at("id") + " " + v.at("metric") + " " + model);
+      EXPECT_NEAR(number(v.at(std::string("score_") + model)), expected,
+                  1e-9 * (1 + std::abs(expected)))
+          << v.at("id") << " " << v.at("metric");
+      EXPECT_EQ(v.at(std::string("min_") + model), v.at(std::string("score_") + model));
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0u);
+
   // The reader at the videos' own resolution (calibration.reader_resolution: source): calibrate
   // and eval read the 320x180 frames, not the models' 128x64, and the reader score of pair t is
   // the mean of 1 − confidence over frames t+2−8 … t+1 of what `wmfc read` reads on the video

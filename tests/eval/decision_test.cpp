@@ -307,3 +307,72 @@ TEST(DecisionFunction, BandWindowAveragesTheLastPairs) {
   EXPECT_EQ(seen, (std::vector<double>{1.0, 1.0, 14.0 / 3, 25.0 / 3, 12.0, 25.0 / 3}));
   EXPECT_EQ(running.current().classes[kS].score, 12.0);
 }
+
+// Under the band statistic `last` a detector compares the current pair's value, not the running
+// maximum: it is outside its band while the value is, its firing is the first pair of the run
+// outside that reaches the end (none when the video ends inside), and the class at the end is
+// read from the last pair alone. The same video under the extremes stays fired. Bands of one
+// metric must test the same statistic.
+TEST(DecisionFunction, LastStatisticReadsTheStateTheVideoEndsIn) {
+  wmfc::MetricBand s = band(1.0);                                      // η_s = 9 at q = 0.9
+  wmfc::MetricBand f = band(10.0);                                     // η_f = 90
+  const std::vector<double> recovers = {1.0, 12.0, 12.0, 2.0, 3.0};    // above η_s for two pairs
+  const std::vector<double> failure = {95.0, 95.0, 95.0, 95.0, 50.0};  // back inside at the end
+  const auto extremes = DecisionFunction({s, f}, 0.9).decide({recovers, failure}, kTiming);
+  EXPECT_EQ(extremes.classes[kS].score, 12.0);
+  EXPECT_EQ(extremes.classes[kS].firing.pair, 1);
+  EXPECT_EQ(extremes.at_end, VideoClass::kOod);  // both have left their bands for good
+
+  s.statistic = f.statistic = wmfc::BandStatistic::kLast;
+  const DecisionFunction last({s, f}, 0.9);
+  const auto d = last.decide({recovers, failure}, kTiming);
+  EXPECT_EQ(d.classes[kS].score, 3.0);  // the last pair's value, both statistics
+  EXPECT_EQ(d.classes[kS].min, 3.0);
+  EXPECT_EQ(d.classes[kF].score, 50.0);
+  EXPECT_DOUBLE_EQ(d.classes[kS].p, 8.0 / 10.0);  // (1 + #{3..9})/10
+  EXPECT_DOUBLE_EQ(d.classes[kF].p, 6.0 / 10.0);  // (1 + #{50..90})/10
+  EXPECT_FALSE(d.classes[kS].firing.fired());     // inside both bands at the end
+  EXPECT_FALSE(d.classes[kF].firing.fired());
+  EXPECT_TRUE(std::isnan(d.classes[kS].firing.seconds));
+  EXPECT_FALSE(d.detection.fired());
+  EXPECT_EQ(d.at_end, VideoClass::kSuccess);  // (0,0), the larger p-value
+  EXPECT_EQ(d.at_detection, VideoClass::kSuccess);
+  EXPECT_TRUE(d.undecided);
+
+  // Pair by pair: the class of the current values, each detector's run outside, and k̂ with the
+  // class read at it (the failure band alone at pair 0: success) until every run has ended.
+  wmfc::RunningDecision running(last, kTiming);
+  std::vector<VideoClass> at_end, at_detection;
+  std::vector<std::int64_t> success_run, k_hat;
+  for (std::size_t t = 0; t < recovers.size(); ++t) {
+    running.push({recovers[t], failure[t]});
+    at_end.push_back(running.current().at_end);
+    at_detection.push_back(running.current().at_detection);
+    success_run.push_back(running.current().classes[kS].firing.pair);
+    k_hat.push_back(running.current().detection.pair);
+  }
+  const VideoClass kSucc = VideoClass::kSuccess, kOod = VideoClass::kOod;
+  EXPECT_EQ(at_end, (std::vector<VideoClass>{kSucc, kOod, kOod, kSucc, kSucc}));
+  EXPECT_EQ(at_detection, (std::vector<VideoClass>(5, kSucc)));
+  EXPECT_EQ(success_run, (std::vector<std::int64_t>{-1, 1, 1, -1, -1}));
+  EXPECT_EQ(k_hat, (std::vector<std::int64_t>{0, 0, 0, 0, -1}));
+
+  // A video that ends outside: its firing is the start of the last run, not of the first.
+  const auto again = last.decide({{12.0, 1.0, 12.0, 12.0}, {20.0, 20.0, 20.0, 20.0}}, kTiming);
+  EXPECT_EQ(again.classes[kS].firing.pair, 2);
+  EXPECT_EQ(again.detection.pair, 2);
+  EXPECT_EQ(again.at_detection, VideoClass::kFailure);
+  EXPECT_EQ(again.at_end, VideoClass::kFailure);
+
+  // A band's trajectory statistic, as calibration takes it.
+  EXPECT_EQ(s.trajectory({4.0, 12.0, 3.0}), (std::pair<double, double>{3.0, 3.0}));
+  EXPECT_EQ(band(1.0).trajectory({4.0, 12.0, 3.0}), (std::pair<double, double>{12.0, 3.0}));
+  EXPECT_EQ(error_of([&] { s.trajectory({}); }), "trajectory score of a video without frame pairs");
+
+  f.statistic = wmfc::BandStatistic::kExtremes;
+  EXPECT_EQ(error_of([&] {
+              DecisionFunction({s, f}, 0.9);
+            }),
+            "decision function: the latent_pred_error bands test different statistics (last, "
+            "extremes)");
+}

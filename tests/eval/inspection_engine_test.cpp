@@ -120,6 +120,7 @@ struct Case {
   std::int64_t skip;
   std::int64_t history;
   std::int64_t window = 1;  // the bands' window (MetricBand::window)
+  wmfc::BandStatistic statistic = wmfc::BandStatistic::kExtremes;  // MetricBand::statistic
 };
 
 class LiveMatchesOffline : public ::testing::TestWithParam<Case> {};
@@ -145,10 +146,20 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   wmfc::MetricBand band_s = band_at(c.metric, (sorted_s[m] + sorted_s[m + 1]) / 2);
   wmfc::MetricBand band_f = band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2);
   band_s.window = band_f.window = c.window;
+  band_s.statistic = band_f.statistic = c.statistic;
   const DecisionFunction function({band_s, band_f}, 0.9);
   const PairTiming timing{10.0, c.skip};
   const VideoDecision expected = function.decide({raw.success, raw.failure}, timing);
-  ASSERT_TRUE(expected.detection.fired());
+  // Pair by pair, whether a detector is outside its band (from the first firing on, under the
+  // extremes statistic; while a run outside lasts, under `last`).
+  wmfc::RunningDecision reference(function, timing);
+  std::vector<bool> decided;
+  for (std::size_t t = 0; t < raw.success.size(); ++t) {
+    reference.push({raw.success[t], raw.failure[t]});
+    decided.push_back(reference.decided());
+  }
+  ASSERT_EQ(reference.current().detection.pair, expected.detection.pair);
+  ASSERT_TRUE(std::find(decided.begin(), decided.end(), true) != decided.end());
 
   InspectionEngine classifier(tokenizer, {s, f}, function,
                               InspectionOptions{kWidth, kHeight, timing});
@@ -162,30 +173,31 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
         << t;
     EXPECT_NEAR(u.scores[VideoClass::kFailure], offline.failure[t], 1e-5 * (1 + offline.failure[t]))
         << t;
-    // Pending until k̂, decided from k̂ on.
-    EXPECT_EQ(u.state == "pending", u.pair < expected.detection.pair) << t;
-    EXPECT_EQ(u.action.has_value(), u.pair >= expected.detection.pair) << t;
+    // Pending while no detector is outside its band (under the extremes: until k̂).
+    EXPECT_EQ(u.state == "pending", !decided[t]) << t;
+    EXPECT_EQ(u.action.has_value(), decided[t]) << t;
   }
   expect_same_decision(live.final.decision, expected);
   EXPECT_EQ(live.final.state, wmfc::to_string(expected.at_end));
   // The live decision at k̂ is the class eval reads at detection.
-  const InspectionUpdate& at_detection =
-      live.updates[static_cast<std::size_t>(expected.detection.pair)];
-  EXPECT_EQ(at_detection.state, wmfc::to_string(expected.at_detection));
+  if (expected.detection.fired()) {
+    const InspectionUpdate& at_detection =
+        live.updates[static_cast<std::size_t>(expected.detection.pair)];
+    EXPECT_EQ(at_detection.state, wmfc::to_string(expected.at_detection));
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Metrics, LiveMatchesOffline,
-                         ::testing::Values(Case{"latent_pred_error", 1, 1},
-                                           Case{"latent_pred_error", 2, 1},
-                                           Case{"reconstruction_error", 1, 1},
-                                           Case{"latent_std", 1, 1},
-                                           Case{"latent_pred_error", 1, 2},
-                                           Case{"latent_pred_error", 1, 1, 3}),
-                         [](const ::testing::TestParamInfo<Case>& info) {
-                           return info.param.metric + "_skip" + std::to_string(info.param.skip) +
-                                  "_history" + std::to_string(info.param.history) + "_window" +
-                                  std::to_string(info.param.window);
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Metrics, LiveMatchesOffline,
+    ::testing::Values(Case{"latent_pred_error", 1, 1}, Case{"latent_pred_error", 2, 1},
+                      Case{"reconstruction_error", 1, 1}, Case{"latent_std", 1, 1},
+                      Case{"latent_pred_error", 1, 2}, Case{"latent_pred_error", 1, 1, 3},
+                      Case{"latent_pred_error", 1, 1, 3, wmfc::BandStatistic::kLast}),
+    [](const ::testing::TestParamInfo<Case>& info) {
+      return info.param.metric + "_skip" + std::to_string(info.param.skip) + "_history" +
+             std::to_string(info.param.history) + "_window" + std::to_string(info.param.window) +
+             "_" + wmfc::to_string(info.param.statistic);
+    });
 
 // Gauges and walls in turn, 128x96: the reader reads some frames and not others.
 std::vector<cv::Mat> gauges_and_walls() {

@@ -387,7 +387,7 @@ TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
   EXPECT_EQ(wmfc::verdict_of(report).best.metric, "mahalanobis");
   report.accuracy[0].rows[1].undecided = 2;
   EXPECT_EQ(wmfc::verdict_of(report).best.metric, "latent_pred_error");
-  // The frame-statistics baseline is reported beside the best world-model metric.
+  // The frame-statistics baseline is reported beside the best metric.
   report = small_report();
   report.accuracy[0].rows[1].metric = "frame_stats";
   v = wmfc::verdict_of(report);
@@ -401,7 +401,7 @@ TEST(Report, VerdictNamesTheBestMetricAndWhereTheFilesAre) {
             "100.00 % (mean 77.78 %). Inside both of its bands ((0,0), labelled by the larger "
             "conformal p-value): 2 of 8 test videos.\n\nThe frame-statistics baseline (no world "
             "model) reaches OOD "
-            "100.00 %, Fail 100.00 %, Succ 100.00 % (mean 100.00 %): no world-model metric beats "
+            "100.00 %, Fail 100.00 %, Succ 100.00 % (mean 100.00 %): no other metric beats "
             "it.\n\nTables: /runs/x/eval/report.md (all of them), /runs/x/eval/report.html (the "
             "same in a browser, with the score distributions and every test video's traces), and "
             "accuracy, "
@@ -425,6 +425,7 @@ TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
   EXPECT_EQ(v["detector"], "latent_pred_error");
   EXPECT_EQ(v["band"], "functional");
   EXPECT_EQ(v["band_window"], 1);
+  EXPECT_EQ(v["band_statistic"], "extremes");
   EXPECT_EQ(v["test"], "one_sided");
   EXPECT_EQ(v["method"], "conformal");
   EXPECT_EQ(v["quantile"], 0.9);
@@ -438,9 +439,10 @@ TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
   EXPECT_EQ(v["baseline"]["ood_total"], 100.0);
   EXPECT_TRUE(v["ceiling"].is_null());
   // The baseline as the detector, no baseline beside it.
-  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80}, 30);
+  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80}, 30, "last");
   EXPECT_EQ(v["detector"], "frame_stats");
   EXPECT_EQ(v["band_window"], 30);
+  EXPECT_EQ(v["band_statistic"], "last");
   EXPECT_EQ(v["ceiling"]["fail_total"], 90.0);
   EXPECT_NEAR(v["ceiling"]["mean"].get<double>(), 230.0 / 3.0, 1e-12);
   EXPECT_EQ(error_of([&] { wmfc::verdict_json(report, "mahalanobis", "constant", {}); }),

@@ -47,6 +47,10 @@ class PrintVerdict(unittest.TestCase):
             self.assertTrue(windowed.stdout.startswith(
                 "The detector (eval.detector: latent_pred_error, functional band over 30-pair "
                 "means, one-sided test) at q = 0.90:"), windowed.stdout)
+            last = run(self.write(folder, dict(VERDICT, band_window=30, band_statistic="last")))
+            self.assertTrue(last.stdout.startswith(
+                "The detector (eval.detector: latent_pred_error, functional band over 30-pair "
+                "means, the last value, one-sided test) at q = 0.90:"), last.stdout)
             with_ceiling = dict(VERDICT, ceiling={"ood_total": 58.5, "fail_total": 70.3,
                                                   "succ_total": 82.2, "mean": 70.33})
             r = run(self.write(folder, with_ceiling))
