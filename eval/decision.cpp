@@ -45,6 +45,7 @@ void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timin
   PerClass<bool> fired;
   PerClass<double> p;
   const double never = std::numeric_limits<double>::quiet_NaN();
+  bool run_ended = false;  // only under `last`: a value came back inside its band
   for (auto [c, cd] : d.classes) {
     // Whether the trajectory so far is outside c's band, and since when: cd.firing is the first
     // pair of the run outside that reaches pair t. Under the extremes statistic the running
@@ -53,6 +54,7 @@ void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timin
     // η_lo = −inf never fires.
     const bool outside = leaves_band(cd.score, cd.min, cd.eta.eta, cd.eta_low.eta);
     if (!outside) {
+      run_ended = run_ended || cd.firing.fired();
       cd.firing = Firing{};
       cd.firing.seconds = never;
     } else if (!cd.firing.fired()) {
@@ -65,14 +67,15 @@ void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timin
   }
   d.at_end = combine_detectors(fired, p, &d.undecided);
   // k̂: the earliest firing of the runs that reach pair t. Before it the reading is provisional;
-  // at it the class is read from the detectors that fired on that pair, and it stands while k̂
-  // does (always, under the extremes statistic).
+  // at it the class is read from the detectors whose runs reaching pair t fired on that pair,
+  // and it stands until k̂ moves or one of those runs ends (never, under the extremes
+  // statistic).
   Firing first;
   first.seconds = never;
   for (const auto& [c, cd] : d.classes) {
     if (cd.firing.fired() && (!first.fired() || cd.firing.pair < first.pair)) first = cd.firing;
   }
-  if (first.fired() && first.pair == d.detection.pair) return;
+  if (first.fired() && first.pair == d.detection.pair && !run_ended) return;
   d.detection = first;
   if (!first.fired()) {
     d.at_detection = d.at_end;

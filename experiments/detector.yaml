@@ -11,7 +11,11 @@ base: paper.yaml
 
 calibration:
   bands: ../runs/paper/bands.json
-  band: constant          # one threshold per band
+  # The protocol's two best tie on every figure of the selection set: this band and the constant
+  # one. The constant band's success band is outside during every video's approach (its gauge is
+  # not read yet), so it would date a rejection from the video's first pair; the functional band
+  # compares each pair with the class's training videos at the same time.
+  band: functional        # per pair μ_t + h·σ_t of the class's training videos
   test: one_sided         # each score's tail that speaks against the class
   band_statistic: last    # a band tests the state the video ends in, not its extremes
   band_window: 30         # that state: the mean of the last 30 pairs (3 s at 10 fps)

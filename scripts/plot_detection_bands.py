@@ -10,7 +10,9 @@ detection-band figure): a column per video, a row per model.
 Each panel shows the per-pair score (thin), its running maximum (thick, what the detector
 tests), η (dashed), the human onset k_human (dotted grey) and the detector's first firing k̂
 (solid red). A two-sided test adds the running minimum (thick, orange) and the lower threshold
-η_lo (dash-dotted). Default videos: the first success and the first OOD video in the files.
+η_lo (dash-dotted). Bands of the statistic `last` (bands.json's `statistic`, with --bands) test
+the score itself: no running extremes are drawn, and k̂ is the first pair of the last run
+outside the band (none when the video ends inside it). Default videos: the first success and the first OOD video in the files.
 The thresholds are those wmfc wrote: the ones the videos were decided with (per_video.csv), else
 the ones bands.json records; a level neither file holds is an error. The metric's name is that
 of wmfc's tables (--labels, default: accuracy.json beside per_video.csv).
@@ -49,6 +51,24 @@ def running_max(values):
 
 def running_min(values):
     return [-v for v in running_max([-v for v in values])]
+
+
+def tests_last_value(bands, metric):
+    """Whether the bands test a trajectory's last value (calibration.band_statistic: last)."""
+    if bands is None:
+        return False
+    band = bands.get("models", {}).get("success", {}).get("metrics", {}).get(metric, {})
+    return band.get("statistic", "extremes") == "last"
+
+
+def last_run_start(times, outside):
+    """The time of the first pair of the run outside the band that reaches the end, or None."""
+    start = None
+    for t, out in zip(reversed(times), reversed(outside)):
+        if not out:
+            break
+        start = t
+    return start
 
 
 def main(argv=None):
@@ -104,31 +124,39 @@ def main(argv=None):
         print(f"error: {e}", file=sys.stderr)
         return 3
 
+    last = tests_last_value(bands, args.metric)
     fig, axes = plt.subplots(2, len(videos), figsize=(4.6 * len(videos), 5.8), squeeze=False)
     for col, video in enumerate(videos):
         meta = info.get(video)
         for row, model in enumerate(MODELS):
             ax = axes[row][col]
             times, scores = series(frame_rows, video, args.metric, model)
-            peak = running_max(scores)
             eta, low = thresholds[model]
-            ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6, label="pair score")
-            ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
-            fired = []
             if eta is not None and math.isfinite(eta):
                 ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
                            label=f"η at q={args.quantile:g}")
-                fired = [t for t, m in zip(times, peak) if m > eta]
             elif eta is not None:
                 ax.text(0.98, 0.95, "η = +inf", ha="right", va="top", transform=ax.transAxes)
-            if low is not None:
-                trough = running_min(scores)
-                ax.plot(times, trough, color="tab:orange", linewidth=2.0, label="running min")
-                if math.isfinite(low):
-                    ax.axhline(low, color="black", linestyle="-.", linewidth=1.3, label="η_lo")
-                    fired = sorted(fired + [t for t, m in zip(times, trough) if m < low])
-            if fired:
-                ax.axvline(fired[0], color="tab:red", linewidth=1.5, label=f"k̂ = {fired[0]:.2f} s")
+            if low is not None and math.isfinite(low):
+                ax.axhline(low, color="black", linestyle="-.", linewidth=1.3, label="η_lo")
+            above = (lambda v: eta is not None and v > eta)
+            below = (lambda v: low is not None and v < low)
+            if last:  # the detector tests each pair's own value
+                ax.plot(times, scores, color="tab:blue", linewidth=2.0, label="pair score")
+                k_hat = last_run_start(times, [above(v) or below(v) for v in scores])
+            else:
+                peak = running_max(scores)
+                ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6,
+                        label="pair score")
+                ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
+                fired = [t for t, m in zip(times, peak) if above(m)]
+                if low is not None:
+                    trough = running_min(scores)
+                    ax.plot(times, trough, color="tab:orange", linewidth=2.0, label="running min")
+                    fired = sorted(fired + [t for t, m in zip(times, trough) if below(m)])
+                k_hat = fired[0] if fired else None
+            if k_hat is not None:
+                ax.axvline(k_hat, color="tab:red", linewidth=1.5, label=f"k̂ = {k_hat:.2f} s")
             if meta is not None:
                 ax.axvline(wp.number(meta["onset_s"]), color="0.5", linestyle=":", linewidth=1.5,
                            label="k_human")

@@ -364,6 +364,19 @@ TEST(DecisionFunction, LastStatisticReadsTheStateTheVideoEndsIn) {
   EXPECT_EQ(again.at_detection, VideoClass::kFailure);
   EXPECT_EQ(again.at_end, VideoClass::kFailure);
 
+  // The class read at k̂ is that of the runs that last: both bands are left at pair 0 (OOD
+  // there), the success band's run ends at pair 1, and k̂ = 0 stands with the failure band's
+  // run alone: success.
+  const auto ended = last.decide({{12.0, 1.0, 1.0}, {95.0, 95.0, 95.0}}, kTiming);
+  EXPECT_EQ(ended.detection.pair, 0);
+  EXPECT_FALSE(ended.classes[kS].firing.fired());
+  EXPECT_EQ(ended.at_detection, VideoClass::kSuccess);
+  // k̂ moves to the start of the run that lasts, and the class is read from it.
+  const auto moved = last.decide({{12.0, 12.0, 1.0, 1.0}, {1.0, 95.0, 95.0, 95.0}}, kTiming);
+  EXPECT_EQ(moved.detection.pair, 1);
+  EXPECT_EQ(moved.at_detection, VideoClass::kSuccess);
+  EXPECT_EQ(moved.at_end, VideoClass::kSuccess);
+
   // A band's trajectory statistic, as calibration takes it.
   EXPECT_EQ(s.trajectory({4.0, 12.0, 3.0}), (std::pair<double, double>{3.0, 3.0}));
   EXPECT_EQ(band(1.0).trajectory({4.0, 12.0, 3.0}), (std::pair<double, double>{12.0, 3.0}));

@@ -179,8 +179,9 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   }
   expect_same_decision(live.final.decision, expected);
   EXPECT_EQ(live.final.state, wmfc::to_string(expected.at_end));
-  // The live decision at k̂ is the class eval reads at detection.
-  if (expected.detection.fired()) {
+  // The live decision at k̂ is the class eval reads at detection (under `last` the class read at
+  // k̂ is that of the runs that last to the end, which the state at k̂ may not have been).
+  if (expected.detection.fired() && c.statistic == wmfc::BandStatistic::kExtremes) {
     const InspectionUpdate& at_detection =
         live.updates[static_cast<std::size_t>(expected.detection.pair)];
     EXPECT_EQ(at_detection.state, wmfc::to_string(expected.at_detection));
