@@ -77,8 +77,10 @@ struct InspectionUpdate {
   // Each metric's score of this pair, in its band's units, in Decider::metrics() order.
   std::vector<std::pair<std::string, PerClass<double>>> metric_scores;
   VideoDecision decision;  // over the pairs so far (running maxima, thresholds, p-values)
-  // "pending" until a detector fires; then the class read at k̂, updated as the second detector
-  // fires ("failure" can become "ood"). finish() gives the (0,0) reading when neither fired.
+  // "pending" while no detector is outside its band; then the class of the pairs so far, updated
+  // as the second detector fires ("failure" can become "ood"; under the band statistic `last`
+  // the state follows the current values, back to "pending" too). finish() gives the (0,0)
+  // reading when neither is outside at the end.
   std::string state;
   std::optional<Action> action;  // set once the state is not pending
   PairStageTimes stages;         // of this pair (zero from finish())

@@ -72,7 +72,8 @@ struct ScoringVideo {
 };
 // `readings`: read every kept frame with the gauge reader, at data.resolution (kModel) or at the
 // video's own resolution (kSource: the video is decoded without the resize, and the frames at
-// data.resolution are resized from those, as read_video resizes them: one decode either way).
+// data.resolution are resized from those, as read_video resizes them; a video whose latents are
+// not cached yet is decoded once more to encode it).
 // DataError naming the video when it has fewer than two kept frames (no pair to score).
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features,

@@ -36,7 +36,7 @@ struct PairResult {
   double seconds = 0.0;                             // its time in the stream, frame / fps
   // This pair's scores of both world models; a combination's evidence so far, −ln p_c.
   double score_success = 0.0, score_failure = 0.0;
-  // "pending" until a detector fires, then "success" | "failure" | "ood".
+  // "pending" while no detector is outside its band, then "success" | "failure" | "ood".
   std::string state;
   // Once the state is not pending: "proceed" | "revisit_later" | "zoom_and_retry".
   std::optional<std::string> action;
