@@ -12,7 +12,8 @@ tests), η (dashed), the human onset k_human (dotted grey) and the detector's fi
 (solid red). A two-sided test adds the running minimum (thick, orange) and the lower threshold
 η_lo (dash-dotted). Bands of the statistic `last` (bands.json's `statistic`, with --bands) test
 the score itself: no running extremes are drawn, and k̂ is the first pair of the last run
-outside the band (none when the video ends inside it). Default videos: the first success and the first OOD video in the files.
+outside the band (none when the video ends inside it). Default videos: the first success and
+the first OOD video in the files.
 The thresholds are those wmfc wrote: the ones the videos were decided with (per_video.csv), else
 the ones bands.json records; a level neither file holds is an error. The metric's name is that
 of wmfc's tables (--labels, default: accuracy.json beside per_video.csv).
