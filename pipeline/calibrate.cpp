@@ -29,7 +29,8 @@ std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split
 
 // μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos (with
 // knn_distance, their projections too: the bank, video by video in `videos`' order), and the same
-// for their frame statistics (full space: 7 dims).
+// for their frame statistics (full space: 7 dims) of every frame, or of each video's last
+// calibration.frame_stats_tail frames (all of a shorter video's).
 void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
                     LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
                     int workers) {
@@ -46,8 +47,11 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
       latents[i] = cache.latents(entry).flatten(1);
       rows[i] = latents[i].size(0);
     }
-    if (frames)
-      features[i] = frame_stats_features(read_video(entry.path, e.data.read_options()).frames);
+    if (frames) {
+      features[i] =
+          last_frames(frame_stats_features(read_video(entry.path, e.data.read_options()).frames),
+                      e.calibration.options.frame_stats_tail);
+    }
   });
   progress.finish();
   if (latent) {
@@ -69,8 +73,11 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
     LatentStatsOptions full;
     full.pca_dims = 0;
     const LatentStatistics stats = LatentStatistics::fit(torch::cat(features), full);
-    spdlog::info("{} frame statistics: {} frames, Ledoit-Wolf shrinkage rho = {:.4f}",
-                 to_string(model), stats.n_samples(), stats.shrinkage());
+    const std::int64_t tail = e.calibration.options.frame_stats_tail;
+    spdlog::info("{} frame statistics: {} frames ({}), Ledoit-Wolf shrinkage rho = {:.4f}",
+                 to_string(model), stats.n_samples(),
+                 tail > 0 ? fmt::format("each video's last {}", tail) : "every frame",
+                 stats.shrinkage());
     scorer.set_frame_statistics(stats);
     bands.statistics["frame_stats"] = stats;
   }

@@ -498,6 +498,28 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   }
   EXPECT_GT(checked, 0u);
 
+  // calibration.frame_stats_tail: each class's frame statistics are fitted on each of its
+  // statistics videos' last 2 frames, not on every frame.
+  r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + eval_sets + functional_data +
+               " --set calibration.bands=" + (functional / "tail.json").string() +
+               " --set calibration.frame_stats_tail=2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto tail_bands = nlohmann::json::parse(read(functional / "tail.json"));
+  const std::string statistics_videos = read(data / "manifest_val_as_train.yaml");
+  for (const char* model : {"success", "failure"}) {
+    std::size_t videos = 0;  // the class's statistics (train) videos
+    const std::string key = std::string("class: ") + model + ", split: train";
+    for (std::size_t at = 0; (at = statistics_videos.find(key, at)) != std::string::npos;
+         at += key.size())
+      ++videos;
+    ASSERT_GT(videos, 0u) << model;
+    const auto& every_frame = windowed_bands["models"][model]["statistics"]["frame_stats"];
+    const auto& tail = tail_bands["models"][model]["statistics"]["frame_stats"];
+    EXPECT_EQ(tail["n_samples"].get<std::size_t>(), 2 * videos) << model;
+    EXPECT_GT(every_frame["n_samples"].get<std::size_t>(), 2 * videos) << model;
+    EXPECT_NE(tail["hash"], every_frame["hash"]) << model;
+  }
+
   // The reader at the videos' own resolution (calibration.reader_resolution: source): calibrate
   // and eval read the 320x180 frames, not the models' 128x64, and the reader score of pair t is
   // the mean of 1 − confidence over frames t+2−8 … t+1 of what `wmfc read` reads on the video
