@@ -68,7 +68,7 @@ struct CalibrationOptions {
   ReaderResolution reader_resolution = ReaderResolution::kModel;
   std::int64_t knn_neighbours = 10;
   std::int64_t frame_stats_tail = 0;  // 0: every frame of each statistics video
-  std::vector<std::string> metrics;  // metric keys, table order
+  std::vector<std::string> metrics;   // metric keys, table order
   InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved
 };
 

@@ -1,11 +1,11 @@
 # The default detector (docs/calibration.md, "The default detector"): the candidate that
 # studies/detector_choice.sh chose on a selection set of the site (video seed 1), never on the
-# test split, from the band shapes, tests, statistics, windows, scores and combinations it was
-# given (notebook: "The frame statistics of the state the class's videos end in, through the
-# protocol"). The main job
-# (`./scripts/reproduce.sh`) calibrates and evaluates with it; the paper's configuration
-# (experiments/paper.yaml: the latent prediction error alone, a constant band, the one-sided test
-# of the trajectory maximum) is reported beside it.
+# test split, from the band shapes, tests, statistics, windows, frame-statistics tails, scores
+# and combinations it was given (notebook: "The frame statistics of the state the class's videos
+# end in, through the protocol"). The main job (`./scripts/reproduce.sh`) calibrates and
+# evaluates with it; the paper's configuration (experiments/paper.yaml: the latent prediction
+# error alone, a constant band, the one-sided test of the trajectory maximum) is reported
+# beside it.
 #   wmfc calibrate --config experiments/detector.yaml
 #   wmfc eval --config experiments/detector.yaml --quantile 0.9 0.95 1.0
 base: paper.yaml
@@ -22,7 +22,7 @@ calibration:
   band_window: 30         # that state: the mean of the last 30 pairs (3 s at 10 fps)
   reader_resolution: source  # the reader reads the camera's frames, not the models' 256x144
   frame_stats_tail: 30    # the frame statistics' μ and Σ̂: each training video's last 30
-                          # frames, the state the band tests, not its approach
+                          # frames, mostly its final hold, the state the band tests
   # Every score of the paper and beyond, so that each has its row under the same band; the
   # gauge reader's two scores read every frame (docs/reader.md).
   metrics: [reconstruction_error, latent_pred_error, latent_std, mahalanobis, pca_residual,
