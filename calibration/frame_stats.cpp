@@ -80,12 +80,6 @@ torch::Tensor frame_stats_features(const std::vector<cv::Mat>& frames) {
   return out;
 }
 
-torch::Tensor last_frames(const torch::Tensor& features, std::int64_t count) {
-  const std::int64_t frames = features.size(0);
-  if (count <= 0 || count >= frames) return features;
-  return features.slice(0, frames - count);
-}
-
 std::vector<double> frame_stats_scores(const torch::Tensor& features,
                                        const LatentStatistics& stats) {
   if (!features.defined() || features.dim() != 2 || features.size(0) < 2) {

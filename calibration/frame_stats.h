@@ -39,10 +39,6 @@ FrameStats frame_stats(const cv::Mat& frame);
 // frames → [T,7] float64 features (rows = frames).
 torch::Tensor frame_stats_features(const std::vector<cv::Mat>& frames);
 
-// The last `count` rows of features [T,7] (all T when count is 0 or at least T): the frames a
-// class's frame statistics are fitted on (calibration.frame_stats_tail).
-torch::Tensor last_frames(const torch::Tensor& features, std::int64_t count);
-
 // Per frame pair t: Mahalanobis of frame t+1's features to `stats` (fitted on the training
 // split's frame features with LatentStatsOptions{pca_dims = 0}).
 // features [T,7] (frame_stats_features of one video) → T−1 scores.

@@ -61,6 +61,7 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
                             ? ReaderResolution::kSource
                             : ReaderResolution::kModel;
   o.knn_neighbours = s.int_in_range("knn_neighbours", 10, 1, 1000000);
+  o.latent_stats_tail = s.int_in_range("latent_stats_tail", 0, 0, 100000);
   o.frame_stats_tail = s.int_in_range("frame_stats_tail", 0, 0, 100000);
 
   std::vector<std::string> all;

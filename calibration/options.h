@@ -29,6 +29,9 @@
 //                                     # as the video or camera gives them, before that resize
 //     knn_neighbours: 10              # k of knn_distance: the distance to the k-th nearest
 //                                     # latent of the statistics split (its bank)
+//     latent_stats_tail: 0            # latents of each statistics video the latent statistics
+//                                     # (μ, PCA, Σ̂, the kNN bank) are fitted on: its last N;
+//                                     # 0 = every latent
 //     frame_stats_tail: 0             # frames of each statistics video the frame statistics'
 //                                     # μ and Σ̂ are fitted on: its last N; 0 = every frame
 //     metrics: [reconstruction_error, latent_pred_error, ...]   # default: all eleven (scores.h),
@@ -67,7 +70,8 @@ struct CalibrationOptions {
   std::int64_t latent_std_window = 8;
   ReaderResolution reader_resolution = ReaderResolution::kModel;
   std::int64_t knn_neighbours = 10;
-  std::int64_t frame_stats_tail = 0;  // 0: every frame of each statistics video
+  std::int64_t latent_stats_tail = 0;  // 0: every latent of each statistics video
+  std::int64_t frame_stats_tail = 0;   // 0: every frame of each statistics video
   std::vector<std::string> metrics;   // metric keys, table order
   InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved
 };

@@ -459,4 +459,10 @@ std::vector<double> latent_std_scores(const torch::Tensor& latents, std::int64_t
   return out;
 }
 
+torch::Tensor last_rows(const torch::Tensor& samples, std::int64_t count) {
+  const std::int64_t rows = samples.size(0);
+  if (count <= 0 || count >= rows) return samples;
+  return samples.slice(0, rows - count);
+}
+
 }  // namespace wmfc

@@ -46,6 +46,11 @@ struct LedoitWolfFit {
 };
 LedoitWolfFit ledoit_wolf(const torch::Tensor& samples);
 
+// The last `count` rows of samples [T,…] (all T when count is 0 or at least T): the frames of a
+// statistics video that its class's statistics are fitted on (calibration.latent_stats_tail and
+// calibration.frame_stats_tail).
+torch::Tensor last_rows(const torch::Tensor& samples, std::int64_t count);
+
 class LatentStatistics {
  public:
   LatentStatistics() = default;

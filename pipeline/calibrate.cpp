@@ -27,10 +27,11 @@ std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split
   return entries;
 }
 
-// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos (with
-// knn_distance, their projections too: the bank, video by video in `videos`' order), and the same
-// for their frame statistics (full space: 7 dims) of every frame, or of each video's last
-// calibration.frame_stats_tail frames (all of a shorter video's).
+// μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, or of each
+// video's last calibration.latent_stats_tail (with knn_distance, their projections too: the bank,
+// video by video in `videos`' order), and the same for their frame statistics (full space: 7
+// dims) of every frame, or of each video's last calibration.frame_stats_tail frames; all of a
+// shorter video's.
 void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
                     LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
                     int workers) {
@@ -44,13 +45,14 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
                     static_cast<std::int64_t>(videos.size()), "videos");
   for_each_video(videos, workers, progress, [&](std::size_t i, const ManifestEntry& entry) {
     if (latent) {
-      latents[i] = cache.latents(entry).flatten(1);
+      latents[i] =
+          last_rows(cache.latents(entry).flatten(1), e.calibration.options.latent_stats_tail);
       rows[i] = latents[i].size(0);
     }
     if (frames) {
       features[i] =
-          last_frames(frame_stats_features(read_video(entry.path, e.data.read_options()).frames),
-                      e.calibration.options.frame_stats_tail);
+          last_rows(frame_stats_features(read_video(entry.path, e.data.read_options()).frames),
+                    e.calibration.options.frame_stats_tail);
     }
   });
   progress.finish();
@@ -58,11 +60,13 @@ void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>
     LatentStatsOptions options = e.calibration.options.statistics;
     if (scorer.needs_neighbours()) options.neighbours = e.calibration.options.knn_neighbours;
     const LatentStatistics stats = LatentStatistics::fit(torch::cat(latents), options, rows);
+    const std::int64_t tail = e.calibration.options.latent_stats_tail;
     spdlog::info(
-        "{} latent statistics: {} samples of {} dims, PCA {} dims keeping {:.1f}% of the "
+        "{} latent statistics: {} samples of {} dims ({}), PCA {} dims keeping {:.1f}% of the "
         "variance, Ledoit-Wolf shrinkage rho = {:.4f}{}",
-        to_string(model), stats.n_samples(), stats.dim(), stats.subspace_dims(),
-        100.0 * stats.explained_variance(), stats.shrinkage(),
+        to_string(model), stats.n_samples(), stats.dim(),
+        tail > 0 ? fmt::format("each video's last {}", tail) : "every latent",
+        stats.subspace_dims(), 100.0 * stats.explained_variance(), stats.shrinkage(),
         stats.neighbours() > 0 ? fmt::format(", kNN bank of {} videos (k = {})",
                                              stats.bank_videos(), stats.neighbours())
                                : std::string());

@@ -86,17 +86,3 @@ TEST(FrameStats, ScoresFlagAbnormalFrames) {
   EXPECT_DOUBLE_EQ(scores[0], direct.item<double>());
   EXPECT_EQ(wmfc::frame_stats_names().size(), static_cast<std::size_t>(wmfc::kFrameStatsDims));
 }
-
-// calibration.frame_stats_tail: the rows a class's frame statistics are fitted on.
-TEST(FrameStats, LastFramesKeepsTheTail) {
-  const torch::Tensor features =
-      torch::arange(5 * wmfc::kFrameStatsDims, torch::kFloat64).view({5, wmfc::kFrameStatsDims});
-  const torch::Tensor tail = wmfc::last_frames(features, 2);
-  ASSERT_EQ(tail.sizes(), (std::vector<std::int64_t>{2, wmfc::kFrameStatsDims}));
-  EXPECT_TRUE(torch::equal(tail, features.slice(0, 3)));
-  EXPECT_DOUBLE_EQ(tail[0][0].item<double>(), 3.0 * wmfc::kFrameStatsDims);  // frame 3 first
-  // 0 keeps every frame, and so does a tail at least as long as the video.
-  EXPECT_TRUE(torch::equal(wmfc::last_frames(features, 0), features));
-  EXPECT_TRUE(torch::equal(wmfc::last_frames(features, 5), features));
-  EXPECT_TRUE(torch::equal(wmfc::last_frames(features, 9), features));
-}

@@ -32,7 +32,8 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.band_window, 1);  // the pair's own score, as the paper
   EXPECT_EQ(o.band_statistic, wmfc::BandStatistic::kExtremes);  // the trajectory maximum
   EXPECT_EQ(o.reader_resolution, wmfc::ReaderResolution::kModel);
-  EXPECT_EQ(o.frame_stats_tail, 0);  // every frame of each statistics video
+  EXPECT_EQ(o.latent_stats_tail, 0);  // every latent of each statistics video
+  EXPECT_EQ(o.frame_stats_tail, 0);   // every frame of each statistics video
   // Every metric but the class head's, which only a world model with a class head scores, and
   // the reader's two, which read every frame.
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 3);
@@ -73,6 +74,7 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(parse("calibration:\n  reader_resolution: source\n").reader_resolution,
             wmfc::ReaderResolution::kSource);
   EXPECT_EQ(parse("calibration:\n  frame_stats_tail: 30\n").frame_stats_tail, 30);
+  EXPECT_EQ(parse("calibration:\n  latent_stats_tail: 20\n").latent_stats_tail, 20);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
             wmfc::InferencePrecision::kFloat32);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
@@ -119,6 +121,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.band_window: must be in [1, 100000], got 0");
   EXPECT_EQ(error_of([] { parse("calibration:\n  frame_stats_tail: -1\n"); }),
             "t.yaml:2: calibration.frame_stats_tail: must be in [0, 100000], got -1");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  latent_stats_tail: -2\n"); }),
+            "t.yaml:2: calibration.latent_stats_tail: must be in [0, 100000], got -2");
 }
 
 TEST(CalibrationOptions, WorldModelsWithAClassHeadScoreItByDefault) {

@@ -385,3 +385,16 @@ TEST(LatentStd, HandComputedWindow) {
   EXPECT_EQ(error_of([&] { wmfc::latent_std_scores(z, 1); }),
             "latent_std window must be >= 2 frames, got 1");
 }
+
+// calibration.latent_stats_tail and frame_stats_tail: the rows a class's statistics are fitted on.
+TEST(LatentStatistics, LastRowsKeepsTheTail) {
+  const torch::Tensor samples = torch::arange(5 * 7, torch::kFloat64).view({5, 7});
+  const torch::Tensor tail = wmfc::last_rows(samples, 2);
+  ASSERT_EQ(tail.sizes(), (std::vector<std::int64_t>{2, 7}));
+  EXPECT_TRUE(torch::equal(tail, samples.slice(0, 3)));
+  EXPECT_DOUBLE_EQ(tail[0][0].item<double>(), 3.0 * 7);  // row 3 first
+  // 0 keeps every row, and so does a tail at least as long as the video.
+  EXPECT_TRUE(torch::equal(wmfc::last_rows(samples, 0), samples));
+  EXPECT_TRUE(torch::equal(wmfc::last_rows(samples, 5), samples));
+  EXPECT_TRUE(torch::equal(wmfc::last_rows(samples, 9), samples));
+}

@@ -498,11 +498,12 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   }
   EXPECT_GT(checked, 0u);
 
-  // calibration.frame_stats_tail: each class's frame statistics are fitted on each of its
-  // statistics videos' last 2 frames, not on every frame.
+  // calibration.latent_stats_tail and frame_stats_tail: each class's latent and frame statistics
+  // are fitted on each of its statistics videos' last 3 latents and last 2 frames, not on all.
   r = run_wmfc("--quiet calibrate -c " + experiments + "/paper.yaml" + eval_sets + functional_data +
                " --set calibration.bands=" + (functional / "tail.json").string() +
-               " --set calibration.frame_stats_tail=2");
+               " --set calibration.frame_stats_tail=2 --set calibration.latent_stats_tail=3" +
+               " --set calibration.knn_neighbours=2");  // a bank of 3 latents a video
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto tail_bands = nlohmann::json::parse(read(functional / "tail.json"));
   const std::string statistics_videos = read(data / "manifest_val_as_train.yaml");
@@ -518,6 +519,10 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
     EXPECT_EQ(tail["n_samples"].get<std::size_t>(), 2 * videos) << model;
     EXPECT_GT(every_frame["n_samples"].get<std::size_t>(), 2 * videos) << model;
     EXPECT_NE(tail["hash"], every_frame["hash"]) << model;
+    const auto& every_latent = windowed_bands["models"][model]["statistics"]["latent"];
+    const auto& latent_tail = tail_bands["models"][model]["statistics"]["latent"];
+    EXPECT_EQ(latent_tail["n_samples"].get<std::size_t>(), 3 * videos) << model;
+    EXPECT_GT(every_latent["n_samples"].get<std::size_t>(), 3 * videos) << model;
   }
 
   // The reader at the videos' own resolution (calibration.reader_resolution: source): calibrate
