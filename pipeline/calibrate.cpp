@@ -28,10 +28,10 @@ std::vector<const ManifestEntry*> required(const Manifest& manifest, Split split
 }
 
 // μ, PCA basis and Ledoit–Wolf covariance of every latent z of the statistics videos, or of each
-// video's last calibration.latent_stats_tail (with knn_distance, their projections too: the bank,
-// video by video in `videos`' order), and the same for their frame statistics (full space: 7
-// dims) of every frame, or of each video's last calibration.frame_stats_tail frames; all of a
-// shorter video's.
+// video's last calibration.latent_stats_tail latents (with knn_distance, their projections too:
+// the bank, video by video in `videos`' order), and the same for their frame statistics (full
+// space: 7 dims) of every frame, or of each video's last calibration.frame_stats_tail frames;
+// all of a shorter video's.
 void fit_statistics(const Experiment& e, const std::vector<const ManifestEntry*>& videos,
                     LatentCache& cache, PairScorer& scorer, ModelBands& bands, VideoClass model,
                     int workers) {
