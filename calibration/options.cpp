@@ -60,6 +60,7 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
   o.reader_resolution = s.choice("reader_resolution", "model", {"model", "source"}) == "source"
                             ? ReaderResolution::kSource
                             : ReaderResolution::kModel;
+  o.reader_rim = s.boolean("reader_rim", false);
   o.knn_neighbours = s.int_in_range("knn_neighbours", 10, 1, 1000000);
   o.latent_stats_tail = s.int_in_range("latent_stats_tail", 0, 0, 100000);
   o.frame_stats_tail = s.int_in_range("frame_stats_tail", 0, 0, 100000);

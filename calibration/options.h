@@ -27,6 +27,9 @@
 //     reader_resolution: model        # frames the reader score reads: model = at
 //                                     # data.resolution, as the world models see them | source =
 //                                     # as the video or camera gives them, before that resize
+//     reader_rim: false               # the reader score weighs each frame's confidence by the
+//                                     # share of the dial's rim that shows (1 − confidence ×
+//                                     # rim_support): a reading through an occluder counts less
 //     knn_neighbours: 10              # k of knn_distance: the distance to the k-th nearest
 //                                     # latent of the statistics split (its bank)
 //     latent_stats_tail: 0            # latents of each statistics video the latent statistics
@@ -69,10 +72,11 @@ struct CalibrationOptions {
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;
   ReaderResolution reader_resolution = ReaderResolution::kModel;
+  bool reader_rim = false;
   std::int64_t knn_neighbours = 10;
   std::int64_t latent_stats_tail = 0;  // 0: every latent of each statistics video
   std::int64_t frame_stats_tail = 0;   // 0: every frame of each statistics video
-  std::vector<std::string> metrics;   // metric keys, table order
+  std::vector<std::string> metrics;    // metric keys, table order
   InferencePrecision tokenizer_precision = InferencePrecision::kFloat32;  // `auto` resolved
 };
 

@@ -245,8 +245,9 @@ PairScores PairScorer::score_video(const torch::Tensor& latents, const torch::Te
   }
   const std::vector<double> readings =
       needs_readings()
-          ? windowed_reader_scores(frame_readings.empty() ? reader_scores(frames) : frame_readings,
-                                   latent_std_window_)
+          ? windowed_reader_scores(
+                frame_readings.empty() ? reader_scores(frames, reader_rim_) : frame_readings,
+                latent_std_window_)
           : std::vector<double>{};
 
   PairScores out;

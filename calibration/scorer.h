@@ -63,6 +63,10 @@ class PairScorer {
   // sees the frames at data.resolution.
   void set_reader_resolution(ReaderResolution resolution) { reader_resolution_ = resolution; }
   ReaderResolution reader_resolution() const { return reader_resolution_; }
+  // Whether the reader score weighs each frame's confidence by its dial's rim support
+  // (calibration.reader_rim; reader_scores). Default false.
+  void set_reader_rim(bool rim) { reader_rim_ = rim; }
+  bool reader_rim() const { return reader_rim_; }
   // The class this scorer's world model was trained on: reader_directed turns the reading
   // against it. RuntimeError at scoring time when reader_directed is scored and it is unset.
   void set_model_class(VideoClass model_class) { model_class_ = model_class; }
@@ -109,6 +113,7 @@ class PairScorer {
   std::vector<Metric> parsed_;  // metrics_, parsed once (parallel to it)
   std::int64_t latent_std_window_;
   ReaderResolution reader_resolution_ = ReaderResolution::kModel;
+  bool reader_rim_ = false;
   std::optional<VideoClass> model_class_;
   std::int64_t batch_size_;
   InferencePrecision precision_;

@@ -102,7 +102,7 @@ torch::Tensor class_head_score(const torch::Tensor& logit) {
   return torch::nn::functional::softplus(-logit.to(torch::kFloat64));
 }
 
-std::vector<double> reader_scores(const torch::Tensor& frames) {
+std::vector<double> reader_scores(const torch::Tensor& frames, bool weigh_by_rim) {
   if (!frames.defined() || frames.dim() != 4 || frames.size(1) != 3 ||
       frames.scalar_type() != torch::kUInt8) {
     throw DataError("reader_scores: expected uint8 frames [B,3,H,W], got " +
@@ -117,10 +117,10 @@ std::vector<double> reader_scores(const torch::Tensor& frames) {
     views.emplace_back(static_cast<int>(bgr.size(1)), static_cast<int>(bgr.size(2)), CV_8UC3,
                        bgr[i].data_ptr<std::uint8_t>());
   }
-  return reader_scores(views);
+  return reader_scores(views, weigh_by_rim);
 }
 
-std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames) {
+std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames, bool weigh_by_rim) {
   for (std::size_t i = 0; i < bgr_frames.size(); ++i) {
     if (bgr_frames[i].type() != CV_8UC3) {
       throw DataError("reader_scores: frame " + std::to_string(i) +
@@ -135,7 +135,8 @@ std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames) {
                        const auto k = static_cast<std::size_t>(i);
                        const reading::GaugeReading r =
                            reading::read_gauge(bgr_frames[k], std::nullopt);
-                       out[k] = 1.0 - (r.readable ? r.confidence : 0.0);
+                       const double rim = weigh_by_rim ? r.rim_support.value_or(1.0) : 1.0;
+                       out[k] = 1.0 - (r.readable ? r.confidence * rim : 0.0);
                      }
                    });
   return out;

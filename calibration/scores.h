@@ -84,13 +84,17 @@ torch::Tensor reference_corrected_error(const torch::Tensor& predicted,
 torch::Tensor class_head_score(const torch::Tensor& logit);
 
 // The reader's score of each frame: 1 − confidence when the gauge reader reads it (the dial
-// found in the frame, reading/reader.h with its default options), 1 when it refuses.
+// found in the frame, reading/reader.h with its default options), 1 when it refuses. With
+// `weigh_by_rim` (calibration.reader_rim) the confidence is weighed by the share of the dial's
+// rim that shows (reading::FoundDial::rim_support): 1 − confidence × rim_support, so a reading
+// through an occluder over the bezel counts for less.
 // frames [B,3,H,W] uint8 RGB (as videos are loaded) → one value per frame.
-std::vector<double> reader_scores(const torch::Tensor& frames);
+std::vector<double> reader_scores(const torch::Tensor& frames, bool weigh_by_rim = false);
 // The same, of frames as read_video decodes them (8-bit BGR, any size): at data.resolution, or
 // the source frames before its resize (calibration.reader_resolution: source). DataError
 // naming the frame when one is not 8-bit BGR.
-std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames);
+std::vector<double> reader_scores(const std::vector<cv::Mat>& bgr_frames,
+                                  bool weigh_by_rim = false);
 
 // Which frames the reader score reads (`calibration.reader_resolution`): the frames the world
 // models see, at data.resolution (kModel), or the frames as the video or camera gives them

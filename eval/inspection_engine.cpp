@@ -131,9 +131,10 @@ std::optional<InspectionUpdate> InspectionEngine::push(const cv::Mat& frame) {
   if (needs_readings) {
     // The frames of latent_std's window, as windowed_reader_scores averages them offline; at the
     // camera's resolution or the models' (calibration.reader_resolution).
-    kept.readings.push_back(first.reader_resolution() == ReaderResolution::kSource
-                                ? reader_scores(std::vector<cv::Mat>{frame}).front()
-                                : reader_scores(bytes).front());
+    kept.readings.push_back(
+        first.reader_resolution() == ReaderResolution::kSource
+            ? reader_scores(std::vector<cv::Mat>{frame}, first.reader_rim()).front()
+            : reader_scores(bytes, first.reader_rim()).front());
     while (static_cast<std::int64_t>(kept.readings.size()) > first.latent_std_window())
       kept.readings.pop_front();
   }

@@ -105,7 +105,8 @@ std::vector<PairScores> score_videos(const Experiment& e,
         const ScoringVideo v = load_scoring_video(
             entry, cache, e.data, scorer.needs_frames(), scorer.needs_frame_features(),
             scorer.needs_readings() ? std::optional<ReaderResolution>(scorer.reader_resolution())
-                                    : std::nullopt);
+                                    : std::nullopt,
+            scorer.reader_rim());
         return pack_scores(
             {scorer.score_video(v.latents, v.frames, v.features, bank_video(entry), v.readings)});
       });

@@ -71,6 +71,7 @@ std::shared_ptr<PairScorer> load_scorer(const Experiment& e, const std::shared_p
                                              e.calibration.options.latent_std_window,
                                              e.cache.batch_size, precision);
   scorer->set_reader_resolution(e.calibration.options.reader_resolution);
+  scorer->set_reader_rim(e.calibration.options.reader_rim);
   scorer->set_model_class(model_class);
   return scorer;
 }
@@ -140,7 +141,7 @@ Experiment experiment_of(const Bands& bands) {
 
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features,
-                                std::optional<ReaderResolution> readings) {
+                                std::optional<ReaderResolution> readings, bool reader_rim) {
   ScoringVideo v;
   const bool model_readings = readings == ReaderResolution::kModel;
   const bool pixels = frames || features || model_readings;  // at data.resolution
@@ -165,7 +166,7 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
     source.width = source.height = 0;  // the frames as decoded, before data.resolution's resize
     const std::vector<cv::Mat> full = read_video(entry.path, source).frames;
     check_count(full);
-    v.readings = reader_scores(full);
+    v.readings = reader_scores(full, reader_rim);
     // The frames at data.resolution are these, resized as read_video resizes them: one decode.
     if (pixels && decoded.empty()) {
       decoded.reserve(full.size());
@@ -179,7 +180,7 @@ ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
     check_count(decoded);
     if (frames) v.frames = frames_to_bytes(decoded);
     if (features) v.features = frame_stats_features(decoded);
-    if (model_readings) v.readings = reader_scores(decoded);
+    if (model_readings) v.readings = reader_scores(decoded, reader_rim);
   }
   return v;
 }

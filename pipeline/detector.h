@@ -73,11 +73,12 @@ struct ScoringVideo {
 // `readings`: read every kept frame with the gauge reader, at data.resolution (kModel) or at the
 // video's own resolution (kSource: the video is decoded without the resize, and the frames at
 // data.resolution are resized from those, as read_video resizes them; a video whose latents are
-// not cached yet is decoded once more to encode it).
+// not cached yet is decoded once more to encode it; `reader_rim`: reader_scores' weigh_by_rim).
 // DataError naming the video when it has fewer than two kept frames (no pair to score).
 ScoringVideo load_scoring_video(const ManifestEntry& entry, LatentCache& cache,
                                 const DataOptions& data, bool frames, bool features,
-                                std::optional<ReaderResolution> readings = std::nullopt);
+                                std::optional<ReaderResolution> readings = std::nullopt,
+                                bool reader_rim = false);
 
 // Runs task(index, video) for every video, `workers` at once (0 = one per --threads thread, never
 // more than there are videos), each on an equal share of the threads; advances `progress` after

@@ -111,7 +111,8 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
         }
         const auto t0 = std::chrono::steady_clock::now();
         // The reader reads each frame once for both models (the reader score is the same).
-        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features, readings);
+        const ScoringVideo v = load_scoring_video(entry, cache, e.data, frames, features, readings,
+                                                  models.success->reader_rim());
         const auto t1 = std::chrono::steady_clock::now();
         std::string scores = pack_scores(
             {models.success->score_video(v.latents, v.frames, v.features, -1, v.readings),

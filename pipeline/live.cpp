@@ -235,6 +235,7 @@ nlohmann::json gauge_reading_json(const reading::GaugeReading& r) {
                  {"angle_deg", rounded(r.dial.angle * 180.0 / M_PI, 0.1)}};
     j["view_angle_deg"] = rounded(r.view_angle_deg, 0.1);
   }
+  if (r.rim_support) j["rim_support"] = rounded(*r.rim_support, 0.001);
   return j;
 }
 

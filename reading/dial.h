@@ -28,9 +28,20 @@ struct Ellipse {
   cv::Matx22d circle_to_outline() const;
 };
 
+// A dial found in an image: its outline, and how much of its rim shows.
+struct FoundDial {
+  Ellipse outline;
+  // [0, 1]: the share of 180 points spread over `outline` at which the bezel's radial edge shows
+  // (within the last refit's tolerance along the radius). An occluder over the bezel, or a rim
+  // lost in glare or darkness, hides it; a clean dial shows it almost all round.
+  double rim_support = 0.0;
+};
+
 // Finds the most prominent dial in a BGR (or grey) image: cv::HoughCircles on a half-size
 // median-blurred grey image, then an ellipse fitted (cv::fitEllipse, trimmed refits) to the
 // strongest radial edge on 180 rays around the circle. nullopt when no circle is found.
+std::optional<FoundDial> locate_dial(const cv::Mat& image);
+// locate_dial's outline.
 std::optional<Ellipse> find_dial(const cv::Mat& image);
 
 }  // namespace wmfc::reading

@@ -375,9 +375,10 @@ GaugeReading read_gauge(const cv::Mat& frame, const std::optional<Ellipse>& dial
   if (dial) {
     out.dial = *dial;
   } else {
-    const auto found = find_dial(frame);
+    const auto found = locate_dial(frame);
     if (!found) return out;  // kNoDial
-    out.dial = *found;
+    out.dial = found->outline;
+    out.rim_support = found->rim_support;
   }
   const Ellipse& d = out.dial;
   out.view_angle_deg = std::acos(std::min(1.0, d.minor() / d.major())) / kDeg;

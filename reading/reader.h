@@ -61,6 +61,9 @@ struct GaugeReading {
   double confidence = 0.0;      // [0, 1]: 1 - second peak / needle peak, times min(1, snr / 12)
   double contrast = 0.0;        // needle peak against the face, grey levels
   double snr = 0.0;             // needle peak / robust noise of the angular profile
+  // The share of the dial's rim that shows (FoundDial::rim_support), when the reader found the
+  // dial; nullopt when the outline was given.
+  std::optional<double> rim_support;
 };
 
 // Reads one frame (BGR or grey, 8-bit). `dial` is the outline in frame pixels, or nullopt to find

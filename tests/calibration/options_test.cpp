@@ -34,6 +34,7 @@ TEST(CalibrationOptions, Defaults) {
   EXPECT_EQ(o.reader_resolution, wmfc::ReaderResolution::kModel);
   EXPECT_EQ(o.latent_stats_tail, 0);  // every latent of each statistics video
   EXPECT_EQ(o.frame_stats_tail, 0);   // every frame of each statistics video
+  EXPECT_FALSE(o.reader_rim);         // the reader's confidence as it is
   // Every metric but the class head's, which only a world model with a class head scores, and
   // the reader's two, which read every frame.
   ASSERT_EQ(o.metrics.size(), wmfc::all_metrics().size() - 3);
@@ -75,6 +76,7 @@ TEST(CalibrationOptions, ReadsEveryKey) {
             wmfc::ReaderResolution::kSource);
   EXPECT_EQ(parse("calibration:\n  frame_stats_tail: 30\n").frame_stats_tail, 30);
   EXPECT_EQ(parse("calibration:\n  latent_stats_tail: 20\n").latent_stats_tail, 20);
+  EXPECT_TRUE(parse("calibration:\n  reader_rim: true\n").reader_rim);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: float32\n").tokenizer_precision,
             wmfc::InferencePrecision::kFloat32);
   EXPECT_EQ(parse("calibration:\n  tokenizer_precision: bfloat16\n").tokenizer_precision,
@@ -82,6 +84,8 @@ TEST(CalibrationOptions, ReadsEveryKey) {
 }
 
 TEST(CalibrationOptions, ExactErrors) {
+  EXPECT_EQ(error_of([] { parse("calibration:\n  reader_rim: rim\n"); }),
+            "t.yaml:2: calibration.reader_rim: must be true or false, got 'rim'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  quantiles: [0.9, 1.2]\n"); }),
             "t.yaml:2: calibration.quantiles: each quantile must be in (0, 1], got 1.2");
   EXPECT_EQ(error_of([] { parse("calibration:\n  quantiles: [0.9, 0.9]\n"); }),

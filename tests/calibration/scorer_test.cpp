@@ -284,6 +284,35 @@ TEST(PairScorer, TheReaderScoreIsOneMinusTheReadersConfidenceOverTheWindow) {
   for (double needle : needles)
     bgr.push_back(test::gauge_frame(needle));
   EXPECT_EQ(reader_scores(bgr), r);
+  // Weighed by the rim: 1 − confidence × the share of the dial's rim that shows. The drawn
+  // gauges show theirs whole, so their scores stay; a dark band over the dial's right side
+  // (across the rim, off the needle) lowers the last one's by the reader's own figures, and a
+  // scorer set to it scores that.
+  EXPECT_EQ(reader_scores(frames, true), r);
+  std::vector<cv::Mat> patched;
+  for (const cv::Mat& frame : bgr)
+    patched.push_back(frame.clone());
+  cv::rectangle(patched[3], cv::Rect(84, 30, 44, 36), cv::Scalar(20, 20, 22), cv::FILLED);
+  const reading::GaugeReading covered = reading::read_gauge(patched[3], std::nullopt);
+  ASSERT_TRUE(covered.readable) << reading::to_string(covered.refusal);
+  ASSERT_LT(covered.rim_support.value(), 0.97);
+  std::vector<double> rim_weighed = r;
+  rim_weighed[3] = 1.0 - covered.confidence * covered.rim_support.value();
+  EXPECT_EQ(reader_scores(patched, true), rim_weighed);
+  EXPECT_DOUBLE_EQ(reader_scores(patched)[3], 1.0 - covered.confidence);
+  std::vector<torch::Tensor> patched_rgb;
+  for (const cv::Mat& frame : patched) {
+    patched_rgb.push_back(torch::from_blob(frame.data, {96, 128, 3}, torch::kUInt8)
+                              .flip(2)
+                              .permute({2, 0, 1})
+                              .clone());
+  }
+  PairScorer rim_scorer(trained_looking_model(), f.tokenizer,
+                        CompositeLoss(LossOptions(), f.tokenizer), {"reader"}, 3);
+  EXPECT_FALSE(rim_scorer.reader_rim());
+  rim_scorer.set_reader_rim(true);
+  EXPECT_DOUBLE_EQ(rim_scorer.score_video(latents, torch::stack(patched_rgb), {}).at("reader")[2],
+                   (rim_weighed[1] + rim_weighed[2] + rim_weighed[3]) / 3);
   bgr.push_back(cv::Mat(96, 128, CV_8UC1, cv::Scalar(0)));
   EXPECT_EQ(error_of([&] { reader_scores(bgr); }),
             "reader_scores: frame 4 is not 8-bit BGR (OpenCV type 0)");

@@ -529,23 +529,27 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
   // and eval read the 320x180 frames, not the models' 128x64, and the reader score of pair t is
   // the mean of 1 − confidence over frames t+2−8 … t+1 of what `wmfc read` reads on the video
   // (the oracle: the reader's own command, its confidences printed to 3 decimals). At 128x64
-  // the micro dial is below the reader's 16 px: nothing reads there.
-  const auto reader_run = [&](const std::string& resolution) {
-    calibrate_and_eval(eval_sets + functional_data + " --set calibration.bands=" +
-                       (functional / ("reader_" + resolution + ".json")).string() +
-                       " --set eval.out=" + (functional / ("reader_" + resolution)).string() +
+  // the micro dial is below the reader's 16 px: nothing reads there. With calibration.reader_rim
+  // each confidence is weighed by the rim support the same command prints.
+  const auto reader_run = [&](const std::string& resolution, bool rim) {
+    const std::string name = "reader_" + resolution + (rim ? "_rim" : "");
+    calibrate_and_eval(eval_sets + functional_data +
+                       " --set calibration.bands=" + (functional / (name + ".json")).string() +
+                       " --set eval.out=" + (functional / name).string() +
                        " --set calibration.metrics=[reader] --set eval.detector=reader" +
-                       " --set calibration.reader_resolution=" + resolution);
+                       " --set calibration.reader_resolution=" + resolution +
+                       " --set calibration.reader_rim=" + (rim ? "true" : "false"));
     std::map<std::string, std::vector<double>> scores;  // the success model's, by video id
-    for (const auto& row :
-         read_csv_rows(functional / ("reader_" + resolution) / "frame_scores.csv"))
+    for (const auto& row : read_csv_rows(functional / name / "frame_scores.csv"))
       if (row.at("model") == "success") scores[row.at("id")].push_back(number(row.at("score")));
     return scores;
   };
-  const auto at_source = reader_run("source");
-  const auto at_model = reader_run("model");
+  const auto at_source = reader_run("source", false);
+  const auto at_source_rim = reader_run("source", true);
+  const auto at_model = reader_run("model", false);
   ASSERT_EQ(at_source.size(), at_model.size());
   std::size_t read_at_source = 0;
+  std::size_t rim_below_one = 0;  // frames read whose dial's rim did not show whole
   for (const auto& [id, pairs] : at_source) {
     for (double score : at_model.at(id))
       EXPECT_EQ(score, 1.0) << id;
@@ -559,24 +563,36 @@ TEST(Pipeline, MicroScaleSynthTokenizerEncodeTrainResume) {
     ASSERT_FALSE(path.empty()) << id;
     const auto readings = run_wmfc("--quiet read " + (data / path).string());
     ASSERT_EQ(readings.exit_code, 0) << readings.output;
-    std::vector<double> unread;  // 1 − confidence of each frame, 1 when refused
+    std::vector<double> unread;      // 1 − confidence of each frame, 1 when refused
+    std::vector<double> unread_rim;  // 1 − confidence × rim support
     std::istringstream lines(readings.output);
     for (std::string line; std::getline(lines, line);) {
       if (line.empty() || line.front() != '{') continue;
       const auto j = nlohmann::json::parse(line);
-      unread.push_back(j["readable"].get<bool>() ? 1.0 - j["confidence"].get<double>() : 1.0);
+      const bool readable = j["readable"].get<bool>();
+      unread.push_back(readable ? 1.0 - j["confidence"].get<double>() : 1.0);
+      unread_rim.push_back(
+          readable ? 1.0 - j["confidence"].get<double>() * j["rim_support"].get<double>() : 1.0);
     }
     ASSERT_EQ(unread.size(), pairs.size() + 1) << id;
-    for (std::size_t t = 0; t < pairs.size(); ++t) {
+    const auto window_mean = [](const std::vector<double>& per_frame, std::size_t t) {
       const std::size_t first = t + 2 >= 8 ? t + 2 - 8 : 0;
       double sum = 0;
       for (std::size_t k = first; k <= t + 1; ++k)
-        sum += unread[k];
-      EXPECT_NEAR(pairs[t], sum / static_cast<double>(t + 2 - first), 1e-3) << id << " pair " << t;
+        sum += per_frame[k];
+      return sum / static_cast<double>(t + 2 - first);
+    };
+    const std::vector<double>& rim_pairs = at_source_rim.at(id);
+    ASSERT_EQ(rim_pairs.size(), pairs.size()) << id;
+    for (std::size_t t = 0; t < pairs.size(); ++t) {
+      EXPECT_NEAR(pairs[t], window_mean(unread, t), 1e-3) << id << " pair " << t;
+      EXPECT_NEAR(rim_pairs[t], window_mean(unread_rim, t), 2e-3) << id << " pair " << t;
       read_at_source += pairs[t] < 1.0 ? 1 : 0;
+      rim_below_one += unread_rim[t + 1] > unread[t + 1] + 1e-3 ? 1 : 0;
     }
   }
   EXPECT_GT(read_at_source, 0u);  // the two resolutions read differently
+  EXPECT_GT(rim_below_one, 0u);   // and the rim weighs some readings
 
   // The decoder's arithmetic is part of the scoring config: bands calibrated in one precision
   // (auto) are refused by an eval in the other.

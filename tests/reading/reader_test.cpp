@@ -239,12 +239,16 @@ TEST(Reader, ValueFollowsTheScaleAndRefusesTheDeadZone) {
   EXPECT_FALSE(r.value.has_value());
 }
 
-TEST(Reader, FindsTheDialItselfWhenNoOutlineIsGiven) {
+// Without an outline the reader finds the dial, and how much of its rim shows: the share of the
+// outline where the bezel's edge shows, all round on a clean dial; a sector in the background's
+// grey over the dial's top right quarter hides about a quarter of it. A reading with a given
+// outline does not measure it.
+TEST(Reader, FindsTheDialItselfWhenNoOutlineIsGivenAndHowMuchOfItsRimShows) {
   DrawnGauge g;
   g.size = {640, 480};
   g.centre = {380, 210};
   g.radius = 110;
-  g.needle_deg = 300;
+  g.needle_deg = 150;
   const cv::Mat img = draw(g);
   const auto dial = find_dial(img);
   ASSERT_TRUE(dial.has_value());
@@ -253,7 +257,29 @@ TEST(Reader, FindsTheDialItselfWhenNoOutlineIsGiven) {
   EXPECT_NEAR(dial->major(), 110, 6);
   const GaugeReading r = read_gauge(img, std::nullopt);
   ASSERT_TRUE(r.readable) << to_string(r.refusal);
-  EXPECT_LT(angle_difference_deg(r.angle_deg, 300), 1.5);
+  EXPECT_LT(angle_difference_deg(r.angle_deg, 150), 1.5);
+
+  const auto found = locate_dial(img);
+  ASSERT_TRUE(found.has_value());
+  EXPECT_EQ(found->outline.center, dial->center);
+  EXPECT_EQ(found->outline.rx, dial->rx);
+  EXPECT_GE(found->rim_support, 0.95);
+  ASSERT_TRUE(r.rim_support.has_value());
+  EXPECT_DOUBLE_EQ(*r.rim_support, found->rim_support);
+
+  // The rim from −90° to 0° (image convention), under a sector from inside the face to beyond
+  // the bezel.
+  cv::Mat covered = img.clone();
+  std::vector<cv::Point> sector = {cv::Point(380, 210)};
+  for (double a = -90; a <= 0; a += 2) {
+    sector.emplace_back(cvRound(380 + 200 * std::cos(a * kDeg)),
+                        cvRound(210 + 200 * std::sin(a * kDeg)));
+  }
+  cv::fillPoly(covered, std::vector<std::vector<cv::Point>>{sector}, cv::Scalar(70, 80, 90));
+  const auto occluded = locate_dial(covered);
+  ASSERT_TRUE(occluded.has_value());
+  EXPECT_NEAR(occluded->rim_support, found->rim_support - 0.25, 0.06);
+  EXPECT_FALSE(read_gauge(covered, circle_of(g)).rim_support.has_value());
 }
 
 TEST(Reader, AngleHelpers) {
