@@ -1,8 +1,8 @@
 # The default detector (docs/calibration.md, "The default detector"): the candidate that
 # studies/detector_choice.sh chose on a selection set of the site (video seed 1), never on the
-# test split, from the band shapes, tests, statistics, windows, frame-statistics tails, scores
-# and combinations it was given (notebook: "The frame statistics of the state the class's videos
-# end in, through the protocol"). The main job (`./scripts/reproduce.sh`) calibrates and
+# test split, from the band shapes, tests, statistics, windows, frame-statistics tails, reader
+# scores, scores and combinations it was given (notebook: "The rim of the dial: a reading through
+# an occluder"). The main job (`./scripts/reproduce.sh`) calibrates and
 # evaluates with it; the paper's configuration (experiments/paper.yaml: the latent prediction
 # error alone, a constant band, the one-sided test of the trajectory maximum) is reported
 # beside it.
@@ -23,6 +23,8 @@ calibration:
   reader_resolution: source  # the reader reads the camera's frames, not the models' 256x144
   frame_stats_tail: 30    # the frame statistics' μ and Σ̂: each training video's last 30
                           # frames, mostly its final hold, the state the band tests
+  reader_rim: true        # the reader's confidence weighed by the share of the dial's rim that
+                          # shows: a needle read past an occluder counts for less
   # Every score of the paper and beyond, so that each has its row under the same band; the
   # gauge reader's two scores read every frame (docs/reader.md).
   metrics: [reconstruction_error, latent_pred_error, latent_std, mahalanobis, pca_residual,
