@@ -67,7 +67,7 @@ struct GaugeReading {
 };
 
 // Reads one frame (BGR or grey, 8-bit). `dial` is the outline in frame pixels, or nullopt to find
-// it (find_dial). Thread-safe; allocates only per call.
+// it (locate_dial, which also gives the rim support). Thread-safe; allocates only per call.
 GaugeReading read_gauge(const cv::Mat& frame, const std::optional<Ellipse>& dial,
                         const ReaderOptions& options = {},
                         const std::optional<GaugeScale>& scale = std::nullopt);

@@ -282,6 +282,24 @@ TEST(Reader, FindsTheDialItselfWhenNoOutlineIsGivenAndHowMuchOfItsRimShows) {
   EXPECT_FALSE(read_gauge(covered, circle_of(g)).rim_support.has_value());
 }
 
+// find_dial's outline of a shipped photo, to the 0.1 px and 0.1° `wmfc read` prints (golden
+// values of the detector before the rim support was measured beside it: the outline, and so
+// every reading without one, must not move).
+TEST(Reader, FindsTheSameOutlineOfAShippedPhoto) {
+  const cv::Mat photo =
+      cv::imread(std::string(WMFC_SOURCE_DIR) + "/experiments/assets/real-gauges/IMG_0745.jpg",
+                 cv::IMREAD_COLOR);
+  ASSERT_FALSE(photo.empty());
+  const auto found = locate_dial(photo);
+  ASSERT_TRUE(found.has_value());
+  EXPECT_NEAR(found->outline.center.x, 579.3, 0.05);
+  EXPECT_NEAR(found->outline.center.y, 396.0, 0.05);
+  EXPECT_NEAR(found->outline.rx, 163.4, 0.05);
+  EXPECT_NEAR(found->outline.ry, 172.8, 0.05);
+  EXPECT_NEAR(found->outline.angle / kDeg, 78.1, 0.05);
+  EXPECT_DOUBLE_EQ(found->rim_support, 1.0);  // nothing covers this dial's bezel
+}
+
 TEST(Reader, AngleHelpers) {
   EXPECT_DOUBLE_EQ(angle_difference_deg(350, 10), 20);
   EXPECT_DOUBLE_EQ(angle_difference_deg(10, 350), 20);
