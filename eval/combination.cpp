@@ -252,6 +252,7 @@ RunningCombination::RunningCombination(const CombinedDecisionFunction& function,
   d_.quantile = function.quantile();
   d_.method = first.method();
   d_.test = first.test();
+  d_.undecided_as = function.undecided_as();
   for (auto [c, cd] : d_.classes) {
     cd.n = first.band(c).n();
     for (const DecisionFunction& f : function.functions())

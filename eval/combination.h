@@ -85,6 +85,9 @@ class CombinedDecisionFunction {
   const std::string& key() const { return key_; }
   const std::vector<DecisionFunction>& functions() const { return functions_; }
   double quantile() const { return functions_.front().quantile(); }
+  // How a video inside both bands is read (eval.undecided; default nullopt: the larger p-value).
+  const std::optional<VideoClass>& undecided_as() const { return undecided_as_; }
+  void set_undecided_as(std::optional<VideoClass> c) { undecided_as_ = c; }
 
  private:
   // The min-P rule's calibration trajectories of one class: per metric, each calibration video's
@@ -99,6 +102,7 @@ class CombinedDecisionFunction {
   std::string key_;
   std::vector<DecisionFunction> functions_;
   PerClass<JointCalibration> joint_;  // kMinP only
+  std::optional<VideoClass> undecided_as_;
 };
 
 // The same decision one pair at a time; after pushing a video's pairs current() equals

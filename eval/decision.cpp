@@ -26,10 +26,11 @@ double PairTiming::seconds_of_pair(std::int64_t t) const {
 }
 
 VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>& p,
-                             bool* undecided) {
+                             bool* undecided, std::optional<VideoClass> undecided_as) {
   // Γ: the classes whose band the trajectory is inside. With two classes, (0,0) is the case the
   // paper leaves open: the larger p-value says which calibration set the trajectory conforms to
-  // better; a tie goes to the earlier class, success (NaN never wins).
+  // better; a tie goes to the earlier class, success (NaN never wins). A class named
+  // beforehand reads it instead, when the trajectory is inside that class's band.
   std::optional<VideoClass> best;
   int inside = 0;
   for (const auto [c, has_fired] : fired) {
@@ -38,7 +39,13 @@ VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>
     if (!best || p[c] > p[*best]) best = c;
   }
   if (undecided) *undecided = inside > 1;
+  if (inside > 1 && undecided_as && !fired[*undecided_as]) return *undecided_as;
   return best.value_or(VideoClass::kOod);
+}
+
+std::string undecided_wording(const std::optional<VideoClass>& undecided_as) {
+  if (!undecided_as) return "labelled by the larger conformal p-value";
+  return std::string("read as ") + to_string(*undecided_as) + " (eval.undecided)";
 }
 
 void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timing) {
@@ -65,7 +72,7 @@ void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timin
     fired[c] = outside;
     p[c] = cd.p;
   }
-  d.at_end = combine_detectors(fired, p, &d.undecided);
+  d.at_end = combine_detectors(fired, p, &d.undecided, d.undecided_as);
   // k̂: the earliest firing of the runs that reach pair t. Before it the reading is provisional;
   // at it the class is read from the detectors whose runs reaching pair t fired on that pair,
   // and it stands until k̂ moves or one of those runs ends (never, under the extremes
@@ -84,7 +91,7 @@ void advance_detectors(VideoDecision& d, std::int64_t t, const PairTiming& timin
   PerClass<bool> at_detection;
   for (const auto& [c, cd] : d.classes)
     at_detection[c] = cd.firing.pair == first.pair;
-  d.at_detection = combine_detectors(at_detection, p);
+  d.at_detection = combine_detectors(at_detection, p, nullptr, d.undecided_as);
 }
 
 Action action_for(VideoClass decision) {
@@ -180,6 +187,7 @@ RunningDecision::RunningDecision(const DecisionFunction& function, const PairTim
   d_.quantile = function.quantile();
   d_.method = function.method();
   d_.test = function.test();
+  d_.undecided_as = function.undecided_as();
   for (auto [c, b] : banded_)
     b = BandedScores(function.band(c));
   for (auto [c, cd] : d_.classes) {

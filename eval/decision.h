@@ -6,7 +6,8 @@
 // (calibration.test) a detector also fires when the running minimum of its scores falls below a
 // lower threshold η_lo, and the p-values are two-sided (conformal.h). The detectors combine as
 //   (D_s, D_f) = (0,1) → success, (1,0) → known failure, (1,1) → OOD,
-//   (0,0) → the class whose model gives the larger conformal p-value (tie → success); counted.
+//   (0,0) → the class whose model gives the larger conformal p-value (tie → success), or one
+//   class named beforehand (eval.undecided: a cautious reading, e.g. failure); counted.
 // With a functional band (calibration/bands.h) each score s_t is first standardised by the band's
 // profile, z_t = (s_t − μ_t)/σ_t, and with a band window w > 1 averaged over the last w pairs
 // (MetricBand::banded); the statistics above are those of the banded values. Under the band
@@ -56,11 +57,15 @@ inline bool leaves_band(double max_score, double min_score, double eta, double e
 
 // The four-way rule on the detectors of one trajectory, as the general decision (DESIGN §4) with
 // one score: the prediction set Γ is the classes whose detector has not fired; Γ empty → OOD,
-// one class → that class, several → the class of the largest conformal p-value (a tie → the
-// earlier in kModelClasses, success), reported in `undecided` (optional). With success and
-// failure this is the four-way rule above.
+// one class → that class, several → `undecided_as` when it is one of them, else the class of
+// the largest conformal p-value (a tie → the earlier in kModelClasses, success), reported in
+// `undecided` (optional). With success and failure this is the four-way rule above.
 VideoClass combine_detectors(const PerClass<bool>& fired, const PerClass<double>& p,
-                             bool* undecided = nullptr);
+                             bool* undecided = nullptr,
+                             std::optional<VideoClass> undecided_as = std::nullopt);
+// How a (0,0) video is read, in words for the reports: "labelled by the larger conformal
+// p-value" for nullopt (the default), else "read as <class> (eval.undecided)".
+std::string undecided_wording(const std::optional<VideoClass>& undecided_as);
 
 // Live-monitor action for a class (paper §V): success → proceed to the next gauge, known failure
 // → record the gauge and revisit it later, OOD → zoom and process new frames.
@@ -109,7 +114,9 @@ struct VideoDecision {
   Firing detection;                                // k̂: the earliest firing (ties: same pair)
   VideoClass at_detection = VideoClass::kSuccess;  // class read at k̂ (at the end if none fired)
   VideoClass at_end = VideoClass::kSuccess;        // class from the whole trajectory
-  bool undecided = false;                          // inside every band (0,0), resolved by p-values
+  bool undecided = false;                          // inside every band (0,0)
+  // How a video inside every band is read: nullopt, by the larger p-value; else that class.
+  std::optional<VideoClass> undecided_as;
 
   VideoClass decision(ClassReadout readout) const {
     return readout == ClassReadout::kAtDetection ? at_detection : at_end;
@@ -141,11 +148,15 @@ class DecisionFunction {
   QuantileMethod method() const { return bands_[kModelClasses.front()].method; }
   double quantile() const { return quantile_; }
   const std::string& metric() const { return bands_[kModelClasses.front()].metric; }
+  // How a video inside both bands is read (eval.undecided; default nullopt: the larger p-value).
+  const std::optional<VideoClass>& undecided_as() const { return undecided_as_; }
+  void set_undecided_as(std::optional<VideoClass> c) { undecided_as_ = c; }
 
  private:
   PerClass<MetricBand> bands_;
   double quantile_;
   PerClass<ClassThresholds> thresholds_;
+  std::optional<VideoClass> undecided_as_;
 };
 
 // The same decision, one frame pair at a time (live monitoring): after pushing the pairs of a

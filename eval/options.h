@@ -12,6 +12,9 @@
 //                                     # metrics; their metrics must be evaluated
 //     detector: latent_pred_error     # the metric or combination whose decision verdict.json
 //                                     # reports (one of those evaluated)
+//     undecided: pvalue               # how a video inside both bands is read: pvalue, by the
+//                                     # larger conformal p-value (tie → success); or a class,
+//                                     # success | failure (still counted as undecided)
 //     ceiling: FILE                   # optional: a studies/ceiling.py result (kind
 //                                     # wmfc-ceiling) whose accuracies verdict.json reports
 //     score_cache: DIR                # optional: keep each test video's per-pair scores there
@@ -35,6 +38,7 @@ struct EvalOptions {
   TableOptions tables;  // readout, detection_quantile
   std::vector<Combination> combinations;
   std::string detector = "latent_pred_error";  // a metric key or a combination's key()
+  std::optional<VideoClass> undecided_as;      // nullopt: the larger p-value (eval.undecided)
   std::optional<std::filesystem::path> ceiling;
   std::optional<std::filesystem::path> score_cache;
 };

@@ -297,8 +297,8 @@ std::string report_markdown(const EvalReport& report) {
     out += render_table(report, t, TableFormat::kMarkdown);
   }
   out += thresholds_markdown(report);
-  out += "(0,0) decisions (inside both bands, labelled by the larger conformal p-value): " +
-         std::to_string(undecided) +
+  out += "(0,0) decisions (inside both bands, " + undecided_wording(report.undecided_as) +
+         "): " + std::to_string(undecided) +
          " over all metrics and quantiles; per table in column (0,0).\n";
   return out;
 }

@@ -160,12 +160,12 @@ std::string verdict_markdown(const EvalReport& report, const std::filesystem::pa
   out += fmt::format(
       "At q = {} (the lowest level evaluated; thresholds by the {}{}) the best metric by the "
       "mean of OOD (Total), Fail (Total) and Succ (Total) is **{}**: {}. Inside both of its bands "
-      "((0,0), labelled by the larger conformal p-value): {} of {} test videos.\n",
+      "((0,0), {}): {} of {} test videos.\n",
       text::quantile_text(v.quantile),
       report.method == QuantileMethod::kEmpirical ? "empirical quantile, the paper's rule"
                                                   : "finite-sample conformal rule",
       report.test == ScoreTest::kTwoSided ? ", two-sided test" : "", metric_label(v.best.metric),
-      accuracies_text(v.best), v.best.undecided, videos);
+      accuracies_text(v.best), undecided_wording(report.undecided_as), v.best.undecided, videos);
   if (v.baseline) {
     const double gap = mean_class_accuracy(v.best) - mean_class_accuracy(*v.baseline);
     out += "\nThe frame-statistics baseline (no world model) reaches " +

@@ -353,6 +353,7 @@ std::optional<double> detection_quantile(const TableOptions& options,
 EvalReport build_report(const std::vector<PerVideoRow>& rows, const TableOptions& options) {
   EvalReport report;
   report.readout = options.readout;
+  report.undecided_as = options.undecided_as;
   const std::vector<Group> groups = group_rows(rows, report.metrics, report.quantiles);
   validate(rows, groups);
   report.method = rows.front().method;

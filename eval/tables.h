@@ -177,6 +177,9 @@ struct TableOptions {
   // Quantile of the detection-time table; unset: 0.95 when evaluated (the paper's), else the
   // lowest quantile present. With a single quantile evaluated the table is at that one.
   std::optional<double> detection_quantile;
+  // How the decisions read a video inside both bands (eval.undecided; nullopt: the larger
+  // conformal p-value), for the tables' wording.
+  std::optional<VideoClass> undecided_as;
 };
 
 // The level of the detection-time table among the evaluated `quantiles` (ascending, non-empty):
@@ -188,6 +191,7 @@ std::optional<double> detection_quantile(const TableOptions& options,
 
 struct EvalReport {
   ClassReadout readout = ClassReadout::kAtDetection;
+  std::optional<VideoClass> undecided_as;              // TableOptions::undecided_as
   QuantileMethod method = QuantileMethod::kEmpirical;  // decision rule of every row
   ScoreTest test = ScoreTest::kOneSided;               // test of every row
   std::vector<double> quantiles;                       // ascending

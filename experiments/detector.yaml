@@ -1,8 +1,9 @@
 # The default detector (docs/calibration.md, "The default detector"): the candidate that
 # studies/detector_choice.sh chose on a selection set of the site (video seed 1), never on the
 # test split, from the band shapes, tests, statistics, windows, frame-statistics tails, reader
-# scores, scores and combinations it was given (notebook: "The rim of the dial: a reading through
-# an occluder"). The main job (`./scripts/reproduce.sh`) calibrates and
+# scores, scores, combinations and readings of (0,0) it was given (notebook: "The rim of the
+# dial: a reading through an occluder", "The failures the default detector misses on the
+# selection set"). The main job (`./scripts/reproduce.sh`) calibrates and
 # evaluates with it; the paper's configuration (experiments/paper.yaml: the latent prediction
 # error alone, a constant band, the one-sided test of the trajectory maximum) is reported
 # beside it.
@@ -43,3 +44,7 @@ eval:
   combinations: ["bonferroni(frame_stats+reader_directed)", "minp(frame_stats+reader_directed)",
                  "minp(frame_stats+reader)"]
   detector: bonferroni(frame_stats+reader_directed)
+  # A video inside both bands conforms to both classes' calibration videos: it is read as a
+  # failure (the robot records the gauge and comes back) rather than as the class of the
+  # larger p-value, which would take an unread gauge for read. Still counted as undecided.
+  undecided: failure

@@ -327,6 +327,41 @@ TEST(Combination, EvalOptions) {
       error_of([] { eval_options("eval:\n  detector: 'cauchy(frame_stats + l2_to_mean)'\n"); }),
       "t.yaml:2: eval.detector: 'cauchy(frame_stats+l2_to_mean)' is not among "
       "eval.combinations");
+  // eval.undecided: the larger p-value by default, or a model class (the tables' wording too).
+  EXPECT_EQ(eval_options("seed: 1\n").undecided_as, std::nullopt);
+  EXPECT_EQ(eval_options("eval:\n  undecided: pvalue\n").undecided_as, std::nullopt);
+  const auto cautious = eval_options("eval:\n  undecided: failure\n");
+  EXPECT_EQ(cautious.undecided_as, std::optional<VideoClass>(VideoClass::kFailure));
+  EXPECT_EQ(cautious.tables.undecided_as, cautious.undecided_as);
+  EXPECT_EQ(error_of([] { eval_options("eval:\n  undecided: ood\n"); }),
+            "t.yaml:2: eval.undecided: must be one of pvalue|success|failure, got 'ood'");
+}
+
+// A combination reads (0,0) by its own eval.undecided, as a single metric does.
+TEST(Combination, AClassNamedBeforehandReadsTheUndecided) {
+  const auto band = [](const std::string& metric) {
+    std::vector<std::pair<std::string, double>> scores;
+    for (int i = 1; i <= 9; ++i)
+      scores.emplace_back("c" + std::to_string(i), i);
+    return wmfc::make_band(metric, scores, QuantileMethod::kEmpirical);
+  };
+  std::vector<DecisionFunction> functions;
+  for (const std::string metric : {"frame_stats", "latent_pred_error"})
+    functions.emplace_back(PerClass<MetricBand>{band(metric), band(metric)}, 0.9);
+  const wmfc::PairTiming timing{10.0, 1};
+  // Inside both bands on both metrics; the success band's p-values are the larger.
+  const std::vector<PerClass<std::vector<double>>> scores = {{{1.0, 1.0}, {5.0, 5.0}},
+                                                             {{1.0, 1.0}, {5.0, 5.0}}};
+  CombinedDecisionFunction combined(
+      wmfc::parse_combination("bonferroni(frame_stats+latent_pred_error)"), functions);
+  const auto by_p = combined.decide(scores, timing);
+  EXPECT_TRUE(by_p.undecided);
+  EXPECT_EQ(by_p.at_end, VideoClass::kSuccess);
+  combined.set_undecided_as(VideoClass::kFailure);
+  const auto cautious = combined.decide(scores, timing);
+  EXPECT_TRUE(cautious.undecided);
+  EXPECT_EQ(cautious.at_end, VideoClass::kFailure);
+  EXPECT_EQ(cautious.classes[VideoClass::kSuccess].p, by_p.classes[VideoClass::kSuccess].p);
 }
 
 // The Bonferroni combination of two two-sided scores at q = 0.9, empirical rule: its smallest

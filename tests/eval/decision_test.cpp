@@ -57,6 +57,27 @@ TEST(CombineDetectors, EveryBranch) {
   EXPECT_TRUE(undecided);
 }
 
+// eval.undecided: a class named beforehand reads (0,0), and only (0,0); a video its band
+// rejects is decided as before.
+TEST(CombineDetectors, AClassNamedBeforehandReadsOnlyTheUndecided) {
+  const auto failure = std::optional<VideoClass>(VideoClass::kFailure);
+  bool undecided = false;
+  EXPECT_EQ(combine_detectors({false, false}, {0.6, 0.2}, &undecided, failure),
+            VideoClass::kFailure);
+  EXPECT_TRUE(undecided);
+  EXPECT_EQ(combine_detectors({false, true}, {0.6, 0.01}, &undecided, failure),
+            VideoClass::kSuccess);
+  EXPECT_FALSE(undecided);
+  EXPECT_EQ(combine_detectors({true, false}, {0.01, 0.6}, &undecided, failure),
+            VideoClass::kFailure);
+  EXPECT_EQ(combine_detectors({true, true}, {0.01, 0.01}, &undecided, failure), VideoClass::kOod);
+  EXPECT_EQ(combine_detectors({false, false}, {0.2, 0.6}, &undecided,
+                              std::optional<VideoClass>(VideoClass::kSuccess)),
+            VideoClass::kSuccess);
+  EXPECT_EQ(wmfc::undecided_wording(std::nullopt), "labelled by the larger conformal p-value");
+  EXPECT_EQ(wmfc::undecided_wording(failure), "read as failure (eval.undecided)");
+}
+
 TEST(Actions, MapClassesToTheLiveMonitorsActions) {
   EXPECT_EQ(wmfc::action_for(VideoClass::kSuccess), Action::kProceed);
   EXPECT_EQ(wmfc::action_for(VideoClass::kFailure), Action::kRevisitLater);
@@ -338,6 +359,18 @@ TEST(DecisionFunction, LastStatisticReadsTheStateTheVideoEndsIn) {
   EXPECT_EQ(d.at_end, VideoClass::kSuccess);  // (0,0), the larger p-value
   EXPECT_EQ(d.at_detection, VideoClass::kSuccess);
   EXPECT_TRUE(d.undecided);
+  {
+    // Read as a failure when eval.undecided names it: the same video, the same bands and
+    // p-values, still undecided; the running decision carries the rule.
+    DecisionFunction cautious({s, f}, 0.9);
+    cautious.set_undecided_as(VideoClass::kFailure);
+    const auto c = cautious.decide({recovers, failure}, kTiming);
+    EXPECT_EQ(c.at_end, VideoClass::kFailure);
+    EXPECT_EQ(c.at_detection, VideoClass::kFailure);
+    EXPECT_TRUE(c.undecided);
+    EXPECT_EQ(c.classes[kS].p, d.classes[kS].p);
+    EXPECT_EQ(c.undecided_as, std::optional<VideoClass>(VideoClass::kFailure));
+  }
 
   // Pair by pair: the class of the current values, each detector's run outside, and k̂ with the
   // class read at it (the failure band alone at pair 0: success) until every run has ended.
