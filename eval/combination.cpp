@@ -108,6 +108,15 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
           to_string(first.test()), f.metric(), f.quantile(), to_string(f.method()),
           to_string(f.test())));
     }
+    if (f.undecided_as() != first.undecided_as()) {
+      const auto reading = [](const std::optional<VideoClass>& c) {
+        return c ? std::string("as ") + to_string(*c) : std::string("by the larger p-value");
+      };
+      throw RuntimeError(fmt::format(
+          "{}: '{}' reads (0,0) {}, '{}' {}; a combination needs one reading (eval.undecided)",
+          key_, first.metric(), reading(first.undecided_as()), f.metric(),
+          reading(f.undecided_as())));
+    }
   }
   if (combination_.rule != PValueCombination::kMinP) return;
   for (VideoClass c : kModelClasses) {

@@ -58,8 +58,8 @@ Combination parse_combination(const std::string& text);
 // The combined decision of one combination at one quantile.
 class CombinedDecisionFunction {
  public:
-  // `functions`: one per metric of `combination`, in its order, all at the same quantile and
-  // under the same rule and test (RuntimeError otherwise).
+  // `functions`: one per metric of `combination`, in its order, all at the same quantile, under
+  // the same rule and test and with the same reading of (0,0) (RuntimeError otherwise).
   CombinedDecisionFunction(Combination combination, std::vector<DecisionFunction> functions);
 
   // pair_scores[i]: the per-pair scores of metric i from each class's model (as
@@ -85,9 +85,10 @@ class CombinedDecisionFunction {
   const std::string& key() const { return key_; }
   const std::vector<DecisionFunction>& functions() const { return functions_; }
   double quantile() const { return functions_.front().quantile(); }
-  // How a video inside both bands is read (eval.undecided; default nullopt: the larger p-value).
-  const std::optional<VideoClass>& undecided_as() const { return undecided_as_; }
-  void set_undecided_as(std::optional<VideoClass> c) { undecided_as_ = c; }
+  // How a video inside both bands is read: its functions' (DecisionFunction::undecided_as).
+  const std::optional<VideoClass>& undecided_as() const {
+    return functions_.front().undecided_as();
+  }
 
  private:
   // The min-P rule's calibration trajectories of one class: per metric, each calibration video's
@@ -102,7 +103,6 @@ class CombinedDecisionFunction {
   std::string key_;
   std::vector<DecisionFunction> functions_;
   PerClass<JointCalibration> joint_;  // kMinP only
-  std::optional<VideoClass> undecided_as_;
 };
 
 // The same decision one pair at a time; after pushing a video's pairs current() equals

@@ -43,8 +43,7 @@ EvalOptions eval_options_from(const Section& s) {
   for (const VideoClass c : kModelClasses)
     readings.emplace_back(to_string(c));
   const std::string undecided = s.choice("undecided", "pvalue", readings);
-  if (undecided != "pvalue") o.undecided_as = parse_video_class(undecided);
-  o.tables.undecided_as = o.undecided_as;
+  if (undecided != "pvalue") o.tables.undecided_as = parse_video_class(undecided);
   if (s.has("ceiling")) o.ceiling = s.path("ceiling", "");
   if (s.has("score_cache")) o.score_cache = s.path("score_cache", "");
   return o;

@@ -35,10 +35,9 @@ namespace wmfc {
 
 struct EvalOptions {
   std::vector<double> quantiles = {0.90, 0.95, 1.00};
-  TableOptions tables;  // readout, detection_quantile
+  TableOptions tables;  // readout, detection_quantile, undecided_as (eval.undecided)
   std::vector<Combination> combinations;
   std::string detector = "latent_pred_error";  // a metric key or a combination's key()
-  std::optional<VideoClass> undecided_as;      // nullopt: the larger p-value (eval.undecided)
   std::optional<std::filesystem::path> ceiling;
   std::optional<std::filesystem::path> score_cache;
 };

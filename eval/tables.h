@@ -178,7 +178,7 @@ struct TableOptions {
   // lowest quantile present. With a single quantile evaluated the table is at that one.
   std::optional<double> detection_quantile;
   // How the decisions read a video inside both bands (eval.undecided; nullopt: the larger
-  // conformal p-value), for the tables' wording.
+  // conformal p-value): eval's and the live monitor's decision functions, and the tables' wording.
   std::optional<VideoClass> undecided_as;
 };
 

@@ -46,7 +46,7 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
       per_quantile.emplace_back(PerClass<MetricBand>{bands.band(VideoClass::kSuccess, metric),
                                                      bands.band(VideoClass::kFailure, metric)},
                                 q);
-      per_quantile.back().set_undecided_as(options.undecided_as);
+      per_quantile.back().set_undecided_as(options.tables.undecided_as);
     }
     functions.emplace_back(metric, std::move(per_quantile));
   }
@@ -68,7 +68,6 @@ EvaluationRows evaluate(const Experiment& e, const Bands& bands, const DetectorM
       for (const std::string& metric : combination.metrics)
         parts.push_back(functions_of(metric)[q]);
       combined.emplace_back(combination, std::move(parts));
-      combined.back().set_undecided_as(options.undecided_as);
       std::vector<std::string> here = combined.back().silent_detector_notes();
       if (!here.empty() && (!silent_from || options.quantiles[q] < *silent_from)) {
         silent_from = options.quantiles[q];

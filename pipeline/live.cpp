@@ -53,13 +53,12 @@ DetectorParts load_detector_parts(const fs::path& bands_file, const DetectorOpti
     functions.emplace_back(PerClass<MetricBand>{bands.band(VideoClass::kSuccess, metric),
                                                 bands.band(VideoClass::kFailure, metric)},
                            quantile);
-    functions.back().set_undecided_as(e.eval.options.undecided_as);  // as eval reads (0,0)
+    functions.back().set_undecided_as(e.eval.options.tables.undecided_as);  // as eval reads (0,0)
   }
   DetectorParts d;
   if (combination) {
-    CombinedDecisionFunction combined(*combination, std::move(functions));
-    combined.set_undecided_as(e.eval.options.undecided_as);
-    d.decider = std::make_shared<const Decider>(std::move(combined));
+    d.decider = std::make_shared<const Decider>(
+        CombinedDecisionFunction(*combination, std::move(functions)));
     for (const std::string& note : d.decider->combination().silent_detector_notes())
       spdlog::warn("{}: {}", bands_file.string(), note);
   } else {

@@ -328,16 +328,16 @@ TEST(Combination, EvalOptions) {
       "t.yaml:2: eval.detector: 'cauchy(frame_stats+l2_to_mean)' is not among "
       "eval.combinations");
   // eval.undecided: the larger p-value by default, or a model class (the tables' wording too).
-  EXPECT_EQ(eval_options("seed: 1\n").undecided_as, std::nullopt);
-  EXPECT_EQ(eval_options("eval:\n  undecided: pvalue\n").undecided_as, std::nullopt);
-  const auto cautious = eval_options("eval:\n  undecided: failure\n");
-  EXPECT_EQ(cautious.undecided_as, std::optional<VideoClass>(VideoClass::kFailure));
-  EXPECT_EQ(cautious.tables.undecided_as, cautious.undecided_as);
+  EXPECT_EQ(eval_options("seed: 1\n").tables.undecided_as, std::nullopt);
+  EXPECT_EQ(eval_options("eval:\n  undecided: pvalue\n").tables.undecided_as, std::nullopt);
+  EXPECT_EQ(eval_options("eval:\n  undecided: failure\n").tables.undecided_as,
+            std::optional<VideoClass>(VideoClass::kFailure));
   EXPECT_EQ(error_of([] { eval_options("eval:\n  undecided: ood\n"); }),
             "t.yaml:2: eval.undecided: must be one of pvalue|success|failure, got 'ood'");
 }
 
-// A combination reads (0,0) by its own eval.undecided, as a single metric does.
+// A combination reads (0,0) as its metrics' functions do (eval.undecided), and refuses functions
+// that read it differently.
 TEST(Combination, AClassNamedBeforehandReadsTheUndecided) {
   const auto band = [](const std::string& metric) {
     std::vector<std::pair<std::string, double>> scores;
@@ -352,12 +352,19 @@ TEST(Combination, AClassNamedBeforehandReadsTheUndecided) {
   // Inside both bands on both metrics; the success band's p-values are the larger.
   const std::vector<PerClass<std::vector<double>>> scores = {{{1.0, 1.0}, {5.0, 5.0}},
                                                              {{1.0, 1.0}, {5.0, 5.0}}};
-  CombinedDecisionFunction combined(
-      wmfc::parse_combination("bonferroni(frame_stats+latent_pred_error)"), functions);
-  const auto by_p = combined.decide(scores, timing);
+  const Combination combination =
+      wmfc::parse_combination("bonferroni(frame_stats+latent_pred_error)");
+  const auto by_p = CombinedDecisionFunction(combination, functions).decide(scores, timing);
   EXPECT_TRUE(by_p.undecided);
   EXPECT_EQ(by_p.at_end, VideoClass::kSuccess);
-  combined.set_undecided_as(VideoClass::kFailure);
+  functions[0].set_undecided_as(VideoClass::kFailure);
+  EXPECT_EQ(error_of([&] { CombinedDecisionFunction(combination, functions); }),
+            "bonferroni(frame_stats+latent_pred_error): 'frame_stats' reads (0,0) as failure, "
+            "'latent_pred_error' by the larger p-value; a combination needs one reading "
+            "(eval.undecided)");
+  functions[1].set_undecided_as(VideoClass::kFailure);
+  const CombinedDecisionFunction combined(combination, functions);
+  EXPECT_EQ(combined.undecided_as(), std::optional<VideoClass>(VideoClass::kFailure));
   const auto cautious = combined.decide(scores, timing);
   EXPECT_TRUE(cautious.undecided);
   EXPECT_EQ(cautious.at_end, VideoClass::kFailure);

@@ -534,7 +534,8 @@ TEST(Report, TwoSidedRowsTablesAndCaptions) {
     }
   }
 
-  const auto report = wmfc::build_report(back, wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}});
+  const auto report =
+      wmfc::build_report(back, wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}, {}});
   EXPECT_EQ(report.test, wmfc::ScoreTest::kTwoSided);
   const auto& acc = report.accuracy[0].rows[0];
   EXPECT_EQ(acc.ood_total.hits, 1);
@@ -714,10 +715,11 @@ TEST(PerVideoCsv, Version2FileReadsAsTodaysDecisions) {
 // format version 2 wrote them (tests/eval/data/tables_*.golden).
 TEST(Report, TablesAreTheGoldenFiles) {
   EXPECT_EQ(all_tables(small_report()), wmfc::read_text(kFixtures / "tables_small.golden"));
-  const auto two_sided = wmfc::tables_from_per_video_csv(
-      kFixtures / "per_video_two_sided_v2.csv", wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}});
+  const auto two_sided =
+      wmfc::tables_from_per_video_csv(kFixtures / "per_video_two_sided_v2.csv",
+                                      wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}, {}});
   EXPECT_EQ(all_tables(two_sided), wmfc::read_text(kFixtures / "tables_two_sided_v2.golden"));
   EXPECT_EQ(all_tables(wmfc::build_report(two_sided_v2_rows(),
-                                          wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}})),
+                                          wmfc::TableOptions{wmfc::ClassReadout::kAtEnd, {}, {}})),
             wmfc::read_text(kFixtures / "tables_two_sided_v2.golden"));
 }

@@ -30,7 +30,7 @@ using wmfc::testing::kS;
 namespace {
 
 EvalReport report(ClassReadout readout, std::optional<double> detection_q = std::nullopt) {
-  return wmfc::tables_from_per_video_csv(kPerVideoSmallCsv, TableOptions{readout, detection_q});
+  return wmfc::tables_from_per_video_csv(kPerVideoSmallCsv, TableOptions{readout, detection_q, {}});
 }
 
 void expect_rate(const wmfc::Rate& r, std::int64_t hits, std::int64_t total, const char* what) {
@@ -198,7 +198,7 @@ TEST(Tables, RejectInconsistentRows) {
             "per-video results: video 's1', metric 'latent_pred_error', q=0.9: a detector's "
             "firing time must be given exactly when its score exceeds its threshold");
   EXPECT_EQ(error_of([&] {
-              wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.99});
+              wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.99, {}});
             }),
             "per-video results: detection-time table at q=0.99 requested, but only q = 0.9, "
             "0.95 were evaluated");
@@ -220,7 +220,7 @@ TEST(Tables, CoverageUsesTheConformalThresholds) {
   EXPECT_EQ(cov.classes[kS].total, 3);
   EXPECT_EQ(cov.classes[kF].covered, 2);  // f1 1.5, f2 0.9 <= η_f = 2
   // The accuracy table still reads the detectors: s3 exceeds η_s = 1 (OOD on the whole run).
-  const EvalReport at_end = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, {}});
+  const EvalReport at_end = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, {}, {}});
   expect_rate(at_end.accuracy[0].rows[0].class_total[kS], 2, 3, "Succ (Total)");
 }
 
@@ -240,15 +240,15 @@ TEST(Tables, DetectionQuantileChoice) {
   const std::vector<double> paper = {0.9, 0.95, 1.0};
   EXPECT_EQ(detection_quantile(TableOptions{}, paper), 0.95);
   EXPECT_EQ(detection_quantile(TableOptions{}, {0.9, 1.0}), 0.9);
-  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 1.0}, paper), 1.0);
-  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9}), 0.9);
-  EXPECT_FALSE(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95}, {0.9, 1.0}));
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 1.0, {}}, paper), 1.0);
+  EXPECT_EQ(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95, {}}, {0.9}), 0.9);
+  EXPECT_FALSE(detection_quantile(TableOptions{ClassReadout::kAtEnd, 0.95, {}}, {0.9, 1.0}));
   // From per_video.csv: one level there, the table is at that level whatever was asked.
   auto rows = wmfc::read_per_video_csv(kPerVideoSmallCsv);
   rows.erase(
       std::remove_if(rows.begin(), rows.end(), [](const auto& r) { return r.quantile > 0.9; }),
       rows.end());
-  const EvalReport r = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.95});
+  const EvalReport r = wmfc::build_report(rows, TableOptions{ClassReadout::kAtEnd, 0.95, {}});
   EXPECT_EQ(r.detection.quantile, 0.9);
   ASSERT_EQ(r.detection.rows.size(), 2u);
 }
