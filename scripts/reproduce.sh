@@ -351,8 +351,9 @@ for tag in 256x144 $([[ $fullres -eq 1 ]] && echo 512x288); do
   printf '\n# Results (%s, %s)\n\n' "$scale" "$tag"
   printf '%s\n' "Accuracy: the share of each class's test videos given their class (Total), and of the" \
     "OOD videos on which the success (Succ) or failure (Fail) model's detector fired; (0,0):" \
-    "videos inside both bands, decided by the larger p-value. Detection time: when a detector" \
-    "fired, relative to the moment a human observer can tell (negative = earlier)." ""
+    "videos inside both bands, read as failures (eval.undecided in experiments/detector.yaml;" \
+    "the paper's configuration reads them by the larger p-value). Detection time: when a" \
+    "detector fired, relative to the moment a human observer can tell (negative = earlier)." ""
   if [[ $scale == quick ]]; then
     printf '%s\n' "The quick scale checks the install and the pipeline end to end: with 4 or 5 test" \
       "videos per class its accuracies are no evidence either way (one video is 20 to 25" \
