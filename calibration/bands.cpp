@@ -113,6 +113,8 @@ json band_json(const MetricBand& band, const std::vector<double>& quantiles,
   out["shape"] = to_string(band.shape());
   out["window"] = band.window;
   out["statistic"] = to_string(band.statistic);
+  out["reference"] = to_string(band.reference);
+  if (band.reference == BandReference::kPair) out["trajectories"] = band.trajectories;
   if (band.shape() == BandShape::kFunctional) {
     out["profile"] = {
         {"videos", band.profile.videos}, {"mean", band.profile.mean}, {"sd", band.profile.sd}};
@@ -191,6 +193,19 @@ MetricBand band_from_json(const Reader& r, const json& node, const std::string& 
     const auto statistic = parse_band_statistic(r.get<std::string>(node, "statistic", path));
     if (!statistic) r.fail(path + ".statistic", "must be extremes|last");
     band.statistic = *statistic;
+  }
+  if (version >= 6) {
+    const auto reference = parse_band_reference(r.get<std::string>(node, "reference", path));
+    if (!reference) r.fail(path + ".reference", "must be trajectory|pair");
+    band.reference = *reference;
+    if (band.reference == BandReference::kPair) {
+      band.trajectories = r.get<std::vector<std::vector<double>>>(node, "trajectories", path);
+      try {
+        band.index_pairs();
+      } catch (const DataError& e) {
+        r.fail(path + ".trajectories", e.what());
+      }
+    }
   }
   if (r.get<std::int64_t>(node, "n", path) != band.n()) {
     r.fail(path + ".n", "does not match the number of scores (" + std::to_string(band.n()) + ")");
@@ -275,6 +290,16 @@ const char* to_string(BandShape shape) {
 
 const char* to_string(BandStatistic statistic) {
   return statistic == BandStatistic::kExtremes ? "extremes" : "last";
+}
+
+const char* to_string(BandReference reference) {
+  return reference == BandReference::kTrajectory ? "trajectory" : "pair";
+}
+
+std::optional<BandReference> parse_band_reference(const std::string& text) {
+  if (text == "trajectory") return BandReference::kTrajectory;
+  if (text == "pair") return BandReference::kPair;
+  return std::nullopt;
 }
 
 std::optional<BandStatistic> parse_band_statistic(const std::string& text) {
@@ -387,10 +412,36 @@ ConformalThreshold MetricBand::threshold(double q) const {
   return threshold(q, method);
 }
 
-ConformalThreshold MetricBand::threshold(double q, QuantileMethod rule) const {
-  ConformalThreshold t = conformal_threshold(scores, tail_level(q, test), rule, metric);
+namespace {
+
+ConformalThreshold upper_threshold_of(const std::vector<double>& maxima, double q,
+                                      QuantileMethod rule, const MetricBand& band) {
+  ConformalThreshold t = conformal_threshold(maxima, tail_level(q, band.test), rule, band.metric);
   t.quantile = q;
   return t;
+}
+
+ConformalThreshold lower_threshold_of(const std::vector<double>& minima, double q,
+                                      QuantileMethod rule, const MetricBand& band) {
+  if (band.test == ScoreTest::kOneSided) {
+    return ConformalThreshold{q, 0, -std::numeric_limits<double>::infinity()};
+  }
+  ConformalThreshold t = wmfc::lower_threshold(minima, tail_level(q, band.test), rule, band.metric);
+  t.quantile = q;
+  return t;
+}
+
+double p_value_of(const std::vector<double>& maxima, const std::vector<double>& minima,
+                  double max_score, double min_score, ScoreTest test) {
+  const double upper = conformal_p_value(maxima, max_score);
+  if (test == ScoreTest::kOneSided) return upper;
+  return two_sided_p_value(upper, conformal_lower_p_value(minima, min_score));
+}
+
+}  // namespace
+
+ConformalThreshold MetricBand::threshold(double q, QuantileMethod rule) const {
+  return upper_threshold_of(scores, q, rule, *this);
 }
 
 ConformalThreshold MetricBand::lower_threshold(double q) const {
@@ -398,18 +449,81 @@ ConformalThreshold MetricBand::lower_threshold(double q) const {
 }
 
 ConformalThreshold MetricBand::lower_threshold(double q, QuantileMethod rule) const {
-  if (test == ScoreTest::kOneSided) {
-    return ConformalThreshold{q, 0, -std::numeric_limits<double>::infinity()};
-  }
-  ConformalThreshold t = wmfc::lower_threshold(minima, tail_level(q, test), rule, metric);
-  t.quantile = q;
-  return t;
+  return lower_threshold_of(minima, q, rule, *this);
 }
 
 double MetricBand::p_value(double max_score, double min_score) const {
-  const double upper = conformal_p_value(scores, max_score);
-  if (test == ScoreTest::kOneSided) return upper;
-  return two_sided_p_value(upper, conformal_lower_p_value(minima, min_score));
+  return p_value_of(scores, minima, max_score, min_score, test);
+}
+
+const std::vector<double>& MetricBand::maxima_at(std::int64_t t) const {
+  if (reference == BandReference::kTrajectory) return scores;
+  if (pair_maxima_.empty()) throw RuntimeError(metric + ": a per-pair band was not indexed");
+  return pair_maxima_[std::min<std::size_t>(static_cast<std::size_t>(t), pair_maxima_.size() - 1)];
+}
+
+const std::vector<double>& MetricBand::minima_at(std::int64_t t) const {
+  if (reference == BandReference::kTrajectory || test == ScoreTest::kOneSided) return minima;
+  if (pair_minima_.empty()) throw RuntimeError(metric + ": a per-pair band was not indexed");
+  return pair_minima_[std::min<std::size_t>(static_cast<std::size_t>(t), pair_minima_.size() - 1)];
+}
+
+ConformalThreshold MetricBand::threshold_at(std::int64_t t, double q, QuantileMethod rule) const {
+  return upper_threshold_of(maxima_at(t), q, rule, *this);
+}
+
+ConformalThreshold MetricBand::lower_threshold_at(std::int64_t t, double q,
+                                                  QuantileMethod rule) const {
+  return lower_threshold_of(minima_at(t), q, rule, *this);
+}
+
+double MetricBand::p_value_at(std::int64_t t, double max_score, double min_score) const {
+  return p_value_of(maxima_at(t), minima_at(t), max_score, min_score, test);
+}
+
+void MetricBand::index_pairs() {
+  pair_maxima_.clear();
+  pair_minima_.clear();
+  if (reference == BandReference::kTrajectory) return;
+  if (trajectories.size() != scores.size() || videos.size() != scores.size()) {
+    throw DataError(fmt::format(
+        "{}: a per-pair band needs one banded trajectory per calibration video, got {} for {} "
+        "videos",
+        metric, trajectories.size(), scores.size()));
+  }
+  std::size_t pairs = 0;
+  for (std::size_t v = 0; v < trajectories.size(); ++v) {
+    const std::vector<double>& banded = trajectories[v];
+    for (double s : banded) {
+      if (!std::isfinite(s))
+        throw DataError(fmt::format("{}: video {}'s trajectory holds {}", metric, videos[v], s));
+    }
+    if (banded.empty() || trajectory(banded).first != scores[v]) {
+      throw DataError(fmt::format(
+          "{}: video {}'s trajectory does not end in its score {} (its statistic is {})", metric,
+          videos[v], scores[v], banded.empty() ? std::nan("") : trajectory(banded).first));
+    }
+    pairs = std::max(pairs, banded.size());
+  }
+  // Per video the statistic of its first t+1 pairs, carried past its end; then sorted per pair.
+  const std::size_t n = trajectories.size();
+  std::vector<double> running_max(n), running_min(n);
+  for (std::size_t t = 0; t < pairs; ++t) {
+    for (std::size_t v = 0; v < n; ++v) {
+      const std::vector<double>& banded = trajectories[v];
+      if (t >= banded.size()) continue;
+      const double s = banded[t];
+      const bool restart = t == 0 || statistic == BandStatistic::kLast;
+      running_max[v] = restart ? s : std::max(running_max[v], s);
+      running_min[v] = restart ? s : std::min(running_min[v], s);
+    }
+    pair_maxima_.push_back(running_max);
+    std::sort(pair_maxima_.back().begin(), pair_maxima_.back().end());
+    if (test == ScoreTest::kTwoSided) {
+      pair_minima_.push_back(running_min);
+      std::sort(pair_minima_.back().begin(), pair_minima_.back().end());
+    }
+  }
 }
 
 namespace {

@@ -3,7 +3,9 @@
 // band's decision rule and the finite-sample conformal one the coverage table uses), the latent
 // and frame statistics the distance scores use, and the provenance hashes `eval` checks.
 //
-// Format version 5 adds a band's statistic (calibration.band_statistic: the extremes of a
+// Format version 6 adds a band's reference (calibration.band_reference: the calibration videos'
+// whole-trajectory statistics, or their statistics up to each pair, kept as their banded
+// trajectories; the whole trajectory in older files). Version 5 adds a band's statistic (calibration.band_statistic: the extremes of a
 // trajectory or its last value; extremes in older files). Version 4 adds a band's window
 // (calibration.band_window: the trailing mean below; 1 in older files). Version 3 adds a band's
 // shape: a functional band (calibration.band: functional) stores its per-pair profile μ_t, σ_t, and
@@ -32,7 +34,7 @@
 
 namespace wmfc {
 
-constexpr int kBandsFormatVersion = 5;
+constexpr int kBandsFormatVersion = 6;
 
 // The shape of a band over the trajectory. kConstant is the paper's: one threshold η for every
 // pair. kFunctional is FAIL-Detect's time-varying band (Xu et al. 2025): per pair t the mean μ_t
@@ -58,6 +60,18 @@ std::optional<BandShape> parse_band_shape(const std::string& text);
 enum class BandStatistic { kExtremes, kLast };
 const char* to_string(BandStatistic statistic);  // "extremes" | "last"
 std::optional<BandStatistic> parse_band_statistic(const std::string& text);
+
+// What a pair's statistic is compared with. kTrajectory is the paper's: the calibration videos'
+// statistics of their whole trajectories (their extremes, or their last values), one set of
+// thresholds for every pair. kPair compares pair t with the calibration videos' statistics of
+// their first t+1 pairs (under `last`, their banded values at pair t; under `extremes`, their
+// running extremes to pair t), a conformal band per pair: at a video's last pair, the whole
+// trajectory's when the calibration videos are as long; a calibration video shorter than t+1
+// pairs counts with its whole trajectory. A video is then compared, at every moment, with where
+// the calibration videos of its class stood at the same moment of their inspection.
+enum class BandReference { kTrajectory, kPair };
+const char* to_string(BandReference reference);  // "trajectory" | "pair"
+std::optional<BandReference> parse_band_reference(const std::string& text);
 
 // μ_t and σ_t of a functional band. Pairs past the profile's end take its last value (a video
 // longer than every statistics video).
@@ -108,6 +122,10 @@ struct MetricBand {
   // calibration.band_statistic: `scores` and `minima` are the calibration trajectories'
   // extremes or their last values, and a trajectory is tested the same way (trajectory()).
   BandStatistic statistic = BandStatistic::kExtremes;
+  // calibration.band_reference. Under kPair, `trajectories` holds each calibration video's
+  // banded trajectory, parallel to `videos`, and index_pairs() sorts their statistics per pair.
+  BandReference reference = BandReference::kTrajectory;
+  std::vector<std::vector<double>> trajectories;
 
   BandShape shape() const {
     return profile.empty() ? BandShape::kConstant : BandShape::kFunctional;
@@ -133,6 +151,23 @@ struct MetricBand {
   // one-sided, conformal_p_value of the maximum (`min_score` unused); two-sided,
   // two_sided_p_value of the maximum's upper and the minimum's lower p-value.
   double p_value(double max_score, double min_score) const;
+
+  // The same at pair t: under kPair against the calibration videos' statistics of their first
+  // t+1 pairs (index_pairs() first), under kTrajectory the functions above.
+  ConformalThreshold threshold_at(std::int64_t t, double q, QuantileMethod rule) const;
+  ConformalThreshold lower_threshold_at(std::int64_t t, double q, QuantileMethod rule) const;
+  double p_value_at(std::int64_t t, double max_score, double min_score) const;
+  // Sorts the calibration trajectories' statistics per pair (kPair). DataError when
+  // `trajectories` does not hold one non-empty, finite trajectory per video whose whole
+  // statistic is that video's score.
+  void index_pairs();
+
+ private:
+  // Per pair, the calibration videos' statistics of their first t+1 pairs, ascending: maxima
+  // and (two-sided) minima; the last entry holds for every later pair.
+  std::vector<std::vector<double>> pair_maxima_, pair_minima_;
+  const std::vector<double>& maxima_at(std::int64_t t) const;
+  const std::vector<double>& minima_at(std::int64_t t) const;
 };
 
 // MetricBand::banded one pair at a time (live decisions): push(s_t) returns the banded value of

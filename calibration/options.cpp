@@ -34,6 +34,8 @@ CalibrationOptions calibration_options_from(const Section& s, bool class_head) {
   o.band_window = s.int_in_range("band_window", 1, 1, 100000);
   o.band_statistic =
       *parse_band_statistic(s.choice("band_statistic", "extremes", {"extremes", "last"}));
+  o.band_reference =
+      *parse_band_reference(s.choice("band_reference", "trajectory", {"trajectory", "pair"}));
   o.stats_split = *parse_split(s.choice("stats_split", "train", {"train", "calib"}));
 
   const std::string dims = s.text("pca_dims", "64");

@@ -19,6 +19,10 @@
 //                                     # maximum (two-sided: and minimum) of its banded values,
 //                                     # the running one live (the paper) | last = its last
 //                                     # value, the state it ends in; the current one live
+//     band_reference: trajectory      # what pair t is compared with: trajectory = the
+//                                     # calibration videos' statistics of their whole
+//                                     # trajectories (the paper) | pair = their statistics of
+//                                     # their first t+1 pairs, a conformal band per pair
 //     stats_split: train              # split μ/Σ̂/PCA are fitted on; calib = the paper's variant
 //     pca_dims: 64                    # PCA subspace of mahalanobis and pca_residual; full = no
 //                                     # PCA (small dims; no pca_residual)
@@ -68,6 +72,7 @@ struct CalibrationOptions {
   BandShape band = BandShape::kConstant;
   std::int64_t band_window = 1;
   BandStatistic band_statistic = BandStatistic::kExtremes;
+  BandReference band_reference = BandReference::kTrajectory;
   Split stats_split = Split::kTrain;
   LatentStatsOptions statistics;  // pca_dims, solver (seed: set from the `seed` section)
   std::int64_t latent_std_window = 8;

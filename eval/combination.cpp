@@ -120,6 +120,17 @@ CombinedDecisionFunction::CombinedDecisionFunction(Combination combination,
   }
   if (combination_.rule != PValueCombination::kMinP) return;
   for (VideoClass c : kModelClasses) {
+    for (const DecisionFunction& f : functions_) {
+      if (f.band(c).reference == BandReference::kPair) {
+        throw ConfigError(fmt::format(
+            "{}: the {} band of '{}' compares each pair with the calibration videos at that pair "
+            "(calibration.band_reference: pair); the min-P rule ranks whole calibration "
+            "trajectories: use bonferroni or cauchy, or band_reference: trajectory",
+            key_, to_string(c), f.metric()));
+      }
+    }
+  }
+  for (VideoClass c : kModelClasses) {
     const MetricBand& first = functions_.front().band(c);
     JointCalibration& joint = joint_[c];
     for (const DecisionFunction& f : functions_) {

@@ -141,6 +141,11 @@ DecisionFunction::DecisionFunction(PerClass<MetricBand> bands, double quantile)
                          " bands test different statistics (" + to_string(first.statistic) + ", " +
                          to_string(band.statistic) + ")");
     }
+    if (band.reference != first.reference) {
+      throw RuntimeError("decision function: the " + first.metric +
+                         " bands use different references (" + to_string(first.reference) +
+                         ", " + to_string(band.reference) + ")");
+    }
   }
   for (auto [c, t] : thresholds_) {
     const MetricBand& band = bands_[c];
@@ -214,7 +219,15 @@ void RunningDecision::push(const PerClass<double>& scores) {
     const bool restart = t == 0 || function_->band(c).statistic == BandStatistic::kLast;
     cd.score = restart ? s : std::max(cd.score, s);
     cd.min = restart ? s : std::min(cd.min, s);
-    cd.p = function_->band(c).p_value(cd.score, cd.min);
+    const MetricBand& band = function_->band(c);
+    if (band.reference == BandReference::kPair) {  // the band of pair t
+      const double q = function_->quantile();
+      cd.eta = band.threshold_at(t, q, band.method);
+      cd.eta_low = band.lower_threshold_at(t, q, band.method);
+      cd.eta_conformal = band.threshold_at(t, q, QuantileMethod::kConformal);
+      cd.eta_conformal_low = band.lower_threshold_at(t, q, QuantileMethod::kConformal);
+    }
+    cd.p = band.p_value_at(t, cd.score, cd.min);
   }
   advance_detectors(d_, t, timing_);
 }

@@ -171,15 +171,20 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
     }
     if (!is_main_process()) continue;
     std::map<std::string, std::vector<std::pair<std::string, double>>> maxima, minima;
+    // Under calibration.band_reference: pair, each video's banded trajectory, by metric and id.
+    std::map<std::string, std::map<std::string, std::vector<double>>> banded_trajectories;
     for (std::size_t i = 0; i < calib_videos.size(); ++i) {
       for (const auto& [metric, pairs] : calib_scores[i]) {
         MetricBand shape;  // the band's transform of its scores: profile, window, statistic
         if (auto it = profiles.find(metric); it != profiles.end()) shape.profile = it->second;
         shape.window = c.band_window;
         shape.statistic = c.band_statistic;
-        const auto [max, min] = shape.trajectory(shape.banded(pairs));
+        std::vector<double> banded = shape.banded(pairs);
+        const auto [max, min] = shape.trajectory(banded);
         maxima[metric].emplace_back(calib_videos[i]->id, max);
         minima[metric].emplace_back(calib_videos[i]->id, min);
+        if (c.band_reference == BandReference::kPair)
+          banded_trajectories[metric][calib_videos[i]->id] = std::move(banded);
       }
     }
     for (auto& [metric, video_maxima] : maxima) {
@@ -191,6 +196,12 @@ Bands calibrate(const Experiment& e, DetectorModels& models, const Manifest& man
       if (auto it = profiles.find(metric); it != profiles.end()) band.profile = it->second;
       band.window = c.band_window;
       band.statistic = c.band_statistic;
+      band.reference = c.band_reference;
+      if (band.reference == BandReference::kPair) {
+        for (const std::string& video : band.videos)
+          band.trajectories.push_back(std::move(banded_trajectories[metric][video]));
+        band.index_pairs();
+      }
     }
   }
   return bands;

@@ -12,7 +12,7 @@ import os
 import tempfile
 
 MODELS = ("success", "failure")
-SUPPORTED_VERSIONS = {"per_video": 3, "frame_scores": 1, "accuracy": 2, "bands": 5, "tables": 2}
+SUPPORTED_VERSIONS = {"per_video": 3, "frame_scores": 1, "accuracy": 2, "bands": 6, "tables": 2}
 
 class DataError(Exception):
     pass

@@ -20,7 +20,8 @@
 # extremes; folder suffix _last for last) × calibration.frame_stats_tail of TAILS (default: 0;
 # folder suffix _tail<frames> where above 0) × calibration.reader_rim of RIMS (default: false;
 # folder suffix _rim for true) × eval.undecided of UNDECIDED (default: pvalue; folder suffix
-# _undecided_<class> for a class), each with the metrics of METRICS (default: every metric that scores latents, and
+# _undecided_<class> for a class) × calibration.band_reference of REFERENCES (default:
+# trajectory; folder suffix _pair for pair), each with the metrics of METRICS (default: every metric that scores latents, and
 # the frame-statistics baseline; reconstruction_error and training_loss decode every prediction,
 # which takes most of the time), and the combinations of COMBINATIONS (eval.combinations; default:
 # the frame statistics with each other metric, under Bonferroni and under the Cauchy rule: the
@@ -28,7 +29,7 @@
 # evaluation that exists is kept.
 # Environment: WMFC_BINARY (default build/wmfc), WMFC_THREADS (wmfc --threads), METRICS (a YAML
 # list of metric keys), WINDOWS (band windows in pairs, separated by spaces; default 1),
-# READER_RESOLUTIONS, STATISTICS, TAILS, RIMS and UNDECIDED (words separated by spaces, as above), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
+# READER_RESOLUTIONS, STATISTICS, TAILS, RIMS, UNDECIDED and REFERENCES (words separated by spaces, as above), COMBINATIONS (a YAML list of combination keys, [] for none), CONFIG (the
 # experiment config RUN's world models were trained with, default experiments/paper.yaml; e.g.
 # experiments/ablation/flat_res_k1_head.yaml for models with a class head), SETS (more --set
 # overrides for every calibrate and eval, KEY=VALUE words separated by spaces, e.g.
@@ -69,6 +70,7 @@ for set_dir in "$select" "$confirm"; do
   seed=$((seed + 1))
 done
 
+for reference in ${REFERENCES:-trajectory}; do
 for undecided in ${UNDECIDED:-pvalue}; do
 for rim in ${RIMS:-false}; do
 for tail in ${TAILS:-0}; do
@@ -84,13 +86,14 @@ for reader in ${READER_RESOLUTIONS:-model}; do
       [[ $tail == 0 ]] || name+=_tail$tail
       [[ $rim == false ]] || name+=_rim
       [[ $undecided == pvalue ]] || name+=_undecided_$undecided
+      [[ $reference == trajectory ]] || name+=_$reference
       dir=$out/$name
       mkdir -p "$dir"
       sets=("${base[@]}" --set "calibration.band=$band" --set "calibration.test=$test"
             --set "calibration.band_window=$window" --set "calibration.reader_resolution=$reader"
             --set "calibration.band_statistic=$statistic"
             --set "calibration.frame_stats_tail=$tail" --set "calibration.reader_rim=$rim"
-            --set "eval.undecided=$undecided"
+            --set "eval.undecided=$undecided" --set "calibration.band_reference=$reference"
             --set "calibration.bands=$dir/bands.json")
       if [[ ! -e $dir/bands.json ]]; then
         echo "== $name: calibrate" >&2
@@ -113,6 +116,7 @@ for reader in ${READER_RESOLUTIONS:-model}; do
     done
   done
  done
+done
 done
 done
 done

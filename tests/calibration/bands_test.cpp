@@ -164,7 +164,7 @@ TEST(Bands, RefusesANewerFormat) {
   doc["format_version"] = wmfc::kBandsFormatVersion + 1;
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
-            file.string() + ": bands format version 6 is newer than this wmfc reads (5)");
+            file.string() + ": bands format version 7 is newer than this wmfc reads (6)");
 }
 
 // A recalibration that fails half-way (here: a file-size limit, as a full disk, stops the second
@@ -562,4 +562,101 @@ TEST(Bands, BandStatisticRoundTrips) {
   wmfc::atomic_write_text(file, doc.dump());
   EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "latent_pred_error").statistic,
             wmfc::BandStatistic::kExtremes);
+}
+
+// calibration.band_reference: pair. A band keeps each calibration video's banded trajectory and
+// compares pair t with their statistics of their first t+1 pairs: under `last` their values at
+// t, under the extremes their running maxima; a video shorter than t+1 pairs counts with its
+// whole trajectory, and past the longest the band is the whole trajectories'. By hand, three
+// videos, one-sided, the conformal rule at q = 0.5 (rank ⌈4·0.5⌉ = 2).
+TEST(Bands, APerPairBandComparesEachPairWithTheCalibrationVideosThen) {
+  const std::vector<std::vector<double>> banded = {{5.0, 1.0, 2.0}, {0.0, 4.0}, {3.0, 3.0, 6.0}};
+  const std::vector<std::string> ids = {"a", "b", "c"};
+  const auto per_pair = [&](wmfc::BandStatistic statistic) {
+    wmfc::MetricBand shape;
+    shape.statistic = statistic;
+    std::vector<std::pair<std::string, double>> scores;
+    for (std::size_t v = 0; v < ids.size(); ++v)
+      scores.emplace_back(ids[v], shape.trajectory(banded[v]).first);
+    wmfc::MetricBand band = wmfc::make_band("frame_stats", scores, QuantileMethod::kConformal);
+    band.statistic = statistic;
+    band.reference = wmfc::BandReference::kPair;
+    for (const std::string& id : band.videos)
+      band.trajectories.push_back(banded[static_cast<std::size_t>(id[0] - 'a')]);
+    band.index_pairs();
+    return band;
+  };
+  const wmfc::MetricBand last = per_pair(wmfc::BandStatistic::kLast);
+  EXPECT_EQ(last.scores, (std::vector<double>{2.0, 4.0, 6.0}));  // the whole trajectories'
+  const auto eta = [](const wmfc::MetricBand& b, std::int64_t t) {
+    return b.threshold_at(t, 0.5, QuantileMethod::kConformal).eta;
+  };
+  // Pair 0: {0, 3, 5}; pair 1: {1, 3, 4}; pair 2: {2, 4, 6} (b has ended at 4); later the same.
+  EXPECT_EQ(eta(last, 0), 3.0);
+  EXPECT_EQ(eta(last, 1), 3.0);
+  EXPECT_EQ(eta(last, 2), 4.0);
+  EXPECT_EQ(eta(last, 7), 4.0);
+  EXPECT_EQ(eta(last, 7), last.threshold(0.5, QuantileMethod::kConformal).eta);
+  EXPECT_DOUBLE_EQ(last.p_value_at(0, 4.0, 4.0), 2.0 / 4.0);  // (1 + #{5})/4
+  EXPECT_DOUBLE_EQ(last.p_value_at(1, 4.0, 4.0), 2.0 / 4.0);  // (1 + #{4})/4
+  EXPECT_DOUBLE_EQ(last.p_value_at(2, 4.0, 4.0), 3.0 / 4.0);  // (1 + #{4, 6})/4
+  EXPECT_DOUBLE_EQ(last.p_value_at(2, 4.0, 4.0), last.p_value(4.0, 4.0));
+
+  // The running maxima: pair 0 {0, 3, 5}, pair 1 {3, 4, 5}, pair 2 {4, 5, 6}.
+  const wmfc::MetricBand extremes = per_pair(wmfc::BandStatistic::kExtremes);
+  EXPECT_EQ(extremes.scores, (std::vector<double>{4.0, 5.0, 6.0}));
+  EXPECT_EQ(eta(extremes, 0), 3.0);
+  EXPECT_EQ(eta(extremes, 1), 4.0);
+  EXPECT_EQ(eta(extremes, 2), 5.0);
+  EXPECT_DOUBLE_EQ(extremes.p_value_at(1, 4.5, 4.5), 2.0 / 4.0);  // (1 + #{5})/4
+
+  // A band of the whole trajectory ignores the pair.
+  wmfc::MetricBand whole = last;
+  whole.reference = wmfc::BandReference::kTrajectory;
+  EXPECT_EQ(eta(whole, 0), whole.threshold(0.5, QuantileMethod::kConformal).eta);
+  EXPECT_EQ(whole.p_value_at(0, 4.0, 4.0), whole.p_value(4.0, 4.0));
+
+  // A trajectory that does not end in its video's score, or a missing one, is refused.
+  wmfc::MetricBand edited = last;
+  edited.trajectories[0].back() = 2.5;
+  EXPECT_EQ(error_of([&] { edited.index_pairs(); }),
+            "frame_stats: video a's trajectory does not end in its score 2 (its statistic is 2.5)");
+  edited.trajectories.pop_back();
+  EXPECT_EQ(error_of([&] { edited.index_pairs(); }),
+            "frame_stats: a per-pair band needs one banded trajectory per calibration video, got 2 "
+            "for 3 videos");
+
+  // Round trip: the trajectories are stored and indexed again when read; the file of version 5
+  // holds whole-trajectory bands; an unknown reference is refused, naming the key.
+  TempDir dir;
+  Bands b = sample_bands();
+  b.success.metrics["frame_stats"] = last;
+  const fs::path file = dir.path / "bands.json";
+  wmfc::write_bands(b, file);
+  const Bands back = wmfc::read_bands(file);
+  const wmfc::MetricBand& read = back.band(VideoClass::kSuccess, "frame_stats");
+  EXPECT_EQ(read.reference, wmfc::BandReference::kPair);
+  EXPECT_EQ(read.trajectories, last.trajectories);
+  EXPECT_EQ(eta(read, 1), 3.0);
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "mahalanobis").reference,
+            wmfc::BandReference::kTrajectory);
+  json doc = json::parse(wmfc::read_text(file));
+  json& node = doc["models"]["success"]["metrics"]["frame_stats"];
+  EXPECT_EQ(node["reference"], "pair");
+  node["trajectories"][0] = json::array({5.0, 1.0});
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.frame_stats.trajectories: frame_stats: video a's "
+                "trajectory does not end in its score 2 (its statistic is 1)");
+  node["reference"] = "time";
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(error_of([&] { wmfc::read_bands(file); }),
+            file.string() +
+                ": models.success.metrics.frame_stats.reference: must be trajectory|pair");
+  node["reference"] = "pair";
+  doc["format_version"] = 5;  // before band references: the whole trajectory
+  wmfc::atomic_write_text(file, doc.dump());
+  EXPECT_EQ(wmfc::read_bands(file).band(VideoClass::kSuccess, "frame_stats").reference,
+            wmfc::BandReference::kTrajectory);
 }

@@ -72,6 +72,9 @@ TEST(CalibrationOptions, ReadsEveryKey) {
   EXPECT_EQ(parse("calibration:\n  test: two_sided\n").test, wmfc::ScoreTest::kTwoSided);
   EXPECT_EQ(parse("calibration:\n  band_statistic: last\n").band_statistic,
             wmfc::BandStatistic::kLast);
+  EXPECT_EQ(parse("calibration:\n").band_reference, wmfc::BandReference::kTrajectory);
+  EXPECT_EQ(parse("calibration:\n  band_reference: pair\n").band_reference,
+            wmfc::BandReference::kPair);
   EXPECT_EQ(parse("calibration:\n  reader_resolution: source\n").reader_resolution,
             wmfc::ReaderResolution::kSource);
   EXPECT_EQ(parse("calibration:\n  frame_stats_tail: 30\n").frame_stats_tail, 30);
@@ -121,6 +124,8 @@ TEST(CalibrationOptions, ExactErrors) {
             "t.yaml:2: calibration.reader_resolution: must be one of model|source, got 'full'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  band_statistic: mean\n"); }),
             "t.yaml:2: calibration.band_statistic: must be one of extremes|last, got 'mean'");
+  EXPECT_EQ(error_of([] { parse("calibration:\n  band_reference: time\n"); }),
+            "t.yaml:2: calibration.band_reference: must be one of trajectory|pair, got 'time'");
   EXPECT_EQ(error_of([] { parse("calibration:\n  band_window: 0\n"); }),
             "t.yaml:2: calibration.band_window: must be in [1, 100000], got 0");
   EXPECT_EQ(error_of([] { parse("calibration:\n  frame_stats_tail: -1\n"); }),

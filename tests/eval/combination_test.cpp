@@ -195,6 +195,29 @@ TEST(Combination, MinPByHand) {
   EXPECT_EQ(bonferroni.silent_detector_notes().size(), 2u);
 }
 
+// Min-P ranks whole calibration trajectories: bands that compare each pair with the
+// calibration videos at that pair are refused, naming the band and the rules that take them.
+TEST(Combination, MinPRefusesPerPairBands) {
+  MetricBand s = step_band("frame_stats");
+  s.statistic = wmfc::BandStatistic::kLast;
+  for (double score : s.scores)
+    s.trajectories.push_back({score});
+  s.reference = wmfc::BandReference::kPair;
+  s.index_pairs();
+  MetricBand f = s;
+  f.reference = wmfc::BandReference::kTrajectory;
+  EXPECT_EQ(error_of([&] { combined(PValueCombination::kBonferroni, {s}, {f}, 0.9); }),
+            "decision function: the frame_stats bands use different references (pair, "
+            "trajectory)");
+  f.reference = wmfc::BandReference::kPair;
+  EXPECT_EQ(error_of([&] { combined(PValueCombination::kMinP, {s}, {f}, 0.9); }),
+            "minp(frame_stats): the success band of 'frame_stats' compares each pair with the "
+            "calibration videos at that pair (calibration.band_reference: pair); the min-P rule "
+            "ranks whole calibration trajectories: use bonferroni or cauchy, or band_reference: "
+            "trajectory");
+  EXPECT_NO_THROW(combined(PValueCombination::kBonferroni, {s}, {f}, 0.9));
+}
+
 // Min-P is exact: a video exchangeable with the calibration videos (two correlated two-sided
 // scores, one pair each, n = 19) gets p ≤ 2/20 with probability 2/20 = 0.1; Bonferroni's
 // p-value, valid but conservative, does so less often. 4,000 seeded draws: the frequency's

@@ -422,3 +422,43 @@ TEST(DecisionFunction, LastStatisticReadsTheStateTheVideoEndsIn) {
             "decision function: the latent_pred_error bands test different statistics (last, "
             "extremes)");
 }
+
+// calibration.band_reference: pair. The success band's calibration videos stay low for their
+// first two pairs (0.1·i, an approach every video shares) and end at i; a video at 5 there is
+// outside the band of those pairs, though inside the whole trajectories' band (η = 9). It ends
+// at 12, outside both: the same class, decided at the same last value, but its run outside
+// starts at pair 0 against the pairs' band and at pair 2 against the trajectories'. The
+// thresholds a decision carries are those of the pair it is at.
+TEST(DecisionFunction, APerPairBandDatesTheFiringFromTheSamePairOfTheCalibrationVideos) {
+  wmfc::MetricBand s = band(1.0);  // ends at 1 … 9: η_s = 9 at q = 0.9
+  s.statistic = wmfc::BandStatistic::kLast;
+  for (const std::string& id : s.videos) {
+    const double i = std::stod(id.substr(1));
+    s.trajectories.push_back({0.1 * i, 0.1 * i, i, i});
+  }
+  wmfc::MetricBand f = band(10.0);
+  f.statistic = wmfc::BandStatistic::kLast;
+  const PerClass<std::vector<double>> video{{5.0, 5.0, 12.0, 12.0}, {1.0, 1.0, 1.0, 1.0}};
+  const auto whole = DecisionFunction({s, f}, 0.9).decide(video, kTiming);
+  s.reference = f.reference = wmfc::BandReference::kPair;
+  s.index_pairs();
+  for (double score : f.scores)
+    f.trajectories.push_back(std::vector<double>(4, score));  // the same band at every pair
+  f.index_pairs();
+  const DecisionFunction per_pair({s, f}, 0.9);
+  const auto d = per_pair.decide(video, kTiming);
+  EXPECT_EQ(whole.classes[kS].firing.pair, 2);
+  EXPECT_EQ(d.classes[kS].firing.pair, 0);
+  EXPECT_EQ(d.detection.pair, 0);
+  EXPECT_EQ(whole.at_end, VideoClass::kFailure);
+  EXPECT_EQ(d.at_end, VideoClass::kFailure);
+  EXPECT_EQ(d.at_detection, VideoClass::kFailure);
+  EXPECT_EQ(d.classes[kS].p, whole.classes[kS].p);  // the last pair: the trajectories' band
+  EXPECT_DOUBLE_EQ(d.classes[kS].p, 0.1);
+  EXPECT_EQ(d.classes[kS].eta.eta, 9.0);
+  wmfc::RunningDecision running(per_pair, kTiming);
+  running.push({5.0, 1.0});
+  EXPECT_DOUBLE_EQ(running.current().classes[kS].eta.eta, 0.9);  // the band of pair 0
+  EXPECT_DOUBLE_EQ(running.current().classes[kS].p, 0.1);
+  EXPECT_EQ(running.current().at_end, VideoClass::kFailure);
+}
