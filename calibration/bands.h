@@ -5,14 +5,14 @@
 //
 // Format version 6 adds a band's reference (calibration.band_reference: the calibration videos'
 // whole-trajectory statistics, or their statistics up to each pair, kept as their banded
-// trajectories; the whole trajectory in older files). Version 5 adds a band's statistic (calibration.band_statistic: the extremes of a
-// trajectory or its last value; extremes in older files). Version 4 adds a band's window
-// (calibration.band_window: the trailing mean below; 1 in older files). Version 3 adds a band's
-// shape: a functional band (calibration.band: functional) stores its per-pair profile μ_t, σ_t, and
-// its scores are those of the standardised trajectory (below). Version 2 lists both rules per
-// quantile and records each band's test (one- or two-sided; two-sided bands add the calibration
-// minima and lower thresholds); version 1 (one rule, the band's `method`, one-sided) still reads.
-// Versions 1 and 2 hold constant bands.
+// trajectories; the whole trajectory in older files). Version 5 adds a band's statistic
+// (calibration.band_statistic: the extremes of a trajectory or its last value; extremes in older
+// files). Version 4 adds a band's window (calibration.band_window: the trailing mean below; 1 in
+// older files). Version 3 adds a band's shape: a functional band (calibration.band: functional)
+// stores its per-pair profile μ_t, σ_t, and its scores are those of the standardised trajectory
+// (below). Version 2 lists both rules per quantile and records each band's test (one- or
+// two-sided; two-sided bands add the calibration minima and lower thresholds); version 1 (one
+// rule, the band's `method`, one-sided) still reads. Versions 1 and 2 hold constant bands.
 //
 // Statistics are large (a D×k PCA basis), so each lives in a sibling binary file
 // `<stem>.<model>.<name>.stats` (LatentStatistics::save) that bands.json names and hashes;

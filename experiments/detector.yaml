@@ -21,6 +21,8 @@ calibration:
   test: one_sided         # each score's tail that speaks against the class
   band_statistic: last    # a band tests the state the video ends in, not its extremes
   band_window: 30         # that state: the mean of the last 30 pairs (3 s at 10 fps)
+  band_reference: pair    # pair t against the calibration videos at pair t, not at their end:
+                          # the same class at the end, a firing dated by like against like
   reader_resolution: source  # the reader reads the camera's frames, not the models' 256x144
   frame_stats_tail: 30    # the frame statistics' μ and Σ̂: each training video's last 30
                           # frames, mostly its final hold, the state the band tests
@@ -38,11 +40,9 @@ eval:
   # "Combining scores"). The detector's: the frame statistics see a change of the image itself
   # (light, contrast, sharpness); the reader's confidence turned against each class
   # (reader_directed) whether the gauge can be read: the success band fires on a gauge that
-  # cannot, the failure band on one that can. The second row is the same pair under min-P; the
-  # third, the default before band statistics (there under a functional two-sided band of
-  # 60-pair extremes).
-  combinations: ["bonferroni(frame_stats+reader_directed)", "minp(frame_stats+reader_directed)",
-                 "minp(frame_stats+reader)"]
+  # cannot, the failure band on one that can. The second row is the same pair under the Cauchy
+  # rule (min-P ranks whole calibration trajectories and takes no per-pair bands).
+  combinations: ["bonferroni(frame_stats+reader_directed)", "cauchy(frame_stats+reader_directed)"]
   detector: bonferroni(frame_stats+reader_directed)
   # A video inside both bands conforms to both classes' calibration videos: it is read as a
   # failure (the robot records the gauge and comes back) rather than as the class of the

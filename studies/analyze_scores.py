@@ -16,13 +16,18 @@ and prints, as Markdown:
      motion divided out;
   6. with --by-second METRIC …: AUROC of each second's mean score (the pairs that end in it),
      from the first second of the trajectory to the last: when in a video the classes differ,
-     and in which direction (below 0.5: the positive class scores lower).
+     and in which direction (below 0.5: the positive class scores lower);
+  7. with --around-onset METRIC … (and --per-video, for each video's onset and fps): per metric,
+     model and class, the median of the pair scores in each second before and after the
+     video's onset (the manifest's `onset_s`, when a human observer can tell): when the
+     evidence a band can fire on appears, against when the observer sees the class.
 
 Reads wmfc's files through studies/wmfc_outputs.py. Usage (Debian's python3, numpy, scipy,
 scikit-learn and yaml):
   /usr/bin/python3 studies/analyze_scores.py --frame-scores runs/paper/256x144/eval/frame_scores.csv \
       --truth data/paper/truth [--per-video runs/paper/256x144/eval/per_video.csv]
       [--latent-cache runs/paper/256x144/cache] [--by-second latent_pred_error]
+      [--around-onset frame_stats reader_directed]
 """
 import argparse
 import math
@@ -224,6 +229,47 @@ def by_second_table(table, metrics, truth_dir):
     print()
 
 
+ONSET_SECONDS = range(-5, 6)  # seconds relative to the onset; the ends hold everything beyond
+
+
+def around_onset_table(table, metrics, per_video):
+    """Median pair score per second relative to each video's onset, per metric, model, class."""
+    onset, fps = {}, {}
+    for row in read_per_video(per_video):
+        onset[row["id"]] = float(row["onset_s"])
+        fps[row["id"]] = float(row["fps"])
+    print("## Pair scores around the onset\n")
+    print("Second s holds the pairs whose later frame lies in [s, s+1) s from the video's onset "
+          f"(`onset_s`); the first and last columns hold every pair before {ONSET_SECONDS[0]} "
+          f"and after {ONSET_SECONDS[-1]} s. Cells: the median pair score (videos).\n")
+    rows = []
+    for metric in metrics:
+        for model in ("success", "failure"):
+            by_class = defaultdict(lambda: defaultdict(list))  # class → second → scores
+            for vid, (cls, pairs) in table.get((metric, model), {}).items():
+                if vid not in onset:
+                    raise DataError(f"{per_video}: no row for video {vid} of the frame scores")
+                for frame, score in pairs:
+                    second = math.floor(frame / fps[vid] - onset[vid])
+                    second = min(max(second, ONSET_SECONDS[0]), ONSET_SECONDS[-1])
+                    by_class[cls][second].append((vid, score))
+            for cls in ("success", "failure", "ood"):
+                if cls in by_class:
+                    rows.append((f"{metric} | {model} | {cls}", by_class[cls]))
+    if not rows:
+        fail(f"--around-onset: no scores of {', '.join(metrics)}")
+    print("| Metric | model | class | " + " | ".join(f"{s} s" for s in ONSET_SECONDS) + " |")
+    print("|---|---|---|" + "---:|" * len(ONSET_SECONDS))
+    for name, seconds in rows:
+        cells = []
+        for second in ONSET_SECONDS:
+            values = seconds.get(second, [])
+            cells.append(f"{np.median([v for _, v in values]):.2f} ({len({i for i, _ in values})})"
+                         if values else "–")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    print()
+
+
 def frame_rate(truth_file):
     """Frames per second of a video, from its ground truth's time column `t`."""
     if not truth_file.is_file():
@@ -247,7 +293,12 @@ def main():
                         help="the run's latent cache folder (cache.dir), for the persistence ratio")
     parser.add_argument("--by-second", nargs="+", default=[], metavar="METRIC",
                         help="AUROC of each second's mean score for these metrics")
+    parser.add_argument("--around-onset", nargs="+", default=[], metavar="METRIC",
+                        help="the median pair score in each second around the onset (needs "
+                             "--per-video)")
     args = parser.parse_args()
+    if args.around_onset and not args.per_video:
+        fail("--around-onset needs --per-video (each video's onset and fps)")
     if not args.truth.is_dir():
         fail(f"{args.truth}: not a folder of ground-truth CSVs")
     try:
@@ -260,6 +311,8 @@ def main():
             persistence_table(table, args.latent_cache)
         if args.by_second:
             by_second_table(table, args.by_second, args.truth)
+        if args.around_onset:
+            around_onset_table(table, args.around_onset, args.per_video)
     except DataError as e:
         fail(e)
 

@@ -155,6 +155,44 @@ class AnalyzeScores(TempDir, unittest.TestCase):
         self.assertIn("| latent_pred_error | success: success vs ood | 1.00 | 0.00 |", text)
         self.assertIn("| latent_pred_error | success: success vs failure | – | – |", text)
 
+    def test_gives_the_median_score_of_each_second_around_the_onset(self):
+        # Onsets at 1.0 s (v000-v002) and 0.5 s (v003-v005). The success videos score about 1
+        # throughout; the OOD videos 2 before frame 10 and 0.5 from it, so their second −1
+        # (frames 0-4 before the onset at 0.5 s, pairs ending on 1-4), second 0 (frames 5-14)
+        # and second 1 (15-19) hold 2 / a mix / 0.5 (plus 0.01·v + 0.001·frame; medians).
+        write_score_files(self.tmp)
+        lines = ["# wmfc per_video format_version 3", "id,class,scenario,fps,onset_s,metric"]
+        for v in range(6):
+            cls = "ood" if v >= 3 else "success"
+            lines.append(f"v00{v},{cls},{'glare' if v >= 3 else 'success'},10,"
+                         f"{0.5 if v >= 3 else 1.0},latent_pred_error")
+        (self.tmp / "per_video.csv").write_text("\n".join(lines) + "\n")
+        text = run_study(self.tmp, "analyze_scores.py", "--frame-scores",
+                         self.tmp / "frame_scores.csv", "--truth", self.tmp / "truth",
+                         "--per-video", self.tmp / "per_video.csv",
+                         "--around-onset", "latent_pred_error").stdout
+        table = text.split("## Pair scores around the onset")[1].splitlines()
+        row = next(line for line in table
+                   if line.startswith("| latent_pred_error | success | ood |"))
+        cells = [c.strip() for c in row.strip("|").split("|")][3:]
+        self.assertEqual(cells[:4], ["–", "–", "–", "–"])  # −5 … −2 s: no pairs
+        self.assertEqual(cells[4], "2.04 (3)")   # −1 s: pairs 1-4, 2 + 0.01·v + 0.001·frame
+        self.assertEqual(cells[5], "1.30 (3)")   # 0 s: frames 5-9 at 2, 10-14 at 0.5
+        self.assertEqual(cells[6], "0.56 (3)")   # +1 s: frames 15-19
+        self.assertEqual(cells[7:], ["–"] * 4)
+        success = next(line for line in table
+                       if line.startswith("| latent_pred_error | success | success |"))
+        self.assertIn("| 1.01 (3) | 1.02 (3) |", success)  # −1 s (frames 1-9), 0 s (10-19)
+
+    def test_around_onset_needs_the_per_video_file(self):
+        write_score_files(self.tmp)
+        process = run_study(self.tmp, "analyze_scores.py", "--frame-scores",
+                            self.tmp / "frame_scores.csv", "--truth", self.tmp / "truth",
+                            "--around-onset", "latent_pred_error", check=False)
+        self.assertNotEqual(process.returncode, 0)
+        self.assertIn("--around-onset needs --per-video (each video's onset and fps)",
+                      process.stderr)
+
     def test_names_a_truth_file_without_times(self):
         write_score_files(self.tmp)
         (self.tmp / "truth" / "v000.csv").write_text(
