@@ -121,6 +121,7 @@ struct Case {
   std::int64_t history;
   std::int64_t window = 1;  // the bands' window (MetricBand::window)
   wmfc::BandStatistic statistic = wmfc::BandStatistic::kExtremes;  // MetricBand::statistic
+  wmfc::BandReference reference = wmfc::BandReference::kTrajectory;  // MetricBand::reference
 };
 
 class LiveMatchesOffline : public ::testing::TestWithParam<Case> {};
@@ -147,6 +148,21 @@ TEST_P(LiveMatchesOffline, SameScoresDecisionAndDetectionFrame) {
   wmfc::MetricBand band_f = band_at(c.metric, (sorted_f[n - 2] + sorted_f[n - 1]) / 2);
   band_s.window = band_f.window = c.window;
   band_s.statistic = band_f.statistic = c.statistic;
+  if (c.reference == wmfc::BandReference::kPair) {
+    // Calibration trajectories that rise to their score over the video's pairs (their running
+    // maximum, and their value, is the score at the last pair): a band lower early on.
+    for (wmfc::MetricBand* band : {&band_s, &band_f}) {
+      band->reference = wmfc::BandReference::kPair;
+      const std::size_t pairs = raw.success.size();
+      for (double score : band->scores) {
+        std::vector<double> rising;
+        for (std::size_t t = 0; t < pairs; ++t)
+          rising.push_back(t + 1 == pairs ? score : score * 0.5 * (t + 1) / pairs);
+        band->trajectories.push_back(rising);
+      }
+      band->index_pairs();
+    }
+  }
   const DecisionFunction function({band_s, band_f}, 0.9);
   const PairTiming timing{10.0, c.skip};
   const VideoDecision expected = function.decide({raw.success, raw.failure}, timing);
@@ -193,11 +209,14 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Case{"latent_pred_error", 1, 1}, Case{"latent_pred_error", 2, 1},
                       Case{"reconstruction_error", 1, 1}, Case{"latent_std", 1, 1},
                       Case{"latent_pred_error", 1, 2}, Case{"latent_pred_error", 1, 1, 3},
-                      Case{"latent_pred_error", 1, 1, 3, wmfc::BandStatistic::kLast}),
+                      Case{"latent_pred_error", 1, 1, 3, wmfc::BandStatistic::kLast},
+                      Case{"latent_pred_error", 1, 1, 3, wmfc::BandStatistic::kLast,
+                           wmfc::BandReference::kPair}),
     [](const ::testing::TestParamInfo<Case>& info) {
       return info.param.metric + "_skip" + std::to_string(info.param.skip) + "_history" +
              std::to_string(info.param.history) + "_window" + std::to_string(info.param.window) +
-             "_" + wmfc::to_string(info.param.statistic);
+             "_" + wmfc::to_string(info.param.statistic) +
+             (info.param.reference == wmfc::BandReference::kPair ? "_pair" : "");
     });
 
 // Gauges and walls in turn, 128x96: the reader reads some frames and not others.
