@@ -104,7 +104,8 @@ Ceiling read_ceiling(const std::filesystem::path& file) {
 
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
                                     const std::string& band, const std::optional<Ceiling>& ceiling,
-                                    std::int64_t band_window, const std::string& band_statistic) {
+                                    std::int64_t band_window, const std::string& band_statistic,
+                                    const std::string& band_reference) {
   const AccuracyTable& table = report.accuracy.front();  // the lowest level
   const auto row_of = [&](const std::string& metric) -> const AccuracyRow* {
     for (const AccuracyRow& row : table.rows) {
@@ -137,6 +138,7 @@ nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string&
   out["band"] = band;
   out["band_window"] = band_window;
   out["band_statistic"] = band_statistic;
+  out["band_reference"] = band_reference;
   out["test"] = to_string(report.test);
   out["method"] = to_string(report.method);
   out["quantile"] = table.quantile;

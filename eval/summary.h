@@ -45,17 +45,18 @@ Ceiling read_ceiling(const std::filesystem::path& file);
 // lowest evaluated level, beside the frame-statistics baseline decided the same way and the
 // ceiling, when measured (null otherwise):
 //   {"kind": "wmfc-verdict", "format_version": 1, "detector", "band", "band_window",
-//    "band_statistic", "test",
+//    "band_statistic", "band_reference", "test",
 //    "method", "quantile", "ood_total", "fail_total", "succ_total", "mean", "undecided", "videos",
 //    "baseline": {"detector": "frame_stats", …the same fields} | null,
 //    "ceiling": {"ood_total", "fail_total", "succ_total", "mean"} | null}
-// Accuracies in %, undecided a count of videos; `band`, `band_window` and `band_statistic`
-// describe the detector's bands (calibration/bands.h). DataError when the report lacks
+// Accuracies in %, undecided a count of videos; `band`, `band_window`, `band_statistic` and
+// `band_reference` describe the detector's bands (calibration/bands.h). DataError when the report lacks
 // `detector`.
 nlohmann::ordered_json verdict_json(const EvalReport& report, const std::string& detector,
                                     const std::string& band, const std::optional<Ceiling>& ceiling,
                                     std::int64_t band_window = 1,
-                                    const std::string& band_statistic = "extremes");
+                                    const std::string& band_statistic = "extremes",
+                                    const std::string& band_reference = "trajectory");
 
 // Markdown "## Verdict": the verdict in words, and where the tables (in `folder`) and the figures
 // are. Ends report.md and the output of `wmfc eval`.

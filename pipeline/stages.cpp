@@ -238,7 +238,7 @@ EvalResult eval(Experiment e, int workers) {
   const MetricBand& band = bands.band(VideoClass::kSuccess, band_metric);
   const nlohmann::ordered_json verdict =
       verdict_json(r.report, options.detector, to_string(band.shape()), ceiling, band.window,
-                   to_string(band.statistic));
+                   to_string(band.statistic), to_string(band.reference));
   atomic_write_text(r.out / "verdict.json", verdict.dump(1) + "\n");
   r.seconds = seconds_since(start);
   return r;

@@ -34,6 +34,9 @@ def main(argv):
         # Absent in verdicts written before band statistics: the extremes.
         if v.get("band_statistic", "extremes") == "last":
             band += ", the last value"
+        # Absent in verdicts written before band references: the whole trajectory's.
+        if v.get("band_reference", "trajectory") == "pair":
+            band += ", each pair against the calibration videos at that pair"
         line = (f"The detector (eval.detector: {v['detector']}, {band}, {test} test) "
                 f"at q = {v['quantile']:.2f}: {accuracies(v)}; {v['undecided']} of "
                 f"{v['videos']} videos inside both bands (undecided).")

@@ -439,10 +439,13 @@ TEST(Report, VerdictJsonReportsTheConfiguredDetector) {
   EXPECT_EQ(v["baseline"]["ood_total"], 100.0);
   EXPECT_TRUE(v["ceiling"].is_null());
   // The baseline as the detector, no baseline beside it.
-  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80}, 30, "last");
+  EXPECT_EQ(v["band_reference"], "trajectory");
+  v = wmfc::verdict_json(report, "frame_stats", "constant", wmfc::Ceiling{60, 90, 80}, 30, "last",
+                         "pair");
   EXPECT_EQ(v["detector"], "frame_stats");
   EXPECT_EQ(v["band_window"], 30);
   EXPECT_EQ(v["band_statistic"], "last");
+  EXPECT_EQ(v["band_reference"], "pair");
   EXPECT_EQ(v["ceiling"]["fail_total"], 90.0);
   EXPECT_NEAR(v["ceiling"]["mean"].get<double>(), 230.0 / 3.0, 1e-12);
   EXPECT_EQ(error_of([&] { wmfc::verdict_json(report, "mahalanobis", "constant", {}); }),

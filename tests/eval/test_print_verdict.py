@@ -51,6 +51,12 @@ class PrintVerdict(unittest.TestCase):
             self.assertTrue(last.stdout.startswith(
                 "The detector (eval.detector: latent_pred_error, functional band over 30-pair "
                 "means, the last value, one-sided test) at q = 0.90:"), last.stdout)
+            pair = run(self.write(folder, dict(VERDICT, band_window=30, band_statistic="last",
+                                               band_reference="pair")))
+            self.assertTrue(pair.stdout.startswith(
+                "The detector (eval.detector: latent_pred_error, functional band over 30-pair "
+                "means, the last value, each pair against the calibration videos at that pair, "
+                "one-sided test) at q = 0.90:"), pair.stdout)
             with_ceiling = dict(VERDICT, ceiling={"ood_total": 58.5, "fail_total": 70.3,
                                                   "succ_total": 82.2, "mean": 70.33})
             r = run(self.write(folder, with_ceiling))
