@@ -28,6 +28,16 @@ WMFC_FUZZ_TARGET(fuzz_bands) {
           (void)band.lower_threshold(q);
         }
         if (!band.scores.empty()) (void)band.p_value(band.scores.back(), band.scores.front());
+        // A per-pair band (band_reference: pair) answers at every pair, before its trajectories
+        // start and past their end.
+        for (const std::int64_t t : {std::int64_t{0}, std::int64_t{1}, std::int64_t{1} << 40}) {
+          for (const double q : bands.quantiles) {
+            (void)band.threshold_at(t, q, band.method);
+            (void)band.lower_threshold_at(t, q, QuantileMethod::kConformal);
+          }
+          if (!band.scores.empty())
+            (void)band.p_value_at(t, band.scores.back(), band.scores.front());
+        }
       }
     }
   });
