@@ -15,7 +15,10 @@ the score itself: no running extremes are drawn, and k̂ is the first pair of th
 outside the band (none when the video ends inside it). Default videos: the first success and
 the first OOD video in the files.
 The thresholds are those wmfc wrote: the ones the videos were decided with (per_video.csv), else
-the ones bands.json records; a level neither file holds is an error. The metric's name is that
+the ones bands.json records; a level neither file holds is an error. Bands that compare each
+pair with the calibration videos at that pair (bands.json's `reference: pair`, with --bands)
+have a threshold per pair: η is drawn as a step line, the order statistic, of the rank
+bands.json records, of the calibration videos' statistics at each pair. The metric's name is that
 of wmfc's tables (--labels, default: accuracy.json beside per_video.csv).
 """
 import argparse
@@ -133,29 +136,53 @@ def main(argv=None):
             ax = axes[row][col]
             times, scores = series(frame_rows, video, args.metric, model)
             eta, low = thresholds[model]
-            if eta is not None and math.isfinite(eta):
-                ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
-                           label=f"η at q={args.quantile:g}")
+            per_pair = None
+            if bands is not None:
+                try:
+                    per_pair = wp.pair_thresholds(bands, args.bands, model, args.metric,
+                                                  args.quantile, len(times))
+                except wp.DataError as e:
+                    print(f"error: {e}", file=sys.stderr)
+                    return 3
+            # η (and η_lo) of each pair: one value, or the band of each pair.
+            etas = [e for e, _ in per_pair] if per_pair else [eta] * len(times)
+            lows = [lo for _, lo in per_pair] if per_pair else [low] * len(times)
+            if eta is not None and all(math.isfinite(e) for e in etas):
+                if per_pair:
+                    ax.step(times, etas, where="post", color="black", linestyle="--",
+                            linewidth=1.3, label=f"η of each pair at q={args.quantile:g}")
+                else:
+                    ax.axhline(eta, color="black", linestyle="--", linewidth=1.3,
+                               label=f"η at q={args.quantile:g}")
             elif eta is not None:
                 ax.text(0.98, 0.95, "η = +inf", ha="right", va="top", transform=ax.transAxes)
-            if low is not None and math.isfinite(low):
-                ax.axhline(low, color="black", linestyle="-.", linewidth=1.3, label="η_lo")
-            above = (lambda v: eta is not None and v > eta)
-            below = (lambda v: low is not None and v < low)
+            if low is not None and all(math.isfinite(lo) for lo in lows):
+                if per_pair:
+                    ax.step(times, lows, where="post", color="black", linestyle="-.",
+                            linewidth=1.3, label="η_lo")
+                else:
+                    ax.axhline(low, color="black", linestyle="-.", linewidth=1.3, label="η_lo")
+            above = (lambda i, v: etas[i] is not None and v > etas[i])
+            below = (lambda i, v: lows[i] is not None and v < lows[i])
             if last:  # the detector tests each pair's own value
                 ax.plot(times, scores, color="tab:blue", linewidth=2.0, label="pair score")
-                k_hat = last_run_start(times, [above(v) or below(v) for v in scores])
+                k_hat = last_run_start(times, [above(i, v) or below(i, v)
+                                               for i, v in enumerate(scores)])
             else:
                 peak = running_max(scores)
                 ax.plot(times, scores, color="tab:blue", linewidth=0.8, alpha=0.6,
                         label="pair score")
                 ax.plot(times, peak, color="tab:blue", linewidth=2.0, label="running max")
-                fired = [t for t, m in zip(times, peak) if above(m)]
+                outside = [above(i, m) for i, m in enumerate(peak)]
                 if low is not None:
                     trough = running_min(scores)
                     ax.plot(times, trough, color="tab:orange", linewidth=2.0, label="running min")
-                    fired = sorted(fired + [t for t, m in zip(times, trough) if below(m)])
-                k_hat = fired[0] if fired else None
+                    outside = [o or below(i, m) for i, (o, m) in enumerate(zip(outside, trough))]
+                if per_pair:  # a band that changes per pair: the last run outside, as wmfc
+                    k_hat = last_run_start(times, outside)
+                else:
+                    fired = [t for t, o in zip(times, outside) if o]
+                    k_hat = fired[0] if fired else None
             if k_hat is not None:
                 ax.axvline(k_hat, color="tab:red", linewidth=1.5, label=f"k̂ = {k_hat:.2f} s")
             if meta is not None:

@@ -162,6 +162,47 @@ def band_thresholds(bands, path, model, metric, q):
     return eta, -math.inf if low is None else float(low)
 
 
+def pair_thresholds(bands, path, model, metric, q, pairs):
+    """Per pair t < `pairs`, the (eta, eta_low) of a band of `calibration.band_reference: pair`
+    at level q: the order statistics, of the ranks k and k_low bands.json records for q under
+    the band's rule, of the calibration videos' statistics of their first t+1 pairs (their
+    value at t under the band statistic `last`, their running extremes otherwise; a trajectory
+    that has ended counts with its whole). None for a band of the whole trajectory or a level
+    bands.json does not record."""
+    band = bands["models"].get(model, {}).get("metrics", {}).get(metric)
+    if band is None:
+        raise DataError(f"{path}: no band for metric '{metric}' of the {model} model")
+    if band.get("reference", "trajectory") != "pair":
+        return None
+    recorded = [t for t in band.get("thresholds", []) if same_quantile(t["quantile"], q)]
+    if not recorded:
+        return None
+    entry = recorded[0][band["method"]]
+    trajectories = band.get("trajectories")
+    if not trajectories or any(not t for t in trajectories):
+        raise DataError(f"{path}: the per-pair band of '{metric}' ({model} model) has no "
+                        "trajectories")
+    last = band.get("statistic", "extremes") == "last"
+    two_sided = band.get("test", "one_sided") == "two_sided"
+    n = len(trajectories)
+    out = []
+    for t in range(pairs):
+        values = [tr[min(t, len(tr) - 1)] for tr in trajectories]
+        if last:
+            maxima = minima = values
+        else:
+            maxima = [max(tr[:min(t, len(tr) - 1) + 1]) for tr in trajectories]
+            minima = [min(tr[:min(t, len(tr) - 1) + 1]) for tr in trajectories]
+        k = entry["k"]
+        eta = sorted(maxima)[k - 1] if k <= n else math.inf
+        low = None
+        if two_sided:
+            k_low = entry["k_low"]
+            low = sorted(minima)[n - k_low] if k_low <= n else -math.inf
+        out.append((eta, low))
+    return out
+
+
 def decision_thresholds(rows, per_video, metric, q, bands=None, bands_path=None):
     """{model: (eta, eta_low)} of `metric` at level q as wmfc wrote them: the thresholds the
     videos were decided with (per_video.csv) when q was evaluated, else those bands.json records.
