@@ -610,6 +610,21 @@ TEST(Bands, APerPairBandComparesEachPairWithTheCalibrationVideosThen) {
   EXPECT_EQ(eta(extremes, 2), 5.0);
   EXPECT_DOUBLE_EQ(extremes.p_value_at(1, 4.5, 4.5), 2.0 / 4.0);  // (1 + #{5})/4
 
+  // Two-sided under `last`: the minima at pair t are the same values, each tail at level
+  // (1 + 0.5)/2 = 0.75, rank ⌈4·0.75⌉ = 3 of 3: pair 0 {0, 3, 5} → η = 5, η_lo = 0.
+  wmfc::MetricBand two_sided = last;
+  two_sided.test = wmfc::ScoreTest::kTwoSided;
+  two_sided.minima = two_sided.scores;
+  two_sided.minima_videos = two_sided.videos;
+  two_sided.index_pairs();
+  EXPECT_EQ(two_sided.threshold_at(0, 0.5, QuantileMethod::kConformal).eta, 5.0);
+  EXPECT_EQ(two_sided.lower_threshold_at(0, 0.5, QuantileMethod::kConformal).eta, 0.0);
+  EXPECT_EQ(two_sided.lower_threshold_at(2, 0.5, QuantileMethod::kConformal).eta, 2.0);
+  // p = min(1, 2 · min((1 + #{≥ 4})/4, (1 + #{≤ 4})/4)) at pair 0: 2 · 2/4 = 1; at pair 2
+  // {2, 4, 6}, a value of 1: 2 · (1 + 0)/4 = 0.5 from the lower tail.
+  EXPECT_DOUBLE_EQ(two_sided.p_value_at(0, 4.0, 4.0), 1.0);
+  EXPECT_DOUBLE_EQ(two_sided.p_value_at(2, 1.0, 1.0), 0.5);
+
   // A band of the whole trajectory ignores the pair.
   wmfc::MetricBand whole = last;
   whole.reference = wmfc::BandReference::kTrajectory;
