@@ -142,19 +142,35 @@ def lower_thresholds_from_rows(rows, metric, q):
     return None
 
 
-def band_thresholds(bands, path, model, metric, q):
-    """(eta, eta_low) that bands.json records for a model's band at level q, by the band's own
-    rule (`method`), or None when q is not recorded; eta_low is None for a one-sided band. null
-    is ±inf (wmfc writes an infinite threshold so)."""
+def band_of(bands, path, model, metric):
+    """A model's band of `metric` in bands.json; DataError naming the file when there is none."""
     band = bands["models"].get(model, {}).get("metrics", {}).get(metric)
     if band is None:
         raise DataError(f"{path}: no band for metric '{metric}' of the {model} model")
+    return band
+
+
+def recorded_threshold(bands, band, q):
+    """The threshold entry bands.json records for `band` at level q under the band's own rule
+    (`method`: its `k`, `eta` and, two-sided, `k_low`, `eta_low`), or None when q is not
+    recorded."""
     recorded = [t for t in band.get("thresholds", []) if same_quantile(t["quantile"], q)]
     if not recorded:
         return None
     entry = recorded[0]
     if bands.get("format_version", 1) >= 2:  # one entry per rule; version 1: the band's rule only
         entry = entry[band["method"]]
+    return entry
+
+
+def band_thresholds(bands, path, model, metric, q):
+    """(eta, eta_low) that bands.json records for a model's band at level q, by the band's own
+    rule (`method`), or None when q is not recorded; eta_low is None for a one-sided band. null
+    is ±inf (wmfc writes an infinite threshold so)."""
+    band = band_of(bands, path, model, metric)
+    entry = recorded_threshold(bands, band, q)
+    if entry is None:
+        return None
     eta = math.inf if entry["eta"] is None else float(entry["eta"])
     if band.get("test", "one_sided") != "two_sided":
         return eta, None
@@ -169,15 +185,12 @@ def pair_thresholds(bands, path, model, metric, q, pairs):
     value at t under the band statistic `last`, their running extremes otherwise; a trajectory
     that has ended counts with its whole). None for a band of the whole trajectory or a level
     bands.json does not record."""
-    band = bands["models"].get(model, {}).get("metrics", {}).get(metric)
-    if band is None:
-        raise DataError(f"{path}: no band for metric '{metric}' of the {model} model")
+    band = band_of(bands, path, model, metric)
     if band.get("reference", "trajectory") != "pair":
         return None
-    recorded = [t for t in band.get("thresholds", []) if same_quantile(t["quantile"], q)]
-    if not recorded:
+    entry = recorded_threshold(bands, band, q)
+    if entry is None:
         return None
-    entry = recorded[0][band["method"]]
     trajectories = band.get("trajectories")
     if not trajectories or any(not t for t in trajectories):
         raise DataError(f"{path}: the per-pair band of '{metric}' ({model} model) has no "
@@ -187,9 +200,8 @@ def pair_thresholds(bands, path, model, metric, q, pairs):
     n = len(trajectories)
     out = []
     for t in range(pairs):
-        values = [tr[min(t, len(tr) - 1)] for tr in trajectories]
         if last:
-            maxima = minima = values
+            maxima = minima = [tr[min(t, len(tr) - 1)] for tr in trajectories]
         else:
             maxima = [max(tr[:min(t, len(tr) - 1) + 1]) for tr in trajectories]
             minima = [min(tr[:min(t, len(tr) - 1) + 1]) for tr in trajectories]

@@ -17,7 +17,7 @@ def bands(statistic, reference="pair", test="one_sided"):
     band = {"method": "conformal", "test": test, "statistic": statistic, "reference": reference,
             "trajectories": [[5.0, 1.0, 2.0], [0.0, 4.0], [3.0, 3.0, 6.0]],
             "thresholds": [{"quantile": 0.5, "conformal": entry, "empirical": entry}]}
-    return {"models": {"success": {"metrics": {"frame_stats": band}}}}
+    return {"format_version": 6, "models": {"success": {"metrics": {"frame_stats": band}}}}
 
 
 class PairThresholds(unittest.TestCase):
